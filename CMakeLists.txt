@@ -1,0 +1,55 @@
+# sinternet: the LAMMPS plugin (pair style sinter/coble, fix sinter/overdamped).
+#
+# Built by scikit-build-core during `pip install .`, against the headers shipped in the
+# `lammps` wheel and the MPICH of the `mpich` wheel.  The wheel's LAMMPSConfig.cmake is broken
+# (it names an `lmp` target that does not exist), so the headers are located through the
+# installed Python package instead of find_package(LAMMPS).
+cmake_minimum_required(VERSION 3.20)
+project(sinternet LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+# Ask the installed `lammps` package where its headers are (importing it is not needed).
+execute_process(
+  COMMAND "${Python3_EXECUTABLE}" -c
+          "import importlib.util, pathlib; s = importlib.util.find_spec('lammps'); print(pathlib.Path(s.origin).parent)"
+  OUTPUT_VARIABLE LAMMPS_PYTHON_DIR OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc)
+if(NOT _rc EQUAL 0 OR NOT EXISTS "${LAMMPS_PYTHON_DIR}/include/lammps/pair.h")
+  message(FATAL_ERROR "sinternet: cannot find the LAMMPS headers of the `lammps` Python package "
+                      "(looked in '${LAMMPS_PYTHON_DIR}/include/lammps'); install lammps[mpi]==2025.7.22.* first")
+endif()
+set(LAMMPS_INCLUDE_DIR "${LAMMPS_PYTHON_DIR}/include/lammps")
+
+# MPI: the MPICH of the `mpich` wheel (headers and libmpi), the one liblammps.so is linked to.
+execute_process(
+  COMMAND "${Python3_EXECUTABLE}" -c
+          "import importlib.metadata as m, pathlib; fs = [f for f in m.files('mpich') if f.name == 'mpi.h' or f.name.startswith('libmpi.so')]; print(';'.join(sorted({str(pathlib.Path(f.locate()).parent) for f in fs})))"
+  OUTPUT_VARIABLE MPICH_DIRS OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc)
+find_path(MPICH_INCLUDE_DIR mpi.h HINTS ${MPICH_DIRS} NO_DEFAULT_PATH)
+find_library(MPICH_LIBRARY NAMES mpi libmpi.so.12 HINTS ${MPICH_DIRS} NO_DEFAULT_PATH)
+if(NOT MPICH_INCLUDE_DIR OR NOT MPICH_LIBRARY)
+  message(FATAL_ERROR "sinternet: cannot find mpi.h and libmpi of the `mpich` wheel "
+                      "(searched: '${MPICH_DIRS}'); install lammps[mpi]==2025.7.22.* first")
+endif()
+message(STATUS "sinternet: LAMMPS headers ${LAMMPS_INCLUDE_DIR}")
+message(STATUS "sinternet: MPICH ${MPICH_INCLUDE_DIR} ${MPICH_LIBRARY}")
+
+add_library(sinternetplugin MODULE
+  lammps_plugin/sinter_plugin.cpp
+  lammps_plugin/pair_sinter_coble.cpp)
+# LAMMPS in the wheel was built with -DLAMMPS_SMALLBIG (the default integer sizes).
+target_compile_definitions(sinternetplugin PRIVATE LAMMPS_SMALLBIG)
+target_include_directories(sinternetplugin PRIVATE lammps_plugin ${LAMMPS_INCLUDE_DIR} ${MPICH_INCLUDE_DIR})
+target_link_libraries(sinternetplugin PRIVATE ${MPICH_LIBRARY})
+target_compile_options(sinternetplugin PRIVATE -Wall -Wextra -O3)
+# The plugin resolves LAMMPS symbols from the executable or liblammps.so that loads it.
+set_target_properties(sinternetplugin PROPERTIES PREFIX "" SUFFIX ".so" OUTPUT_NAME "sinternetplugin")
+
+install(TARGETS sinternetplugin LIBRARY DESTINATION sinternet/lib)

@@ -1,0 +1,154 @@
+/* -*- c++ -*- ------------------------------------------------------------
+   sinternet: the Coble-growth sintering contact law, Eq. (1a-c) of
+   C. Wang & S. Chen, "Application of the complex network method in
+   solid-state sintering".
+
+   One place for the law.  The pair style's compute() and single() and the
+   overdamped integrator all call these inline functions, so the explicit and
+   the inertia-free paths cannot drift apart.
+
+   Conventions (SI units):
+     n      = (x_i - x_j) / r, unit normal pointing from j to i
+     h      = R_i + R_j - r            overlap, > 0 in contact
+     R_p    = 2 R_i R_j / (R_i + R_j)  (= R for equal particles)
+     a      = sqrt(2 h R_p)            Coble neck radius
+     hdot   = -(v_i - v_j) . n
+     N_s    = c_n hdot - F_s,  c_n = pi a^4 / (8 Delta_b),  F_s = 9/8 pi R_p gamma
+              N_s > 0 pushes the pair apart (repulsive), < 0 pulls it together
+     T_s    = -c_t u_dot,       c_t = eta pi a^2 R_p^2 / (8 Delta_b)
+              u_dot = tangential relative velocity of the contact points,
+              rotations included (lever arms R_i and R_j)
+     Delta_b = Omega dDb0 exp(-Q_b / (R T)) / (k T)
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#ifndef SINTERNET_SINTER_LAW_H
+#define SINTERNET_SINTER_LAW_H
+
+#include <cmath>
+
+namespace SinterLaw {
+
+constexpr double PI = 3.14159265358979323846;
+constexpr double BOLTZMANN = 1.380649e-23;        // J/K
+constexpr double GAS_CONSTANT = 8.314462618;      // J/(mol K)
+
+/* The six material parameters of one type pair, as given to pair_coeff. */
+struct Material {
+  double temperature;    // K
+  double dDb0;           // m^3/s, delta_b D_0b
+  double Qb;             // J/mol
+  double gamma;          // J/m^2
+  double omega;          // m^3
+  double eta;            // dimensionless
+};
+
+/* Coefficients derived once per type pair (init_one), used per contact. */
+struct Coeffs {
+  double delta_b;    // m^6/(J s)
+  double kn;         // pi / (8 Delta_b): c_n = kn a^4
+  double kt;         // eta pi / (8 Delta_b): c_t = kt a^2 R_p^2
+  double ks;         // 9/8 pi gamma: F_s = ks R_p
+};
+
+inline double delta_b(const Material &m)
+{
+  const double T = m.temperature;
+  return m.omega * m.dDb0 * std::exp(-m.Qb / (GAS_CONSTANT * T)) / (BOLTZMANN * T);
+}
+
+inline Coeffs derive(const Material &m)
+{
+  Coeffs c;
+  c.delta_b = delta_b(m);
+  c.kn = PI / (8.0 * c.delta_b);
+  c.kt = m.eta * PI / (8.0 * c.delta_b);
+  c.ks = 9.0 / 8.0 * PI * m.gamma;
+  return c;
+}
+
+/* Geometry and viscous coefficients of one contact. */
+struct Contact {
+  double r;          // centre distance
+  double n[3];       // unit normal, j -> i
+  double h;          // overlap
+  double Rp;         // reduced radius
+  double a;          // neck radius (Coble), sqrt(2 h R_p)
+  double cn;         // normal viscous coefficient, N s/m
+  double ct;         // tangential viscous coefficient, N s/m
+  double Fs;         // magnitude of the attractive sintering force, N
+};
+
+/* Fill the contact from the centre offset del = x_i - x_j (r > 0, h > 0 assumed).
+   amin is the minimum neck radius, in units of R_p, used in the viscous
+   coefficients only (0 = the exact law); it regularises new contacts, whose
+   Coble neck a -> 0 would offer no viscous resistance at all. */
+inline void contact(const Coeffs &k, const double del[3], double r, double ri, double rj,
+                    double amin, Contact &c)
+{
+  c.r = r;
+  const double rinv = 1.0 / r;
+  c.n[0] = del[0] * rinv;
+  c.n[1] = del[1] * rinv;
+  c.n[2] = del[2] * rinv;
+  c.h = ri + rj - r;
+  c.Rp = 2.0 * ri * rj / (ri + rj);
+  double a2 = 2.0 * c.h * c.Rp;
+  c.a = std::sqrt(a2);
+  const double amin2 = amin * amin * c.Rp * c.Rp;
+  if (a2 < amin2) a2 = amin2;
+  c.cn = k.kn * a2 * a2;
+  c.ct = k.kt * a2 * c.Rp * c.Rp;
+  c.Fs = k.ks * c.Rp;
+}
+
+/* Relative velocity of the two contact points, split into the normal rate
+   hdot = -(v_i - v_j).n and the tangential vector u_dot.
+   Contact point of i sits at -R_i n from its centre, that of j at +R_j n. */
+inline void relative_velocity(const Contact &c, const double vi[3], const double vj[3],
+                              const double wi[3], const double wj[3], double ri, double rj,
+                              double &hdot, double udot[3])
+{
+  const double *n = c.n;
+  const double vr[3] = {vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]};
+  const double vn = vr[0] * n[0] + vr[1] * n[1] + vr[2] * n[2];
+  hdot = -vn;
+  // (R_i w_i + R_j w_j) x n
+  const double s[3] = {ri * wi[0] + rj * wj[0], ri * wi[1] + rj * wj[1], ri * wi[2] + rj * wj[2]};
+  const double sxn[3] = {s[1] * n[2] - s[2] * n[1], s[2] * n[0] - s[0] * n[2],
+                         s[0] * n[1] - s[1] * n[0]};
+  udot[0] = vr[0] - vn * n[0] - sxn[0];
+  udot[1] = vr[1] - vn * n[1] - sxn[1];
+  udot[2] = vr[2] - vn * n[2] - sxn[2];
+}
+
+/* Forces of Eq. (1a,b) on particle i (j receives the opposite force) and the
+   torques on i and j.  Returns N_s (signed, > 0 repulsive). */
+inline double forces(const Contact &c, double hdot, const double udot[3], double ri, double rj,
+                     double fi[3], double ti[3], double tj[3], double Ts[3])
+{
+  const double Ns = c.cn * hdot - c.Fs;
+  const double *n = c.n;
+  Ts[0] = -c.ct * udot[0];
+  Ts[1] = -c.ct * udot[1];
+  Ts[2] = -c.ct * udot[2];
+  fi[0] = Ns * n[0] + Ts[0];
+  fi[1] = Ns * n[1] + Ts[1];
+  fi[2] = Ns * n[2] + Ts[2];
+  // torque on i: (-R_i n) x T_s ; on j: (R_j n) x (-T_s)
+  const double nxT[3] = {n[1] * Ts[2] - n[2] * Ts[1], n[2] * Ts[0] - n[0] * Ts[2],
+                         n[0] * Ts[1] - n[1] * Ts[0]};
+  ti[0] = -ri * nxT[0];
+  ti[1] = -ri * nxT[1];
+  ti[2] = -ri * nxT[2];
+  tj[0] = -rj * nxT[0];
+  tj[1] = -rj * nxT[1];
+  tj[2] = -rj * nxT[2];
+  return Ns;
+}
+
+}    // namespace SinterLaw
+
+#endif

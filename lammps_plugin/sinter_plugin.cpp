@@ -1,0 +1,63 @@
+/* ----------------------------------------------------------------------
+   sinternet: registration of the plugin's styles with LAMMPS.
+
+   The LAMMPS wheel ships no lammpsplugin.h, so the registration record is
+   declared here as documented in the LAMMPS manual ("Writing plugins"): a
+   plain C struct handed to the register callback by lammpsplugin_init().
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#include "lammps.h"
+
+#include "pair_sinter_coble.h"
+
+using namespace LAMMPS_NS;
+
+extern "C" {
+typedef void *(lammpsplugin_factory1) (void *);
+typedef void *(lammpsplugin_factory2) (void *, int, char **);
+
+typedef struct {
+  const char *version;
+  const char *style;
+  const char *name;
+  const char *info;
+  const char *author;
+  union {
+    lammpsplugin_factory1 *v1;
+    lammpsplugin_factory2 *v2;
+  } creator;
+  void *handle;
+} lammpsplugin_t;
+
+typedef void (*lammpsplugin_regfunc)(lammpsplugin_t *, void *);
+
+void lammpsplugin_init(void *lmp, void *handle, void *regfunc);
+}
+
+namespace {
+// LAMMPS owns (and deletes) the styles these factories create
+Pair *make_pair_sinter_coble(LAMMPS *lmp)
+{
+  return new PairSinterCoble(lmp);
+}
+}    // namespace
+
+void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
+{
+  auto register_plugin = (lammpsplugin_regfunc) regfunc;
+  // the version string of the running LAMMPS: the plugin is built against its headers
+  const char *version = static_cast<LAMMPS *>(lmp)->version;
+
+  lammpsplugin_t plugin;
+  plugin.version = version;
+  plugin.style = "pair";
+  plugin.name = "sinter/coble";
+  plugin.info = "Coble-growth sintering contact law (Wang & Chen, Eq. 1), sinternet";
+  plugin.author = "sinternet developers";
+  plugin.creator.v1 = (lammpsplugin_factory1 *) &make_pair_sinter_coble;
+  plugin.handle = handle;
+  (*register_plugin)(&plugin, lmp);
+}
