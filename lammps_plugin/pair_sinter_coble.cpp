@@ -309,8 +309,8 @@ void PairSinterCoble::compute(int eflag, int vflag)
       const double r = std::sqrt(rsq);
       const SinterLaw::Coeffs &k = law[itype][type[j]];
       SinterLaw::contact(k, del, r, ri, rj, amin, c);
-      SinterLaw::relative_velocity(c, v[i], v[j], omega_[i], omega_[j], ri, rj, hdot, udot);
-      SinterLaw::forces(c, hdot, udot, ri, rj, fi, ti, tj, Ts);
+      SinterLaw::relative_velocity(c, v[i], v[j], omega_[i], omega_[j], hdot, udot);
+      SinterLaw::forces(c, hdot, udot, fi, ti, tj, Ts);
 
       f[i][0] += fi[0];
       f[i][1] += fi[1];
@@ -355,7 +355,7 @@ double PairSinterCoble::single(int i, int j, int itype, int jtype, double rsq,
   SinterLaw::contact(law[itype][jtype], del, r, ri, rj, amin, c);
   SinterLaw::relative_velocity(c, atom->v[i], atom->v[j], atom->omega[i], atom->omega[j], ri, rj,
                                hdot, udot);
-  const double Ns = SinterLaw::forces(c, hdot, udot, ri, rj, fi, ti, tj, Ts);
+  const double Ns = SinterLaw::forces(c, hdot, udot, fi, ti, tj, Ts);
 
   fforce = Ns / r;
   svector[0] = Ns;

@@ -16,8 +16,13 @@
      N_s    = c_n hdot - F_s,  c_n = pi a^4 / (8 Delta_b),  F_s = 9/8 pi R_p gamma
               N_s > 0 pushes the pair apart (repulsive), < 0 pulls it together
      T_s    = -c_t u_dot,       c_t = eta pi a^2 R_p^2 / (8 Delta_b)
-              u_dot = tangential relative velocity of the contact points,
-              rotations included (lever arms R_i and R_j)
+              u_dot = tangential relative velocity of the two particles at the
+              neck, rotations included.  The lever arms are the distances of
+              the centres to the neck plane (the plane of the circle where the
+              two spheres intersect): l_i = (r^2 + R_i^2 - R_j^2) / (2 r),
+              l_j = r - l_i.  Since l_i + l_j = r the tangential force and its
+              torques conserve angular momentum exactly (lever arms R_i, R_j
+              would not, by h n x T_s per contact).
      Delta_b = Omega dDb0 exp(-Q_b / (R T)) / (k T)
 
    This file is part of sinternet, distributed under the GNU General Public
@@ -79,6 +84,7 @@ struct Contact {
   double cn;         // normal viscous coefficient, N s/m
   double ct;         // tangential viscous coefficient, N s/m
   double Fs;         // magnitude of the attractive sintering force, N
+  double li, lj;     // lever arms: distances of the centres to the neck plane
 };
 
 /* Fill the contact from the centre offset del = x_i - x_j (r > 0, h > 0 assumed).
@@ -102,20 +108,23 @@ inline void contact(const Coeffs &k, const double del[3], double r, double ri, d
   c.cn = k.kn * a2 * a2;
   c.ct = k.kt * a2 * c.Rp * c.Rp;
   c.Fs = k.ks * c.Rp;
+  c.li = 0.5 * (r + (ri - rj) * (ri + rj) * rinv);
+  c.lj = r - c.li;
 }
 
-/* Relative velocity of the two contact points, split into the normal rate
-   hdot = -(v_i - v_j).n and the tangential vector u_dot.
-   Contact point of i sits at -R_i n from its centre, that of j at +R_j n. */
+/* Relative velocity of the two particles at the neck, split into the normal
+   rate hdot = -(v_i - v_j).n and the tangential vector u_dot.
+   The neck centre sits at -l_i n from centre i and at +l_j n from centre j. */
 inline void relative_velocity(const Contact &c, const double vi[3], const double vj[3],
-                              const double wi[3], const double wj[3], double ri, double rj,
-                              double &hdot, double udot[3])
+                              const double wi[3], const double wj[3], double &hdot,
+                              double udot[3])
 {
+  const double ri = c.li, rj = c.lj;
   const double *n = c.n;
   const double vr[3] = {vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]};
   const double vn = vr[0] * n[0] + vr[1] * n[1] + vr[2] * n[2];
   hdot = -vn;
-  // (R_i w_i + R_j w_j) x n
+  // (l_i w_i + l_j w_j) x n
   const double s[3] = {ri * wi[0] + rj * wj[0], ri * wi[1] + rj * wj[1], ri * wi[2] + rj * wj[2]};
   const double sxn[3] = {s[1] * n[2] - s[2] * n[1], s[2] * n[0] - s[0] * n[2],
                          s[0] * n[1] - s[1] * n[0]};
@@ -126,9 +135,10 @@ inline void relative_velocity(const Contact &c, const double vi[3], const double
 
 /* Forces of Eq. (1a,b) on particle i (j receives the opposite force) and the
    torques on i and j.  Returns N_s (signed, > 0 repulsive). */
-inline double forces(const Contact &c, double hdot, const double udot[3], double ri, double rj,
-                     double fi[3], double ti[3], double tj[3], double Ts[3])
+inline double forces(const Contact &c, double hdot, const double udot[3], double fi[3],
+                     double ti[3], double tj[3], double Ts[3])
 {
+  const double ri = c.li, rj = c.lj;
   const double Ns = c.cn * hdot - c.Fs;
   const double *n = c.n;
   Ts[0] = -c.ct * udot[0];
@@ -137,7 +147,7 @@ inline double forces(const Contact &c, double hdot, const double udot[3], double
   fi[0] = Ns * n[0] + Ts[0];
   fi[1] = Ns * n[1] + Ts[1];
   fi[2] = Ns * n[2] + Ts[2];
-  // torque on i: (-R_i n) x T_s ; on j: (R_j n) x (-T_s)
+  // torque on i: (-l_i n) x T_s ; on j: (l_j n) x (-T_s)
   const double nxT[3] = {n[1] * Ts[2] - n[2] * Ts[1], n[2] * Ts[0] - n[0] * Ts[2],
                          n[0] * Ts[1] - n[1] * Ts[0]};
   ti[0] = -ri * nxT[0];
