@@ -353,8 +353,8 @@ double PairSinterCoble::single(int i, int j, int itype, int jtype, double rsq,
   SinterLaw::Contact c;
   double udot[3], fi[3], ti[3], tj[3], Ts[3], hdot;
   SinterLaw::contact(law[itype][jtype], del, r, ri, rj, amin, c);
-  SinterLaw::relative_velocity(c, atom->v[i], atom->v[j], atom->omega[i], atom->omega[j], ri, rj,
-                               hdot, udot);
+  SinterLaw::relative_velocity(c, atom->v[i], atom->v[j], atom->omega[i], atom->omega[j], hdot,
+                               udot);
   const double Ns = SinterLaw::forces(c, hdot, udot, fi, ti, tj, Ts);
 
   fforce = Ns / r;
