@@ -1,0 +1,106 @@
+"""Same trajectory whatever the decomposition: newton on/off, 1 vs 2 MPI ranks, restart.
+
+A 60-disc jittered triangular patch (contact-rich, every disc with necks of different size),
+1000 explicit steps of 1 s with a stable mass scaling, run with the ``lmp`` command of the wheel
+(under ``mpiexec -n 2`` for the parallel case).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pairtools import HEADER_2D, atoms_commands, box_command, hex_patch, pair_lines, read_custom_dump, run_lmp
+
+R = 127e-6
+STEPS = 1000
+
+
+def setup_commands(newton: str = "on") -> str:
+    rng = np.random.default_rng(11)
+    x = hex_patch(60, R, 0.02 * R, 0.01 * R, seed=11)
+    radii = R * rng.uniform(0.95, 1.05, size=len(x))
+    return (HEADER_2D + f"newton {newton}\n" + box_command(4e-3)
+            + atoms_commands(x, radii, mass=2e11) + pair_lines()
+            + "neighbor 2e-5 bin\nneigh_modify every 1 delay 0 check yes\n"
+            "fix 1 all nve/sphere\nfix 2 all enforce2d\ntimestep 1.0\n"
+            "thermo 500\nthermo_style custom step time ke press\n")
+
+
+FINAL = ("write_dump all custom final.dump id x y vx vy omegaz fx fy modify sort id "
+         "format float %.17g\n")
+
+
+def final_state(tmp_path, name, script, np_ranks=1):
+    d = tmp_path / name
+    d.mkdir()
+    run_lmp(script, d, np_ranks=np_ranks)
+    return read_custom_dump(d / "final.dump")
+
+
+INITIAL = ("write_dump all custom initial.dump id x y modify sort id format float %.17g\n")
+
+
+def rel_diff(a, b, key, origin=None):
+    """Largest difference relative to the largest value; for positions relative to the largest
+    displacement from ``origin`` (a much stricter measure than relative to |x|)."""
+    if origin is not None:
+        scale = np.abs(a[key] - origin[key]).max()
+    else:
+        scale = np.abs(a[key]).max()
+    return np.abs(a[key] - b[key]).max() / scale
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("ref")
+    state = final_state(tmp, "serial", setup_commands("on") + INITIAL + f"run {STEPS}\n" + FINAL)
+    state["initial"] = read_custom_dump(tmp / "serial" / "initial.dump")
+    return state
+
+
+def test_reference_moves(reference):
+    """The comparison means something: the patch moved (by ~1e-5 R in 1000 s at these late-stage necks)."""
+    disp = np.hypot(reference["x"] - reference["initial"]["x"], reference["y"] - reference["initial"]["y"])
+    assert disp.max() > 1e-5 * R
+
+
+def compare(reference, other, tol):
+    for key in ("x", "y"):
+        assert rel_diff(reference, other, key, reference["initial"]) <= tol, key
+    for key in ("vx", "vy", "omegaz"):
+        assert rel_diff(reference, other, key) <= tol, key
+
+
+def test_newton_off_equals_newton_on(tmp_path, reference):
+    other = final_state(tmp_path, "off", setup_commands("off") + f"run {STEPS}\n" + FINAL)
+    compare(reference, other, 1e-9)
+
+
+def test_two_ranks_equal_one(tmp_path, reference):
+    other = final_state(tmp_path, "mpi2", setup_commands("on") + f"run {STEPS}\n" + FINAL, np_ranks=2)
+    assert len(other["id"]) == len(reference["id"])
+    compare(reference, other, 1e-9)
+
+
+def test_restart_split_equals_unbroken(tmp_path, reference):
+    """write_restart at half time, read_restart, finish: the same trajectory.
+
+    LAMMPS's setup step after read_restart evaluates the forces with the full-step velocities
+    stored in the restart file, whereas the unbroken run used half-step velocities at that
+    point; with a velocity-dependent law this perturbs one step, measured here to stay far
+    below 1e-5 relative (positions) after the remaining 500 steps.
+    """
+    d = tmp_path / "split"
+    d.mkdir()
+    run_lmp(setup_commands("on") + f"run {STEPS // 2}\nwrite_restart half.restart\n", d, name="in.a")
+    second = ("read_restart half.restart\ncomm_modify vel yes\nneighbor 2e-5 bin\n"
+              "neigh_modify every 1 delay 0 check yes\n"
+              "fix 1 all nve/sphere\nfix 2 all enforce2d\ntimestep 1.0\n"
+              f"run {STEPS // 2}\n" + FINAL)
+    run_lmp(second, d, name="in.b", np_ranks=2)
+    split = read_custom_dump(d / "final.dump")
+    # pair style settings and coefficients came from the restart file (none were given)
+    assert "sinter/coble" in (d / "log.lammps").read_text()
+    for key in ("x", "y"):
+        assert rel_diff(reference, split, key, reference["initial"]) <= 1e-5, key
