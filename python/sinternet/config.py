@@ -1,0 +1,407 @@
+"""The run configuration of ``sinternet run``: a TOML file, validated with one-line errors.
+
+A config has three tables; every key is optional and defaults to the paper's case (Wang & Chen:
+the 500-disc copper layer at T = 1300 K, Table 1 data, eta = 0.001, dt = 1 s)::
+
+    [packing]                 # what to sinter: a preset packing, or an existing data file
+    preset = "paper500"       # paper500 | random50 | regular50 (see sinternet.packing.PRESETS)
+    seed = 0                  # seed of the random packing
+    data = ""                 # a LAMMPS data file instead of a preset (relative to the config)
+    # n, radius, circle_diameter, area_fraction, h0_over_R, polydispersity: preset overrides
+
+    [material]                # Eq. (1) and Table 1 (sinternet.physics.Material)
+    temperature = 1300.0      # K
+    dDb0 = 5.12e-15           # m^3/s
+    Qb = 1.05e5               # J/mol
+    gamma = 1.72              # J/m^2
+    omega = 1.18e-29          # m^3
+    eta = 0.001               # tangential viscosity (the paper uses 0.001 and 0)
+
+    [run]
+    integrator = "explicit"   # explicit | overdamped (fix sinter/overdamped)
+    dt = 1.0                  # s
+    tend = 1.0e6              # simulated time at the end, s
+    mass = "auto"             # kg per particle (mass scaling), or "auto": the stability guard
+    safety = 0.5              # ... picks the mass so that dt = safety x the bound at tend
+    stability = "refuse"      # refuse | warn | off: what to do with a dt above the bound
+    frames = 200              # dump frames over the run (used when dump_every = 0)
+    dump_every = 0            # steps between frames (0 = from frames)
+    restart_every = 0         # steps between restart files (0 = ~10 per run)
+    progress_every = 0        # steps between progress reports and checks (0 = ~100 per run)
+    amin = 0.0                # minimum neck radius / R_p in the viscous terms
+    skin = 0.0                # neighbor skin, m (0 = R/4)
+
+:func:`load_config` reads and validates a file, :func:`config_from_dict` a dict (the same
+checks), :func:`to_toml` writes a config back (the run directory keeps the resolved copy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from .errors import UserError
+from .physics import COPPER, Material
+
+PRESET_NAMES = ("paper500", "random50", "regular50")
+INTEGRATORS = ("explicit", "overdamped")
+STABILITY_MODES = ("refuse", "warn", "off")
+
+
+@dataclass
+class PackingConfig:
+    """What to sinter.
+
+    Attributes
+    ----------
+    preset : str
+        Packing preset of :mod:`sinternet.packing` (``paper500``, ``random50``, ``regular50``).
+    seed : int
+        Seed of the random packing.
+    data : str
+        Path of an existing LAMMPS data file (atom_style sphere, SI); replaces the preset when
+        given.  A relative path is taken from the config file's folder.
+    n, radius, circle_diameter, area_fraction, h0_over_R, polydispersity : optional
+        Overrides of the preset (None = the preset's value).
+    """
+
+    preset: str = "paper500"
+    seed: int = 0
+    data: str = ""
+    n: int | None = None
+    radius: float | None = None
+    circle_diameter: float | None = None
+    area_fraction: float | None = None
+    h0_over_R: float | None = None
+    polydispersity: float | None = None
+
+    def overrides(self) -> dict[str, Any]:
+        """The preset overrides that are set, as keyword arguments of ``make_preset``."""
+        keys = ("n", "radius", "circle_diameter", "area_fraction", "h0_over_R", "polydispersity")
+        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+
+
+@dataclass
+class MaterialConfig:
+    """Material of Eq. (1): Table 1 copper at 1300 K by default (see :class:`physics.Material`)."""
+
+    temperature: float = COPPER.temperature
+    dDb0: float = COPPER.dDb0
+    Qb: float = COPPER.Qb
+    gamma: float = COPPER.gamma
+    omega: float = COPPER.omega
+    eta: float = COPPER.eta
+
+    def material(self) -> Material:
+        """The :class:`physics.Material` of these values."""
+        return Material(**dataclasses.asdict(self))
+
+
+@dataclass
+class RunConfig:
+    """Time integration, output and the stability guard.
+
+    Attributes
+    ----------
+    integrator : str
+        ``explicit`` (velocity Verlet, ``fix nve/sphere``) or ``overdamped``
+        (``fix sinter/overdamped``).
+    dt : float
+        Time step in s.
+    tend : float
+        Simulated time at the end of the run in s (``round(tend/dt)`` steps).
+    mass : float or "auto"
+        Mass of every particle in kg (the mass scaling), or ``"auto"``: the driver picks the
+        mass that makes ``dt`` equal ``safety`` times the explicit stability bound predicted at
+        ``tend``.
+    safety : float
+        Safety factor of the automatic mass, in (0, 1].
+    stability : str
+        ``refuse`` (default): a dt above the stability bound is an error; ``warn``: only warn;
+        ``off``: no check.
+    frames : int
+        Number of dump frames over the run when ``dump_every`` is 0.
+    dump_every : int
+        Steps between frames of atoms.dump and contacts.dump (0 = from ``frames``).
+    restart_every : int
+        Steps between restart files (0 = about 10 per run).
+    progress_every : int
+        Steps between progress reports and stability/blow-up checks (0 = about 100 per run).
+    amin : float
+        Minimum neck radius in units of R_p in the viscous coefficients (0 = exact law).
+    skin : float
+        Neighbor skin in m (0 = a quarter of the radius of particle 1).
+    """
+
+    integrator: str = "explicit"
+    dt: float = 1.0
+    tend: float = 1.0e6
+    mass: float | str = "auto"
+    safety: float = 0.5
+    stability: str = "refuse"
+    frames: int = 200
+    dump_every: int = 0
+    restart_every: int = 0
+    progress_every: int = 0
+    amin: float = 0.0
+    skin: float = 0.0
+
+    @property
+    def nsteps(self) -> int:
+        """Number of steps of the whole run."""
+        return max(1, int(round(self.tend / self.dt)))
+
+    def resolved_dump_every(self) -> int:
+        """Steps between dump frames."""
+        if self.dump_every > 0:
+            return self.dump_every
+        return max(1, self.nsteps // max(1, self.frames))
+
+    def resolved_progress_every(self) -> int:
+        """Steps between progress reports (a multiple of nothing in particular, >= 1)."""
+        if self.progress_every > 0:
+            return self.progress_every
+        return max(1, self.nsteps // 100)
+
+    def resolved_restart_every(self) -> int:
+        """Steps between restart files: about 10 per run, on progress boundaries."""
+        if self.restart_every > 0:
+            return self.restart_every
+        chunk = self.resolved_progress_every()
+        return max(chunk, (self.nsteps // 10) // chunk * chunk)
+
+
+@dataclass
+class Config:
+    """A whole run configuration (see the module docstring for the TOML layout).
+
+    Attributes
+    ----------
+    packing, material, run
+        The three tables.
+    source : Path or None
+        The file it was read from (relative data paths are taken from its folder).
+    """
+
+    packing: PackingConfig = field(default_factory=PackingConfig)
+    material: MaterialConfig = field(default_factory=MaterialConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+    source: Path | None = None
+
+    def data_path(self) -> Path | None:
+        """Absolute path of ``packing.data`` (None when a preset is used)."""
+        if not self.packing.data:
+            return None
+        p = Path(self.packing.data).expanduser()
+        if not p.is_absolute() and self.source is not None:
+            p = self.source.parent / p
+        return p.resolve()
+
+    def as_dict(self) -> dict[str, dict[str, Any]]:
+        """Plain nested dict of the three tables (None values dropped)."""
+        out: dict[str, dict[str, Any]] = {}
+        for name in ("packing", "material", "run"):
+            table = dataclasses.asdict(getattr(self, name))
+            out[name] = {k: v for k, v in table.items() if v is not None}
+        return out
+
+
+_TABLES = {"packing": PackingConfig, "material": MaterialConfig, "run": RunConfig}
+
+
+def _nearest(word: str, choices) -> str:
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.5)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _type_name(value: Any) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+            dict: "a table", list: "an array"}.get(type(value), type(value).__name__)
+
+
+def _check_value(where: str, key: str, value: Any, default: Any, annotation: str) -> Any:
+    """Coerce/check one value against its field's type; raises UserError."""
+    name = f"{where}.{key}"
+    if value is None:
+        raise UserError(f"config: {name} has no value")
+    if key == "mass":
+        if isinstance(value, str):
+            if value != "auto":
+                raise UserError(f"config: {name} must be a number (kg) or \"auto\", not {value!r}")
+            return value
+        kind = "float"
+    elif "int" in annotation and "float" not in annotation:
+        kind = "int"
+    elif "float" in annotation:
+        kind = "float"
+    elif "str" in annotation:
+        kind = "str"
+    else:  # pragma: no cover - every field is one of the above
+        kind = type(default).__name__
+    if isinstance(value, bool):
+        wanted = {"int": "an integer", "float": "a number", "str": "a string"}[kind]
+        raise UserError(f"config: {name} must be {wanted}, not a boolean")
+    if kind == "int":
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        if not isinstance(value, int):
+            raise UserError(f"config: {name} must be an integer, not {_type_name(value)} ({value!r})")
+    elif kind == "float":
+        if isinstance(value, int):
+            value = float(value)
+        if not isinstance(value, float):
+            raise UserError(f"config: {name} must be a number, not {_type_name(value)} ({value!r})")
+        if not math.isfinite(value):
+            raise UserError(f"config: {name} must be finite, not {value!r}")
+    elif kind == "str":
+        if not isinstance(value, str):
+            raise UserError(f"config: {name} must be a string, not {_type_name(value)} ({value!r})")
+    return value
+
+
+def _positive(name: str, value: float | int) -> None:
+    if not value > 0:
+        raise UserError(f"config: {name} must be positive, not {value!r}")
+
+
+def _non_negative(name: str, value: float | int) -> None:
+    if value < 0:
+        raise UserError(f"config: {name} must be >= 0, not {value!r}")
+
+
+def validate(cfg: Config, check_files: bool = True) -> Config:
+    """Check the values of a config (ranges, choices, files); raises a one-line UserError."""
+    p, m, r = cfg.packing, cfg.material, cfg.run
+    if not p.data and p.preset not in PRESET_NAMES:
+        raise UserError(
+            f"config: packing.preset {p.preset!r} is not one of {', '.join(PRESET_NAMES)}"
+            + _nearest(p.preset, PRESET_NAMES)
+        )
+    if p.data and p.overrides():
+        raise UserError(
+            "config: packing.data is given together with preset overrides "
+            f"({', '.join(p.overrides())}); use one or the other"
+        )
+    for key in ("radius", "circle_diameter", "area_fraction", "n"):
+        value = getattr(p, key)
+        if value is not None:
+            _positive(f"packing.{key}", value)
+    if p.h0_over_R is not None:
+        _positive("packing.h0_over_R", p.h0_over_R)
+    if p.polydispersity is not None:
+        _non_negative("packing.polydispersity", p.polydispersity)
+    if check_files and p.data:
+        path = cfg.data_path()
+        if path is None or not path.is_file():
+            raise UserError(f"config: packing.data file not found: {path}")
+    for key in ("temperature", "dDb0", "Qb", "gamma", "omega"):
+        _positive(f"material.{key}", getattr(m, key))
+    _non_negative("material.eta", m.eta)
+    if r.integrator not in INTEGRATORS:
+        raise UserError(
+            f"config: run.integrator {r.integrator!r} is not one of {', '.join(INTEGRATORS)}"
+            + _nearest(r.integrator, INTEGRATORS)
+        )
+    if r.stability not in STABILITY_MODES:
+        raise UserError(
+            f"config: run.stability {r.stability!r} is not one of {', '.join(STABILITY_MODES)}"
+            + _nearest(r.stability, STABILITY_MODES)
+        )
+    _positive("run.dt", r.dt)
+    _positive("run.tend", r.tend)
+    if r.tend < r.dt:
+        raise UserError(f"config: run.tend ({r.tend:g} s) is shorter than one time step ({r.dt:g} s)")
+    if r.mass != "auto":
+        _positive("run.mass", r.mass)
+    if not 0 < r.safety <= 1:
+        raise UserError(f"config: run.safety must be in (0, 1], not {r.safety!r}")
+    _positive("run.frames", r.frames)
+    for key in ("dump_every", "restart_every", "progress_every"):
+        _non_negative(f"run.{key}", getattr(r, key))
+    if not 0 <= r.amin < 1:
+        raise UserError(f"config: run.amin must be in [0, 1), not {r.amin!r}")
+    _non_negative("run.skin", r.skin)
+    return cfg
+
+
+def config_from_dict(raw: dict[str, Any], source: Path | None = None,
+                     check_files: bool = True) -> Config:
+    """Build and validate a :class:`Config` from the nested dict of a TOML file.
+
+    Raises
+    ------
+    UserError
+        Unknown table or key (with the nearest valid name), wrong type, bad value, missing file.
+    """
+    if not isinstance(raw, dict):
+        raise UserError("config: the top level must be a table")
+    tables: dict[str, Any] = {}
+    for tname, tvalue in raw.items():
+        if tname not in _TABLES:
+            flat = {f.name: t for t, cls in _TABLES.items() for f in fields(cls)}
+            hint = (f" (did you mean [{flat[tname]}] {tname} = ...?)" if tname in flat
+                    else _nearest(tname, _TABLES))
+            raise UserError(f"config: unknown table or key '{tname}'{hint}; "
+                            f"the tables are {', '.join(f'[{t}]' for t in _TABLES)}")
+        if not isinstance(tvalue, dict):
+            raise UserError(f"config: '{tname}' must be a table ([{tname}]), not {_type_name(tvalue)}")
+        cls = _TABLES[tname]
+        known = {f.name: f for f in fields(cls)}
+        kwargs = {}
+        for key, value in tvalue.items():
+            if key not in known:
+                raise UserError(f"config: unknown key '{key}' in [{tname}]" + _nearest(key, known))
+            f = known[key]
+            kwargs[key] = _check_value(tname, key, value, f.default, str(f.type))
+        tables[tname] = cls(**kwargs)
+    cfg = Config(**tables, source=source)
+    return validate(cfg, check_files=check_files)
+
+
+def load_config(path: str | Path, check_files: bool = True) -> Config:
+    """Read and validate a TOML run config.
+
+    Raises
+    ------
+    UserError
+        Missing file, TOML syntax error, or any problem of :func:`config_from_dict`.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"config file not found: {path}")
+    try:
+        with path.open("rb") as fh:
+            raw = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise UserError(f"config: {path}: not valid TOML: {exc}") from None
+    return config_from_dict(raw, source=path.resolve(), check_files=check_files)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        text = repr(value)
+        return text if ("." in text or "e" in text or "inf" in text or "nan" in text) else text + ".0"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    raise TypeError(f"cannot write {value!r} to TOML")
+
+
+def to_toml(cfg: Config, header: str = "") -> str:
+    """The config as TOML text (every value explicit), readable by :func:`load_config`."""
+    lines = [f"# {line}" if line else "#" for line in header.splitlines()]
+    for tname, table in cfg.as_dict().items():
+        if lines:
+            lines.append("")
+        lines.append(f"[{tname}]")
+        for key, value in table.items():
+            lines.append(f"{key} = {_toml_value(value)}")
+    return "\n".join(lines) + "\n"
