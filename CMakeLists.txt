@@ -43,7 +43,8 @@ message(STATUS "sinternet: MPICH ${MPICH_INCLUDE_DIR} ${MPICH_LIBRARY}")
 
 add_library(sinternetplugin MODULE
   lammps_plugin/sinter_plugin.cpp
-  lammps_plugin/pair_sinter_coble.cpp)
+  lammps_plugin/pair_sinter_coble.cpp
+  lammps_plugin/fix_sinter_overdamped.cpp)
 # LAMMPS in the wheel was built with -DLAMMPS_SMALLBIG (the default integer sizes).
 target_compile_definitions(sinternetplugin PRIVATE LAMMPS_SMALLBIG)
 target_include_directories(sinternetplugin PRIVATE lammps_plugin ${LAMMPS_INCLUDE_DIR} ${MPICH_INCLUDE_DIR})

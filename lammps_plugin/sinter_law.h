@@ -159,6 +159,37 @@ inline double forces(const Contact &c, double hdot, const double udot[3], double
   return Ns;
 }
 
+/* The viscous part of Eq. (1a,b) for given (generalised) velocities: the
+   forces() of those velocities without the sintering term, computed as such
+   (not as a difference, which would cancel catastrophically for small
+   velocities).  Force fi on i (j receives -fi), torques ti on i and tj on j.
+   Minus these is the action of the symmetric positive semi-definite viscous
+   matrix C of the contact: the operator of the inertia-free integrator. */
+inline void viscous_forces(const Contact &c, const double vi[3], const double vj[3],
+                           const double wi[3], const double wj[3], double fi[3], double ti[3],
+                           double tj[3])
+{
+  Contact cv = c;
+  cv.Fs = 0.0;
+  double hdot, udot[3], Ts[3];
+  relative_velocity(cv, vi, vj, wi, wj, hdot, udot);
+  forces(cv, hdot, udot, fi, ti, tj, Ts);
+}
+
+/* Diagonal of the contact's viscous matrix C for the velocity components of
+   particle i (dv_i: vx vy vz, dw_i: wx wy wz) and of particle j (lever arm
+   l_j): the Jacobi preconditioner of the inertia-free integrator.
+     C_vv = c_n n n^T + c_t (I - n n^T),   C_ww(i) = c_t l_i^2 (I - n n^T)   */
+inline void viscous_diagonal(const Contact &c, double dv[3], double dwi[3], double dwj[3])
+{
+  for (int k = 0; k < 3; k++) {
+    const double nn = c.n[k] * c.n[k];
+    dv[k] = c.cn * nn + c.ct * (1.0 - nn);
+    dwi[k] = c.ct * c.li * c.li * (1.0 - nn);
+    dwj[k] = c.ct * c.lj * c.lj * (1.0 - nn);
+  }
+}
+
 }    // namespace SinterLaw
 
 #endif

@@ -11,6 +11,7 @@
 
 #include "lammps.h"
 
+#include "fix_sinter_overdamped.h"
 #include "pair_sinter_coble.h"
 
 using namespace LAMMPS_NS;
@@ -43,6 +44,11 @@ Pair *make_pair_sinter_coble(LAMMPS *lmp)
 {
   return new PairSinterCoble(lmp);
 }
+
+Fix *make_fix_sinter_overdamped(LAMMPS *lmp, int argc, char **argv)
+{
+  return new FixSinterOverdamped(lmp, argc, argv);
+}
 }    // namespace
 
 void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
@@ -59,5 +65,11 @@ void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.author = "sinternet developers";
   plugin.creator.v1 = (lammpsplugin_factory1 *) &make_pair_sinter_coble;
   plugin.handle = handle;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.style = "fix";
+  plugin.name = "sinter/overdamped";
+  plugin.info = "Inertia-free integrator of the sintering law (matrix-free CG), sinternet";
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &make_fix_sinter_overdamped;
   (*register_plugin)(&plugin, lmp);
 }

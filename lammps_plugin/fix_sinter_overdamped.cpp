@@ -1,0 +1,1031 @@
+/* ----------------------------------------------------------------------
+   sinternet: fix sinter/overdamped, the inertia-free integrator of the
+   Coble sintering law (used instead of fix nve/sphere).
+
+   fix ID group sinter/overdamped keyword value ...
+     tol T        relative residual at which CG stops (default 1e-8)
+     maxiter N    CG iterations allowed per step (default 2000)
+     adaptive A   the fix chooses the time step: no overlap (or closing gap)
+                  changes by more than A times itself per step (default: off,
+                  fixed 'timestep'); the next four only matter when adaptive
+     hfloor H     overlaps and gaps below H R_p count as H R_p in that rule
+                  (default 1e-3)
+     growth G     the step grows by at most a factor G per step (default 1.2)
+     dtmin D      lower bound of the step (default 0)
+     dtmax D      upper bound of the step (default none)
+     order 1|2    1: explicit Euler x += V dt; 2 (default): second-order
+                  Adams-Bashforth with the velocities of the last two steps,
+                  x += dt ((1 + r/2) V_n - r/2 V_n-1), r = dt_n / dt_n-1 (Euler
+                  on the first step and for atoms without a previous velocity)
+     inertia I    moment of inertia factor I m R^2 used for the angular-momentum
+                  projection (default 0.4, as fix nve/sphere; 0.5 for discs)
+
+   Method.  Real inertia is negligible in sintering (m/c ~ 1e-15 s), so on
+   every particle the forces and torques of Eq. (1) balance.  The pair force
+   is linear in the velocities, F(V) = F_s - C V with C the symmetric positive
+   semi-definite viscous matrix of all contacts (normal c_n n n^T, tangential
+   c_t with the lever arms l_i, l_j: SinterLaw::viscous_forces is its action).
+   At the end of every step (final_integrate, after the pair and all other
+   fixes computed f and torque with the old velocities V0 at the new
+   positions) the fix solves
+
+       C dV = f        (f, torque: the force arrays as computed, so external
+                        velocity-independent forces are balanced too)
+
+   with a Jacobi-preconditioned conjugate-gradient method that is matrix-free
+   over the contacts of the pair's neighbor list, parallel over MPI ranks
+   (forward comm of the search direction to ghosts, reverse comm of ghost
+   contributions with newton on, MPI_Allreduce of the dot products).  The
+   warm start V0 is the previous step's solution, so f is the residual of the
+   warm start.  V = V0 + dV is stored in v and omega; f and torque are replaced
+   by the true final residual (what the pair computes with V, to the solver
+   tolerance, i.e. ~0), so dumps, computes (pair/local) and thermo at that
+   step see consistent positions, velocities and balanced forces.  At the
+   start of the next step (initial_integrate) the positions advance with V
+   (order 2: Adams-Bashforth 2, order 1: explicit Euler).  AB2 is stable for
+   the Coble growth dh/dt ~ 1/h^2 for adaptive < 0.5 and its error falls as
+   adaptive^2 (Euler: adaptive / 3 relative on h for two particles).
+   The same solve runs in setup(), so step 0 is balanced too.
+
+   Convergence: ||r||_w <= tol * sqrt(sum over contacts F_s^2), the norm over
+   forces and torques/R_i (force units), i.e. the residual force relative to
+   the sintering forces of the contacts.  It is checked on the true residual
+   f - C dV.  Non-convergence within maxiter, a breakdown (an inconsistent
+   system: a net external force on a free cluster) or a NaN stop the run with
+   error->all: never a silent wrong step.
+
+   Singular modes of C and how they are handled:
+   - Isolated particles (no contacts): their rows of C are zero (and so is
+     their force).  Every velocity component whose diagonal is zero is frozen:
+     excluded from the solve and set to 0.  Atoms outside the fix group are
+     frozen with their current velocity (a wall).
+   - eta = 0: no tangential term, the omega rows are zero: frozen, omega = 0,
+     by the same rule.  (The tangential sliding of particles then is also
+     free; the solve keeps the warm-start value of such mechanism modes.)
+   - Rigid-body motions of every free cluster (translations, and rotations
+     with omega = the cluster's angular velocity: the lever arms sum to r, so
+     these are exact null vectors).  The right-hand side is consistent (the
+     sintering forces are internal, central and balanced), so CG converges in
+     the range of C; the null-space part is then fixed physically: the limit
+     of the explicit path conserves momentum and angular momentum, so after
+     the solve every cluster (found by label propagation over the contacts,
+     across ranks) gets zero total momentum and, unless the domain is periodic
+     in the plane of motion, zero angular momentum (sum m d x v + I omega).
+     Clusters touching an atom outside the group are anchored and left as
+     solved.  This only changes velocities along exact null vectors: the
+     forces stay balanced.
+   - New contacts (a -> 0 makes c_n, c_t -> 0, so the particle would jump):
+     the pair style's 'amin' option regularises the viscous coefficients with
+     a minimum neck radius amin R_p, identically for the explicit path.  The
+     sintering force stays exact and balanced; only the first instants of a
+     contact (h < amin^2 R_p / 2) run slower than the singular Coble law.
+     With amin = 0.01 (the workflows' default) this shifts the contact's clock
+     by < 0.1 s for copper at 1300 K, i.e. a relative error on h below 1e-4
+     after 100 s (tests/test_overdamped.py measures it).
+
+   Time step (adaptive): after the solve, dt = min over contacts and closing
+   near pairs of A max(|h|, hfloor R_p) / |dh/dt|, limited by growth, dtmin,
+   dtmax.  update->dt is changed as fix dt/reset does (update_time(), then
+   the pair, fixes and output are told), so the 'time' thermo keyword and
+   dumps by time stay right; restart files carry dt and the elapsed time.
+
+   Thermo: f_ID = iterations of the last solve; f_ID[1] iterations, [2] final
+   relative residual, [3] current dt, [4] contacts, [5] cumulative iterations,
+   [6] free clusters of >= 2 particles.
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#include "fix_sinter_overdamped.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "memory.h"
+#include "modify.h"
+#include "neigh_list.h"
+#include "neighbor.h"
+#include "output.h"
+#include "pair_sinter_coble.h"
+#include "update.h"
+#include "utils.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <map>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+namespace {
+enum { COMM_DOF, COMM_ALL, COMM_LABEL };
+constexpr double INF = std::numeric_limits<double>::infinity();
+constexpr int NVEC = 6;
+}    // namespace
+
+/* ---------------------------------------------------------------------- */
+
+FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), pair(nullptr), nmax(0), xsol(nullptr), pdir(nullptr), qvec(nullptr),
+    res(nullptr), dinv(nullptr), label(nullptr), commflag(COMM_DOF), comm_array(nullptr),
+    insetup(false)
+{
+  tol = 1.0e-8;
+  maxiter = 2000;
+  adaptive = 0;
+  alpha = 0.0;
+  hfloor = 1.0e-3;
+  growth = 1.2;
+  dtmin = 0.0;
+  dtmax = INF;
+  inertia = 0.4;
+  order = 2;
+
+  int iarg = 3;
+  while (iarg < narg) {
+    const std::string key = arg[iarg];
+    if (iarg + 2 > narg)
+      error->all(FLERR, "Fix sinter/overdamped: keyword {} needs a value", key);
+    const char *val = arg[iarg + 1];
+    if (key == "tol") {
+      tol = utils::numeric(FLERR, val, false, lmp);
+      if (!(tol > 0.0 && tol < 1.0))
+        error->all(FLERR, "Fix sinter/overdamped: tol must be in (0, 1), got {}", val);
+    } else if (key == "maxiter") {
+      maxiter = utils::inumeric(FLERR, val, false, lmp);
+      if (maxiter < 1) error->all(FLERR, "Fix sinter/overdamped: maxiter must be >= 1, got {}", val);
+    } else if (key == "adaptive") {
+      alpha = utils::numeric(FLERR, val, false, lmp);
+      if (!(alpha >= 0.0 && alpha < 1.0))
+        error->all(FLERR,
+                   "Fix sinter/overdamped: adaptive is the maximum relative change of an overlap "
+                   "per step and must be in [0, 1) (0 = off), got {}",
+                   val);
+      adaptive = alpha > 0.0 ? 1 : 0;
+    } else if (key == "hfloor") {
+      hfloor = utils::numeric(FLERR, val, false, lmp);
+      if (!(hfloor > 0.0 && hfloor < 1.0))
+        error->all(FLERR, "Fix sinter/overdamped: hfloor (in units of R_p) must be in (0, 1), got {}",
+                   val);
+    } else if (key == "growth") {
+      growth = utils::numeric(FLERR, val, false, lmp);
+      if (!(growth > 1.0)) error->all(FLERR, "Fix sinter/overdamped: growth must be > 1, got {}", val);
+    } else if (key == "dtmin") {
+      dtmin = utils::numeric(FLERR, val, false, lmp);
+      if (!(dtmin >= 0.0)) error->all(FLERR, "Fix sinter/overdamped: dtmin must be >= 0, got {}", val);
+    } else if (key == "dtmax") {
+      dtmax = utils::numeric(FLERR, val, false, lmp);
+      if (!(dtmax > 0.0)) error->all(FLERR, "Fix sinter/overdamped: dtmax must be > 0, got {}", val);
+    } else if (key == "order") {
+      order = utils::inumeric(FLERR, val, false, lmp);
+      if (order != 1 && order != 2)
+        error->all(FLERR, "Fix sinter/overdamped: order must be 1 or 2, got {}", val);
+    } else if (key == "inertia") {
+      inertia = utils::numeric(FLERR, val, false, lmp);
+      if (!(inertia > 0.0))
+        error->all(FLERR, "Fix sinter/overdamped: inertia must be > 0, got {}", val);
+    } else {
+      error->all(FLERR,
+                 "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "
+                 "hfloor, growth, dtmin, dtmax, order, inertia)",
+                 key);
+    }
+    iarg += 2;
+  }
+  if (dtmin > dtmax)
+    error->all(FLERR, "Fix sinter/overdamped: dtmin {} is larger than dtmax {}", dtmin, dtmax);
+
+  time_integrate = 1;
+  scalar_flag = 1;
+  vector_flag = 1;
+  size_vector = 6;
+  global_freq = 1;
+  extscalar = 0;
+  extvector = 0;
+  comm_forward = NVEC;
+  comm_reverse = NVEC;
+  dynamic_group_allow = 0;
+  create_attribute = 1;
+  maxexchange = 4;
+
+  vprev = nullptr;
+  dtprev = 0.0;
+  FixSinterOverdamped::grow_arrays(atom->nmax);
+  atom->add_callback(Atom::GROW);
+  for (int i = 0; i < atom->nlocal; i++) set_arrays(i);
+
+  last_iter = 0;
+  last_residual = 0.0;
+  total_iter = 0;
+  ncontacts = nclusters = 0.0;
+  last_bnorm = 0.0;
+  ndof = 0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+FixSinterOverdamped::~FixSinterOverdamped()
+{
+  if (modify->get_fix_by_id(id)) atom->delete_callback(id, Atom::GROW);
+  memory->destroy(vprev);
+  memory->destroy(xsol);
+  memory->destroy(pdir);
+  memory->destroy(qvec);
+  memory->destroy(res);
+  memory->destroy(dinv);
+  memory->destroy(label);
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixSinterOverdamped::setmask()
+{
+  return INITIAL_INTEGRATE | FINAL_INTEGRATE;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixSinterOverdamped::init()
+{
+  pair = dynamic_cast<PairSinterCoble *>(force->pair_match("sinter/coble", 0));
+  if (!pair)
+    error->all(FLERR,
+               "Fix sinter/overdamped needs pair style sinter/coble (its viscous operator is the "
+               "matrix of the solve)");
+  if (!atom->radius_flag || !atom->rmass_flag || !atom->omega_flag || !atom->torque_flag)
+    error->all(FLERR, "Fix sinter/overdamped requires 'atom_style sphere'");
+  if (utils::strmatch(update->integrate_style, "^respa"))
+    error->all(FLERR, "Fix sinter/overdamped does not support run_style respa");
+
+  // active velocity components: 2d moves in the plane and spins about z
+  if (domain->dimension == 2) {
+    ndof = 3;
+    dofs[0] = 0;
+    dofs[1] = 1;
+    dofs[2] = 5;
+  } else {
+    ndof = 6;
+    for (int d = 0; d < 6; d++) dofs[d] = d;
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixSinterOverdamped::setup(int /*vflag*/)
+{
+  insetup = true;
+  solve();
+  if (adaptive) choose_dt();
+  insetup = false;
+}
+
+/* ----------------------------------------------------------------------
+   x += V dt with the velocities solved at the end of the previous step
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::initial_integrate(int /*vflag*/)
+{
+  double **x = atom->x;
+  double **v = atom->v;
+  const int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  const double dt = update->dt;
+  const bool ab2 = order == 2 && dtprev > 0.0;
+  const double r = ab2 ? dt / dtprev : 0.0;
+  const double c1 = 1.0 + 0.5 * r, c0 = -0.5 * r;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    if (ab2 && vprev[i][3] != 0.0) {
+      for (int k = 0; k < 3; k++) x[i][k] += dt * (c1 * v[i][k] + c0 * vprev[i][k]);
+    } else {
+      for (int k = 0; k < 3; k++) x[i][k] += dt * v[i][k];
+    }
+    for (int k = 0; k < 3; k++) vprev[i][k] = v[i][k];
+    vprev[i][3] = 1.0;
+  }
+  dtprev = dt;
+}
+
+/* ----------------------------------------------------------------------
+   per-atom previous velocities: they move with the atoms
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::grow_arrays(int n)
+{
+  memory->grow(vprev, n, 4, "sinter/overdamped:vprev");
+}
+
+void FixSinterOverdamped::copy_arrays(int i, int j, int /*delflag*/)
+{
+  for (int k = 0; k < 4; k++) vprev[j][k] = vprev[i][k];
+}
+
+void FixSinterOverdamped::set_arrays(int i)
+{
+  for (int k = 0; k < 4; k++) vprev[i][k] = 0.0;
+}
+
+int FixSinterOverdamped::pack_exchange(int i, double *buf)
+{
+  for (int k = 0; k < 4; k++) buf[k] = vprev[i][k];
+  return 4;
+}
+
+int FixSinterOverdamped::unpack_exchange(int nlocal, double *buf)
+{
+  for (int k = 0; k < 4; k++) vprev[nlocal][k] = buf[k];
+  return 4;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixSinterOverdamped::final_integrate()
+{
+  solve();
+  if (adaptive) choose_dt();
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixSinterOverdamped::grow()
+{
+  if (atom->nmax <= nmax) return;
+  nmax = atom->nmax;
+  memory->grow(xsol, nmax, NVEC, "sinter/overdamped:xsol");
+  memory->grow(pdir, nmax, NVEC, "sinter/overdamped:pdir");
+  memory->grow(qvec, nmax, NVEC, "sinter/overdamped:qvec");
+  memory->grow(res, nmax, NVEC, "sinter/overdamped:res");
+  memory->grow(dinv, nmax, NVEC, "sinter/overdamped:dinv");
+  memory->grow(label, nmax, "sinter/overdamped:label");
+}
+
+/* ----------------------------------------------------------------------
+   contacts (and, for the step control, near pairs) from the pair's list
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::build_links()
+{
+  links.clear();
+  gaps.clear();
+  NeighList *list = pair->neighbor_list();
+  if (!list) error->all(FLERR, "Fix sinter/overdamped: the pair style has no neighbor list yet");
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const int *type = atom->type;
+  const int nlocal = atom->nlocal;
+  const double amin = pair->neck_min();
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
+  const int *numneigh = list->numneigh;
+  int **firstneigh = list->firstneigh;
+
+  double count = 0.0;
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    const int *jlist = firstneigh[i];
+    for (int jj = 0; jj < numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+      const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+      if (rsq == 0.0) continue;
+      const double radsum = radius[i] + radius[j];
+      const double r = std::sqrt(rsq);
+      if (rsq < radsum * radsum) {
+        Link l;
+        l.i = i;
+        l.j = j;
+        l.jlocal = j < nlocal;
+        SinterLaw::contact(pair->coeffs(type[i], type[j]), del, r, radius[i], radius[j], amin, l.c);
+        links.push_back(l);
+        count += (force->newton_pair || l.jlocal) ? 1.0 : 0.5;
+      } else if (adaptive) {
+        Gap g;
+        g.i = i;
+        g.j = j;
+        for (int k = 0; k < 3; k++) g.n[k] = del[k] / r;
+        g.gap = r - radsum;
+        g.Rp = 2.0 * radius[i] * radius[j] / radsum;
+        gaps.push_back(g);
+      }
+    }
+  }
+  MPI_Allreduce(&count, &ncontacts, 1, MPI_DOUBLE, MPI_SUM, world);
+}
+
+/* ----------------------------------------------------------------------
+   out = C in on owned atoms (in: active components, ghosts filled here)
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::apply(double **in, double **out)
+{
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const int newton = force->newton_pair;
+
+  forward(in, COMM_DOF);
+  for (int i = 0; i < nall; i++)
+    for (int d = 0; d < NVEC; d++) out[i][d] = 0.0;
+
+  double fi[3], ti[3], tj[3];
+  for (const Link &l : links) {
+    const int i = l.i, j = l.j;
+    SinterLaw::viscous_forces(l.c, in[i], in[j], in[i] + 3, in[j] + 3, fi, ti, tj);
+    // C V = - (viscous forces and torques)
+    out[i][0] -= fi[0];
+    out[i][1] -= fi[1];
+    out[i][2] -= fi[2];
+    out[i][3] -= ti[0];
+    out[i][4] -= ti[1];
+    out[i][5] -= ti[2];
+    if (newton || l.jlocal) {
+      out[j][0] += fi[0];
+      out[j][1] += fi[1];
+      out[j][2] += fi[2];
+      out[j][3] -= tj[0];
+      out[j][4] -= tj[1];
+      out[j][5] -= tj[2];
+    }
+  }
+  if (newton) {
+    commflag = COMM_DOF;
+    comm_array = out;
+    comm->reverse_comm(this, ndof);
+  }
+  // frozen components are not unknowns
+  for (int i = 0; i < nlocal; i++)
+    for (int k = 0; k < ndof; k++)
+      if (dinv[i][dofs[k]] == 0.0) out[i][dofs[k]] = 0.0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixSinterOverdamped::forward(double **a, int mode)
+{
+  commflag = mode;
+  comm_array = a;
+  comm->forward_comm(this, mode == COMM_ALL ? NVEC : ndof);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixSinterOverdamped::dot2(double **a, double **b, double **c, double **d, double &ab,
+                               double &cd)
+{
+  double local[2] = {0.0, 0.0}, global[2];
+  const int nlocal = atom->nlocal;
+  for (int i = 0; i < nlocal; i++)
+    for (int k = 0; k < ndof; k++) {
+      const int m = dofs[k];
+      local[0] += a[i][m] * b[i][m];
+      if (c) local[1] += c[i][m] * d[i][m];
+    }
+  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
+  ab = global[0];
+  cd = global[1];
+}
+
+/* ----------------------------------------------------------------------
+   local part of the residual norm^2: forces and torques / R_i (force units)
+------------------------------------------------------------------------- */
+
+double FixSinterOverdamped::wnorm2(double **r)
+{
+  const double *radius = atom->radius;
+  double s = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const double w = 1.0 / (radius[i] * radius[i]);
+    for (int k = 0; k < ndof; k++) {
+      const int m = dofs[k];
+      s += (m < 3 ? 1.0 : w) * r[i][m] * r[i][m];
+    }
+  }
+  return s;
+}
+
+/* ----------------------------------------------------------------------
+   the inertia-free solve C dV = f, V = V0 + dV
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::solve()
+{
+  grow();
+  build_links();
+
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const int *mask = atom->mask;
+  double **v = atom->v;
+  double **omega = atom->omega;
+  double **f = atom->f;
+  double **torque = atom->torque;
+
+  for (int i = 0; i < nall; i++)
+    for (int d = 0; d < NVEC; d++) xsol[i][d] = pdir[i][d] = qvec[i][d] = res[i][d] = dinv[i][d] = 0.0;
+
+  // Jacobi diagonal and the scale of the right-hand side
+  const int newton = force->newton_pair;
+  double fs2 = 0.0;
+  double dv[3], dwi[3], dwj[3];
+  for (const Link &l : links) {
+    SinterLaw::viscous_diagonal(l.c, dv, dwi, dwj);
+    for (int k = 0; k < 3; k++) {
+      dinv[l.i][k] += dv[k];
+      dinv[l.i][3 + k] += dwi[k];
+    }
+    if (newton || l.jlocal) {
+      for (int k = 0; k < 3; k++) {
+        dinv[l.j][k] += dv[k];
+        dinv[l.j][3 + k] += dwj[k];
+      }
+    }
+    fs2 += l.c.Fs * l.c.Fs * ((newton || l.jlocal) ? 1.0 : 0.5);
+  }
+  if (newton) {
+    commflag = COMM_ALL;
+    comm_array = dinv;
+    comm->reverse_comm(this, NVEC);
+  }
+  double bnorm2;
+  MPI_Allreduce(&fs2, &bnorm2, 1, MPI_DOUBLE, MPI_SUM, world);
+  const double bnorm = std::sqrt(bnorm2);
+  last_bnorm = bnorm;
+
+  for (int i = 0; i < nlocal; i++) {
+    const bool ingroup = mask[i] & groupbit;
+    for (int d = 0; d < NVEC; d++) {
+      bool active = false;
+      for (int k = 0; k < ndof; k++)
+        if (dofs[k] == d) active = true;
+      const double diag = dinv[i][d];
+      dinv[i][d] = (ingroup && active && diag > 0.0) ? 1.0 / diag : 0.0;
+      if (dinv[i][d] != 0.0) res[i][d] = d < 3 ? f[i][d] : torque[i][d - 3];
+    }
+  }
+
+  // preconditioned CG on C x = res, from x = 0 (the warm start is V0)
+  double rn2, rz;
+  {
+    double local = wnorm2(res);
+    MPI_Allreduce(&local, &rn2, 1, MPI_DOUBLE, MPI_SUM, world);
+  }
+  if (!std::isfinite(rn2) || !std::isfinite(bnorm))
+    error->all(FLERR, "Fix sinter/overdamped: NaN or infinite force at step {}", update->ntimestep);
+  const double target = tol * bnorm;
+  int iter = 0;
+  bool converged = std::sqrt(rn2) <= target;
+
+  while (!converged) {
+    // (re)start from the current residual
+    for (int i = 0; i < nlocal; i++)
+      for (int k = 0; k < ndof; k++) {
+        const int m = dofs[k];
+        pdir[i][m] = dinv[i][m] * res[i][m];
+      }
+    {
+      double dummy;
+      dot2(res, pdir, nullptr, nullptr, rz, dummy);
+    }
+    bool inner_converged = false;
+    while (iter < maxiter) {
+      iter++;
+      apply(pdir, qvec);
+      double pq, dummy;
+      dot2(pdir, qvec, nullptr, nullptr, pq, dummy);
+      if (!std::isfinite(pq))
+        error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}", update->ntimestep);
+      if (!(pq > 0.0))
+        error->all(FLERR,
+                   "Fix sinter/overdamped: CG breakdown at step {} (p.Cp = {:.3g}): the forces are "
+                   "not in the range of the viscous matrix, e.g. a net external force on a free "
+                   "cluster or on a particle without contacts",
+                   update->ntimestep, pq);
+      const double a = rz / pq;
+      double local[2] = {0.0, 0.0}, global[2];
+      const double *radius = atom->radius;
+      for (int i = 0; i < nlocal; i++) {
+        const double w = 1.0 / (radius[i] * radius[i]);
+        for (int k = 0; k < ndof; k++) {
+          const int m = dofs[k];
+          xsol[i][m] += a * pdir[i][m];
+          res[i][m] -= a * qvec[i][m];
+          local[0] += (m < 3 ? 1.0 : w) * res[i][m] * res[i][m];
+          local[1] += dinv[i][m] * res[i][m] * res[i][m];
+        }
+      }
+      MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
+      rn2 = global[0];
+      if (!std::isfinite(rn2))
+        error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}", update->ntimestep);
+      if (std::sqrt(rn2) <= target) {
+        inner_converged = true;
+        break;
+      }
+      const double beta = global[1] / rz;
+      rz = global[1];
+      for (int i = 0; i < nlocal; i++)
+        for (int k = 0; k < ndof; k++) {
+          const int m = dofs[k];
+          pdir[i][m] = dinv[i][m] * res[i][m] + beta * pdir[i][m];
+        }
+    }
+    // the true residual f - C x decides (the recursive one drifts)
+    apply(xsol, qvec);
+    for (int i = 0; i < nlocal; i++)
+      for (int k = 0; k < ndof; k++) {
+        const int m = dofs[k];
+        if (dinv[i][m] == 0.0) continue;
+        const double b = m < 3 ? f[i][m] : torque[i][m - 3];
+        res[i][m] = b - qvec[i][m];
+      }
+    {
+      double local = wnorm2(res);
+      MPI_Allreduce(&local, &rn2, 1, MPI_DOUBLE, MPI_SUM, world);
+    }
+    converged = std::sqrt(rn2) <= target;
+    if (!converged && (iter >= maxiter || !inner_converged))
+      error->all(FLERR,
+                 "Fix sinter/overdamped: CG did not converge at step {}: relative residual {:.3g} "
+                 "> tol {:.3g} after {} iterations (raise maxiter or tol)",
+                 update->ntimestep, bnorm > 0.0 ? std::sqrt(rn2) / bnorm : std::sqrt(rn2), tol,
+                 iter);
+  }
+
+  last_iter = iter;
+  total_iter += iter;
+  last_residual = bnorm > 0.0 ? std::sqrt(rn2) / bnorm : 0.0;
+
+  // V = V0 + dV; frozen components of group atoms are 0; the force arrays
+  // become the true residual (what the pair gives with V)
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    for (int d = 0; d < NVEC; d++) {
+      double *vd = d < 3 ? &v[i][d] : &omega[i][d - 3];
+      if (dinv[i][d] != 0.0) {
+        *vd += xsol[i][d];
+        if (d < 3)
+          f[i][d] = res[i][d];
+        else
+          torque[i][d - 3] = res[i][d];
+      } else {
+        *vd = 0.0;
+      }
+    }
+  }
+
+  project_clusters();
+}
+
+/* ----------------------------------------------------------------------
+   zero momentum and angular momentum of every free cluster (null space)
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::project_clusters()
+{
+  const int nlocal = atom->nlocal;
+  const int *mask = atom->mask;
+  const tagint *tag = atom->tag;
+  double **v = atom->v;
+  double **omega = atom->omega;
+  const double *rmass = atom->rmass;
+  const double *radius = atom->radius;
+  double **x = atom->x;
+  const imageint *image = atom->image;
+
+  // labels: smallest atom ID of the cluster; 0 for clusters touching non-group atoms
+  for (int i = 0; i < nlocal; i++) label[i] = (mask[i] & groupbit) ? (double) tag[i] : 0.0;
+  forward(nullptr, COMM_LABEL);
+  std::vector<double> old(nlocal);
+  while (true) {
+    for (int i = 0; i < nlocal; i++) old[i] = label[i];
+    bool changed = true;
+    while (changed) {
+      changed = false;
+      for (const Link &l : links) {
+        const double m = std::min(label[l.i], label[l.j]);
+        if (label[l.i] != m) {
+          label[l.i] = m;
+          changed = true;
+        }
+        if (label[l.j] != m) {
+          label[l.j] = m;
+          changed = true;
+        }
+      }
+    }
+    if (force->newton_pair) {
+      commflag = COMM_LABEL;
+      comm->reverse_comm(this, 1);
+    }
+    forward(nullptr, COMM_LABEL);
+    int local = 0, any;
+    for (int i = 0; i < nlocal; i++)
+      if (label[i] != old[i]) local = 1;
+    MPI_Allreduce(&local, &any, 1, MPI_INT, MPI_MAX, world);
+    if (!any) break;
+  }
+
+  const int dim = domain->dimension;
+  const bool rotations =
+      !(domain->xperiodic || domain->yperiodic || (dim == 3 && domain->zperiodic));
+
+  // pass 1: mass, centre of mass, momentum per cluster
+  // record: label, count, m, m x (3), m v (3)
+  constexpr int N1 = 9;
+  std::map<double, std::vector<double>> sum1;
+  std::vector<double> xu(3 * nlocal);
+  for (int i = 0; i < nlocal; i++) {
+    if (label[i] <= 0.0) continue;
+    domain->unmap(x[i], image[i], &xu[3 * i]);
+    auto &s = sum1[label[i]];
+    if (s.empty()) s.assign(N1, 0.0);
+    const double m = rmass[i];
+    s[1] += 1.0;
+    s[2] += m;
+    for (int k = 0; k < 3; k++) {
+      s[3 + k] += m * xu[3 * i + k];
+      s[6 + k] += m * v[i][k];
+    }
+  }
+  auto allsum = [&](std::map<double, std::vector<double>> &sums, int nrec) {
+    std::vector<double> send;
+    for (auto &kv : sums) {
+      send.push_back(kv.first);
+      send.insert(send.end(), kv.second.begin() + 1, kv.second.end());
+    }
+    int nsend = (int) send.size();
+    std::vector<int> counts(comm->nprocs), displs(comm->nprocs);
+    MPI_Allgather(&nsend, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+    int total = 0;
+    for (int p = 0; p < comm->nprocs; p++) {
+      displs[p] = total;
+      total += counts[p];
+    }
+    std::vector<double> recv(total > 0 ? total : 1);
+    MPI_Allgatherv(send.data(), nsend, MPI_DOUBLE, recv.data(), counts.data(), displs.data(),
+                   MPI_DOUBLE, world);
+    sums.clear();
+    for (int o = 0; o < total; o += nrec) {
+      auto &s = sums[recv[o]];
+      if (s.empty()) s.assign(nrec, 0.0);
+      for (int k = 1; k < nrec; k++) s[k] += recv[o + k];
+    }
+  };
+  allsum(sum1, N1);
+
+  double nfree = 0.0;
+  for (auto &kv : sum1)
+    if (kv.second[1] >= 2.0) nfree += 1.0;
+  nclusters = nfree;
+
+  // remove the mean velocity of each cluster
+  for (int i = 0; i < nlocal; i++) {
+    if (label[i] <= 0.0) continue;
+    const auto &s = sum1[label[i]];
+    if (s[1] < 2.0) continue;
+    for (int k = 0; k < 3; k++) {
+      if (dim == 2 && k == 2) continue;
+      v[i][k] -= s[6 + k] / s[2];
+    }
+  }
+  if (!rotations) return;
+
+  // pass 2: angular momentum L and inertia tensor J about the centre of mass
+  // record: label, Lx, Ly, Lz, Jxx, Jyy, Jzz, Jxy, Jxz, Jyz
+  constexpr int N2 = 10;
+  std::map<double, std::vector<double>> sum2;
+  for (int i = 0; i < nlocal; i++) {
+    if (label[i] <= 0.0) continue;
+    const auto &s1 = sum1[label[i]];
+    if (s1[1] < 2.0) continue;
+    auto &s = sum2[label[i]];
+    if (s.empty()) s.assign(N2, 0.0);
+    const double m = rmass[i];
+    double d[3];
+    for (int k = 0; k < 3; k++) d[k] = xu[3 * i + k] - s1[3 + k] / s1[2];
+    if (dim == 2) d[2] = 0.0;
+    // spins take part only where they are unknowns of the solve
+    const bool spin = dinv[i][5] != 0.0 || dinv[i][3] != 0.0 || dinv[i][4] != 0.0;
+    const double I = spin ? inertia * m * radius[i] * radius[i] : 0.0;
+    s[1] += m * (d[1] * v[i][2] - d[2] * v[i][1]) + I * omega[i][0];
+    s[2] += m * (d[2] * v[i][0] - d[0] * v[i][2]) + I * omega[i][1];
+    s[3] += m * (d[0] * v[i][1] - d[1] * v[i][0]) + I * omega[i][2];
+    const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    s[4] += m * (dd - d[0] * d[0]) + I;
+    s[5] += m * (dd - d[1] * d[1]) + I;
+    s[6] += m * (dd - d[2] * d[2]) + I;
+    s[7] -= m * d[0] * d[1];
+    s[8] -= m * d[0] * d[2];
+    s[9] -= m * d[1] * d[2];
+  }
+  allsum(sum2, N2);
+
+  // angular velocity W = J^-1 L of each cluster (2d: about z only)
+  std::map<double, std::array<double, 3>> spin;
+  for (auto &kv : sum2) {
+    const auto &s = kv.second;
+    std::array<double, 3> W = {0.0, 0.0, 0.0};
+    if (dim == 2) {
+      if (s[6] > 0.0) W[2] = s[3] / s[6];
+    } else {
+      // symmetric 3x3 solve by Cramer's rule, regularised for collinear clusters
+      const double tr = s[4] + s[5] + s[6];
+      const double eps = 1.0e-12 * tr;
+      const double a = s[4] + eps, b = s[5] + eps, c = s[6] + eps;
+      const double xy = s[7], xz = s[8], yz = s[9];
+      const double det = a * (b * c - yz * yz) - xy * (xy * c - yz * xz) + xz * (xy * yz - b * xz);
+      if (det > 0.0) {
+        const double L[3] = {s[1], s[2], s[3]};
+        const double inv[3][3] = {{b * c - yz * yz, xz * yz - xy * c, xy * yz - xz * b},
+                                  {xz * yz - xy * c, a * c - xz * xz, xy * xz - a * yz},
+                                  {xy * yz - xz * b, xy * xz - a * yz, a * b - xy * xy}};
+        for (int r = 0; r < 3; r++)
+          W[r] = (inv[r][0] * L[0] + inv[r][1] * L[1] + inv[r][2] * L[2]) / det;
+      }
+    }
+    spin[kv.first] = W;
+  }
+  for (int i = 0; i < nlocal; i++) {
+    if (label[i] <= 0.0) continue;
+    auto it = spin.find(label[i]);
+    if (it == spin.end()) continue;
+    const auto &W = it->second;
+    const auto &s1 = sum1[label[i]];
+    double d[3];
+    for (int k = 0; k < 3; k++) d[k] = xu[3 * i + k] - s1[3 + k] / s1[2];
+    if (dim == 2) d[2] = 0.0;
+    v[i][0] -= W[1] * d[2] - W[2] * d[1];
+    v[i][1] -= W[2] * d[0] - W[0] * d[2];
+    if (dim == 3) v[i][2] -= W[0] * d[1] - W[1] * d[0];
+    for (int k = 0; k < 3; k++)
+      if (dinv[i][3 + k] != 0.0) omega[i][k] -= W[k];
+  }
+}
+
+/* ----------------------------------------------------------------------
+   adaptive step: no overlap or closing gap changes by more than alpha of
+   max(itself, hfloor R_p) per step
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::choose_dt()
+{
+  const int nlocal = atom->nlocal;
+  double **v = atom->v;
+  double **omega = atom->omega;
+  for (int i = 0; i < nlocal; i++)
+    for (int k = 0; k < 3; k++) {
+      pdir[i][k] = v[i][k];
+      pdir[i][3 + k] = omega[i][k];
+    }
+  forward(pdir, COMM_ALL);
+
+  double local = INF;
+  for (const Link &l : links) {
+    const double *vi = pdir[l.i], *vj = pdir[l.j];
+    const double *n = l.c.n;
+    const double hdot = -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
+    const double h = std::max(l.c.h, hfloor * l.c.Rp);
+    if (hdot != 0.0) local = std::min(local, alpha * h / std::fabs(hdot));
+  }
+  for (const Gap &g : gaps) {
+    const double *vi = pdir[g.i], *vj = pdir[g.j];
+    const double closing =
+        -((vi[0] - vj[0]) * g.n[0] + (vi[1] - vj[1]) * g.n[1] + (vi[2] - vj[2]) * g.n[2]);
+    if (closing > 0.0) local = std::min(local, alpha * std::max(g.gap, hfloor * g.Rp) / closing);
+  }
+  double crit;
+  MPI_Allreduce(&local, &crit, 1, MPI_DOUBLE, MPI_MIN, world);
+
+  // no contact moves: keep (or grow) the step; the first step may start anywhere
+  const double old = update->dt;
+  double dt = crit;
+  if (!insetup) dt = std::min(dt, growth * old);
+  if (!std::isfinite(dt)) dt = old;
+  dt = std::max(std::min(dt, dtmax), dtmin);
+  if (!(dt > 0.0))
+    error->all(FLERR, "Fix sinter/overdamped: adaptive time step is {} at step {}", dt,
+               update->ntimestep);
+  if (dt != old) set_dt(dt);
+}
+
+/* ----------------------------------------------------------------------
+   change the time step as fix dt/reset does: the elapsed time so far is
+   banked in update->atime first
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::set_dt(double dt)
+{
+  update->update_time();
+  update->dt = dt;
+  update->dt_default = 0;
+  if (force->pair) force->pair->reset_dt();
+  for (auto &ifix : modify->get_fix_list())
+    if (ifix != this) ifix->reset_dt();
+  output->reset_dt();
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixSinterOverdamped::compute_scalar()
+{
+  return last_iter;
+}
+
+double FixSinterOverdamped::compute_vector(int n)
+{
+  switch (n) {
+    case 0:
+      return last_iter;
+    case 1:
+      return last_residual;
+    case 2:
+      return update->dt;
+    case 3:
+      return ncontacts;
+    case 4:
+      return (double) total_iter;
+    case 5:
+      return nclusters;
+    default:
+      return 0.0;
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixSinterOverdamped::pack_forward_comm(int n, int *list, double *buf, int /*pbc_flag*/,
+                                           int * /*pbc*/)
+{
+  int m = 0;
+  if (commflag == COMM_LABEL) {
+    for (int i = 0; i < n; i++) buf[m++] = label[list[i]];
+  } else if (commflag == COMM_ALL) {
+    for (int i = 0; i < n; i++)
+      for (int d = 0; d < NVEC; d++) buf[m++] = comm_array[list[i]][d];
+  } else {
+    for (int i = 0; i < n; i++)
+      for (int k = 0; k < ndof; k++) buf[m++] = comm_array[list[i]][dofs[k]];
+  }
+  return m;
+}
+
+void FixSinterOverdamped::unpack_forward_comm(int n, int first, double *buf)
+{
+  int m = 0;
+  const int last = first + n;
+  if (commflag == COMM_LABEL) {
+    for (int i = first; i < last; i++) label[i] = buf[m++];
+  } else if (commflag == COMM_ALL) {
+    for (int i = first; i < last; i++)
+      for (int d = 0; d < NVEC; d++) comm_array[i][d] = buf[m++];
+  } else {
+    for (int i = first; i < last; i++)
+      for (int k = 0; k < ndof; k++) comm_array[i][dofs[k]] = buf[m++];
+  }
+}
+
+int FixSinterOverdamped::pack_reverse_comm(int n, int first, double *buf)
+{
+  int m = 0;
+  const int last = first + n;
+  if (commflag == COMM_LABEL) {
+    for (int i = first; i < last; i++) buf[m++] = label[i];
+  } else if (commflag == COMM_ALL) {
+    for (int i = first; i < last; i++)
+      for (int d = 0; d < NVEC; d++) buf[m++] = comm_array[i][d];
+  } else {
+    for (int i = first; i < last; i++)
+      for (int k = 0; k < ndof; k++) buf[m++] = comm_array[i][dofs[k]];
+  }
+  return m;
+}
+
+void FixSinterOverdamped::unpack_reverse_comm(int n, int *list, double *buf)
+{
+  int m = 0;
+  if (commflag == COMM_LABEL) {
+    for (int i = 0; i < n; i++) {
+      const int j = list[i];
+      label[j] = std::min(label[j], buf[m++]);
+    }
+  } else if (commflag == COMM_ALL) {
+    for (int i = 0; i < n; i++)
+      for (int d = 0; d < NVEC; d++) comm_array[list[i]][d] += buf[m++];
+  } else {
+    for (int i = 0; i < n; i++)
+      for (int k = 0; k < ndof; k++) comm_array[list[i]][dofs[k]] += buf[m++];
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixSinterOverdamped::memory_usage()
+{
+  return (double) nmax * (5 * NVEC + 1) * sizeof(double) + (double) atom->nmax * 4 * sizeof(double) +
+      (double) links.capacity() * sizeof(Link) + (double) gaps.capacity() * sizeof(Gap);
+}
