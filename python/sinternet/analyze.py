@@ -158,11 +158,7 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
     pore = pore_areas(faces, pos, radius, deg_emb)
     closed_sides = faces.sides[faces.closed]
     poly_hist = np.bincount(closed_sides) if len(closed_sides) else np.zeros(1, dtype=np.int64)
-    pockets = open_polygons(faces, pos)
-    pocket_sides = np.array([len(p) for p in pockets], dtype=np.int64)
-    pocket_area = np.array([abs(0.5 * np.sum(pos[p, 0] * np.roll(pos[p, 1], -1)
-                                             - np.roll(pos[p, 0], -1) * pos[p, 1]))
-                            for p in pockets])
+    pockets = open_polygons(faces, pos, radius, ei, ej)
 
     # polygon lineage
     if state.polygons is None:
@@ -227,7 +223,8 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
         else math.nan,
         "pore_area": float(pore[faces.closed].sum()),
         "faces_closed": int(faces.closed.sum()),
-        "open_polygons": int(len(pockets)),
+        "open_polygons": int(pockets.n),
+        "open_pore_area": float(pockets.pore_area.sum()),
         "crossings_dropped": int((~keep).sum()),
         "hull_area": hull, "relative_density": solid / hull if hull > 0 else math.nan,
         "shrinkage": 1.0 - math.sqrt(hull / state.hull0) if state.hull0 > 0 else math.nan,
@@ -238,7 +235,7 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
     hist = {
         "polygons": poly_hist,
         "coordination_hist": np.bincount(degree) if n else np.zeros(1, dtype=np.int64),
-        "open_polygon_sides": np.bincount(pocket_sides) if len(pockets)
+        "open_polygon_sides": np.bincount(pockets.sides) if pockets.n
         else np.zeros(1, dtype=np.int64),
         "force_hist": np.histogram(N_norm[np.isfinite(N_norm)], FORCE_EDGES)[0],
     }
@@ -259,8 +256,8 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
                   "centroid": faces.centroid, "closed": faces.closed,
                   "component": faces.component},
         "face_vertices": (ids[faces.he_origin], faces.sides),
-        "open": {"sides": pocket_sides, "area": pocket_area},
-        "open_vertices": [ids[p] for p in pockets],
+        "open": {"sides": pockets.sides, "area": pockets.area, "pore_area": pockets.pore_area},
+        "open_vertices": [ids[p] for p in pockets.vertices],
         "chains": {"track": chain_track, "n_particles": sizes,
                    "n_contacts": np.array([len(c) for c in ch.contacts], dtype=np.int64),
                    "mean_abs_N": c_mean, "max_abs_N": c_max, "n_repulsive": c_rep,

@@ -21,7 +21,8 @@ Layout
     Also: ``frac_repulsive``, ``high_contacts``, ``lost_contacts``,
     ``new_contacts_high_attractive``, ``new_contacts_high_repulsive``, ``rattlers``,
     ``components``, ``coordination_hist`` (F, K: particles with k contacts),
-    ``coordination_nonrattler``, ``faces_closed``, ``open_polygons``, ``open_polygon_sides``
+    ``coordination_nonrattler``, ``faces_closed``, ``open_polygons``, ``open_pore_area`` (m^2),
+    ``open_polygon_sides``
     (F, K), ``crossings_dropped``, ``max_chain_particles``, ``ring_ratio_mean``,
     ``hull_area`` (m^2), ``relative_density``, ``shrinkage``, ``gyration_radius`` (m),
     ``gyration_ratio``, ``force_hist`` (F, B: histogram of ``N_s/<|N_s|>`` over the bin edges
@@ -38,8 +39,8 @@ Layout
     ``offsets`` (F+1,), ``sides``, ``area`` (signed shoelace, m^2), ``pore_area`` (m^2, 0 for
     outer faces), ``centroid`` (., 2) m, ``closed`` (bool), ``component``; the boundary walk of
     face row ``q`` is ``vertices[vertex_offsets[q]:vertex_offsets[q+1]]`` (atom ids).
-``/open_polygons`` - ragged by frame: ``offsets``, ``sides``, ``area``, ``vertex_offsets``,
-    ``vertices`` (atom ids from one hull vertex to the next).
+``/open_polygons`` - ragged by frame: ``offsets``, ``sides`` (hull chords included), ``area``,
+    ``pore_area`` (m^2), ``vertex_offsets``, ``vertices`` (atom ids along the walk).
 ``/chains`` - ragged by frame: ``offsets``, ``track``, ``n_particles``, ``n_contacts``,
     ``mean_abs_N``, ``max_abs_N``, ``n_repulsive``, ``n_attractive``, ``member_offsets``,
     ``members`` (atom ids).
@@ -210,7 +211,7 @@ CONTACT_COLS = {"id1": (I8, ()), "id2": (I8, ()), "r": (F8, ()), "N_s": (F8, ())
                 "chain": (np.int32, ())}
 FACE_COLS = {"sides": (I8, ()), "area": (F8, ()), "pore_area": (F8, ()),
              "centroid": (F8, (2,)), "closed": (B1, ()), "component": (I8, ())}
-OPEN_COLS = {"sides": (I8, ()), "area": (F8, ())}
+OPEN_COLS = {"sides": (I8, ()), "area": (F8, ()), "pore_area": (F8, ())}
 CHAIN_COLS = {"track": (I8, ()), "n_particles": (I8, ()), "n_contacts": (I8, ()),
               "mean_abs_N": (F8, ()), "max_abs_N": (F8, ()), "n_repulsive": (I8, ()),
               "n_attractive": (I8, ())}

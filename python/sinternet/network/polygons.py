@@ -33,9 +33,12 @@ Pore (void) area
     of the same formula (minus its footprint) is added to the face that contains it.  The result
     is clipped at 0.  ``/series/pore_area`` is the sum over the closed polygons.
 Open polygons
-    The pockets of a component's outer boundary: between two successive convex-hull vertices of
-    the component along its outer walk, the walk plus the hull chord closing it form an open
-    polygon with ``edges + 1`` sides (only pockets of positive area, i.e. at least 2 walk edges).
+    The pockets of a component's outer boundary.  The convex hull of each component (>= 3
+    particles) is closed with *chords* between successive hull particles not in contact (a
+    chord that would cross a contact is left out); the faces of contacts + chords that have a
+    chord on their boundary are the open polygons (a ring missing one contact, a notch between
+    two rows...).  Their sides count the chord(s); their pore area uses the same formula (no
+    lens on a chord).  The outer face itself is never a polygon.
 Lineage (tracking)
     Every closed polygon of the first analysed frame with at least 4 sides is followed: its
     boundary particles are moved with the particles, and a later face lies inside it when the
@@ -74,10 +77,11 @@ def lens_area(d: np.ndarray, r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
     part = (d < r1 + r2) & ~inside
     if np.any(part):
         dd, a, b = d[part], r1[part], r2[part]
-        c1 = np.clip((dd * dd + a * a - b * b) / (2 * dd * a), -1.0, 1.0)
-        c2 = np.clip((dd * dd + b * b - a * a) / (2 * dd * b), -1.0, 1.0)
-        k = (-dd + a + b) * (dd + a - b) * (dd - a + b) * (dd + a + b)
-        out[part] = a * a * np.arccos(c1) + b * b * np.arccos(c2) - 0.5 * np.sqrt(np.maximum(k, 0))
+        # sum of the two circular segments, r^2 (alpha - sin alpha cos alpha) with alpha the
+        # half-angle: stable for tiny overlaps, where the usual form cancels catastrophically
+        a1 = np.arccos(np.clip((dd * dd + a * a - b * b) / (2 * dd * a), -1.0, 1.0))
+        a2 = np.arccos(np.clip((dd * dd + b * b - a * a) / (2 * dd * b), -1.0, 1.0))
+        out[part] = (a * a * (a1 - 0.5 * np.sin(2 * a1)) + b * b * (a2 - 0.5 * np.sin(2 * a2)))
     return out
 
 
@@ -109,17 +113,46 @@ def find_crossings(pos: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     cand = cKDTree(mid).query_pairs(float(length.max()) * (1 + 1e-9), output_type="ndarray")
     if len(cand) == 0:
         return np.zeros((0, 2), dtype=np.int64)
-    e, f = cand[:, 0], cand[:, 1]
+    cross = segment_pairs_cross(pos, i, j, cand[:, 0], cand[:, 1])
+    out = np.stack([cand[cross, 0], cand[cross, 1]], axis=1).astype(np.int64)
+    return np.sort(out, axis=1)
+
+
+def segment_pairs_cross(pos: np.ndarray, i: np.ndarray, j: np.ndarray, e: np.ndarray,
+                        f: np.ndarray) -> np.ndarray:
+    """For candidate pairs of segments ``(e, f)``: do they cross properly?
+
+    Segments sharing an end particle never cross; touching or collinear ones do not count.
+    """
     share = (i[e] == i[f]) | (i[e] == j[f]) | (j[e] == i[f]) | (j[e] == j[f])
-    e, f = e[~share], f[~share]
-    p, q, r, s = a[e], b[e], a[f], b[f]
+    p, q, r, s = pos[i[e]], pos[j[e]], pos[i[f]], pos[j[f]]
     o1 = _orient(p[:, 0], p[:, 1], q[:, 0], q[:, 1], r[:, 0], r[:, 1])
     o2 = _orient(p[:, 0], p[:, 1], q[:, 0], q[:, 1], s[:, 0], s[:, 1])
     o3 = _orient(r[:, 0], r[:, 1], s[:, 0], s[:, 1], p[:, 0], p[:, 1])
     o4 = _orient(r[:, 0], r[:, 1], s[:, 0], s[:, 1], q[:, 0], q[:, 1])
-    cross = (o1 * o2 < 0) & (o3 * o4 < 0)
-    out = np.stack([e[cross], f[cross]], axis=1).astype(np.int64)
-    return np.sort(out, axis=1)
+    return ~share & (o1 * o2 < 0) & (o3 * o4 < 0)
+
+
+def _crossing_chords(pos: np.ndarray, i: np.ndarray, j: np.ndarray, ci: np.ndarray,
+                     cj: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Mask of the chords ``(ci, cj)`` that cross an edge ``(i, j)`` or another chord.
+
+    Chords are few and long, so: bounding-box test of every chord against every segment.
+    """
+    si, sj = np.concatenate([i, ci]), np.concatenate([j, cj])
+    lo = np.minimum(pos[si], pos[sj])
+    hi = np.maximum(pos[si], pos[sj])
+    n_e = len(i)
+    bad = np.zeros(len(ci), dtype=bool)
+    for k in range(0, len(ci), chunk):
+        c = np.arange(k, min(k + chunk, len(ci))) + n_e
+        hit = np.all((lo[c, None, :] <= hi[None, :, :]) & (hi[c, None, :] >= lo[None, :, :]),
+                     axis=2)
+        a, b = np.nonzero(hit)
+        a = c[a]
+        x = segment_pairs_cross(pos, si, sj, a, b)
+        bad[a[x] - n_e] = True
+    return bad
 
 
 def planarize(pos: np.ndarray, radius: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -465,39 +498,94 @@ def pore_areas(faces: Faces, pos: np.ndarray, radius: np.ndarray,
 # ----------------------------------------------------------------------------- open polygons
 
 
-def open_polygons(faces: Faces, pos: np.ndarray) -> list[np.ndarray]:
-    """Pockets of every component's outer boundary (see module docstring).
+@dataclass
+class OpenPolygons:
+    """Open polygons of one frame (see module docstring).
 
-    Returns
-    -------
-    list of numpy.ndarray
-        Particle indices of each open polygon, from one hull vertex to the next along the
-        outer walk (the closing chord is implied); its sides are ``len - 1 + 1 = len``.
+    Attributes
+    ----------
+    vertices : list of numpy.ndarray
+        Particle rows along each open polygon's walk (the hull chord closes it).
+    sides : numpy.ndarray
+        Sides (walk edges plus the chord(s)).
+    area : numpy.ndarray
+        Polygon area, m^2.
+    pore_area : numpy.ndarray
+        Void area by the pore formula (the chord carries no lens).
+    n_chords : int
+        Hull chords added.
     """
-    pockets: list[np.ndarray] = []
+
+    vertices: list[np.ndarray]
+    sides: np.ndarray
+    area: np.ndarray
+    pore_area: np.ndarray
+    n_chords: int
+
+    @property
+    def n(self) -> int:
+        """Number of open polygons."""
+        return len(self.vertices)
+
+
+def open_polygons(faces: Faces, pos: np.ndarray, radius: np.ndarray, i: np.ndarray,
+                  j: np.ndarray) -> OpenPolygons:
+    """Open polygons: faces closed only by chords of each component's convex hull.
+
+    The convex hull of every component (of >= 3 particles) is drawn with *chords* between
+    successive hull particles that are not in contact; a chord crossing a contact (another
+    component in the pocket) is left out.  The faces of contacts + chords that have a chord on
+    their boundary are the open polygons (the pockets of the boundary, e.g. a ring of particles
+    missing one contact, or a notch between two rows).
+
+    Parameters
+    ----------
+    faces : Faces
+        Faces of the embedding of ``i, j``.
+    pos, radius : numpy.ndarray
+        Centres and radii.
+    i, j : numpy.ndarray
+        The embedded contacts.
+    """
+    empty = OpenPolygons([], np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), 0)
+    n_edges = len(i)
+    have = set(zip(np.minimum(i, j).tolist(), np.maximum(i, j).tolist()))
+    ci, cj = [], []
     for f in np.flatnonzero(~faces.closed):
-        walk = faces.vertices(f)
-        uniq = np.unique(walk)
+        uniq = np.unique(faces.vertices(f))
         if len(uniq) < 3:
             continue
         try:
             hull = ConvexHull(pos[uniq])
-        except Exception:  # collinear: no pockets  # noqa: BLE001
+        except Exception:  # noqa: BLE001 - collinear component: no pocket
             continue
-        on_hull = np.isin(walk, uniq[hull.vertices])
-        idx = np.flatnonzero(on_hull)
-        if len(idx) < 2:
-            continue
-        n = len(walk)
-        for a, b in zip(idx, np.append(idx[1:], idx[0] + n)):
-            if b - a < 2:
-                continue
-            seq = walk[np.arange(a, b + 1) % n]
-            xy = pos[seq]
-            area = 0.5 * np.sum(xy[:, 0] * np.roll(xy[:, 1], -1) - np.roll(xy[:, 0], -1) * xy[:, 1])
-            if abs(area) > 1e-12 * np.ptp(xy) ** 2 + 0.0:
-                pockets.append(seq)
-    return pockets
+        hv = uniq[hull.vertices]
+        for a, b in zip(hv, np.roll(hv, -1)):
+            if (min(a, b), max(a, b)) not in have:
+                ci.append(a)
+                cj.append(b)
+    if not ci:
+        return empty
+    ci_, cj_ = np.array(ci, dtype=np.int64), np.array(cj, dtype=np.int64)
+    good = ~_crossing_chords(pos, i, j, ci_, cj_)
+    ai = np.concatenate([i, ci_[good]])
+    aj = np.concatenate([j, cj_[good]])
+    n_chords = int(good.sum())
+    if n_chords == 0:
+        return empty
+    f2 = planar_faces(pos, ai, aj)
+    chord_he = f2.he_edge >= n_edges
+    has_chord = np.bincount(f2.he_face, weights=chord_he, minlength=f2.n) > 0
+    sel = np.flatnonzero(f2.closed & has_chord)
+    value = face_pore_areas(f2, pos, radius)
+    # the chord ends are not in contact: remove the lens term the formula adds for them
+    o, d = f2.he_origin[chord_he], f2.he_dest[chord_he]
+    dist = np.linalg.norm(pos[d] - pos[o], axis=1)
+    value -= np.bincount(f2.he_face[chord_he], weights=0.5 * lens_area(dist, radius[o], radius[d]),
+                         minlength=f2.n)
+    return OpenPolygons(vertices=[f2.vertices(f) for f in sel], sides=f2.sides[sel],
+                        area=f2.area[sel], pore_area=np.maximum(value[sel], 0.0),
+                        n_chords=n_chords)
 
 
 # ----------------------------------------------------------------------------- tracking
