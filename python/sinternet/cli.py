@@ -1,0 +1,379 @@
+"""The ``sinternet`` command: argument parsing only (the work is in the modules it calls).
+
+Subcommands::
+
+    sinternet pack [--preset paper500|random50|regular50] [--n N] [--radius R]
+                   [--diameter D | --area-fraction PHI] [--seed S] [--h0 H] [--polydispersity P]
+                   --output FILE.data
+    sinternet run CONFIG.toml --output DIR [--quiet] [--force]
+    sinternet run --resume DIR [--tend T] [--quiet]
+    sinternet analyze RUN_DIR --output FILE.h5 [--high-factor F] [--every N] [--quiet]
+    sinternet pipeline --output DIR [--np 2] [--tend T] [--seed S] [--fresh] [--quiet]
+    sinternet report ...           (sinternet.report, when it exists)
+
+Every :class:`~sinternet.errors.UserError` is printed as one line ``sinternet: error: ...``
+and the command exits with status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+from . import __version__
+from .errors import UserError
+
+#: Default simulated time of ``sinternet pipeline`` (and ``make run``), s; see pipeline_config.
+PIPELINE_TEND = 1.0e6
+#: Dump frames of the pipeline run.
+PIPELINE_FRAMES = 200
+
+
+def _rank() -> int:
+    """MPI rank from the launcher's environment (no MPI import needed to print errors once)."""
+    for key in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK"):
+        if key in os.environ:
+            try:
+                return int(os.environ[key])
+            except ValueError:
+                pass
+    return 0
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are UserErrors (one line, exit 2)."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        raise UserError(f"{self.prog}: {message}")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive: {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1: {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``sinternet`` (exposed for the docs and the tests)."""
+    p = _Parser(prog="sinternet", formatter_class=_Formatter,
+                description="DEM of solid-state sintering of copper discs (LAMMPS pair style "
+                "sinter/coble), read as contact and force networks (Wang & Chen).")
+    p.add_argument("--version", action="version", version=f"sinternet {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    pk = sub.add_parser("pack", formatter_class=_Formatter, help="make a packing (data file)",
+                        description="Make a packing of discs and write it as a LAMMPS data file "
+                        "(atom_style sphere, SI) plus FILE.json metadata. Unset options take the "
+                        "preset's values (paper500: 500 discs, R = 127 um, circle 6.35 mm; "
+                        "random50/regular50: 50 discs, R = 40 um, circle 640 um).")
+    pk.add_argument("--preset", choices=("paper500", "random50", "regular50"),
+                    default="paper500", help="packing preset")
+    pk.add_argument("--n", type=_positive_int, default=None, help="number of discs")
+    pk.add_argument("--radius", type=_positive_float, default=None, help="disc radius, m")
+    g = pk.add_mutually_exclusive_group()
+    g.add_argument("--diameter", type=_positive_float, default=None,
+                   help="diameter of the circle that bounds the discs, m")
+    g.add_argument("--area-fraction", type=_positive_float, default=None,
+                   help="area fraction (replaces the circle diameter)")
+    pk.add_argument("--seed", type=int, default=0, help="seed of the random packing")
+    pk.add_argument("--h0", type=_positive_float, default=None,
+                    help="initial overlap h0/R of a contact (preset default 1e-3)")
+    pk.add_argument("--polydispersity", type=float, default=None,
+                    help="relative standard deviation of the radii (0 = equal discs)")
+    pk.add_argument("--output", "-o", required=True, help="data file to write (FILE.data)")
+
+    rn = sub.add_parser("run", formatter_class=_Formatter, help="run a config (or resume)",
+                        description="Run a TOML config (see sinternet.config; inputs/paper500.toml "
+                        "is a commented example) into a run directory, through LAMMPS. Under "
+                        "'mpiexec -n N sinternet run ...' the work is split over N ranks. "
+                        "'--resume DIR' continues a killed run from its last restart file.")
+    rn.add_argument("config", nargs="?", help="TOML run config")
+    rn.add_argument("--output", "-o", help="run directory to write")
+    rn.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last "
+                    "restart")
+    rn.add_argument("--tend", type=_positive_float, default=None,
+                    help="with --resume: a later end time, s (extends the run)")
+    rn.add_argument("--force", action="store_true", help="replace a run already in --output")
+    rn.add_argument("--quiet", "-q", action="store_true", help="no progress lines")
+
+    an = sub.add_parser("analyze", formatter_class=_Formatter,
+                        help="contact and force networks of a run -> HDF5",
+                        description="Read a run directory's dumps and write the contact/force "
+                        "networks (polygons, pores, force chains, events) to HDF5.")
+    an.add_argument("run_dir", help="run directory (atoms.dump, contacts.dump)")
+    an.add_argument("--output", "-o", required=True, help="HDF5 file to write")
+    an.add_argument("--high-factor", type=_positive_float, default=1.0,
+                    help="a high force is above this factor times the mean |N_s| of the frame")
+    an.add_argument("--every", type=_positive_int, default=1, help="analyse every N-th frame")
+    an.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+
+    pl = sub.add_parser("pipeline", formatter_class=_Formatter,
+                        help="pack, run and analyse the paper's 500-disc layer (make run)",
+                        description="The main job: pack the paper's 500-particle layer, sinter "
+                        "it on --np MPI ranks (explicit DEM, dt = 1 s, automatic mass scaling), "
+                        "analyse it to DIR/network.h5 and draw the figures if sinternet.report "
+                        "can. Everything goes to DIR.")
+    pl.add_argument("--output", "-o", required=True, help="output folder")
+    pl.add_argument("--np", type=_positive_int, default=2, help="MPI ranks of the run")
+    pl.add_argument("--tend", type=_positive_float, default=PIPELINE_TEND,
+                    help="simulated time, s (dt = 1 s)")
+    pl.add_argument("--frames", type=_positive_int, default=PIPELINE_FRAMES,
+                    help="dump frames")
+    pl.add_argument("--preset", choices=("paper500", "random50", "regular50"),
+                    default="paper500", help="packing preset")
+    pl.add_argument("--seed", type=int, default=0, help="seed of the packing")
+    pl.add_argument("--fresh", action="store_true",
+                    help="start over even if DIR holds this very run, finished or resumable")
+    pl.add_argument("--quiet", "-q", action="store_true", help="less output")
+
+    rp = sub.add_parser("report", help="studies and figures (sinternet.report)", add_help=False)
+    rp.add_argument("args", nargs=argparse.REMAINDER)
+    return p
+
+
+# ---------------------------------------------------------------------------------------------
+def cmd_pack(args) -> int:
+    from . import packing
+
+    t0 = time.perf_counter()
+    pk = packing.pack_from_options(
+        args.preset, n=args.n, radius=args.radius, diameter=args.diameter,
+        area_fraction=args.area_fraction, seed=args.seed, h0=args.h0,
+        polydispersity=args.polydispersity)
+    out = Path(args.output)
+    if out.parent and not out.parent.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+    packing.write_data(pk, out)
+    meta = out.with_suffix(".json")
+    packing.write_metadata(pk, meta)
+    for line in packing.summary_lines(pk):
+        print(line)
+    print(f"wrote {out} and {meta} ({time.perf_counter() - t0:.2f} s)")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from . import driver
+
+    if args.resume:
+        if args.config or args.output or args.force:
+            raise UserError("sinternet run --resume DIR takes no config, --output or --force")
+        driver.resume(args.resume, quiet=args.quiet, tend=args.tend)
+        return 0
+    if not args.config or not args.output:
+        raise UserError("sinternet run: give CONFIG.toml and --output DIR (or --resume DIR)")
+    if args.tend is not None:
+        raise UserError("sinternet run: --tend goes with --resume; set run.tend in the config")
+    driver.run_file(args.config, args.output, quiet=args.quiet, force=args.force)
+    return 0
+
+
+def cmd_analyze(args) -> int:
+    try:
+        from .analyze import analyze_run
+    except ImportError as exc:
+        raise UserError(f"the post-processor is not available: {exc}") from None
+    if not Path(args.run_dir).is_dir():
+        raise UserError(f"run directory not found: {args.run_dir}")
+    analyze_run(args.run_dir, args.output, high_factor=args.high_factor, every=args.every,
+                progress=not args.quiet)
+    return 0
+
+
+def pipeline_config(tend: float, frames: int, preset: str = "paper500", seed: int = 0) -> str:
+    """The TOML config that ``sinternet pipeline`` runs (the paper's case otherwise)."""
+    return (
+        "# sinternet pipeline: the paper's layer (Wang & Chen), explicit DEM at dt = 1 s\n"
+        "[packing]\n"
+        'data = "packing.data"\n'
+        "\n[material]\n"
+        "temperature = 1300.0\n"
+        "eta = 0.001\n"
+        "\n[run]\n"
+        'integrator = "explicit"\n'
+        "dt = 1.0\n"
+        f"tend = {float(tend)!r}\n"
+        'mass = "auto"\n'
+        f"frames = {int(frames)}\n"
+        f"# packing: preset {preset}, seed {seed} (written by the pipeline's pack step)\n"
+    )
+
+
+def cmd_pipeline(args) -> int:
+    from . import packing
+    from .lammps_env import mpiexec_command, subprocess_env
+
+    out = Path(args.output).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    t_start = time.perf_counter()
+    input_path = out / "input.toml"
+    text = pipeline_config(args.tend, args.frames, args.preset, args.seed)
+    pack_key = {"preset": args.preset, "seed": args.seed}
+    summary_path = out / "summary.json"
+    same = (input_path.exists() and input_path.read_text() == text
+            and (out / "packing.data").exists() and _pack_key(out) == pack_key)
+    status = None
+    if same and summary_path.exists():
+        status = json.loads(summary_path.read_text()).get("status")
+    action = "fresh"
+    if same and not args.fresh:
+        if status == "complete":
+            action = "reuse"
+        elif (out / "progress.json").exists() and any(
+                p.name.startswith("restart.") for p in out.iterdir()):
+            action = "resume"
+
+    # 1. pack
+    if action == "fresh":
+        say(f"[1/3] pack: preset {args.preset}, seed {args.seed}")
+        pk = packing.make_preset(args.preset, seed=args.seed)
+        packing.write_data(pk, out / "packing.data")
+        meta = packing.write_metadata(pk, out / "packing.json")
+        (out / "pack.json").write_text(json.dumps(pack_key) + "\n")
+        for line in packing.summary_lines(pk):
+            say("  " + line)
+        input_path.write_text(text)
+        del meta
+    else:
+        say(f"[1/3] pack: reusing {out / 'packing.data'}")
+
+    # 2. run on --np ranks
+    sinternet = _sinternet_executable()
+    if action == "reuse":
+        say(f"[2/3] run: reusing the finished run in {out} (--fresh to redo it)")
+    else:
+        if action == "resume":
+            cmd = mpiexec_command(args.np) + [sinternet, "run", "--resume", str(out)]
+            say(f"[2/3] run: resuming the interrupted run in {out}")
+        else:
+            cmd = mpiexec_command(args.np) + [sinternet, "run", str(input_path), "--output",
+                                              str(out), "--force"]
+            say(f"[2/3] run: {' '.join(cmd)}")
+        if args.quiet:
+            cmd.append("--quiet")
+        rc = subprocess.call(cmd, env=subprocess_env())
+        if rc != 0:
+            raise UserError(f"the run failed (exit status {rc}); its files are in {out}")
+
+    # 3. analyse (+ figures)
+    h5 = out / "network.h5"
+    say(f"[3/3] analyze: {h5}")
+    try:
+        from .analyze import analyze_run
+    except ImportError as exc:
+        raise UserError(f"the post-processor is not available: {exc}") from None
+    analyze_run(out, h5, progress=not args.quiet)
+    figures = _pipeline_figures(out, h5, say)
+
+    summary = json.loads(summary_path.read_text())
+    print(f"pipeline done in {time.perf_counter() - t_start:.0f} s: {summary['steps']} steps "
+          f"(t = {summary['simulated_time']:.3g} s, mass {summary['mass']:.3g} kg) on "
+          f"{summary['ranks']} ranks at {summary['steps_per_second'] or 0:,.0f} steps/s")
+    print(f"  run directory  {out}  (atoms.dump, contacts.dump, thermo.dat, log.lammps, "
+          "summary.json)")
+    print(f"  networks       {h5}")
+    if figures:
+        print(f"  figures        {figures}")
+    return 0
+
+
+def _pack_key(out: Path):
+    try:
+        return json.loads((out / "pack.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _pipeline_figures(out: Path, h5: Path, say) -> Path | None:
+    """Hook: ``sinternet.report.pipeline_figures(h5, folder)`` draws the figures if it exists."""
+    if importlib.util.find_spec("sinternet.report") is None:
+        say("  (no figures: sinternet.report is not available yet)")
+        return None
+    report = importlib.import_module("sinternet.report")
+    fn = getattr(report, "pipeline_figures", None)
+    if fn is None:
+        say("  (no figures: sinternet.report has no pipeline_figures(h5, folder) yet)")
+        return None
+    folder = out / "figures"
+    folder.mkdir(exist_ok=True)
+    fn(h5, folder)
+    return folder
+
+
+def _sinternet_executable() -> str:
+    here = Path(sys.executable).parent / "sinternet"
+    if here.exists():
+        return str(here)
+    from shutil import which
+
+    found = which("sinternet")
+    if found is None:
+        raise UserError("the 'sinternet' command is not on PATH (pip install the package)")
+    return found
+
+
+def cmd_report(args) -> int:
+    if importlib.util.find_spec("sinternet.report") is None:
+        raise UserError("sinternet report is not available yet (no sinternet.report module)")
+    report = importlib.import_module("sinternet.report")
+    if not hasattr(report, "main"):
+        raise UserError("sinternet report is not available yet (sinternet.report has no main)")
+    return int(report.main(args.args) or 0)
+
+
+COMMANDS = {"pack": cmd_pack, "run": cmd_run, "analyze": cmd_analyze, "pipeline": cmd_pipeline,
+            "report": cmd_report}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``sinternet``; returns the exit status (2 for a UserError)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser()
+        if argv[:1] == ["report"]:  # everything after 'report' belongs to sinternet.report
+            ns = argparse.Namespace(command="report", args=argv[1:])
+        else:
+            ns = parser.parse_args(argv)
+        if ns.command is None:
+            parser.print_help()
+            return 2
+        return COMMANDS[ns.command](ns)
+    except UserError as exc:
+        if _rank() == 0:
+            print(f"sinternet: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    except KeyboardInterrupt:
+        if _rank() == 0:
+            print("sinternet: interrupted", file=sys.stderr, flush=True)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
