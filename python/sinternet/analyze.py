@@ -55,7 +55,7 @@ from sinternet.dumps import (
 )
 from sinternet.errors import UserError
 from sinternet.network.events import OverlapTracker, contact_keys, new_contacts
-from sinternet.network.forces import force_chains, force_rings
+from sinternet.network.forces import force_chains, force_rings, high_force_mask
 from sinternet.network.graphs import contact_rows
 from sinternet.network.polygons import (
     PolygonTracker, lens_area, open_polygons, planar_faces, planarize, pore_areas,
@@ -141,7 +141,7 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
     mean = float(absN.mean()) if m else math.nan
     with np.errstate(invalid="ignore", divide="ignore"):
         N_norm = N_s / mean if m else np.zeros(0)
-    high = absN > state.high_factor * mean if m else np.zeros(0, dtype=bool)
+    high = high_force_mask(N_s, state.high_factor)
     degree = np.bincount(np.concatenate([i, j]), minlength=n)
 
     # new contacts since the previous analysed frame

@@ -74,6 +74,11 @@ import numpy as np
 from sinternet.errors import UserError
 
 FORMAT = "sinternet-analysis"
+#: The ``/series`` names other tools rely on (one value per analysed frame).
+FIXED_SERIES: tuple[str, ...] = (
+    "step", "time", "contacts", "coordination", "frac_attractive", "mean_abs_N", "new_contacts",
+    "new_contacts_high", "high_force_chains", "rings", "pore_area", "polygons",
+)
 LAYOUT_VERSION = 1
 
 #: SI units of the datasets (by base name); anything not listed is a pure number ("1").
@@ -281,8 +286,10 @@ class RunWriter:
             ds = g.create_dataset(name, data=np.asarray(arr))
             ds.attrs["units"] = UNITS.get(name, "1")
         p = len(face)
+        # HDF5 cannot chunk a zero-width axis: without polygons the (F, 0) tables are made last
         self.tracking = {name: _Column(self.h5, f"tracking/{name}", dt, (p,), 4096)
-                         for name, dt in TRACK_PER_FRAME.items()}
+                         for name, dt in TRACK_PER_FRAME.items()} if p else None
+        self._empty_tracking = p == 0
 
     def append(self, rec: Mapping[str, Any]) -> None:
         """Append one analysed frame (a record from :func:`sinternet.analyze.analyze_frame`)."""
@@ -328,6 +335,9 @@ class RunWriter:
                     del g[name]
                 ds = g.create_dataset(name, data=np.asarray(arr))
                 ds.attrs["units"] = UNITS.get(name, "1")
+        if getattr(self, "_empty_tracking", False):
+            for name, dt in TRACK_PER_FRAME.items():
+                self.h5.create_dataset(f"tracking/{name}", shape=(self.n_frames, 0), dtype=dt)
         self.h5.attrs["n_frames"] = self.n_frames
         self.h5.attrs["n_atoms"] = self.n_atoms
         for k, v in (attrs or {}).items():

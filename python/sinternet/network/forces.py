@@ -8,7 +8,8 @@ Sign convention
 Normalised force
     ``N_s / <|N_s|>`` with ``<|N_s|>`` the mean of ``|N_s|`` over all contacts of the frame.
 High-force contact
-    ``|N_s| > high_factor * <|N_s|>`` (``high_factor = 1`` by default: above the mean).
+    ``|N_s| > high_factor * <|N_s|>`` (``high_factor = 1`` by default: above the mean; a
+    relative margin of 1e-9 keeps forces equal to the mean up to rounding out).
 High-force chain
     A connected component of the graph made of the high-force contacts alone (either sign)
     that holds at least ``min_particles = 3`` particles, i.e. it contains a path of at least
@@ -33,6 +34,9 @@ from scipy.sparse.csgraph import connected_components
 
 from sinternet.network.polygons import Faces
 
+#: Relative margin of the high-force test, above rounding of equal forces.
+HIGH_RTOL = 1e-9
+
 
 def mean_abs(N_s: np.ndarray) -> float:
     """Mean of ``|N_s|`` over the contacts (NaN without contacts)."""
@@ -43,7 +47,9 @@ def high_force_mask(N_s: np.ndarray, high_factor: float = 1.0) -> np.ndarray:
     """Contacts with ``|N_s| > high_factor * <|N_s|>`` (all False without contacts)."""
     if len(N_s) == 0:
         return np.zeros(0, dtype=bool)
-    return np.abs(N_s) > high_factor * np.mean(np.abs(N_s))
+    absN = np.abs(N_s)
+    # the relative margin keeps equal forces (all at the mean up to rounding) from being high
+    return absN > high_factor * float(np.mean(absN)) * (1 + HIGH_RTOL)
 
 
 @dataclass

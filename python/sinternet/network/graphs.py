@@ -20,6 +20,7 @@ import networkx as nx
 import numpy as np
 
 from sinternet.errors import UserError
+from sinternet.network.forces import high_force_mask
 
 
 def contact_rows(atom_ids: np.ndarray, id1: np.ndarray, id2: np.ndarray, step: int | None = None
@@ -74,7 +75,7 @@ def frame_graph(ids: np.ndarray, pos: np.ndarray, radius: np.ndarray,
     extra = [k for k in ("T_s", "a", "h", "r", "hdot") if k in contacts]
     with np.errstate(invalid="ignore", divide="ignore"):
         norm = N_s / mean
-    high = np.abs(N_s) > high_factor * mean
+    high = high_force_mask(N_s, high_factor)
     for k in range(len(N_s)):
         attrs = {"N_s": float(N_s[k]), "sign": int(np.sign(N_s[k])), "N_norm": float(norm[k]),
                  "high": bool(high[k])}

@@ -559,7 +559,14 @@ def open_polygons(faces: Faces, pos: np.ndarray, radius: np.ndarray, i: np.ndarr
             hull = ConvexHull(pos[uniq])
         except Exception:  # noqa: BLE001 - collinear component: no pocket
             continue
-        hv = uniq[hull.vertices]
+        # particles exactly on a hull edge (collinear rows) are hull particles too: a chord
+        # through them would not be a proper edge of the embedding
+        xy = pos[uniq]
+        span = float(np.ptp(xy, axis=0).max())
+        on = np.abs(xy @ hull.equations[:, :2].T + hull.equations[:, 2]).min(axis=1)
+        hv = np.flatnonzero(on <= 1e-9 * span)
+        c = xy[hull.vertices].mean(axis=0)
+        hv = uniq[hv[np.argsort(np.arctan2(xy[hv, 1] - c[1], xy[hv, 0] - c[0]))]]
         for a, b in zip(hv, np.roll(hv, -1)):
             if (min(a, b), max(a, b)) not in have:
                 ci.append(a)
