@@ -1,0 +1,267 @@
+"""Figures in the paper's conventions (matplotlib, Agg backend: no display needed).
+
+Force network (Wang & Chen, Sec. 3)
+    A line between the centres of every pair of contacting particles; **red** for attractive
+    contacts (``N_s < 0``, the paper's "compressive"), **black** for repulsive ones (``N_s > 0``,
+    the paper's "tensile"); line width proportional to ``|N_s| / <|N_s|>`` (the mean over all
+    contacts of the frame), so a line of width ``LINE_WIDTH_PER_MEAN`` carries the mean force.
+Contact network (Sec. 4.1)
+    A grey line between the centres of every pair in contact; chosen polygons (lists of particle
+    ids along their boundary) filled in distinct colours and labelled.
+
+All functions draw into a given :class:`matplotlib.axes.Axes` (or make a figure when none is
+given) and return it; :func:`save` writes a PNG and closes the figure.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+#: Colour of attractive (N_s < 0, "compressive") contacts.
+ATTRACTIVE = "#d62728"
+#: Colour of repulsive (N_s > 0, "tensile") contacts.
+REPULSIVE = "black"
+#: Line width (points) of a contact carrying the mean |N_s|.
+LINE_WIDTH_PER_MEAN = 1.2
+#: Colours of highlighted polygons (P1-P8 ...).
+POLYGON_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2",
+                   "#17becf", "#bcbd22", "#7f7f7f", "#d62728")
+
+
+def _axes(ax=None, size: float = 5.0):
+    if ax is None:
+        _, ax = plt.subplots(figsize=(size, size))
+    return ax
+
+
+def force_line_widths(N_s: np.ndarray, per_mean: float = LINE_WIDTH_PER_MEAN,
+                      max_width: float = 8.0) -> np.ndarray:
+    """Line widths ``per_mean * |N_s| / <|N_s|>`` (capped at ``max_width`` points)."""
+    N_s = np.asarray(N_s, dtype=float)
+    if len(N_s) == 0:
+        return np.zeros(0)
+    mean = float(np.mean(np.abs(N_s)))
+    if not mean > 0:
+        return np.full(len(N_s), 0.3)
+    return np.minimum(per_mean * np.abs(N_s) / mean, max_width)
+
+
+def force_colours(N_s: np.ndarray) -> list[str]:
+    """Red for attractive (``N_s < 0``), black for repulsive (``N_s >= 0``)."""
+    return [ATTRACTIVE if v < 0 else REPULSIVE for v in np.asarray(N_s)]
+
+
+def draw_discs(ax, pos: np.ndarray, radius: np.ndarray, colour: str = "#bbbbbb",
+               lw: float = 0.4, fill: str = "none") -> None:
+    """Disc outlines (the particles) under a network."""
+    patches = [Circle((float(p[0]), float(p[1])), float(r)) for p, r in zip(pos, radius)]
+    ax.add_collection(PatchCollection(patches, facecolor=fill, edgecolor=colour, linewidths=lw))
+
+
+def _finish(ax, pos: np.ndarray, radius: np.ndarray, title: str | None) -> None:
+    pad = float(np.max(radius)) * 1.5 if len(radius) else 0.0
+    ax.set_xlim(pos[:, 0].min() - pad, pos[:, 0].max() + pad)
+    ax.set_ylim(pos[:, 1].min() - pad, pos[:, 1].max() + pad)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title, fontsize=9)
+
+
+def force_network(pos: np.ndarray, radius: np.ndarray, i: np.ndarray, j: np.ndarray,
+                  N_s: np.ndarray, ax=None, title: str | None = None, discs: bool = True,
+                  highlight: np.ndarray | None = None):
+    """Draw the force network of one frame.
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        (N, 2) centres.
+    radius : numpy.ndarray
+        (N,) radii.
+    i, j : numpy.ndarray
+        (M,) contact ends as row indices into ``pos``.
+    N_s : numpy.ndarray
+        (M,) signed normal forces (> 0 repulsive).
+    ax : matplotlib.axes.Axes, optional
+    title : str, optional
+    discs : bool
+        Draw the particle outlines.
+    highlight : numpy.ndarray, optional
+        (M,) bool: contacts to mark (e.g. new contacts) with a blue dot at mid-contact.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _axes(ax)
+    pos = np.asarray(pos, dtype=float)
+    if discs:
+        draw_discs(ax, pos, radius)
+    if len(i):
+        segs = np.stack([pos[i], pos[j]], axis=1)
+        ax.add_collection(LineCollection(segs, colors=force_colours(N_s),
+                                         linewidths=force_line_widths(N_s), capstyle="round"))
+        if highlight is not None and np.any(highlight):
+            mid = 0.5 * (pos[i[highlight]] + pos[j[highlight]])
+            ax.plot(mid[:, 0], mid[:, 1], "o", ms=3, color="#1f77b4", zorder=5)
+    _finish(ax, pos, radius, title)
+    return ax
+
+
+def contact_network(pos: np.ndarray, radius: np.ndarray, i: np.ndarray, j: np.ndarray,
+                    ax=None, title: str | None = None,
+                    polygons: Sequence[np.ndarray] | None = None,
+                    labels: Sequence[str] | None = None, discs: bool = True):
+    """Draw the contact network with chosen polygons filled and labelled.
+
+    Parameters
+    ----------
+    pos, radius, i, j
+        As :func:`force_network`.
+    polygons : sequence of numpy.ndarray, optional
+        Row indices of each polygon's boundary, in order.
+    labels : sequence of str, optional
+        One label per polygon (``P1`` ... by default).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _axes(ax)
+    pos = np.asarray(pos, dtype=float)
+    if discs:
+        draw_discs(ax, pos, radius, colour="#dddddd")
+    for k, poly in enumerate(polygons or []):
+        poly = np.asarray(poly, dtype=int)
+        if len(poly) < 3:
+            continue
+        col = POLYGON_COLOURS[k % len(POLYGON_COLOURS)]
+        ax.add_patch(Polygon(pos[poly], closed=True, facecolor=col, alpha=0.35, edgecolor=col,
+                             lw=1.5, zorder=1))
+        c = pos[poly].mean(axis=0)
+        lab = labels[k] if labels is not None else f"P{k + 1}"
+        ax.text(c[0], c[1], lab, ha="center", va="center", fontsize=7, color="black", zorder=6)
+    if len(i):
+        segs = np.stack([pos[i], pos[j]], axis=1)
+        ax.add_collection(LineCollection(segs, colors="#444444", linewidths=0.6, zorder=2))
+    _finish(ax, pos, radius, title)
+    return ax
+
+
+def series(ax, x: np.ndarray, ys: Mapping[str, np.ndarray], xlabel: str, ylabel: str,
+           logx: bool = False, logy: bool = False, styles: Mapping[str, str] | None = None):
+    """Several named series against one abscissa."""
+    for name, y in ys.items():
+        ax.plot(x, y, (styles or {}).get(name, "-"), label=name, lw=1.2, ms=3)
+    if logx:
+        ax.set_xscale("log")
+    if logy:
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    return ax
+
+
+def work_precision(ax, groups: Mapping[str, tuple[np.ndarray, np.ndarray, Sequence[str]]],
+                   title: str | None = None, ylabel: str = "relative error"):
+    """Log-log error against wall time, one marker series per method.
+
+    ``groups[name] = (wall, error, point_labels)``; non-positive errors are drawn at the floor.
+    """
+    markers = "osD^v<>ph*"
+    for k, (name, (wall, err, labels)) in enumerate(groups.items()):
+        wall = np.asarray(wall, dtype=float)
+        err = np.asarray(err, dtype=float)
+        ok = np.isfinite(err) & np.isfinite(wall) & (wall > 0)
+        if not np.any(ok):
+            continue
+        e = np.maximum(err[ok], 1e-16)
+        o = np.argsort(wall[ok])
+        ax.plot(wall[ok][o], e[o], marker=markers[k % len(markers)], ms=4, lw=0.8, label=name)
+        for w, ee, lab in zip(wall[ok], e, np.asarray(labels, dtype=object)[ok]):
+            if lab:
+                ax.annotate(str(lab), (w, ee), fontsize=5, xytext=(2, 2),
+                            textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+#: Marker and colour of each stability class.
+STABILITY_STYLE = {"stable": ("o", "#2ca02c"), "inertia": ("s", "#ff7f0e"),
+                   "unstable": ("x", "#d62728")}
+
+
+def stability_map(ax, dt: np.ndarray, mass: np.ndarray, cls: Sequence[str],
+                  bounds: Mapping[str, tuple[np.ndarray, np.ndarray]], title: str | None = None):
+    """Classes of (dt, mass) points with the predicted bound lines ``mass(dt)``."""
+    cls = np.asarray(cls)
+    for name, (mk, col) in STABILITY_STYLE.items():
+        sel = cls == name
+        if np.any(sel):
+            label = {"inertia": "stable, inertia-dominated (>10 % off)"}.get(name, name)
+            ax.plot(np.asarray(dt)[sel], np.asarray(mass)[sel], mk, color=col, ms=7, label=label,
+                    mew=2)
+    for k, (name, (bx, by)) in enumerate(bounds.items()):
+        ax.plot(bx, by, ["-", "--", ":", "-."][k % 4], color="k", lw=1, label=name)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("time step dt (s)")
+    ax.set_ylabel("particle mass m (kg)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=6, loc="lower right")
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def save(fig, path: str | Path, dpi: int = 130) -> Path:
+    """Write ``fig`` as PNG (parents created) and close it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def animate_force_network(frames: Iterable[Mapping], path: str | Path, fps: int = 8,
+                          size: float = 5.0, dpi: int = 80) -> Path:
+    """A GIF of force networks (``PillowWriter``).
+
+    Each frame is a mapping with ``pos``, ``radius``, ``i``, ``j``, ``N_s`` and ``title``.
+    """
+    from matplotlib.animation import PillowWriter
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(size, size))
+    writer = PillowWriter(fps=fps)
+    with writer.saving(fig, str(path), dpi):
+        for fr in frames:
+            ax.clear()
+            force_network(fr["pos"], fr["radius"], fr["i"], fr["j"], fr["N_s"], ax=ax,
+                          title=fr.get("title"), discs=fr.get("discs", False))
+            writer.grab_frame()
+    plt.close(fig)
+    return path
