@@ -17,6 +17,11 @@
                   Adams-Bashforth with the velocities of the last two steps,
                   x += dt ((1 + r/2) V_n - r/2 V_n-1), r = dt_n / dt_n-1 (Euler
                   on the first step and for atoms without a previous velocity)
+     stoptime T   the adaptive step never passes the simulated time T: the
+                  step that would is shortened to land on it (default: none)
+     precond P    mass (default): per particle, its mass matrix (m, I = inertia
+                  m R^2) times one factor (trace of its diagonal of C over the
+                  trace of its masses); jacobi: the diagonal of C
      inertia I    moment of inertia factor I m R^2 used for the angular-momentum
                   projection (default 0.4, as fix nve/sphere; 0.5 for discs)
 
@@ -145,7 +150,9 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   dtmin = 0.0;
   dtmax = INF;
   inertia = 0.4;
+  precond_mass = 1;
   order = 2;
+  stoptime = -1.0;
 
   int iarg = 3;
   while (iarg < narg) {
@@ -182,6 +189,15 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
     } else if (key == "dtmax") {
       dtmax = utils::numeric(FLERR, val, false, lmp);
       if (!(dtmax > 0.0)) error->all(FLERR, "Fix sinter/overdamped: dtmax must be > 0, got {}", val);
+    } else if (key == "precond") {
+      if (strcmp(val, "mass") == 0)
+        precond_mass = 1;
+      else if (strcmp(val, "jacobi") == 0)
+        precond_mass = 0;
+      else
+        error->all(FLERR, "Fix sinter/overdamped: precond must be mass or jacobi, got {}", val);
+    } else if (key == "stoptime") {
+      stoptime = utils::numeric(FLERR, val, false, lmp);
     } else if (key == "order") {
       order = utils::inumeric(FLERR, val, false, lmp);
       if (order != 1 && order != 2)
@@ -193,7 +209,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
     } else {
       error->all(FLERR,
                  "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "
-                 "hfloor, growth, dtmin, dtmax, order, inertia)",
+                 "hfloor, growth, dtmin, dtmax, stoptime, order, precond, inertia)",
                  key);
     }
     iarg += 2;
@@ -556,15 +572,33 @@ void FixSinterOverdamped::solve()
   const double bnorm = std::sqrt(bnorm2);
   last_bnorm = bnorm;
 
+  // preconditioner: per component (jacobi) or, by default, the particle's mass matrix scaled
+  // by one factor per particle (mass), so that the CG increments are mass-orthogonal to the
+  // mechanisms of single particles (a disc hanging on one neck rolls on it freely)
+  const double *rmass = atom->rmass;
+  const double *radius = atom->radius;
   for (int i = 0; i < nlocal; i++) {
     const bool ingroup = mask[i] & groupbit;
+    const double mi[2] = {rmass[i], inertia * rmass[i] * radius[i] * radius[i]};
+    double sdiag = 0.0, smass = 0.0;
+    bool live[NVEC];
     for (int d = 0; d < NVEC; d++) {
       bool active = false;
       for (int k = 0; k < ndof; k++)
         if (dofs[k] == d) active = true;
-      const double diag = dinv[i][d];
-      dinv[i][d] = (ingroup && active && diag > 0.0) ? 1.0 / diag : 0.0;
-      if (dinv[i][d] != 0.0) res[i][d] = d < 3 ? f[i][d] : torque[i][d - 3];
+      live[d] = ingroup && active && dinv[i][d] > 0.0;
+      if (live[d]) {
+        sdiag += dinv[i][d];
+        smass += mi[d / 3];
+      }
+    }
+    for (int d = 0; d < NVEC; d++) {
+      if (!live[d]) {
+        dinv[i][d] = 0.0;
+        continue;
+      }
+      dinv[i][d] = precond_mass ? smass / (sdiag * mi[d / 3]) : 1.0 / dinv[i][d];
+      res[i][d] = d < 3 ? f[i][d] : torque[i][d - 3];
     }
   }
 
@@ -607,8 +641,7 @@ void FixSinterOverdamped::solve()
                    update->ntimestep, pq);
       const double a = rz / pq;
       double local[2] = {0.0, 0.0}, global[2];
-      const double *radius = atom->radius;
-      for (int i = 0; i < nlocal; i++) {
+          for (int i = 0; i < nlocal; i++) {
         const double w = 1.0 / (radius[i] * radius[i]);
         for (int k = 0; k < ndof; k++) {
           const int m = dofs[k];
@@ -907,6 +940,11 @@ void FixSinterOverdamped::choose_dt()
   if (!insetup) dt = std::min(dt, growth * old);
   if (!std::isfinite(dt)) dt = old;
   dt = std::max(std::min(dt, dtmax), dtmin);
+  if (stoptime >= 0.0) {
+    const double now = update->atime + (update->ntimestep - update->atimestep) * old;
+    const double left = stoptime - now;
+    if (left > 0.0 && dt > left) dt = left;
+  }
   if (!(dt > 0.0))
     error->all(FLERR, "Fix sinter/overdamped: adaptive time step is {} at step {}", dt,
                update->ntimestep);

@@ -4,7 +4,8 @@
 
    fix ID group sinter/overdamped [tol T] [maxiter N] [adaptive A]
                                   [dtmin D] [dtmax D] [growth G] [hfloor H]
-                                  [order 1|2] [inertia I]
+                                  [order 1|2] [stoptime T] [precond mass|jacobi]
+                                  [inertia I]
 
    See fix_sinter_overdamped.cpp for the method and the singular modes.
 
@@ -58,6 +59,8 @@ class FixSinterOverdamped : public Fix {
   double dtmin, dtmax, growth;
   double hfloor;    // overlaps below hfloor R_p count as hfloor R_p in the step control
   double inertia;   // moment of inertia factor (0.4 sphere, 0.5 disc) for the momentum projection
+  double stoptime;  // the adaptive step lands on this simulated time (< 0: none)
+  int precond_mass;  // 1: preconditioner = per-particle scaled mass matrix, 0: Jacobi
   int order;        // 1 = explicit Euler, 2 = Adams-Bashforth 2 (variable step)
 
   // per-atom, migrating: the velocity of the previous step and whether it exists
