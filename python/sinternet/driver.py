@@ -640,8 +640,12 @@ def _loop(sim: _Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
         try:
             sim.run_to(target)
         except Exception as exc:
-            status, error = "blown up", (f"LAMMPS stopped at step ~{sim.step}: "
-                                         f"{_lammps_message(exc)}")
+            msg = _lammps_message(exc)
+            if "Fix halt condition for fix-id guard" in msg:
+                msg = ("the blow-up guard of in.sinter fired (a particle moved more than 0.1 R "
+                       "in one step, the layer flew apart or particles were lost): explicit "
+                       "integration is unstable; use a larger run.mass or a smaller dt")
+            status, error = "blown up", f"LAMMPS stopped at step ~{sim.step}: {msg}"
             break
         step = sim.step
         state = sim.state()
@@ -713,10 +717,24 @@ def _summary(cfg, out, info, sim, status, error, stab_start, pred, last, inertia
              warnings, wall, wall_before, start_step, comm) -> dict[str, Any]:
     r = cfg.run
     step = sim.step
-    state = last.get("state") or sim.state()
+    state = last.get("state")
+    if state is None:
+        try:
+            state = sim.state()
+        except Exception:  # atoms lost in a blow-up: no end state to describe
+            state = None
+    pairs0 = {tuple(p) for p in info["initial_pairs"]}
+    if state is None or not np.isfinite(state["x"]).all():
+        return {"status": status, "error": error, "steps": step, "nsteps": r.nsteps,
+                "simulated_time": sim.time, "tend": r.tend, "dt": r.dt,
+                "integrator": r.integrator, "wall_time": wall,
+                "wall_time_total": wall_before + wall, "ranks": comm.size,
+                "atoms": info["n_atoms"], "mass_mode": info.get("mass_mode", "given"),
+                "stability": {"start": stab_start.as_dict(), "predicted_end": pred.as_dict()},
+                "contacts": {"start": len(pairs0)}, "warnings": list(warnings),
+                "resumed_from": info.get("resumed_from", []), "sinternet": __version__}
     x, radii = state["x"], state["radius"]
     pairs_end = _pairs_set(x, radii)
-    pairs0 = {tuple(p) for p in info["initial_pairs"]}
     rg = _radius_of_gyration(x)
     st_end = last.get("stiffness") or stiffness(x, radii, state["mass"], state["ids"],
                                                 cfg.material.material(), r.amin)
