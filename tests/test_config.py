@@ -38,7 +38,7 @@ def test_round_trip(tmp_path):
 def test_resolved_steps():
     c = config_from_dict({"run": {"tend": 1e6, "frames": 200}})
     assert c.run.nsteps == 1_000_000
-    assert c.run.resolved_dump_every() == 5000
+    assert c.run.resolved_dump_every() == 5000  # 1e6 steps / 200 frames
     assert c.run.resolved_progress_every() == 10000
     assert c.run.resolved_restart_every() % c.run.resolved_progress_every() == 0
 

@@ -32,7 +32,7 @@ from . import __version__
 from .errors import UserError
 
 #: Default simulated time of ``sinternet pipeline`` (and ``make run``), s; see pipeline_config.
-PIPELINE_TEND = 1.0e6
+PIPELINE_TEND = 2.0e6
 #: Dump frames of the pipeline run.
 PIPELINE_FRAMES = 200
 

@@ -20,7 +20,7 @@ the 500-disc copper layer at T = 1300 K, Table 1 data, eta = 0.001, dt = 1 s)::
     [run]
     integrator = "explicit"   # explicit | overdamped (fix sinter/overdamped)
     dt = 1.0                  # s
-    tend = 1.0e6              # simulated time at the end, s
+    tend = 2.0e6              # simulated time at the end, s
     mass = "auto"             # kg per particle (mass scaling), or "auto": the stability guard
     safety = 0.5              # ... picks the mass so that dt = safety x the bound at tend
     stability = "refuse"      # refuse | warn | off: what to do with a dt above the bound
@@ -140,7 +140,7 @@ class RunConfig:
 
     integrator: str = "explicit"
     dt: float = 1.0
-    tend: float = 1.0e6
+    tend: float = 2.0e6
     mass: float | str = "auto"
     safety: float = 0.5
     stability: str = "refuse"
