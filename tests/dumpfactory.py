@@ -52,12 +52,9 @@ def atoms_frame_text(step: int, ids: np.ndarray, pos: np.ndarray, radius: np.nda
     out.write(f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{n}\n")
     out.write("ITEM: BOX BOUNDS ff ff pp\n" + _box_lines())
     out.write("ITEM: ATOMS " + " ".join(cols) + "\n")
-    for k in order:
-        fields = []
-        for c in cols:
-            v = values[c][k]
-            fields.append(str(int(v)) if c in ("id", "type") else f"{float(v):.10g}")
-        out.write(" ".join(fields) + "\n")
+    table = np.column_stack([np.asarray(values[c], dtype=float)[order] for c in cols])
+    fmt = ["%d" if c in ("id", "type") else "%.10g" for c in cols]
+    np.savetxt(out, table, fmt=fmt)
     return out.getvalue()
 
 
@@ -76,10 +73,9 @@ def contacts_frame_text(step: int, contacts: dict, *, time: float | None = None,
         out.write(f"ITEM: TIME\n{time!r}\n")
     out.write(f"ITEM: NUMBER OF ENTRIES\n{m}\nITEM: BOX BOUNDS ff ff pp\n" + _box_lines())
     out.write("ITEM: ENTRIES " + columns + "\n")
-    for k in order:
-        row = [str(int(cols[0][k])), str(int(cols[1][k]))]
-        row += [f"{float(c[k]):.10g}" for c in cols[2:]]
-        out.write(" ".join(row) + "\n")
+    if m:
+        table = np.column_stack([np.asarray(c, dtype=float)[order] for c in cols])
+        np.savetxt(out, table, fmt=["%d", "%d"] + ["%.10g"] * 6)
     return out.getvalue()
 
 

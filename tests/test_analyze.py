@@ -148,3 +148,17 @@ def test_progress_bar_runs(tmp_path, capsys):
     df.write_run(tmp_path, hexagon_frames())
     analyze_run(tmp_path, tmp_path / "a.h5", progress=True)
     assert "frame" in capsys.readouterr().err
+
+
+def test_benchmark_fast_mode(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "workflows" / "bench_analysis.py"
+    spec = importlib.util.spec_from_file_location("bench_analysis", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path / "bench.json"
+    doc = mod.main(["--fast", "--output", str(out)])
+    assert out.is_file() and len(doc["results"]) == 3
+    assert all(r["frames_per_second"] > 0 and r["peak_rss_mb"] > 0 for r in doc["results"])

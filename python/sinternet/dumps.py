@@ -435,8 +435,12 @@ def run_timestep(run_dir: str | Path) -> float | None:
             for holder in (doc, doc.get("run", {}) if isinstance(doc, dict) else {}):
                 if isinstance(holder, dict):
                     for key in ("dt", "timestep"):
-                        if isinstance(holder.get(key), (int, float)):
-                            return float(holder[key])
+                        try:
+                            value = float(holder[key])
+                        except (KeyError, TypeError, ValueError):
+                            continue
+                        if math.isfinite(value) and value > 0:
+                            return value
     return None
 
 

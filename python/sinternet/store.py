@@ -246,7 +246,8 @@ class RunWriter:
                  has_omegaz: bool = False) -> None:
         self.path = Path(path)
         try:
-            self.h5 = h5py.File(self.path, "w")
+            # a small chunk cache: rows are appended once, so caching chunks only costs memory
+            self.h5 = h5py.File(self.path, "w", rdcc_nbytes=1 << 18)
         except OSError as exc:
             raise UserError(f"cannot write {self.path}: {exc}") from None
         h5 = self.h5

@@ -478,7 +478,7 @@ def pore_areas(faces: Faces, pos: np.ndarray, radius: np.ndarray,
     val = np.concatenate(q_val)
     comp = np.concatenate(q_comp)
     # polygons of the closed faces
-    sel = np.concatenate([np.arange(faces.start[f], faces.start[f + 1]) for f in closed])
+    sel = faces.closed[faces.he_face]  # half-edges are grouped by face, in face order
     cstart = np.zeros(len(closed) + 1, dtype=np.int64)
     np.cumsum(faces.sides[closed], out=cstart[1:])
     vxy = pos[faces.he_origin[sel]]
@@ -575,11 +575,16 @@ def open_polygons(faces: Faces, pos: np.ndarray, radius: np.ndarray, i: np.ndarr
         return empty
     ci_, cj_ = np.array(ci, dtype=np.int64), np.array(cj, dtype=np.int64)
     good = ~_crossing_chords(pos, i, j, ci_, cj_)
-    ai = np.concatenate([i, ci_[good]])
-    aj = np.concatenate([j, cj_[good]])
     n_chords = int(good.sum())
     if n_chords == 0:
         return empty
+    # a pocket is part of an outer face, so it is bounded by chords and edges of outer faces
+    # only: the small embedding of those gives the same pocket faces (and corner angles)
+    outer_edge = ~faces.closed[faces.edge_faces].all(axis=1)
+    i, j = i[outer_edge], j[outer_edge]
+    n_edges = len(i)
+    ai = np.concatenate([i, ci_[good]])
+    aj = np.concatenate([j, cj_[good]])
     f2 = planar_faces(pos, ai, aj)
     chord_he = f2.he_edge >= n_edges
     has_chord = np.bincount(f2.he_face, weights=chord_he, minlength=f2.n) > 0
