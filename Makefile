@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 PY     := $(BIN)/python
 STAMP  := $(VENV)/.sinternet-installed
-SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(shell find python -name '*.py')
+SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(wildcard inputs/*) $(shell find python -name "*.py")
 PINS   := "lammps[mpi]==2025.7.22.4.0" "scikit-build-core==1.1.2"
 RUN    ?= runs/paper500
 NP     ?= 2
