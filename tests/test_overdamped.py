@@ -508,3 +508,25 @@ def test_errors():
     with pytest.raises(Exception, match="needs pair style sinter/coble"):
         lmp.command("run 0")
     lmp.close()
+
+
+def test_benchmark_fast_mode(tmp_path):
+    """workflows/bench_overdamped.py --fast: the paper's layer to 1e4 s on 2 ranks; the
+    overdamped run is within 1 % of the converged reference and closer than explicit DEM."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "workflows" / "bench_overdamped.py"
+    spec = importlib.util.spec_from_file_location("bench_overdamped", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    out = tmp_path / "bench.json"
+    bench.main(["--fast", "--output", str(out)])
+    run = json.loads(out.read_text())["runs"][0]
+    od, ex = run["overdamped"]["error"], run["explicit"]["error"]
+    assert run["overdamped"]["time"] == pytest.approx(1e4, rel=1e-9)
+    assert od["rms_dx_over_rms_displacement"] <= 0.01
+    assert od["max_dx_over_R"] <= 0.01
+    assert ex["rms_dx_over_rms_displacement"] > od["rms_dx_over_rms_displacement"]
+    assert run["overdamped"]["steps"] < 0.1 * run["explicit"]["steps"]

@@ -1,0 +1,205 @@
+"""Benchmark: the inertia-free integrator (fix sinter/overdamped) against explicit DEM.
+
+The paper's 500-particle layer (R = 127 um, circle of 6.35 mm, copper at 1300 K), sintered to
+``--tend`` (1e5 s; ``--long`` adds 5e6 s) on ``--np`` MPI ranks (2).  Measured in one run of this
+script, each case a fresh ``mpiexec -n NP lmp`` process:
+
+* ``reference``: overdamped, tol 1e-10, adaptive 0.002 (AB2), landing exactly on the end time;
+  its own error is estimated from a second run at adaptive 0.004 (AB2: error ~ adaptive^2, so
+  the reference carries about a third of the difference between the two);
+* ``overdamped``: the workflow setting, tol 1e-6, adaptive 0.05;
+* ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
+  for the whole run), the usual way to run the model.
+
+For each: wall time (LAMMPS loop time and process time), steps, CG iterations, and the error
+against the reference: median, 90th percentile and max of the per-particle |dx| / R, and the RMS
+of dx relative to the RMS displacement.  The goal of the integrator: <= 1 % error in <= 1/10 of
+the explicit wall time.  Results go to ``workflows/results/bench_overdamped.json``.
+
+``--fast`` (the test suite): the same layer to 1e4 s, reference at adaptive 0.005, no second
+reference.
+
+Usage::
+
+    python workflows/bench_overdamped.py [--fast] [--long] [--np 2] [--output PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+R = 127e-6                  # m, the paper's particle radius
+EXPLICIT_MASS = 2e10        # kg per particle: stable at dt = 1 s up to ~5e6 s
+EXPLICIT_DT = 1.0           # s
+DENSITY = 8960.0            # kg/m^3 (the data file's; only the explicit path sees masses)
+
+
+def make_packing(seed: int = 0):
+    """The paper's layer from sinternet.packing; if the packing module refuses the paper's
+    density for this seed, the densest area fraction it accepts (recorded in the results)."""
+    from sinternet.errors import UserError
+    from sinternet.packing import random_packing
+
+    note = "random_packing() (paper defaults)"
+    try:
+        p = random_packing(seed=seed)
+    except UserError as exc:
+        for af in (0.78, 0.76, 0.75, 0.72):
+            try:
+                p = random_packing(seed=seed, area_fraction=af)
+                note = f"random_packing(area_fraction={af}) (paper defaults refused: {exc})"
+                break
+            except UserError:
+                continue
+        else:
+            raise
+    return np.asarray(p.positions, dtype=float), np.asarray(p.radii, dtype=float), note
+
+
+def write_data(path: Path, x: np.ndarray, radii: np.ndarray) -> None:
+    """A LAMMPS data file (atom_style sphere, 2D, SI), box +- 3 layer radii."""
+    half = 3.0 * float(np.hypot(*x.T).max() + radii.max())
+    zh = 4.0 * float(radii.max())
+    lines = ["sinternet bench_overdamped", "", f"{len(x)} atoms", "1 atom types", "",
+             f"{-half!r} {half!r} xlo xhi", f"{-half!r} {half!r} ylo yhi",
+             f"{-zh!r} {zh!r} zlo zhi", "", "Atoms # sphere", ""]
+    for k in range(len(x)):
+        lines.append(f"{k + 1} 1 {float(2 * radii[k])!r} {DENSITY!r} {float(x[k, 0])!r} "
+                     f"{float(x[k, 1])!r} 0.0")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def script(integrator: str, tend: float) -> str:
+    from sinternet.physics import COPPER
+
+    if integrator == "explicit":
+        integ = (f"set group all mass {EXPLICIT_MASS!r}\nfix integ all nve/sphere\n"
+                 f"timestep {EXPLICIT_DT!r}\n")
+        run = f"run {int(round(tend / EXPLICIT_DT))}\n"
+        thermo = "thermo_style custom step time dt\n"
+        final = 'print "FINAL $(step) $(time:%.17g) 0"\n'
+    else:
+        integ = f"fix integ all sinter/overdamped {integrator} stoptime {tend!r}\ntimestep 1e-2\n"
+        run = (f"variable t equal time\nfix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} "
+               "error continue\nrun 1000000000\n")
+        thermo = "thermo_style custom step time dt f_integ[1] f_integ[2] f_integ[5]\n"
+        final = 'print "FINAL $(step) $(time:%.17g) $(f_integ[5])"\n'
+    return ("units si\ndimension 2\natom_style sphere\ncomm_modify vel yes\nboundary f f p\n"
+            "read_data layer.data\n"
+            f"pair_style sinter/coble amin 0.01\npair_coeff * * {COPPER.pair_coeff_args()}\n"
+            f"neighbor {0.1 * R!r} bin\nneigh_modify delay 0 every 1 check yes\n"
+            f"{integ}fix e2d all enforce2d\n{thermo}thermo 1000000\n{run}{final}"
+            "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g\n")
+
+
+def run_case(workdir: Path, name: str, integrator: str, tend: float, nranks: int) -> dict:
+    from sinternet.lammps_env import executable, mpiexec_command, subprocess_env
+
+    d = workdir / name
+    d.mkdir()
+    (d / "layer.data").write_bytes((workdir / "layer.data").read_bytes())
+    (d / "in.bench").write_text(script(integrator, tend))
+    cmd = [executable("lmp"), "-in", "in.bench", "-log", "log.lammps", "-screen", "none"]
+    if nranks > 1:
+        cmd = mpiexec_command(nranks) + cmd
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=d, capture_output=True, text=True, env=subprocess_env())
+    wall = time.perf_counter() - t0
+    log = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
+    if proc.returncode != 0:
+        raise RuntimeError(f"{name} failed:\n{log[-3000:]}\n{proc.stderr[-2000:]}")
+    loop = float(re.findall(r"Loop time of ([0-9.eE+-]+) on", log)[-1])
+    final = re.findall(r"^FINAL (\S+) (\S+) (\S+)", log, flags=re.M)[-1]
+    out = {"integrator": integrator, "loop_seconds": loop, "process_seconds": wall,
+           "steps": int(final[0]), "time": float(final[1])}
+    if integrator != "explicit":
+        out["cg_iterations"] = int(float(final[2]))
+    data = np.loadtxt(d / "final.dump", skiprows=9)
+    out["_xy"] = data[:, 1:3]
+    return out
+
+
+def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
+    dx = np.hypot(*(xy - ref).T)
+    disp = np.hypot(*(ref - x0).T)
+    e = dx / R
+    return {"median_dx_over_R": float(np.median(e)), "p90_dx_over_R": float(np.percentile(e, 90)),
+            "max_dx_over_R": float(e.max()),
+            "rms_dx_over_rms_displacement": float(np.sqrt(np.mean(dx**2)) / np.sqrt(np.mean(disp**2)))}
+
+
+def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool) -> dict:
+    cases = {"reference": "tol 1e-10 adaptive " + ("0.002" if check_reference else "0.005"),
+             "overdamped": "tol 1e-6 adaptive 0.05",
+             "explicit": "explicit"}
+    if check_reference:
+        cases["reference_check"] = "tol 1e-10 adaptive 0.004"
+    sub = workdir / f"t{tend:g}"
+    sub.mkdir()
+    (sub / "layer.data").write_bytes((workdir / "layer.data").read_bytes())
+    res = {name: run_case(sub, name, integ, tend, nranks) for name, integ in cases.items()}
+    ref = res["reference"]["_xy"]
+    disp = np.hypot(*(ref - x).T)
+    out = {"tend_s": tend, "ranks": nranks,
+           "rms_displacement_over_R": float(np.sqrt(np.mean(disp**2)) / R)}
+    for name, r in res.items():
+        xy = r.pop("_xy")
+        if name != "reference":
+            r["error"] = errors(xy, ref, x)
+        out[name] = r
+    if check_reference:
+        # AB2: the reference's own error is about 1/3 of its difference from the 2x coarser run
+        out["reference"]["estimated_error_rms"] = \
+            out["reference_check"]["error"]["rms_dx_over_rms_displacement"] / 3.0
+    od, ex = out["overdamped"], out["explicit"]
+    out["wall_ratio_overdamped_over_explicit"] = od["loop_seconds"] / ex["loop_seconds"]
+    out["goal_met"] = bool(od["error"]["rms_dx_over_rms_displacement"] <= 0.01
+                           and od["error"]["max_dx_over_R"] <= 0.01
+                           and out["wall_ratio_overdamped_over_explicit"] <= 0.1)
+    return out
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fast", action="store_true", help="to 1e4 s only (the test suite)")
+    ap.add_argument("--long", action="store_true", help="also to 5e6 s")
+    ap.add_argument("--np", type=int, default=2, help="MPI ranks (default 2)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--output", type=Path, default=ROOT / "workflows" / "results" / "bench_overdamped.json")
+    args = ap.parse_args(argv)
+
+    x, radii, note = make_packing(args.seed)
+    tends = [1e4] if args.fast else ([1e5, 5e6] if args.long else [1e5])
+    with tempfile.TemporaryDirectory(prefix="bench_overdamped_") as tmp:
+        work = Path(tmp)
+        write_data(work / "layer.data", x, radii)
+        results = {"packing": {"n": int(len(x)), "radius_m": R, "method": note, "seed": args.seed},
+                   "explicit_mass_kg": EXPLICIT_MASS, "explicit_dt_s": EXPLICIT_DT,
+                   "fast": args.fast, "runs": []}
+        for tend in tends:
+            results["runs"].append(bench(tend, args.np, work, x, check_reference=not args.fast))
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(results, indent=2) + "\n")
+    for r in results["runs"]:
+        od, ex = r["overdamped"], r["explicit"]
+        print(f"t = {r['tend_s']:g} s, {r['ranks']} ranks: overdamped {od['loop_seconds']:.2f} s "
+              f"({od['steps']} steps, {od['cg_iterations']} CG it.), RMS error "
+              f"{od['error']['rms_dx_over_rms_displacement']:.2e}; explicit {ex['loop_seconds']:.2f} s, "
+              f"RMS error {ex['error']['rms_dx_over_rms_displacement']:.2e}; ratio "
+              f"{r['wall_ratio_overdamped_over_explicit']:.3f}; goal met: {r['goal_met']}")
+    return results
+
+
+if __name__ == "__main__":
+    main()
