@@ -162,3 +162,18 @@ def test_benchmark_fast_mode(tmp_path):
     doc = mod.main(["--fast", "--output", str(out)])
     assert out.is_file() and len(doc["results"]) == 3
     assert all(r["frames_per_second"] > 0 and r["peak_rss_mb"] > 0 for r in doc["results"])
+
+
+def test_frame_without_contacts(tmp_path):
+    pos = df.square_patch(2, 2, R) * 1.5  # discs apart: no contact at all
+    pairs = [(0, 1), (1, 3), (3, 2), (2, 0)]
+    f0 = df.frame(0, pos, R, np.zeros((0, 2), dtype=int), [])
+    f1 = df.frame(1, pos / 1.5, R, pairs, [1e-6, -1e-6, 1e-6, -1e-6])
+    df.write_run(tmp_path, [f0, f1])
+    analyze_run(tmp_path, tmp_path / "a.h5", progress=False)
+    s = read_series(tmp_path / "a.h5")
+    assert s["contacts"].tolist() == [0, 4] and s["rattlers"].tolist() == [4, 0]
+    assert math.isnan(s["mean_abs_N"][0]) and s["new_contacts"].tolist() == [0, 4]
+    assert s["polygons"][:, 4].tolist() == [0, 1]
+    with h5py.File(tmp_path / "a.h5") as f:
+        assert f["tracking/n_inside"].shape == (2, 0)  # nothing to follow from frame 0

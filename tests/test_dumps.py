@@ -187,3 +187,14 @@ def test_gz_contacts_stream(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert [f.step for f in LocalDumpReader(c)] == [0, 100]
+
+
+def test_changing_atom_count_is_an_error(tmp_path):
+    frames = small_frames(2)
+    f1 = dict(frames[1])
+    for key in ("ids", "pos", "radius", "vel", "force", "omegaz"):
+        f1[key] = np.asarray(f1[key])[:-1]
+    f1["contacts"] = df.geometry_contacts(f1["pos"], f1["radius"], [(0, 1)], [1e-6])
+    a, c = df.write_run(tmp_path, [frames[0], f1])
+    with pytest.raises(UserError, match="atom"):
+        list(paired_frames(a, c))

@@ -294,15 +294,31 @@ def _contact_frame(step: int, time: float, box: np.ndarray, data: np.ndarray,
 # ----------------------------------------------------------------------------- per-atom dump
 
 
-def _scan_lines(path: Path) -> tuple[int, bool]:
-    """Count newlines of a (possibly gzipped) file; also whether it ends with a newline."""
+def _scan_lines(path: Path) -> tuple[int, bool, set[int]]:
+    """Scan a (possibly gzipped) per-atom dump without parsing it.
+
+    Returns the number of newlines, whether the file ends with one, and the set of atom counts
+    found after ``ITEM: NUMBER OF ATOMS`` (more than one is an error for MDAnalysis).
+    """
     opener = gzip.open if path.suffix == ".gz" else open
-    count, last = 0, b"\n"
+    key = b"ITEM: NUMBER OF ATOMS\n"
+    count, last, counts, carry = 0, b"\n", set(), b""
     with opener(path, "rb") as f:
         while chunk := f.read(1 << 22):
             count += chunk.count(b"\n")
             last = chunk[-1:]
-    return count, last == b"\n"
+            buf = carry + chunk
+            pos = 0
+            while (k := buf.find(key, pos)) >= 0:
+                end = buf.find(b"\n", k + len(key))
+                if end < 0:
+                    break  # the count continues in the next chunk
+                counts.add(int(buf[k + len(key):end]))
+                pos = end
+            else:
+                k = max(pos, len(buf) - len(key))
+            carry = buf[k:]
+    return count, last == b"\n", counts
 
 
 class AtomDumpReader:
@@ -345,7 +361,12 @@ class AtomDumpReader:
         for col in REQUIRED_ATOM_COLUMNS:
             if col not in self.columns:
                 raise UserError(f"{self.path.name}: column '{col}' missing from '{head[8].strip()}'")
-        nlines, ends_nl = _scan_lines(self.path)
+        nlines, ends_nl, counts = _scan_lines(self.path)
+        if len(counts) > 1:
+            raise UserError(
+                f"{self.path.name}: the number of atoms changes between frames "
+                f"({', '.join(map(str, sorted(counts)))}); MDAnalysis needs a fixed count"
+            )
         per_frame = self.n_atoms + 9
         self.n_complete = nlines // per_frame
         if nlines % per_frame or not ends_nl:

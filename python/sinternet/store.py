@@ -25,8 +25,10 @@ Layout
     ``open_polygon_sides``
     (F, K), ``crossings_dropped``, ``max_chain_particles``, ``ring_ratio_mean``,
     ``hull_area`` (m^2), ``relative_density``, ``shrinkage``, ``gyration_radius`` (m),
-    ``gyration_ratio``, ``force_hist`` (F, B: histogram of ``N_s/<|N_s|>`` over the bin edges
-    stored in its ``edges`` attribute), ``tracked_split``, ``tracked_closed``.
+    ``gyration_ratio``, ``force_hist`` (F, B: histogram of ``N_s/<|N_s|>`` over the B + 1 bin
+    edges ``force_hist_edges``, also its ``edges`` attribute; the outer bins are open),
+    ``tracked_split``, ``tracked_closed``.  Scalars without contacts (e.g. ``mean_abs_N``) are
+    NaN; the 2D tables are zero-padded to the widest row.
 ``/atoms``
     ``id`` (N,); per frame ``position`` (F, N, 2) m, ``radius`` (F, N) m, ``degree`` (F, N),
     and when dumped ``velocity`` (F, N, 2) m/s, ``force`` (F, N, 2) N, ``omegaz`` (F, N) rad/s.
