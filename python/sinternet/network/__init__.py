@@ -9,14 +9,17 @@ Each submodule documents its definitions in its docstring:
 """
 
 from sinternet.network.events import OverlapTracker, contact_keys, new_contacts
-from sinternet.network.forces import force_chains, force_rings, high_force_mask, mean_abs
+from sinternet.network.forces import (
+    Chains, Ring, force_chains, force_rings, high_force_mask, mean_abs,
+)
 from sinternet.network.graphs import contact_rows, frame_graph
 from sinternet.network.polygons import (
-    PolygonTracker, lens_area, open_polygons, planar_faces, planarize, pore_areas,
+    Faces, OpenPolygons, PolygonTracker, lens_area, open_polygons, planar_faces, planarize,
+    pore_areas,
 )
 
 __all__ = [
-    "OverlapTracker", "PolygonTracker", "contact_keys", "contact_rows", "force_chains",
+    "Chains", "Faces", "OpenPolygons", "OverlapTracker", "Ring", "PolygonTracker", "contact_keys", "contact_rows", "force_chains",
     "force_rings", "frame_graph", "high_force_mask", "lens_area", "mean_abs", "new_contacts",
     "open_polygons", "planar_faces", "planarize", "pore_areas",
 ]
