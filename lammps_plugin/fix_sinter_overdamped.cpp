@@ -37,7 +37,8 @@
        C dV = f        (f, torque: the force arrays as computed, so external
                         velocity-independent forces are balanced too)
 
-   with a Jacobi-preconditioned conjugate-gradient method that is matrix-free
+   with a preconditioned conjugate-gradient method (block-diagonal per
+   particle, see precond and the mechanisms below) that is matrix-free
    over the contacts of the pair's neighbor list, parallel over MPI ranks
    (forward comm of the search direction to ghosts, reverse comm of ghost
    contributions with newton on, MPI_Allreduce of the dot products).  The
@@ -65,8 +66,19 @@
      excluded from the solve and set to 0.  Atoms outside the fix group are
      frozen with their current velocity (a wall).
    - eta = 0: no tangential term, the omega rows are zero: frozen, omega = 0,
-     by the same rule.  (The tangential sliding of particles then is also
-     free; the solve keeps the warm-start value of such mechanism modes.)
+     by the same rule.
+   - Mechanisms: velocities that change no contact rate (a disc hanging on
+     one neck rolls on it without resistance; with eta = 0 discs slide
+     freely).  They carry no force, so the model leaves them undetermined.
+     The limit of the explicit path fixes them: its generalised momenta along
+     the null space stay zero, i.e. V is mass-orthogonal to the null space
+     (least kinetic energy).  The fix approximates this: CG increments are
+     orthogonal to the null space in the metric of the preconditioner, and
+     the default preconditioner (precond mass) is each particle's own mass
+     matrix times one factor, so for single-particle mechanisms (rolling of a
+     dangling disc) the increments are exactly mass-orthogonal; the warm start
+     carries the previous step's (already orthogonal) velocities.  With
+     'precond jacobi' a hinge of two dangling discs opens instead of closing.
    - Rigid-body motions of every free cluster (translations, and rotations
      with omega = the cluster's angular velocity: the lever arms sum to r, so
      these are exact null vectors).  The right-hand side is consistent (the
@@ -85,14 +97,17 @@
      sintering force stays exact and balanced; only the first instants of a
      contact (h < amin^2 R_p / 2) run slower than the singular Coble law.
      With amin = 0.01 (the workflows' default) this shifts the contact's clock
-     by < 0.1 s for copper at 1300 K, i.e. a relative error on h below 1e-4
-     after 100 s (tests/test_overdamped.py measures it).
+     by a few 0.01 s for copper at 1300 K: measured against the singular
+     closed form, h is within 1e-3 after 10 s and 2e-4 after 100 s (integration
+     error included; tests/test_overdamped.py).
 
    Time step (adaptive): after the solve, dt = min over contacts and closing
    near pairs of A max(|h|, hfloor R_p) / |dh/dt|, limited by growth, dtmin,
    dtmax.  update->dt is changed as fix dt/reset does (update_time(), then
    the pair, fixes and output are told), so the 'time' thermo keyword and
-   dumps by time stay right; restart files carry dt and the elapsed time.
+   dumps by time stay right; restart files carry dt and the elapsed time
+   (the previous velocities of AB2 are not stored: after read_restart the
+   first step is an Euler step).
 
    Thermo: f_ID = iterations of the last solve; f_ID[1] iterations, [2] final
    relative residual, [3] current dt, [4] contacts, [5] cumulative iterations,
