@@ -68,9 +68,10 @@ def contacts_frame_text(step: int, contacts: dict, *, time: float | None = None,
             for k in ("id1", "id2", "r", "N_s", "T_s", "a", "h", "hdot")]
     order = np.arange(m) if shuffle is None else shuffle.permutation(m)
     out = io.StringIO()
-    out.write(f"ITEM: TIMESTEP\n{step}\n")
+    # LAMMPS's order with dump_modify time yes: ITEM: TIME comes before ITEM: TIMESTEP
     if time is not None:
-        out.write(f"ITEM: TIME\n{time!r}\n")
+        out.write(f"ITEM: TIME\n{float(time)!r}\n")
+    out.write(f"ITEM: TIMESTEP\n{step}\n")
     out.write(f"ITEM: NUMBER OF ENTRIES\n{m}\nITEM: BOX BOUNDS ff ff pp\n" + _box_lines())
     out.write("ITEM: ENTRIES " + columns + "\n")
     if m:

@@ -183,7 +183,7 @@ def test_gz_contacts_stream(tmp_path):
     frames = small_frames(2)
     _, c = df.write_run(tmp_path, frames, gz=True)
     with gzip.open(c, "rt") as f:
-        assert f.readline().startswith("ITEM: TIMESTEP")
+        assert f.readline().startswith("ITEM: TIME")  # gzip text, in LAMMPS's item order
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert [f.step for f in LocalDumpReader(c)] == [0, 100]

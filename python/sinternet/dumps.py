@@ -227,6 +227,15 @@ class LocalDumpReader:
                     break
                 if not line.strip():
                     continue
+                # LAMMPS writes 'ITEM: TIME' (dump_modify time yes) before 'ITEM: TIMESTEP'
+                leading_time = None
+                if line.strip() == "ITEM: TIME":
+                    tline = f.readline()
+                    line = f.readline()
+                    if not line.endswith("\n"):
+                        self._truncated("?")
+                        return
+                    leading_time = float(tline)
                 if not line.startswith("ITEM: TIMESTEP"):
                     raise UserError(
                         f"{self.path.name}: expected 'ITEM: TIMESTEP', found '{line.strip()[:40]}'"
@@ -238,7 +247,10 @@ class LocalDumpReader:
                 step = int(head[0])
                 time = math.nan if self.dt is None else step * self.dt
                 item = head[1]
-                if item.startswith("ITEM: TIME"):
+                if leading_time is not None:
+                    time = leading_time
+                    self.has_time = True
+                elif item.startswith("ITEM: TIME"):
                     tline = f.readline()
                     item = f.readline()
                     if not item.endswith("\n"):
