@@ -257,7 +257,7 @@ def simulate(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float,
                 if adaptive:
                     _run_until_time(lmp, t_target, growth=float(od.get("growth", 1.2)))
                 else:
-                    _run_fixed_until(lmp, t_target, dt)
+                    _run_fixed_until(lmp, t_target, dt, land=c == checks)
                 res.wall += time.perf_counter() - w0
                 vmax = float(lmp.get_thermo("c_vmax"))
                 rg = float(lmp.get_thermo("c_rg"))
@@ -326,14 +326,15 @@ def _n_contacts(lmp) -> int:
     return int(lmp.extract_compute("pc", LMP_STYLE_LOCAL, LMP_SIZE_ROWS) or 0)
 
 
-def _run_fixed_until(lmp, t_target: float, dt: float) -> None:
-    """Run whole steps of ``dt`` up to ``t_target``, then one shorter step to land on it."""
+def _run_fixed_until(lmp, t_target: float, dt: float, land: bool = True) -> None:
+    """Run whole steps of ``dt`` up to ``t_target``; with ``land``, one shorter step to land on
+    it (only at output times, so a run to 98 s with dt = 1 s is 98 steps + none)."""
     t = float(lmp.get_thermo("time"))
     nstep = int(math.floor((t_target - t) / dt + 1e-9))
     if nstep > 0:
         lmp.command(f"run {nstep} pre no post no")
     left = t_target - float(lmp.get_thermo("time"))
-    if left > 1e-9 * dt:
+    if land and left > 1e-9 * dt:
         lmp.command(f"timestep {_f(left)}")
         lmp.command("run 1 pre no post no")
         lmp.command(f"timestep {_f(dt)}")
@@ -847,6 +848,35 @@ def _best(rows: Sequence[Mapping[str, Any]], series: str, T: float, key: str
     return min(sel, key=lambda r: r["wall"]) if sel else None
 
 
+def _err_cell(row: Mapping[str, Any]) -> str:
+    """An explicit two-particle error, flagged when dt is past the stability bound at that time
+    (the necks have grown: the run has gone unstable even if it has not blown up yet)."""
+    txt = fmt(row["error"])
+    if str(row.get("method")) == "explicit" and math.isfinite(float(row.get("dt", math.nan))):
+        h = float(physics.two_particle_overlap(row["time"], TWO_H0_OVER_R * TWO_RADIUS,
+                                               TWO_RADIUS))
+        bound = physics.explicit_stable_dt(float(row["mass"]),
+                                           physics.normal_viscosity(h, TWO_RADIUS), 2.0)
+        if float(row["dt"]) > bound:
+            txt += " (dt past bound)"
+    return txt
+
+
+def rewrite_work_precision_section(output: str | Path = "report") -> Path:
+    """Rebuild ``work_precision/section.md`` from its CSV/JSON (no runs)."""
+    out = Path(output) / "work_precision"
+    summ = json.loads((out / "summary.json").read_text())
+    two = dict(summ)
+    two["rows"] = read_csv(out / "two_particles.csv")
+    for key in ("slope_dt_rule", "slope_dt_overdamped"):
+        two[key] = {float(k): v for k, v in summ[key].items()}
+    bench = dict(summ["benchmarks"])
+    bench["rows"] = read_csv(out / "benchmarks50.csv")
+    (out / "section.md").write_text(_section_work_precision(two, bench, bool(summ["fast"])))
+    write_index(output)
+    return out / "section.md"
+
+
 def _section_work_precision(two: Mapping[str, Any], bench: Mapping[str, Any], fast: bool) -> str:
     rows = two["rows"]
     times = two["times"]
@@ -887,7 +917,7 @@ def _section_work_precision(two: Mapping[str, Any], bench: Mapping[str, Any], fa
         mtxt = "by rule: " + ", ".join(fmt(m, 2) for m in masses) if "rule" in series else \
             (fmt(masses[0], 2) if masses else "-")
         table.append([series, fmt(dt), mtxt, am] +
-                     [fmt(by_t[T]["error"]) if T in by_t and by_t[T]["status"] == "ok" else "-"
+                     [_err_cell(by_t[T]) if T in by_t and by_t[T]["status"] == "ok" else "-"
                       for T in times] + [fmt(last["wall"]), last["status"]])
     L += [md_table(hdr, table), ""]
     if two["unstable_runs"]:
@@ -896,7 +926,8 @@ def _section_work_precision(two: Mapping[str, Any], bench: Mapping[str, Any], fa
             for u in two["unstable_runs"]) + ".", ""]
     L += ["### 50-particle benchmarks against a converged overdamped reference", "",
           "Reference: `fix sinter/overdamped` with a fixed small step (tol 1e-10); converged "
-          "means halving its step changes it less than the smallest error plotted. amin = {AMIN} in every run (new contacts). Errors: position |dx|/R (median, "
+          "means halving its step changes it less than the smallest error plotted. "
+          f"amin = {AMIN} in every run (new contacts). Errors: position |dx|/R (median, "
           "90th percentile, max over particles), RMS |dx| relative to the RMS displacement, the "
           "fraction of contacts present in only one of the two runs, the relative L2 norm of "
           "N_s on common contacts, the RMS difference of N_s over the sintering force F_s = 9/8 pi R "
@@ -1091,11 +1122,17 @@ def study_stability(output: str | Path = "report", fast: bool = False,
     else:
         cases = [("random50", 1e3, (0.01, 0.1, 1.0, 10.0), 8), ("paper500", 98.0,
                                                                 (0.1, 1.0, 10.0), 5)]
-    results = [_stability_case(n, T, dts, nm, fast, out, log) for n, T, dts, nm in cases]
+    results, failed = [], []
+    for n, T, dts, nm in cases:
+        try:
+            results.append(_stability_case(n, T, dts, nm, fast, out, log))
+        except Exception as exc:  # noqa: BLE001 - one failed case (e.g. no packing) is reported
+            failed.append({"case": n, "error": f"{type(exc).__name__}: {exc}"[:300]})
+            log(f"stability {n}: failed: {exc}")
     rows = [q for res in results for q in res["rows"]]
     write_csv(out / "stability.csv", rows)
     summary = {"cases": [{k: v for k, v in res.items() if k != "rows"} for res in results],
-               "fast": fast, "seconds": time.perf_counter() - t0}
+               "fast": fast, "seconds": time.perf_counter() - t0, "failed": failed}
     for res, s in zip(results, summary["cases"]):
         ex = [q for q in res["rows"] if q["integrator"] == "explicit"]
         s["counts"] = {c: sum(q["class"] == c for q in ex) for c in ("stable", "inertia", "unstable")}
@@ -1114,7 +1151,11 @@ def study_stability(output: str | Path = "report", fast: bool = False,
                 edges.append(dt / st[0]["bound_dt_tend"])
         s["edge_dt_over_bound"] = edges
     write_json(out / "summary.json", summary)
-    (out / "section.md").write_text(_section_stability(results, summary, fast))
+    text = _section_stability(results, summary, fast)
+    if failed:
+        text += "\nCases that could not be run: " + "; ".join(
+            f"{q['case']} ({q['error']})" for q in failed) + ".\n"
+    (out / "section.md").write_text(text)
     write_index(output)
     return summary
 
@@ -1143,8 +1184,9 @@ def _section_stability(results: Sequence[Mapping], summary: Mapping, fast: bool)
               f"{s['n_above']}, all unstable: **{fmt(s['well_above_all_unstable'])}**.",
               "- Measured edge (dt / bound at T of the lightest stable mass, per dt): " +
               (", ".join(f"{e:.2g}" for e in s["edge_dt_over_bound"]) or "-") + ".",
-              f"- The bound moves with the necks: z c_max grows by {s['bound_factor_T']:.3g}x up "
-              f"to T (measured); by the closed form c ∝ a^4 ∝ h^2 the bound at fixed mass falls "
+              f"- The bound moves with the necks: at fixed mass it shrinks to "
+              f"{s['bound_factor_T']:.3g} of its initial value by T (measured z c_max of the "
+              f"reference); by the closed form c ∝ a^4 ∝ h^2 the bound at fixed mass falls "
               f"to {s['bound_factor_1e5_closed_form']:.3g} of its initial value by 1e5 s "
               f"(late slope {s['slope_bound_late']:.2f}, -2/3 expected).", ""]
         od = [q for q in res["rows"] if q["integrator"] == "overdamped"]
@@ -1178,7 +1220,10 @@ def chain_stats(snap: Snapshot, radius: float, high_factor: float = 1.0) -> dict
 def _draw_snapshot(ax, snap: Snapshot, radii: np.ndarray, title: str) -> None:
     from sinternet import plots
 
-    plots.force_network(snap.pos, radii, snap.id1, snap.id2, snap.N_s, ax=ax, title=title)
+    fs = physics.sintering_force(float(np.mean(radii)))
+    mean = float(np.mean(np.abs(snap.N_s))) / fs if len(snap.N_s) else float("nan")
+    plots.force_network(snap.pos, radii, snap.id1, snap.id2, snap.N_s, ax=ax,
+                        title=f"{title}\n<|N_s|>/F_s = {fmt(mean, 2)}")
 
 
 def _high_jaccard(a: Snapshot, b: Snapshot) -> float:
