@@ -497,9 +497,10 @@ def _mean_overlap(p: np.ndarray, radii: np.ndarray) -> float:
 
 def _minimise_soft(
     p: np.ndarray, radii: np.ndarray, wall: float, ftol: float, max_steps: int,
+    skin: float = 0.4,
 ) -> tuple[np.ndarray, int]:
     """Minimise the harmonic overlap energy of the discs inside the wall."""
-    plist = _Pairs(radii, skin=0.4)
+    plist = _Pairs(radii, skin=skin)
 
     def force(q: np.ndarray) -> np.ndarray:
         plist.update(q)
@@ -526,7 +527,7 @@ def _jam(
         goal = max(0.6 * target, 0.25 * mean)
         expand = (mean - goal) / (2.0 * response)
         q, s = _minimise_soft(p * (1.0 + expand), radii, wall * (1.0 + expand),
-                              1e-2 * goal, max_steps)
+                              _JAM_FTOL * goal, max_steps, skin=0.15)
         info["decompression_steps"] += s
         new = _mean_overlap(q, radii)
         if new < 0.05 * goal:
@@ -552,46 +553,83 @@ def _near_pairs(p: np.ndarray, radii: np.ndarray, gap: float) -> np.ndarray:
     return pairs[r - radii[i] - radii[j] < gap * rp]
 
 
+def _reduced(radii: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    return 2.0 * radii[i] * radii[j] / (radii[i] + radii[j])
+
+
 def _relax_bonds(
-    p: np.ndarray, radii: np.ndarray, bonds: np.ndarray, h0: float, ftol: float,
-    max_steps: int,
+    p: np.ndarray, radii: np.ndarray, bonds: np.ndarray, apart: np.ndarray, h0: float,
+    capture: float, ftol: float, max_steps: int,
 ) -> tuple[np.ndarray, int]:
-    """Relax bonds to rest distance ``R_i + R_j - h0 R_p``; other pairs only repel."""
+    """Relax the neck springs; pairs ``apart`` are kept a capture gap apart, others only repel.
+
+    ``bonds`` (sorted pairs) are harmonic springs of rest distance ``R_i + R_j - h0 R_p``;
+    ``apart`` (sorted pairs) repel below ``R_i + R_j + capture R_p``.
+    """
     n = p.shape[1]
     bi, bj = bonds[:, 0], bonds[:, 1]
-    rest = radii[bi] + radii[bj] - h0 * 2 * radii[bi] * radii[bj] / (radii[bi] + radii[bj])
-    keys = bi * n + bj  # sorted, since bonds are lexicographically sorted
-    plist = _Pairs(radii, skin=0.2)
+    rest = radii[bi] + radii[bj] - h0 * _reduced(radii, bi, bj)
+    ai, aj = apart[:, 0], apart[:, 1]
+    reach = radii[ai] + radii[aj] + capture * _reduced(radii, ai, aj)
+    keys = np.sort(np.concatenate((bi * n + bj, ai * n + aj)))
+    plist = _Pairs(radii, skin=0.1)
     free: dict[str, np.ndarray] = {}
 
     def force(q: np.ndarray) -> np.ndarray:
         if plist.update(q):
             k = plist.i * n + plist.j
             pos = np.minimum(np.searchsorted(keys, k), max(len(keys) - 1, 0))
-            bonded = keys[pos] == k if len(keys) else np.zeros(len(k), bool)
-            free["i"], free["j"] = plist.i[~bonded], plist.j[~bonded]
+            listed = keys[pos] == k if len(keys) else np.zeros(len(k), bool)
+            free["i"], free["j"] = plist.i[~listed], plist.j[~listed]
         dx, dy, r = _separation(q, bi, bj)
         c = (rest - r) / r
-        return _accumulate(n, bi, bj, c * dx, c * dy) + _repulsion(q, radii, free["i"], free["j"])
+        f = _accumulate(n, bi, bj, c * dx, c * dy)
+        if len(ai):
+            dx, dy, r = _separation(q, ai, aj)
+            c = np.maximum(reach - r, 0.0) / r
+            f += _accumulate(n, ai, aj, c * dx, c * dy)
+        return f + _repulsion(q, radii, free["i"], free["j"])
 
     return _fire(force, p, ftol, max_steps)
+
+
+def _merge(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Sorted union of two sorted pair arrays."""
+    return np.unique(np.vstack((a, b)), axis=0) if len(b) else a
+
+
+def _remove(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """The pairs of ``a`` that are not in ``b``."""
+    return a[~np.isin(a[:, 0] * n + a[:, 1], b[:, 0] * n + b[:, 1])] if len(b) else a
 
 
 def _necks(
     p: np.ndarray, radii: np.ndarray, h0: float, capture: float, max_steps: int,
 ) -> tuple[np.ndarray, dict[str, Any]]:
-    """Give every contact the overlap h0 R_p (see the module docstring, step 3)."""
+    """Give every contact the overlap h0 R_p (see the module docstring, step 3).
+
+    Rounds of relaxation: pairs that come within the capture gap are bonded; the few bonds
+    that the over-constrained parts of the network stretch below ``(1 - 0.8 bound) h0`` are
+    released and their discs kept a capture gap apart instead.
+    """
+    n = p.shape[1]
     bonds = _near_pairs(p, radii, capture)
-    info = {"neck_rounds": 0, "neck_steps": 0}
-    for _ in range(30):
-        p, s = _relax_bonds(p, radii, bonds, h0, 1e-4 * h0, max_steps)
+    apart = np.empty((0, 2), np.int64)
+    info = {"neck_rounds": 0, "neck_steps": 0, "released": 0}
+    for _ in range(40):
+        p, s = _relax_bonds(p, radii, bonds, apart, h0, capture, 1e-3 * h0, max_steps)
         info["neck_rounds"] += 1
         info["neck_steps"] += s
-        near = _near_pairs(p, radii, capture)
-        new = np.unique(np.vstack((bonds, near)), axis=0)  # bonds are never dropped
-        if len(new) == len(bonds):
+        _, _, r = _separation(p, bonds[:, 0], bonds[:, 1])
+        rp = _reduced(radii, bonds[:, 0], bonds[:, 1])
+        h = (radii[bonds[:, 0]] + radii[bonds[:, 1]] - r) / (h0 * rp)
+        loose = bonds[h < 1.0 - 0.8 * OVERLAP_BOUND]
+        near = _remove(_remove(_near_pairs(p, radii, capture), bonds, n), apart, n)
+        if not len(loose) and not len(near):
             break
-        bonds = new
+        info["released"] += len(loose)
+        apart = _merge(apart, loose)
+        bonds = _merge(_remove(bonds, loose, n), near)
     info["bonds"] = len(bonds)
     return p, info
 
@@ -731,7 +769,9 @@ def random_packing(
 #: Initial (over-)compression of the quench, disc area / (wall + R)^2.
 _START_FRACTION = 1.0
 #: Decompression stops when the mean overlap is below this many h0 (mismatch << h0 after).
-_JAM_OVERLAP = 2.0
+_JAM_OVERLAP = 0.2
+#: Force tolerance of each decompression step, relative to its target mean overlap.
+_JAM_FTOL = 0.05
 
 
 def _check_necks(packing: Packing) -> None:
