@@ -9,32 +9,33 @@ origin:
     mean radius, harmonic stiffness 1, unit masses), every minimisation by FIRE
     (Bitzek et al., PRL 97, 170201, 2006) on a Verlet list built with ``scipy.spatial.cKDTree``:
 
-    1. *Quench.*  Centres drawn uniformly in the circle (seeded ``numpy`` generator), then the
-       harmonic overlap energy ``sum 1/2 (R_i + R_j - r)^2`` is minimised with a soft circular
-       wall on the centres -- the O'Hern et al. (PRE 68, 011306, 2003) infinite-temperature quench
-       of soft discs.
-    2. *Compaction* (``compact=True``, the default).  A weak, uniform pull toward the centre is
-       added (a gentle compaction of the powder layer) and the energy minimised again.  The layer
-       jams into one connected, load-bearing contact network with a residual overlap of about
-       ``compaction_overlap`` (0.01 R) at the centre; only rattlers stay loose.  Below jamming the
-       layer then occupies slightly less than the circle (at 0.80 a thin empty annulus of about
-       half a radius), which the summary reports as the layer radius.
-    3. *Necks.*  Every pair whose surfaces are closer than ``capture_gap_over_R`` x R_p (0.02;
-       overlapping pairs included) becomes a contact: it is tied by a harmonic bond with rest
-       distance ``R_i + R_j - h0 R_p``; all other pairs only repel, and the wall stays.  The
-       compaction pull is removed and the energy minimised to a force tolerance of 1e-4 h0.  Pairs
-       that come within the capture gap are bonded and the relaxation repeated until none are
-       left.  Hence every contact ends with overlap ``h = h0 R_p`` (to 1e-3 relative, well inside
-       the guaranteed ``[0.5, 1.5] h0 R_p``; none with a vanishing neck, neck radius
-       ``a0 = sqrt(2 h0 R_p)``), and every non-contact pair has a gap of at least about the
-       capture gap.
+    1. *Quench.*  Centres drawn uniformly (seeded ``numpy`` generator) inside a soft circular
+       wall on the centres, far above jamming (disc area / (wall + R)^2 = 1), and the harmonic
+       overlap energy ``sum 1/2 (R_i + R_j - r)^2`` minimised: the infinite-temperature quench of
+       soft discs of O'Hern et al. (PRE 68, 011306, 2003).
+    2. *Decompression to jamming.*  The wall and the centres are expanded affinely in steps,
+       each minimised loosely (a finite-rate decompression, which limits the local ordering of
+       equal discs), until the mean overlap is below 0.2 h0: the layer is then just at its
+       jamming point -- one rigid, connected, near-isostatic contact network (mean coordination
+       about 4) plus a few rattlers.  Its local area fraction is that of random jamming (about
+       0.84), so below it the layer fills slightly less than the circle (for the paper's case
+       the outermost disc edge is at 0.98 D/2); the summary reports this layer radius.
+    3. *Necks.*  The wall is removed.  Every pair whose surfaces are closer than
+       ``capture_gap_over_R`` x R_p (default h0/R; overlapping pairs included) becomes a
+       contact: a harmonic spring of rest distance ``R_i + R_j - h0 R_p``; other pairs only
+       repel.  The springs are relaxed (force tolerance 1e-3 h0) in rounds: pairs that come
+       within the capture gap are added; the few springs that over-constrained loops stretch
+       below 0.6 h0 (or that sit next to one squeezed above 1.4 h0) are released and their
+       discs kept a capture gap apart.  Hence every contact ends with overlap ``h = h0 R_p``
+       within the documented bound ``[0.5, 1.5] h0 R_p`` (typically +-15 %; neck radius
+       ``a0 = sqrt(2 h0 R_p)``, none vanishing), and every other pair has a surface gap of at
+       least the capture gap.  A packing violating the bound is refused, never returned.
 
     The circle bounds the disc *centres* (the paper places the particle positions at random in
     the circle); the paper's 500-disc layer also lies entirely inside it.  The area fraction is
-    ``sum pi R_i^2 / (pi D^2 / 4)`` exactly as requested; requests above
-    :data:`MAX_RANDOM_AREA_FRACTION` (0.84, random jamming of discs) are refused.  Monodisperse
-    discs crystallise locally during compaction; :attr:`Packing.six_coordinated_fraction`
-    reports how much.
+    ``sum pi R_i^2 / (pi D^2 / 4)``, exactly as requested; requests above
+    :data:`MAX_RANDOM_AREA_FRACTION` (0.84, random jamming of discs) are refused.  Equal discs
+    crystallise locally; :attr:`Packing.six_coordinated_fraction` reports how much.
 
 ``regular_packing``
     The paper's regular benchmark (Fig. 1e): the ``n`` sites of a triangular lattice of spacing
@@ -406,18 +407,23 @@ class _Pairs:
             moved = np.max((p[0] - self.ref[0]) ** 2 + (p[1] - self.ref[1]) ** 2)
             if moved < (0.5 * self.skin) ** 2:
                 return False
-        pairs = _tree_pairs(p, self.cutoff)
+        pairs = _tree_pairs(p, self.cutoff, ordered=False)
         self.i, self.j = pairs[:, 0], pairs[:, 1]
         self.ref = p.copy()
         self.builds += 1
         return True
 
 
-def _tree_pairs(p: np.ndarray, cutoff: float) -> np.ndarray:
-    """Index pairs (i < j, lexicographically sorted) closer than ``cutoff``."""
-    pairs = cKDTree(p.T).query_pairs(cutoff, output_type="ndarray").astype(np.int64)
-    pairs = pairs.reshape(-1, 2)
-    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]  # order independent of the tree
+def _tree_pairs(p: np.ndarray, cutoff: float, ordered: bool = True) -> np.ndarray:
+    """Index pairs (i < j) closer than ``cutoff``, lexicographically sorted if ``ordered``.
+
+    Unordered lists are still deterministic (same input, same tree, same order).
+    """
+    tree = cKDTree(np.ascontiguousarray(p.T))
+    pairs = tree.query_pairs(cutoff, output_type="ndarray").astype(np.int64).reshape(-1, 2)
+    if ordered:
+        pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    return pairs
 
 
 def _separation(p: np.ndarray, i: np.ndarray, j: np.ndarray):
@@ -439,9 +445,13 @@ def _fmax(f: np.ndarray) -> float:
 
 def _fire(
     force: Callable[[np.ndarray], np.ndarray], p: np.ndarray, ftol: float, max_steps: int,
-    dt0: float = 0.1, dt_max: float = 0.5,
+    dt0: float = 0.1, dt_max: float = 0.5, max_move: float = 0.1,
 ) -> tuple[np.ndarray, int]:
-    """Minimise with FIRE (Bitzek et al. 2006) until max |F| < ftol; returns (p, steps)."""
+    """Minimise with FIRE (Bitzek et al. 2006) until max |F| < ftol; returns (p, steps).
+
+    A step moves no disc by more than ``max_move`` (so that the Verlet list is not rebuilt
+    every step while large overlaps are pushed apart).
+    """
     n_min, f_inc, f_dec, alpha0, f_alpha = 5, 1.1, 0.5, 0.1, 0.99
     v = np.zeros_like(p)
     dt, alpha, n_pos = dt0, alpha0, 0
@@ -465,7 +475,11 @@ def _fire(
             p = p - 0.5 * dt * v
             v[:] = 0.0
         v += dt * f
-        p = p + dt * v
+        move = dt * v
+        longest = _fmax(move)
+        if longest > max_move:
+            move *= max_move / longest
+        p = p + move
         f = force(p)
     return p, step
 
@@ -514,31 +528,31 @@ def _jam(
 ) -> tuple[np.ndarray, float, dict[str, Any]]:
     """Quench, then expand the wall affinely until the mean overlap is below ``target``.
 
-    The quench starts far above jamming; each expansion is minimised again.  The step is
-    chosen from the measured response (a secant on the mean overlap); an expansion that
-    unjams the layer (overlaps vanish) is undone and retried smaller.  Returns the jammed
-    positions, the wall radius and counters.
+    The quench starts far above jamming.  Each expansion aims to divide the mean overlap by
+    four (the step from the measured response, a secant) and is minimised only loosely (a
+    force tolerance of 5 % of the aim, at most ``_JAM_STEPS`` steps: a finite-rate
+    decompression, which keeps the layer from ordering and bounds the cost); an expansion that
+    overshoots into the unjammed state (mean overlap below 5 % of its aim) is undone and
+    retried at half the size.  Returns the positions, the wall radius and counters.
     """
     p, steps = _minimise_soft(p, radii, wall, 1e-3, max_steps)
     mean = _mean_overlap(p, radii)
     info = {"quench_steps": steps, "decompressions": 0, "undone": 0, "decompression_steps": 0}
     response = 0.5  # drop of the mean overlap per unit of (2 x relative expansion)
+    shrink = 1.0
     while mean > target:
         goal = max(0.6 * target, 0.25 * mean)
-        expand = (mean - goal) / (2.0 * response)
+        expand = shrink * (mean - goal) / (2.0 * response)
         q, s = _minimise_soft(p * (1.0 + expand), radii, wall * (1.0 + expand),
-                              _JAM_FTOL * goal, max_steps, skin=0.15)
+                              _JAM_FTOL * goal, min(max_steps, _JAM_STEPS), skin=0.15)
         info["decompression_steps"] += s
         new = _mean_overlap(q, radii)
-        if new < 0.05 * goal:
-            # unjammed: keep the previous state and assume a stiffer response
-            response = min(2.0 * response, 1.0)
+        if new < 0.05 * goal and shrink > 1e-3:
+            shrink *= 0.5
             info["undone"] += 1
-            if info["undone"] > 30:
-                break
             continue
         response = float(np.clip((mean - new) / (2.0 * expand), 0.05, 1.0))
-        p, wall, mean = q, wall * (1.0 + expand), new
+        p, wall, mean, shrink = q, wall * (1.0 + expand), new, 1.0
         info["decompressions"] += 1
     info["jammed_mean_overlap"] = mean
     return p, wall, info
@@ -610,7 +624,8 @@ def _necks(
 
     Rounds of relaxation: pairs that come within the capture gap are bonded; the few bonds
     that the over-constrained parts of the network stretch below ``(1 - 0.8 bound) h0`` are
-    released and their discs kept a capture gap apart instead.
+    released and their discs kept a capture gap apart instead, and so is the most stretched
+    bond next to any bond squeezed beyond ``(1 + 0.8 bound) h0``.
     """
     n = p.shape[1]
     bonds = _near_pairs(p, radii, capture)
@@ -623,7 +638,15 @@ def _necks(
         _, _, r = _separation(p, bonds[:, 0], bonds[:, 1])
         rp = _reduced(radii, bonds[:, 0], bonds[:, 1])
         h = (radii[bonds[:, 0]] + radii[bonds[:, 1]] - r) / (h0 * rp)
-        loose = bonds[h < 1.0 - 0.8 * OVERLAP_BOUND]
+        loose = h < 1.0 - 0.8 * OVERLAP_BOUND
+        # a bond squeezed beyond the bound is held by a loop in tension: release the most
+        # stretched bond at either of its discs
+        for k in np.flatnonzero(h > 1.0 + 0.8 * OVERLAP_BOUND):
+            at = np.flatnonzero(np.isin(bonds[:, 0], bonds[k]) | np.isin(bonds[:, 1], bonds[k]))
+            at = at[at != k]
+            if len(at) and h[at].min() < 1.0:
+                loose[at[np.argmin(h[at])]] = True
+        loose = bonds[loose]
         near = _remove(_remove(_near_pairs(p, radii, capture), bonds, n), apart, n)
         if not len(loose) and not len(near):
             break
@@ -730,6 +753,10 @@ def random_packing(
         rho = wall * np.sqrt(rng.random(n))
         theta = 2.0 * np.pi * rng.random(n)
         p = np.stack((rho * np.cos(theta), rho * np.sin(theta)))
+        # number the discs in strips of 4 radii: neighbours are close in memory (faster gathers)
+        order = np.lexsort((p[0], np.floor(p[1] / 4.0)))
+        p, radii = p[:, order], radii[order]
+        radii_si = radii_si[order]
         t0 = time.perf_counter()
         p, wall, jam = _jam(p, radii, wall, _JAM_OVERLAP * h0, max_steps)
         info.update(jam)
@@ -772,6 +799,8 @@ _START_FRACTION = 1.0
 _JAM_OVERLAP = 0.2
 #: Force tolerance of each decompression step, relative to its target mean overlap.
 _JAM_FTOL = 0.05
+#: Largest number of FIRE steps of one decompression step.
+_JAM_STEPS = 2000
 
 
 def _check_necks(packing: Packing) -> None:
