@@ -328,3 +328,15 @@ def test_read_data_errors(tmp_path: Path) -> None:
     bad.write_text("title\n\n3 atoms\n")
     with pytest.raises(UserError, match="Atoms section"):
         read_data(bad)
+
+
+def test_bench_packing_fast(tmp_path: Path) -> None:
+    import runpy
+
+    bench = runpy.run_path(str(Path(__file__).resolve().parents[1] / "workflows" /
+                               "bench_packing.py"))
+    out = tmp_path / "bench.json"
+    assert bench["main"](["--fast", "--output", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert [c["n"] for c in data["cases"]] == [50, 500]
+    assert all(c["wall_seconds"] > 0 and 0.5 <= c["overlap_over_h0"]["min"] for c in data["cases"])
