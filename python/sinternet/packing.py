@@ -66,10 +66,6 @@ from .physics import COPPER_DENSITY
 
 #: Default initial overlap of a contact, h0 / R_p (neck a0 = sqrt(2 h0 R_p) = 0.045 R_p).
 DEFAULT_H0_OVER_R = 1e-3
-#: Surfaces closer than this (in units of R_p) become contacts with a proper neck.
-DEFAULT_CAPTURE_GAP_OVER_R = 0.02
-#: Residual overlap (in units of R) at the centre of the layer under the compaction pull.
-DEFAULT_COMPACTION_OVERLAP = 0.01
 #: Densest area fraction the random method reaches (random close packing of discs, ~0.84).
 MAX_RANDOM_AREA_FRACTION = 0.84
 #: Largest relative standard deviation of the radii accepted.
