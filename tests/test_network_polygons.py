@@ -199,6 +199,31 @@ def test_tracking_split_and_close():
     assert tr.closed_frame.tolist() == [2]
 
 
+def test_tracking_broken_neck_is_merged_not_closed():
+    """A polygon whose boundary contact breaks has no face inside: pore unknown, not closed;
+    a polygon that closes and reopens is not counted as closed."""
+    def square(s):
+        return np.array([[0, 0], [s, 0], [s, s], [0, s]], dtype=float)
+
+    ids = np.arange(1, 5)
+    ring = [(0, 1), (1, 2), (2, 3), (3, 0)]
+    faces, pore, _, _ = analyse(square(2 * R), ring)
+    tr = PolygonTracker(faces, ids, pore)
+    # one neck broken: the four discs form an open chain, no closed face at all
+    f, p, _, _ = analyse(square(2 * R), ring[:3])
+    out = tr.update(ids, square(2 * R), f, p)
+    assert out["n_inside"].tolist() == [0] and math.isnan(out["pore_area"][0])
+    assert tr.closed_frame.tolist() == [-1]
+    # closed, then open again: the final state decides
+    shut = math.sqrt(2) * R * 1.00001
+    f, p, _, _ = analyse(square(shut), ring)
+    tr.update(ids, square(shut), f, p)
+    assert tr.closed_frame.tolist() == [1]
+    f, p, _, _ = analyse(square(1.7 * R), ring)
+    tr.update(ids, square(1.7 * R), f, p)
+    assert tr.closed_frame.tolist() == [-1]
+
+
 def test_tracking_hexagon_splits_into_six_triangles():
     pos, ring = hexagon(centre=True)
     ids = np.arange(1, 8)

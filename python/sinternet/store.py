@@ -55,9 +55,11 @@ Layout
 ``/ring_tracks`` - as ``/chain_tracks`` (``peak_value`` = largest F_on, plus ``sign``).
 ``/tracking`` - the closed polygons (>= 4 sides) of the first analysed frame, P of them
     ``face`` (row within frame 0 of ``/faces``), ``sides``, ``vertex_offsets``, ``vertices``
-    (atom ids), ``initial_pore_area``, ``closed_frame`` (first frame at which the pore area
-    inside is <= close_fraction of the initial, -1 if never); per frame (F, P): ``n_inside``,
-    ``n_triangles``, ``max_sides``, ``pore_area``, ``area``.
+    (atom ids), ``initial_pore_area``, ``closed_frame`` (first frame from which on the pore
+    area inside stays <= close_fraction of the initial, -1 if it is open at the end); per frame
+    (F, P): ``n_inside`` (closed faces whose centroid lies inside), ``n_triangles``,
+    ``max_sides``, ``pore_area`` (NaN where no face lies inside: the polygon merged into a
+    larger face), ``area``.
 
 Reading back: :func:`read_series`, :func:`read_frame`, :func:`read_faces`,
 :func:`load_frame_graph`.

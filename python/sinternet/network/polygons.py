@@ -618,7 +618,12 @@ class PolygonTracker:
         Smallest polygon followed (4).
     close_fraction : float
         A polygon has *closed* when the pore area inside it is at most this fraction of its
-        initial pore area.
+        initial pore area.  ``closed_frame`` is the first frame of the final closed stretch: a
+        polygon that reopens (a neck breaks, a face merges) is not counted as closed.
+    merged : numpy.ndarray
+        Per frame, polygons with no closed face inside (the region became part of a larger face,
+        e.g. the outer face, because a contact in its boundary broke): their pore area inside is
+        unknown (NaN), never taken for closed.
     """
 
     def __init__(self, faces: Faces, ids: np.ndarray, pore: np.ndarray, min_sides: int = 4,
@@ -673,7 +678,11 @@ class PolygonTracker:
         out["n_inside"] = np.bincount(p, minlength=n)
         out["n_triangles"] = np.bincount(p, weights=faces.sides[f] == 3, minlength=n).astype(np.int64)
         np.maximum.at(out["max_sides"], p, faces.sides[f])
-        out["pore_area"] = np.bincount(p, weights=pore[f], minlength=n)
-        shut = (out["pore_area"] <= self.close_fraction * self.initial_pore) & (self.closed_frame < 0)
-        self.closed_frame[shut] = self.frame
+        out["pore_area"] = np.bincount(p, weights=pore[f], minlength=n).astype(float)
+        # no closed face inside: the polygon is covered by a larger face, its pore is unknown
+        merged = out["n_inside"] == 0
+        out["pore_area"][merged] = np.nan
+        shut = ~merged & (out["pore_area"] <= self.close_fraction * self.initial_pore)
+        self.closed_frame[shut & (self.closed_frame < 0)] = self.frame
+        self.closed_frame[~shut] = -1  # reopened or merged: not closed (yet)
         return out
