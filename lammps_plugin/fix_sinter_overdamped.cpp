@@ -3,13 +3,14 @@
    Coble sintering law (used instead of fix nve/sphere).
 
    fix ID group sinter/overdamped keyword value ...
-     tol T        relative residual at which CG stops (default 1e-8)
+     tol T        relative residual at which CG stops (default 1e-6)
      maxiter N    CG iterations allowed per step (default 2000)
      adaptive A   the fix chooses the time step: no overlap (or closing gap)
                   changes by more than A times itself per step (default: off,
                   fixed 'timestep'); the next four only matter when adaptive
      hfloor H     overlaps and gaps below H R_p count as H R_p in that rule
-                  (default 1e-3)
+                  (default 1e-2: new necks and closing gaps move by at most
+                  A H R_p per step instead of forcing ever smaller steps)
      growth G     the step grows by at most a factor G per step (default 1.2)
      dtmin D      lower bound of the step (default 0)
      dtmax D      upper bound of the step (default none)
@@ -111,7 +112,9 @@
 
    Thermo: f_ID = iterations of the last solve; f_ID[1] iterations, [2] final
    relative residual, [3] current dt, [4] contacts, [5] cumulative iterations,
-   [6] free clusters of >= 2 particles.
+   [6] free clusters of >= 2 particles, [7] what limited the step (0 growth,
+   dtmax, dtmin or stoptime; 1 a growing overlap; 2 a shrinking overlap; 3 a
+   closing gap), [8] that pair's h / R_p (negative: a gap).
 
    This file is part of sinternet, distributed under the GNU General Public
    License version 2 or later (see LICENSE).
@@ -156,11 +159,11 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
     res(nullptr), dinv(nullptr), label(nullptr), commflag(COMM_DOF), comm_array(nullptr),
     insetup(false)
 {
-  tol = 1.0e-8;
+  tol = 1.0e-6;
   maxiter = 2000;
   adaptive = 0;
   alpha = 0.0;
-  hfloor = 1.0e-3;
+  hfloor = 1.0e-2;
   growth = 1.2;
   dtmin = 0.0;
   dtmax = INF;
@@ -235,7 +238,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   time_integrate = 1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 6;
+  size_vector = 8;
   global_freq = 1;
   extscalar = 0;
   extvector = 0;
@@ -257,6 +260,8 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   ncontacts = nclusters = 0.0;
   last_bnorm = 0.0;
   ndof = 0;
+  limit_rule = 0;
+  limit_h = 0.0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -932,27 +937,53 @@ void FixSinterOverdamped::choose_dt()
     }
   forward(pdir, COMM_ALL);
 
-  double local = INF;
+  // the limiting pair: its step, rule (1 growing overlap, 2 shrinking overlap, 3 closing gap)
+  // and h / R_p (negative for a gap), reduced with MPI_MINLOC over the step
+  double best = INF, best_h = 0.0;
+  int best_rule = 0;
   for (const Link &l : links) {
     const double *vi = pdir[l.i], *vj = pdir[l.j];
     const double *n = l.c.n;
     const double hdot = -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
     const double h = std::max(l.c.h, hfloor * l.c.Rp);
-    if (hdot != 0.0) local = std::min(local, alpha * h / std::fabs(hdot));
+    if (hdot == 0.0) continue;
+    const double dt = alpha * h / std::fabs(hdot);
+    if (dt < best) {
+      best = dt;
+      best_rule = hdot > 0.0 ? 1 : 2;
+      best_h = l.c.h / l.c.Rp;
+    }
   }
   for (const Gap &g : gaps) {
     const double *vi = pdir[g.i], *vj = pdir[g.j];
     const double closing =
         -((vi[0] - vj[0]) * g.n[0] + (vi[1] - vj[1]) * g.n[1] + (vi[2] - vj[2]) * g.n[2]);
-    if (closing > 0.0) local = std::min(local, alpha * std::max(g.gap, hfloor * g.Rp) / closing);
+    if (closing <= 0.0) continue;
+    const double dt = alpha * std::max(g.gap, hfloor * g.Rp) / closing;
+    if (dt < best) {
+      best = dt;
+      best_rule = 3;
+      best_h = -g.gap / g.Rp;
+    }
   }
-  double crit;
-  MPI_Allreduce(&local, &crit, 1, MPI_DOUBLE, MPI_MIN, world);
+  struct {
+    double value;
+    int rank;
+  } mine = {best, comm->me}, winner;
+  MPI_Allreduce(&mine, &winner, 1, MPI_DOUBLE_INT, MPI_MINLOC, world);
+  double info[2] = {(double) best_rule, best_h};
+  MPI_Bcast(info, 2, MPI_DOUBLE, winner.rank, world);
+  const double crit = winner.value;
+  limit_rule = (int) info[0];
+  limit_h = info[1];
 
   // no contact moves: keep (or grow) the step; the first step may start anywhere
   const double old = update->dt;
   double dt = crit;
-  if (!insetup) dt = std::min(dt, growth * old);
+  if (!insetup && growth * old < dt) {
+    dt = growth * old;
+    limit_rule = 0;
+  }
   if (!std::isfinite(dt)) dt = old;
   dt = std::max(std::min(dt, dtmax), dtmin);
   if (stoptime >= 0.0) {
@@ -1004,6 +1035,10 @@ double FixSinterOverdamped::compute_vector(int n)
       return (double) total_iter;
     case 5:
       return nclusters;
+    case 6:
+      return limit_rule;
+    case 7:
+      return limit_h;
     default:
       return 0.0;
   }

@@ -101,6 +101,8 @@ class FixSinterOverdamped : public Fix {
   bigint total_iter;
   double ncontacts, nclusters;
   double last_bnorm;
+  int limit_rule;     // what limited the last adaptive step
+  double limit_h;     // h / R_p of that pair
 
   void grow();
   void build_links();

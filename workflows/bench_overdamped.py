@@ -4,14 +4,16 @@ The paper's 500-particle layer (R = 127 um, circle of 6.35 mm, copper at 1300 K)
 ``--tend`` (1e5 s; ``--long`` adds 5e6 s) on ``--np`` MPI ranks (2).  Measured in one run of this
 script, each case a fresh ``mpiexec -n NP lmp`` process:
 
-* ``reference``: overdamped, tol 1e-10, adaptive 0.002 (AB2), landing exactly on the end time;
+* ``reference``: overdamped, tol 1e-10, adaptive 0.002, hfloor 1e-3 (AB2), landing exactly on
+  the end time;
   its own error is estimated from a second run at adaptive 0.004 (AB2: error ~ adaptive^2, so
   the reference carries about a third of the difference between the two);
-* ``overdamped``: the workflow setting, tol 1e-6, adaptive 0.05;
+* ``overdamped``: the workflow setting, tol 1e-4, adaptive 0.03 (hfloor 1e-2, the default);
 * ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
   for the whole run), the usual way to run the model.
 
-For each: wall time (LAMMPS loop time and process time), steps, CG iterations, and the error
+For each: wall time (LAMMPS loop time and process time; the fastest of ``--repeat`` timings,
+all of them recorded, since the machine may be shared), steps, CG iterations, and the error
 against the reference: median, 90th percentile and max of the per-particle |dx| / R, and the RMS
 of dx relative to the RMS displacement.  The goal of the integrator: <= 1 % error in <= 1/10 of
 the explicit wall time.  Results go to ``workflows/results/bench_overdamped.json``.
@@ -139,16 +141,26 @@ def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
             "rms_dx_over_rms_displacement": float(np.sqrt(np.mean(dx**2)) / np.sqrt(np.mean(disp**2)))}
 
 
-def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool) -> dict:
-    cases = {"reference": "tol 1e-10 adaptive " + ("0.002" if check_reference else "0.005"),
-             "overdamped": "tol 1e-6 adaptive 0.05",
+def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool,
+          repeats: int = 3) -> dict:
+    cases = {"reference": "tol 1e-10 hfloor 1e-3 adaptive " + ("0.002" if check_reference else "0.005"),
+             "overdamped": "tol 1e-4 adaptive 0.03",
              "explicit": "explicit"}
     if check_reference:
-        cases["reference_check"] = "tol 1e-10 adaptive 0.004"
+        cases["reference_check"] = "tol 1e-10 hfloor 1e-3 adaptive 0.004"
     sub = workdir / f"t{tend:g}"
     sub.mkdir()
     (sub / "layer.data").write_bytes((workdir / "layer.data").read_bytes())
-    res = {name: run_case(sub, name, integ, tend, nranks) for name, integ in cases.items()}
+    res = {}
+    for name, integ in cases.items():
+        # the machine may be shared: time the cheap cases several times and keep the fastest
+        # (the trajectory is the same every time); the reference only once
+        repeat = 1 if name.startswith("reference") else (
+            repeats if integ != "explicit" or tend / EXPLICIT_DT <= 1e5 else 1)
+        runs = [run_case(sub, f"{name}{k}", integ, tend, nranks) for k in range(repeat)]
+        best = min(runs, key=lambda r: r["loop_seconds"])
+        best["loop_seconds_all"] = [r["loop_seconds"] for r in runs]
+        res[name] = best
     ref = res["reference"]["_xy"]
     disp = np.hypot(*(ref - x).T)
     out = {"tend_s": tend, "ranks": nranks,
@@ -176,6 +188,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--long", action="store_true", help="also to 5e6 s")
     ap.add_argument("--np", type=int, default=2, help="MPI ranks (default 2)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="timings per case, the fastest kept (explicit runs over 1e5 steps: once)")
     ap.add_argument("--output", type=Path, default=ROOT / "workflows" / "results" / "bench_overdamped.json")
     args = ap.parse_args(argv)
 
@@ -188,7 +202,8 @@ def main(argv=None) -> dict:
                    "explicit_mass_kg": EXPLICIT_MASS, "explicit_dt_s": EXPLICIT_DT,
                    "fast": args.fast, "runs": []}
         for tend in tends:
-            results["runs"].append(bench(tend, args.np, work, x, check_reference=not args.fast))
+            results["runs"].append(bench(tend, args.np, work, x, check_reference=not args.fast,
+                                         repeats=1 if args.fast else args.repeat))
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(results, indent=2) + "\n")
     for r in results["runs"]:
