@@ -730,10 +730,15 @@ def _benchmark_runs(name: str, times: Sequence[float], fast: bool, log: Callable
     pk = benchmark_packing(name)
     x, r = pk.positions, pk.radii
     R = float(r.mean())
-    # fixed-step overdamped reference (second order in dt, so it beats every plotted point)
-    dt_ref = 0.01 if fast else 0.02
-    ref, half = (simulate(x, r, mass=1.0, dt=d, times=list(times), integrator="overdamped",
-                          od={"tol": 1e-10}, amin=AMIN, checks=1) for d in (2 * dt_ref, dt_ref))
+    # adaptive overdamped reference: the step resolves every contact event (a fixed step does
+    # not: gaps of the packing close within the first seconds, and a new contact formed a
+    # step late moves its particles by ~1e-2 R -- measured: fixed dt 0.02 vs 0.01 s differ by
+    # 0.3 of the RMS displacement at 98 s, adaptive 0.004 vs 0.002 by 3e-4)
+    a_ref = 0.002 if fast else 0.001
+    dt_ref = float("nan")
+    ref, half = (simulate(x, r, mass=1.0, dt=1e-3, times=list(times), integrator="overdamped",
+                          od={"tol": 1e-10, "adaptive": a, "hfloor": 1e-3}, amin=AMIN, checks=1)
+                 for a in (2 * a_ref, a_ref))
     if not (ref.ok and half.ok):
         raise RuntimeError(f"{name}: the overdamped reference failed: {ref.message or half.message}")
     conv = {T: frame_errors(half.at(T), ref.at(T), x, R) for T in times}
@@ -782,7 +787,7 @@ def _benchmark_runs(name: str, times: Sequence[float], fast: bool, log: Callable
                simulate(x, r, mass=1.0, dt=1.0, times=list(times), integrator="overdamped",
                         od={"tol": tol}, amin=AMIN, checks=1), dt=1.0, adaptive=0.0, tol=tol)
     log(f"{name}: overdamped runs done")
-    info = {"reference_dt": dt_ref, "reference_wall": half.wall,
+    info = {"reference_dt": dt_ref, "reference_adaptive": a_ref, "reference_wall": half.wall,
             "convergence": {str(T): conv[T] for T in times}, "fixed_mass": m_fixed,
             "c_max_end": c_end, "z_max_end": z_end,
             "ref_meanN_Fs": {str(T): float(np.mean(np.abs(half.at(T).N_s)))
@@ -939,13 +944,13 @@ def _section_work_precision(two: Mapping[str, Any], bench: Mapping[str, Any], fa
     for name, info in bench["info"].items():
         L += [f"**{name}** - reference <|N_s|>/F_s = "
               + ", ".join(f"{fmt(v)} (t = {float(T):g} s)" for T, v in info["ref_meanN_Fs"].items())
-              + f"; reference dt = {info['reference_dt']:g} s "
+              + f"; reference: adaptive steps, A = {info.get('reference_adaptive', float('nan')):g} "
               f"({fmt(info['reference_wall'])} s wall); fixed mass {fmt(info['fixed_mass'], 2)} kg "
               f"(the stability rule for dt = {max(DTS):g} s at the last time)."]
         conv_rows = [[f"{float(T):g}", fmt(c["pos_rms_rel"]), fmt(c["pos_max"]),
                       fmt(c["N_rms_Fs"]), fmt(c["contacts_differ"])]
                      for T, c in info["convergence"].items()]
-        L += ["", "Convergence check (reference dt vs 2 dt):", "",
+        L += ["", "Convergence check (reference A vs 2 A):", "",
               md_table(["t (s)", "RMS rel", "max |dx|/R", "RMS dN_s/F_s", "contacts differ"],
                        conv_rows),
               ""]
