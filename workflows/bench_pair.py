@@ -11,7 +11,7 @@ sinter/coble over granular.
 
 Usage::
 
-    python workflows/bench_pair.py [--sizes 500 20000] [--steps 2000] [--ranks 1 2] [--fast]
+    python workflows/bench_pair.py [--sizes 500 20000 100000] [--steps 2000] [--ranks 1 2] [--fast]
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ def run_case(workdir: Path, style: str, steps: int, ranks: int) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--sizes", type=int, nargs="+", default=[500, 20000])
+    p.add_argument("--sizes", type=int, nargs="+", default=[500, 20000, 100000])
     p.add_argument("--steps", type=int, default=None, help="steps per run (default: ~2e7 atom-steps)")
     p.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
     p.add_argument("--repeat", type=int, default=3, help="alternating repetitions; the best is kept")
