@@ -42,3 +42,14 @@ def test_bench_pair_data_is_a_contact_rich_patch(tmp_path):
 
     pairs = cKDTree(rows[:, 4:6]).query_pairs(2 * bench.R)
     assert 2 * len(pairs) / 300 > 4  # most discs have ~6 necks
+
+
+def test_bench_run_fast(tmp_path):
+    out = tmp_path / "run.json"
+    assert load("bench_run").main(["--fast", "--steps", "2000", "--output", str(out)]) == 0
+    data = json.loads(out.read_text())
+    cases = {c["ranks"]: c for c in data["cases"]}
+    assert set(cases) == {1, 2}
+    for c in cases.values():
+        assert c["steps"] == 2000 and c["steps_per_second"] > 0
+    assert abs(cases[2]["speedup"] - cases[2]["steps_per_second"] / cases[1]["steps_per_second"]) < 1e-9
