@@ -179,11 +179,13 @@ def test_open_polygon_notch_of_triangular_patch():
     assert sorted(op.sides.tolist()) == [3, 3]  # the two notches of the offset rows
 
 
+def square(s):
+    """Centres of four discs on a square of side s (ids 1..4 in order around it)."""
+    return np.array([[0, 0], [s, 0], [s, s], [0, s]], dtype=float)
+
+
 def test_tracking_split_and_close():
     # frame 0: a square of 4 touching discs; then it shrinks until the pore closes
-    def square(s):
-        return np.array([[0, 0], [s, 0], [s, s], [0, s]], dtype=float)
-
     ids = np.arange(1, 5)
     ring = [(0, 1), (1, 2), (2, 3), (3, 0)]
     faces, pore, _, _ = analyse(square(2 * R), ring)
@@ -202,9 +204,6 @@ def test_tracking_split_and_close():
 def test_tracking_broken_neck_is_merged_not_closed():
     """A polygon whose boundary contact breaks has no face inside: pore unknown, not closed;
     a polygon that closes and reopens is not counted as closed."""
-    def square(s):
-        return np.array([[0, 0], [s, 0], [s, s], [0, s]], dtype=float)
-
     ids = np.arange(1, 5)
     ring = [(0, 1), (1, 2), (2, 3), (3, 0)]
     faces, pore, _, _ = analyse(square(2 * R), ring)
