@@ -980,7 +980,9 @@ void FixSinterOverdamped::choose_dt()
   // no contact moves: keep (or grow) the step; the first step may start anywhere
   const double old = update->dt;
   double dt = crit;
-  if (!insetup && growth * old < dt) {
+  // the growth limit holds across runs too (a run split into chunks takes the same steps);
+  // only the very first setup, with no step taken yet, may start from the critical step
+  if ((!insetup || dtprev > 0.0) && growth * old < dt) {
     dt = growth * old;
     limit_rule = 0;
   }

@@ -28,8 +28,11 @@ the 500-disc copper layer at T = 1300 K, Table 1 data, eta = 0.001, dt = 1 s)::
     dump_every = 0            # steps between frames (0 = from frames)
     restart_every = 0         # steps between restart files (0 = ~10 per run)
     progress_every = 0        # steps between progress reports and checks (0 = ~100 per run)
-    amin = 0.0                # minimum neck radius / R_p in the viscous terms
+    amin = 0.0                # minimum neck radius / R_p in the viscous terms (0: exact
+                              # law explicit, 0.01 overdamped)
     skin = 0.0                # neighbor skin, m (0 = R/4)
+    od_tol = 1e-8             # overdamped: CG tolerance (relative force residual)
+    od_adaptive = 0.03        # overdamped: max relative overlap change per step (0 = fixed dt)
 
 :func:`load_config` reads and validates a file, :func:`config_from_dict` a dict (the same
 checks), :func:`to_toml` writes a config back (the run directory keeps the resolved copy).
@@ -133,7 +136,15 @@ class RunConfig:
     progress_every : int
         Steps between progress reports and stability/blow-up checks (0 = about 100 per run).
     amin : float
-        Minimum neck radius in units of R_p in the viscous coefficients (0 = exact law).
+        Minimum neck radius in units of R_p in the viscous coefficients.  0 (default): the
+        exact law with the explicit integrator, 0.01 with the overdamped one (a new contact's
+        vanishing neck would offer no resistance at all).
+    od_tol : float
+        Overdamped integrator: relative residual of the CG force balance.
+    od_adaptive : float
+        Overdamped integrator: largest relative change of an overlap per step (the step adapts,
+        starting from ``dt``, and the run ends exactly at ``tend``; dump frames are spread evenly
+        in simulated time).  0 = a fixed step ``dt``.
     skin : float
         Neighbor skin in m (0 = a quarter of the radius of particle 1).
     """
@@ -150,22 +161,39 @@ class RunConfig:
     progress_every: int = 0
     amin: float = 0.0
     skin: float = 0.0
+    od_tol: float = 1.0e-8
+    od_adaptive: float = 0.03
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the steps adapt (overdamped integrator with ``od_adaptive > 0``)."""
+        return self.integrator == "overdamped" and self.od_adaptive > 0
 
     @property
     def nsteps(self) -> int:
-        """Number of steps of the whole run."""
+        """Number of steps of the whole run (with adaptive steps: of a run at fixed ``dt``)."""
         return max(1, int(round(self.tend / self.dt)))
 
+    def resolved_amin(self) -> float:
+        """The minimum neck radius used: ``amin``, or 0.01 for the overdamped integrator."""
+        if self.amin > 0 or self.integrator == "explicit":
+            return self.amin
+        return 0.01
+
     def resolved_dump_every(self) -> int:
-        """Steps between dump frames."""
+        """Steps between dump frames (adaptive steps: frames go by simulated time instead)."""
         if self.dump_every > 0:
             return self.dump_every
+        if self.adaptive:
+            return 50  # thermo lines only; the dumps are spread in time
         return max(1, self.nsteps // max(1, self.frames))
 
     def resolved_progress_every(self) -> int:
         """Steps between progress reports (a multiple of nothing in particular, >= 1)."""
         if self.progress_every > 0:
             return self.progress_every
+        if self.adaptive:
+            return 50
         return max(1, self.nsteps // 100)
 
     def resolved_restart_every(self) -> int:
@@ -173,6 +201,8 @@ class RunConfig:
         if self.restart_every > 0:
             return self.restart_every
         chunk = self.resolved_progress_every()
+        if self.adaptive:
+            return 10 * chunk  # the number of adaptive steps is not known in advance
         return max(chunk, (self.nsteps // 10) // chunk * chunk)
 
 
@@ -326,6 +356,11 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
     if not 0 <= r.amin < 1:
         raise UserError(f"config: run.amin must be in [0, 1), not {r.amin!r}")
     _non_negative("run.skin", r.skin)
+    _positive("run.od_tol", r.od_tol)
+    _non_negative("run.od_adaptive", r.od_adaptive)
+    if r.od_adaptive >= 0.5:
+        raise UserError(f"config: run.od_adaptive must be below 0.5 (the second-order step is "
+                        f"stable for smaller values), not {r.od_adaptive!r}")
     return cfg
 
 

@@ -465,7 +465,8 @@ def _variables(cfg: Config, out: Path, mass: float, restart: Path | None) -> dic
         "restart_every": r.resolved_restart_every(), "out": str(out),
         "integrator": r.integrator, "temperature": repr(m.temperature), "eta": repr(m.eta),
         "dDb0": repr(m.dDb0), "Qb": repr(m.Qb), "gamma": repr(m.gamma), "omega": repr(m.omega),
-        "amin": repr(r.amin), "skin": repr(r.skin), "run": "no",
+        "amin": repr(r.resolved_amin()), "skin": repr(r.skin), "run": "no",
+        "od_tol": repr(r.od_tol), "od_adaptive": repr(r.od_adaptive), "frames": r.frames,
     }
     if restart is None:
         v["data"] = str(out / DATA_NAME)
@@ -630,13 +631,28 @@ def _loop(sim: _Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
     state = sim.state()
     rmin = float(state["radius"].min())
     fs = physics.sintering_force(float(np.mean(state["radius"])), material)
-    say(f"running {nsteps - start_step} steps ({start_step} -> {nsteps}) on {comm.size} "
-        f"rank(s), dump every {r.dump_every} steps, restart every {r.restart_every}")
+    adaptive = r.adaptive
+    t_start = sim.time
+
+    def finished() -> bool:
+        # adaptive steps: the fix lands on tend and fix halt ends the run there
+        return sim.time >= r.tend * (1.0 - 1e-12) if adaptive else step >= nsteps
+
+    def fraction() -> float:
+        return sim.time / r.tend if adaptive else step / nsteps
+
+    if adaptive:
+        say(f"running to t = {r.tend:g} s with adaptive overdamped steps (od_adaptive "
+            f"{r.od_adaptive:g}) on {comm.size} rank(s), {r.frames} frames evenly in time, "
+            f"restart every {r.resolved_restart_every()} steps")
+    else:
+        say(f"running {nsteps - start_step} steps ({start_step} -> {nsteps}) on {comm.size} "
+            f"rank(s), dump every {r.dump_every} steps, restart every {r.restart_every}")
     step = start_step
     last = {}
     last_print = -1.0
-    while step < nsteps:
-        target = min(nsteps, (step // chunk + 1) * chunk)
+    while not finished():
+        target = step + chunk if adaptive else min(nsteps, (step // chunk + 1) * chunk)
         try:
             sim.run_to(target)
         except Exception as exc:
@@ -666,13 +682,18 @@ def _loop(sim: _Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
         inertia_series.append((sim.time, inertia))
         wall = time.perf_counter() - start_wall
         speed = (step - start_step) / wall if wall > 0 else math.inf
-        eta_s = (nsteps - step) / speed if speed > 0 else math.inf
+        if adaptive:
+            done_t = sim.time - t_start
+            eta_s = (r.tend - sim.time) * wall / done_t if done_t > 0 else math.inf
+        else:
+            eta_s = (nsteps - step) / speed if speed > 0 else math.inf
         last = {"step": step, "time": sim.time, "rg": rg, "stiffness": st, "inertia": inertia,
                 "ke": float(0.5 * (state["mass"] * (v[:, :2] ** 2).sum(axis=1)).sum()),
                 "state": state}
-        if step >= nsteps or wall - last_print >= PROGRESS_SECONDS or last_print < 0:
+        if finished() or wall - last_print >= PROGRESS_SECONDS or last_print < 0:
             last_print = wall
-            say(f"step {step}/{nsteps} ({100.0 * step / nsteps:5.1f} %)  t = {sim.time:.4g} s  "
+            of = "" if adaptive else f"/{nsteps}"
+            say(f"step {step}{of} ({100.0 * fraction():5.1f} %)  t = {sim.time:.4g} s  "
                 f"{speed:,.0f} steps/s  ETA {_fmt_time(eta_s)}  contacts {st.contacts}  "
                 f"shrinkage {100.0 * (1.0 - rg / info['rg0']):.3f} %  dt bound "
                 f"{_s(st.dt_bound)}  inertia {inertia:.2g}")
@@ -836,7 +857,9 @@ def resume(run_dir: str | Path, *, quiet: bool = False, tend: float | None = Non
         summ = out / SUMMARY_NAME
         if summ.exists():
             s = json.loads(summ.read_text())
-            if s.get("status") == "complete" and s.get("steps", 0) >= cfg.run.nsteps:
+            done = (s.get("simulated_time", 0.0) >= cfg.run.tend * (1 - 1e-12) if cfg.run.adaptive
+                    else s.get("steps", 0) >= cfg.run.nsteps)
+            if s.get("status") == "complete" and done:
                 raise UserError(f"the run in {out} is already complete ({s['steps']} steps); "
                                 "give a later --tend to extend it")
         progress = json.loads((out / PROGRESS_NAME).read_text())
