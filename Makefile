@@ -10,6 +10,7 @@ SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(wildcard 
 PINS   := "lammps[mpi]==2025.7.22.4.0" "scikit-build-core==1.1.2"
 RUN    ?= runs/paper500
 NP     ?= 2
+INTEGRATOR ?= explicit
 
 .PHONY: all setup run test bench clean
 
@@ -28,13 +29,16 @@ $(STAMP): $(PY) $(SOURCES)
 setup: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP)
+	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP) --integrator $(INTEGRATOR)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
 
+# the benchmarks (minutes; results in workflows/results/*.json, tabulated by the report)
+BENCHMARKS := bench_pair bench_run bench_packing bench_analysis bench_overdamped
 bench: $(STAMP)
-	$(BIN)/python workflows/run_benchmarks.py
+	@for b in $(BENCHMARKS); do echo "== $$b"; $(PY) workflows/$$b.py || exit 1; done
+	$(BIN)/sinternet report performance
 
 clean:
 	rm -rf build $(VENV)

@@ -9,6 +9,8 @@ script, each case a fresh ``mpiexec -n NP lmp`` process:
   its own error is estimated from a second run at adaptive 0.004 (AB2: error ~ adaptive^2, so
   the reference carries about a third of the difference between the two);
 * ``overdamped``: the workflow setting, tol 1e-4, adaptive 0.03 (hfloor 1e-2, the default);
+* ``overdamped_default``: the driver's default (in.sinter, sinternet run): tol 1e-4, adaptive
+  0.03, hfloor 1e-3;
 * ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
   for the whole run), the usual way to run the model.
 
@@ -145,6 +147,9 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
           repeats: int = 3) -> dict:
     cases = {"reference": "tol 1e-10 hfloor 1e-3 adaptive " + ("0.002" if check_reference else "0.005"),
              "overdamped": "tol 1e-4 adaptive 0.03",
+             # the driver's default: hfloor 1e-3 resolves the contact events (with the fix's
+             # default 1e-2 a few of them go the other way on this layer)
+             "overdamped_default": "tol 1e-4 adaptive 0.03 hfloor 1e-3",
              "explicit": "explicit"}
     if check_reference:
         cases["reference_check"] = "tol 1e-10 hfloor 1e-3 adaptive 0.004"
@@ -176,6 +181,8 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
             out["reference_check"]["error"]["rms_dx_over_rms_displacement"] / 3.0
     od, ex = out["overdamped"], out["explicit"]
     out["wall_ratio_overdamped_over_explicit"] = od["loop_seconds"] / ex["loop_seconds"]
+    out["wall_ratio_default_over_explicit"] = (out["overdamped_default"]["loop_seconds"]
+                                               / ex["loop_seconds"])
     out["goal_met"] = bool(od["error"]["rms_dx_over_rms_displacement"] <= 0.01
                            and od["error"]["max_dx_over_R"] <= 0.01
                            and out["wall_ratio_overdamped_over_explicit"] <= 0.1)

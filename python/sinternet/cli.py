@@ -148,6 +148,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--preset", choices=("paper500", "random50", "regular50"),
                     default="paper500", help="packing preset")
     pl.add_argument("--seed", type=int, default=0, help="seed of the packing")
+    pl.add_argument("--integrator", choices=("explicit", "overdamped"), default="explicit",
+                    help="explicit DEM with mass scaling (the paper's method) or the "
+                    "inertia-free fix sinter/overdamped (adaptive steps)")
     pl.add_argument("--fresh", action="store_true",
                     help="start over even if DIR holds this very run, finished or resumable")
     pl.add_argument("--quiet", "-q", action="store_true", help="less output")
@@ -206,17 +209,18 @@ def cmd_analyze(args) -> int:
     return 0
 
 
-def pipeline_config(tend: float, frames: int, preset: str = "paper500", seed: int = 0) -> str:
+def pipeline_config(tend: float, frames: int, preset: str = "paper500", seed: int = 0,
+                    integrator: str = "explicit") -> str:
     """The TOML config that ``sinternet pipeline`` runs (the paper's case otherwise)."""
     return (
-        "# sinternet pipeline: the paper's layer (Wang & Chen), explicit DEM at dt = 1 s\n"
+        f"# sinternet pipeline: the paper's layer (Wang & Chen), {integrator}, dt = 1 s\n"
         "[packing]\n"
         'data = "packing.data"\n'
         "\n[material]\n"
         "temperature = 1300.0\n"
         "eta = 0.001\n"
         "\n[run]\n"
-        'integrator = "explicit"\n'
+        f'integrator = "{integrator}"\n'
         "dt = 1.0\n"
         f"tend = {float(tend)!r}\n"
         'mass = "auto"\n'
@@ -234,7 +238,7 @@ def cmd_pipeline(args) -> int:
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     t_start = time.perf_counter()
     input_path = out / "input.toml"
-    text = pipeline_config(args.tend, args.frames, args.preset, args.seed)
+    text = pipeline_config(args.tend, args.frames, args.preset, args.seed, args.integrator)
     pack_key = {"preset": args.preset, "seed": args.seed}
     summary_path = out / "summary.json"
     same = (input_path.exists() and input_path.read_text() == text

@@ -31,8 +31,9 @@ the 500-disc copper layer at T = 1300 K, Table 1 data, eta = 0.001, dt = 1 s)::
     amin = 0.0                # minimum neck radius / R_p in the viscous terms (0: exact
                               # law explicit, 0.01 overdamped)
     skin = 0.0                # neighbor skin, m (0 = R/4)
-    od_tol = 1e-8             # overdamped: CG tolerance (relative force residual)
+    od_tol = 1e-4             # overdamped: CG tolerance (relative force residual)
     od_adaptive = 0.03        # overdamped: max relative overlap change per step (0 = fixed dt)
+    od_hfloor = 1e-3          # overdamped: overlaps/gaps below this x R_p count as that much
 
 :func:`load_config` reads and validates a file, :func:`config_from_dict` a dict (the same
 checks), :func:`to_toml` writes a config back (the run directory keeps the resolved copy).
@@ -145,6 +146,11 @@ class RunConfig:
         Overdamped integrator: largest relative change of an overlap per step (the step adapts,
         starting from ``dt``, and the run ends exactly at ``tend``; dump frames are spread evenly
         in simulated time).  0 = a fixed step ``dt``.
+    od_hfloor : float
+        Overdamped integrator: overlaps and gaps below ``od_hfloor`` R_p count as that much in
+        the step rule.  1e-3 resolves contact events (measured on the paper's layer at 1e5 s:
+        0.19 % RMS error against a converged reference); 1e-2 is about 4x faster but lets a few
+        contact events go the other way (3 % RMS).
     skin : float
         Neighbor skin in m (0 = a quarter of the radius of particle 1).
     """
@@ -161,8 +167,9 @@ class RunConfig:
     progress_every: int = 0
     amin: float = 0.0
     skin: float = 0.0
-    od_tol: float = 1.0e-8
+    od_tol: float = 1.0e-4
     od_adaptive: float = 0.03
+    od_hfloor: float = 1.0e-3
 
     @property
     def adaptive(self) -> bool:
@@ -358,6 +365,7 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
     _non_negative("run.skin", r.skin)
     _positive("run.od_tol", r.od_tol)
     _non_negative("run.od_adaptive", r.od_adaptive)
+    _positive("run.od_hfloor", r.od_hfloor)
     if r.od_adaptive >= 0.5:
         raise UserError(f"config: run.od_adaptive must be below 0.5 (the second-order step is "
                         f"stable for smaller values), not {r.od_adaptive!r}")

@@ -466,7 +466,8 @@ def _variables(cfg: Config, out: Path, mass: float, restart: Path | None) -> dic
         "integrator": r.integrator, "temperature": repr(m.temperature), "eta": repr(m.eta),
         "dDb0": repr(m.dDb0), "Qb": repr(m.Qb), "gamma": repr(m.gamma), "omega": repr(m.omega),
         "amin": repr(r.resolved_amin()), "skin": repr(r.skin), "run": "no",
-        "od_tol": repr(r.od_tol), "od_adaptive": repr(r.od_adaptive), "frames": r.frames,
+        "od_tol": repr(r.od_tol), "od_adaptive": repr(r.od_adaptive),
+        "od_hfloor": repr(r.od_hfloor), "frames": r.frames,
     }
     if restart is None:
         v["data"] = str(out / DATA_NAME)
