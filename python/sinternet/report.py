@@ -1682,14 +1682,20 @@ def _claims(f1: Mapping, f2: Mapping, runs: Mapping[str, Mapping]) -> list[dict[
         if tab:
             rem = r.get("pores_remaining_mean_initial_area_R2", float("nan"))
             clo = r.get("closed_mean_initial_area_R2", float("nan"))
-            ok = (not math.isfinite(clo)) or (math.isfinite(rem) and rem > clo)
+            # the claim has two halves: some (small) polygons close, the large ones keep a pore
+            if not math.isfinite(clo):
+                verdict = "not tested: no tracked polygon closed"
+            elif not math.isfinite(rem):
+                verdict = "does not hold: every tracked polygon closed"
+            else:
+                verdict = "holds" if rem > clo else "does not hold"
             C.append({"claim": "Pores form in large contact polygons; small ones close",
                       "figure": "Fig. 3", "measured":
                       f"{sum(q['fate'] == 'pore remains' for q in tab)} of {len(tab)} largest "
                       f"polygons keep a pore (mean initial pore {fmt(rem)} R^2), "
                       f"{sum(q['fate'] == 'closed' for q in tab)} closed (mean {fmt(clo)} R^2) "
                       f"by t = {r['t_end']:.3g} s",
-                      key: "holds" if ok else "does not hold", "depends_on_mass": "no (geometry)"})
+                      key: verdict, "depends_on_mass": "no (geometry)"})
         C.append({"claim": "Attractive ('compressive') contacts turn repulsive ('tensile') "
                            "between 5000 and 25000 steps", "figure": "Fig. 4", "measured":
                   f"attractive fraction {r['frac_attractive_5000']:.2f} at t = "
