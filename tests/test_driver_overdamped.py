@@ -56,10 +56,15 @@ def test_adaptive_run_ends_at_tend_with_frames_in_time(serial):
 
 
 def test_forces_balance_in_every_frame(serial):
+    """The residual forces meet the solver's criterion: |r| <= od_tol sqrt(sum_contacts F_s^2)
+    (r over forces and torques / R; the forces alone must satisfy it too)."""
     fs = sintering_force(R50)
+    tol = 1e-4  # od_tol, the driver's default
+    contacts = {step: len(rows) for step, rows, _ in frames(serial / "contacts.dump")}
     for step, rows, cols in frames(serial / "atoms.dump"):
         f = np.hypot(rows[:, cols.index("fx")], rows[:, cols.index("fy")])
-        assert f.max() < 1e-6 * fs, step
+        assert np.sqrt(np.sum(f**2)) <= tol * fs * np.sqrt(contacts[step]), step
+        assert f.max() < 1e-3 * fs, step
     # and the contact forces themselves are not zero (they balance, they do not vanish)
     _, c, ccols = frames(serial / "contacts.dump")[-1]
     assert np.abs(c[:, ccols.index("N_s")]).max() > 1e-9 * fs
