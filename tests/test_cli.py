@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 
 import pytest
@@ -59,15 +58,11 @@ def test_errors_from_the_command_have_no_traceback(tmp_path):
     assert proc.stderr.count("\n") == 1
 
 
-def test_report_hook(capsys):
-    spec = importlib.util.find_spec("sinternet.report")
-    if spec is not None:
-        import sinternet.report as report
-
-        if hasattr(report, "main"):
-            pytest.skip("sinternet.report exists: its own tests cover it")
+def test_report_unknown_study_is_a_one_line_error(capsys):
     assert cli.main(["report", "anything"]) == 2
-    assert "not available yet" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("sinternet: error: unknown study 'anything'") and "\n" not in err
+    assert "work_precision" in err  # it names the studies there are
 
 
 def test_pipeline_small(tmp_path):
