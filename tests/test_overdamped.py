@@ -530,3 +530,6 @@ def test_benchmark_fast_mode(tmp_path):
     assert od["max_dx_over_R"] <= 0.01
     assert ex["rms_dx_over_rms_displacement"] > od["rms_dx_over_rms_displacement"]
     assert run["overdamped"]["steps"] < 0.1 * run["explicit"]["steps"]
+    # the work-precision chart of the run (a PNG next to the JSON)
+    png = out.with_name("bench_work_precision_10000s.png")
+    assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

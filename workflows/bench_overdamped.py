@@ -87,10 +87,14 @@ def write_data(path: Path, x: np.ndarray, radii: np.ndarray) -> None:
 def script(integrator: str, tend: float) -> str:
     from sinternet.physics import COPPER
 
-    if integrator == "explicit":
-        integ = (f"set group all mass {EXPLICIT_MASS!r}\nfix integ all nve/sphere\n"
-                 f"timestep {EXPLICIT_DT!r}\n")
-        run = f"run {int(round(tend / EXPLICIT_DT))}\n"
+    if integrator.startswith("explicit"):
+        # "explicit" or "explicit mass M dt D" (the work-precision series)
+        words = integrator.split()
+        opts = dict(zip(words[1::2], map(float, words[2::2])))
+        mass, dt = opts.get("mass", EXPLICIT_MASS), opts.get("dt", EXPLICIT_DT)
+        integ = (f"set group all mass {mass!r}\nfix integ all nve/sphere\n"
+                 f"timestep {dt!r}\n")
+        run = f"run {int(round(tend / dt))}\n"
         thermo = "thermo_style custom step time dt\n"
         final = 'print "FINAL $(step) $(time:%.17g) 0"\n'
     else:
@@ -127,7 +131,7 @@ def run_case(workdir: Path, name: str, integrator: str, tend: float, nranks: int
     final = re.findall(r"^FINAL (\S+) (\S+) (\S+)", log, flags=re.M)[-1]
     out = {"integrator": integrator, "loop_seconds": loop, "process_seconds": wall,
            "steps": int(final[0]), "time": float(final[1])}
-    if integrator != "explicit":
+    if not integrator.startswith("explicit"):
         out["cg_iterations"] = int(float(final[2]))
     data = np.loadtxt(d / "final.dump", skiprows=9)
     out["_xy"] = data[:, 1:3]
@@ -153,6 +157,13 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
              "explicit": "explicit"}
     if check_reference:
         cases["reference_check"] = "tol 1e-10 hfloor 1e-3 adaptive 0.004"
+        # the work-precision series: explicit with the mass (and dt, at the same stability
+        # margin) divided by 4 and 16; overdamped over its step control
+        for k in (4, 16):
+            cases[f"explicit_mass_div{k}"] = (f"explicit mass {EXPLICIT_MASS / k:g} "
+                                        f"dt {EXPLICIT_DT / k ** 0.5:g}")
+        for a in (0.1, 0.01):
+            cases[f"overdamped_a{a:g}"] = f"tol 1e-4 adaptive {a:g} hfloor 1e-3"
     sub = workdir / f"t{tend:g}"
     sub.mkdir()
     (sub / "layer.data").write_bytes((workdir / "layer.data").read_bytes())
@@ -160,7 +171,7 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
     for name, integ in cases.items():
         # the machine may be shared: time the cheap cases several times and keep the fastest
         # (the trajectory is the same every time); the reference only once
-        repeat = 1 if name.startswith("reference") else (
+        repeat = 1 if name.startswith("reference") or "_div" in name or "_a" in name else (
             repeats if integ != "explicit" or tend / EXPLICIT_DT <= 1e5 else 1)
         runs = [run_case(sub, f"{name}{k}", integ, tend, nranks) for k in range(repeat)]
         best = min(runs, key=lambda r: r["loop_seconds"])
@@ -189,6 +200,38 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
     return out
 
 
+def work_precision_figure(run: dict, path: Path) -> Path:
+    """Error (RMS over the RMS displacement) against wall time, log-log, one point per case."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for family, marker, colour in (("explicit", "s", "black"), ("overdamped", "o", "tab:red")):
+        pts = sorted((c["loop_seconds"], c["error"]["rms_dx_over_rms_displacement"], name)
+                     for name, c in run.items() if isinstance(c, dict) and "error" in c
+                     and name.startswith(family))
+        if not pts:
+            continue
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=marker, color=colour,
+                ls="-" if family == "explicit" else "none", label=family)
+        for w, e, name in pts:
+            label = run[name]["integrator"].replace("explicit", "").replace("tol 1e-4 ", "")
+            ax.annotate(label.strip() or f"mass {EXPLICIT_MASS:g} dt {EXPLICIT_DT:g}", (w, e),
+                        fontsize=6, xytext=(3, 3), textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall time (s, LAMMPS loop)")
+    ax.set_ylabel("RMS position error / RMS displacement")
+    ax.set_title(f"paper's layer, t = {run['tend_s']:g} s, {run['ranks']} ranks", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fast", action="store_true", help="to 1e4 s only (the test suite)")
@@ -213,6 +256,9 @@ def main(argv=None) -> dict:
                                          repeats=1 if args.fast else args.repeat))
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(results, indent=2) + "\n")
+    for r in results["runs"]:
+        work_precision_figure(r, args.output.with_name(
+            f"{args.output.stem}_work_precision_{r['tend_s']:g}s.png"))
     for r in results["runs"]:
         od, ex = r["overdamped"], r["explicit"]
         print(f"t = {r['tend_s']:g} s, {r['ranks']} ranks: overdamped {od['loop_seconds']:.2f} s "
