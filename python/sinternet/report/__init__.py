@@ -1,0 +1,130 @@
+"""Studies, figures and the report of sinternet (``sinternet report <study>``).
+
+Every study is one function ``study_<name>(output, fast=False, ...) -> dict`` that
+
+1. runs what it needs (small systems in-process through :func:`simulate`, i.e. ``lammps.lammps``
+   with the plugin; the 500-particle figures read a run folder and its HDF5 analysis),
+2. writes its data (``<output>/<study>/*.csv`` and ``summary.json``) and figures (PNG),
+3. writes a Markdown fragment ``<output>/<study>/section.md``,
+
+and :func:`write_index` (re)writes ``<output>/index.md`` from every fragment present, so studies
+can be run one at a time in any order.  Nothing in a caption or table is typed in by hand: every
+number is computed by the study that prints it.
+
+Studies
+-------
+``work_precision``
+    Error against wall time of explicit DEM (over dt and mass scaling) and of the overdamped
+    integrator (over fixed steps, adaptive step controls, tolerances) for two free particles
+    against the closed form ``h^3 = h0^3 + 27 gamma Delta_b t / (4 R_p)``; with the 50-particle
+    random and regular benchmarks against a converged overdamped reference.
+``stability``
+    Stable / unstable / inertia-dominated map of explicit DEM over (dt, mass) for the 50-particle
+    random benchmark (and the 500-particle layer unless fast), with the bound ``dt = 2 m/(z c)``.
+``paper``
+    Fig. 1 and 2 with the 50-particle benchmarks; with ``--run RUN_DIR`` also Fig. 3-9 from a run
+    folder and its analysis (``analysis.h5``), the claims table and the animation.
+``features``
+    Cost and effect of the tangential term, of rotations and of 3D for a small case.
+``performance``
+    The JSON results of the benchmarks under ``workflows/results/`` as tables.
+
+Modules
+-------
+:mod:`~sinternet.report.common`
+    :func:`simulate`, :class:`Snapshot`, :func:`frame_errors`, the shared run helpers and the
+    CSV/JSON/Markdown writers.
+:mod:`~sinternet.report.work_precision`, :mod:`~sinternet.report.stability`,
+:mod:`~sinternet.report.paper`, :mod:`~sinternet.report.features`,
+:mod:`~sinternet.report.performance`
+    One study each.
+:mod:`~sinternet.report.index`
+    :data:`STUDIES` (the order of the sections) and :func:`write_index`.
+
+Everything is re-exported here, so ``from sinternet import report; report.simulate(...)`` and
+``report.study_paper(...)`` work without naming the submodule.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Sequence
+
+from sinternet.report.common import (AMIN, DENSITY, INERTIA_TOL, KE_BLOWUP, SAFETY, SimResult,
+                                     Snapshot, benchmark_packing, contact_keys, fit_slope, fmt,
+                                     frame_errors, initial_necks, md_table, neck_scale,
+                                     read_csv, reference_run, rule_mass, shrinkage, simulate,
+                                     write_csv, write_json)
+from sinternet.report.features import study_features
+from sinternet.report.index import SECTION_TITLES, STUDIES, write_index
+from sinternet.report.paper import (_contacts_of, chain_stats, paper_run_figures,
+                                    pipeline_figures, study_paper)
+from sinternet.report.performance import study_performance
+from sinternet.report.stability import classify, study_stability
+from sinternet.report.work_precision import (DTS, FIXED_MASSES, TIMES_FAST, TIMES_FULL,
+                                             TWO_H0_OVER_R, TWO_RADIUS,
+                                             rewrite_work_precision_section, study_work_precision,
+                                             two_particle_lag, two_particles)
+
+__all__ = [
+    "AMIN", "DENSITY", "DTS", "FIXED_MASSES", "INERTIA_TOL", "KE_BLOWUP", "SAFETY",
+    "SECTION_TITLES", "STUDIES", "TIMES_FAST", "TIMES_FULL", "TWO_H0_OVER_R", "TWO_RADIUS",
+    "SimResult", "Snapshot", "benchmark_packing", "build_parser", "chain_stats", "classify",
+    "contact_keys", "fit_slope", "fmt", "frame_errors", "initial_necks", "main", "md_table",
+    "neck_scale", "paper_run_figures", "pipeline_figures", "read_csv", "reference_run",
+    "rewrite_work_precision_section", "rule_mass", "shrinkage", "simulate", "study_features",
+    "study_paper", "study_performance", "study_stability", "study_work_precision",
+    "two_particle_lag", "two_particles", "write_csv", "write_index", "write_json",
+]
+
+
+ALIASES = {"work-precision": "work_precision", "wp": "work_precision",
+           "stability-map": "stability", "stability_map": "stability",
+           "paper-figures": "paper", "paper_figures": "paper", "model-features": "features",
+           "model_features": "features", "perf": "performance"}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The options of ``sinternet report``."""
+    p = argparse.ArgumentParser(prog="sinternet report", description=(
+        "Run a study and (re)write report/index.md. Studies: work_precision, stability, paper, "
+        "features, performance, all, index (only rewrite index.md)."))
+    p.add_argument("study", help="study name (or all / index)")
+    p.add_argument("--fast", action="store_true", help="tiny sizes (seconds; what the tests run)")
+    p.add_argument("--output", "-o", default="report", help="report folder (default report/)")
+    p.add_argument("--run", default=None, help="paper: run folder of the 500-particle layer "
+                   "with its network.h5 (make run writes runs/paper500)")
+    p.add_argument("--run-overdamped", default=None,
+                   help="paper: the same layer run with the overdamped integrator")
+    p.add_argument("--results", default=None, help="performance: folder of benchmark JSON files")
+    return p
+
+
+def main(args: Sequence[str] | argparse.Namespace | None = None) -> int:
+    """``sinternet report <study> [--fast] [--output report/] [--run DIR]``."""
+    if not isinstance(args, argparse.Namespace):
+        args = build_parser().parse_args(list(args) if args is not None else None)
+    study = ALIASES.get(args.study, args.study)
+    todo = list(STUDIES) if study == "all" else [study]
+    for s in todo:
+        if s == "index":
+            continue
+        if s not in STUDIES:
+            from sinternet.errors import UserError
+
+            raise UserError(f"unknown study {args.study!r}; choose one of "
+                            f"{', '.join(STUDIES)}, all, index")
+        if s == "work_precision":
+            study_work_precision(args.output, args.fast)
+        elif s == "stability":
+            study_stability(args.output, args.fast)
+        elif s == "paper":
+            study_paper(args.output, args.fast, run=getattr(args, "run", None),
+                        run_overdamped=getattr(args, "run_overdamped", None))
+        elif s == "features":
+            study_features(args.output, args.fast)
+        elif s == "performance":
+            study_performance(args.output, getattr(args, "results", None), args.fast)
+    path = write_index(args.output)
+    print(f"report: {path}")
+    return 0
