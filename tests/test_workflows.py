@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -113,19 +114,128 @@ def test_stability_map_bound(stab, out):
     assert (out / "stability" / "random50_stability_map.png").exists()
 
 
-def test_features_and_performance(out):
+def test_features(out):
     f = report.study_features(out, fast=True, log=lambda m: None)
     rows = {q["variant"]: q for q in f["rows"]}
     assert all(q["status"] == "ok" for q in rows.values())
     # the same spheres in 3D stay in the plane: identical to 2D up to round-off
     assert rows["3D (same spheres, no enforce2d)"]["pos_max_vs_base"] < 1e-6
     assert rows["eta = 0"]["pos_max_vs_base"] > 0
-    res = tmp = out / "results"
-    tmp.mkdir(exist_ok=True)
-    (tmp / "bench_x.json").write_text(json.dumps({"results": [{"atoms": 5, "speed": {"x": 2.5}}]}))
-    p = report.study_performance(out, results=res, log=lambda m: None)
-    assert p["files"] == ["bench_x.json"]
-    assert "speed.x" in (out / "performance" / "section.md").read_text()
+
+
+# ---------------------------------------------------------------------------- performance
+
+RESULTS = Path(__file__).resolve().parents[1] / "workflows" / "results"
+
+
+def _md_tables(text: str) -> list[tuple[list[str], list[list[str]]]]:
+    """Every Markdown table of a text as (header, rows) of stripped cells."""
+    tables, block = [], []
+    for line in text.splitlines() + [""]:
+        if line.startswith("|"):
+            block.append([c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]])
+        elif block:
+            tables.append((block[0], block[2:]))
+            block = []
+    return tables
+
+
+def _table_with(text: str, column: str) -> tuple[list[str], list[list[str]]]:
+    found = [t for t in _md_tables(text) if column in t[0]]
+    assert len(found) >= 1, f"no table with a column {column!r}"
+    return found[0]
+
+
+def _close(cell: str, value: float) -> bool:
+    """A table cell printed with 3 significant digits equals ``value``."""
+    return abs(float(cell) - value) <= 0.51 * 10 ** (math.floor(math.log10(abs(value))) - 2)
+
+
+def test_performance_pair_ratio_is_recomputed_from_raw_timings(tmp_path):
+    summ = report.study_performance(tmp_path, results=RESULTS, log=lambda m: None)
+    assert summ["missing"] == [] and summ["unreadable"] == {}
+    text = (tmp_path / "performance" / "section.md").read_text()
+    raw = json.loads((RESULTS / "bench_pair.json").read_text())["results"]
+    hdr, rows = _table_with(text, "ratio sinter/coble : granular")
+    assert len(rows) == len(raw) > 0
+    col = hdr.index("ratio sinter/coble : granular")
+    cells = {(int(r[0]), int(r[1])): r for r in rows}
+    by_key = {(q["atoms"], q["ranks"]): q for q in summ["pair"]}
+    for res in raw:
+        s, g = res["sinter"], res["granular"]
+        # independent recomputation: particle-steps per second of each style's loop time
+        ratio = (s["atoms"] * s["steps"] / s["loop_s"]) / (g["atoms"] * g["steps"] / g["loop_s"])
+        key = (res["atoms"], res["ranks"])
+        assert _close(cells[key][col], ratio), (key, cells[key][col], ratio)
+        assert by_key[key]["ratio"] == pytest.approx(ratio, rel=1e-12)
+        assert by_key[key]["sinter_ns"] == pytest.approx(
+            s["loop_s"] / (s["atoms"] * s["steps"]) * 1e9, rel=1e-12)
+    # the growth table has one row per size, the figure exists
+    _, growth = _table_with(text, "sinter/coble, 1 rank (ns)")
+    assert sorted(int(r[0]) for r in growth) == sorted({q["atoms"] for q in raw})
+    assert (tmp_path / "performance" / "pair_cost_per_particle_step.png").stat().st_size > 5000
+
+
+def test_performance_run_packing_analysis_overdamped_tables(tmp_path):
+    summ = report.study_performance(tmp_path, results=RESULTS, log=lambda m: None)
+    text = (tmp_path / "performance" / "section.md").read_text()
+    # (b) speed-up of the run on 2 ranks from steps and loop wall times
+    cases = {c["ranks"]: c for c in json.loads((RESULTS / "bench_run.json").read_text())["cases"]}
+    hdr, rows = _table_with(text, "speed-up over 1 rank")
+    sp = {int(r[0]): r[hdr.index("speed-up over 1 rank")] for r in rows}
+    rate = {k: c["steps"] / c["wall_time_loop"] for k, c in cases.items()}
+    assert _close(sp[2], rate[2] / rate[1]) and float(sp[1]) == 1.0
+    # (c) packing times, (d) analysis frames/s
+    pk = json.loads((RESULTS / "bench_packing.json").read_text())["cases"]
+    hdr, rows = _table_with(text, "jamming (s)")
+    wall = {int(r[0]): r[hdr.index("wall (s)")] for r in rows}
+    assert sorted(wall) == sorted(c["n"] for c in pk)
+    assert all(_close(wall[c["n"]], c["wall_seconds"]) for c in pk)
+    an = json.loads((RESULTS / "bench_analysis.json").read_text())["results"]
+    hdr, rows = _table_with(text, "frames/s")
+    fps = {r[0]: r[hdr.index("frames/s")] for r in rows}
+    for c in an:
+        assert _close(fps[c["case"]], c["frames"] / c["seconds"])
+    # (e) overdamped wall times as ratios to the explicit case of the same run
+    run = json.loads((RESULTS / "bench_overdamped.json").read_text())["runs"][0]
+    hdr, rows = _table_with(text, "wall : explicit")
+    ratio = {r[0]: r[hdr.index("wall : explicit")] for r in rows}
+    for case in ("overdamped", "overdamped_default", "explicit_mass_div16"):
+        assert _close(ratio[case], run[case]["loop_seconds"] / run["explicit"]["loop_seconds"])
+    assert float(ratio["explicit"]) == 1.0
+    od = {q["case"]: q for q in summ["overdamped"]}
+    assert od["overdamped"]["goal"] == (
+        run["overdamped"]["error"]["rms_dx_over_rms_displacement"] <= 0.01
+        and run["overdamped"]["loop_seconds"] <= 0.1 * run["explicit"]["loop_seconds"])
+
+
+def test_performance_names_the_missing_benchmarks(tmp_path):
+    empty = tmp_path / "results"
+    empty.mkdir()
+    summ = report.study_performance(tmp_path / "rep", results=empty, log=lambda m: None)
+    names = ["bench_pair", "bench_run", "bench_packing", "bench_analysis", "bench_overdamped"]
+    assert summ["missing"] == names and summ["files"] == []
+    text = (tmp_path / "rep" / "performance" / "section.md").read_text()
+    for n in names:
+        assert f"run `python workflows/{n}.py`" in text
+    assert not (tmp_path / "rep" / "performance" / "pair_cost_per_particle_step.png").exists()
+    assert "## Performance" in (tmp_path / "rep" / "index.md").read_text()
+
+
+def test_performance_bad_layout_and_unknown_files(tmp_path):
+    res = tmp_path / "results"
+    res.mkdir()
+    (res / "bench_pair.json").write_text(json.dumps({"results": [{"atoms": 5, "ranks": 1}]}))
+    (res / "bench_x.json").write_text(json.dumps({"results": [{"atoms": 5, "speed": {"x": 2.5}}]}))
+    (res / "bench_run.json").write_text(
+        (RESULTS / "bench_run.json").read_text())
+    summ = report.study_performance(tmp_path / "rep", results=res, log=lambda m: None)
+    assert "bench_pair.json" in summ["unreadable"] and "bench_pair" not in summ["missing"]
+    assert summ["other_files"] == ["bench_x.json"] and len(summ["run"]) == 2
+    assert set(summ["missing"]) == {"bench_packing", "bench_analysis", "bench_overdamped"}
+    text = (tmp_path / "rep" / "performance" / "section.md").read_text()
+    assert "`bench_pair.json` has an unexpected layout" in text and "'steps'" in text
+    assert "Appendix" in text and "speed.x" in text
 
 
 def test_paper_figures_from_a_run(out, tmp_path):

@@ -27,7 +27,10 @@ Studies
 ``features``
     Cost and effect of the tangential term, of rotations and of 3D for a small case.
 ``performance``
-    The JSON results of the benchmarks under ``workflows/results/`` as tables.
+    Curated tables from the JSON results of the benchmarks under ``workflows/results/``: pair
+    throughput against ``pair_style granular`` and the cost per particle-step against N, run
+    steps/s and the parallel speed-up, packing and analysis times, overdamped against explicit
+    time-to-solution; a missing result names the benchmark to run.
 
 Modules
 -------
@@ -59,7 +62,8 @@ from sinternet.report.features import study_features
 from sinternet.report.index import SECTION_TITLES, STUDIES, write_index
 from sinternet.report.paper import (_contacts_of, chain_stats, paper_run_figures,
                                     pipeline_figures, study_paper)
-from sinternet.report.performance import study_performance
+from sinternet.report.performance import (analysis_rows, overdamped_rows, packing_rows,
+                                          pair_rows, pair_speedups, run_rows, study_performance)
 from sinternet.report.stability import classify, study_stability
 from sinternet.report.work_precision import (DTS, FIXED_MASSES, TIMES_FAST, TIMES_FULL,
                                              TWO_H0_OVER_R, TWO_RADIUS,
@@ -71,7 +75,8 @@ __all__ = [
     "SECTION_TITLES", "STUDIES", "TIMES_FAST", "TIMES_FULL", "TWO_H0_OVER_R", "TWO_RADIUS",
     "SimResult", "Snapshot", "benchmark_packing", "build_parser", "chain_stats", "classify",
     "contact_keys", "fit_slope", "fmt", "frame_errors", "initial_necks", "main", "md_table",
-    "neck_scale", "paper_run_figures", "pipeline_figures", "read_csv", "reference_run",
+    "neck_scale", "analysis_rows", "overdamped_rows", "packing_rows", "pair_rows",
+    "pair_speedups", "run_rows", "paper_run_figures", "pipeline_figures", "read_csv", "reference_run",
     "rewrite_work_precision_section", "rule_mass", "shrinkage", "simulate", "study_features",
     "study_paper", "study_performance", "study_stability", "study_work_precision",
     "two_particle_lag", "two_particles", "write_csv", "write_index", "write_json",
