@@ -281,8 +281,14 @@ def test_paper_figures_from_a_run(out, tmp_path):
     assert len(r500["polygons"]) == 8
     assert r500["frac_attractive_first"] == 1.0  # at rest every neck only pulls
     assert r500["new_contacts_high_total"] <= r500["new_contacts_total"]
-    claims = {c["figure"] for c in summ["claims"]}
-    assert {"Fig. 1", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 9"} <= claims
+    claims = {c["figure"]: c for c in summ["claims"]}
+    assert {"Fig. 1", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 9"} <= set(claims)
+    assert len(claims) == len(summ["claims"])  # one row per claim
+    # only the explicit run given: its column is filled, the overdamped one says so
+    assert claims["Fig. 4"]["overdamped_verdict"] == "not run"
+    assert claims["Fig. 4"]["explicit_verdict"].split(":")[0] in ("holds", "does not hold",
+                                                                  "not tested")
+    assert claims["Fig. 4"]["depends_on_inertia"] == "cannot tell: overdamped not run"
     # Fig. 1: at fixed mass, dt = 1 s and 0.01 s give nearly the same force network
     f1 = [q for q in summ["fig1_rows"] if q["dt"] == 1.0]
     assert all(q["N_l2_vs_dt0.01"] < 0.1 for q in f1)

@@ -23,7 +23,9 @@ Studies
     random benchmark (and the 500-particle layer unless fast), with the bound ``dt = 2 m/(z c)``.
 ``paper``
     Fig. 1 and 2 with the 50-particle benchmarks; with ``--run RUN_DIR`` also Fig. 3-9 from a run
-    folder and its analysis (``analysis.h5``), the claims table and the animation.
+    folder and its analysis (``analysis.h5``), the animation, and the claims table: one row per
+    claim of the paper with explicit DEM (``--run``) and overdamped (``--run-overdamped``) side
+    by side and whether the claim depends on inertia (computed from the two verdicts).
 ``features``
     Cost and effect of the tangential term, of rotations and of 3D for a small case.
 ``performance``
@@ -41,6 +43,8 @@ Modules
 :mod:`~sinternet.report.paper`, :mod:`~sinternet.report.features`,
 :mod:`~sinternet.report.performance`
     One study each.
+:mod:`~sinternet.report.claims`
+    The claims table of the paper study (:func:`claims_table`, :func:`depends_on_inertia`).
 :mod:`~sinternet.report.index`
     :data:`STUDIES` (the order of the sections) and :func:`write_index`.
 
@@ -53,6 +57,8 @@ from __future__ import annotations
 import argparse
 from typing import Sequence
 
+from sinternet.report.claims import (CLAIMS, claims_markdown, claims_table,
+                                     depends_on_inertia, verdict_class)
 from sinternet.report.common import (AMIN, DENSITY, INERTIA_TOL, KE_BLOWUP, SAFETY, SimResult,
                                      Snapshot, benchmark_packing, contact_keys, fit_slope, fmt,
                                      frame_errors, initial_necks, md_table, neck_scale,
@@ -71,7 +77,8 @@ from sinternet.report.work_precision import (DTS, FIXED_MASSES, TIMES_FAST, TIME
                                              two_particle_lag, two_particles)
 
 __all__ = [
-    "AMIN", "DENSITY", "DTS", "FIXED_MASSES", "INERTIA_TOL", "KE_BLOWUP", "SAFETY",
+    "AMIN", "CLAIMS", "claims_markdown", "claims_table", "depends_on_inertia", "verdict_class",
+    "DENSITY", "DTS", "FIXED_MASSES", "INERTIA_TOL", "KE_BLOWUP", "SAFETY",
     "SECTION_TITLES", "STUDIES", "TIMES_FAST", "TIMES_FULL", "TWO_H0_OVER_R", "TWO_RADIUS",
     "SimResult", "Snapshot", "benchmark_packing", "build_parser", "chain_stats", "classify",
     "contact_keys", "fit_slope", "fmt", "frame_errors", "initial_necks", "main", "md_table",

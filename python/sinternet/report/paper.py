@@ -2,13 +2,13 @@
 
 Fig. 1 and 2 from the 50-particle benchmarks run in-process; Fig. 3-9 and the animation from an
 analysed run folder (:func:`paper_run_figures`, also the figure hook of ``sinternet pipeline``
-through :func:`pipeline_figures`); :func:`_claims` turns the measurements into the claims table.
+through :func:`pipeline_figures`); :func:`sinternet.report.claims.claims_table` turns the
+measurements into the claims table (one row per claim, explicit DEM and overdamped side by side).
 """
 
 from __future__ import annotations
 
 import json
-import math
 import time
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -16,6 +16,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from sinternet import physics
+from sinternet.report.claims import claims_markdown, claims_table
 from sinternet.report.common import (AMIN, Snapshot, benchmark_packing, contact_keys, fmt,
                                      frame_errors, initial_necks, md_table, neck_scale,
                                      reference_run, rule_mass, simulate, write_csv, write_json)
@@ -172,6 +173,11 @@ def _paper_fig2(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
         result[f"{name}_first_chain"] = min(with_chain) if with_chain else float("nan")
         result[f"{name}_last_chain"] = max(with_chain) if with_chain else float("nan")
         result[f"{name}_cv_late"] = float(np.nanmean([q["cv_absN"] for q in ex[-5:]]))
+        od = [q for q in result["series"] if q["benchmark"] == name and q["method"] == "overdamped"]
+        result[f"{name}_overdamped_chain_fraction"] = (
+            sum(q["chains"] > 0 for q in od) / len(od) if od else float("nan"))
+        result[f"{name}_overdamped_force_max"] = float(np.nanmax(
+            [q["mean_absN_Fs"] for q in od])) if od else float("nan")
     log("paper: Fig. 2 done")
     result["figures"] = [fig2.name, fig2b.name]
     return result
@@ -431,9 +437,11 @@ def study_paper(output: str | Path = "report", fast: bool = False,
         Coarser series for Fig. 2.
     run : path, optional
         A run folder of the 500-particle layer with its analysis (``network.h5``, from
-        ``make run``): adds Fig. 3-9, the animation and the run's rows of the claims table.
+        ``make run``): adds Fig. 3-9, the animation and the explicit column of the Fig. 3-9
+        claims.
     run_overdamped : path, optional
-        The same layer run with the overdamped integrator (its column of the claims table).
+        The same layer run with the overdamped integrator: its figures and the overdamped column
+        of the Fig. 3-9 claims (``not run`` without it).
     log : callable
         Progress messages.
     """
@@ -449,7 +457,7 @@ def study_paper(output: str | Path = "report", fast: bool = False,
             runs[key] = paper_run_figures(_find_h5(rd), out / f"run_{key}")
             runs[key]["run_dir"] = str(rd)
             log(f"paper: run figures ({key}) done")
-    claims = _claims(f1, f2, runs)
+    claims = claims_table(f1, f2, runs)
     write_csv(out / "claims.csv", claims)
     summary = {"fig1": {k: v for k, v in f1.items() if k != "rows"}, "fig1_rows": f1["rows"],
                "fig2": {k: v for k, v in f2.items() if k != "series"},
@@ -459,86 +467,6 @@ def study_paper(output: str | Path = "report", fast: bool = False,
     (out / "section.md").write_text(_section_paper(f1, f2, runs, claims, fast))
     write_index(output)
     return summary
-
-
-def _claims(f1: Mapping, f2: Mapping, runs: Mapping[str, Mapping]) -> list[dict[str, Any]]:
-    rows = f1["rows"]
-
-    def get(name: str, dt: float, key: str) -> float:
-        return next(q[key] for q in rows if q["benchmark"] == name and q["dt"] == dt)
-
-    n_l2 = max(get(n, 1.0, "N_l2_vs_dt0.01") for n in ("random50", "regular50"))
-    jac = min(get(n, 1.0, "high_jaccard_vs_dt0.01") for n in ("random50", "regular50"))
-    od_force = max(f1[f"{n}_overdamped"]["mean_absN_Fs"] for n in ("random50", "regular50"))
-    ex_force = min(get(n, 1.0, "mean_absN_Fs") for n in ("random50", "regular50"))
-    vs_od = max(get(n, 1.0, "pos_rms_rel_vs_overdamped") for n in ("random50", "regular50"))
-    C: list[dict[str, Any]] = []
-    C.append({"claim": "Force networks at t = 98 s do not depend on dt (1, 0.1, 0.01 s)",
-              "figure": "Fig. 1", "measured":
-              f"dt = 1 vs 0.01 s: relative L2 of N_s <= {n_l2:.2g}, high-force sets overlap "
-              f"(Jaccard) >= {jac:.2f}; but positions differ from the inertia-free answer by "
-              f"{vs_od:.2g} of the displacement and <|N_s|>/F_s is {ex_force:.2g} (explicit) vs "
-              f"{od_force:.2g} (overdamped)",
-              "explicit": "holds" if (n_l2 < 0.1 and jac > 0.8) else "does not hold",
-              "overdamped": "holds trivially: the forces vanish" if od_force < 1e-3 else "-",
-              "depends_on_mass": "yes: at fixed mass dt hardly matters; the force picture is "
-                                 "set by the mass scaling (inertia)"})
-    rf, rl = f2.get("random50_first_chain"), f2.get("random50_last_chain")
-    gf, gl = f2.get("regular50_first_chain"), f2.get("regular50_last_chain")
-    C.append({"claim": "Random: high-force chains at every moment; regular: only at an "
-                       "intermediate time", "figure": "Fig. 2", "measured":
-              f"explicit dt = 1 s: random has chains in {f2['random50_chain_fraction']:.0%} of "
-              f"frames ({fmt(rf)}-{fmt(rl)} s); regular in {f2['regular50_chain_fraction']:.0%} "
-              f"({fmt(gf)}-{fmt(gl)} s)",
-              "explicit": "holds" if (f2["random50_chain_fraction"] > 0.8 and
-                                      f2["regular50_chain_fraction"] < 0.5) else "does not hold",
-              "overdamped": "no force network to speak of (|N_s| ~ 0 up to solver noise)",
-              "depends_on_mass": "yes"})
-    for key, r in runs.items():
-        tab = r.get("polygons", [])
-        if tab:
-            rem = r.get("pores_remaining_mean_initial_area_R2", float("nan"))
-            clo = r.get("closed_mean_initial_area_R2", float("nan"))
-            # the claim has two halves: some (small) polygons close, the large ones keep a pore
-            if not math.isfinite(clo):
-                verdict = "not tested: no tracked polygon closed"
-            elif not math.isfinite(rem):
-                verdict = "does not hold: every tracked polygon closed"
-            else:
-                verdict = "holds" if rem > clo else "does not hold"
-            C.append({"claim": "Pores form in large contact polygons; small ones close",
-                      "figure": "Fig. 3", "measured":
-                      f"{sum(q['fate'] == 'pore remains' for q in tab)} of {len(tab)} largest "
-                      f"polygons keep a pore (mean initial pore {fmt(rem)} R^2), "
-                      f"{sum(q['fate'] == 'closed' for q in tab)} closed (mean {fmt(clo)} R^2) "
-                      f"by t = {r['t_end']:.3g} s",
-                      key: verdict, "depends_on_mass": "no (geometry)"})
-        C.append({"claim": "Attractive ('compressive') contacts turn repulsive ('tensile') "
-                           "between 5000 and 25000 steps", "figure": "Fig. 4", "measured":
-                  f"attractive fraction {r['frac_attractive_5000']:.2f} at t = "
-                  f"{r['t_frac_5000']:.3g} s, {r['frac_attractive_25000']:.2f} at "
-                  f"{r['t_frac_25000']:.3g} s (first {r['frac_attractive_first']:.2f}, last "
-                  f"{r['frac_attractive_last']:.2f})",
-                  key: "holds" if r["frac_attractive_25000"] < r["frac_attractive_5000"]
-                  else "does not hold",
-                  "depends_on_mass": "yes: the shift is the end of the inertial start-up"})
-        C.append({"claim": "Force rings appear, F_in/F_on ~ 1, and live longer than chains",
-                  "figure": "Fig. 5/6", "measured":
-                  f"up to {r['max_rings']} rings per frame, {r['ring_tracks']} ring tracks; "
-                  f"median F_in/F_on {fmt(r.get('ring_ratio_median'))}; median lifetime rings "
-                  f"{fmt(r['ring_lifetime_median'])} s vs chains {fmt(r['chain_lifetime_median'])} s",
-                  key: ("holds" if r["max_rings"] > 0 and r["ring_lifetime_median"] >
-                        r["chain_lifetime_median"] else "does not hold") if r["max_rings"] > 0
-                  else "no rings found", "depends_on_mass": "yes (needs a force network)"})
-        tot, hi = r["new_contacts_total"], r["new_contacts_high_total"]
-        C.append({"claim": "A high force appears at a new contact (172 of 175)",
-                  "figure": "Fig. 9", "measured":
-                  f"{hi} of {tot} new contacts carry a high force ({r['new_high_repulsive']} "
-                  f"repulsive, {r['new_high_attractive']} attractive)",
-                  key: ("holds" if hi >= 0.8 * tot else "does not hold") if tot else
-                  "no new contacts", "depends_on_mass": "partly: the new-contact transient is "
-                                                        "inertial in explicit DEM"})
-    return C
 
 
 def _section_paper(f1: Mapping, f2: Mapping, runs: Mapping, claims: Sequence[Mapping],
@@ -599,10 +527,11 @@ def _section_paper(f1: Mapping, f2: Mapping, runs: Mapping, claims: Sequence[Map
             if fig in r["figures"]:
                 L += [f"![{cap}]({d}/{fig})", ""]
     L += ["### Claims of the paper", "",
-          md_table(["claim", "figure", "what we measure", "explicit DEM", "overdamped",
-                    "depends on mass scaling?"],
-                   [[c["claim"], c["figure"], c["measured"], c.get("explicit", "not run"),
-                     c.get("overdamped", "not run"), c["depends_on_mass"]] for c in claims]), ""]
+          "One row per claim. Explicit DEM: the 50-particle runs above and `--run`; overdamped: "
+          "the overdamped reference of the same packings and `--run-overdamped`. The last column "
+          "is computed from the two verdicts: yes when one holds and the other does not, no when "
+          "they agree, cannot tell when a run is missing or cannot decide the claim.", "",
+          claims_markdown(claims), ""]
     if not runs:
         L += ["(The 500-particle rows need a run: `make run`, then `sinternet report paper --run "
               "runs/paper500`.)", ""]
