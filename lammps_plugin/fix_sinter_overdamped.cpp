@@ -8,9 +8,14 @@
      adaptive A   the fix chooses the time step: no overlap (or closing gap)
                   changes by more than A times itself per step (default: off,
                   fixed 'timestep'); the next four only matter when adaptive
-     hfloor H     overlaps and gaps below H R_p count as H R_p in that rule
-                  (default 1e-2: new necks and closing gaps move by at most
-                  A H R_p per step instead of forcing ever smaller steps)
+     hfloor H     overlaps below H R_p count as H R_p in that rule
+                  (default 1e-2: new necks move by at most A H R_p per step
+                  instead of forcing ever smaller steps)
+     gaps land|floor  how closing gaps limit the step: land (default) lets a
+                  gap close within one step and shortens the step that would
+                  overshoot so that it lands on the contact with the overlap
+                  A hfloor R_p; floor: a gap changes by at most A max(gap,
+                  hfloor R_p) per step (geometric approach, many more steps)
      growth G     the step grows by at most a factor G per step (default 1.2)
      dtmin D      lower bound of the step (default 0)
      dtmax D      upper bound of the step (default none)
@@ -20,6 +25,11 @@
                   on the first step and for atoms without a previous velocity)
      stoptime T   the adaptive step never passes the simulated time T: the
                   step that would is shortened to land on it (default: none)
+     landevery T  the adaptive step lands on every multiple of the time T as
+                  well (e.g. the output interval, so that 'dump_modify
+                  every/time T' writes frames at exactly those times; default:
+                  none).  A step that would stop just short of such a time is
+                  split into two equal halves instead of leaving a sliver
      precond P    mass (default): per particle, its mass matrix (m, I = inertia
                   m R^2) times one factor (trace of its diagonal of C over the
                   trace of its masses); jacobi: the diagonal of C
@@ -44,7 +54,10 @@
    (forward comm of the search direction to ghosts, reverse comm of ghost
    contributions with newton on, MPI_Allreduce of the dot products).  The
    warm start V0 is the previous step's solution, so f is the residual of the
-   warm start.  V = V0 + dV is stored in v and omega; f and torque are replaced
+   warm start.  (An extrapolated warm start, V_n + dt/dt_n-1 (V_n - V_n-1),
+   halves the iterations but extrapolates the velocities along mechanisms,
+   which CG leaves as they start: on the paper's layer it made the error four
+   times larger, so it is not offered.)  V = V0 + dV is stored in v and omega; f and torque are replaced
    by the true final residual (what the pair computes with V, to the solver
    tolerance, i.e. ~0), so dumps, computes (pair/local) and thermo at that
    step see consistent positions, velocities and balanced forces.  At the
@@ -102,9 +115,16 @@
      closed form, h is within 1e-3 after 10 s and 2e-4 after 100 s (integration
      error included; tests/test_overdamped.py).
 
-   Time step (adaptive): after the solve, dt = min over contacts and closing
-   near pairs of A max(|h|, hfloor R_p) / |dh/dt|, limited by growth, dtmin,
-   dtmax.  update->dt is changed as fix dt/reset does (update_time(), then
+   Time step (adaptive): after the solve, dt = min over contacts of
+   A max(|h|, hfloor R_p) / |dh/dt| (the relative-change rule keeps AB2
+   stable and accurate on the Coble growth dh/dt ~ 1/h^2), limited by growth,
+   dtmin, dtmax.  Closing gaps are events, not stiff: with 'gaps land' a step
+   that would carry a gap past contact is shortened to land on the contact
+   with the overlap A hfloor R_p, so a gap closes in one step and the new neck
+   then grows under the overlap rule (with 'gaps floor' gaps follow the
+   overlap rule, max(gap, hfloor R_p), and approach contact geometrically).
+   No particle moves more than a quarter of the neighbor skin in a step, so
+   no pair outside the neighbor list can come into contact unseen.  update->dt is changed as fix dt/reset does (update_time(), then
    the pair, fixes and output are told), so the 'time' thermo keyword and
    dumps by time stay right; restart files carry dt and the elapsed time
    (the previous velocities of AB2 are not stored: after read_restart the
@@ -114,7 +134,8 @@
    relative residual, [3] current dt, [4] contacts, [5] cumulative iterations,
    [6] free clusters of >= 2 particles, [7] what limited the step (0 growth,
    dtmax, dtmin or stoptime; 1 a growing overlap; 2 a shrinking overlap; 3 a
-   closing gap), [8] that pair's h / R_p (negative: a gap).
+   closing gap; 4 the skin displacement limit), [8] that pair's h / R_p
+   (negative: a gap).
 
    This file is part of sinternet, distributed under the GNU General Public
    License version 2 or later (see LICENSE).
@@ -150,6 +171,8 @@ namespace {
 enum { COMM_DOF, COMM_ALL, COMM_LABEL };
 constexpr double INF = std::numeric_limits<double>::infinity();
 constexpr int NVEC = 6;
+// per-atom history: v of the previous step, and whether it exists
+constexpr int NPREV = 4;
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
@@ -171,6 +194,8 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   precond_mass = 1;
   order = 2;
   stoptime = -1.0;
+  landevery = 0.0;
+  gaps_land = 1;
 
   int iarg = 3;
   while (iarg < narg) {
@@ -216,10 +241,21 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
         error->all(FLERR, "Fix sinter/overdamped: precond must be mass or jacobi, got {}", val);
     } else if (key == "stoptime") {
       stoptime = utils::numeric(FLERR, val, false, lmp);
+    } else if (key == "landevery") {
+      landevery = utils::numeric(FLERR, val, false, lmp);
+      if (!(landevery > 0.0))
+        error->all(FLERR, "Fix sinter/overdamped: landevery must be a time > 0, got {}", val);
     } else if (key == "order") {
       order = utils::inumeric(FLERR, val, false, lmp);
       if (order != 1 && order != 2)
         error->all(FLERR, "Fix sinter/overdamped: order must be 1 or 2, got {}", val);
+    } else if (key == "gaps") {
+      if (strcmp(val, "land") == 0)
+        gaps_land = 1;
+      else if (strcmp(val, "floor") == 0)
+        gaps_land = 0;
+      else
+        error->all(FLERR, "Fix sinter/overdamped: gaps must be land or floor, got {}", val);
     } else if (key == "inertia") {
       inertia = utils::numeric(FLERR, val, false, lmp);
       if (!(inertia > 0.0))
@@ -227,7 +263,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
     } else {
       error->all(FLERR,
                  "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "
-                 "hfloor, growth, dtmin, dtmax, stoptime, order, precond, inertia)",
+                 "hfloor, gaps, growth, dtmin, dtmax, stoptime, landevery, order, precond, inertia)",
                  key);
     }
     iarg += 2;
@@ -246,7 +282,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   comm_reverse = NVEC;
   dynamic_group_allow = 0;
   create_attribute = 1;
-  maxexchange = 4;
+  maxexchange = NPREV;
 
   vprev = nullptr;
   dtprev = 0.0;
@@ -337,13 +373,13 @@ void FixSinterOverdamped::initial_integrate(int /*vflag*/)
   const double c1 = 1.0 + 0.5 * r, c0 = -0.5 * r;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    if (ab2 && vprev[i][3] != 0.0) {
+    if (ab2 && vprev[i][NPREV - 1] != 0.0) {
       for (int k = 0; k < 3; k++) x[i][k] += dt * (c1 * v[i][k] + c0 * vprev[i][k]);
     } else {
       for (int k = 0; k < 3; k++) x[i][k] += dt * v[i][k];
     }
     for (int k = 0; k < 3; k++) vprev[i][k] = v[i][k];
-    vprev[i][3] = 1.0;
+    vprev[i][NPREV - 1] = 1.0;
   }
   dtprev = dt;
 }
@@ -354,29 +390,29 @@ void FixSinterOverdamped::initial_integrate(int /*vflag*/)
 
 void FixSinterOverdamped::grow_arrays(int n)
 {
-  memory->grow(vprev, n, 4, "sinter/overdamped:vprev");
+  memory->grow(vprev, n, NPREV, "sinter/overdamped:vprev");
 }
 
 void FixSinterOverdamped::copy_arrays(int i, int j, int /*delflag*/)
 {
-  for (int k = 0; k < 4; k++) vprev[j][k] = vprev[i][k];
+  for (int k = 0; k < NPREV; k++) vprev[j][k] = vprev[i][k];
 }
 
 void FixSinterOverdamped::set_arrays(int i)
 {
-  for (int k = 0; k < 4; k++) vprev[i][k] = 0.0;
+  for (int k = 0; k < NPREV; k++) vprev[i][k] = 0.0;
 }
 
 int FixSinterOverdamped::pack_exchange(int i, double *buf)
 {
-  for (int k = 0; k < 4; k++) buf[k] = vprev[i][k];
-  return 4;
+  for (int k = 0; k < NPREV; k++) buf[k] = vprev[i][k];
+  return NPREV;
 }
 
 int FixSinterOverdamped::unpack_exchange(int nlocal, double *buf)
 {
-  for (int k = 0; k < 4; k++) vprev[nlocal][k] = buf[k];
-  return 4;
+  for (int k = 0; k < NPREV; k++) vprev[nlocal][k] = buf[k];
+  return NPREV;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -468,8 +504,31 @@ void FixSinterOverdamped::apply(double **in, double **out)
   for (int i = 0; i < nall; i++)
     for (int d = 0; d < NVEC; d++) out[i][d] = 0.0;
 
+  if (domain->dimension == 2) {
+    // in the plane each contact acts as c_n g_n g_n^T + c_t g_t g_t^T on (v_i, w_i, v_j, w_j)
+    // with g_n = (n, 0, -n, 0), g_t = (t, -l_i, -t, -l_j), t = (-n_y, n_x): SinterLaw's
+    // viscous_forces written out for discs (tests compare the solve with a direct one)
+    for (const Link &l : links) {
+      const double *vi = in[l.i], *vj = in[l.j];
+      const double nx = l.c.n[0], ny = l.c.n[1];
+      const double dx = vi[0] - vj[0], dy = vi[1] - vj[1];
+      const double fn = l.c.cn * (dx * nx + dy * ny);
+      const double ft = l.c.ct * (nx * dy - ny * dx - l.c.li * vi[5] - l.c.lj * vj[5]);
+      const double fx = fn * nx - ft * ny, fy = fn * ny + ft * nx;
+      double *oi = out[l.i];
+      oi[0] += fx;
+      oi[1] += fy;
+      oi[5] -= l.c.li * ft;
+      if (newton || l.jlocal) {
+        double *oj = out[l.j];
+        oj[0] -= fx;
+        oj[1] -= fy;
+        oj[5] -= l.c.lj * ft;
+      }
+    }
+  }
   double fi[3], ti[3], tj[3];
-  for (const Link &l : links) {
+  if (domain->dimension != 2) for (const Link &l : links) {
     const int i = l.i, j = l.j;
     SinterLaw::viscous_forces(l.c, in[i], in[j], in[i] + 3, in[j] + 3, fi, ti, tj);
     // C V = - (viscous forces and torques)
@@ -493,10 +552,7 @@ void FixSinterOverdamped::apply(double **in, double **out)
     comm_array = out;
     comm->reverse_comm(this, ndof);
   }
-  // frozen components are not unknowns
-  for (int i = 0; i < nlocal; i++)
-    for (int k = 0; k < ndof; k++)
-      if (dinv[i][dofs[k]] == 0.0) out[i][dofs[k]] = 0.0;
+  // (frozen components of out are not read: the solve works on the live ones only)
 }
 
 /* ---------------------------------------------------------------------- */
@@ -506,42 +562,6 @@ void FixSinterOverdamped::forward(double **a, int mode)
   commflag = mode;
   comm_array = a;
   comm->forward_comm(this, mode == COMM_ALL ? NVEC : ndof);
-}
-
-/* ---------------------------------------------------------------------- */
-
-void FixSinterOverdamped::dot2(double **a, double **b, double **c, double **d, double &ab,
-                               double &cd)
-{
-  double local[2] = {0.0, 0.0}, global[2];
-  const int nlocal = atom->nlocal;
-  for (int i = 0; i < nlocal; i++)
-    for (int k = 0; k < ndof; k++) {
-      const int m = dofs[k];
-      local[0] += a[i][m] * b[i][m];
-      if (c) local[1] += c[i][m] * d[i][m];
-    }
-  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
-  ab = global[0];
-  cd = global[1];
-}
-
-/* ----------------------------------------------------------------------
-   local part of the residual norm^2: forces and torques / R_i (force units)
-------------------------------------------------------------------------- */
-
-double FixSinterOverdamped::wnorm2(double **r)
-{
-  const double *radius = atom->radius;
-  double s = 0.0;
-  for (int i = 0; i < atom->nlocal; i++) {
-    const double w = 1.0 / (radius[i] * radius[i]);
-    for (int k = 0; k < ndof; k++) {
-      const int m = dofs[k];
-      s += (m < 3 ? 1.0 : w) * r[i][m] * r[i][m];
-    }
-  }
-  return s;
 }
 
 /* ----------------------------------------------------------------------
@@ -622,12 +642,29 @@ void FixSinterOverdamped::solve()
     }
   }
 
-  // preconditioned CG on C x = res, from x = 0 (the warm start is V0)
-  double rn2, rz;
-  {
-    double local = wnorm2(res);
-    MPI_Allreduce(&local, &rn2, 1, MPI_DOUBLE, MPI_SUM, world);
+  // preconditioned CG on C x = res, from x = 0 (the warm start is V0), over the unknowns:
+  // the live components of owned atoms, as offsets into the contiguous per-atom arrays
+  act.clear();
+  wgt.clear();
+  for (int i = 0; i < nlocal; i++) {
+    const double w = 1.0 / (radius[i] * radius[i]);
+    for (int k = 0; k < ndof; k++) {
+      const int m = dofs[k];
+      if (dinv[i][m] == 0.0) continue;
+      act.push_back(i * NVEC + m);
+      wgt.push_back(m < 3 ? 1.0 : w);
+    }
   }
+  const int nact = (int) act.size();
+  double *X = xsol[0], *P = pdir[0], *Q = qvec[0], *Rr = res[0], *Z = dinv[0];
+  // the weighted residual norm^2 (forces and torques / R_i, force units), summed globally
+  auto residual_norm2 = [&]() {
+    double local = 0.0, global;
+    for (int k = 0; k < nact; k++) local += wgt[k] * Rr[act[k]] * Rr[act[k]];
+    MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
+    return global;
+  };
+  double rn2 = residual_norm2(), rz;
   if (!std::isfinite(rn2) || !std::isfinite(bnorm))
     error->all(FLERR, "Fix sinter/overdamped: NaN or infinite force at step {}", update->ntimestep);
   const double target = tol * bnorm;
@@ -636,21 +673,25 @@ void FixSinterOverdamped::solve()
 
   while (!converged) {
     // (re)start from the current residual
-    for (int i = 0; i < nlocal; i++)
-      for (int k = 0; k < ndof; k++) {
-        const int m = dofs[k];
-        pdir[i][m] = dinv[i][m] * res[i][m];
-      }
     {
-      double dummy;
-      dot2(res, pdir, nullptr, nullptr, rz, dummy);
+      double local = 0.0;
+      for (int k = 0; k < nact; k++) {
+        const int o = act[k];
+        P[o] = Z[o] * Rr[o];
+        local += Rr[o] * P[o];
+      }
+      MPI_Allreduce(&local, &rz, 1, MPI_DOUBLE, MPI_SUM, world);
     }
     bool inner_converged = false;
     while (iter < maxiter) {
       iter++;
       apply(pdir, qvec);
-      double pq, dummy;
-      dot2(pdir, qvec, nullptr, nullptr, pq, dummy);
+      double pq;
+      {
+        double local = 0.0;
+        for (int k = 0; k < nact; k++) local += P[act[k]] * Q[act[k]];
+        MPI_Allreduce(&local, &pq, 1, MPI_DOUBLE, MPI_SUM, world);
+      }
       if (!std::isfinite(pq))
         error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}", update->ntimestep);
       if (!(pq > 0.0))
@@ -661,15 +702,12 @@ void FixSinterOverdamped::solve()
                    update->ntimestep, pq);
       const double a = rz / pq;
       double local[2] = {0.0, 0.0}, global[2];
-          for (int i = 0; i < nlocal; i++) {
-        const double w = 1.0 / (radius[i] * radius[i]);
-        for (int k = 0; k < ndof; k++) {
-          const int m = dofs[k];
-          xsol[i][m] += a * pdir[i][m];
-          res[i][m] -= a * qvec[i][m];
-          local[0] += (m < 3 ? 1.0 : w) * res[i][m] * res[i][m];
-          local[1] += dinv[i][m] * res[i][m] * res[i][m];
-        }
+      for (int k = 0; k < nact; k++) {
+        const int o = act[k];
+        X[o] += a * P[o];
+        Rr[o] -= a * Q[o];
+        local[0] += wgt[k] * Rr[o] * Rr[o];
+        local[1] += Z[o] * Rr[o] * Rr[o];
       }
       MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
       rn2 = global[0];
@@ -681,25 +719,20 @@ void FixSinterOverdamped::solve()
       }
       const double beta = global[1] / rz;
       rz = global[1];
-      for (int i = 0; i < nlocal; i++)
-        for (int k = 0; k < ndof; k++) {
-          const int m = dofs[k];
-          pdir[i][m] = dinv[i][m] * res[i][m] + beta * pdir[i][m];
-        }
+      for (int k = 0; k < nact; k++) {
+        const int o = act[k];
+        P[o] = Z[o] * Rr[o] + beta * P[o];
+      }
     }
     // the true residual f - C x decides (the recursive one drifts)
     apply(xsol, qvec);
-    for (int i = 0; i < nlocal; i++)
-      for (int k = 0; k < ndof; k++) {
-        const int m = dofs[k];
-        if (dinv[i][m] == 0.0) continue;
-        const double b = m < 3 ? f[i][m] : torque[i][m - 3];
-        res[i][m] = b - qvec[i][m];
-      }
-    {
-      double local = wnorm2(res);
-      MPI_Allreduce(&local, &rn2, 1, MPI_DOUBLE, MPI_SUM, world);
+    for (int k = 0; k < nact; k++) {
+      const int o = act[k];
+      const int i = o / NVEC, m = o % NVEC;
+      const double b = m < 3 ? f[i][m] : torque[i][m - 3];
+      Rr[o] = b - Q[o];
     }
+    rn2 = residual_norm2();
     converged = std::sqrt(rn2) <= target;
     if (!converged && (iter >= maxiter || !inner_converged))
       error->all(FLERR,
@@ -959,11 +992,28 @@ void FixSinterOverdamped::choose_dt()
     const double closing =
         -((vi[0] - vj[0]) * g.n[0] + (vi[1] - vj[1]) * g.n[1] + (vi[2] - vj[2]) * g.n[2]);
     if (closing <= 0.0) continue;
-    const double dt = alpha * std::max(g.gap, hfloor * g.Rp) / closing;
+    // land: the step may carry the gap to contact and a small overlap, no further;
+    // floor: the gap shrinks by at most alpha max(gap, hfloor R_p) per step
+    const double dt = gaps_land ? (g.gap + alpha * hfloor * g.Rp) / closing
+                                : alpha * std::max(g.gap, hfloor * g.Rp) / closing;
     if (dt < best) {
       best = dt;
       best_rule = 3;
       best_h = -g.gap / g.Rp;
+    }
+  }
+  // no particle moves more than a quarter of the skin per step: a pair outside the list
+  // (and so outside the gaps above) cannot reach contact within one step
+  double vmax2 = 0.0;
+  for (int i = 0; i < nlocal; i++)
+    vmax2 = std::max(vmax2, pdir[i][0] * pdir[i][0] + pdir[i][1] * pdir[i][1] +
+                                pdir[i][2] * pdir[i][2]);
+  if (vmax2 > 0.0) {
+    const double dt = 0.25 * neighbor->skin / std::sqrt(vmax2);
+    if (dt < best) {
+      best = dt;
+      best_rule = 4;
+      best_h = 0.0;
     }
   }
   struct {
@@ -988,11 +1038,20 @@ void FixSinterOverdamped::choose_dt()
   }
   if (!std::isfinite(dt)) dt = old;
   dt = std::max(std::min(dt, dtmax), dtmin);
-  if (stoptime >= 0.0) {
-    const double now = update->atime + (update->ntimestep - update->atimestep) * old;
-    const double left = stoptime - now;
-    if (left > 0.0 && dt > left) dt = left;
-  }
+  // land on stoptime and on the multiples of landevery: the step that would pass one ends
+  // on it (a few ulp past it, so that 'time >= T' holds there and dumps by time fire), and
+  // one that would stop within a step of it becomes half of the rest (no sliver steps)
+  const double now = update->atime + (update->ntimestep - update->atimestep) * old;
+  auto land = [&](double target) {
+    const double left = target - now;
+    if (!(left > 0.0)) return;
+    if (dt >= left)
+      dt = left + 8.0 * std::numeric_limits<double>::epsilon() * std::fabs(target);
+    else if (dt > 0.5 * left)
+      dt = 0.5 * left;
+  };
+  if (stoptime >= 0.0) land(stoptime);
+  if (landevery > 0.0) land((std::floor(now / landevery + 1.0e-9) + 1.0) * landevery);
   if (!(dt > 0.0))
     error->all(FLERR, "Fix sinter/overdamped: adaptive time step is {} at step {}", dt,
                update->ntimestep);

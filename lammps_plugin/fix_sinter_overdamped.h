@@ -4,8 +4,8 @@
 
    fix ID group sinter/overdamped [tol T] [maxiter N] [adaptive A]
                                   [dtmin D] [dtmax D] [growth G] [hfloor H]
-                                  [order 1|2] [stoptime T] [precond mass|jacobi]
-                                  [inertia I]
+                                  [gaps land|floor] [order 1|2] [stoptime T]
+                                  [landevery T] [precond mass|jacobi] [inertia I]
 
    See fix_sinter_overdamped.cpp for the method and the singular modes.
 
@@ -60,8 +60,10 @@ class FixSinterOverdamped : public Fix {
   double hfloor;    // overlaps below hfloor R_p count as hfloor R_p in the step control
   double inertia;   // moment of inertia factor (0.4 sphere, 0.5 disc) for the momentum projection
   double stoptime;  // the adaptive step lands on this simulated time (< 0: none)
+  double landevery; // ... and on every multiple of this time (0: none)
   int precond_mass;  // 1: preconditioner = per-particle scaled mass matrix, 0: Jacobi
   int order;        // 1 = explicit Euler, 2 = Adams-Bashforth 2 (variable step)
+  int gaps_land;    // 1: a closing gap may close within one step (landing on contact)
 
   // per-atom, migrating: the velocity of the previous step and whether it exists
   double **vprev;
@@ -91,6 +93,8 @@ class FixSinterOverdamped : public Fix {
   double **res;      // residual
   double **dinv;     // inverse Jacobi diagonal, 0 for frozen components
   double *label;     // cluster labels
+  std::vector<int> act;       // the unknowns: offsets i * 6 + component of live owned components
+  std::vector<double> wgt;    // their weights in the residual norm (1, or 1/R_i^2 for spins)
   int commflag;          // what the comm callbacks move (COMM_DOF, COMM_ALL, COMM_LABEL)
   double **comm_array;   // the array they move
   bool insetup;          // solving in setup(): the first step is not growth-limited
@@ -108,8 +112,6 @@ class FixSinterOverdamped : public Fix {
   void build_links();
   void forward(double **, int mode);
   void apply(double **in, double **out);
-  void dot2(double **a, double **b, double **c, double **d, double &ab, double &cd);
-  double wnorm2(double **r);
   void solve();
   void project_clusters();
   void choose_dt();

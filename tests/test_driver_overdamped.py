@@ -48,8 +48,8 @@ def test_adaptive_run_ends_at_tend_with_frames_in_time(serial):
     times = contact_times(serial)
     assert len(times) == FRAMES + 1
     assert times[-1] == pytest.approx(TEND, rel=1e-12)
-    # every frame at the first step at or after k tend / frames: the steps are short there
-    np.testing.assert_allclose(times, np.arange(FRAMES + 1) * TEND / FRAMES, rtol=0.05, atol=1.0)
+    # the steps land on every output time (landevery), so the frames are at k tend / frames
+    np.testing.assert_allclose(times, np.arange(FRAMES + 1) * TEND / FRAMES, rtol=1e-12, atol=1e-9)
     # adaptive: fewer steps than a fixed 1 s step would take, and the step grew
     th = np.loadtxt(serial / "thermo.dat", comments="#", ndmin=2)
     assert s["steps"] < TEND and th[:, 2].max() > 5.0

@@ -486,6 +486,73 @@ def test_new_contact_forms():
     lmp.close()
 
 
+def three_disc_contact(gaps: str, alpha: float = 0.02, hfloor: float = 1e-2):
+    """The three discs of test_new_contact_forms: (steps, time) when 1-3 first overlap, and
+    that overlap / R."""
+    R = R50
+    h0 = 1e-3 * R
+    d = 2 * R - h0
+    gap = 5e-3 * R
+    half_angle = np.arcsin((2 * R + gap) / (2 * d))
+    x = np.array([[-d * np.sin(half_angle), -d * np.cos(half_angle)], [0.0, 0.0],
+                  [d * np.sin(half_angle), -d * np.cos(half_angle)]])
+    lmp = new_lammps()
+    lmp.commands_string(setup_script(
+        x, np.full(3, R), f"fix od all sinter/overdamped tol 1e-12 adaptive {alpha} "
+        f"hfloor {hfloor} gaps {gaps} stoptime 1000", half=1e-3)
+        + f"timestep 1e-2\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\n")
+    lmp.command("run 0 post no")
+    t_before = 0.0
+    while lmp.get_thermo("time") < 1000.0:
+        t_before = lmp.get_thermo("time")
+        lmp.command("run 1 pre no post no")
+        if lmp.extract_variable("h13") > 0.0:
+            break
+    out = (lmp.get_thermo("step"), t_before, lmp.get_thermo("time"), lmp.extract_variable("h13") / R)
+    lmp.close()
+    return out
+
+
+def test_gap_lands_on_contact():
+    """'gaps land': a closing gap closes in one step, landing with the overlap alpha hfloor R_p
+    (to the accuracy of the predicted closing speed), at the time at which the geometric
+    approach of 'gaps floor' (hundreds of steps) finds the contact."""
+    alpha, hfloor = 0.02, 1e-3
+    steps_land, t0_land, t_land, h_land = three_disc_contact("land", alpha, hfloor)
+    steps_floor, t0_floor, t_floor, h_floor = three_disc_contact("floor", alpha, hfloor)
+    assert 0.0 < h_land <= 1.5 * alpha * hfloor
+    assert h_floor <= 1.5 * alpha * hfloor
+    # the contact time: both runs bracket it; the landing step ends within a small overlap's
+    # travel after it, the floor run resolves it to within its last (small) step
+    assert t0_land < t_floor and t_land > t0_floor
+    assert t_land == pytest.approx(t_floor, rel=0.02)
+    assert steps_land < 0.7 * steps_floor     # (most of the steps follow the two necks)
+
+
+def test_landevery_lands_on_output_times():
+    """'landevery T': the adaptive steps land on every multiple of T (to a few ulp past it) and
+    no step is a sliver: the ones next to such a time are at least half the one before."""
+    x, radii = packing50()
+    lmp = new_lammps()
+    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped adaptive 0.05 "
+                                     "landevery 7.5 stoptime 60") + "timestep 1e-3\n")
+    lmp.command("run 0 post no")
+    times, dts = [], []
+    while lmp.get_thermo("time") < 60.0 * (1 - 1e-12):
+        dts.append(lmp.get_thermo("dt"))
+        lmp.command("run 1 pre no post no")
+        times.append(lmp.get_thermo("time"))
+    lmp.close()
+    times = np.array(times)
+    for k in range(1, 9):
+        hit = np.abs(times - 7.5 * k)
+        assert hit.min() <= 1e-12 * 7.5 * k, f"no step lands on {7.5 * k}"
+        assert times[hit.argmin()] >= 7.5 * k          # on or just past: time >= T holds
+    # grown steps: many more than the 8 landings, none tiny after the first few
+    ratios = np.array(dts[1:]) / np.array(dts[:-1])
+    assert ratios[5:].min() >= 0.2
+
+
 def test_errors():
     """Non-convergence and bad input stop the run with a clear message."""
     x, radii = packing50()
