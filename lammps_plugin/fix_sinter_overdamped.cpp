@@ -52,7 +52,9 @@
    particle, see precond and the mechanisms below) that is matrix-free
    over the contacts of the pair's neighbor list, parallel over MPI ranks
    (forward comm of the search direction to ghosts, reverse comm of ghost
-   contributions with newton on, MPI_Allreduce of the dot products).  The
+   contributions with newton on, MPI_Allreduce of the dot products; for
+   tol >= 1e-9 in the Chronopoulos-Gear form, one global sum per iteration,
+   which on few ranks is what an iteration's time is mostly spent on).  The
    warm start V0 is the previous step's solution, so f is the residual of the
    warm start.  (An extrapolated warm start, V_n + dt/dt_n-1 (V_n - V_n-1),
    halves the iterations but extrapolates the velocities along mechanisms,
@@ -655,79 +657,146 @@ void FixSinterOverdamped::solve()
       wgt.push_back(m < 3 ? 1.0 : w);
     }
   }
+  // (plain local pointers and scalar sums, so that the compiler keeps the loops in registers)
   const int nact = (int) act.size();
-  double *X = xsol[0], *P = pdir[0], *Q = qvec[0], *Rr = res[0], *Z = dinv[0];
+  const int *const A = act.data();
+  const double *const Wt = wgt.data();
+  double *const X = xsol[0], *const P = pdir[0], *const Q = qvec[0], *const Rr = res[0];
+  const double *const Z = dinv[0];
   // the weighted residual norm^2 (forces and torques / R_i, force units), summed globally
-  auto residual_norm2 = [&]() {
-    double local = 0.0, global;
-    for (int k = 0; k < nact; k++) local += wgt[k] * Rr[act[k]] * Rr[act[k]];
+  auto allsum = [this](double local) {
+    double global;
     MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
     return global;
   };
-  double rn2 = residual_norm2(), rz;
+  auto residual_norm2 = [=]() {
+    double sum = 0.0;
+    for (int k = 0; k < nact; k++) sum += Wt[k] * Rr[A[k]] * Rr[A[k]];
+    return allsum(sum);
+  };
+  double rn2 = residual_norm2();
   if (!std::isfinite(rn2) || !std::isfinite(bnorm))
     error->all(FLERR, "Fix sinter/overdamped: NaN or infinite force at step {}", update->ntimestep);
   const double target = tol * bnorm;
   int iter = 0;
   bool converged = std::sqrt(rn2) <= target;
 
+  // The first pass is Chronopoulos-Gear CG: the same iterates as preconditioned CG, with the
+  // recurrence s = C p carried along, so that each iteration needs one product C u and one
+  // global sum (of r.u, u.C u and the residual norm) instead of two.  Its recursive residual
+  // drifts further from the true one and can stall at tight tolerances: below tol 1e-9, and
+  // for the restarts when the true residual misses the target, the solve is classic CG,
+  // whose attainable accuracy is better.
+  std::vector<double> pv(nact), sv(nact);
+  bool pipelined = tol >= 1.0e-9;
   while (!converged) {
     // (re)start from the current residual
-    {
-      double local = 0.0;
+    std::fill(pv.begin(), pv.end(), 0.0);
+    std::fill(sv.begin(), sv.end(), 0.0);
+    double gamma_old = 0.0, alpha_old = 0.0;
+    bool first = true, inner_converged = false;
+    while (pipelined) {
+      for (int k = 0; k < nact; k++) P[A[k]] = Z[A[k]] * Rr[A[k]];    // u = M^-1 r
+      apply(pdir, qvec);                                             // w = C u
+      double s0 = 0.0, s1 = 0.0, s2 = 0.0;
       for (int k = 0; k < nact; k++) {
-        const int o = act[k];
-        P[o] = Z[o] * Rr[o];
-        local += Rr[o] * P[o];
+        const int o = A[k];
+        s0 += Wt[k] * Rr[o] * Rr[o];
+        s1 += Rr[o] * P[o];
+        s2 += Q[o] * P[o];
       }
-      MPI_Allreduce(&local, &rz, 1, MPI_DOUBLE, MPI_SUM, world);
-    }
-    bool inner_converged = false;
-    while (iter < maxiter) {
-      iter++;
-      apply(pdir, qvec);
-      double pq;
-      {
-        double local = 0.0;
-        for (int k = 0; k < nact; k++) local += P[act[k]] * Q[act[k]];
-        MPI_Allreduce(&local, &pq, 1, MPI_DOUBLE, MPI_SUM, world);
-      }
-      if (!std::isfinite(pq))
-        error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}", update->ntimestep);
-      if (!(pq > 0.0))
-        error->all(FLERR,
-                   "Fix sinter/overdamped: CG breakdown at step {} (p.Cp = {:.3g}): the forces are "
-                   "not in the range of the viscous matrix, e.g. a net external force on a free "
-                   "cluster or on a particle without contacts",
-                   update->ntimestep, pq);
-      const double a = rz / pq;
-      double local[2] = {0.0, 0.0}, global[2];
-      for (int k = 0; k < nact; k++) {
-        const int o = act[k];
-        X[o] += a * P[o];
-        Rr[o] -= a * Q[o];
-        local[0] += wgt[k] * Rr[o] * Rr[o];
-        local[1] += Z[o] * Rr[o] * Rr[o];
-      }
-      MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
+      double local[3] = {s0, s1, s2}, global[3];
+      MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
       rn2 = global[0];
-      if (!std::isfinite(rn2))
+      const double gamma = global[1], delta = global[2];
+      if (!std::isfinite(rn2) || !std::isfinite(delta))
         error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}", update->ntimestep);
       if (std::sqrt(rn2) <= target) {
         inner_converged = true;
         break;
       }
-      const double beta = global[1] / rz;
-      rz = global[1];
+      if (iter >= maxiter) break;
+      iter++;
+      const double beta = first ? 0.0 : gamma / gamma_old;
+      const double eta = first ? delta : delta - beta * gamma / alpha_old;
+      if (!(eta > 0.0) || !(gamma > 0.0))
+        error->all(FLERR,
+                   "Fix sinter/overdamped: CG breakdown at step {} (p.Cp = {:.3g}): the forces are "
+                   "not in the range of the viscous matrix, e.g. a net external force on a free "
+                   "cluster or on a particle without contacts",
+                   update->ntimestep, eta);
+      const double alpha = gamma / eta;
       for (int k = 0; k < nact; k++) {
-        const int o = act[k];
-        P[o] = Z[o] * Rr[o] + beta * P[o];
+        const int o = A[k];
+        pv[k] = P[o] + beta * pv[k];
+        sv[k] = Q[o] + beta * sv[k];
+        X[o] += alpha * pv[k];
+        Rr[o] -= alpha * sv[k];
+      }
+      gamma_old = gamma;
+      alpha_old = alpha;
+      first = false;
+    }
+    if (!pipelined) {
+      // classic preconditioned CG (two global sums per iteration)
+      double rz = 0.0;
+      {
+        double sum = 0.0;
+        for (int k = 0; k < nact; k++) {
+          const int o = A[k];
+          P[o] = Z[o] * Rr[o];
+          sum += Rr[o] * P[o];
+        }
+        rz = allsum(sum);
+      }
+      while (iter < maxiter) {
+        iter++;
+        apply(pdir, qvec);
+        double sum = 0.0;
+        for (int k = 0; k < nact; k++) sum += P[A[k]] * Q[A[k]];
+        const double pq = allsum(sum);
+        if (!std::isfinite(pq))
+          error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}",
+                     update->ntimestep);
+        if (!(pq > 0.0))
+          error->all(FLERR,
+                     "Fix sinter/overdamped: CG breakdown at step {} (p.Cp = {:.3g}): the forces "
+                     "are not in the range of the viscous matrix, e.g. a net external force on a "
+                     "free cluster or on a particle without contacts",
+                     update->ntimestep, pq);
+        const double a = rz / pq;
+        double s0 = 0.0, s1 = 0.0;
+        for (int k = 0; k < nact; k++) {
+          const int o = A[k];
+          X[o] += a * P[o];
+          const double r = Rr[o] - a * Q[o];
+          Rr[o] = r;
+          s0 += Wt[k] * r * r;
+          s1 += Z[o] * r * r;
+        }
+        double local[2] = {s0, s1}, global[2];
+        MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
+        rn2 = global[0];
+        if (!std::isfinite(rn2))
+          error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}",
+                     update->ntimestep);
+        if (std::sqrt(rn2) <= target) {
+          inner_converged = true;
+          break;
+        }
+        const double beta = global[1] / rz;
+        rz = global[1];
+        for (int k = 0; k < nact; k++) {
+          const int o = A[k];
+          P[o] = Z[o] * Rr[o] + beta * P[o];
+        }
       }
     }
+    pipelined = false;
     // the true residual f - C x decides (the recursive one drifts)
     apply(xsol, qvec);
     for (int k = 0; k < nact; k++) {
-      const int o = act[k];
+      const int o = A[k];
       const int i = o / NVEC, m = o % NVEC;
       const double b = m < 3 ? f[i][m] : torque[i][m - 3];
       Rr[o] = b - Q[o];
