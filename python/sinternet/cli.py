@@ -9,6 +9,7 @@ Subcommands::
     sinternet run --resume DIR [--tend T] [--quiet]
     sinternet analyze RUN_DIR --output FILE.h5 [--high-factor F] [--every N] [--quiet]
     sinternet pipeline --output DIR [--np 2] [--tend T] [--seed S] [--fresh] [--quiet]
+    sinternet refine RUN_DIR [--top K] [--frames N] [--np N] [--kinds ...] [--quiet]
     sinternet report ...           (sinternet.report, when it exists)
 
 Every :class:`~sinternet.errors.UserError` is printed as one line ``sinternet: error: ...``
@@ -154,6 +155,29 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--fresh", action="store_true",
                     help="start over even if DIR holds this very run, finished or resumable")
     pl.add_argument("--quiet", "-q", action="store_true", help="less output")
+
+    rf = sub.add_parser("refine", formatter_class=_Formatter,
+                        help="dense re-runs around force-network events (Fig. 7/8)",
+                        description="Find the new high forces (Fig. 7) and the decaying "
+                        "high-force chains (Fig. 8) of a finished, analysed run, re-run a window "
+                        "of two coarse frame intervals around each from the last restart file "
+                        "before it with dense dumps (the run's own in.sinter and settings), "
+                        "analyse each window and draw the figures, all into RUN_DIR/events/ "
+                        "(see sinternet.refine).")
+    rf.add_argument("run_dir", help="run directory of sinternet run (config.toml, dumps, "
+                    "restart files, network.h5)")
+    rf.add_argument("--top", type=_positive_int, default=3, help="events of each kind")
+    rf.add_argument("--frames", type=_positive_int, default=30,
+                    help="dense frame intervals per window")
+    rf.add_argument("--np", type=_positive_int, default=1, help="MPI ranks of each re-run")
+    rf.add_argument("--kinds", default="new_high,chain_decay",
+                    help="event kinds, comma-separated (new_high, chain_decay)")
+    rf.add_argument("--analysis", default=None,
+                    help="analysis HDF5 of the run (default RUN_DIR/network.h5)")
+    rf.add_argument("--from-start", action="store_true",
+                    help="re-run from packing.data when the run has no restart file")
+    rf.add_argument("--no-figures", action="store_true", help="no figures")
+    rf.add_argument("--quiet", "-q", action="store_true", help="only the final lines")
 
     rp = sub.add_parser("report", help="studies and figures (sinternet.report)", add_help=False)
     rp.add_argument("args", nargs=argparse.REMAINDER)
@@ -343,6 +367,32 @@ def _sinternet_executable() -> str:
     return found
 
 
+def cmd_refine(args) -> int:
+    size = next((os.environ[k] for k in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE") if k in os.environ),
+                "1")
+    if size.isdigit() and int(size) > 1:
+        raise UserError("run 'sinternet refine' without mpiexec; --np N runs each window on N "
+                        "ranks")
+    from .refine import refine_events
+
+    res = refine_events(args.run_dir, kinds=args.kinds, top=args.top, frames=args.frames,
+                        np=args.np, analysis=args.analysis, from_start=args.from_start,
+                        figures=not args.no_figures, quiet=args.quiet)
+    n = len(res["events"])
+    print(f"refine done in {res['wall_time']:.0f} s: {n} event window(s) in {res['events_dir']}")
+    for ev in res["events"]:
+        print(f"  {ev['name']:14s} t = {ev['window_times'][0]:.6g}..{ev['window_times'][1]:.6g} s"
+              f", {ev['dense_frames']} frames  {ev['dir']}")
+    if n:
+        a = res["agreement"]
+        print(f"  coarse frames reproduced to {a['dx_R']:.2g} R in positions and "
+              f"{a['dN']:.2g} <|N_s|> in N_s ({res['integrator']} run)")
+    for path in res.get("figures", {}).get("figures", {}).values():
+        print(f"  figure  {path}")
+    print(f"  index   {res['index']}")
+    return 0
+
+
 def cmd_report(args) -> int:
     if importlib.util.find_spec("sinternet.report") is None:
         raise UserError("sinternet report is not available yet (no sinternet.report module)")
@@ -353,7 +403,7 @@ def cmd_report(args) -> int:
 
 
 COMMANDS = {"pack": cmd_pack, "run": cmd_run, "analyze": cmd_analyze, "pipeline": cmd_pipeline,
-            "report": cmd_report}
+            "refine": cmd_refine, "report": cmd_report}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
