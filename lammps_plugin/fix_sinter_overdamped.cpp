@@ -834,6 +834,21 @@ void FixSinterOverdamped::solve()
   }
 
   project_clusters();
+
+  // the ghosts take the solved velocities too, and the pair evaluates single() with them:
+  // dumps (compute pair/local), computes and the step control all see one velocity field
+  for (int i = 0; i < nlocal; i++)
+    for (int k = 0; k < 3; k++) {
+      pdir[i][k] = v[i][k];
+      pdir[i][3 + k] = omega[i][k];
+    }
+  forward(pdir, COMM_ALL);
+  for (int i = nlocal; i < nall; i++)
+    for (int k = 0; k < 3; k++) {
+      v[i][k] = pdir[i][k];
+      omega[i][k] = pdir[i][3 + k];
+    }
+  pair->cache_velocities();
 }
 
 /* ----------------------------------------------------------------------
@@ -1029,15 +1044,8 @@ void FixSinterOverdamped::project_clusters()
 
 void FixSinterOverdamped::choose_dt()
 {
+  // pdir holds the solved velocities of owned and ghost atoms (end of solve())
   const int nlocal = atom->nlocal;
-  double **v = atom->v;
-  double **omega = atom->omega;
-  for (int i = 0; i < nlocal; i++)
-    for (int k = 0; k < 3; k++) {
-      pdir[i][k] = v[i][k];
-      pdir[i][3 + k] = omega[i][k];
-    }
-  forward(pdir, COMM_ALL);
 
   // the limiting pair: its step, rule (1 growing overlap, 2 shrinking overlap, 3 closing gap)
   // and h / R_p (negative for a gap), reduced with MPI_MINLOC over the step

@@ -49,6 +49,9 @@ PairSinterCoble::PairSinterCoble(LAMMPS *lmp) : Pair(lmp)
   temperature = dDb0 = Qb = gamma = omega = eta = nullptr;
   law = nullptr;
   maxrad = nullptr;
+  vcache = nullptr;
+  vcache_max = vcache_n = 0;
+  vcache_step = -1;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -68,6 +71,7 @@ PairSinterCoble::~PairSinterCoble()
     memory->destroy(law);
     memory->destroy(maxrad);
   }
+  memory->destroy(vcache);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -288,6 +292,8 @@ void PairSinterCoble::compute(int eflag, int vflag)
   SinterLaw::Contact c;
   double del[3], udot[3], fi[3], ti[3], tj[3], Ts[3], hdot;
 
+  cache_velocities();
+
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
     const double xi = x[i][0], yi = x[i][1], zi = x[i][2];
@@ -353,8 +359,16 @@ double PairSinterCoble::single(int i, int j, int itype, int jtype, double rsq,
   SinterLaw::Contact c;
   double udot[3], fi[3], ti[3], tj[3], Ts[3], hdot;
   SinterLaw::contact(law[itype][jtype], del, r, ri, rj, amin, c);
-  SinterLaw::relative_velocity(c, atom->v[i], atom->v[j], atom->omega[i], atom->omega[j], hdot,
-                               udot);
+  // the velocities the forces of this step were computed with (see cache_velocities), so that
+  // N_s of compute pair/local is the applied force on any number of ranks; atom->v otherwise
+  const int nall = atom->nlocal + atom->nghost;
+  if (vcache_step == update->ntimestep && vcache_n == nall && i < nall && j < nall) {
+    SinterLaw::relative_velocity(c, vcache[i], vcache[j], vcache[i] + 3, vcache[j] + 3, hdot,
+                                 udot);
+  } else {
+    SinterLaw::relative_velocity(c, atom->v[i], atom->v[j], atom->omega[i], atom->omega[j], hdot,
+                                 udot);
+  }
   const double Ns = SinterLaw::forces(c, hdot, udot, fi, ti, tj, Ts);
 
   fforce = Ns / r;
@@ -364,6 +378,33 @@ double PairSinterCoble::single(int i, int j, int itype, int jtype, double rsq,
   svector[3] = c.h;
   svector[4] = hdot;
   return 0.0;
+}
+
+/* ----------------------------------------------------------------------
+   keep the velocities of owned and ghost atoms that the forces of this step
+   are computed with.  At output time (dumps of compute pair/local) the owned
+   atoms may carry newer velocities than their ghost copies (velocity Verlet
+   completes v after the force; the ghosts keep the half-step values), so
+   evaluating the law with atom->v would mix the two across ranks.
+   fix sinter/overdamped calls this again after its solve, once the ghosts
+   carry the solved velocities too.
+------------------------------------------------------------------------- */
+
+void PairSinterCoble::cache_velocities()
+{
+  const int nall = atom->nlocal + atom->nghost;
+  if (nall > vcache_max) {
+    vcache_max = atom->nmax;
+    memory->grow(vcache, vcache_max, 6, "pair:vcache");
+  }
+  double **v = atom->v, **w = atom->omega;
+  for (int i = 0; i < nall; i++)
+    for (int k = 0; k < 3; k++) {
+      vcache[i][k] = v[i][k];
+      vcache[i][3 + k] = w[i][k];
+    }
+  vcache_n = nall;
+  vcache_step = update->ntimestep;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -443,5 +484,6 @@ void *PairSinterCoble::extract(const char *str, int &dim)
 double PairSinterCoble::memory_usage()
 {
   const double n = atom->ntypes + 1;
-  return Pair::memory_usage() + n * n * (6 * sizeof(double) + sizeof(SinterLaw::Coeffs));
+  return Pair::memory_usage() + n * n * (6 * sizeof(double) + sizeof(SinterLaw::Coeffs)) +
+      (double) vcache_max * 6 * sizeof(double);
 }

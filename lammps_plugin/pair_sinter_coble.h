@@ -39,6 +39,9 @@ class PairSinterCoble : public Pair {
   const SinterLaw::Coeffs &coeffs(int itype, int jtype) const { return law[itype][jtype]; }
   double neck_min() const { return amin; }
   class NeighList *neighbor_list() const { return list; }
+  // single() evaluates the law with the velocities kept here: those of the last compute(),
+  // or, after fix sinter/overdamped's solve, the solved ones (owned and ghost atoms alike)
+  void cache_velocities();
 
  protected:
   double amin;    // minimum neck radius in units of R_p (viscous terms only)
@@ -47,6 +50,9 @@ class PairSinterCoble : public Pair {
   double **temperature, **dDb0, **Qb, **gamma, **omega, **eta;
   SinterLaw::Coeffs **law;
   double *maxrad;    // largest radius of each type (for the neighbor cutoff)
+  double **vcache;   // v and omega of owned + ghost atoms at the last cache_velocities()
+  int vcache_max, vcache_n;
+  bigint vcache_step;
 
   void allocate();
   SinterLaw::Material material(int i, int j) const;

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pairtools import HEADER_2D, atoms_commands, box_command, hex_patch, pair_lines, read_custom_dump, run_lmp
+from pairtools import (HEADER_2D, atoms_commands, box_command, hex_patch, pair_lines,
+                       read_custom_dump, read_local_dump, run_lmp)
 
 R = 127e-6
 STEPS = 1000
@@ -104,3 +105,43 @@ def test_restart_split_equals_unbroken(tmp_path, reference):
     assert "sinter/coble" in (d / "log.lammps").read_text()
     for key in ("x", "y"):
         assert rel_diff(reference, split, key, reference["initial"]) <= 1e-5, key
+
+
+LOCAL = ("compute ids all property/local patom1 patom2\n"
+         "compute pc all pair/local p1 p2 p3 p4 p5\n"
+         "dump loc all local {every} contacts.dump c_ids[1] c_ids[2] c_pc[1] c_pc[2] c_pc[3] c_pc[4]\n"
+         "dump_modify loc format float %.17g\n")
+
+
+def contact_forces(d):
+    """Last frame of contacts.dump as {(id1, id2): (N_s, |T_s|)} with id1 < id2."""
+    c = read_local_dump(d / "contacts.dump")
+    keys = zip(np.minimum(c["c_ids[1]"], c["c_ids[2]"]).astype(int),
+               np.maximum(c["c_ids[1]"], c["c_ids[2]"]).astype(int))
+    return {k: (n, t) for k, n, t in zip(keys, c["c_pc[1]"], c["c_pc[2]"])}
+
+
+@pytest.mark.parametrize("integrator", ["explicit", "overdamped"])
+def test_dumped_contact_forces_same_on_two_ranks(tmp_path, integrator):
+    """compute pair/local (the contacts.dump of every run) reports the same N_s and |T_s| on 1
+    and 2 ranks, also for contacts between particles owned by different ranks: single() uses
+    the velocities the step's forces were computed with (explicit) or the solved ones
+    (overdamped), not a mix of updated owned and stale ghost velocities."""
+    script = setup_commands("on")
+    if integrator == "overdamped":
+        script = script.replace("fix 1 all nve/sphere", "fix 1 all sinter/overdamped tol 1e-12")
+    script += LOCAL.format(every=50) + "run 200\n"
+    forces = {}
+    for ranks in (1, 2):
+        d = tmp_path / f"{integrator}{ranks}"
+        d.mkdir()
+        run_lmp(script, d, np_ranks=ranks)
+        forces[ranks] = contact_forces(d)
+    assert forces[1].keys() == forces[2].keys() and len(forces[1]) > 100
+    ns1 = np.array([forces[1][k][0] for k in forces[1]])
+    ns2 = np.array([forces[2][k][0] for k in forces[1]])
+    ts1 = np.array([forces[1][k][1] for k in forces[1]])
+    ts2 = np.array([forces[2][k][1] for k in forces[1]])
+    scale = np.abs(ns1).mean()
+    assert np.abs(ns1 - ns2).max() <= 1e-7 * scale
+    assert np.abs(ts1 - ts2).max() <= 1e-7 * max(ts1.max(), scale)
