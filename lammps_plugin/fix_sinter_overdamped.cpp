@@ -9,8 +9,10 @@
                   changes by more than A times itself per step (default: off,
                   fixed 'timestep'); the next four only matter when adaptive
      hfloor H     overlaps below H R_p count as H R_p in that rule
-                  (default 1e-2: new necks move by at most A H R_p per step
-                  instead of forcing ever smaller steps)
+                  (default 1e-3: new necks move by at most A H R_p per step
+                  instead of forcing ever smaller steps; on the paper's layer
+                  2e-3 and more under-resolve new necks and contact events
+                  then go either way)
      gaps land|floor  how closing gaps limit the step: land (default) lets a
                   gap close within one step and shortens the step that would
                   overshoot so that it lands on the contact with the overlap
@@ -188,7 +190,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   maxiter = 2000;
   adaptive = 0;
   alpha = 0.0;
-  hfloor = 1.0e-2;
+  hfloor = 1.0e-3;
   growth = 1.2;
   dtmin = 0.0;
   dtmax = INF;
@@ -296,6 +298,9 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   last_residual = 0.0;
   total_iter = 0;
   ncontacts = nclusters = 0.0;
+  contact_checksum = -1.0;
+  relabel = true;
+  nclus = 0;
   last_bnorm = 0.0;
   ndof = 0;
   limit_rule = 0;
@@ -459,7 +464,7 @@ void FixSinterOverdamped::build_links()
   const int *numneigh = list->numneigh;
   int **firstneigh = list->firstneigh;
 
-  double count = 0.0;
+  double count = 0.0, checksum = 0.0;
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
     const int *jlist = firstneigh[i];
@@ -478,6 +483,12 @@ void FixSinterOverdamped::build_links()
         SinterLaw::contact(pair->coeffs(type[i], type[j]), del, r, radius[i], radius[j], amin, l.c);
         links.push_back(l);
         count += (force->newton_pair || l.jlocal) ? 1.0 : 0.5;
+        {
+          const tagint ta = std::min(atom->tag[i], atom->tag[j]);
+          const tagint tb = std::max(atom->tag[i], atom->tag[j]);
+          const double hsh = (double) ((ta * 1000003 + tb) % 1048573);
+          checksum += ((force->newton_pair || l.jlocal) ? 1.0 : 0.5) * hsh;
+        }
       } else if (adaptive) {
         Gap g;
         g.i = i;
@@ -489,7 +500,14 @@ void FixSinterOverdamped::build_links()
       }
     }
   }
-  MPI_Allreduce(&count, &ncontacts, 1, MPI_DOUBLE, MPI_SUM, world);
+  // the contact count and a checksum of the contacting ID pairs: a change means that the
+  // clusters must be relabelled
+  const double loc[2] = {count, checksum};
+  double glob[2];
+  MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, world);
+  if (glob[0] != ncontacts || glob[1] != contact_checksum) relabel = true;
+  ncontacts = glob[0];
+  contact_checksum = glob[1];
 }
 
 /* ----------------------------------------------------------------------
@@ -852,22 +870,18 @@ void FixSinterOverdamped::solve()
 }
 
 /* ----------------------------------------------------------------------
-   zero momentum and angular momentum of every free cluster (null space)
+   cluster labels (smallest atom ID of each contact cluster; 0 for clusters
+   touching an atom outside the group), by label propagation over the
+   contacts and across ranks; then the global list of clusters of >= 2
+   atoms and every owned atom's index in it (-1: none)
 ------------------------------------------------------------------------- */
 
-void FixSinterOverdamped::project_clusters()
+void FixSinterOverdamped::label_clusters()
 {
   const int nlocal = atom->nlocal;
   const int *mask = atom->mask;
   const tagint *tag = atom->tag;
-  double **v = atom->v;
-  double **omega = atom->omega;
-  const double *rmass = atom->rmass;
-  const double *radius = atom->radius;
-  double **x = atom->x;
-  const imageint *image = atom->image;
 
-  // labels: smallest atom ID of the cluster; 0 for clusters touching non-group atoms
   for (int i = 0; i < nlocal; i++) label[i] = (mask[i] & groupbit) ? (double) tag[i] : 0.0;
   forward(nullptr, COMM_LABEL);
   std::vector<double> old(nlocal);
@@ -900,138 +914,154 @@ void FixSinterOverdamped::project_clusters()
     if (!any) break;
   }
 
+  // global list of the labels of clusters with >= 2 atoms: local counts per label, gathered
+  std::map<double, double> count;
+  for (int i = 0; i < nlocal; i++)
+    if (label[i] > 0.0) count[label[i]] += 1.0;
+  std::vector<double> send;
+  for (auto &kv : count) {
+    send.push_back(kv.first);
+    send.push_back(kv.second);
+  }
+  int nsend = (int) send.size();
+  std::vector<int> counts(comm->nprocs), displs(comm->nprocs);
+  MPI_Allgather(&nsend, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+  int total = 0;
+  for (int p = 0; p < comm->nprocs; p++) {
+    displs[p] = total;
+    total += counts[p];
+  }
+  std::vector<double> recv(total > 0 ? total : 1);
+  MPI_Allgatherv(send.data(), nsend, MPI_DOUBLE, recv.data(), counts.data(), displs.data(),
+                 MPI_DOUBLE, world);
+  count.clear();
+  for (int o = 0; o < total; o += 2) count[recv[o]] += recv[o + 1];
+  std::map<double, int> index;
+  for (auto &kv : count)
+    if (kv.second >= 2.0) {
+      const int k = (int) index.size();
+      index[kv.first] = k;
+    }
+  nclus = (int) index.size();
+  cluster_of.assign(nlocal, -1);
+  for (int i = 0; i < nlocal; i++) {
+    auto it = index.find(label[i]);
+    if (label[i] > 0.0 && it != index.end()) cluster_of[i] = it->second;
+  }
+  nclusters = nclus;
+}
+
+/* ----------------------------------------------------------------------
+   zero momentum and angular momentum of every free cluster (null space)
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::project_clusters()
+{
+  const int nlocal = atom->nlocal;
+  double **v = atom->v;
+  double **omega = atom->omega;
+  const double *rmass = atom->rmass;
+  const double *radius = atom->radius;
+  double **x = atom->x;
+  const imageint *image = atom->image;
+
+  // the contact clusters change only when contacts form or break, and their local indices
+  // only when the atoms are re-sorted (a neighbor-list build): relabel only then
+  if (relabel || neighbor->ago == 0 || (int) cluster_of.size() != nlocal) label_clusters();
+  relabel = false;
+  if (nclus == 0) return;
+
   const int dim = domain->dimension;
   const bool rotations =
       !(domain->xperiodic || domain->yperiodic || (dim == 3 && domain->zperiodic));
 
-  // pass 1: mass, centre of mass, momentum per cluster
-  // record: label, count, m, m x (3), m v (3)
-  constexpr int N1 = 9;
-  std::map<double, std::vector<double>> sum1;
-  std::vector<double> xu(3 * nlocal);
+  // one global sum per cluster of: m, m x (3), m v (3), L about the origin (3),
+  // J about the origin (6: xx yy zz xy xz yz); the centre-of-mass values follow by the
+  // parallel-axis theorem
+  constexpr int NS = 16;
+  std::vector<double> sums((size_t) nclus * NS, 0.0), tot((size_t) nclus * NS);
+  xunwrap.resize(3 * (size_t) nlocal);
   for (int i = 0; i < nlocal; i++) {
-    if (label[i] <= 0.0) continue;
-    domain->unmap(x[i], image[i], &xu[3 * i]);
-    auto &s = sum1[label[i]];
-    if (s.empty()) s.assign(N1, 0.0);
+    const int c = cluster_of[i];
+    if (c < 0) continue;
+    double *xu = &xunwrap[3 * i];
+    domain->unmap(x[i], image[i], xu);
+    if (dim == 2) xu[2] = 0.0;
+    double *s = &sums[(size_t) c * NS];
     const double m = rmass[i];
-    s[1] += 1.0;
-    s[2] += m;
-    for (int k = 0; k < 3; k++) {
-      s[3 + k] += m * xu[3 * i + k];
-      s[6 + k] += m * v[i][k];
-    }
-  }
-  auto allsum = [&](std::map<double, std::vector<double>> &sums, int nrec) {
-    std::vector<double> send;
-    for (auto &kv : sums) {
-      send.push_back(kv.first);
-      send.insert(send.end(), kv.second.begin() + 1, kv.second.end());
-    }
-    int nsend = (int) send.size();
-    std::vector<int> counts(comm->nprocs), displs(comm->nprocs);
-    MPI_Allgather(&nsend, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
-    int total = 0;
-    for (int p = 0; p < comm->nprocs; p++) {
-      displs[p] = total;
-      total += counts[p];
-    }
-    std::vector<double> recv(total > 0 ? total : 1);
-    MPI_Allgatherv(send.data(), nsend, MPI_DOUBLE, recv.data(), counts.data(), displs.data(),
-                   MPI_DOUBLE, world);
-    sums.clear();
-    for (int o = 0; o < total; o += nrec) {
-      auto &s = sums[recv[o]];
-      if (s.empty()) s.assign(nrec, 0.0);
-      for (int k = 1; k < nrec; k++) s[k] += recv[o + k];
-    }
-  };
-  allsum(sum1, N1);
-
-  double nfree = 0.0;
-  for (auto &kv : sum1)
-    if (kv.second[1] >= 2.0) nfree += 1.0;
-  nclusters = nfree;
-
-  // remove the mean velocity of each cluster
-  for (int i = 0; i < nlocal; i++) {
-    if (label[i] <= 0.0) continue;
-    const auto &s = sum1[label[i]];
-    if (s[1] < 2.0) continue;
-    for (int k = 0; k < 3; k++) {
-      if (dim == 2 && k == 2) continue;
-      v[i][k] -= s[6 + k] / s[2];
-    }
-  }
-  if (!rotations) return;
-
-  // pass 2: angular momentum L and inertia tensor J about the centre of mass
-  // record: label, Lx, Ly, Lz, Jxx, Jyy, Jzz, Jxy, Jxz, Jyz
-  constexpr int N2 = 10;
-  std::map<double, std::vector<double>> sum2;
-  for (int i = 0; i < nlocal; i++) {
-    if (label[i] <= 0.0) continue;
-    const auto &s1 = sum1[label[i]];
-    if (s1[1] < 2.0) continue;
-    auto &s = sum2[label[i]];
-    if (s.empty()) s.assign(N2, 0.0);
-    const double m = rmass[i];
-    double d[3];
-    for (int k = 0; k < 3; k++) d[k] = xu[3 * i + k] - s1[3 + k] / s1[2];
-    if (dim == 2) d[2] = 0.0;
     // spins take part only where they are unknowns of the solve
     const bool spin = dinv[i][5] != 0.0 || dinv[i][3] != 0.0 || dinv[i][4] != 0.0;
     const double I = spin ? inertia * m * radius[i] * radius[i] : 0.0;
-    s[1] += m * (d[1] * v[i][2] - d[2] * v[i][1]) + I * omega[i][0];
-    s[2] += m * (d[2] * v[i][0] - d[0] * v[i][2]) + I * omega[i][1];
-    s[3] += m * (d[0] * v[i][1] - d[1] * v[i][0]) + I * omega[i][2];
-    const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    s[4] += m * (dd - d[0] * d[0]) + I;
-    s[5] += m * (dd - d[1] * d[1]) + I;
-    s[6] += m * (dd - d[2] * d[2]) + I;
-    s[7] -= m * d[0] * d[1];
-    s[8] -= m * d[0] * d[2];
-    s[9] -= m * d[1] * d[2];
+    s[0] += m;
+    for (int k = 0; k < 3; k++) {
+      s[1 + k] += m * xu[k];
+      s[4 + k] += m * v[i][k];
+    }
+    s[7] += m * (xu[1] * v[i][2] - xu[2] * v[i][1]) + I * omega[i][0];
+    s[8] += m * (xu[2] * v[i][0] - xu[0] * v[i][2]) + I * omega[i][1];
+    s[9] += m * (xu[0] * v[i][1] - xu[1] * v[i][0]) + I * omega[i][2];
+    const double dd = xu[0] * xu[0] + xu[1] * xu[1] + xu[2] * xu[2];
+    s[10] += m * (dd - xu[0] * xu[0]) + I;
+    s[11] += m * (dd - xu[1] * xu[1]) + I;
+    s[12] += m * (dd - xu[2] * xu[2]) + I;
+    s[13] -= m * xu[0] * xu[1];
+    s[14] -= m * xu[0] * xu[2];
+    s[15] -= m * xu[1] * xu[2];
   }
-  allsum(sum2, N2);
+  MPI_Allreduce(sums.data(), tot.data(), nclus * NS, MPI_DOUBLE, MPI_SUM, world);
 
-  // angular velocity W = J^-1 L of each cluster (2d: about z only)
-  std::map<double, std::array<double, 3>> spin;
-  for (auto &kv : sum2) {
-    const auto &s = kv.second;
-    std::array<double, 3> W = {0.0, 0.0, 0.0};
+  // per cluster: centre of mass, mean velocity u, angular velocity W = J_cm^-1 L_cm
+  std::vector<double> motion((size_t) nclus * 9, 0.0);    // x_cm (3), u (3), W (3)
+  for (int c = 0; c < nclus; c++) {
+    const double *s = &tot[(size_t) c * NS];
+    double *mo = &motion[(size_t) c * 9];
+    const double M = s[0];
+    if (!(M > 0.0)) continue;
+    for (int k = 0; k < 3; k++) {
+      mo[k] = s[1 + k] / M;
+      mo[3 + k] = s[4 + k] / M;
+    }
+    if (dim == 2) mo[5] = 0.0;
+    if (!rotations) continue;
+    const double *xc = mo, *u = mo + 3;
+    // L_cm = L_o - M x_cm x u ; J_cm = J_o - M (|x_cm|^2 1 - x_cm x_cm^T)
+    const double L[3] = {s[7] - M * (xc[1] * u[2] - xc[2] * u[1]),
+                         s[8] - M * (xc[2] * u[0] - xc[0] * u[2]),
+                         s[9] - M * (xc[0] * u[1] - xc[1] * u[0])};
+    const double dd = xc[0] * xc[0] + xc[1] * xc[1] + xc[2] * xc[2];
+    const double a = s[10] - M * (dd - xc[0] * xc[0]), b = s[11] - M * (dd - xc[1] * xc[1]),
+                 cc = s[12] - M * (dd - xc[2] * xc[2]);
+    const double xy = s[13] + M * xc[0] * xc[1], xz = s[14] + M * xc[0] * xc[2],
+                 yz = s[15] + M * xc[1] * xc[2];
+    double *W = mo + 6;
     if (dim == 2) {
-      if (s[6] > 0.0) W[2] = s[3] / s[6];
+      if (cc > 0.0) W[2] = L[2] / cc;
     } else {
       // symmetric 3x3 solve by Cramer's rule, regularised for collinear clusters
-      const double tr = s[4] + s[5] + s[6];
-      const double eps = 1.0e-12 * tr;
-      const double a = s[4] + eps, b = s[5] + eps, c = s[6] + eps;
-      const double xy = s[7], xz = s[8], yz = s[9];
-      const double det = a * (b * c - yz * yz) - xy * (xy * c - yz * xz) + xz * (xy * yz - b * xz);
+      const double eps = 1.0e-12 * (a + b + cc);
+      const double A = a + eps, B = b + eps, C = cc + eps;
+      const double det = A * (B * C - yz * yz) - xy * (xy * C - yz * xz) + xz * (xy * yz - B * xz);
       if (det > 0.0) {
-        const double L[3] = {s[1], s[2], s[3]};
-        const double inv[3][3] = {{b * c - yz * yz, xz * yz - xy * c, xy * yz - xz * b},
-                                  {xz * yz - xy * c, a * c - xz * xz, xy * xz - a * yz},
-                                  {xy * yz - xz * b, xy * xz - a * yz, a * b - xy * xy}};
+        const double inv[3][3] = {{B * C - yz * yz, xz * yz - xy * C, xy * yz - xz * B},
+                                  {xz * yz - xy * C, A * C - xz * xz, xy * xz - A * yz},
+                                  {xy * yz - xz * B, xy * xz - A * yz, A * B - xy * xy}};
         for (int r = 0; r < 3; r++)
           W[r] = (inv[r][0] * L[0] + inv[r][1] * L[1] + inv[r][2] * L[2]) / det;
       }
     }
-    spin[kv.first] = W;
   }
+
+  // remove the rigid motion: v -= u + W x (x - x_cm), omega -= W (where spins are unknowns)
   for (int i = 0; i < nlocal; i++) {
-    if (label[i] <= 0.0) continue;
-    auto it = spin.find(label[i]);
-    if (it == spin.end()) continue;
-    const auto &W = it->second;
-    const auto &s1 = sum1[label[i]];
-    double d[3];
-    for (int k = 0; k < 3; k++) d[k] = xu[3 * i + k] - s1[3 + k] / s1[2];
-    if (dim == 2) d[2] = 0.0;
-    v[i][0] -= W[1] * d[2] - W[2] * d[1];
-    v[i][1] -= W[2] * d[0] - W[0] * d[2];
-    if (dim == 3) v[i][2] -= W[0] * d[1] - W[1] * d[0];
+    const int c = cluster_of[i];
+    if (c < 0) continue;
+    const double *mo = &motion[(size_t) c * 9];
+    const double *xu = &xunwrap[3 * i];
+    const double d[3] = {xu[0] - mo[0], xu[1] - mo[1], dim == 2 ? 0.0 : xu[2] - mo[2]};
+    const double *W = mo + 6;
+    v[i][0] -= mo[3] + W[1] * d[2] - W[2] * d[1];
+    v[i][1] -= mo[4] + W[2] * d[0] - W[0] * d[2];
+    if (dim == 3) v[i][2] -= mo[5] + W[0] * d[1] - W[1] * d[0];
     for (int k = 0; k < 3; k++)
       if (dinv[i][3 + k] != 0.0) omega[i][k] -= W[k];
   }

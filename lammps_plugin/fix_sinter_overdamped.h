@@ -93,6 +93,12 @@ class FixSinterOverdamped : public Fix {
   double **res;      // residual
   double **dinv;     // inverse Jacobi diagonal, 0 for frozen components
   double *label;     // cluster labels
+  // contact clusters (relabelled when the contacts or the atoms' local order change)
+  std::vector<int> cluster_of;    // owned atom -> index of its cluster of >= 2 atoms, or -1
+  int nclus;                      // number of such clusters
+  bool relabel;                   // contacts changed since the last labelling
+  double contact_checksum;        // global checksum of the contacting ID pairs
+  std::vector<double> xunwrap;    // unwrapped positions of the owned atoms
   std::vector<int> act;       // the unknowns: offsets i * 6 + component of live owned components
   std::vector<double> wgt;    // their weights in the residual norm (1, or 1/R_i^2 for spins)
   int commflag;          // what the comm callbacks move (COMM_DOF, COMM_ALL, COMM_LABEL)
@@ -113,6 +119,7 @@ class FixSinterOverdamped : public Fix {
   void forward(double **, int mode);
   void apply(double **in, double **out);
   void solve();
+  void label_clusters();
   void project_clusters();
   void choose_dt();
   void set_dt(double);

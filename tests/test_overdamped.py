@@ -270,12 +270,14 @@ def test_time_is_sum_of_steps_and_stoptime():
     lmp.command("run 0 post no")
     total = 0.0
     times = []
-    for _ in range(80):
+    for _ in range(400):
         dt = lmp.get_thermo("dt")
         lmp.command("run 1 pre no post no")
         total += dt
         times.append(lmp.get_thermo("time"))
         assert times[-1] == pytest.approx(total, rel=1e-12)
+        if times[-1] > 1.5 * 123.456:
+            break
     assert times[-1] > 123.456
     assert np.min(np.abs(np.array(times) / 123.456 - 1.0)) < 1e-12
     lmp.close()
@@ -543,14 +545,16 @@ def test_landevery_lands_on_output_times():
         lmp.command("run 1 pre no post no")
         times.append(lmp.get_thermo("time"))
     lmp.close()
-    times = np.array(times)
+    times, dts = np.array(times), np.array(dts)
     for k in range(1, 9):
         hit = np.abs(times - 7.5 * k)
-        assert hit.min() <= 1e-12 * 7.5 * k, f"no step lands on {7.5 * k}"
-        assert times[hit.argmin()] >= 7.5 * k          # on or just past: time >= T holds
-    # grown steps: many more than the 8 landings, none tiny after the first few
-    ratios = np.array(dts[1:]) / np.array(dts[:-1])
-    assert ratios[5:].min() >= 0.2
+        j = int(hit.argmin())
+        assert hit[j] <= 1e-12 * 7.5 * k, f"no step lands on {7.5 * k}"
+        assert times[j] >= 7.5 * k          # on or just past: time >= T holds
+        # no sliver: a landing step is at least half the step before it (the one that would
+        # have stopped just short was halved instead)
+        assert dts[j] >= 0.5 * dts[j - 1] * (1 - 1e-9), (k, dts[j - 1], dts[j])
+    assert len(times) > 30                  # the steps between landings are the controller's
 
 
 def test_errors():

@@ -8,16 +8,21 @@ script, each case a fresh ``mpiexec -n NP lmp`` process:
   the end time;
   its own error is estimated from a second run at adaptive 0.004 (AB2: error ~ adaptive^2, so
   the reference carries about a third of the difference between the two);
-* ``overdamped``: the workflow setting, tol 1e-4, adaptive 0.03 (hfloor 1e-2, the default);
-* ``overdamped_default``: the driver's default (in.sinter, sinternet run): tol 1e-4, adaptive
-  0.03, hfloor 1e-3;
+* ``overdamped``: the setting for positions (the goal's measure): tol 1e-3, adaptive 0.03,
+  hfloor 1e-3 (the fix's default);
+* ``overdamped_default``: the driver's default (in.sinter, sinternet run), tol 1e-4, which also
+  gives the N_s of every contact to < 1 %;
 * ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
-  for the whole run), the usual way to run the model.
+  for the whole run), the usual way to run the model;
+* the work-precision series (not with ``--fast``): explicit with mass / 4 and / 16 (dt at the same
+  stability margin), overdamped over tol, adaptive, hfloor and ``gaps floor``, and explicit and
+  overdamped with ``newton on`` (all other cases run with newton off, as in.sinter does).
 
 For each: wall time (LAMMPS loop time and process time; the fastest of ``--repeat`` timings,
 all of them recorded, since the machine may be shared), steps, CG iterations, and the error
 against the reference: median, 90th percentile and max of the per-particle |dx| / R, and the RMS
-of dx relative to the RMS displacement.  The goal of the integrator: <= 1 % error in <= 1/10 of
+of dx relative to the RMS displacement; the fraction of contacts that differ and the relative L2
+difference of N_s on the common contacts (also over <|N_s|>).  The goal of the integrator: <= 1 % error in <= 1/10 of
 the explicit wall time.  Results go to ``workflows/results/bench_overdamped.json``.
 
 ``--fast`` (the test suite): the same layer to 1e4 s, reference at adaptive 0.005, no second
@@ -85,7 +90,14 @@ def write_data(path: Path, x: np.ndarray, radii: np.ndarray) -> None:
 
 
 def script(integrator: str, tend: float) -> str:
+    """The input of one case.  ``integrator``: "explicit" (or "explicit mass M dt D") or the
+    keywords of fix sinter/overdamped; either may end with "newton on" (default: newton off, as
+    in.sinter)."""
     from sinternet.physics import COPPER
+
+    newton = "off"
+    if integrator.endswith("newton on"):
+        integrator, newton = integrator[: -len("newton on")].strip(), "on"
 
     if integrator.startswith("explicit"):
         # "explicit" or "explicit mass M dt D" (the work-precision series)
@@ -103,12 +115,16 @@ def script(integrator: str, tend: float) -> str:
                "error continue\nrun 1000000000\n")
         thermo = "thermo_style custom step time dt f_integ[1] f_integ[2] f_integ[5]\n"
         final = 'print "FINAL $(step) $(time:%.17g) $(f_integ[5])"\n'
-    return ("units si\ndimension 2\natom_style sphere\ncomm_modify vel yes\nboundary f f p\n"
+    return (f"units si\ndimension 2\natom_style sphere\nnewton {newton}\ncomm_modify vel yes\n"
+            "boundary f f p\n"
             "read_data layer.data\n"
             f"pair_style sinter/coble amin 0.01\npair_coeff * * {COPPER.pair_coeff_args()}\n"
             f"neighbor {0.1 * R!r} bin\nneigh_modify delay 0 every 1 check yes\n"
-            f"{integ}fix e2d all enforce2d\n{thermo}thermo 1000000\n{run}{final}"
-            "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g\n")
+            f"{integ}fix e2d all enforce2d\n{thermo}thermo 1000000\n"
+            "compute ids all property/local patom1 patom2\ncompute pc all pair/local p1\n"
+            f"{run}{final}"
+            "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g\n"
+            "write_dump all local final.contacts c_ids[1] c_ids[2] c_pc modify format float %.17g\n")
 
 
 def run_case(workdir: Path, name: str, integrator: str, tend: float, nranks: int) -> dict:
@@ -135,7 +151,35 @@ def run_case(workdir: Path, name: str, integrator: str, tend: float, nranks: int
         out["cg_iterations"] = int(float(final[2]))
     data = np.loadtxt(d / "final.dump", skiprows=9)
     out["_xy"] = data[:, 1:3]
+    out["_contacts"] = read_contacts(d / "final.contacts")
     return out
+
+
+def read_contacts(path: Path) -> dict:
+    """{(id1, id2): N_s} (id1 < id2) of a write_dump local file."""
+    lines = path.read_text().splitlines()
+    start = next(k for k, ln in enumerate(lines) if ln.startswith("ITEM: ENTRIES")) + 1
+    out = {}
+    for ln in lines[start:]:
+        w = ln.split()
+        if len(w) >= 3:
+            a, b = int(float(w[0])), int(float(w[1]))
+            out[(min(a, b), max(a, b))] = float(w[2])
+    return out
+
+
+def contact_errors(test: dict, ref: dict) -> dict:
+    """Fraction of contacts that differ (symmetric difference over union), and the relative L2
+    difference of N_s on the common contacts, also relative to <|N_s|> of the reference."""
+    common = sorted(set(test) & set(ref))
+    union = set(test) | set(ref)
+    n_t = np.array([test[k] for k in common])
+    n_r = np.array([ref[k] for k in common])
+    l2 = float(np.linalg.norm(n_t - n_r) / np.linalg.norm(n_r)) if len(common) else float("nan")
+    return {"contacts_differ": float(1.0 - len(common) / len(union)) if union else 0.0,
+            "ns_rel_l2": l2,
+            "ns_rms_over_mean_abs": float(np.sqrt(np.mean((n_t - n_r) ** 2)) / np.mean(np.abs(n_r)))
+            if len(common) else float("nan")}
 
 
 def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
@@ -150,20 +194,28 @@ def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
 def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool,
           repeats: int = 3) -> dict:
     cases = {"reference": "tol 1e-10 hfloor 1e-3 adaptive " + ("0.002" if check_reference else "0.005"),
-             "overdamped": "tol 1e-4 adaptive 0.03",
-             # the driver's default: hfloor 1e-3 resolves the contact events (with the fix's
-             # default 1e-2 a few of them go the other way on this layer)
+             # the setting for positions (the goal's error measure): tol 1e-3
+             "overdamped": "tol 1e-3 adaptive 0.03 hfloor 1e-3",
+             # the driver's default: tol 1e-4 also gives N_s of every contact to < 1 %
              "overdamped_default": "tol 1e-4 adaptive 0.03 hfloor 1e-3",
              "explicit": "explicit"}
     if check_reference:
         cases["reference_check"] = "tol 1e-10 hfloor 1e-3 adaptive 0.004"
         # the work-precision series: explicit with the mass (and dt, at the same stability
-        # margin) divided by 4 and 16; overdamped over its step control
+        # margin) divided by 4 and 16; overdamped over its tolerance and step control
         for k in (4, 16):
             cases[f"explicit_mass_div{k}"] = (f"explicit mass {EXPLICIT_MASS / k:g} "
                                         f"dt {EXPLICIT_DT / k ** 0.5:g}")
-        for a in (0.1, 0.01):
-            cases[f"overdamped_a{a:g}"] = f"tol 1e-4 adaptive {a:g} hfloor 1e-3"
+        for tol in ("2e-3", "1e-6"):
+            cases[f"overdamped_tol{tol}"] = f"tol {tol} adaptive 0.03 hfloor 1e-3"
+        for a in (0.1, 0.05, 0.01):
+            cases[f"overdamped_a{a:g}"] = f"tol 1e-3 adaptive {a:g} hfloor 1e-3"
+        cases["overdamped_a0.05_tol2e-3"] = "tol 2e-3 adaptive 0.05 hfloor 1e-3"
+        cases["overdamped_hfloor2e-3"] = "tol 1e-3 adaptive 0.03 hfloor 2e-3"
+        cases["overdamped_gaps_floor"] = "tol 1e-3 adaptive 0.03 hfloor 1e-3 gaps floor"
+        # newton on: one more reverse communication per CG iteration (and per explicit step)
+        cases["explicit_newton_on"] = "explicit newton on"
+        cases["overdamped_newton_on"] = "tol 1e-3 adaptive 0.03 hfloor 1e-3 newton on"
     sub = workdir / f"t{tend:g}"
     sub.mkdir()
     (sub / "layer.data").write_bytes((workdir / "layer.data").read_bytes())
@@ -171,8 +223,8 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
     for name, integ in cases.items():
         # the machine may be shared: time the cheap cases several times and keep the fastest
         # (the trajectory is the same every time); the reference only once
-        repeat = 1 if name.startswith("reference") or "_div" in name or "_a" in name else (
-            repeats if integ != "explicit" or tend / EXPLICIT_DT <= 1e5 else 1)
+        main = name in ("overdamped", "overdamped_default", "explicit")
+        repeat = repeats if main and (name != "explicit" or tend / EXPLICIT_DT <= 1e5) else 1
         runs = [run_case(sub, f"{name}{k}", integ, tend, nranks) for k in range(repeat)]
         best = min(runs, key=lambda r: r["loop_seconds"])
         best["loop_seconds_all"] = [r["loop_seconds"] for r in runs]
@@ -181,10 +233,13 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
     disp = np.hypot(*(ref - x).T)
     out = {"tend_s": tend, "ranks": nranks,
            "rms_displacement_over_R": float(np.sqrt(np.mean(disp**2)) / R)}
+    ref_contacts = res["reference"]["_contacts"]
     for name, r in res.items():
         xy = r.pop("_xy")
+        contacts = r.pop("_contacts")
         if name != "reference":
             r["error"] = errors(xy, ref, x)
+            r["error"].update(contact_errors(contacts, ref_contacts))
         out[name] = r
     if check_reference:
         # AB2: the reference's own error is about 1/3 of its difference from the 2x coarser run

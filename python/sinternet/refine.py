@@ -857,9 +857,10 @@ def compare_with_coarse(run_dir: str | os.PathLike, window_dir: str | os.PathLik
         ``dx_window`` (the same over the largest displacement of a particle across the window),
         ``dN`` (largest ``|Delta N_s|`` of the common contacts over the coarse ``<|N_s|>``),
         ``df`` (largest ``|Delta f|`` of the atoms over their mean ``|f|``; step mode only),
-        ``same_contacts``, ``at_start``; the maxima ``dx_R``, ``dx_window``, ``dN``, ``df``,
-        ``dt`` (largest time offset to the nearest dense frame), ``same_contacts`` (all
-        frames), ``df_start``; and ``mode``.
+        ``same_contacts``, ``at_start``; the maxima ``dx_R``, ``dx_window``, ``dN``, ``df``
+        (these two without the frame at the restart step, which is ``dN_start`` /
+        ``df_start``), ``dt`` (largest time offset to the nearest dense frame),
+        ``same_contacts`` (all frames); and ``mode``.
     """
     from .dumps import find_dumps
 
@@ -873,6 +874,7 @@ def compare_with_coarse(run_dir: str | os.PathLike, window_dir: str | os.PathLik
     da = read_text_frames(wa)
     dc = {f.step: f for f in read_text_frames(wc)}
     empty = {"frames": [], "dx_R": math.nan, "dx_window": math.nan, "dN": math.nan,
+             "dN_start": math.nan,
              "df": math.nan, "df_start": math.nan, "dt": math.nan, "same_contacts": False,
              "mode": mode}
     if not ca or not da:
@@ -943,7 +945,12 @@ def compare_with_coarse(run_dir: str | os.PathLike, window_dir: str | os.PathLik
     dts = [abs(r["dense_time"] - r["time"]) for r in rows
            if r["time"] is not None and r["dense_time"] is not None]
     starts = [r["df"] for r in rows if r["at_start"] and "df" in r]
-    return {"frames": rows, "dx_R": mx("dx_R"), "dx_window": mx("dx_window"), "dN": mx("dN"),
+    nstarts = [r["dN"] for r in rows if r["at_start"] and "dN" in r]
+    # the frame at the restart step is skipped in df and dN: LAMMPS's setup after read_restart
+    # computes the forces with the full-step velocities of the restart file, where the run
+    # itself had used its half-step ones (the dumped N_s is the applied force)
+    return {"frames": rows, "dx_R": mx("dx_R"), "dx_window": mx("dx_window"),
+            "dN": mx("dN", skip_start=True), "dN_start": nstarts[0] if nstarts else math.nan,
             "df": mx("df", skip_start=True), "df_start": starts[0] if starts else math.nan,
             "dt": float(max(dts)) if dts else math.nan,
             "same_contacts": bool(rows) and all(r.get("same_contacts", False) for r in rows),
