@@ -601,8 +601,13 @@ void FixSinterOverdamped::solve()
   double **f = atom->f;
   double **torque = atom->torque;
 
+  // owned entries start at 0 (frozen components stay 0); ghost entries of xsol and pdir are
+  // filled by forward communication before they are read, qvec is cleared by apply(), the
+  // diagonal collects ghost contributions and is cleared everywhere
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < NVEC; d++) xsol[i][d] = pdir[i][d] = res[i][d] = 0.0;
   for (int i = 0; i < nall; i++)
-    for (int d = 0; d < NVEC; d++) xsol[i][d] = pdir[i][d] = qvec[i][d] = res[i][d] = dinv[i][d] = 0.0;
+    for (int d = 0; d < NVEC; d++) dinv[i][d] = 0.0;
 
   // Jacobi diagonal and the scale of the right-hand side
   const int newton = force->newton_pair;
