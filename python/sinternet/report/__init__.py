@@ -21,6 +21,10 @@ Studies
 ``stability``
     Stable / unstable / inertia-dominated map of explicit DEM over (dt, mass) for the 50-particle
     random benchmark (and the 500-particle layer unless fast), with the bound ``dt = 2 m/(z c)``.
+``transient``
+    The new-contact transient: three discs, a gap closing between two sintering necks;
+    explicit DEM at several masses against the overdamped integrator (overlap and force of
+    the new contact, their lag, overshoot and decay against the derived inertial scales).
 ``paper``
     Fig. 1 and 2 with the 50-particle benchmarks; with ``--run RUN_DIR`` also Fig. 3-9 from a run
     folder and its analysis (``analysis.h5``), the animation, and the claims table: one row per
@@ -40,7 +44,8 @@ Modules
     :func:`simulate`, :class:`Snapshot`, :func:`frame_errors`, the shared run helpers and the
     CSV/JSON/Markdown writers.
 :mod:`~sinternet.report.work_precision`, :mod:`~sinternet.report.stability`,
-:mod:`~sinternet.report.paper`, :mod:`~sinternet.report.features`,
+:mod:`~sinternet.report.transient`, :mod:`~sinternet.report.paper`,
+:mod:`~sinternet.report.features`,
 :mod:`~sinternet.report.performance`
     One study each.
 :mod:`~sinternet.report.claims`
@@ -71,6 +76,9 @@ from sinternet.report.paper import (_contacts_of, chain_stats, paper_run_figures
 from sinternet.report.performance import (analysis_rows, overdamped_rows, packing_rows,
                                           pair_rows, pair_speedups, run_rows, study_performance)
 from sinternet.report.stability import classify, study_stability
+from sinternet.report.transient import (Trace, closing_mode_mass, inertial_scales,
+                                        run_three_discs, study_transient, three_discs,
+                                        transient_metrics, universal_transient)
 from sinternet.report.work_precision import (DTS, FIXED_MASSES, TIMES_FAST, TIMES_FULL,
                                              TWO_H0_OVER_R, TWO_RADIUS,
                                              rewrite_work_precision_section, study_work_precision,
@@ -87,10 +95,13 @@ __all__ = [
     "rewrite_work_precision_section", "rule_mass", "shrinkage", "simulate", "study_features",
     "study_paper", "study_performance", "study_stability", "study_work_precision",
     "two_particle_lag", "two_particles", "write_csv", "write_index", "write_json",
+    "Trace", "closing_mode_mass", "inertial_scales", "run_three_discs", "study_transient",
+    "three_discs", "transient_metrics", "universal_transient",
 ]
 
 
 ALIASES = {"work-precision": "work_precision", "wp": "work_precision",
+           "new-contact-transient": "transient", "new_contact_transient": "transient",
            "stability-map": "stability", "stability_map": "stability",
            "paper-figures": "paper", "paper_figures": "paper", "model-features": "features",
            "model_features": "features", "perf": "performance"}
@@ -99,8 +110,8 @@ ALIASES = {"work-precision": "work_precision", "wp": "work_precision",
 def build_parser() -> argparse.ArgumentParser:
     """The options of ``sinternet report``."""
     p = argparse.ArgumentParser(prog="sinternet report", description=(
-        "Run a study and (re)write report/index.md. Studies: work_precision, stability, paper, "
-        "features, performance, all, index (only rewrite index.md)."))
+        "Run a study and (re)write report/index.md. Studies: work_precision, stability, "
+        "transient, paper, features, performance, all, index (only rewrite index.md)."))
     p.add_argument("study", help="study name (or all / index)")
     p.add_argument("--fast", action="store_true", help="tiny sizes (seconds; what the tests run)")
     p.add_argument("--output", "-o", default="report", help="report folder (default report/)")
@@ -130,6 +141,8 @@ def main(args: Sequence[str] | argparse.Namespace | None = None) -> int:
             study_work_precision(args.output, args.fast)
         elif s == "stability":
             study_stability(args.output, args.fast)
+        elif s == "transient":
+            study_transient(args.output, args.fast)
         elif s == "paper":
             study_paper(args.output, args.fast, run=getattr(args, "run", None),
                         run_overdamped=getattr(args, "run_overdamped", None))

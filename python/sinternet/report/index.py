@@ -5,10 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 #: Order of the sections in ``index.md``.
-STUDIES = ("work_precision", "stability", "paper", "features", "performance")
+STUDIES = ("work_precision", "stability", "transient", "paper", "features", "performance")
 
 
 SECTION_TITLES = {"work_precision": "Work-precision", "stability": "Stability map",
+                  "transient": "New-contact transient",
                   "paper": "The paper reproduced", "features": "Model features",
                   "performance": "Performance"}
 
