@@ -106,12 +106,66 @@ def test_stability_map_bound(stab, out):
     case = stab["cases"][0]
     assert case["n_below"] > 0 and case["n_above"] > 0
     assert case["well_below_all_stable"] and case["well_above_all_unstable"]
-    rows = [q for q in _rows(out / "stability" / "stability.csv") if q["integrator"] == "explicit"]
+    rows = [q for q in _rows(out / "stability" / "stability.csv")
+            if q["series"] == "explicit, scaled mass"]
     assert {q["class"] for q in rows} >= {"unstable", "stable"} or \
         {q["class"] for q in rows} >= {"unstable", "inertia"}
     # the late bound falls as t^(-2/3) (c ∝ a^4 ∝ h^2, h ∝ t^(1/3))
     assert case["slope_bound_late"] == pytest.approx(-2.0 / 3.0, abs=0.05)
     assert (out / "stability" / "random50_stability_map.png").exists()
+
+
+def test_stability_overdamped_on_the_same_dt(stab, out):
+    rows = _rows(out / "stability" / "stability.csv")
+    grid = sorted({q["dt"] for q in rows if q["series"] == "explicit, scaled mass"})
+    fixed = {q["dt"]: q for q in rows if q["series"] == "overdamped, fixed dt"}
+    real = {q["dt"]: q for q in rows if q["series"] == "explicit, real mass"}
+    assert sorted(fixed) == grid and sorted(real) == grid
+    # the paper's particles (real copper mass, no scaling) are unstable at every dt of the
+    # grid (their bound is ~1e-15 s); the overdamped integrator at the same steps is not
+    assert all(real[dt]["class"] == "unstable" for dt in grid)
+    assert all(real[dt]["dt"] > 1e6 * real[dt]["bound_dt_tend"] for dt in grid)
+    assert all(fixed[dt]["class"] != "unstable" and fixed[dt]["status"] == "ok" for dt in grid)
+    adaptive = [q for q in rows if q["series"] == "overdamped, adaptive"]
+    T = stab["cases"][0]["T"]
+    assert len(adaptive) >= 2
+    for q in adaptive + list(fixed.values()):
+        assert q["class"] == ("stable" if q["error"] <= report.INERTIA_TOL else "inertia")
+    for q in adaptive:
+        assert q["class"] != "unstable" and q["dt"] == pytest.approx(T / q["steps"], rel=1e-12)
+    # the reference is converged far below the classification threshold
+    assert stab["cases"][0]["reference_check"]["pos_rms_rel"] < 0.1 * report.INERTIA_TOL
+
+
+def test_stability_largest_dt_table(stab, out):
+    rows = _rows(out / "stability" / "stability.csv")
+    limits = {d["method"]: d for d in stab["cases"][0]["limits"]}
+    # recomputed independently: walk up the grid until the first failure
+    by_method: dict[str, list] = {}
+    for q in rows:
+        if math.isfinite(q["dt"]):
+            by_method.setdefault(report.stability_method(q), []).append(q)
+    assert set(by_method) == set(limits)
+    for name, qs in by_method.items():
+        qs = sorted(qs, key=lambda q: q["dt"])
+        for key, ok in (("largest_stable", lambda c: c != "unstable"),
+                        ("largest_accurate", lambda c: c == "stable")):
+            expect = float("nan")
+            for q in qs:
+                if not ok(q["class"]):
+                    break
+                expect = q["dt"]
+            got = limits[name][key]
+            assert (math.isnan(expect) and math.isnan(got)) or got == expect, (name, key)
+    text = (out / "stability" / "section.md").read_text()
+    hdr, body = _table_with(text, "largest stable dt (s)")
+    cells = {r[0]: r for r in body}
+    assert set(cells) == set(limits)
+    col = hdr.index("largest stable dt (s)")
+    for name, d in limits.items():
+        v = d["largest_stable"]
+        assert cells[name][col] == (report.fmt(v) if math.isfinite(v) else "none on the grid")
+    assert "random50_stability_map.png" in (out / "index.md").read_text()
 
 
 def test_features(out):

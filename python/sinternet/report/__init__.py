@@ -20,7 +20,10 @@ Studies
     random and regular benchmarks against a converged overdamped reference.
 ``stability``
     Stable / unstable / inertia-dominated map of explicit DEM over (dt, mass) for the 50-particle
-    random benchmark (and the 500-particle layer unless fast), with the bound ``dt = 2 m/(z c)``.
+    random benchmark (and the 500-particle layer unless fast), with the bound ``dt = 2 m/(z c)``;
+    under it, on the same dt axis, explicit DEM with the real copper mass and the overdamped
+    integrator at fixed and adaptive steps, classified the same way, and the largest stable and
+    accurate dt of each method.
 ``transient``
     The new-contact transient: three discs, a gap closing between two sintering necks;
     explicit DEM at several masses against the overdamped integrator (overlap and force of
@@ -75,7 +78,8 @@ from sinternet.report.paper import (_contacts_of, chain_stats, paper_run_figures
                                     pipeline_figures, study_paper)
 from sinternet.report.performance import (analysis_rows, overdamped_rows, packing_rows,
                                           pair_rows, pair_speedups, run_rows, study_performance)
-from sinternet.report.stability import classify, study_stability
+from sinternet.report.stability import classify, largest_dts, real_mass, study_stability
+from sinternet.report.stability import method_of as stability_method
 from sinternet.report.transient import (Trace, closing_mode_mass, inertial_scales,
                                         run_three_discs, study_transient, three_discs,
                                         transient_metrics, universal_transient)
@@ -95,6 +99,7 @@ __all__ = [
     "rewrite_work_precision_section", "rule_mass", "shrinkage", "simulate", "study_features",
     "study_paper", "study_performance", "study_stability", "study_work_precision",
     "two_particle_lag", "two_particles", "write_csv", "write_index", "write_json",
+    "largest_dts", "real_mass", "stability_method",
     "Trace", "closing_mode_mass", "inertial_scales", "run_three_discs", "study_transient",
     "three_discs", "transient_metrics", "universal_transient",
 ]
