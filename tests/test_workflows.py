@@ -24,7 +24,7 @@ def out(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def wp(out):
-    return report.study_work_precision(out, fast=True, log=lambda m: None)
+    return report.study_work_precision(out, fast=True, log=lambda m: None, results=RESULTS)
 
 
 @pytest.fixture(scope="module")
@@ -348,3 +348,63 @@ def test_paper_figures_from_a_run(out, tmp_path):
     assert all(q["N_l2_vs_dt0.01"] < 0.1 for q in f1)
     assert (out / "paper" / "fig1_benchmarks_98s.png").exists()
     assert "Claims of the paper" in (out / "index.md").read_text()
+
+
+# ---------------------------------------------------------------------------- 500 particles
+
+
+def test_work_precision_500_chart_ratios_are_recomputed_from_the_json(wp, out):
+    """The 500-particle section of work_precision: every case of bench_overdamped.json, its
+    wall-time and error ratios to the explicit case recomputed here from the raw fields."""
+    raw = json.loads((RESULTS / "bench_overdamped.json").read_text())
+    d = out / "work_precision"
+    assert wp["layer500"]["status"] == "ok"
+    rows = _rows(d / "layer500.csv")
+    text = (d / "section.md").read_text()
+    assert "### The paper's 500-particle layer" in text
+    assert "python workflows/bench_overdamped.py" in text
+    for k, run in enumerate(raw["runs"]):
+        ex = run["explicit"]
+        cases = {c: v for c, v in run.items() if isinstance(v, dict) and "loop_seconds" in v}
+        sel = {q["case"]: q for q in rows if q["tend_s"] == run["tend_s"]}
+        assert set(sel) == set(cases)
+        for c, v in cases.items():
+            ratio = v["loop_seconds"] / ex["loop_seconds"]
+            assert sel[c]["wall_ratio"] == pytest.approx(ratio, rel=1e-12), c
+            if "error" in v:
+                e = v["error"]
+                assert sel[c]["rms"] == e["rms_dx_over_rms_displacement"]
+                assert sel[c]["p90"] == e["p90_dx_over_R"]
+                assert sel[c]["rms_ratio"] == pytest.approx(
+                    e["rms_dx_over_rms_displacement"]
+                    / ex["error"]["rms_dx_over_rms_displacement"], rel=1e-12)
+        # the table printed in the section: one row per case, ratios to 3 digits
+        hdr, body = next(t for t in _md_tables(text) if "settings" in t[0]
+                         and len(t[1]) == len(cases))
+        col = next(i for i, h in enumerate(hdr) if h.startswith("wall : explicit"))
+        cells = {r[0]: r for r in body}
+        for c, v in cases.items():
+            assert _close(cells[c][col], v["loop_seconds"] / ex["loop_seconds"]), c
+        fig = d / f"layer500_work_precision_{run['tend_s']:g}s.png"
+        assert fig.stat().st_size > 10000 and fig.name in text
+    assert "layer500_work_precision" in (out / "index.md").read_text()
+
+
+def test_work_precision_500_section_without_the_json(tmp_path):
+    empty = tmp_path / "results"
+    empty.mkdir()
+    out = tmp_path / "wp"
+    out.mkdir()
+    info = report.layer500_part(empty, out)
+    assert info["status"] == "missing" and info["rows"] == []
+    from sinternet.report.work_precision import _section_layer500
+
+    text = "\n".join(_section_layer500(info))
+    assert "No result file" in text and f"`{report.LAYER500_COMMAND}`" in text
+    assert "does not run this benchmark" in text
+    assert not list(out.glob("*.png"))
+    # a file of another layout is named with the command to rerun
+    (empty / "bench_overdamped.json").write_text(json.dumps({"runs": [{"tend_s": 1.0}]}))
+    info = report.layer500_part(empty, out)
+    assert info["status"] == "unreadable" and "'explicit'" in info["message"]
+    assert "could not be used" in "\n".join(_section_layer500(info))

@@ -17,7 +17,9 @@ Studies
     Error against wall time of explicit DEM (over dt and mass scaling) and of the overdamped
     integrator (over fixed steps, adaptive step controls, tolerances) for two free particles
     against the closed form ``h^3 = h0^3 + 27 gamma Delta_b t / (4 R_p)``; with the 50-particle
-    random and regular benchmarks against a converged overdamped reference.
+    random and regular benchmarks against a converged overdamped reference; and the paper's
+    500-particle layer from the result file of ``workflows/bench_overdamped.py`` (read, not
+    run).
 ``stability``
     Stable / unstable / inertia-dominated map of explicit DEM over (dt, mass) for the 50-particle
     random benchmark (and the 500-particle layer unless fast), with the bound ``dt = 2 m/(z c)``;
@@ -83,8 +85,9 @@ from sinternet.report.stability import method_of as stability_method
 from sinternet.report.transient import (Trace, closing_mode_mass, inertial_scales,
                                         run_three_discs, study_transient, three_discs,
                                         transient_metrics, universal_transient)
-from sinternet.report.work_precision import (DTS, FIXED_MASSES, TIMES_FAST, TIMES_FULL,
-                                             TWO_H0_OVER_R, TWO_RADIUS,
+from sinternet.report.work_precision import (DTS, FIXED_MASSES, LAYER500_COMMAND, LAYER500_FILE,
+                                             TIMES_FAST, TIMES_FULL, TWO_H0_OVER_R, TWO_RADIUS,
+                                             layer500_part, layer500_rows,
                                              rewrite_work_precision_section, study_work_precision,
                                              two_particle_lag, two_particles)
 
@@ -100,6 +103,7 @@ __all__ = [
     "study_paper", "study_performance", "study_stability", "study_work_precision",
     "two_particle_lag", "two_particles", "write_csv", "write_index", "write_json",
     "largest_dts", "real_mass", "stability_method",
+    "LAYER500_COMMAND", "LAYER500_FILE", "layer500_part", "layer500_rows",
     "Trace", "closing_mode_mass", "inertial_scales", "run_three_discs", "study_transient",
     "three_discs", "transient_metrics", "universal_transient",
 ]
@@ -124,7 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "with its network.h5 (make run writes runs/paper500)")
     p.add_argument("--run-overdamped", default=None,
                    help="paper: the same layer run with the overdamped integrator")
-    p.add_argument("--results", default=None, help="performance: folder of benchmark JSON files")
+    p.add_argument("--results", default=None, help="performance, work_precision: folder of "
+                   "benchmark JSON files (default workflows/results)")
     return p
 
 
@@ -143,7 +148,7 @@ def main(args: Sequence[str] | argparse.Namespace | None = None) -> int:
             raise UserError(f"unknown study {args.study!r}; choose one of "
                             f"{', '.join(STUDIES)}, all, index")
         if s == "work_precision":
-            study_work_precision(args.output, args.fast)
+            study_work_precision(args.output, args.fast, results=getattr(args, "results", None))
         elif s == "stability":
             study_stability(args.output, args.fast)
         elif s == "transient":
