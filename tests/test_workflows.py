@@ -126,9 +126,9 @@ def test_stability_overdamped_on_the_same_dt(stab, out):
     assert all(real[dt]["class"] == "unstable" for dt in grid)
     assert all(real[dt]["dt"] > 1e6 * real[dt]["bound_dt_tend"] for dt in grid)
     assert all(fixed[dt]["class"] != "unstable" and fixed[dt]["status"] == "ok" for dt in grid)
-    adaptive = [q for q in rows if q["series"] == "overdamped, adaptive"]
+    adaptive = [q for q in rows if q["series"].startswith("overdamped, adaptive")]
     T = stab["cases"][0]["T"]
-    assert len(adaptive) >= 2
+    assert len(adaptive) >= 4 and len({q["series"] for q in adaptive}) == 2
     for q in adaptive + list(fixed.values()):
         assert q["class"] == ("stable" if q["error"] <= report.INERTIA_TOL else "inertia")
     for q in adaptive:

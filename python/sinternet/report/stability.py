@@ -34,8 +34,11 @@ REFERENCE_HFLOOR = 1e-3
 #: The overdamped runs of the strips: CG tolerance, and the step controls of the adaptive ones.
 OD_TOL = 1e-8
 OD_ADAPTIVE = {False: (0.1, 0.03, 0.01), True: (0.1, 0.03)}
-#: The series of the strips under the map, top to bottom.
-STRIPS = ("explicit, real mass", "overdamped, fixed dt", "overdamped, adaptive")
+#: The series of the strips under the map, top to bottom.  The adaptive runs are made twice:
+#: with the driver's hfloor (``sinternet run`` / ``in.sinter``, read from
+#: :class:`sinternet.config.RunConfig`) and with the fix's own default hfloor.
+STRIPS = ("explicit, real mass", "overdamped, fixed dt", "overdamped, adaptive",
+          "overdamped, adaptive, fix's hfloor")
 
 
 def classify(res: SimResult, ref: Snapshot, x0: np.ndarray, radius: float,
@@ -106,13 +109,20 @@ def _stability_case(name: str, T: float, dts: Sequence[float], n_mass: int, fast
                        od={"tol": OD_TOL}, amin=AMIN, checks=1)
         rows.append(_row(name, "overdamped", "overdamped, fixed dt", dt, math.nan, res,
                          ref.at(T), x, R, tol=OD_TOL, adaptive=0.0))
-    for A in OD_ADAPTIVE[fast]:
-        res = simulate(x, r, mass=1.0, dt=1e-3, times=[T], integrator="overdamped",
-                       od={"tol": OD_TOL, "adaptive": A}, amin=AMIN, checks=1)
-        # an adaptive run has no one step: it is drawn and tabulated at its mean step
-        mean_dt = T / res.steps if res.ok and res.steps else math.nan
-        rows.append(_row(name, "overdamped", "overdamped, adaptive", mean_dt, math.nan, res,
-                         ref.at(T), x, R, tol=OD_TOL, adaptive=A))
+    from sinternet.config import RunConfig
+
+    for series, hfloor in (("overdamped, adaptive", RunConfig().od_hfloor),
+                           ("overdamped, adaptive, fix's hfloor", math.nan)):
+        for A in OD_ADAPTIVE[fast]:
+            od = {"tol": OD_TOL, "adaptive": A}
+            if math.isfinite(hfloor):
+                od["hfloor"] = hfloor
+            res = simulate(x, r, mass=1.0, dt=1e-3, times=[T], integrator="overdamped", od=od,
+                           amin=AMIN, checks=1)
+            # an adaptive run has no one step: it is drawn and tabulated at its mean step
+            mean_dt = T / res.steps if res.ok and res.steps else math.nan
+            rows.append(_row(name, "overdamped", series, mean_dt, math.nan, res, ref.at(T), x,
+                             R, tol=OD_TOL, adaptive=A, hfloor=hfloor))
     log(f"stability {name}: {len(rows)} runs")
     fig_map = _map_figure(name, T, rows, c0, z0, cT, zT, m_real,
                           out / f"{name}_stability_map.png")
@@ -150,7 +160,9 @@ def method_of(row: Mapping[str, Any]) -> str:
     if row["series"] == "explicit, real mass":
         return f"explicit, real mass m = {float(row['mass']):.3g} kg"
     if row["series"] == "overdamped, adaptive":
-        return f"overdamped, adaptive {float(row['adaptive']):g}"
+        return f"overdamped, adaptive {float(row['adaptive']):g}, hfloor {float(row['hfloor']):g}"
+    if row["series"] == "overdamped, adaptive, fix's hfloor":
+        return f"overdamped, adaptive {float(row['adaptive']):g}, the fix's default hfloor"
     return "overdamped, fixed dt"
 
 
@@ -213,8 +225,8 @@ def _map_figure(name: str, T: float, rows: Sequence[Mapping[str, Any]], c0: floa
     :data:`STRIPS`."""
     from sinternet import plots
 
-    fig = plots.plt.figure(figsize=(7.4, 6.8))
-    gs = fig.add_gridspec(2, 1, height_ratios=(3.2, 1.3), hspace=0.06, left=0.2, right=0.8,
+    fig = plots.plt.figure(figsize=(7.4, 7.2))
+    gs = fig.add_gridspec(2, 1, height_ratios=(3.2, 1.6), hspace=0.06, left=0.2, right=0.8,
                           top=0.94, bottom=0.08)
     ax = fig.add_subplot(gs[0])
     strip = fig.add_subplot(gs[1], sharex=ax)
@@ -236,16 +248,19 @@ def _map_figure(name: str, T: float, rows: Sequence[Mapping[str, Any]], c0: floa
         for j, q in enumerate(sel):
             mk, col = plots.STABILITY_STYLE[q["class"]]
             strip.plot(q["dt"], y, mk, color=col, ms=7, mew=2)
-            if series == "overdamped, adaptive":
+            if series.startswith("overdamped, adaptive"):
                 # labels alternate above and below: the mean steps may lie close together
                 strip.annotate(f"A={float(q['adaptive']):g}", (q["dt"], y), fontsize=6,
                                xytext=(0, 7 if j % 2 == 0 else -13), textcoords="offset points",
                                ha="center")
     # the real mass's own bound lies far left of the dt axis: printed, not drawn
     b_real = physics.explicit_stable_dt(m_real, cT, zT)
+    hf = next((float(q["hfloor"]) for q in rows if q["series"] == "overdamped, adaptive"),
+              math.nan)
     labels = {"explicit, real mass": f"explicit, real mass\n(bound at T {b_real:.1e} s)",
               "overdamped, fixed dt": "overdamped,\nfixed dt",
-              "overdamped, adaptive": "overdamped, adaptive\n(at mean step T/steps)"}
+              "overdamped, adaptive": f"overdamped, adaptive,\nhfloor {hf:g} (driver)",
+              "overdamped, adaptive, fix's hfloor": "overdamped, adaptive,\nfix's default hfloor"}
     strip.set_yticks(range(len(STRIPS)))
     strip.set_yticklabels([labels[s] for s in STRIPS][::-1], fontsize=6)
     strip.set_ylim(-0.6, len(STRIPS) - 0.3)
@@ -356,7 +371,8 @@ def _section_stability(results: Sequence[Mapping], summary: Mapping, fast: bool)
           "classified the same way: explicit DEM with the real mass of a copper particle (no "
           f"mass scaling, as the paper's particles), the overdamped integrator (tol {OD_TOL:g}) "
           "at fixed steps over the same dt, and with adaptive steps, drawn at their mean step "
-          "T / steps (they have no one step).", ""]
+          "T / steps (they have no one step), once with the driver's hfloor (`sinternet run`, "
+          "`in.sinter`) and once with the fix's own default.", ""]
     for res, s in zip(results, summary["cases"]):
         name = res["case"]
         ref, chk = res["reference"], res["reference_check"]
@@ -408,7 +424,7 @@ def _section_stability(results: Sequence[Mapping], summary: Mapping, fast: bool)
         scaled = [d for d in lim if d["series"] == "explicit, scaled mass"]
         acc = [d for d in scaled if math.isfinite(d["largest_accurate"])]
         fixed = next((d for d in lim if d["series"] == "overdamped, fixed dt"), None)
-        adaptive = [d for d in lim if d["series"] == "overdamped, adaptive"]
+        adaptive = [d for d in lim if d["series"].startswith("overdamped, adaptive")]
         if real:
             L.append(f"- Explicit DEM with the real mass: stable at "
                      f"{_dt_list(real['stable_at'])} (dt in s; its bound: "
@@ -424,8 +440,8 @@ def _section_stability(results: Sequence[Mapping], summary: Mapping, fast: bool)
                      "depends on how deep each gap lands (column contacts differ), not "
                      "monotonically on dt.")
         if adaptive:
-            L.append("- Overdamped, adaptive: " + "; ".join(
-                f"A = {d['adaptive']:g} at mean step {fmt(d['dts'][0])} s: "
+            L.append("- Overdamped, adaptive (at the mean step): " + "; ".join(
+                f"{d['method'].replace('overdamped, ', '')} ({fmt(d['dts'][0])} s): "
                 f"{'stable' if d['stable_at'] else 'unstable'}, "
                 f"{'accurate' if d['accurate_at'] else 'not accurate'}" for d in adaptive) + ".")
         L.append("")
