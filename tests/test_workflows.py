@@ -24,7 +24,7 @@ def out(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def wp(out):
-    return report.study_work_precision(out, fast=True, log=lambda m: None)
+    return report.study_work_precision(out, fast=True, log=lambda m: None, results=RESULTS)
 
 
 @pytest.fixture(scope="module")
@@ -106,12 +106,66 @@ def test_stability_map_bound(stab, out):
     case = stab["cases"][0]
     assert case["n_below"] > 0 and case["n_above"] > 0
     assert case["well_below_all_stable"] and case["well_above_all_unstable"]
-    rows = [q for q in _rows(out / "stability" / "stability.csv") if q["integrator"] == "explicit"]
+    rows = [q for q in _rows(out / "stability" / "stability.csv")
+            if q["series"] == "explicit, scaled mass"]
     assert {q["class"] for q in rows} >= {"unstable", "stable"} or \
         {q["class"] for q in rows} >= {"unstable", "inertia"}
     # the late bound falls as t^(-2/3) (c ∝ a^4 ∝ h^2, h ∝ t^(1/3))
     assert case["slope_bound_late"] == pytest.approx(-2.0 / 3.0, abs=0.05)
     assert (out / "stability" / "random50_stability_map.png").exists()
+
+
+def test_stability_overdamped_on_the_same_dt(stab, out):
+    rows = _rows(out / "stability" / "stability.csv")
+    grid = sorted({q["dt"] for q in rows if q["series"] == "explicit, scaled mass"})
+    fixed = {q["dt"]: q for q in rows if q["series"] == "overdamped, fixed dt"}
+    real = {q["dt"]: q for q in rows if q["series"] == "explicit, real mass"}
+    assert sorted(fixed) == grid and sorted(real) == grid
+    # the paper's particles (real copper mass, no scaling) are unstable at every dt of the
+    # grid (their bound is ~1e-15 s); the overdamped integrator at the same steps is not
+    assert all(real[dt]["class"] == "unstable" for dt in grid)
+    assert all(real[dt]["dt"] > 1e6 * real[dt]["bound_dt_tend"] for dt in grid)
+    assert all(fixed[dt]["class"] != "unstable" and fixed[dt]["status"] == "ok" for dt in grid)
+    adaptive = [q for q in rows if q["series"].startswith("overdamped, adaptive")]
+    T = stab["cases"][0]["T"]
+    assert len(adaptive) >= 4 and len({q["series"] for q in adaptive}) == 2
+    for q in adaptive + list(fixed.values()):
+        assert q["class"] == ("stable" if q["error"] <= report.INERTIA_TOL else "inertia")
+    for q in adaptive:
+        assert q["class"] != "unstable" and q["dt"] == pytest.approx(T / q["steps"], rel=1e-12)
+    # the reference is converged far below the classification threshold
+    assert stab["cases"][0]["reference_check"]["pos_rms_rel"] < 0.1 * report.INERTIA_TOL
+
+
+def test_stability_largest_dt_table(stab, out):
+    rows = _rows(out / "stability" / "stability.csv")
+    limits = {d["method"]: d for d in stab["cases"][0]["limits"]}
+    # recomputed independently: walk up the grid until the first failure
+    by_method: dict[str, list] = {}
+    for q in rows:
+        if math.isfinite(q["dt"]):
+            by_method.setdefault(report.stability_method(q), []).append(q)
+    assert set(by_method) == set(limits)
+    for name, qs in by_method.items():
+        qs = sorted(qs, key=lambda q: q["dt"])
+        for key, ok in (("largest_stable", lambda c: c != "unstable"),
+                        ("largest_accurate", lambda c: c == "stable")):
+            expect = float("nan")
+            for q in qs:
+                if not ok(q["class"]):
+                    break
+                expect = q["dt"]
+            got = limits[name][key]
+            assert (math.isnan(expect) and math.isnan(got)) or got == expect, (name, key)
+    text = (out / "stability" / "section.md").read_text()
+    hdr, body = _table_with(text, "largest stable dt (s)")
+    cells = {r[0]: r for r in body}
+    assert set(cells) == set(limits)
+    col = hdr.index("largest stable dt (s)")
+    for name, d in limits.items():
+        v = d["largest_stable"]
+        assert cells[name][col] == (report.fmt(v) if math.isfinite(v) else "none on the grid")
+    assert "random50_stability_map.png" in (out / "index.md").read_text()
 
 
 def test_features(out):
@@ -294,3 +348,63 @@ def test_paper_figures_from_a_run(out, tmp_path):
     assert all(q["N_l2_vs_dt0.01"] < 0.1 for q in f1)
     assert (out / "paper" / "fig1_benchmarks_98s.png").exists()
     assert "Claims of the paper" in (out / "index.md").read_text()
+
+
+# ---------------------------------------------------------------------------- 500 particles
+
+
+def test_work_precision_500_chart_ratios_are_recomputed_from_the_json(wp, out):
+    """The 500-particle section of work_precision: every case of bench_overdamped.json, its
+    wall-time and error ratios to the explicit case recomputed here from the raw fields."""
+    raw = json.loads((RESULTS / "bench_overdamped.json").read_text())
+    d = out / "work_precision"
+    assert wp["layer500"]["status"] == "ok"
+    rows = _rows(d / "layer500.csv")
+    text = (d / "section.md").read_text()
+    assert "### The paper's 500-particle layer" in text
+    assert "python workflows/bench_overdamped.py" in text
+    for k, run in enumerate(raw["runs"]):
+        ex = run["explicit"]
+        cases = {c: v for c, v in run.items() if isinstance(v, dict) and "loop_seconds" in v}
+        sel = {q["case"]: q for q in rows if q["tend_s"] == run["tend_s"]}
+        assert set(sel) == set(cases)
+        for c, v in cases.items():
+            ratio = v["loop_seconds"] / ex["loop_seconds"]
+            assert sel[c]["wall_ratio"] == pytest.approx(ratio, rel=1e-12), c
+            if "error" in v:
+                e = v["error"]
+                assert sel[c]["rms"] == e["rms_dx_over_rms_displacement"]
+                assert sel[c]["p90"] == e["p90_dx_over_R"]
+                assert sel[c]["rms_ratio"] == pytest.approx(
+                    e["rms_dx_over_rms_displacement"]
+                    / ex["error"]["rms_dx_over_rms_displacement"], rel=1e-12)
+        # the table printed in the section: one row per case, ratios to 3 digits
+        hdr, body = next(t for t in _md_tables(text) if "settings" in t[0]
+                         and len(t[1]) == len(cases))
+        col = next(i for i, h in enumerate(hdr) if h.startswith("wall : explicit"))
+        cells = {r[0]: r for r in body}
+        for c, v in cases.items():
+            assert _close(cells[c][col], v["loop_seconds"] / ex["loop_seconds"]), c
+        fig = d / f"layer500_work_precision_{run['tend_s']:g}s.png"
+        assert fig.stat().st_size > 10000 and fig.name in text
+    assert "layer500_work_precision" in (out / "index.md").read_text()
+
+
+def test_work_precision_500_section_without_the_json(tmp_path):
+    empty = tmp_path / "results"
+    empty.mkdir()
+    out = tmp_path / "wp"
+    out.mkdir()
+    info = report.layer500_part(empty, out)
+    assert info["status"] == "missing" and info["rows"] == []
+    from sinternet.report.work_precision import _section_layer500
+
+    text = "\n".join(_section_layer500(info))
+    assert "No result file" in text and f"`{report.LAYER500_COMMAND}`" in text
+    assert "does not run this benchmark" in text
+    assert not list(out.glob("*.png"))
+    # a file of another layout is named with the command to rerun
+    (empty / "bench_overdamped.json").write_text(json.dumps({"runs": [{"tend_s": 1.0}]}))
+    info = report.layer500_part(empty, out)
+    assert info["status"] == "unreadable" and "'explicit'" in info["message"]
+    assert "could not be used" in "\n".join(_section_layer500(info))

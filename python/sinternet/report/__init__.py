@@ -17,10 +17,19 @@ Studies
     Error against wall time of explicit DEM (over dt and mass scaling) and of the overdamped
     integrator (over fixed steps, adaptive step controls, tolerances) for two free particles
     against the closed form ``h^3 = h0^3 + 27 gamma Delta_b t / (4 R_p)``; with the 50-particle
-    random and regular benchmarks against a converged overdamped reference.
+    random and regular benchmarks against a converged overdamped reference; and the paper's
+    500-particle layer from the result file of ``workflows/bench_overdamped.py`` (read, not
+    run).
 ``stability``
     Stable / unstable / inertia-dominated map of explicit DEM over (dt, mass) for the 50-particle
-    random benchmark (and the 500-particle layer unless fast), with the bound ``dt = 2 m/(z c)``.
+    random benchmark (and the 500-particle layer unless fast), with the bound ``dt = 2 m/(z c)``;
+    under it, on the same dt axis, explicit DEM with the real copper mass and the overdamped
+    integrator at fixed and adaptive steps, classified the same way, and the largest stable and
+    accurate dt of each method.
+``transient``
+    The new-contact transient: three discs, a gap closing between two sintering necks;
+    explicit DEM at several masses against the overdamped integrator (overlap and force of
+    the new contact, their lag, overshoot and decay against the derived inertial scales).
 ``paper``
     Fig. 1 and 2 with the 50-particle benchmarks; with ``--run RUN_DIR`` also Fig. 3-9 from a run
     folder and its analysis (``analysis.h5``), the animation, and the claims table: one row per
@@ -40,7 +49,8 @@ Modules
     :func:`simulate`, :class:`Snapshot`, :func:`frame_errors`, the shared run helpers and the
     CSV/JSON/Markdown writers.
 :mod:`~sinternet.report.work_precision`, :mod:`~sinternet.report.stability`,
-:mod:`~sinternet.report.paper`, :mod:`~sinternet.report.features`,
+:mod:`~sinternet.report.transient`, :mod:`~sinternet.report.paper`,
+:mod:`~sinternet.report.features`,
 :mod:`~sinternet.report.performance`
     One study each.
 :mod:`~sinternet.report.claims`
@@ -70,9 +80,14 @@ from sinternet.report.paper import (_contacts_of, chain_stats, paper_run_figures
                                     pipeline_figures, study_paper)
 from sinternet.report.performance import (analysis_rows, overdamped_rows, packing_rows,
                                           pair_rows, pair_speedups, run_rows, study_performance)
-from sinternet.report.stability import classify, study_stability
-from sinternet.report.work_precision import (DTS, FIXED_MASSES, TIMES_FAST, TIMES_FULL,
-                                             TWO_H0_OVER_R, TWO_RADIUS,
+from sinternet.report.stability import classify, largest_dts, real_mass, study_stability
+from sinternet.report.stability import method_of as stability_method
+from sinternet.report.transient import (Trace, closing_mode_mass, inertial_scales,
+                                        run_three_discs, study_transient, three_discs,
+                                        transient_metrics, universal_transient)
+from sinternet.report.work_precision import (DTS, FIXED_MASSES, LAYER500_COMMAND, LAYER500_FILE,
+                                             TIMES_FAST, TIMES_FULL, TWO_H0_OVER_R, TWO_RADIUS,
+                                             layer500_part, layer500_rows,
                                              rewrite_work_precision_section, study_work_precision,
                                              two_particle_lag, two_particles)
 
@@ -87,10 +102,15 @@ __all__ = [
     "rewrite_work_precision_section", "rule_mass", "shrinkage", "simulate", "study_features",
     "study_paper", "study_performance", "study_stability", "study_work_precision",
     "two_particle_lag", "two_particles", "write_csv", "write_index", "write_json",
+    "largest_dts", "real_mass", "stability_method",
+    "LAYER500_COMMAND", "LAYER500_FILE", "layer500_part", "layer500_rows",
+    "Trace", "closing_mode_mass", "inertial_scales", "run_three_discs", "study_transient",
+    "three_discs", "transient_metrics", "universal_transient",
 ]
 
 
 ALIASES = {"work-precision": "work_precision", "wp": "work_precision",
+           "new-contact-transient": "transient", "new_contact_transient": "transient",
            "stability-map": "stability", "stability_map": "stability",
            "paper-figures": "paper", "paper_figures": "paper", "model-features": "features",
            "model_features": "features", "perf": "performance"}
@@ -99,8 +119,8 @@ ALIASES = {"work-precision": "work_precision", "wp": "work_precision",
 def build_parser() -> argparse.ArgumentParser:
     """The options of ``sinternet report``."""
     p = argparse.ArgumentParser(prog="sinternet report", description=(
-        "Run a study and (re)write report/index.md. Studies: work_precision, stability, paper, "
-        "features, performance, all, index (only rewrite index.md)."))
+        "Run a study and (re)write report/index.md. Studies: work_precision, stability, "
+        "transient, paper, features, performance, all, index (only rewrite index.md)."))
     p.add_argument("study", help="study name (or all / index)")
     p.add_argument("--fast", action="store_true", help="tiny sizes (seconds; what the tests run)")
     p.add_argument("--output", "-o", default="report", help="report folder (default report/)")
@@ -108,7 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "with its network.h5 (make run writes runs/paper500)")
     p.add_argument("--run-overdamped", default=None,
                    help="paper: the same layer run with the overdamped integrator")
-    p.add_argument("--results", default=None, help="performance: folder of benchmark JSON files")
+    p.add_argument("--results", default=None, help="performance, work_precision: folder of "
+                   "benchmark JSON files (default workflows/results)")
     return p
 
 
@@ -127,9 +148,11 @@ def main(args: Sequence[str] | argparse.Namespace | None = None) -> int:
             raise UserError(f"unknown study {args.study!r}; choose one of "
                             f"{', '.join(STUDIES)}, all, index")
         if s == "work_precision":
-            study_work_precision(args.output, args.fast)
+            study_work_precision(args.output, args.fast, results=getattr(args, "results", None))
         elif s == "stability":
             study_stability(args.output, args.fast)
+        elif s == "transient":
+            study_transient(args.output, args.fast)
         elif s == "paper":
             study_paper(args.output, args.fast, run=getattr(args, "run", None),
                         run_overdamped=getattr(args, "run_overdamped", None))
