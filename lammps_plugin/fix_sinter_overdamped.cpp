@@ -32,9 +32,13 @@
                   every/time T' writes frames at exactly those times; default:
                   none).  A step that would stop just short of such a time is
                   split into two equal halves instead of leaving a sliver
-     precond P    mass (default): per particle, its mass matrix (m, I = inertia
-                  m R^2) times one factor (trace of its diagonal of C over the
-                  trace of its masses); jacobi: the diagonal of C
+     precond P    globalmass (default): the inverse mass matrix (m, I = inertia
+                  m R^2): CG increments exactly mass-orthogonal to every
+                  mechanism, as in the limit of explicit DEM; mass: per
+                  particle, its mass matrix times one factor (trace of its
+                  diagonal of C over the trace of its masses; about half the
+                  iterations, exact for single-particle mechanisms only);
+                  jacobi: the diagonal of C
      inertia I    moment of inertia factor I m R^2 used for the angular-momentum
                   projection (default 0.4, as fix nve/sphere; 0.5 for discs)
 
@@ -50,8 +54,8 @@
        C dV = f        (f, torque: the force arrays as computed, so external
                         velocity-independent forces are balanced too)
 
-   with a preconditioned conjugate-gradient method (block-diagonal per
-   particle, see precond and the mechanisms below) that is matrix-free
+   with a preconditioned conjugate-gradient method (the inverse mass matrix
+   by default, see precond and the mechanisms below) that is matrix-free
    over the contacts of the pair's neighbor list, parallel over MPI ranks
    (forward comm of the search direction to ghosts, reverse comm of ghost
    contributions with newton on, MPI_Allreduce of the dot products; for
@@ -86,17 +90,22 @@
    - eta = 0: no tangential term, the omega rows are zero: frozen, omega = 0,
      by the same rule.
    - Mechanisms: velocities that change no contact rate (a disc hanging on
-     one neck rolls on it without resistance; with eta = 0 discs slide
-     freely).  They carry no force, so the model leaves them undetermined.
-     The limit of the explicit path fixes them: its generalised momenta along
-     the null space stay zero, i.e. V is mass-orthogonal to the null space
-     (least kinetic energy).  The fix approximates this: CG increments are
-     orthogonal to the null space in the metric of the preconditioner, and
-     the default preconditioner (precond mass) is each particle's own mass
-     matrix times one factor, so for single-particle mechanisms (rolling of a
-     dangling disc) the increments are exactly mass-orthogonal; the warm start
-     carries the previous step's (already orthogonal) velocities.  With
-     'precond jacobi' a hinge of two dangling discs opens instead of closing.
+     one neck rolls on it without resistance, a chain of discs hinges; with
+     eta = 0 discs slide freely).  They carry no force, so the balance leaves
+     them undetermined.  The limit of the explicit path (m -> 0) fixes them:
+     the forces have no component along a null vector z, so the momentum
+     z.M V changes only as the null space turns with the geometry, i.e. each
+     step's change of V is mass-orthogonal to the null space of the new C.
+     The fix does exactly this with the default preconditioner (precond
+     globalmass, the inverse mass matrix): CG increments lie in the range of
+     M^-1 C, which is mass-orthogonal to the null space, and the warm start
+     carries the previous step's velocities.  Measured on a free three-disc
+     chain (tests/test_overdamped.py): the hinge ends where explicit DEM goes
+     as m -> 0 (to 1e-6 R).  'precond mass' (each particle's mass matrix
+     times its own factor, fewer iterations) is exact only for mechanisms of
+     single particles: on that chain it is off by 4e-4 R, and on the paper's
+     layer by 1.8 % RMS at 1e5 s.  With 'precond jacobi' a hinge of two
+     dangling discs opens instead of closing.
    - Rigid-body motions of every free cluster (translations, and rotations
      with omega = the cluster's angular velocity: the lever arms sum to r, so
      these are exact null vectors).  The right-hand side is consistent (the
@@ -173,6 +182,7 @@ using namespace FixConst;
 
 namespace {
 enum { COMM_DOF, COMM_ALL, COMM_LABEL };
+enum { PC_JACOBI, PC_MASS, PC_GLOBALMASS };
 constexpr double INF = std::numeric_limits<double>::infinity();
 constexpr int NVEC = 6;
 // per-atom history: v of the previous step, and whether it exists
@@ -195,7 +205,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   dtmin = 0.0;
   dtmax = INF;
   inertia = 0.4;
-  precond_mass = 1;
+  precond = PC_GLOBALMASS;
   order = 2;
   stoptime = -1.0;
   landevery = 0.0;
@@ -238,11 +248,14 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
       if (!(dtmax > 0.0)) error->all(FLERR, "Fix sinter/overdamped: dtmax must be > 0, got {}", val);
     } else if (key == "precond") {
       if (strcmp(val, "mass") == 0)
-        precond_mass = 1;
+        precond = PC_MASS;
+      else if (strcmp(val, "globalmass") == 0)
+        precond = PC_GLOBALMASS;
       else if (strcmp(val, "jacobi") == 0)
-        precond_mass = 0;
+        precond = PC_JACOBI;
       else
-        error->all(FLERR, "Fix sinter/overdamped: precond must be mass or jacobi, got {}", val);
+        error->all(FLERR,
+                   "Fix sinter/overdamped: precond must be mass, globalmass or jacobi, got {}", val);
     } else if (key == "stoptime") {
       stoptime = utils::numeric(FLERR, val, false, lmp);
     } else if (key == "landevery") {
@@ -637,9 +650,9 @@ void FixSinterOverdamped::solve()
   const double bnorm = std::sqrt(bnorm2);
   last_bnorm = bnorm;
 
-  // preconditioner: per component (jacobi) or, by default, the particle's mass matrix scaled
-  // by one factor per particle (mass), so that the CG increments are mass-orthogonal to the
-  // mechanisms of single particles (a disc hanging on one neck rolls on it freely)
+  // preconditioner: by default the inverse mass matrix (globalmass: CG increments exactly
+  // mass-orthogonal to every mechanism), or each particle's mass matrix scaled by its own
+  // factor (mass: exact for mechanisms of single particles), or the diagonal of C (jacobi)
   const double *rmass = atom->rmass;
   const double *radius = atom->radius;
   for (int i = 0; i < nlocal; i++) {
@@ -662,7 +675,14 @@ void FixSinterOverdamped::solve()
         dinv[i][d] = 0.0;
         continue;
       }
-      dinv[i][d] = precond_mass ? smass / (sdiag * mi[d / 3]) : 1.0 / dinv[i][d];
+      // (CG does not change when the preconditioner is scaled by one number: globalmass is
+      // the inverse mass matrix itself)
+      if (precond == PC_GLOBALMASS)
+        dinv[i][d] = 1.0 / mi[d / 3];
+      else if (precond == PC_MASS)
+        dinv[i][d] = smass / (sdiag * mi[d / 3]);
+      else
+        dinv[i][d] = 1.0 / dinv[i][d];
       res[i][d] = d < 3 ? f[i][d] : torque[i][d - 3];
     }
   }

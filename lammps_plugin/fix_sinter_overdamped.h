@@ -5,7 +5,8 @@
    fix ID group sinter/overdamped [tol T] [maxiter N] [adaptive A]
                                   [dtmin D] [dtmax D] [growth G] [hfloor H]
                                   [gaps land|floor] [order 1|2] [stoptime T]
-                                  [landevery T] [precond mass|jacobi] [inertia I]
+                                  [landevery T] [precond mass|globalmass|jacobi]
+                                  [inertia I]
 
    See fix_sinter_overdamped.cpp for the method and the singular modes.
 
@@ -61,7 +62,8 @@ class FixSinterOverdamped : public Fix {
   double inertia;   // moment of inertia factor (0.4 sphere, 0.5 disc) for the momentum projection
   double stoptime;  // the adaptive step lands on this simulated time (< 0: none)
   double landevery; // ... and on every multiple of this time (0: none)
-  int precond_mass;  // 1: preconditioner = per-particle scaled mass matrix, 0: Jacobi
+  int precond;      // PC_MASS: per-particle scaled mass matrix, PC_GLOBALMASS: the mass
+                    // matrix itself, PC_JACOBI: the diagonal of C
   int order;        // 1 = explicit Euler, 2 = Adams-Bashforth 2 (variable step)
   int gaps_land;    // 1: a closing gap may close within one step (landing on contact)
 

@@ -78,7 +78,12 @@ def test_pipeline_small(tmp_path):
     for name in ("packing.data", "packing.json", "input.toml", "config.toml", "atoms.dump",
                  "contacts.dump", "thermo.dat", "log.lammps"):
         assert (out / name).exists(), name
+    # step 4: the dense re-runs around events, with their index and figures
+    assert "[4/4] refine" in proc.stdout
+    index = json.loads((out / "events" / "index.json").read_text())
+    assert index["events"], "no event refined"
+    assert all((out / "events" / e["name"]).is_dir() for e in index["events"])
     # a second call reuses the finished run
     proc = sinternet("pipeline", "--output", out, "--preset", "random50", "--tend", "3000",
-                     "--frames", "10", "--np", "2")
-    assert "reusing the finished run" in proc.stdout
+                     "--frames", "10", "--np", "2", "--no-refine")
+    assert "reusing the finished run" in proc.stdout and "refine: skipped" in proc.stdout

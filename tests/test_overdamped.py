@@ -604,3 +604,41 @@ def test_benchmark_fast_mode(tmp_path):
     # the work-precision chart of the run (a PNG next to the JSON)
     png = out.with_name("bench_work_precision_10000s.png")
     assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_hinge_takes_the_explicit_limit():
+    """A free three-disc chain (a hinge: a mechanism of three particles, free of dissipation).
+    Explicit DEM converges as m -> 0 to a definite motion of the hinge; 'precond globalmass'
+    makes every CG increment exactly mass-orthogonal to the mechanisms, as the m -> 0 limit of
+    explicit DEM does, and reproduces that limit.  The per-particle scaled mass preconditioner
+    ('mass') takes the hinge differently (a few 1e-4 R on the gap)."""
+    from sinternet.report.common import rule_mass, simulate
+    from sinternet.report.transient import AMIN, three_discs
+
+    x, r = three_discs()
+    R, T = float(r[0]), 100.0
+    gap = lambda res: (float(np.linalg.norm(res.snapshots[-1].pos[0]
+                                            - res.snapshots[-1].pos[2])) - 2 * R) / R
+    h_end = float(two_particle_overlap(T, 1e-3 * R, R))
+    from sinternet.physics import normal_viscosity
+
+    m1 = rule_mass(1.0, normal_viscosity(h_end, R), 2.0)
+    explicit = []
+    for k in (16, 64, 256):
+        res = simulate(x, r, mass=m1 / k, dt=0.5 / k, times=[T], amin=AMIN, checks=2)
+        assert res.ok, res.message
+        explicit.append(gap(res))
+    d1, d2 = explicit[1] - explicit[0], explicit[2] - explicit[1]
+    assert abs(d2) < abs(d1)                       # explicit DEM converges as the mass falls
+    limit = explicit[2] + d2 * (d2 / d1) / (1 - d2 / d1)
+    od = {}
+    for pc in ("globalmass", "mass"):
+        res = simulate(x, r, mass=1.0, dt=1e-3, times=[T], integrator="overdamped", amin=AMIN,
+                       od={"tol": 1e-12, "adaptive": 1e-2, "hfloor": 1e-3, "precond": pc},
+                       checks=1)
+        assert res.ok, res.message
+        od[pc] = gap(res)
+    # globalmass: the explicit limit to within the extrapolation's own uncertainty
+    assert abs(od["globalmass"] - limit) <= max(2 * abs(d2), 2e-6), (od, limit, explicit)
+    # the scaled mass preconditioner does not: this is what the test can tell apart
+    assert abs(od["mass"] - limit) > 10 * abs(od["globalmass"] - limit)

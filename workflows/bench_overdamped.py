@@ -8,15 +8,15 @@ script, each case a fresh ``mpiexec -n NP lmp`` process:
   the end time;
   its own error is estimated from a second run at adaptive 0.004 (AB2: error ~ adaptive^2, so
   the reference carries about a third of the difference between the two);
-* ``overdamped``: the setting for positions (the goal's measure): tol 1e-3, adaptive 0.03,
-  hfloor 1e-3 (the fix's default);
+* ``overdamped``: the setting for positions (the goal's measure): tol 1e-3, adaptive 0.1,
+  hfloor 1e-3 (the fix's default, as is precond globalmass);
 * ``overdamped_default``: the driver's default (in.sinter, sinternet run), tol 1e-4, which also
-  gives the N_s of every contact to < 1 %;
+  gives the N_s of the contacts to a few %;
 * ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
   for the whole run), the usual way to run the model;
 * the work-precision series (not with ``--fast``): explicit with mass / 4 and / 16 (dt at the same
-  stability margin), overdamped over tol, adaptive, hfloor and ``gaps floor``, and explicit and
-  overdamped with ``newton on`` (all other cases run with newton off, as in.sinter does).
+  stability margin), overdamped over tol, adaptive, hfloor, ``gaps floor`` and ``precond
+  mass``, and explicit and overdamped with ``newton on`` (all other cases run with newton off, as in.sinter does).
 
 For each: wall time (LAMMPS loop time and process time; the fastest of ``--repeat`` timings,
 all of them recorded, since the machine may be shared), steps, CG iterations, and the error
@@ -194,28 +194,34 @@ def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
 def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool,
           repeats: int = 3) -> dict:
     cases = {"reference": "tol 1e-10 hfloor 1e-3 adaptive " + ("0.002" if check_reference else "0.005"),
-             # the setting for positions (the goal's error measure): tol 1e-3
-             "overdamped": "tol 1e-3 adaptive 0.03 hfloor 1e-3",
-             # the driver's default: tol 1e-4 also gives N_s of every contact to < 1 %
-             "overdamped_default": "tol 1e-4 adaptive 0.03 hfloor 1e-3",
+             # for positions (the goal's error measure): tol 1e-3
+             "overdamped": "tol 1e-3 adaptive 0.1 hfloor 1e-3",
+             # the driver's default (sinternet run, in.sinter): tol 1e-4 also gives the N_s of
+             # the contacts to a few %
+             "overdamped_default": "tol 1e-4 adaptive 0.1 hfloor 1e-3",
              "explicit": "explicit"}
     if check_reference:
         cases["reference_check"] = "tol 1e-10 hfloor 1e-3 adaptive 0.004"
         # the work-precision series: explicit with the mass (and dt, at the same stability
-        # margin) divided by 4 and 16; overdamped over its tolerance and step control
+        # margin) divided by 4 and 16; overdamped over its tolerance, step control and
+        # preconditioner
         for k in (4, 16):
             cases[f"explicit_mass_div{k}"] = (f"explicit mass {EXPLICIT_MASS / k:g} "
                                         f"dt {EXPLICIT_DT / k ** 0.5:g}")
         for tol in ("2e-3", "1e-6"):
-            cases[f"overdamped_tol{tol}"] = f"tol {tol} adaptive 0.03 hfloor 1e-3"
-        for a in (0.1, 0.05, 0.01):
+            cases[f"overdamped_tol{tol}"] = f"tol {tol} adaptive 0.1 hfloor 1e-3"
+        for a in (0.2, 0.03):
             cases[f"overdamped_a{a:g}"] = f"tol 1e-3 adaptive {a:g} hfloor 1e-3"
-        cases["overdamped_a0.05_tol2e-3"] = "tol 2e-3 adaptive 0.05 hfloor 1e-3"
-        cases["overdamped_hfloor2e-3"] = "tol 1e-3 adaptive 0.03 hfloor 2e-3"
-        cases["overdamped_gaps_floor"] = "tol 1e-3 adaptive 0.03 hfloor 1e-3 gaps floor"
+        for hf in ("3e-3", "1e-2"):
+            cases[f"overdamped_hfloor{hf}"] = f"tol 1e-3 adaptive 0.1 hfloor {hf}"
+        cases["overdamped_a0.2_hfloor3e-3"] = "tol 1e-3 adaptive 0.2 hfloor 3e-3"
+        cases["overdamped_gaps_floor"] = "tol 1e-3 adaptive 0.1 hfloor 1e-3 gaps floor"
+        # the per-particle scaled mass preconditioner: fewer iterations, but mechanisms of
+        # several particles are taken differently from the limit of explicit DEM
+        cases["overdamped_precond_mass"] = "tol 1e-3 adaptive 0.1 hfloor 1e-3 precond mass"
         # newton on: one more reverse communication per CG iteration (and per explicit step)
         cases["explicit_newton_on"] = "explicit newton on"
-        cases["overdamped_newton_on"] = "tol 1e-3 adaptive 0.03 hfloor 1e-3 newton on"
+        cases["overdamped_newton_on"] = "tol 1e-3 adaptive 0.1 hfloor 1e-3 newton on"
     sub = workdir / f"t{tend:g}"
     sub.mkdir()
     (sub / "layer.data").write_bytes((workdir / "layer.data").read_bytes())
@@ -249,9 +255,17 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
     out["wall_ratio_overdamped_over_explicit"] = od["loop_seconds"] / ex["loop_seconds"]
     out["wall_ratio_default_over_explicit"] = (out["overdamped_default"]["loop_seconds"]
                                                / ex["loop_seconds"])
-    out["goal_met"] = bool(od["error"]["rms_dx_over_rms_displacement"] <= 0.01
-                           and od["error"]["max_dx_over_R"] <= 0.01
-                           and out["wall_ratio_overdamped_over_explicit"] <= 0.1)
+    # the goal: <= 1 % error (RMS over the RMS displacement, and max |dx| <= 0.01 R) in <= 1/10
+    # of the explicit wall time; which overdamped settings of this run meet it
+    def meets(c: dict) -> bool:
+        e = c["error"]
+        return bool(e["rms_dx_over_rms_displacement"] <= 0.01 and e["max_dx_over_R"] <= 0.01
+                    and c["loop_seconds"] / ex["loop_seconds"] <= 0.1)
+
+    out["goal_met"] = meets(od)
+    out["goal_met_by"] = sorted(name for name, c in out.items()
+                                if isinstance(c, dict) and name.startswith("overdamped")
+                                and "error" in c and meets(c))
     return out
 
 
@@ -320,7 +334,8 @@ def main(argv=None) -> dict:
               f"({od['steps']} steps, {od['cg_iterations']} CG it.), RMS error "
               f"{od['error']['rms_dx_over_rms_displacement']:.2e}; explicit {ex['loop_seconds']:.2f} s, "
               f"RMS error {ex['error']['rms_dx_over_rms_displacement']:.2e}; ratio "
-              f"{r['wall_ratio_overdamped_over_explicit']:.3f}; goal met: {r['goal_met']}")
+              f"{r['wall_ratio_overdamped_over_explicit']:.3f}; goal met: {r['goal_met']} "
+              f"(met by: {', '.join(r['goal_met_by']) or 'none'})")
     return results
 
 

@@ -154,6 +154,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "inertia-free fix sinter/overdamped (adaptive steps)")
     pl.add_argument("--fresh", action="store_true",
                     help="start over even if DIR holds this very run, finished or resumable")
+    pl.add_argument("--no-refine", action="store_true",
+                    help="skip the dense re-runs around force-network events (Fig. 7/8)")
     pl.add_argument("--quiet", "-q", action="store_true", help="less output")
 
     rf = sub.add_parser("refine", formatter_class=_Formatter,
@@ -280,7 +282,7 @@ def cmd_pipeline(args) -> int:
 
     # 1. pack
     if action == "fresh":
-        say(f"[1/3] pack: preset {args.preset}, seed {args.seed}")
+        say(f"[1/4] pack: preset {args.preset}, seed {args.seed}")
         pk = packing.make_preset(args.preset, seed=args.seed)
         packing.write_data(pk, out / "packing.data")
         meta = packing.write_metadata(pk, out / "packing.json")
@@ -290,20 +292,20 @@ def cmd_pipeline(args) -> int:
         input_path.write_text(text)
         del meta
     else:
-        say(f"[1/3] pack: reusing {out / 'packing.data'}")
+        say(f"[1/4] pack: reusing {out / 'packing.data'}")
 
     # 2. run on --np ranks
     sinternet = _sinternet_executable()
     if action == "reuse":
-        say(f"[2/3] run: reusing the finished run in {out} (--fresh to redo it)")
+        say(f"[2/4] run: reusing the finished run in {out} (--fresh to redo it)")
     else:
         if action == "resume":
             cmd = mpiexec_command(args.np) + [sinternet, "run", "--resume", str(out)]
-            say(f"[2/3] run: resuming the interrupted run in {out}")
+            say(f"[2/4] run: resuming the interrupted run in {out}")
         else:
             cmd = mpiexec_command(args.np) + [sinternet, "run", str(input_path), "--output",
                                               str(out), "--force"]
-            say(f"[2/3] run: {' '.join(cmd)}")
+            say(f"[2/4] run: {' '.join(cmd)}")
         if args.quiet:
             cmd.append("--quiet")
         rc = subprocess.call(cmd, env=subprocess_env())
@@ -312,13 +314,25 @@ def cmd_pipeline(args) -> int:
 
     # 3. analyse (+ figures)
     h5 = out / "network.h5"
-    say(f"[3/3] analyze: {h5}")
+    say(f"[3/4] analyze: {h5}")
     try:
         from .analyze import analyze_run
     except ImportError as exc:
         raise UserError(f"the post-processor is not available: {exc}") from None
     analyze_run(out, h5, progress=not args.quiet)
     figures = _pipeline_figures(out, h5, say)
+
+    # 4. dense re-runs around events (Fig. 7/8), from the run's restart files
+    events = None
+    if args.no_refine:
+        say("[4/4] refine: skipped (--no-refine)")
+    else:
+        from .refine import refine_events
+
+        say(f"[4/4] refine: dense re-runs around force-network events on {args.np} rank(s)")
+        res = refine_events(out, top=2, np=args.np, quiet=args.quiet)
+        events = out / "events"
+        say(f"  {len(res.get('events', []))} events refined")
 
     summary = json.loads(summary_path.read_text())
     print(f"pipeline done in {time.perf_counter() - t_start:.0f} s: {summary['steps']} steps "
@@ -329,6 +343,8 @@ def cmd_pipeline(args) -> int:
     print(f"  networks       {h5}")
     if figures:
         print(f"  figures        {figures}")
+    if events is not None:
+        print(f"  events         {events}  (Fig. 7/8: fig7_*.png, fig8_*.png)")
     return 0
 
 

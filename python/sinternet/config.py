@@ -32,7 +32,7 @@ the 500-disc copper layer at T = 1300 K, Table 1 data, eta = 0.001, dt = 1 s)::
                               # law explicit, 0.01 overdamped)
     skin = 0.0                # neighbor skin, m (0 = R/4)
     od_tol = 1e-4             # overdamped: CG tolerance (relative force residual)
-    od_adaptive = 0.03        # overdamped: max relative overlap change per step (0 = fixed dt)
+    od_adaptive = 0.1         # overdamped: max relative overlap change per step (0 = fixed dt)
     od_hfloor = 1e-3          # overdamped: overlaps/gaps below this x R_p count as that much
 
 :func:`load_config` reads and validates a file, :func:`config_from_dict` a dict (the same
@@ -168,7 +168,7 @@ class RunConfig:
     amin: float = 0.0
     skin: float = 0.0
     od_tol: float = 1.0e-4
-    od_adaptive: float = 0.03
+    od_adaptive: float = 0.1
     od_hfloor: float = 1.0e-3
 
     @property

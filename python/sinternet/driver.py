@@ -378,6 +378,11 @@ class _Simulation:
     def time(self) -> float:
         return float(self.lmp.extract_global("atime"))
 
+    @property
+    def dt(self) -> float:
+        """The current time step (the overdamped fix changes it when adaptive)."""
+        return float(self.lmp.extract_global("dt"))
+
     def run_to(self, step: int) -> None:
         pre = "yes" if self.first else "no"
         self.lmp.command(f"run {step} upto pre {pre} post no")
@@ -672,9 +677,11 @@ def _loop(sim: _Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
             break
         rg = _radius_of_gyration(x)
         vmax = float(np.sqrt((v[:, :2] ** 2).sum(axis=1)).max())
-        if vmax * r.dt > 0.1 * rmin or rg > 2.0 * info["rg0"]:
+        # the step now (adaptive runs change it: a new contact snaps in fast over short steps)
+        dt_now = sim.dt if adaptive else r.dt
+        if vmax * dt_now > 0.1 * rmin or rg > 2.0 * info["rg0"]:
             status, error = "blown up", (f"the layer flies apart at step {step} (max |v| dt = "
-                                         f"{vmax * r.dt / rmin:.3g} R, Rg/Rg0 = "
+                                         f"{vmax * dt_now / rmin:.3g} R, Rg/Rg0 = "
                                          f"{rg / info['rg0']:.3g})")
             break
         st = stiffness(x, state["radius"], state["mass"], state["ids"], material, r.amin)

@@ -424,6 +424,20 @@ def _find_h5(run_dir: Path) -> Path:
     return found[0]
 
 
+def _event_figures(run_dir: Path, folder: Path) -> dict[str, Any]:
+    """Fig. 7/8 of a run refined by ``sinternet refine`` (its ``events/index.json``), drawn into
+    ``folder``; without refined events, a note of the command that makes them."""
+    from sinternet import refine
+
+    if not (run_dir / refine.EVENTS_DIR / refine.INDEX_NAME).is_file():
+        return {"figures": {}, "events": {},
+                "note": f"no refined events: run `sinternet refine {run_dir}` first"}
+    folder.mkdir(parents=True, exist_ok=True)
+    res = refine.event_figures(run_dir, folder=folder)
+    return {"figures": {k: Path(v).name for k, v in res["figures"].items()},
+            "events": res["events"], "note": ""}
+
+
 def study_paper(output: str | Path = "report", fast: bool = False,
                 run: str | Path | None = None, run_overdamped: str | Path | None = None,
                 log: Callable[[str], None] = print) -> dict[str, Any]:
@@ -456,6 +470,7 @@ def study_paper(output: str | Path = "report", fast: bool = False,
             rd = Path(rd)
             runs[key] = paper_run_figures(_find_h5(rd), out / f"run_{key}")
             runs[key]["run_dir"] = str(rd)
+            runs[key]["events"] = _event_figures(rd, out / f"run_{key}" / "events")
             log(f"paper: run figures ({key}) done")
     claims = claims_table(f1, f2, runs)
     write_csv(out / "claims.csv", claims)
@@ -526,6 +541,25 @@ def _section_paper(f1: Mapping, f2: Mapping, runs: Mapping, claims: Sequence[Map
                          ("run_series.png", "series"), ("force_network.gif", "animation")):
             if fig in r["figures"]:
                 L += [f"![{cap}]({d}/{fig})", ""]
+        ev = r.get("events") or {}
+        L += ["#### Fig. 7/8: a new high force, a decaying high-force chain (dense re-runs)", ""]
+        if not ev.get("figures"):
+            L += [f"({ev.get('note') or 'no refined events'}.)", ""]
+        else:
+            L += ["Each event was re-run from the run's last restart file before it with dense "
+                  "output over its window (`sinternet refine`): the event is bracketed by the "
+                  "dense frames instead of the coarse ones.", "",
+                  md_table(["event", "kind", "window (s)", "coarse interval (s)",
+                            "dense interval (s)", "event between (s)"],
+                           [[name, e.get("kind", ""),
+                             f"{fmt(e['window'][0])} - {fmt(e['window'][1])}"
+                             if e.get("window") else "",
+                             fmt(e.get("coarse_interval")), fmt(e.get("dense_interval")),
+                             f"{fmt(e['bracket'][0])} - {fmt(e['bracket'][1])}"
+                             if e.get("bracket") else ""]
+                            for name, e in ev["events"].items()]), ""]
+            for name, fig in ev["figures"].items():
+                L += [f"![{name}]({d}/events/{fig})", ""]
     L += ["### Claims of the paper", "",
           "One row per claim. Explicit DEM: the 50-particle runs above and `--run`; overdamped: "
           "the overdamped reference of the same packings and `--run-overdamped`. The last column "

@@ -36,9 +36,11 @@ OD_TOL = 1e-8
 OD_ADAPTIVE = {False: (0.1, 0.03, 0.01), True: (0.1, 0.03)}
 #: The series of the strips under the map, top to bottom.  The adaptive runs are made twice:
 #: with the driver's hfloor (``sinternet run`` / ``in.sinter``, read from
-#: :class:`sinternet.config.RunConfig`) and with the fix's own default hfloor.
+#: :class:`sinternet.config.RunConfig`) and with a coarse hfloor (COARSE_HFLOOR) that
+#: under-resolves new necks.
 STRIPS = ("explicit, real mass", "overdamped, fixed dt", "overdamped, adaptive",
-          "overdamped, adaptive, fix's hfloor")
+          "overdamped, adaptive, coarse hfloor")
+COARSE_HFLOOR = 1e-2
 
 
 def classify(res: SimResult, ref: Snapshot, x0: np.ndarray, radius: float,
@@ -112,7 +114,7 @@ def _stability_case(name: str, T: float, dts: Sequence[float], n_mass: int, fast
     from sinternet.config import RunConfig
 
     for series, hfloor in (("overdamped, adaptive", RunConfig().od_hfloor),
-                           ("overdamped, adaptive, fix's hfloor", math.nan)):
+                           ("overdamped, adaptive, coarse hfloor", COARSE_HFLOOR)):
         for A in OD_ADAPTIVE[fast]:
             od = {"tol": OD_TOL, "adaptive": A}
             if math.isfinite(hfloor):
@@ -161,8 +163,8 @@ def method_of(row: Mapping[str, Any]) -> str:
         return f"explicit, real mass m = {float(row['mass']):.3g} kg"
     if row["series"] == "overdamped, adaptive":
         return f"overdamped, adaptive {float(row['adaptive']):g}, hfloor {float(row['hfloor']):g}"
-    if row["series"] == "overdamped, adaptive, fix's hfloor":
-        return f"overdamped, adaptive {float(row['adaptive']):g}, the fix's default hfloor"
+    if row["series"] == "overdamped, adaptive, coarse hfloor":
+        return f"overdamped, adaptive {float(row['adaptive']):g}, hfloor {float(row['hfloor']):g} (coarse)"
     return "overdamped, fixed dt"
 
 
@@ -260,7 +262,8 @@ def _map_figure(name: str, T: float, rows: Sequence[Mapping[str, Any]], c0: floa
     labels = {"explicit, real mass": f"explicit, real mass\n(bound at T {b_real:.1e} s)",
               "overdamped, fixed dt": "overdamped,\nfixed dt",
               "overdamped, adaptive": f"overdamped, adaptive,\nhfloor {hf:g} (driver)",
-              "overdamped, adaptive, fix's hfloor": "overdamped, adaptive,\nfix's default hfloor"}
+              "overdamped, adaptive, coarse hfloor":
+                  f"overdamped, adaptive,\nhfloor {COARSE_HFLOOR:g} (coarse)"}
     strip.set_yticks(range(len(STRIPS)))
     strip.set_yticklabels([labels[s] for s in STRIPS][::-1], fontsize=6)
     strip.set_ylim(-0.6, len(STRIPS) - 0.3)
@@ -372,7 +375,7 @@ def _section_stability(results: Sequence[Mapping], summary: Mapping, fast: bool)
           f"mass scaling, as the paper's particles), the overdamped integrator (tol {OD_TOL:g}) "
           "at fixed steps over the same dt, and with adaptive steps, drawn at their mean step "
           "T / steps (they have no one step), once with the driver's hfloor (`sinternet run`, "
-          "`in.sinter`) and once with the fix's own default.", ""]
+          f"`in.sinter`) and once with a coarse hfloor {COARSE_HFLOOR:g}.", ""]
     for res, s in zip(results, summary["cases"]):
         name = res["case"]
         ref, chk = res["reference"], res["reference_check"]
