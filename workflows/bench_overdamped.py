@@ -30,7 +30,8 @@ reference.
 
 Usage::
 
-    python workflows/bench_overdamped.py [--fast] [--long] [--np 2] [--output PATH]
+    python workflows/bench_overdamped.py [--fast] [--long] [--tends T ...] [--append] [--np 2]
+                                         [--output PATH]
 """
 
 from __future__ import annotations
@@ -305,6 +306,10 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fast", action="store_true", help="to 1e4 s only (the test suite)")
     ap.add_argument("--long", action="store_true", help="also to 5e6 s")
+    ap.add_argument("--tends", type=float, nargs="+", default=None,
+                    help="the end times to measure (instead of 1e5 [5e6])")
+    ap.add_argument("--append", action="store_true",
+                    help="keep the runs of other end times already in --output")
     ap.add_argument("--np", type=int, default=2, help="MPI ranks (default 2)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeat", type=int, default=3,
@@ -314,6 +319,8 @@ def main(argv=None) -> dict:
 
     x, radii, note = make_packing(args.seed)
     tends = [1e4] if args.fast else ([1e5, 5e6] if args.long else [1e5])
+    if args.tends:
+        tends = list(args.tends)
     with tempfile.TemporaryDirectory(prefix="bench_overdamped_") as tmp:
         work = Path(tmp)
         write_data(work / "layer.data", x, radii)
@@ -324,11 +331,19 @@ def main(argv=None) -> dict:
             results["runs"].append(bench(tend, args.np, work, x, check_reference=not args.fast,
                                          repeats=1 if args.fast else args.repeat))
     args.output.parent.mkdir(parents=True, exist_ok=True)
+    if args.append and args.output.exists():
+        old = json.loads(args.output.read_text())
+        kept = [r for r in old.get("runs", []) if r.get("tend_s") not in tends]
+        results["runs"] = sorted(kept + results["runs"], key=lambda r: r["tend_s"])
     args.output.write_text(json.dumps(results, indent=2) + "\n")
     for r in results["runs"]:
+        if r["tend_s"] not in tends:
+            continue
         work_precision_figure(r, args.output.with_name(
             f"{args.output.stem}_work_precision_{r['tend_s']:g}s.png"))
     for r in results["runs"]:
+        if r["tend_s"] not in tends:
+            continue
         od, ex = r["overdamped"], r["explicit"]
         print(f"t = {r['tend_s']:g} s, {r['ranks']} ranks: overdamped {od['loop_seconds']:.2f} s "
               f"({od['steps']} steps, {od['cg_iterations']} CG it.), RMS error "
