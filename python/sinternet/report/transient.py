@@ -12,13 +12,12 @@ The case
 Three discs (R = 40 um, the 50-particle benchmark's): 1-2 and 2-3 sinter from h0 = 1e-3 R,
 discs 1 and 3 start a gap of 5e-3 R apart (the geometry of ``test_new_contact_forms`` in
 ``tests/test_overdamped.py``) and touch as the necks grow.  Disc 2 is anchored (not
-integrated, at rest) in every run.  Why: with disc 2 free the chain 1-2-3 is a three-particle
-hinge (a mechanism: it costs no dissipation), along which the velocity is left to the
-integrator; the study measures (``free_chain`` in the summary) that explicit DEM converges as
-m -> 0 to a hinge angle that the overdamped fix does not reproduce, which would shift the
-contact time by an amount unrelated to the transient.  With disc 2 anchored, discs 1 and 3
-each roll on it (a single-particle mechanism, which the fix treats exactly) and explicit DEM
-converges to the overdamped trajectory.
+integrated, at rest) in every run, so that the transient is that of the new neck alone: with
+disc 2 free the chain 1-2-3 is also a three-particle hinge (a mechanism: it costs no
+dissipation), whose motion would shift the contact time by an amount unrelated to the
+transient.  The study measures that hinge too (``free_chain`` in the summary): explicit DEM
+converges as m -> 0 to a definite hinge motion, and the overdamped fix with its default
+preconditioner (precond globalmass) reproduces it; with 'precond mass' it did not.
 
 Scales
 ------
@@ -899,8 +898,12 @@ def _section_transient(s: Mapping[str, Any]) -> str:
                     for q in fc["rows"]]), "",
           f"Explicit DEM extrapolated to m -> 0: gap {fc['explicit_limit_gap13_over_R']:.6g} R; "
           f"overdamped: {fc['overdamped_gap13_over_R']:.6g} R (changing by "
-          f"{fmt(fc['overdamped_change_with_A'])} R between its two step controls). A difference "
-          "that does not shrink with the mass is the hinge of the free chain (a three-particle "
-          "mechanism, free of dissipation) taken differently by the two integrators; this is "
-          "why disc 2 is anchored above.", ""]
+          f"{fmt(fc['overdamped_change_with_A'])} R between its two step controls): "
+          + ("they agree, i.e. the overdamped fix takes the hinge of the free chain (a "
+             "three-particle mechanism, free of dissipation) as explicit DEM does in the limit."
+             if abs(fc["overdamped_gap13_over_R"] - fc["explicit_limit_gap13_over_R"])
+             <= 10 * max(fc["overdamped_change_with_A"], 1e-7) else
+             "a difference that does not shrink with the mass: the hinge of the free chain (a "
+             "three-particle mechanism, free of dissipation) is taken differently by the two "
+             "integrators."), ""]
     return "\n".join(L) + "\n"
