@@ -16,7 +16,8 @@
      gaps land|floor  how closing gaps limit the step: land (default) lets a
                   gap close within one step and shortens the step that would
                   overshoot so that it lands on the contact with the overlap
-                  A hfloor R_p; floor: a gap changes by at most A max(gap,
+                  0.1 A hfloor R_p (the new neck starts that much late over
+                  the closing speed, a few s for copper); floor: a gap changes by at most A max(gap,
                   hfloor R_p) per step (geometric approach, many more steps)
      growth G     the step grows by at most a factor G per step (default 1.2)
      dtmin D      lower bound of the step (default 0)
@@ -133,7 +134,7 @@
    stable and accurate on the Coble growth dh/dt ~ 1/h^2), limited by growth,
    dtmin, dtmax.  Closing gaps are events, not stiff: with 'gaps land' a step
    that would carry a gap past contact is shortened to land on the contact
-   with the overlap A hfloor R_p, so a gap closes in one step and the new neck
+   with the overlap 0.1 A hfloor R_p, so a gap closes in one step and the new neck
    then grows under the overlap rule (with 'gaps floor' gaps follow the
    overlap rule, max(gap, hfloor R_p), and approach contact geometrically).
    No particle moves more than a quarter of the neighbor skin in a step, so
@@ -1126,7 +1127,7 @@ void FixSinterOverdamped::choose_dt()
     if (closing <= 0.0) continue;
     // land: the step may carry the gap to contact and a small overlap, no further;
     // floor: the gap shrinks by at most alpha max(gap, hfloor R_p) per step
-    const double dt = gaps_land ? (g.gap + alpha * hfloor * g.Rp) / closing
+    const double dt = gaps_land ? (g.gap + 0.1 * alpha * hfloor * g.Rp) / closing
                                 : alpha * std::max(g.gap, hfloor * g.Rp) / closing;
     if (dt < best) {
       best = dt;

@@ -516,13 +516,13 @@ def three_disc_contact(gaps: str, alpha: float = 0.02, hfloor: float = 1e-2):
 
 
 def test_gap_lands_on_contact():
-    """'gaps land': a closing gap closes in one step, landing with the overlap alpha hfloor R_p
+    """'gaps land': a closing gap closes in one step, landing with the overlap 0.1 alpha hfloor R_p
     (to the accuracy of the predicted closing speed), at the time at which the geometric
     approach of 'gaps floor' (hundreds of steps) finds the contact."""
     alpha, hfloor = 0.02, 1e-3
     steps_land, t0_land, t_land, h_land = three_disc_contact("land", alpha, hfloor)
     steps_floor, t0_floor, t_floor, h_floor = three_disc_contact("floor", alpha, hfloor)
-    assert 0.0 < h_land <= 1.5 * alpha * hfloor
+    assert 0.0 < h_land <= 0.15 * alpha * hfloor
     assert h_floor <= 1.5 * alpha * hfloor
     # the contact time: both runs bracket it; the landing step ends within a small overlap's
     # travel after it, the floor run resolves it to within its last (small) step

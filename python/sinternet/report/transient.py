@@ -62,7 +62,7 @@ TRANSIENT_GAP_OVER_R = 5e-3
 INERTIA = 0.4
 #: Reference settings of ``fix sinter/overdamped`` (full, fast): tol, adaptive, hfloor; its
 #: check halves adaptive.  hfloor is small because 'gaps land' puts a new contact down with the
-#: overlap adaptive x hfloor x R_p, reached at the closing speed: the new neck starts that much
+#: overlap 0.1 x adaptive x hfloor x R_p, reached at the closing speed: the new neck starts that much
 #: late (measured in this study for coarser settings).
 REFERENCE_OD = {False: {"tol": 1e-12, "adaptive": 1e-3, "hfloor": 1e-7},
                 True: {"tol": 1e-12, "adaptive": 3e-3, "hfloor": 1e-7}}
@@ -884,7 +884,7 @@ def _section_transient(s: Mapping[str, Any]) -> str:
           "- The overdamped integrator at coarser settings has new-contact errors of its own: "
           "with fixed steps the first step of a new contact jumps it by F_s dt / c_n(amin) "
           "(the lead column: an overshoot of the overlap); with 'gaps land' the new contact is "
-          "put down with the overlap adaptive x hfloor x R_p at the closing speed, so its "
+          "put down with the overlap 0.1 x adaptive x hfloor x R_p at the closing speed, so its "
           "neck starts late by about that overlap over the closing speed (the landing column).",
           ""]
     fc = s["free_chain"]
