@@ -733,6 +733,18 @@ void FixSinterOverdamped::solve()
   // whose attainable accuracy is better.
   std::vector<double> pv(nact), sv(nact);
   bool pipelined = tol >= 1.0e-9;
+  auto stop_if_nan = [this](double value) {
+    if (!std::isfinite(value))
+      error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}", update->ntimestep);
+  };
+  auto stop_if_breakdown = [this](double pcp) {
+    if (!(pcp > 0.0))
+      error->all(FLERR,
+                 "Fix sinter/overdamped: CG breakdown at step {} (p.Cp = {:.3g}): the forces are "
+                 "not in the range of the viscous matrix, e.g. a net external force on a free "
+                 "cluster or on a particle without contacts",
+                 update->ntimestep, pcp);
+  };
   while (!converged) {
     // (re)start from the current residual
     std::fill(pv.begin(), pv.end(), 0.0);
@@ -753,8 +765,8 @@ void FixSinterOverdamped::solve()
       MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
       rn2 = global[0];
       const double gamma = global[1], delta = global[2];
-      if (!std::isfinite(rn2) || !std::isfinite(delta))
-        error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}", update->ntimestep);
+      stop_if_nan(rn2);
+      stop_if_nan(delta);
       if (std::sqrt(rn2) <= target) {
         inner_converged = true;
         break;
@@ -763,12 +775,8 @@ void FixSinterOverdamped::solve()
       iter++;
       const double beta = first ? 0.0 : gamma / gamma_old;
       const double eta = first ? delta : delta - beta * gamma / alpha_old;
-      if (!(eta > 0.0) || !(gamma > 0.0))
-        error->all(FLERR,
-                   "Fix sinter/overdamped: CG breakdown at step {} (p.Cp = {:.3g}): the forces are "
-                   "not in the range of the viscous matrix, e.g. a net external force on a free "
-                   "cluster or on a particle without contacts",
-                   update->ntimestep, eta);
+      stop_if_breakdown(eta);
+      stop_if_breakdown(gamma);
       const double alpha = gamma / eta;
       for (int k = 0; k < nact; k++) {
         const int o = A[k];
@@ -799,15 +807,8 @@ void FixSinterOverdamped::solve()
         double sum = 0.0;
         for (int k = 0; k < nact; k++) sum += P[A[k]] * Q[A[k]];
         const double pq = allsum(sum);
-        if (!std::isfinite(pq))
-          error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}",
-                     update->ntimestep);
-        if (!(pq > 0.0))
-          error->all(FLERR,
-                     "Fix sinter/overdamped: CG breakdown at step {} (p.Cp = {:.3g}): the forces "
-                     "are not in the range of the viscous matrix, e.g. a net external force on a "
-                     "free cluster or on a particle without contacts",
-                     update->ntimestep, pq);
+        stop_if_nan(pq);
+        stop_if_breakdown(pq);
         const double a = rz / pq;
         double s0 = 0.0, s1 = 0.0;
         for (int k = 0; k < nact; k++) {
@@ -821,9 +822,7 @@ void FixSinterOverdamped::solve()
         double local[2] = {s0, s1}, global[2];
         MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
         rn2 = global[0];
-        if (!std::isfinite(rn2))
-          error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}",
-                     update->ntimestep);
+        stop_if_nan(rn2);
         if (std::sqrt(rn2) <= target) {
           inner_converged = true;
           break;

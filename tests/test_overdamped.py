@@ -456,17 +456,23 @@ def test_singular_modes(eta):
     lmp.close()
 
 
+def three_discs_closing(R: float = R50) -> np.ndarray:
+    """Centres of three discs: necks 1-2 and 2-3 of overlap 1e-3 R, discs 1 and 3 a gap of
+    5e-3 R apart (they touch as the necks grow)."""
+    h0 = 1e-3 * R
+    d = 2 * R - h0
+    gap = 5e-3 * R
+    half_angle = np.arcsin((2 * R + gap) / (2 * d))
+    return np.array([[-d * np.sin(half_angle), -d * np.cos(half_angle)], [0.0, 0.0],
+                     [d * np.sin(half_angle), -d * np.cos(half_angle)]])
+
+
 def test_new_contact_forms():
     """Three discs: 1-2 and 2-3 sinter, 1 and 3 start 0.005 R apart and touch as the necks
     grow; the new contact forms without NaN or blow-up, forces stay balanced, the new neck
     then grows."""
     R = R50
-    h0 = 1e-3 * R
-    d = 2 * R - h0
-    gap = 5e-3 * R
-    half_angle = np.arcsin((2 * R + gap) / (2 * d))
-    x = np.array([[-d * np.sin(half_angle), -d * np.cos(half_angle)], [0.0, 0.0],
-                  [d * np.sin(half_angle), -d * np.cos(half_angle)]])
+    x = three_discs_closing(R)
     radii = np.full(3, R)
     lmp = new_lammps()
     lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-12 adaptive 0.02 "
@@ -492,12 +498,7 @@ def three_disc_contact(gaps: str, alpha: float = 0.02, hfloor: float = 1e-2):
     """The three discs of test_new_contact_forms: (steps, time) when 1-3 first overlap, and
     that overlap / R."""
     R = R50
-    h0 = 1e-3 * R
-    d = 2 * R - h0
-    gap = 5e-3 * R
-    half_angle = np.arcsin((2 * R + gap) / (2 * d))
-    x = np.array([[-d * np.sin(half_angle), -d * np.cos(half_angle)], [0.0, 0.0],
-                  [d * np.sin(half_angle), -d * np.cos(half_angle)]])
+    x = three_discs_closing(R)
     lmp = new_lammps()
     lmp.commands_string(setup_script(
         x, np.full(3, R), f"fix od all sinter/overdamped tol 1e-12 adaptive {alpha} "

@@ -14,8 +14,8 @@ script, each case a fresh ``mpiexec -n NP lmp`` process:
   gives the N_s of the contacts to a few %;
 * ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
   for the whole run), the usual way to run the model;
-* the work-precision series (not with ``--fast``): explicit with mass / 4 and / 16 (dt at the same
-  stability margin), overdamped over tol, adaptive, hfloor, ``gaps floor`` and ``precond
+* the work-precision series (not with ``--fast``): explicit with mass / 4 and / 16 and dt with
+  it (the same stability margin; up to 1e5 s), overdamped over tol, adaptive, hfloor, ``gaps floor`` and ``precond
   mass``, and explicit and overdamped with ``newton on`` (all other cases run with newton off, as in.sinter does).
 
 For each: wall time (LAMMPS loop time and process time; the fastest of ``--repeat`` timings,
@@ -203,12 +203,14 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
              "explicit": "explicit"}
     if check_reference:
         cases["reference_check"] = "tol 1e-10 hfloor 1e-3 adaptive 0.004"
-        # the work-precision series: explicit with the mass (and dt, at the same stability
-        # margin) divided by 4 and 16; overdamped over its tolerance, step control and
-        # preconditioner
-        for k in (4, 16):
-            cases[f"explicit_mass_div{k}"] = (f"explicit mass {EXPLICIT_MASS / k:g} "
-                                        f"dt {EXPLICIT_DT / k ** 0.5:g}")
+        # the work-precision series: explicit with the mass divided by 4 and 16 and dt with it
+        # (the stability bound 2 m / (z c) falls with the mass: the same margin); only up to
+        # 1e5 s (at 5e6 s the lightest case alone would take 8e7 steps); overdamped over its
+        # tolerance, step control and preconditioner
+        if tend <= 1e5:
+            for k in (4, 16):
+                cases[f"explicit_mass_div{k}"] = (f"explicit mass {EXPLICIT_MASS / k:g} "
+                                            f"dt {EXPLICIT_DT / k:g}")
         for tol in ("2e-3", "1e-6"):
             cases[f"overdamped_tol{tol}"] = f"tol {tol} adaptive 0.1 hfloor 1e-3"
         for a in (0.2, 0.03):
