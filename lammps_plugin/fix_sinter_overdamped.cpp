@@ -9,10 +9,12 @@
                   changes by more than A times itself per step (default: off,
                   fixed 'timestep'); the next four only matter when adaptive
      hfloor H     overlaps below H R_p count as H R_p in that rule
-                  (default 1e-3: new necks move by at most A H R_p per step
-                  instead of forcing ever smaller steps; on the paper's layer
-                  2e-3 and more under-resolve new necks and contact events
-                  then go either way)
+                  (default 3e-4: new necks move by at most A H R_p per step
+                  instead of forcing ever smaller steps; keep it below the
+                  smallest neck of interest: with 1e-3, the initial necks of
+                  the benchmark packings (1e-3 R), random50 to 5000 s is 4x
+                  less accurate, and with 3e-3 and more contact events go
+                  either way)
      gaps land|floor  how closing gaps limit the step: land (default) lets a
                   gap close within one step and shortens the step that would
                   overshoot so that it lands on the contact with the overlap
@@ -201,7 +203,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   maxiter = 2000;
   adaptive = 0;
   alpha = 0.0;
-  hfloor = 1.0e-3;
+  hfloor = 3.0e-4;
   growth = 1.2;
   dtmin = 0.0;
   dtmax = INF;

@@ -322,7 +322,8 @@ def test_balance_after_every_solve():
     the fix's x, v, omega) to the solver tolerance, and the force arrays show it too."""
     x, radii = packing50(seed=5)
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-10 adaptive 0.05")
+    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-10 adaptive 0.05 "
+                                     "hfloor 1e-3")
                         + "timestep 1e-2\n")
     lmp.command("run 0 post no")
     worst = 0.0

@@ -4,12 +4,12 @@ The paper's 500-particle layer (R = 127 um, circle of 6.35 mm, copper at 1300 K)
 ``--tend`` (1e5 s; ``--long`` adds 5e6 s) on ``--np`` MPI ranks (2).  Measured in one run of this
 script, each case a fresh ``mpiexec -n NP lmp`` process:
 
-* ``reference``: overdamped, tol 1e-10, adaptive 0.002, hfloor 1e-3 (AB2), landing exactly on
+* ``reference``: overdamped, tol 1e-10, adaptive 0.002, hfloor 3e-4 (AB2), landing exactly on
   the end time;
   its own error is estimated from a second run at adaptive 0.004 (AB2: error ~ adaptive^2, so
   the reference carries about a third of the difference between the two);
-* ``overdamped``: the setting for positions (the goal's measure): tol 1e-3, adaptive 0.1,
-  hfloor 1e-3 (the fix's default, as is precond globalmass);
+* ``overdamped``: the setting for positions (the goal's measure) on this layer: tol 1e-3,
+  adaptive 0.1, hfloor 3e-4 (the fix's default, as is precond globalmass);
 * ``overdamped_default``: the driver's default (in.sinter, sinternet run), tol 1e-4, which also
   gives the N_s of the contacts to a few %;
 * ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
@@ -194,15 +194,15 @@ def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
 
 def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool,
           repeats: int = 3) -> dict:
-    cases = {"reference": "tol 1e-10 hfloor 1e-3 adaptive " + ("0.002" if check_reference else "0.005"),
-             # for positions (the goal's error measure): tol 1e-3
-             "overdamped": "tol 1e-3 adaptive 0.1 hfloor 1e-3",
-             # the driver's default (sinternet run, in.sinter): tol 1e-4 also gives the N_s of
-             # the contacts to a few %
-             "overdamped_default": "tol 1e-4 adaptive 0.1 hfloor 1e-3",
+    cases = {"reference": "tol 1e-10 hfloor 3e-4 adaptive " + ("0.002" if check_reference else "0.005"),
+             # for positions (the goal's error measure) on this layer: tol 1e-3
+             "overdamped": "tol 1e-3 adaptive 0.1 hfloor 3e-4",
+             # the driver's default (sinternet run, in.sinter; the fix's defaults otherwise):
+             # tol 1e-4 also gives the N_s of the contacts to < 1 %
+             "overdamped_default": "tol 1e-4 adaptive 0.1 hfloor 3e-4",
              "explicit": "explicit"}
     if check_reference:
-        cases["reference_check"] = "tol 1e-10 hfloor 1e-3 adaptive 0.004"
+        cases["reference_check"] = "tol 1e-10 hfloor 3e-4 adaptive 0.004"
         # the work-precision series: explicit with the mass divided by 4 and 16 and dt with it
         # (the stability bound 2 m / (z c) falls with the mass: the same margin); only up to
         # 1e5 s (at 5e6 s the lightest case alone would take 8e7 steps); overdamped over its
@@ -212,19 +212,18 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
                 cases[f"explicit_mass_div{k}"] = (f"explicit mass {EXPLICIT_MASS / k:g} "
                                             f"dt {EXPLICIT_DT / k:g}")
         for tol in ("2e-3", "1e-6"):
-            cases[f"overdamped_tol{tol}"] = f"tol {tol} adaptive 0.1 hfloor 1e-3"
-        for a in (0.2, 0.03):
-            cases[f"overdamped_a{a:g}"] = f"tol 1e-3 adaptive {a:g} hfloor 1e-3"
-        for hf in ("3e-3", "1e-2"):
+            cases[f"overdamped_tol{tol}"] = f"tol {tol} adaptive 0.1 hfloor 3e-4"
+        cases["overdamped_a0.2"] = "tol 1e-3 adaptive 0.2 hfloor 3e-4"
+        cases["overdamped_a0.03"] = "tol 1e-3 adaptive 0.03 hfloor 3e-4"
+        for hf in ("1e-3", "3e-3", "1e-2"):
             cases[f"overdamped_hfloor{hf}"] = f"tol 1e-3 adaptive 0.1 hfloor {hf}"
-        cases["overdamped_a0.2_hfloor3e-3"] = "tol 1e-3 adaptive 0.2 hfloor 3e-3"
-        cases["overdamped_gaps_floor"] = "tol 1e-3 adaptive 0.1 hfloor 1e-3 gaps floor"
+        cases["overdamped_gaps_floor"] = "tol 1e-3 adaptive 0.1 hfloor 3e-4 gaps floor"
         # the per-particle scaled mass preconditioner: fewer iterations, but mechanisms of
         # several particles are taken differently from the limit of explicit DEM
-        cases["overdamped_precond_mass"] = "tol 1e-3 adaptive 0.1 hfloor 1e-3 precond mass"
+        cases["overdamped_precond_mass"] = "tol 1e-3 adaptive 0.1 hfloor 3e-4 precond mass"
         # newton on: one more reverse communication per CG iteration (and per explicit step)
         cases["explicit_newton_on"] = "explicit newton on"
-        cases["overdamped_newton_on"] = "tol 1e-3 adaptive 0.1 hfloor 1e-3 newton on"
+        cases["overdamped_newton_on"] = "tol 1e-3 adaptive 0.1 hfloor 3e-4 newton on"
     sub = workdir / f"t{tend:g}"
     sub.mkdir()
     (sub / "layer.data").write_bytes((workdir / "layer.data").read_bytes())

@@ -33,7 +33,7 @@ the 500-disc copper layer at T = 1300 K, Table 1 data, eta = 0.001, dt = 1 s)::
     skin = 0.0                # neighbor skin, m (0 = R/4)
     od_tol = 1e-4             # overdamped: CG tolerance (relative force residual)
     od_adaptive = 0.1         # overdamped: max relative overlap change per step (0 = fixed dt)
-    od_hfloor = 1e-3          # overdamped: overlaps/gaps below this x R_p count as that much
+    od_hfloor = 3e-4          # overdamped: overlaps/gaps below this x R_p count as that much
 
 :func:`load_config` reads and validates a file, :func:`config_from_dict` a dict (the same
 checks), :func:`to_toml` writes a config back (the run directory keeps the resolved copy).
@@ -169,7 +169,7 @@ class RunConfig:
     skin: float = 0.0
     od_tol: float = 1.0e-4
     od_adaptive: float = 0.1
-    od_hfloor: float = 1.0e-3
+    od_hfloor: float = 3.0e-4
 
     @property
     def adaptive(self) -> bool:
