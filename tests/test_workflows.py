@@ -257,8 +257,8 @@ def test_performance_run_packing_analysis_overdamped_tables(tmp_path):
     for case in ("overdamped", "overdamped_default", "explicit_mass_div16"):
         assert _close(ratio[case], run[case]["loop_seconds"] / run["explicit"]["loop_seconds"])
     assert float(ratio["explicit"]) == 1.0
-    od = {q["case"]: q for q in summ["overdamped"]}
-    assert od["overdamped"]["goal"] == (
+    od = {(q["tend_s"], q["case"]): q for q in summ["overdamped"]}
+    assert od[(run["tend_s"], "overdamped")]["goal"] == (
         run["overdamped"]["error"]["rms_dx_over_rms_displacement"] <= 0.01
         and run["overdamped"]["loop_seconds"] <= 0.1 * run["explicit"]["loop_seconds"])
 
