@@ -678,7 +678,7 @@ def _loop(sim: _Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
         rg = _radius_of_gyration(x)
         vmax = float(np.sqrt((v[:, :2] ** 2).sum(axis=1)).max())
         # the step now (adaptive runs change it: a new contact snaps in fast over short steps)
-        dt_now = sim.dt if adaptive else r.dt
+        dt_now = sim.dt
         if vmax * dt_now > 0.1 * rmin or rg > 2.0 * info["rg0"]:
             status, error = "blown up", (f"the layer flies apart at step {step} (max |v| dt = "
                                          f"{vmax * dt_now / rmin:.3g} R, Rg/Rg0 = "
