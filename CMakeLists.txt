@@ -49,7 +49,9 @@ add_library(sinternetplugin MODULE
 target_compile_definitions(sinternetplugin PRIVATE LAMMPS_SMALLBIG)
 target_include_directories(sinternetplugin PRIVATE lammps_plugin ${LAMMPS_INCLUDE_DIR} ${MPICH_INCLUDE_DIR})
 target_link_libraries(sinternetplugin PRIVATE ${MPICH_LIBRARY})
-target_compile_options(sinternetplugin PRIVATE -Wall -Wextra -O3)
+# -fopenmp-simd: honour '#pragma omp simd' (vectorised reductions in the CG loops of fix
+# sinter/overdamped) without OpenMP threading or its runtime
+target_compile_options(sinternetplugin PRIVATE -Wall -Wextra -O3 -fopenmp-simd)
 # The plugin resolves LAMMPS symbols from the executable or liblammps.so that loads it.
 set_target_properties(sinternetplugin PROPERTIES PREFIX "" SUFFIX ".so" OUTPUT_NAME "sinternetplugin")
 

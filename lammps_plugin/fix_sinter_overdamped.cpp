@@ -184,7 +184,7 @@ using namespace LAMMPS_NS;
 using namespace FixConst;
 
 namespace {
-enum { COMM_DOF, COMM_ALL, COMM_LABEL };
+enum { COMM_VEC, COMM_ALL, COMM_LABEL };
 enum { PC_JACOBI, PC_MASS, PC_GLOBALMASS };
 constexpr double INF = std::numeric_limits<double>::infinity();
 constexpr int NVEC = 6;
@@ -195,9 +195,8 @@ constexpr int NPREV = 4;
 /* ---------------------------------------------------------------------- */
 
 FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), pair(nullptr), nmax(0), xsol(nullptr), pdir(nullptr), qvec(nullptr),
-    res(nullptr), dinv(nullptr), label(nullptr), commflag(COMM_DOF), comm_array(nullptr),
-    insetup(false)
+    Fix(lmp, narg, arg), pair(nullptr), nmax(0), pdir(nullptr), dinv(nullptr), label(nullptr),
+    commflag(COMM_VEC), comm_array(nullptr), comm_vec(nullptr), insetup(false)
 {
   tol = 1.0e-6;
   maxiter = 2000;
@@ -329,10 +328,7 @@ FixSinterOverdamped::~FixSinterOverdamped()
 {
   if (modify->get_fix_by_id(id)) atom->delete_callback(id, Atom::GROW);
   memory->destroy(vprev);
-  memory->destroy(xsol);
   memory->destroy(pdir);
-  memory->destroy(qvec);
-  memory->destroy(res);
   memory->destroy(dinv);
   memory->destroy(label);
 }
@@ -452,10 +448,7 @@ void FixSinterOverdamped::grow()
 {
   if (atom->nmax <= nmax) return;
   nmax = atom->nmax;
-  memory->grow(xsol, nmax, NVEC, "sinter/overdamped:xsol");
   memory->grow(pdir, nmax, NVEC, "sinter/overdamped:pdir");
-  memory->grow(qvec, nmax, NVEC, "sinter/overdamped:qvec");
-  memory->grow(res, nmax, NVEC, "sinter/overdamped:res");
   memory->grow(dinv, nmax, NVEC, "sinter/overdamped:dinv");
   memory->grow(label, nmax, "sinter/overdamped:label");
 }
@@ -467,6 +460,7 @@ void FixSinterOverdamped::grow()
 void FixSinterOverdamped::build_links()
 {
   links.clear();
+  links2d.clear();
   gaps.clear();
   NeighList *list = pair->neighbor_list();
   if (!list) error->all(FLERR, "Fix sinter/overdamped: the pair style has no neighbor list yet");
@@ -524,71 +518,109 @@ void FixSinterOverdamped::build_links()
   if (glob[0] != ncontacts || glob[1] != contact_checksum) relabel = true;
   ncontacts = glob[0];
   contact_checksum = glob[1];
+
+  // the compact copy for the 2d product (j's share goes to the scratch slot nall if dropped)
+  if (domain->dimension == 2) {
+    const int nall = nlocal + atom->nghost;
+    links2d.resize(links.size());
+    for (size_t k = 0; k < links.size(); k++) {
+      const Link &l = links[k];
+      Link2d &q = links2d[k];
+      q.oi = 3 * l.i;
+      q.oj = 3 * l.j;
+      q.ojw = 3 * ((force->newton_pair || l.jlocal) ? l.j : nall);
+      q.unused = 0;
+      q.n = v2d{l.c.n[0], l.c.n[1]};
+      q.c = v2d{l.c.cn, l.c.ct};
+      q.l = v2d{l.c.li, l.c.lj};
+    }
+  }
 }
 
 /* ----------------------------------------------------------------------
-   out = C in on owned atoms (in: active components, ghosts filled here)
+   out = C in on owned atoms.  in, out: CG vectors (ndof entries per atom);
+   in is given on the owned atoms (its ghost entries are filled here), out
+   holds nall + 1 atoms (ghosts: summed and sent back with newton on; the
+   last one is the scratch slot of the dropped shares)
 ------------------------------------------------------------------------- */
 
-void FixSinterOverdamped::apply(double **in, double **out)
+void FixSinterOverdamped::apply(double *in, double *out)
 {
   const int nlocal = atom->nlocal;
   const int nall = nlocal + atom->nghost;
   const int newton = force->newton_pair;
 
-  forward(in, COMM_DOF);
-  for (int i = 0; i < nall; i++)
-    for (int d = 0; d < NVEC; d++) out[i][d] = 0.0;
+  commflag = COMM_VEC;
+  comm_vec = in;
+  comm->forward_comm(this, ndof);
+  // clear only what is summed into: the owned atoms, the ghosts with newton on, the scratch
+  if (newton) {
+    std::fill(out, out + (size_t) (nall + 1) * ndof, 0.0);
+  } else {
+    std::fill(out, out + (size_t) nlocal * ndof, 0.0);
+    std::fill(out + (size_t) nall * ndof, out + (size_t) (nall + 1) * ndof, 0.0);
+  }
 
   if (domain->dimension == 2) {
     // in the plane each contact acts as c_n g_n g_n^T + c_t g_t g_t^T on (v_i, w_i, v_j, w_j)
     // with g_n = (n, 0, -n, 0), g_t = (t, -l_i, -t, -l_j), t = (-n_y, n_x): SinterLaw's
-    // viscous_forces written out for discs (tests compare the solve with a direct one)
+    // viscous_forces written out for discs (tests compare the solve with a direct one).
+    // Entries per atom: v_x, v_y, omega_z; the x, y parts are handled as pairs (v2d, GCC/Clang
+    // vector extensions).  j's share goes to the offset ojw (the scratch slot when it is
+    // dropped), so the loop has no branch.  (The same operations in the same order as the
+    // scalar form fn = c_n (dx n_x + dy n_y), ft = c_t (n_x dy - n_y dx - l_i w_i - l_j w_j),
+    // F = fn n + ft t, torques -l_i ft, -l_j ft.)
+    auto load2 = [](const double *a) {
+      v2d r;
+      std::memcpy(&r, a, sizeof r);
+      return r;
+    };
+    auto store2 = [](double *a, v2d r) { std::memcpy(a, &r, sizeof r); };
+    const Link2d *const L = links2d.data();
+    const int nl = (int) links2d.size();
+    for (int k = 0; k < nl; k++) {
+      const Link2d l = L[k];    // (a local copy: the stores below cannot alias it)
+      const double *vi = in + l.oi, *vj = in + l.oj;
+      const v2d d = load2(vi) - load2(vj);    // (dx, dy)
+      const v2d t = {-l.n[1], l.n[0]};
+      const v2d dn2 = d * l.n, dt2 = d * t;
+      const double fn = l.c[0] * (dn2[0] + dn2[1]);
+      const double ft = l.c[1] * (dt2[0] + dt2[1] - l.l[0] * vi[2] - l.l[1] * vj[2]);
+      const v2d F = fn * l.n + ft * t;
+      const v2d tq = ft * l.l;    // (l_i ft, l_j ft)
+      double *oi = out + l.oi, *oj = out + l.ojw;
+      store2(oi, load2(oi) + F);
+      oi[2] -= tq[0];
+      store2(oj, load2(oj) - F);
+      oj[2] -= tq[1];
+    }
+  } else {
+    // 3d: entries v (3), omega (3) per atom
+    double fi[3], ti[3], tj[3];
     for (const Link &l : links) {
-      const double *vi = in[l.i], *vj = in[l.j];
-      const double nx = l.c.n[0], ny = l.c.n[1];
-      const double dx = vi[0] - vj[0], dy = vi[1] - vj[1];
-      const double fn = l.c.cn * (dx * nx + dy * ny);
-      const double ft = l.c.ct * (nx * dy - ny * dx - l.c.li * vi[5] - l.c.lj * vj[5]);
-      const double fx = fn * nx - ft * ny, fy = fn * ny + ft * nx;
-      double *oi = out[l.i];
-      oi[0] += fx;
-      oi[1] += fy;
-      oi[5] -= l.c.li * ft;
+      const double *vi = in + NVEC * l.i, *vj = in + NVEC * l.j;
+      SinterLaw::viscous_forces(l.c, vi, vj, vi + 3, vj + 3, fi, ti, tj);
+      // C V = - (viscous forces and torques)
+      double *oi = out + NVEC * l.i;
+      for (int k = 0; k < 3; k++) {
+        oi[k] -= fi[k];
+        oi[3 + k] -= ti[k];
+      }
       if (newton || l.jlocal) {
-        double *oj = out[l.j];
-        oj[0] -= fx;
-        oj[1] -= fy;
-        oj[5] -= l.c.lj * ft;
+        double *oj = out + NVEC * l.j;
+        for (int k = 0; k < 3; k++) {
+          oj[k] += fi[k];
+          oj[3 + k] -= tj[k];
+        }
       }
     }
   }
-  double fi[3], ti[3], tj[3];
-  if (domain->dimension != 2) for (const Link &l : links) {
-    const int i = l.i, j = l.j;
-    SinterLaw::viscous_forces(l.c, in[i], in[j], in[i] + 3, in[j] + 3, fi, ti, tj);
-    // C V = - (viscous forces and torques)
-    out[i][0] -= fi[0];
-    out[i][1] -= fi[1];
-    out[i][2] -= fi[2];
-    out[i][3] -= ti[0];
-    out[i][4] -= ti[1];
-    out[i][5] -= ti[2];
-    if (newton || l.jlocal) {
-      out[j][0] += fi[0];
-      out[j][1] += fi[1];
-      out[j][2] += fi[2];
-      out[j][3] -= tj[0];
-      out[j][4] -= tj[1];
-      out[j][5] -= tj[2];
-    }
-  }
   if (newton) {
-    commflag = COMM_DOF;
-    comm_array = out;
+    commflag = COMM_VEC;
+    comm_vec = out;
     comm->reverse_comm(this, ndof);
   }
-  // (frozen components of out are not read: the solve works on the live ones only)
+  // (frozen components of out are not read: their weight and preconditioner are 0)
 }
 
 /* ---------------------------------------------------------------------- */
@@ -617,11 +649,7 @@ void FixSinterOverdamped::solve()
   double **f = atom->f;
   double **torque = atom->torque;
 
-  // owned entries start at 0 (frozen components stay 0); ghost entries of xsol and pdir are
-  // filled by forward communication before they are read, qvec is cleared by apply(), the
-  // diagonal collects ghost contributions and is cleared everywhere
-  for (int i = 0; i < nlocal; i++)
-    for (int d = 0; d < NVEC; d++) xsol[i][d] = pdir[i][d] = res[i][d] = 0.0;
+  // the diagonal collects ghost contributions and is cleared everywhere
   for (int i = 0; i < nall; i++)
     for (int d = 0; d < NVEC; d++) dinv[i][d] = 0.0;
 
@@ -686,29 +714,49 @@ void FixSinterOverdamped::solve()
         dinv[i][d] = smass / (sdiag * mi[d / 3]);
       else
         dinv[i][d] = 1.0 / dinv[i][d];
-      res[i][d] = d < 3 ? f[i][d] : torque[i][d - 3];
     }
   }
 
-  // preconditioned CG on C x = res, from x = 0 (the warm start is V0), over the unknowns:
-  // the live components of owned atoms, as offsets into the contiguous per-atom arrays
-  act.clear();
-  wgt.clear();
+  // preconditioned CG on C x = b (f, torque), from x = 0 (the warm start is V0), over the
+  // unknowns: the live components of the owned atoms.  The CG vectors hold every active
+  // component of every atom (entry i ndof + k: component dofs[k] of atom i); a frozen one
+  // (dinv 0) has preconditioner and weight 0, so x, u, p stay 0 there (the same iterates as
+  // CG on the live components alone; r and s there carry the forces on the frozen components,
+  // never read)
+  const int nact = nlocal * ndof;
+  const size_t nvec_all = (size_t) nall * ndof;
+  cg_x.assign(nvec_all, 0.0);    // (ghost entries: filled by forward comm before they are read)
+  cg_u.assign(nvec_all, 0.0);
+  cg_w.assign(nvec_all + ndof, 0.0);
+  cg_r.resize(nact);
+  cg_p.resize(nact);
+  cg_s.resize(nact);
+  cg_z.resize(nact);
+  cg_wt.resize(nact);
+  cg_b.resize(nact);
   for (int i = 0; i < nlocal; i++) {
     const double w = 1.0 / (radius[i] * radius[i]);
     for (int k = 0; k < ndof; k++) {
-      const int m = dofs[k];
-      if (dinv[i][m] == 0.0) continue;
-      act.push_back(i * NVEC + m);
-      wgt.push_back(m < 3 ? 1.0 : w);
+      const int m = dofs[k], o = i * ndof + k;
+      const bool live = dinv[i][m] != 0.0;
+      cg_z[o] = dinv[i][m];
+      cg_wt[o] = live ? (m < 3 ? 1.0 : w) : 0.0;
+      cg_b[o] = live ? (m < 3 ? f[i][m] : torque[i][m - 3]) : 0.0;
+      cg_r[o] = cg_b[o];
     }
   }
-  // (plain local pointers and scalar sums, so that the compiler keeps the loops in registers)
-  const int nact = (int) act.size();
-  const int *const A = act.data();
-  const double *const Wt = wgt.data();
-  double *const X = xsol[0], *const P = pdir[0], *const Q = qvec[0], *const Rr = res[0];
-  const double *const Z = dinv[0];
+  // plain local pointers and restrict: the loops below stay in registers and vectorise (the
+  // reductions with '#pragma omp simd', -fopenmp-simd: partial sums in the SIMD lanes, so
+  // the dot products differ from sequential sums by round-off only)
+  double *__restrict const X = cg_x.data();
+  double *__restrict const R = cg_r.data();
+  double *__restrict const U = cg_u.data();
+  double *__restrict const W = cg_w.data();
+  double *__restrict const P = cg_p.data();
+  double *__restrict const S = cg_s.data();
+  const double *__restrict const Z = cg_z.data();
+  const double *__restrict const Wt = cg_wt.data();
+  const double *__restrict const B = cg_b.data();
   // the weighted residual norm^2 (forces and torques / R_i, force units), summed globally
   auto allsum = [this](double local) {
     double global;
@@ -717,7 +765,8 @@ void FixSinterOverdamped::solve()
   };
   auto residual_norm2 = [=]() {
     double sum = 0.0;
-    for (int k = 0; k < nact; k++) sum += Wt[k] * Rr[A[k]] * Rr[A[k]];
+#pragma omp simd reduction(+ : sum)
+    for (int k = 0; k < nact; k++) sum += Wt[k] * R[k] * R[k];
     return allsum(sum);
   };
   double rn2 = residual_norm2();
@@ -733,7 +782,6 @@ void FixSinterOverdamped::solve()
   // drifts further from the true one and can stall at tight tolerances: below tol 1e-9, and
   // for the restarts when the true residual misses the target, the solve is classic CG,
   // whose attainable accuracy is better.
-  std::vector<double> pv(nact), sv(nact);
   bool pipelined = tol >= 1.0e-9;
   auto stop_if_nan = [this](double value) {
     if (!std::isfinite(value))
@@ -749,77 +797,93 @@ void FixSinterOverdamped::solve()
   };
   while (!converged) {
     // (re)start from the current residual
-    std::fill(pv.begin(), pv.end(), 0.0);
-    std::fill(sv.begin(), sv.end(), 0.0);
     double gamma_old = 0.0, alpha_old = 0.0;
     bool first = true, inner_converged = false;
-    while (pipelined) {
-      for (int k = 0; k < nact; k++) P[A[k]] = Z[A[k]] * Rr[A[k]];    // u = M^-1 r
-      apply(pdir, qvec);                                             // w = C u
-      double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+    if (pipelined) {
+      // u = M^-1 r and the two sums that need only r and u: r.W r and r.u
+      double s0 = 0.0, s1 = 0.0;
+#pragma omp simd reduction(+ : s0, s1)
       for (int k = 0; k < nact; k++) {
-        const int o = A[k];
-        s0 += Wt[k] * Rr[o] * Rr[o];
-        s1 += Rr[o] * P[o];
-        s2 += Q[o] * P[o];
+        P[k] = S[k] = 0.0;
+        const double r = R[k], u = Z[k] * r;
+        U[k] = u;
+        s0 += Wt[k] * r * r;
+        s1 += r * u;
       }
-      double local[3] = {s0, s1, s2}, global[3];
-      MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
-      rn2 = global[0];
-      const double gamma = global[1], delta = global[2];
-      stop_if_nan(rn2);
-      stop_if_nan(delta);
-      if (std::sqrt(rn2) <= target) {
-        inner_converged = true;
-        break;
+      while (true) {
+        apply(U, W);    // w = C u
+        double s2 = 0.0;
+#pragma omp simd reduction(+ : s2)
+        for (int k = 0; k < nact; k++) s2 += W[k] * U[k];
+        double local[3] = {s0, s1, s2}, global[3];
+        MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
+        rn2 = global[0];
+        const double gamma = global[1], delta = global[2];
+        stop_if_nan(rn2);
+        stop_if_nan(delta);
+        if (std::sqrt(rn2) <= target) {
+          inner_converged = true;
+          break;
+        }
+        if (iter >= maxiter) break;
+        iter++;
+        const double beta = first ? 0.0 : gamma / gamma_old;
+        const double eta = first ? delta : delta - beta * gamma / alpha_old;
+        stop_if_breakdown(eta);
+        stop_if_breakdown(gamma);
+        const double alpha = gamma / eta;
+        // one pass: p = u + beta p, s = w + beta s, x += alpha p, r -= alpha s, and already
+        // the next u = M^-1 r with its sums r.W r and r.u
+        s0 = s1 = 0.0;
+#pragma omp simd reduction(+ : s0, s1)
+        for (int k = 0; k < nact; k++) {
+          const double p = U[k] + beta * P[k];
+          const double s = W[k] + beta * S[k];
+          P[k] = p;
+          S[k] = s;
+          X[k] += alpha * p;
+          const double r = R[k] - alpha * s, u = Z[k] * r;
+          R[k] = r;
+          U[k] = u;
+          s0 += Wt[k] * r * r;
+          s1 += r * u;
+        }
+        gamma_old = gamma;
+        alpha_old = alpha;
+        first = false;
       }
-      if (iter >= maxiter) break;
-      iter++;
-      const double beta = first ? 0.0 : gamma / gamma_old;
-      const double eta = first ? delta : delta - beta * gamma / alpha_old;
-      stop_if_breakdown(eta);
-      stop_if_breakdown(gamma);
-      const double alpha = gamma / eta;
-      for (int k = 0; k < nact; k++) {
-        const int o = A[k];
-        pv[k] = P[o] + beta * pv[k];
-        sv[k] = Q[o] + beta * sv[k];
-        X[o] += alpha * pv[k];
-        Rr[o] -= alpha * sv[k];
-      }
-      gamma_old = gamma;
-      alpha_old = alpha;
-      first = false;
     }
     if (!pipelined) {
-      // classic preconditioned CG (two global sums per iteration)
+      // classic preconditioned CG (two global sums per iteration); the direction p lives in
+      // U, the vector apply() reads at ghosts
       double rz = 0.0;
       {
         double sum = 0.0;
+#pragma omp simd reduction(+ : sum)
         for (int k = 0; k < nact; k++) {
-          const int o = A[k];
-          P[o] = Z[o] * Rr[o];
-          sum += Rr[o] * P[o];
+          U[k] = Z[k] * R[k];
+          sum += R[k] * U[k];
         }
         rz = allsum(sum);
       }
       while (iter < maxiter) {
         iter++;
-        apply(pdir, qvec);
+        apply(U, W);
         double sum = 0.0;
-        for (int k = 0; k < nact; k++) sum += P[A[k]] * Q[A[k]];
+#pragma omp simd reduction(+ : sum)
+        for (int k = 0; k < nact; k++) sum += U[k] * W[k];
         const double pq = allsum(sum);
         stop_if_nan(pq);
         stop_if_breakdown(pq);
         const double a = rz / pq;
         double s0 = 0.0, s1 = 0.0;
+#pragma omp simd reduction(+ : s0, s1)
         for (int k = 0; k < nact; k++) {
-          const int o = A[k];
-          X[o] += a * P[o];
-          const double r = Rr[o] - a * Q[o];
-          Rr[o] = r;
+          X[k] += a * U[k];
+          const double r = R[k] - a * W[k];
+          R[k] = r;
           s0 += Wt[k] * r * r;
-          s1 += Z[o] * r * r;
+          s1 += Z[k] * r * r;
         }
         double local[2] = {s0, s1}, global[2];
         MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
@@ -831,21 +895,15 @@ void FixSinterOverdamped::solve()
         }
         const double beta = global[1] / rz;
         rz = global[1];
-        for (int k = 0; k < nact; k++) {
-          const int o = A[k];
-          P[o] = Z[o] * Rr[o] + beta * P[o];
-        }
+#pragma omp simd
+        for (int k = 0; k < nact; k++) U[k] = Z[k] * R[k] + beta * U[k];
       }
     }
     pipelined = false;
     // the true residual f - C x decides (the recursive one drifts)
-    apply(xsol, qvec);
-    for (int k = 0; k < nact; k++) {
-      const int o = A[k];
-      const int i = o / NVEC, m = o % NVEC;
-      const double b = m < 3 ? f[i][m] : torque[i][m - 3];
-      Rr[o] = b - Q[o];
-    }
+    apply(X, W);
+#pragma omp simd
+    for (int k = 0; k < nact; k++) R[k] = Wt[k] != 0.0 ? B[k] - W[k] : 0.0;
     rn2 = residual_norm2();
     converged = std::sqrt(rn2) <= target;
     if (!converged && (iter >= maxiter || !inner_converged))
@@ -866,18 +924,21 @@ void FixSinterOverdamped::solve()
     if (!(mask[i] & groupbit)) continue;
     for (int d = 0; d < NVEC; d++) {
       double *vd = d < 3 ? &v[i][d] : &omega[i][d - 3];
-      if (dinv[i][d] != 0.0) {
-        *vd += xsol[i][d];
-        if (d < 3)
-          f[i][d] = res[i][d];
-        else
-          torque[i][d - 3] = res[i][d];
-      } else {
+      if (dinv[i][d] == 0.0) {
         *vd = 0.0;
+        continue;
       }
+      // (a live component is active: its entry in the CG vectors)
+      int k = 0;
+      while (dofs[k] != d) k++;
+      const int o = i * ndof + k;
+      *vd += X[o];
+      if (d < 3)
+        f[i][d] = R[o];
+      else
+        torque[i][d - 3] = R[o];
     }
   }
-
   project_clusters();
 
   // the ghosts take the solved velocities too, and the pair evaluates single() with them:
@@ -1251,8 +1312,10 @@ int FixSinterOverdamped::pack_forward_comm(int n, int *list, double *buf, int /*
     for (int i = 0; i < n; i++)
       for (int d = 0; d < NVEC; d++) buf[m++] = comm_array[list[i]][d];
   } else {
-    for (int i = 0; i < n; i++)
-      for (int k = 0; k < ndof; k++) buf[m++] = comm_array[list[i]][dofs[k]];
+    for (int i = 0; i < n; i++) {
+      const double *a = comm_vec + (size_t) list[i] * ndof;
+      for (int k = 0; k < ndof; k++) buf[m++] = a[k];
+    }
   }
   return m;
 }
@@ -1267,8 +1330,10 @@ void FixSinterOverdamped::unpack_forward_comm(int n, int first, double *buf)
     for (int i = first; i < last; i++)
       for (int d = 0; d < NVEC; d++) comm_array[i][d] = buf[m++];
   } else {
-    for (int i = first; i < last; i++)
-      for (int k = 0; k < ndof; k++) comm_array[i][dofs[k]] = buf[m++];
+    for (int i = first; i < last; i++) {
+      double *a = comm_vec + (size_t) i * ndof;
+      for (int k = 0; k < ndof; k++) a[k] = buf[m++];
+    }
   }
 }
 
@@ -1282,8 +1347,10 @@ int FixSinterOverdamped::pack_reverse_comm(int n, int first, double *buf)
     for (int i = first; i < last; i++)
       for (int d = 0; d < NVEC; d++) buf[m++] = comm_array[i][d];
   } else {
-    for (int i = first; i < last; i++)
-      for (int k = 0; k < ndof; k++) buf[m++] = comm_array[i][dofs[k]];
+    for (int i = first; i < last; i++) {
+      const double *a = comm_vec + (size_t) i * ndof;
+      for (int k = 0; k < ndof; k++) buf[m++] = a[k];
+    }
   }
   return m;
 }
@@ -1300,8 +1367,10 @@ void FixSinterOverdamped::unpack_reverse_comm(int n, int *list, double *buf)
     for (int i = 0; i < n; i++)
       for (int d = 0; d < NVEC; d++) comm_array[list[i]][d] += buf[m++];
   } else {
-    for (int i = 0; i < n; i++)
-      for (int k = 0; k < ndof; k++) comm_array[list[i]][dofs[k]] += buf[m++];
+    for (int i = 0; i < n; i++) {
+      double *a = comm_vec + (size_t) list[i] * ndof;
+      for (int k = 0; k < ndof; k++) a[k] += buf[m++];
+    }
   }
 }
 
@@ -1309,6 +1378,10 @@ void FixSinterOverdamped::unpack_reverse_comm(int n, int *list, double *buf)
 
 double FixSinterOverdamped::memory_usage()
 {
-  return (double) nmax * (5 * NVEC + 1) * sizeof(double) + (double) atom->nmax * 4 * sizeof(double) +
-      (double) links.capacity() * sizeof(Link) + (double) gaps.capacity() * sizeof(Gap);
+  const double cg = (double) (cg_x.capacity() + cg_r.capacity() + cg_u.capacity() +
+                              cg_w.capacity() + cg_p.capacity() + cg_s.capacity() +
+                              cg_z.capacity() + cg_wt.capacity() + cg_b.capacity());
+  return (double) nmax * (2 * NVEC + 1) * sizeof(double) + (double) atom->nmax * 4 * sizeof(double) +
+      cg * sizeof(double) + (double) links.capacity() * sizeof(Link) +
+      (double) links2d.capacity() * sizeof(Link2d) + (double) gaps.capacity() * sizeof(Gap);
 }

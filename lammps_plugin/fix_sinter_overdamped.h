@@ -81,6 +81,16 @@ class FixSinterOverdamped : public Fix {
     SinterLaw::Contact c;
   };
   std::vector<Link> links;
+  // what the 2d product C u reads per contact, copied from links once per solve (one cache
+  // line instead of the 112-byte Link): the offsets 3 i, 3 j of the atoms in the CG vectors,
+  // where j's share is added (3 j, or the scratch slot 3 nall when it is dropped: newton off
+  // and j a ghost), and as pairs (one SSE2/NEON register each) n, (c_n, c_t), (l_i, l_j)
+  typedef double v2d __attribute__((vector_size(16)));
+  struct Link2d {
+    int oi, oj, ojw, unused;
+    v2d n, c, l;
+  };
+  std::vector<Link2d> links2d;
   struct Gap {
     int i, j;
     double n[3], gap, Rp;
@@ -89,22 +99,34 @@ class FixSinterOverdamped : public Fix {
 
   // per-atom work arrays (owned + ghost), valid within one solve
   int nmax;
-  double **xsol;     // solution increment dV
-  double **pdir;     // search direction (forward communicated)
-  double **qvec;     // C p (reverse communicated)
-  double **res;      // residual
-  double **dinv;     // inverse Jacobi diagonal, 0 for frozen components
+  double **pdir;     // the solved velocities (v, omega; forward communicated)
+  double **dinv;     // the diagonal of C, then the preconditioner, 0 for frozen components
   double *label;     // cluster labels
+  // CG vectors: ndof entries per atom (the active components dofs[]), contiguous, so that
+  // the owned part [0, nlocal ndof) is the vector of the unknowns itself and the loops are
+  // plain and vectorisable.  Frozen components have zero preconditioner and weight, so they
+  // stay 0 in the iterate and the search directions and never enter a dot product.  The two
+  // that apply() reads (x, u) are sized for owned + ghost atoms (the ghost entries are filled
+  // by forward comm), its output w for owned + ghost + one scratch atom; the others for the
+  // owned atoms.
+  std::vector<double> cg_x;     // solution increment dV
+  std::vector<double> cg_r;     // residual
+  std::vector<double> cg_u;     // preconditioned residual M^-1 r (classic CG: the direction p)
+  std::vector<double> cg_w;     // C u (reverse communicated with newton on)
+  std::vector<double> cg_p;     // Chronopoulos-Gear: search direction p
+  std::vector<double> cg_s;     // Chronopoulos-Gear: s = C p, by recurrence
+  std::vector<double> cg_z;     // preconditioner diagonal M^-1, 0 for frozen components
+  std::vector<double> cg_wt;    // weights in the residual norm (1, 1/R_i^2 for spins, 0 frozen)
+  std::vector<double> cg_b;     // right-hand side (f, torque)
   // contact clusters (relabelled when the contacts or the atoms' local order change)
   std::vector<int> cluster_of;    // owned atom -> index of its cluster of >= 2 atoms, or -1
   int nclus;                      // number of such clusters
   bool relabel;                   // contacts changed since the last labelling
   double contact_checksum;        // global checksum of the contacting ID pairs
   std::vector<double> xunwrap;    // unwrapped positions of the owned atoms
-  std::vector<int> act;       // the unknowns: offsets i * 6 + component of live owned components
-  std::vector<double> wgt;    // their weights in the residual norm (1, or 1/R_i^2 for spins)
-  int commflag;          // what the comm callbacks move (COMM_DOF, COMM_ALL, COMM_LABEL)
-  double **comm_array;   // the array they move
+  int commflag;          // what the comm callbacks move (COMM_VEC, COMM_ALL, COMM_LABEL)
+  double **comm_array;   // the per-atom array they move (COMM_ALL)
+  double *comm_vec;      // the CG vector they move (COMM_VEC: ndof entries per atom)
   bool insetup;          // solving in setup(): the first step is not growth-limited
 
   // diagnostics
@@ -119,7 +141,7 @@ class FixSinterOverdamped : public Fix {
   void grow();
   void build_links();
   void forward(double **, int mode);
-  void apply(double **in, double **out);
+  void apply(double *in, double *out);
   void solve();
   void label_clusters();
   void project_clusters();
