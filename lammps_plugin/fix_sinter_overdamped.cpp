@@ -21,7 +21,11 @@
                   0.1 A hfloor R_p (the new neck starts that much late over
                   the closing speed, a few s for copper); floor: a gap changes by at most A max(gap,
                   hfloor R_p) per step (geometric approach, many more steps)
-     growth G     the step grows by at most a factor G per step (default 1.2)
+     growth G     the step grows by at most a factor G per step (default 1.2;
+                  after a contact event the step regrows at this rate, so with
+                  adaptive 0.2 and growth 1.5 the paper's layer takes half the
+                  steps of adaptive 0.1 and growth 1.2 at no measurable cost in
+                  accuracy: workflows/bench_overdamped.py)
      dtmin D      lower bound of the step (default 0)
      dtmax D      upper bound of the step (default none)
      order 1|2    1: explicit Euler x += V dt; 2 (default): second-order

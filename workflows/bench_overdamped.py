@@ -9,14 +9,16 @@ script, each case a fresh ``mpiexec -n NP lmp`` process:
   its own error is estimated from a second run at adaptive 0.004 (AB2: error ~ adaptive^2, so
   the reference carries about a third of the difference between the two);
 * ``overdamped``: the setting for positions (the goal's measure) on this layer: tol 1e-3,
-  adaptive 0.1, hfloor 3e-4 (the fix's default, as is precond globalmass);
+  adaptive 0.2, growth 1.5, hfloor 3e-4 (the fix's default, as is precond globalmass);
 * ``overdamped_default``: the driver's default (in.sinter, sinternet run), tol 1e-4, which also
   gives the N_s of the contacts to a few %;
 * ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
   for the whole run), the usual way to run the model;
 * the work-precision series (not with ``--fast``): explicit with mass / 4 and / 16 and dt with
-  it (the same stability margin; up to 1e5 s), overdamped over tol, adaptive, hfloor, ``gaps floor`` and ``precond
-  mass``, and explicit and overdamped with ``newton on`` (all other cases run with newton off, as in.sinter does).
+  it (the same stability margin; up to 1e5 s), overdamped around ``overdamped`` over tol,
+  adaptive, growth, hfloor, ``gaps floor`` and ``precond mass``, the driver's step rule
+  (adaptive 0.1, growth 1.2) at tol 1e-3, and explicit and overdamped with ``newton on`` (all
+  other cases run with newton off, as in.sinter does).
 
 For each: wall time (LAMMPS loop time and process time; the fastest of ``--repeat`` timings,
 all of them recorded, since the machine may be shared), steps, CG iterations, and the error
@@ -194,9 +196,12 @@ def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
 
 def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool,
           repeats: int = 3) -> dict:
+    base = "tol 1e-3 adaptive 0.2 hfloor 3e-4 growth 1.5"
     cases = {"reference": "tol 1e-10 hfloor 3e-4 adaptive " + ("0.002" if check_reference else "0.005"),
-             # for positions (the goal's error measure) on this layer: tol 1e-3
-             "overdamped": "tol 1e-3 adaptive 0.1 hfloor 3e-4",
+             # for positions (the goal's error measure) on this layer: tol 1e-3, with the step
+             # rule at adaptive 0.2 and growth 1.5 (the trajectory error is the solver's, the
+             # steps add none measurable: see the adaptive and growth series)
+             "overdamped": base,
              # the driver's default (sinternet run, in.sinter; the fix's defaults otherwise):
              # tol 1e-4 also gives the N_s of the contacts to < 1 %
              "overdamped_default": "tol 1e-4 adaptive 0.1 hfloor 3e-4",
@@ -205,25 +210,28 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
         cases["reference_check"] = "tol 1e-10 hfloor 3e-4 adaptive 0.004"
         # the work-precision series: explicit with the mass divided by 4 and 16 and dt with it
         # (the stability bound 2 m / (z c) falls with the mass: the same margin); only up to
-        # 1e5 s (at 5e6 s the lightest case alone would take 8e7 steps); overdamped over its
-        # tolerance, step control and preconditioner
+        # 1e5 s (at 5e6 s the lightest case alone would take 8e7 steps); overdamped around
+        # ``base`` over its tolerance, step control and preconditioner
         if tend <= 1e5:
             for k in (4, 16):
                 cases[f"explicit_mass_div{k}"] = (f"explicit mass {EXPLICIT_MASS / k:g} "
                                             f"dt {EXPLICIT_DT / k:g}")
-        for tol in ("2e-3", "1e-6"):
-            cases[f"overdamped_tol{tol}"] = f"tol {tol} adaptive 0.1 hfloor 3e-4"
-        cases["overdamped_a0.2"] = "tol 1e-3 adaptive 0.2 hfloor 3e-4"
-        cases["overdamped_a0.03"] = "tol 1e-3 adaptive 0.03 hfloor 3e-4"
+        for tol in ("1.5e-3", "2e-3", "1e-6"):
+            cases[f"overdamped_tol{tol}"] = base.replace("tol 1e-3", f"tol {tol}")
+        # the driver's step rule (adaptive 0.1, growth 1.2: the fix's default) at tol 1e-3
+        cases["overdamped_a0.1_growth1.2"] = "tol 1e-3 adaptive 0.1 hfloor 3e-4"
+        cases["overdamped_a0.3"] = base.replace("adaptive 0.2", "adaptive 0.3")
+        cases["overdamped_a0.05"] = base.replace("adaptive 0.2", "adaptive 0.05")
+        cases["overdamped_growth1.2"] = base.replace("growth 1.5", "growth 1.2")
         for hf in ("1e-3", "3e-3", "1e-2"):
-            cases[f"overdamped_hfloor{hf}"] = f"tol 1e-3 adaptive 0.1 hfloor {hf}"
-        cases["overdamped_gaps_floor"] = "tol 1e-3 adaptive 0.1 hfloor 3e-4 gaps floor"
+            cases[f"overdamped_hfloor{hf}"] = base.replace("hfloor 3e-4", f"hfloor {hf}")
+        cases["overdamped_gaps_floor"] = base + " gaps floor"
         # the per-particle scaled mass preconditioner: fewer iterations, but mechanisms of
         # several particles are taken differently from the limit of explicit DEM
-        cases["overdamped_precond_mass"] = "tol 1e-3 adaptive 0.1 hfloor 3e-4 precond mass"
+        cases["overdamped_precond_mass"] = base + " precond mass"
         # newton on: one more reverse communication per CG iteration (and per explicit step)
         cases["explicit_newton_on"] = "explicit newton on"
-        cases["overdamped_newton_on"] = "tol 1e-3 adaptive 0.1 hfloor 3e-4 newton on"
+        cases["overdamped_newton_on"] = base + " newton on"
     sub = workdir / f"t{tend:g}"
     sub.mkdir()
     (sub / "layer.data").write_bytes((workdir / "layer.data").read_bytes())
