@@ -31,7 +31,12 @@
      order 1|2    1: explicit Euler x += V dt; 2 (default): second-order
                   Adams-Bashforth with the velocities of the last two steps,
                   x += dt ((1 + r/2) V_n - r/2 V_n-1), r = dt_n / dt_n-1 (Euler
-                  on the first step and for atoms without a previous velocity)
+                  on the first step and for atoms without a previous velocity; and
+                  on a step after which some atom's velocity changed by more than
+                  itself and the AB2 correction would move it by more than the
+                  landing overlap, e.g. the first instants of a new neck, where the
+                  extrapolation can move a pair backwards: it opened new contacts
+                  again step after step with coarse step controls)
      stoptime T   the adaptive step never passes the simulated time T: the
                   step that would is shortened to land on it (default: none)
      landevery T  the adaptive step lands on every multiple of the time T as
@@ -391,7 +396,32 @@ void FixSinterOverdamped::initial_integrate(int /*vflag*/)
   const int *mask = atom->mask;
   const int nlocal = atom->nlocal;
   const double dt = update->dt;
-  const bool ab2 = order == 2 && dtprev > 0.0;
+  bool ab2 = order == 2 && dtprev > 0.0;
+  if (ab2) {
+    // AB2 extrapolates the velocity linearly over the step; where it changed by more than
+    // itself since the last step (a new neck, whose motion stops within a few steps) the
+    // correction -r/2 dt (V_n - V_n-1) can outweigh dt V_n and move the pair backwards: it
+    // opened new contacts that then landed again, step after step.  A step on which that
+    // correction moves some atom by more than the landing overlap 0.1 A hfloor R is explicit
+    // Euler (velocities passing smoothly through zero move atoms by far less).
+    const double rr = dt / dtprev;
+    const double *radius = atom->radius;
+    int jump = 0;
+    for (int i = 0; i < nlocal && !jump; i++) {
+      if (!(mask[i] & groupbit) || vprev[i][NPREV - 1] == 0.0) continue;
+      double d2 = 0.0, v2 = 0.0;
+      for (int k = 0; k < 3; k++) {
+        const double d = v[i][k] - vprev[i][k];
+        d2 += d * d;
+        v2 += v[i][k] * v[i][k];
+      }
+      const double shift = 0.5 * rr * dt * std::sqrt(d2);
+      if (d2 > v2 && shift > 0.1 * alpha * hfloor * radius[i]) jump = 1;
+    }
+    int any = 0;
+    MPI_Allreduce(&jump, &any, 1, MPI_INT, MPI_MAX, world);
+    if (any) ab2 = false;
+  }
   const double r = ab2 ? dt / dtprev : 0.0;
   const double c1 = 1.0 + 0.5 * r, c0 = -0.5 * r;
   for (int i = 0; i < nlocal; i++) {

@@ -334,7 +334,8 @@ def test_balance_after_every_solve():
         fs = 9.0 / 8.0 * np.pi * R50 * COPPER.gamma
         assert np.abs(s["f"]).max() <= 1e-8 * fs
         assert fix_vector(lmp, "od", 1) <= 1e-10
-    assert lmp.get_thermo("time") > 1.0
+    # the adaptive steps grew from the initial 1e-2 s (25 of those would be 0.25 s)
+    assert lmp.get_thermo("time") > 0.5
     lmp.close()
     assert worst <= 1e-8, f"largest imbalance {worst:.2e} F_s"
 
@@ -531,6 +532,31 @@ def test_gap_lands_on_contact():
     assert t0_land < t_floor and t_land > t0_floor
     assert t_land == pytest.approx(t_floor, rel=0.02)
     assert steps_land < 0.7 * steps_floor     # (most of the steps follow the two necks)
+
+
+def test_new_contact_stays_closed_with_coarse_steps():
+    """A new neck with a coarse step control (hfloor 1e-2, adaptive 0.2, growth 1.5): once the
+    discs 1 and 3 touch they stay in contact and the neck grows.  (AB2 extrapolating the fast
+    motion of the first instants of a neck moved the pair backwards and opened the contact
+    again, step after step; such steps are explicit Euler.)"""
+    R = R50
+    lmp = new_lammps()
+    lmp.commands_string(setup_script(
+        three_discs_closing(R), np.full(3, R), "fix od all sinter/overdamped tol 1e-10 "
+        "adaptive 0.2 hfloor 1e-2 growth 1.5 stoptime 2000", half=1e-3)
+        + f"timestep 1e-2\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\n")
+    lmp.command("run 0 post no")
+    h13, steps = [], 0
+    while lmp.get_thermo("time") < 2000.0 and steps < 5000:
+        lmp.command("run 1 pre no post no")
+        steps += 1
+        h13.append(lmp.extract_variable("h13"))
+    lmp.close()
+    h13 = np.array(h13)
+    first = np.flatnonzero(h13 > 0.0)[0]
+    assert np.all(h13[first:] > 0.0), "the new contact opened again"
+    assert np.all(np.diff(h13[first:]) >= 0.0)
+    assert steps < 200      # (with the contact chattering: thousands)
 
 
 def test_landevery_lands_on_output_times():
