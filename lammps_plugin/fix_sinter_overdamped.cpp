@@ -72,7 +72,11 @@
    (forward comm of the search direction to ghosts, reverse comm of ghost
    contributions with newton on, MPI_Allreduce of the dot products; for
    tol >= 1e-9 in the Chronopoulos-Gear form, one global sum per iteration,
-   which on few ranks is what an iteration's time is mostly spent on).  The
+   which on few ranks is what an iteration's time is mostly spent on; the
+   pipelined CG of Ghysels and Vanroose, which hides that sum behind the next
+   product with a non-blocking MPI_Iallreduce, was measured slower on 2 ranks
+   here, 0.24 s against 0.19 s for the paper's layer to 1e5 s: more vector work,
+   and MPICH does not progress the sum in the background).  The
    warm start V0 is the previous step's solution, so f is the residual of the
    warm start.  (An extrapolated warm start, V_n + dt/dt_n-1 (V_n - V_n-1),
    halves the iterations but extrapolates the velocities along mechanisms,
