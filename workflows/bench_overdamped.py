@@ -9,7 +9,7 @@ script, each case a fresh ``mpiexec -n NP lmp`` process:
   its own error is estimated from a second run at adaptive 0.004 (AB2: error ~ adaptive^2, so
   the reference carries about a third of the difference between the two);
 * ``overdamped``: the setting for positions (the goal's measure) on this layer: tol 1e-3,
-  adaptive 0.2, growth 1.5, hfloor 3e-4 (the fix's default, as is precond globalmass);
+  adaptive 0.3, growth 1.5, hfloor 3e-4 (the fix's default, as is precond globalmass);
 * ``overdamped_default``: the driver's default (in.sinter, sinternet run), tol 1e-4, which also
   gives the N_s of the contacts to a few %;
 * ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
@@ -195,12 +195,14 @@ def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
 
 
 def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool,
-          repeats: int = 3) -> dict:
-    base = "tol 1e-3 adaptive 0.2 hfloor 3e-4 growth 1.5"
+          repeats: int = 5) -> dict:
+    base = "tol 1e-3 adaptive 0.3 hfloor 3e-4 growth 1.5"
     cases = {"reference": "tol 1e-10 hfloor 3e-4 adaptive " + ("0.002" if check_reference else "0.005"),
-             # for positions (the goal's error measure) on this layer: tol 1e-3, with the step
-             # rule at adaptive 0.2 and growth 1.5 (the trajectory error is the solver's, the
-             # steps add none measurable: see the adaptive and growth series)
+             # for positions (the goal's error measure) on this layer: tol 1e-3 (about a quarter
+             # of the 1 % budget), with the step rule at adaptive 0.3 and growth 1.5 (AB2 is
+             # stable on the Coble growth up to a relative change 1 / (1 + 1.5) = 0.4 per step;
+             # the trajectory error is the solver's, the steps add none measurable: see the
+             # adaptive and growth series)
              "overdamped": base,
              # the driver's default (sinternet run, in.sinter; the fix's defaults otherwise):
              # tol 1e-4 also gives the N_s of the contacts to < 1 %
@@ -220,8 +222,8 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
             cases[f"overdamped_tol{tol}"] = base.replace("tol 1e-3", f"tol {tol}")
         # the driver's step rule (adaptive 0.1, growth 1.2: the fix's default) at tol 1e-3
         cases["overdamped_a0.1_growth1.2"] = "tol 1e-3 adaptive 0.1 hfloor 3e-4"
-        cases["overdamped_a0.3"] = base.replace("adaptive 0.2", "adaptive 0.3")
-        cases["overdamped_a0.05"] = base.replace("adaptive 0.2", "adaptive 0.05")
+        cases["overdamped_a0.2"] = base.replace("adaptive 0.3", "adaptive 0.2")
+        cases["overdamped_a0.05"] = base.replace("adaptive 0.3", "adaptive 0.05")
         cases["overdamped_growth1.2"] = base.replace("growth 1.5", "growth 1.2")
         for hf in ("1e-3", "3e-3", "1e-2"):
             cases[f"overdamped_hfloor{hf}"] = base.replace("hfloor 3e-4", f"hfloor {hf}")
@@ -321,7 +323,7 @@ def main(argv=None) -> dict:
                     help="keep the runs of other end times already in --output")
     ap.add_argument("--np", type=int, default=2, help="MPI ranks (default 2)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--repeat", type=int, default=3,
+    ap.add_argument("--repeat", type=int, default=5,
                     help="timings per case, the fastest kept (explicit runs over 1e5 steps: once)")
     ap.add_argument("--output", type=Path, default=ROOT / "workflows" / "results" / "bench_overdamped.json")
     args = ap.parse_args(argv)
