@@ -297,15 +297,18 @@ def work_precision_figure(run: dict, path: Path) -> Path:
             continue
         ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=marker, color=colour,
                 ls="-" if family == "explicit" else "none", label=family)
-        for w, e, name in pts:
-            label = run[name]["integrator"].replace("explicit", "").replace("tol 1e-4 ", "")
-            ax.annotate(label.strip() or f"mass {EXPLICIT_MASS:g} dt {EXPLICIT_DT:g}", (w, e),
-                        fontsize=6, xytext=(3, 3), textcoords="offset points")
+        for k, (w, e, name) in enumerate(pts):
+            # the case's name (its settings are in the JSON), offsets alternating up and down
+            # so that the labels of the cluster at the same error stay apart
+            label = name.removeprefix(family).strip("_") or family
+            ax.annotate(label, (w, e), fontsize=6, xytext=(4, 6 if k % 2 else -9),
+                        textcoords="offset points")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("wall time (s, LAMMPS loop)")
     ax.set_ylabel("RMS position error / RMS displacement")
-    ax.set_title(f"paper's layer, t = {run['tend_s']:g} s, {run['ranks']} ranks", fontsize=9)
+    ax.set_title(f"paper's layer, t = {run['tend_s']:g} s, {run['ranks']} ranks; 'overdamped': "
+                 f"{run['overdamped']['integrator']}", fontsize=7)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
