@@ -23,9 +23,10 @@
                   hfloor R_p) per step (geometric approach, many more steps)
      growth G     the step grows by at most a factor G per step (default 1.2;
                   after a contact event the step regrows at this rate, so with
-                  adaptive 0.2 and growth 1.5 the paper's layer takes half the
-                  steps of adaptive 0.1 and growth 1.2 at no measurable cost in
-                  accuracy: workflows/bench_overdamped.py)
+                  adaptive 0.3 and growth 1.5 (AB2 is stable on the Coble growth
+                  up to a relative change 1 / (1 + growth) per step) the paper's
+                  layer takes 40 % of the steps of adaptive 0.1 and growth 1.2
+                  at no measurable cost in accuracy: workflows/bench_overdamped.py)
      dtmin D      lower bound of the step (default 0)
      dtmax D      upper bound of the step (default none)
      order 1|2    1: explicit Euler x += V dt; 2 (default): second-order
@@ -401,6 +402,7 @@ void FixSinterOverdamped::initial_integrate(int /*vflag*/)
   const int nlocal = atom->nlocal;
   const double dt = update->dt;
   bool ab2 = order == 2 && dtprev > 0.0;
+  const double r = ab2 ? dt / dtprev : 0.0;
   if (ab2) {
     // AB2 extrapolates the velocity linearly over the step; where it changed by more than
     // itself since the last step (a new neck, whose motion stops within a few steps) the
@@ -408,7 +410,6 @@ void FixSinterOverdamped::initial_integrate(int /*vflag*/)
     // opened new contacts that then landed again, step after step.  A step on which that
     // correction moves some atom by more than the landing overlap 0.1 A hfloor R is explicit
     // Euler (velocities passing smoothly through zero move atoms by far less).
-    const double rr = dt / dtprev;
     const double *radius = atom->radius;
     int jump = 0;
     for (int i = 0; i < nlocal && !jump; i++) {
@@ -419,14 +420,13 @@ void FixSinterOverdamped::initial_integrate(int /*vflag*/)
         d2 += d * d;
         v2 += v[i][k] * v[i][k];
       }
-      const double shift = 0.5 * rr * dt * std::sqrt(d2);
+      const double shift = 0.5 * r * dt * std::sqrt(d2);
       if (d2 > v2 && shift > 0.1 * alpha * hfloor * radius[i]) jump = 1;
     }
     int any = 0;
     MPI_Allreduce(&jump, &any, 1, MPI_INT, MPI_MAX, world);
     if (any) ab2 = false;
   }
-  const double r = ab2 ? dt / dtprev : 0.0;
   const double c1 = 1.0 + 0.5 * r, c0 = -0.5 * r;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
@@ -564,9 +564,9 @@ void FixSinterOverdamped::build_links()
     for (size_t k = 0; k < links.size(); k++) {
       const Link &l = links[k];
       Link2d &q = links2d[k];
-      q.oi = 3 * l.i;
-      q.oj = 3 * l.j;
-      q.ojw = 3 * ((force->newton_pair || l.jlocal) ? l.j : nall);
+      q.oi = ndof * l.i;
+      q.oj = ndof * l.j;
+      q.ojw = ndof * ((force->newton_pair || l.jlocal) ? l.j : nall);
       q.unused = 0;
       q.n = v2d{l.c.n[0], l.c.n[1]};
       q.c = v2d{l.c.cn, l.c.ct};

@@ -82,9 +82,10 @@ class FixSinterOverdamped : public Fix {
   };
   std::vector<Link> links;
   // what the 2d product C u reads per contact, copied from links once per solve (one cache
-  // line instead of the 112-byte Link): the offsets 3 i, 3 j of the atoms in the CG vectors,
-  // where j's share is added (3 j, or the scratch slot 3 nall when it is dropped: newton off
-  // and j a ghost), and as pairs (one SSE2/NEON register each) n, (c_n, c_t), (l_i, l_j)
+  // line instead of the 112-byte Link): the offsets ndof i, ndof j (ndof = 3) of the atoms
+  // in the CG vectors, where j's share is added (ndof j, or the scratch slot ndof nall when
+  // it is dropped: newton off and j a ghost), and as pairs (one SSE2/NEON register each) n,
+  // (c_n, c_t), (l_i, l_j)
   typedef double v2d __attribute__((vector_size(16)));
   struct Link2d {
     int oi, oj, ojw, unused;
