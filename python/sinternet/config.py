@@ -1,39 +1,10 @@
 """The run configuration of ``sinternet run``: a TOML file, validated with one-line errors.
 
-A config has three tables; every key is optional and defaults to the paper's case (Wang & Chen:
-the 500-disc copper layer at T = 1300 K, Table 1 data, eta = 0.001, dt = 1 s)::
-
-    [packing]                 # what to sinter: a preset packing, or an existing data file
-    preset = "paper500"       # paper500 | random50 | regular50 (see sinternet.packing.PRESETS)
-    seed = 0                  # seed of the random packing
-    data = ""                 # a LAMMPS data file instead of a preset (relative to the config)
-    # n, radius, circle_diameter, area_fraction, h0_over_R, polydispersity: preset overrides
-
-    [material]                # Eq. (1) and Table 1 (sinternet.physics.Material)
-    temperature = 1300.0      # K
-    dDb0 = 5.12e-15           # m^3/s
-    Qb = 1.05e5               # J/mol
-    gamma = 1.72              # J/m^2
-    omega = 1.18e-29          # m^3
-    eta = 0.001               # tangential viscosity (the paper uses 0.001 and 0)
-
-    [run]
-    integrator = "explicit"   # explicit | overdamped (fix sinter/overdamped)
-    dt = 1.0                  # s
-    tend = 2.0e6              # simulated time at the end, s
-    mass = "auto"             # kg per particle (mass scaling), or "auto": the stability guard
-    safety = 0.5              # ... picks the mass so that dt = safety x the bound at tend
-    stability = "refuse"      # refuse | warn | off: what to do with a dt above the bound
-    frames = 200              # dump frames over the run (used when dump_every = 0)
-    dump_every = 0            # steps between frames (0 = from frames)
-    restart_every = 0         # steps between restart files (0 = ~10 per run)
-    progress_every = 0        # steps between progress reports and checks (0 = ~100 per run)
-    amin = 0.0                # minimum neck radius / R_p in the viscous terms (0: exact
-                              # law explicit, 0.01 overdamped)
-    skin = 0.0                # neighbor skin, m (0 = R/4)
-    od_tol = 1e-4             # overdamped: CG tolerance (relative force residual)
-    od_adaptive = 0.1         # overdamped: max relative overlap change per step (0 = fixed dt)
-    od_hfloor = 3e-4          # overdamped: overlaps/gaps below this x R_p count as that much
+A config has three tables, ``[packing]``, ``[material]`` and ``[run]``; every key is optional and
+defaults to the paper's case (Wang & Chen: the 500-disc copper layer at T = 1300 K, Table 1 data,
+eta = 0.001, dt = 1 s).  The defaults are the field defaults of :class:`PackingConfig`,
+:class:`MaterialConfig` (from :data:`sinternet.physics.COPPER`) and :class:`RunConfig`; the
+reference page ``doc/config.md`` lists them key by key (a test keeps the two in agreement).
 
 :func:`load_config` reads and validates a file, :func:`config_from_dict` a dict (the same
 checks), :func:`to_toml` writes a config back (the run directory keeps the resolved copy).
@@ -44,10 +15,14 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the same parser, as a package
+    import tomli as tomllib
 
 from .errors import UserError
 from .physics import COPPER, Material
