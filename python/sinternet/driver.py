@@ -40,6 +40,7 @@ import numpy as np
 
 from . import __version__
 from . import physics
+from .geometry import contact_pairs
 from .config import Config, load_config, to_toml, validate
 from .errors import UserError
 
@@ -121,29 +122,6 @@ def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def contact_pairs(positions: np.ndarray, radii: np.ndarray):
-    """Pairs in contact (r < R_i + R_j): index arrays i < j, overlaps h and reduced radii."""
-    from scipy.spatial import cKDTree
-
-    pts = np.asarray(positions)[:, :2]
-    n = len(pts)
-    if n < 2:
-        empty = np.zeros(0)
-        return empty.astype(int), empty.astype(int), empty, empty
-    tree = cKDTree(pts)
-    pairs = tree.query_pairs(2.0 * float(np.max(radii)), output_type="ndarray")
-    if len(pairs) == 0:
-        empty = np.zeros(0)
-        return empty.astype(int), empty.astype(int), empty, empty
-    i, j = pairs[:, 0], pairs[:, 1]
-    r = np.linalg.norm(pts[i] - pts[j], axis=1)
-    h = radii[i] + radii[j] - r
-    keep = h > 0
-    i, j, h = i[keep], j[keep], h[keep]
-    rp = 2.0 * radii[i] * radii[j] / (radii[i] + radii[j])
-    return i, j, h, rp
-
-
 def stiffness(positions: np.ndarray, radii: np.ndarray, masses: np.ndarray, ids: np.ndarray,
               material: physics.Material, amin: float = 0.0, grow_for: float = 0.0) -> Stiffness:
     """The explicit stability bound of a state (optionally after ``grow_for`` more seconds).
@@ -160,7 +138,8 @@ def stiffness(positions: np.ndarray, radii: np.ndarray, masses: np.ndarray, ids:
         Predict the bound ``grow_for`` seconds later: every neck grows by the closed form of
         two-particle sintering, :func:`physics.two_particle_overlap`, from its present overlap.
     """
-    i, j, h, rp = contact_pairs(positions, radii)
+    contacts = contact_pairs(positions, radii)
+    i, j, h, rp = contacts.i, contacts.j, contacts.h, contacts.r_p
     n = len(radii)
     if grow_for > 0 and len(h):
         h = physics.two_particle_overlap(grow_for, h, rp, material)
@@ -418,8 +397,8 @@ def _radius_of_gyration(x: np.ndarray) -> float:
 
 
 def _pairs_set(x: np.ndarray, radii: np.ndarray) -> set[tuple[int, int]]:
-    i, j, _, _ = contact_pairs(x, radii)
-    return {(int(a) + 1, int(b) + 1) for a, b in zip(i, j)}
+    c = contact_pairs(x, radii)
+    return {(int(a) + 1, int(b) + 1) for a, b in zip(c.i, c.j)}
 
 
 def _prepare_directory(cfg: Config, out: Path, force: bool, quiet: bool,

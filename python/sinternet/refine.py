@@ -111,6 +111,7 @@ import numpy as np
 from . import driver
 from .config import Config, load_config
 from .errors import UserError
+from .geometry import contact_keys
 
 #: Event kinds, in the paper's order (Fig. 7, Fig. 8).
 KINDS: tuple[str, ...] = ("new_high", "chain_decay")
@@ -825,7 +826,7 @@ def read_text_frames(path: str | os.PathLike, keep: Callable[[int, float | None]
 def _contact_table(fr: TextFrame) -> tuple[np.ndarray, np.ndarray]:
     """Sorted (min id, max id) keys and N_s of a local-dump frame."""
     a, b = fr.col("id1").astype(np.int64), fr.col("id2").astype(np.int64)
-    key = (np.minimum(a, b) << 32) | np.maximum(a, b)
+    key = contact_keys(a, b, 1 << 32)  # one base for every frame, so keys compare across frames
     order = np.argsort(key)
     return key[order], fr.col("N_s")[order]
 

@@ -26,10 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
-def contact_keys(id1: np.ndarray, id2: np.ndarray, base: int) -> np.ndarray:
-    """Keys of unordered id pairs (``id1 < id2`` assumed), ``id1 * base + id2``."""
-    return np.asarray(id1, dtype=np.int64) * np.int64(base) + np.asarray(id2, dtype=np.int64)
+from sinternet.geometry import contact_keys  # noqa: F401  (the analysis names contacts by it)
 
 
 def in_sorted(keys: np.ndarray, sorted_ref: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from sinternet import physics
+from sinternet.geometry import contact_keys, contact_pairs
 from sinternet.physics import COPPER, Material
 
 #: Minimum neck radius / R_p of the viscous terms in the many-particle studies (regularises new
@@ -275,17 +276,11 @@ KE_BLOWUP = 1e6
 
 
 def _quasi_static_speed(x: np.ndarray, radii: np.ndarray, amin: float, m: Material) -> float:
-    from scipy.spatial import cKDTree
-
-    pairs = cKDTree(x).query_pairs(2.0 * float(radii.max()), output_type="ndarray")
-    hs = []
-    for i, j in pairs:
-        h = radii[i] + radii[j] - float(np.linalg.norm(x[i] - x[j]))
-        if h > 0:
-            hs.append((h, physics.reduced_radius(radii[i], radii[j])))
-    if not hs:
+    c = contact_pairs(x, radii)
+    if not len(c):
         return 0.0
-    h, rp = min(hs)
+    k = int(np.lexsort((c.r_p, c.h))[0])  # the smallest neck (ties: the smaller R_p)
+    h, rp = float(c.h[k]), float(c.r_p[k])
     h = max(h, 0.5 * amin**2 * rp)
     return physics.sintering_force(rp, m) / physics.normal_viscosity(h, rp, m)
 
@@ -351,11 +346,6 @@ def _snapshot(lmp, n: int, wall: float, style_local: int, type_array: int) -> Sn
     return Snapshot(time=float(lmp.get_thermo("time")), step=int(lmp.get_thermo("step")),
                     wall=wall, pos=xs, vel=vs, id1=id1, id2=id2, N_s=N_s, h=h,
                     ke=float(lmp.get_thermo("ke")))
-
-
-def contact_keys(id1: np.ndarray, id2: np.ndarray, n: int) -> np.ndarray:
-    """One integer per contact (``id1 * n + id2``, with ``id1 < id2``)."""
-    return np.asarray(id1, dtype=np.int64) * n + np.asarray(id2, dtype=np.int64)
 
 
 def frame_errors(test: Snapshot, ref: Snapshot, x0: np.ndarray, radius: float) -> dict[str, float]:
@@ -531,14 +521,7 @@ def neck_scale(snap: Snapshot, radius: float) -> tuple[float, float]:
 
 def initial_necks(x: np.ndarray, radii: np.ndarray) -> tuple[float, float]:
     """(c_max, z_max) of a packing: stiffest initial neck and largest coordination."""
-    from scipy.spatial import cKDTree
-
-    pairs = cKDTree(x).query_pairs(2.0 * float(radii.max()), output_type="ndarray")
-    c_max, z = 0.0, np.zeros(len(radii), dtype=int)
-    for i, j in pairs:
-        h = radii[i] + radii[j] - float(np.linalg.norm(x[i] - x[j]))
-        if h > 0:
-            z[i] += 1
-            z[j] += 1
-            c_max = max(c_max, physics.normal_viscosity(h, physics.reduced_radius(radii[i], radii[j])))
+    c = contact_pairs(x, radii)
+    z = c.degree(len(radii))
+    c_max = max((physics.normal_viscosity(h, rp) for h, rp in zip(c.h, c.r_p)), default=0.0)
     return c_max, float(z.max()) if len(z) else 0.0
