@@ -96,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     text = lines(res)
     print("\n".join(["Fig. 7/8 events:"] + ["  " + t for t in text]))
     out = Path(res["events_dir"]) / "fig78.json"
-    out.write_text(json.dumps(refine._plain({"lines": text, **res}), indent=1) + "\n")
+    out.write_text(json.dumps(refine.json_ready({"lines": text, **res}), indent=1) + "\n")
     print(f"numbers: {out}")
     return 0
 

@@ -22,7 +22,8 @@ Both readers (and ``.gz`` files):
   column (named) or malformed data.
 
 :func:`paired_frames` walks both files together and checks that they hold the same timesteps,
-naming the first mismatch.
+naming the first mismatch.  Where float32 is too coarse (comparing a dense re-run with its run
+to 1e-7 R, :mod:`sinternet.refine`), :func:`read_text_frames` parses any dump as text in float64.
 """
 
 from __future__ import annotations
@@ -31,11 +32,12 @@ import gzip
 import io
 import json
 import math
+import os
 import warnings
 from dataclasses import dataclass
 from itertools import islice
 from pathlib import Path
-from typing import IO, Iterator
+from typing import IO, Callable, Iterator
 
 import numpy as np
 
@@ -540,3 +542,56 @@ def paired_frames(atoms_path: str | Path | AtomDumpReader,
                 stacklevel=2,
             )
         yield fa, fc
+
+
+# ---------------------------------------------------------------------------------------------
+# Full precision: frames parsed as text in float64 (MDAnalysis keeps positions in float32)
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class TextFrame:
+    """One frame of a dump parsed as text in float64 (:func:`read_text_frames`)."""
+
+    step: int
+    time: float | None
+    columns: list[str]
+    data: np.ndarray
+
+    def col(self, name: str) -> np.ndarray:
+        return self.data[:, self.columns.index(name)]
+
+
+def read_text_frames(path: str | os.PathLike, keep: Callable[[int, float | None], bool]
+                     = lambda s, t: True, stop_after: int | None = None) -> list[TextFrame]:
+    """Frames of a per-atom or local dump (``.gz`` too) for which ``keep(step, time)`` holds.
+
+    A frame repeated with the same step keeps the later copy; reading stops after the first
+    frame with a step above ``stop_after``.
+    """
+    frames: dict[int, TextFrame] = {}
+    with open_text(Path(path)) as fh:
+        pending_time = None
+        while True:
+            line = fh.readline()
+            if not line:
+                break
+            if line.startswith("ITEM: TIME") and not line.startswith("ITEM: TIMESTEP"):
+                pending_time = float(fh.readline())
+                continue
+            if not line.startswith("ITEM: TIMESTEP"):
+                continue
+            step = int(fh.readline())
+            fh.readline()
+            n = int(fh.readline())
+            for _ in range(5):  # ITEM: BOX BOUNDS, its 3 lines, ITEM: ATOMS/ENTRIES ...
+                header = fh.readline()
+            cols = header.split()[2:]
+            rows = [fh.readline() for _ in range(n)]
+            t, pending_time = pending_time, None
+            if stop_after is not None and step > stop_after:
+                break
+            if keep(step, t):
+                data = (np.loadtxt(rows, ndmin=2) if n else np.zeros((0, len(cols))))
+                frames[step] = TextFrame(step, t, cols, data.reshape(n, len(cols)))
+    return [frames[s] for s in sorted(frames)]
+
+

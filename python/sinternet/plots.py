@@ -265,3 +265,67 @@ def animate_force_network(frames: Iterable[Mapping], path: str | Path, fps: int 
             writer.grab_frame()
     plt.close(fig)
     return path
+
+
+def event_figure(view, zoom: float = 6.0):
+    """Fig. 7 / Fig. 8 of one refined event (:class:`sinternet.refine.figures.EventView`).
+
+    A row of force-network panels of dense frames (:func:`force_network`), zoomed on the
+    event's particles (``zoom`` mean radii around them), the event contacts marked; below, the
+    plotted force against time from the dense frames with the coarse frames and the high-force
+    threshold overlaid, and the dense interval in which the event happens shaded.
+    """
+    from sinternet.store import read_frame
+
+    ev, picks, t = view.event, view.panels, view.time
+    fig = plt.figure(figsize=(3.2 * len(picks), 6.6))
+    gs = fig.add_gridspec(2, len(picks), height_ratios=(1.25, 1.0))
+    keys = set(ev.contacts)
+    centre = half = None
+    for col, k in enumerate(picks):
+        fr = read_frame(view.dense_h5, k)
+        row = {int(v): q for q, v in enumerate(np.asarray(fr["ids"]))}
+        c = fr["contacts"]
+        i = np.array([row[int(v)] for v in c["id1"]], dtype=int)
+        j = np.array([row[int(v)] for v in c["id2"]], dtype=int)
+        mark = np.array([(int(p), int(q)) in keys for p, q in zip(c["id1"], c["id2"])], dtype=bool)
+        pos, rad = np.asarray(fr["pos"], dtype=float), np.asarray(fr["radius"], dtype=float)
+        ax = fig.add_subplot(gs[0, col])
+        force_network(pos, rad, i, j, np.asarray(c["N_s"]), ax=ax, highlight=mark,
+                      title=f"({chr(ord('a') + col)}) t = {fr['time']:.6g} s, step {fr['step']}")
+        mine = np.array([row[p] for p in ev.particles if p in row], dtype=int)
+        if centre is None:
+            centre = pos[mine].mean(axis=0)
+            half = float(np.max(np.linalg.norm(pos[mine] - centre, axis=1))) + zoom * float(
+                np.mean(rad))
+        ax.set_xlim(centre[0] - half, centre[0] + half)
+        ax.set_ylim(centre[1] - half, centre[1] + half)
+        tip = pos[mine].mean(axis=0)
+        ax.annotate("", xy=(tip[0], tip[1]), xytext=(tip[0] + 0.55 * half, tip[1] + 0.55 * half),
+                    arrowprops={"arrowstyle": "->", "color": "#1f77b4", "lw": 1.5})
+    ax = fig.add_subplot(gs[1, :])
+    y, thr, b = view.value, view.threshold, view.bracket
+    ax.plot(t, y, "o-", ms=3, lw=1, color="#1f77b4", label=f"dense re-run ({len(t)} frames)")
+    ax.plot(view.coarse_time, view.coarse_value, "s", ms=9, mfc="none", mew=1.5, color="k",
+            label=f"coarse run ({len(view.coarse_value)} frames)")
+    ax.plot(t, thr, "--", lw=1, color="#7f7f7f",
+            label=f"high-force threshold {view.high_factor:g} <|N_s|>")
+    ax.plot(view.coarse_time, view.coarse_threshold, "x", ms=7, color="#7f7f7f",
+            label="threshold in the coarse frames")
+    for k in picks:
+        ax.axvline(t[k], color="#bbbbbb", lw=0.6, zorder=0)
+    if np.isfinite(b[0]):
+        ax.axvspan(b[0], b[1], color="#ff7f0e", alpha=0.2,
+                   label=f"event between {b[0]:.6g} and {b[1]:.6g} s")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(view.ylabel)
+    if np.nanmin(np.concatenate([y, thr])) > 0:
+        ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    title = ("Fig. 7: a new high force appears" if ev.kind == "new_high"
+             else "Fig. 8: a high-force chain decays")
+    ax.set_title(f"{title} ({ev.name}, coarse frame {ev.frame} at t = {ev.time:.4g} s; "
+                 "panels: red attractive, black repulsive, width |N_s|/<|N_s|>, dots = "
+                 "event contacts)", fontsize=9)
+    return fig
