@@ -23,7 +23,7 @@ execute_process(
   OUTPUT_VARIABLE LAMMPS_PYTHON_DIR OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc)
 if(NOT _rc EQUAL 0 OR NOT EXISTS "${LAMMPS_PYTHON_DIR}/include/lammps/pair.h")
   message(FATAL_ERROR "sinternet: cannot find the LAMMPS headers of the `lammps` Python package "
-                      "(looked in '${LAMMPS_PYTHON_DIR}/include/lammps'); install lammps[mpi]==2025.7.22.* first")
+                      "(looked in '${LAMMPS_PYTHON_DIR}/include/lammps'); install the lammps[mpi] pinned in pyproject.toml first")
 endif()
 set(LAMMPS_INCLUDE_DIR "${LAMMPS_PYTHON_DIR}/include/lammps")
 
@@ -36,7 +36,7 @@ find_path(MPICH_INCLUDE_DIR mpi.h HINTS ${MPICH_DIRS} NO_DEFAULT_PATH)
 find_library(MPICH_LIBRARY NAMES mpi libmpi.so.12 HINTS ${MPICH_DIRS} NO_DEFAULT_PATH)
 if(NOT MPICH_INCLUDE_DIR OR NOT MPICH_LIBRARY)
   message(FATAL_ERROR "sinternet: cannot find mpi.h and libmpi of the `mpich` wheel "
-                      "(searched: '${MPICH_DIRS}'); install lammps[mpi]==2025.7.22.* first")
+                      "(searched: '${MPICH_DIRS}'); install the lammps[mpi] pinned in pyproject.toml first")
 endif()
 message(STATUS "sinternet: LAMMPS headers ${LAMMPS_INCLUDE_DIR}")
 message(STATUS "sinternet: MPICH ${MPICH_INCLUDE_DIR} ${MPICH_LIBRARY}")

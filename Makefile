@@ -7,7 +7,9 @@ BIN    := $(VENV)/bin
 PY     := $(BIN)/python
 STAMP  := $(VENV)/.sinternet-installed
 SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(wildcard inputs/*) $(shell find python -name "*.py")
-PINS   := "lammps[mpi]==2025.7.22.4.0" "scikit-build-core==1.1.2"
+# the build requirements (the lammps wheel whose headers the plugin is built against, and the
+# build backend), read from pyproject.toml: the one place where versions are pinned
+PINS   := $(shell sed -n 's/^requires = \[\(.*\)\]$$/\1/p' pyproject.toml | tr ',' ' ')
 RUN    ?= runs/paper500
 NP     ?= 2
 INTEGRATOR ?= explicit

@@ -25,6 +25,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 from sinternet.report.common import fmt, md_table, write_csv, write_json
 from sinternet.report.index import write_index
+from sinternet.report.results import BenchmarkLayoutError, need, positive, results_dir
 
 #: The benchmarks tabulated here: name -> (file pattern in the results folder, command).
 BENCHMARKS: dict[str, tuple[str, str]] = {
@@ -40,29 +41,6 @@ PAIR_STYLES = {"sinter": "sinter/coble", "granular": "granular"}
 GOAL_ERROR = 0.01
 #: ... in <= this fraction of the explicit wall time.
 GOAL_WALL = 0.1
-
-
-class BenchmarkLayoutError(ValueError):
-    """A result file that lacks a field its table needs (an older or a foreign layout)."""
-
-
-def _need(d: Mapping[str, Any], key: str, where: str) -> Any:
-    """``d[key]``, or :class:`BenchmarkLayoutError` naming the field and the file."""
-    if not isinstance(d, Mapping) or key not in d:
-        raise BenchmarkLayoutError(f"{where}: no field {key!r}")
-    return d[key]
-
-
-def _num(d: Mapping[str, Any], key: str, where: str) -> float:
-    """A positive finite number ``d[key]`` (timings and counts), else a layout error."""
-    v = _need(d, key, where)
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        raise BenchmarkLayoutError(f"{where}: field {key!r} is not a number ({v!r})") from None
-    if not (math.isfinite(v) and v > 0):
-        raise BenchmarkLayoutError(f"{where}: field {key!r} is not positive ({v!r})")
-    return v
 
 
 def _cell(v: Any) -> str:
@@ -105,19 +83,19 @@ def pair_rows(data: Mapping[str, Any], where: str = "bench_pair.json") -> list[d
     BenchmarkLayoutError
         When a field is missing or not a positive number.
     """
-    results = _need(data, "results", where)
+    results = need(data, "results", where)
     if not isinstance(results, list) or not results:
         raise BenchmarkLayoutError(f"{where}: 'results' is not a non-empty list")
     rows = []
     for k, res in enumerate(results):
         w = f"{where} results[{k}]"
-        row: dict[str, Any] = {"atoms": int(_num(res, "atoms", w)),
-                               "ranks": int(_num(res, "ranks", w)),
-                               "steps": int(_num(res, "steps", w))}
+        row: dict[str, Any] = {"atoms": int(positive(res, "atoms", w)),
+                               "ranks": int(positive(res, "ranks", w)),
+                               "steps": int(positive(res, "steps", w))}
         for key in PAIR_STYLES:
-            st = _need(res, key, w)
-            particle_steps = _num(st, "atoms", f"{w}.{key}") * _num(st, "steps", f"{w}.{key}")
-            loop, pair = _num(st, "loop_s", f"{w}.{key}"), _num(st, "pair_s", f"{w}.{key}")
+            st = need(res, key, w)
+            particle_steps = positive(st, "atoms", f"{w}.{key}") * positive(st, "steps", f"{w}.{key}")
+            loop, pair = positive(st, "loop_s", f"{w}.{key}"), positive(st, "pair_s", f"{w}.{key}")
             row[f"{key}_loop_s"] = loop
             row[f"{key}_pair_s"] = pair
             row[f"{key}_Mps"] = particle_steps / loop / 1e6
@@ -262,16 +240,16 @@ def run_rows(data: Mapping[str, Any], where: str = "bench_run.json") -> list[dic
     BenchmarkLayoutError
         When a field is missing or not a positive number.
     """
-    cases = _need(data, "cases", where)
+    cases = need(data, "cases", where)
     if not isinstance(cases, list) or not cases:
         raise BenchmarkLayoutError(f"{where}: 'cases' is not a non-empty list")
     rows = []
     for k, c in enumerate(cases):
         w = f"{where} cases[{k}]"
-        steps, loop = _num(c, "steps", w), _num(c, "wall_time_loop", w)
-        atoms = _num(c, "atoms", w)
-        rows.append({"ranks": int(_num(c, "ranks", w)), "atoms": int(atoms), "steps": int(steps),
-                     "loop_s": loop, "command_s": _num(c, "wall_time_command", w),
+        steps, loop = positive(c, "steps", w), positive(c, "wall_time_loop", w)
+        atoms = positive(c, "atoms", w)
+        rows.append({"ranks": int(positive(c, "ranks", w)), "atoms": int(atoms), "steps": int(steps),
+                     "loop_s": loop, "command_s": positive(c, "wall_time_command", w),
                      "steps_per_s": steps / loop, "ns": loop / (steps * atoms) * 1e9})
     rows.sort(key=lambda r: r["ranks"])
     for r in rows:
@@ -326,13 +304,13 @@ def packing_rows(data: Mapping[str, Any], where: str = "bench_packing.json"
     BenchmarkLayoutError
         When ``cases``, ``n`` or ``wall_seconds`` is missing.
     """
-    cases = _need(data, "cases", where)
+    cases = need(data, "cases", where)
     if not isinstance(cases, list) or not cases:
         raise BenchmarkLayoutError(f"{where}: 'cases' is not a non-empty list")
     rows = []
     for k, c in enumerate(cases):
         w = f"{where} cases[{k}]"
-        n, wall = int(_num(c, "n", w)), _num(c, "wall_seconds", w)
+        n, wall = int(positive(c, "n", w)), positive(c, "wall_seconds", w)
         ov = c.get("overlap_over_h0") or {}
         rows.append({"n": n, "wall_s": wall, "us_per_disc": wall / n * 1e6,
                      "jam_s": c.get("jam_seconds"), "neck_s": c.get("neck_seconds"),
@@ -388,18 +366,18 @@ def analysis_rows(data: Mapping[str, Any], where: str = "bench_analysis.json"
     BenchmarkLayoutError
         When a timing, a count or the memory is missing.
     """
-    results = _need(data, "results", where)
+    results = need(data, "results", where)
     if not isinstance(results, list) or not results:
         raise BenchmarkLayoutError(f"{where}: 'results' is not a non-empty list")
     rows = []
     for k, c in enumerate(results):
         w = f"{where} results[{k}]"
-        frames, parts, sec = _num(c, "frames", w), _num(c, "particles", w), _num(c, "seconds", w)
+        frames, parts, sec = positive(c, "frames", w), positive(c, "particles", w), positive(c, "seconds", w)
         rows.append({"case": str(c.get("case", k)), "frames": int(frames), "particles": int(parts),
                      "contacts": c.get("mean_contacts"), "seconds": sec,
                      "frames_per_s": frames / sec, "particle_frames_per_s": frames * parts / sec,
-                     "peak_mb": _num(c, "peak_rss_kb", w) / 1024,
-                     "import_mb": _num(c, "import_rss_kb", w) / 1024,
+                     "peak_mb": positive(c, "peak_rss_kb", w) / 1024,
+                     "import_mb": positive(c, "import_rss_kb", w) / 1024,
                      "dump_mb": c["dump_bytes"] / 1e6 if c.get("dump_bytes") else None,
                      "h5_mb": c["h5_bytes"] / 1e6 if c.get("h5_bytes") else None})
     return rows
@@ -467,19 +445,19 @@ def overdamped_rows(data: Mapping[str, Any], where: str = "bench_overdamped.json
     BenchmarkLayoutError
         When a run has no ``explicit`` case or a case lacks its wall time.
     """
-    runs = _need(data, "runs", where)
+    runs = need(data, "runs", where)
     if not isinstance(runs, list) or not runs:
         raise BenchmarkLayoutError(f"{where}: 'runs' is not a non-empty list")
     rows = []
     for k, run in enumerate(runs):
         w = f"{where} runs[{k}]"
-        ex = _need(run, "explicit", w)
-        ex_wall = _num(ex, "loop_seconds", f"{w}.explicit")
+        ex = need(run, "explicit", w)
+        ex_wall = positive(ex, "loop_seconds", f"{w}.explicit")
         ex_err = (ex.get("error") or {}).get("rms_dx_over_rms_displacement")
         cases = [c for c, v in run.items() if isinstance(v, Mapping) and "loop_seconds" in v]
         for c in sorted(cases, key=lambda c: (_kind(c), run[c]["loop_seconds"])):
             v = run[c]
-            wall = _num(v, "loop_seconds", f"{w}.{c}")
+            wall = positive(v, "loop_seconds", f"{w}.{c}")
             err = v.get("error") or {}
             rms = err.get("rms_dx_over_rms_displacement", v.get("estimated_error_rms"))
             ratio = wall / ex_wall
@@ -535,14 +513,6 @@ def _section_overdamped(name: str, data: Mapping[str, Any], rows: Sequence[Mappi
 
 
 # ---------------------------------------------------------------------------- the study
-
-
-def _results_dir() -> Path | None:
-    for base in [Path.cwd(), *Path.cwd().parents]:
-        cand = base / "workflows" / "results"
-        if cand.exists():
-            return cand
-    return None
 
 
 def _flatten_records(data: Any) -> list[dict[str, Any]]:
@@ -616,7 +586,7 @@ def study_performance(output: str | Path = "report", results: str | Path | None 
     """
     out = Path(output) / "performance"
     out.mkdir(parents=True, exist_ok=True)
-    folder = Path(results) if results else _results_dir()
+    folder = Path(results) if results else results_dir()
     files = sorted(folder.glob("*.json")) if folder and folder.exists() else []
     loaded: dict[str, Any] = {}
     unreadable: dict[str, str] = {}

@@ -20,7 +20,7 @@ from sinternet.report.common import (AMIN, SimResult, benchmark_packing, fit_slo
                                      frame_errors, md_table, neck_scale, read_csv, rule_mass,
                                      simulate, write_csv, write_json)
 from sinternet.report.index import write_index
-from sinternet.report.performance import BenchmarkLayoutError, _need, _num, _results_dir
+from sinternet.report.results import BenchmarkLayoutError, need, positive, results_dir
 
 #: The two-particle problem: the paper's copper discs (R = 127 um) with h0 = 1e-3 R.
 TWO_RADIUS = 127e-6
@@ -329,19 +329,19 @@ def layer500_rows(data: Mapping[str, Any], where: str = LAYER500_FILE) -> list[d
         When ``runs`` is missing or empty, a run has no ``explicit`` case, or a case lacks its
         wall time.
     """
-    runs = _need(data, "runs", where)
+    runs = need(data, "runs", where)
     if not isinstance(runs, list) or not runs:
         raise BenchmarkLayoutError(f"{where}: 'runs' is not a non-empty list")
     rows: list[dict[str, Any]] = []
     for k, run in enumerate(runs):
         w = f"{where} runs[{k}]"
-        ex = _need(run, "explicit", w)
-        ex_wall = _num(ex, "loop_seconds", f"{w}.explicit")
+        ex = need(run, "explicit", w)
+        ex_wall = positive(ex, "loop_seconds", f"{w}.explicit")
         ex_rms = (ex.get("error") or {}).get("rms_dx_over_rms_displacement")
         for case, v in run.items():
             if not (isinstance(v, Mapping) and "loop_seconds" in v):
                 continue
-            wall = _num(v, "loop_seconds", f"{w}.{case}")
+            wall = positive(v, "loop_seconds", f"{w}.{case}")
             err = v.get("error") or {}
             rms = err.get("rms_dx_over_rms_displacement", v.get("estimated_error_rms"))
             fam = _family(case)
@@ -415,7 +415,7 @@ def layer500_part(results: str | Path | None, out: Path) -> dict[str, Any]:
     if results is not None and Path(results).suffix == ".json":
         path: Path | None = Path(results)
     else:
-        folder = Path(results) if results is not None else _results_dir()
+        folder = Path(results) if results is not None else results_dir()
         path = folder / LAYER500_FILE if folder is not None else None
     info: dict[str, Any] = {"status": "missing", "file": str(path) if path else LAYER500_FILE,
                             "message": "", "rows": [], "runs": [], "fast": False, "packing": {}}
