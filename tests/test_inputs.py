@@ -38,7 +38,7 @@ def test_every_variable_is_documented():
 
 
 def test_package_ships_the_same_script():
-    from sinternet.driver import script_path
+    from sinternet.simulation import script_path
 
     assert script_path().read_text() == IN_SINTER.read_text()
 

@@ -1,17 +1,11 @@
 """Run a configuration through LAMMPS (``lammps.lammps`` + mpi4py): ``sinternet run``.
 
-One source of truth for the simulation: the driver runs ``in.sinter`` (the very script of
-``lmp -in inputs/in.sinter``, shipped inside the package) through ``lmp.file()`` with its
-variables given as ``-var`` command-line arguments and ``run=no``, then issues the steps itself
-as ``run N upto`` chunks (``pre no post no`` after the first), which LAMMPS integrates bitwise
-like one ``run``.  Between chunks it reports progress on rank 0 and checks the state:
+One source of truth for the simulation: the driver runs ``in.sinter`` through
+:class:`sinternet.simulation.Simulation` in ``run N upto`` chunks.  Between chunks it reports
+progress on rank 0 and checks the state:
 
-* the explicit stability bound ``dt < 2 m / S_i`` with ``S_i = sum_j c_ij`` over the contacts of
-  particle ``i`` (``c = max(c_n, 3.5 c_t)``: ``c_n = pi a^4/(8 Delta_b)``; the tangential
-  coefficient counts 3.5 times because rotation adds ``R^2/I = 2.5/m`` to each particle's
-  inverse mass), i.e. :func:`physics.explicit_stable_dt` with ``c_max = S_i/z_i``.  At the start
-  the bound is also predicted at ``tend`` by growing every neck with the closed form
-  :func:`physics.two_particle_overlap`; ``mass = "auto"`` picks the mass from that prediction.
+* the explicit stability bound of :mod:`sinternet.stability` (``dt < 2 m / S_i``), also
+  predicted at ``tend``; ``mass = "auto"`` picks the mass from that prediction.
 * blow-up: non-finite positions, a particle moving more than 0.1 R per step, the layer's radius
   of gyration doubling (``in.sinter`` has the same guard as ``fix halt``).
 * the inertia indicator ``max_i |F_i| / F_s``: the largest net force (``m dv/dt``) relative to
@@ -31,23 +25,25 @@ import re
 import shutil
 import sys
 import time
-from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from . import __version__
 from . import physics
-from .geometry import contact_pairs
 from .config import Config, load_config, to_toml, validate
+from .dumps import truncate_dump
 from .errors import UserError
+from .geometry import contact_pairs
+from .simulation import (DATA_NAME, Simulation, check_no_spaces, lammps_message, lammps_variables,
+                         root_call, world)
+from .stability import (TANGENTIAL_WEIGHT, Stiffness, auto_mass, end_of_stability,  # noqa: F401
+                        stiffness)
 
 #: Names of the files of a run directory.
 INPUT_NAME = "input.toml"
 CONFIG_NAME = "config.toml"
-DATA_NAME = "packing.data"
 METADATA_NAME = "packing.json"
 SUMMARY_NAME = "summary.json"
 PROGRESS_NAME = "progress.json"
@@ -55,137 +51,11 @@ RUN_FILES = ("atoms.dump", "contacts.dump", "thermo.dat", "log.lammps", SUMMARY_
              PROGRESS_NAME)
 RESTART_RE = re.compile(r"^restart\.(\d+)$")
 
-#: Tangential viscous coefficient weight in the stability bound (see the module docstring).
-TANGENTIAL_WEIGHT = 3.5
 #: Inertia indicator above which the summary warns.
 INERTIA_WARN = 0.1
 #: Wall seconds between progress lines (the checks run after every chunk).
 PROGRESS_SECONDS = 3.0
 
-
-def script_path() -> Path:
-    """The ``in.sinter`` shipped in the package (a copy of ``inputs/in.sinter``)."""
-    path = Path(str(resources.files("sinternet") / "in.sinter"))
-    if not path.is_file():  # pragma: no cover - broken install
-        raise UserError(f"in.sinter is missing from the installed package ({path}); reinstall")
-    return path
-
-
-# ---------------------------------------------------------------------------------------------
-# Stability, from the geometry of a state
-# ---------------------------------------------------------------------------------------------
-@dataclass
-class Stiffness:
-    """Viscous stiffness of a state and the explicit stability bound it implies.
-
-    Attributes
-    ----------
-    dt_bound : float
-        Largest stable time step (s) with the masses of the state (inf without contacts).
-    particle : int
-        Id of the particle that sets the bound (0 without contacts).
-    coordination : int
-        Its number of contacts.
-    c_max : float
-        Largest single-contact coefficient ``max(c_n, 3.5 c_t)`` (N s/m).
-    stiffness : float
-        ``S = sum_j c_ij`` of the limiting particle (N s/m).
-    contacts : int
-        Number of contacts (h > 0).
-    mass_needed : float
-        Mass (kg) for which ``dt`` equals ``safety`` times the bound (filled by the caller).
-    """
-
-    dt_bound: float
-    particle: int
-    coordination: int
-    c_max: float
-    stiffness: float
-    contacts: int
-    per_particle: np.ndarray  # S_i, for the mass that a given dt needs
-
-    def mass_for(self, dt: float, safety: float = 1.0) -> float:
-        """The uniform particle mass with which ``dt`` is ``safety`` times the bound."""
-        if self.stiffness <= 0:
-            return 0.0
-        z = max(self.coordination, 1)
-        return physics.mass_for_dt(dt, self.stiffness / z, z, safety) if z >= 2 else \
-            self.stiffness * dt / safety
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"dt_bound": _finite(self.dt_bound), "particle": self.particle,
-                "coordination": self.coordination, "c_max": self.c_max,
-                "stiffness": self.stiffness, "contacts": self.contacts}
-
-
-def _finite(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
-def stiffness(positions: np.ndarray, radii: np.ndarray, masses: np.ndarray, ids: np.ndarray,
-              material: physics.Material, amin: float = 0.0, grow_for: float = 0.0) -> Stiffness:
-    """The explicit stability bound of a state (optionally after ``grow_for`` more seconds).
-
-    Parameters
-    ----------
-    positions, radii, masses, ids
-        Per-particle arrays (positions (N, 2 or 3)).
-    material
-        The contact law's material.
-    amin
-        Minimum neck radius / R_p of the viscous terms (pair_style ... amin).
-    grow_for
-        Predict the bound ``grow_for`` seconds later: every neck grows by the closed form of
-        two-particle sintering, :func:`physics.two_particle_overlap`, from its present overlap.
-    """
-    contacts = contact_pairs(positions, radii)
-    i, j, h, rp = contacts.i, contacts.j, contacts.h, contacts.r_p
-    n = len(radii)
-    if grow_for > 0 and len(h):
-        h = physics.two_particle_overlap(grow_for, h, rp, material)
-    a2 = np.maximum(2.0 * h * rp, (amin * rp) ** 2)
-    db = physics.delta_b(material)
-    cn = math.pi * a2 * a2 / (8.0 * db)
-    ct = material.eta * math.pi * a2 * rp * rp / (8.0 * db)
-    c = np.maximum(cn, TANGENTIAL_WEIGHT * ct)
-    s = np.zeros(n)
-    z = np.zeros(n, dtype=int)
-    np.add.at(s, i, c)
-    np.add.at(s, j, c)
-    np.add.at(z, i, 1)
-    np.add.at(z, j, 1)
-    if not len(c):
-        return Stiffness(math.inf, 0, 0, 0.0, 0.0, 0, s)
-    # bound of particle k: explicit_stable_dt(m, S/z, z) = 2 m / S (z >= 2), m / S (z = 1)
-    with np.errstate(divide="ignore"):
-        bound = np.where(s > 0, np.where(z >= 2, 2.0, 1.0) * masses / s, np.inf)
-    k = int(np.argmin(bound))
-    return Stiffness(float(bound[k]), int(ids[k]), int(z[k]), float(c.max()), float(s[k]),
-                     int(len(c)), s)
-
-
-def auto_mass(stiff: Stiffness, dt: float, safety: float) -> float:
-    """The mass scaling of ``mass = "auto"``: ``dt`` at ``safety`` x the bound, 2 digits up."""
-    zs = np.where(stiff.per_particle > 0, 1.0, 0.0)
-    if not zs.any():
-        raise UserError("mass = \"auto\" needs contacts to size the mass; give run.mass in kg")
-    m = stiff.mass_for(dt, safety)
-    exponent = math.floor(math.log10(m)) - 1
-    return math.ceil(m / 10**exponent) * 10**exponent
-
-
-def end_of_stability(st0_positions, radii, masses, ids, material, amin, dt, t_now, t_end):
-    """Largest end time (s) up to which the predicted bound stays above ``dt`` (bisection)."""
-    def ok(t):
-        return stiffness(st0_positions, radii, masses, ids, material, amin,
-                         grow_for=t - t_now).dt_bound >= dt
-    if not ok(t_now):
-        return t_now
-    lo, hi = t_now, t_end
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
 
 
 # ---------------------------------------------------------------------------------------------
@@ -199,43 +69,6 @@ def restart_files(run_dir: Path) -> list[tuple[int, Path]]:
         if m and p.is_file() and p.stat().st_size > 0:
             out.append((int(m.group(1)), p))
     return sorted(out)
-
-
-def truncate_dump(path: Path, step: int) -> int:
-    """Cut a LAMMPS dump (per-atom or local, with or without ``ITEM: TIME``) before ``step``.
-
-    Frames of timestep >= ``step`` are removed (the resumed run writes them again).  Returns
-    the number of frames kept.
-    """
-    if not path.exists():
-        return 0
-    kept = 0
-    cut = None
-    with path.open("rb") as fh:
-        offset = 0
-        pending_time = None  # offset of an "ITEM: TIME" line that opens the next frame
-        expect = None
-        for line in fh:
-            if expect == "time":
-                expect = None
-            elif expect == "step":
-                expect = None
-                if int(line.split()[0]) >= step:
-                    cut = frame_start
-                    break
-                kept += 1
-            elif line.startswith(b"ITEM: TIME") and not line.startswith(b"ITEM: TIMESTEP"):
-                pending_time = offset
-                expect = "time"
-            elif line.startswith(b"ITEM: TIMESTEP"):
-                frame_start = pending_time if pending_time is not None else offset
-                pending_time = None
-                expect = "step"
-            offset += len(line)
-    if cut is not None:
-        with path.open("r+b") as fh:
-            fh.truncate(cut)
-    return kept
 
 
 def truncate_thermo(path: Path, step: int | None = None) -> None:
@@ -260,37 +93,10 @@ def truncate_thermo(path: Path, step: int | None = None) -> None:
     path.write_text("".join(keep))
 
 
-def _write_json(path: Path, data: dict) -> None:
+def write_json_atomic(path: Path, data: dict) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
     os.replace(tmp, path)
-
-
-# ---------------------------------------------------------------------------------------------
-# MPI helpers
-# ---------------------------------------------------------------------------------------------
-def _world(comm=None):
-    if comm is not None:
-        return comm
-    from .lammps_env import mpi_comm
-
-    return mpi_comm()
-
-
-def _root_call(comm, fn: Callable[[], Any]) -> Any:
-    """Run ``fn`` on rank 0 and broadcast its result, or its UserError, to every rank."""
-    result, error = None, None
-    if comm.rank == 0:
-        try:
-            result = fn()
-        except UserError as exc:
-            error = str(exc)
-        except Exception as exc:  # a bug: still do not leave the other ranks waiting
-            error = f"{type(exc).__name__}: {exc}"
-    result, error = comm.bcast((result, error), root=0)
-    if error is not None:
-        raise UserError(error)
-    return result
 
 
 class _Printer:
@@ -317,78 +123,6 @@ def _fmt_time(seconds: float) -> str:
         return f"{seconds // 60} min {seconds % 60:02d} s"
     return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
 
-
-# ---------------------------------------------------------------------------------------------
-# The run
-# ---------------------------------------------------------------------------------------------
-class _Simulation:
-    """One LAMMPS instance running in.sinter on ``comm`` (every rank holds one)."""
-
-    def __init__(self, comm, variables: dict[str, Any]):
-        from .lammps_env import new_lammps
-
-        self.comm = comm
-        args = ["-log", "none", "-screen", "none", "-nocite"]
-        for key, value in variables.items():
-            args += ["-var", key, str(value)]
-        self.variables = variables
-        try:
-            self.lmp = new_lammps(args, comm=comm)
-        except Exception as exc:
-            raise UserError(f"LAMMPS could not start: {exc}") from None
-        try:
-            self.lmp.file(str(script_path()))
-        except Exception as exc:
-            self.close()
-            raise UserError(f"LAMMPS stopped while setting up in.sinter: {_lammps_message(exc)}"
-                            f" (see {variables.get('out')}/log.lammps)") from None
-        self.first = True
-
-    def close(self) -> None:
-        if getattr(self, "lmp", None) is not None:
-            self.lmp.close()
-            self.lmp = None
-
-    @property
-    def step(self) -> int:
-        return int(self.lmp.extract_global("ntimestep"))
-
-    @property
-    def time(self) -> float:
-        return float(self.lmp.extract_global("atime"))
-
-    @property
-    def dt(self) -> float:
-        """The current time step (the overdamped fix changes it when adaptive)."""
-        return float(self.lmp.extract_global("dt"))
-
-    def run_to(self, step: int) -> None:
-        pre = "yes" if self.first else "no"
-        self.lmp.command(f"run {step} upto pre {pre} post no")
-        self.first = False
-
-    def state(self) -> dict[str, np.ndarray]:
-        """Per-atom arrays ordered by id, on every rank (a collective gather)."""
-        lmp = self.lmp
-
-        def get(name, count, kind=1):
-            return np.array(np.ctypeslib.as_array(lmp.gather_atoms(name, kind, count)))
-
-        n = int(lmp.get_natoms())
-        return {
-            "ids": np.arange(1, n + 1),
-            "x": get("x", 3).reshape(n, 3),
-            "v": get("v", 3).reshape(n, 3),
-            "f": get("f", 3).reshape(n, 3),
-            "radius": get("radius", 1),
-            "mass": get("rmass", 1),
-        }
-
-
-def _lammps_message(exc: Exception) -> str:
-    text = str(exc).strip()
-    text = text.replace("ERROR: ", "").replace("ERROR on proc 0: ", "")
-    return " ".join(text.split())
 
 
 def _radius_of_gyration(x: np.ndarray) -> float:
@@ -441,29 +175,6 @@ def _prepare_directory(cfg: Config, out: Path, force: bool, quiet: bool,
     return {"lines": lines}
 
 
-def _variables(cfg: Config, out: Path, mass: float, restart: Path | None) -> dict[str, Any]:
-    r, m = cfg.run, cfg.material
-    v: dict[str, Any] = {
-        "dt": repr(r.dt), "tend": repr(r.tend), "mass": repr(float(mass)),
-        "dump_every": r.resolved_dump_every(), "thermo_every": r.resolved_dump_every(),
-        "restart_every": r.resolved_restart_every(), "out": str(out),
-        "integrator": r.integrator, "temperature": repr(m.temperature), "eta": repr(m.eta),
-        "dDb0": repr(m.dDb0), "Qb": repr(m.Qb), "gamma": repr(m.gamma), "omega": repr(m.omega),
-        "amin": repr(r.resolved_amin()), "skin": repr(r.skin), "run": "no",
-        "od_tol": repr(r.od_tol), "od_adaptive": repr(r.od_adaptive),
-        "od_hfloor": repr(r.od_hfloor), "frames": r.frames,
-    }
-    if restart is None:
-        v["data"] = str(out / DATA_NAME)
-    else:
-        v["restart"] = str(restart)
-    return v
-
-
-def _check_no_spaces(out: Path) -> None:
-    if any(ch.isspace() for ch in str(out)):
-        raise UserError(f"the output path may not contain spaces (LAMMPS splits words): {out}")
-
 
 def run(cfg: Config, output: str | Path, *, quiet: bool = False, force: bool = False,
         input_text: str | None = None, comm=None) -> dict[str, Any]:
@@ -490,18 +201,18 @@ def run(cfg: Config, output: str | Path, *, quiet: bool = False, force: bool = F
         Bad request (output folder taken, dt above the stability bound, ...), or a run that
         became unstable or blew up (the summary then has ``status`` "unstable"/"blown up").
     """
-    comm = _world(comm)
+    comm = world(comm)
     out = Path(output).resolve()
-    _check_no_spaces(out)
+    check_no_spaces(out)
     say = _Printer(comm.rank, quiet)
     validate(cfg)
     if cfg.run.integrator == "overdamped":
         _require_overdamped(comm)
-    prep = _root_call(comm, lambda: _prepare_directory(cfg, out, force, quiet, input_text))
+    prep = root_call(comm, lambda: _prepare_directory(cfg, out, force, quiet, input_text))
     for line in prep["lines"]:
         say(line)
     mass = cfg.run.mass
-    sim = _Simulation(comm, _variables(cfg, out, 1.0 if mass == "auto" else mass, None))
+    sim = Simulation(comm, lammps_variables(cfg, out, 1.0 if mass == "auto" else mass, None))
     try:
         state = sim.state()
         material = cfg.material.material()
@@ -596,7 +307,7 @@ def _s(x: float) -> str:
     return f"{x:.3g} s" if math.isfinite(x) else "none (no contacts)"
 
 
-def _loop(sim: _Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
+def _loop(sim: Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
           pred: Stiffness, say, comm) -> dict[str, Any]:
     """Run the chunks from the current step to the end; write progress and the summary."""
     r = cfg.run
@@ -641,7 +352,7 @@ def _loop(sim: _Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
         try:
             sim.run_to(target)
         except Exception as exc:
-            msg = _lammps_message(exc)
+            msg = lammps_message(exc)
             if "Fix halt condition for fix-id guard" in msg:
                 msg = ("the blow-up guard of in.sinter fired (a particle moved more than 0.1 R "
                        "in one step, the layer flew apart or particles were lost): explicit "
@@ -685,7 +396,7 @@ def _loop(sim: _Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
                 f"shrinkage {100.0 * (1.0 - rg / info['rg0']):.3f} %  dt bound "
                 f"{_s(st.dt_bound)}  inertia {inertia:.2g}")
         if comm.rank == 0:
-            _write_json(out / PROGRESS_NAME, {**info, "step": step, "time": sim.time,
+            write_json_atomic(out / PROGRESS_NAME, {**info, "step": step, "time": sim.time,
                                               "wall_time": wall_before + wall})
         if r.integrator == "explicit" and r.stability != "off" and r.dt > st.dt_bound:
             msg = (f"the run became unstable at step {step} (t = {sim.time:.4g} s): dt = "
@@ -706,7 +417,7 @@ def _loop(sim: _Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
     summary = _summary(cfg, out, info, sim, status, error, stab_start, pred, last,
                        inertia_series, warnings, wall, wall_before, start_step, comm)
     if comm.rank == 0:
-        _write_json(out / SUMMARY_NAME, summary)
+        write_json_atomic(out / SUMMARY_NAME, summary)
     if error is not None:
         raise UserError(error + f" (files kept in {out}; summary.json has status '{status}')")
     for w in summary["warnings"]:
@@ -821,9 +532,9 @@ def resume(run_dir: str | Path, *, quiet: bool = False, tend: float | None = Non
     UserError
         Not a run directory, no restart file, nothing left to run.
     """
-    comm = _world(comm)
+    comm = world(comm)
     out = Path(run_dir).resolve()
-    _check_no_spaces(out)
+    check_no_spaces(out)
     say = _Printer(comm.rank, quiet)
     cfg_path = out / CONFIG_NAME
     if not cfg_path.is_file():
@@ -861,14 +572,14 @@ def resume(run_dir: str | Path, *, quiet: bool = False, tend: float | None = Non
                 "used)\nextended with --resume --tend by sinternet " + __version__))
         return {"step": step, "path": str(path), "progress": progress}
 
-    prep = _root_call(comm, prepare)
+    prep = root_call(comm, prepare)
     step = prep["step"]
     info = prep["progress"]
     info["resumed_from"] = list(info.get("resumed_from", [])) + [step]
     say(f"resuming {out} from restart.{step} (t = {step * cfg.run.dt:g} s)")
     if cfg.run.integrator == "overdamped":
         _require_overdamped(comm)
-    sim = _Simulation(comm, _variables(cfg, out, float(cfg.run.mass), Path(prep["path"])))
+    sim = Simulation(comm, lammps_variables(cfg, out, float(cfg.run.mass), Path(prep["path"])))
     try:
         if sim.step != step:
             raise UserError(f"restart.{step} holds step {sim.step}")

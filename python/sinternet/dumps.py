@@ -595,3 +595,39 @@ def read_text_frames(path: str | os.PathLike, keep: Callable[[int, float | None]
     return [frames[s] for s in sorted(frames)]
 
 
+def truncate_dump(path: Path, step: int) -> int:
+    """Cut a LAMMPS dump (per-atom or local, with or without ``ITEM: TIME``) before ``step``.
+
+    Frames of timestep >= ``step`` are removed (the resumed run writes them again).  Returns
+    the number of frames kept.
+    """
+    if not path.exists():
+        return 0
+    kept = 0
+    cut = None
+    frame_start = 0  # offset where the current frame starts (its ITEM: TIME, if any)
+    with path.open("rb") as fh:
+        offset = 0
+        pending_time = None  # offset of an "ITEM: TIME" line that opens the next frame
+        expect = None
+        for line in fh:
+            if expect == "time":
+                expect = None
+            elif expect == "step":
+                expect = None
+                if int(line.split()[0]) >= step:
+                    cut = frame_start
+                    break
+                kept += 1
+            elif line.startswith(b"ITEM: TIME") and not line.startswith(b"ITEM: TIMESTEP"):
+                pending_time = offset
+                expect = "time"
+            elif line.startswith(b"ITEM: TIMESTEP"):
+                frame_start = pending_time if pending_time is not None else offset
+                pending_time = None
+                expect = "step"
+            offset += len(line)
+    if cut is not None:
+        with path.open("r+b") as fh:
+            fh.truncate(cut)
+    return kept

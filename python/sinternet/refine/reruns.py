@@ -18,6 +18,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from sinternet import driver
+from sinternet.simulation import (Simulation, check_no_spaces, lammps_message, lammps_variables,
+                                  world)
 from sinternet.config import Config, load_config
 from sinternet.errors import UserError
 from sinternet.refine.common import DEFAULT_FRAMES, SCHEDULE_VARIABLE, SPEC_NAME
@@ -172,7 +174,7 @@ def _spec(out: Path, cfg: Config, sched: Schedule, start: tuple[int, Path, bool]
     """What a re-run worker needs: the driver's in.sinter variables, the dump schedule."""
     s_start, path, is_restart = start
     r = cfg.run
-    v = driver._variables(cfg, out, float(r.mass), path if is_restart else None)
+    v = lammps_variables(cfg, out, float(r.mass), path if is_restart else None)
     if not is_restart:
         v["data"] = str(path)
     v["restart_every"] = 0
@@ -194,7 +196,7 @@ def _spec(out: Path, cfg: Config, sched: Schedule, start: tuple[int, Path, bool]
 
 def _run_spec(spec: dict[str, Any], comm) -> dict[str, Any]:
     """Run a window spec on every rank of ``comm`` (the worker of :func:`rerun_window`)."""
-    sim = driver._Simulation(comm, spec["variables"])
+    sim = Simulation(comm, spec["variables"])
     t_wall = _time.perf_counter()
     try:
         if sim.step != spec["start_step"]:
@@ -227,7 +229,7 @@ def _run_spec(spec: dict[str, Any], comm) -> dict[str, Any]:
     except UserError:
         raise
     except Exception as exc:  # a LAMMPS error: one line, like the driver
-        raise UserError(f"LAMMPS stopped in the re-run: {driver._lammps_message(exc)} (see "
+        raise UserError(f"LAMMPS stopped in the re-run: {lammps_message(exc)} (see "
                         f"{spec['out']}/log.lammps)") from None
     finally:
         sim.close()
@@ -273,7 +275,7 @@ def rerun_window(run_dir: str | os.PathLike, out_dir: str | os.PathLike,
     ranks = int(np)  # ``np`` is the rank count here (numpy is not used in this function)
     run_dir = Path(run_dir).resolve()
     out = Path(out_dir).resolve()
-    driver._check_no_spaces(out)
+    check_no_spaces(out)
     cfg = run_config(run_dir)
     s0, s1 = int(window_steps[0]), int(window_steps[1])
     t0, t1 = float(window_times[0]), float(window_times[1])
@@ -287,7 +289,7 @@ def rerun_window(run_dir: str | os.PathLike, out_dir: str | os.PathLike,
     out.mkdir(parents=True)
     spec = _spec(out, cfg, sched, start, (s0, s1), (t0, t1))
     if ranks <= 1:
-        info = _run_spec(spec, driver._world(None))
+        info = _run_spec(spec, world(None))
     else:
         spec_path = out / SPEC_NAME
         spec_path.write_text(json.dumps(spec, indent=1) + "\n")
