@@ -26,6 +26,7 @@ import os
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Sequence
 
@@ -418,6 +419,29 @@ def cmd_report(args) -> int:
     return int(report.main(args.args) or 0)
 
 
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def _warning_printer(fallback):
+    """A ``warnings.showwarning`` for the command: a warning of sinternet's own code (a category
+    defined in sinternet, or raised from a file of the package) is one line ``sinternet:
+    warning: ...`` on stderr (rank 0), like the driver's; any other goes to ``fallback``."""
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        try:
+            ours = (category.__module__.startswith("sinternet")
+                    or Path(filename).resolve().is_relative_to(_PACKAGE_DIR))
+        except (OSError, ValueError, TypeError):
+            ours = False
+        if not ours:
+            fallback(message, category, filename, lineno, file, line)
+        elif _rank() == 0:
+            print(f"sinternet: warning: {message}", file=sys.stderr if file is None else file,
+                  flush=True)
+
+    return show
+
+
 COMMANDS = {"pack": cmd_pack, "run": cmd_run, "analyze": cmd_analyze, "pipeline": cmd_pipeline,
             "refine": cmd_refine, "report": cmd_report}
 
@@ -425,6 +449,12 @@ COMMANDS = {"pack": cmd_pack, "run": cmd_run, "analyze": cmd_analyze, "pipeline"
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``sinternet``; returns the exit status (2 for a UserError)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    with warnings.catch_warnings():
+        warnings.showwarning = _warning_printer(warnings.showwarning)
+        return _main(argv)
+
+
+def _main(argv: list[str]) -> int:
     try:
         parser = build_parser()
         if argv[:1] == ["report"]:  # everything after 'report' belongs to sinternet.report
