@@ -782,7 +782,10 @@ def _summary(cfg, out, info, sim, status, error, stab_start, pred, last, inertia
             warnings.append(f"inertia was not negligible until t = {qs_after:.3g} s "
                             f"({100 * qs_after / max(sim.time, 1e-300):.0f} % of the run): max "
                             "net force above 0.1 F_s; a smaller mass (or dt) shortens it")
-    frames = r.dump_every and (step // r.dump_every + 1)
+    if r.adaptive:  # the dumps go by simulated time: one every tend / frames, from t = 0
+        frames = min(r.frames, int(sim.time / r.tend * r.frames * (1 + 1e-9))) + 1
+    else:
+        frames = r.dump_every and (step // r.dump_every + 1)
     return {
         "status": status,
         "error": error,
