@@ -153,10 +153,26 @@ def test_guard_refuses_an_unstable_dt(bench, capsys):
     assert cli.main(["run", str(cfg), "--output", str(d / "later"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "stable now but not after the necks grow" in err and "run.mass >=" in err
-    # the mass it names is accepted
     needed = float(err.split("run.mass >= ")[1].split()[0])
-    m = driver.stiffness  # noqa: F841 - documentation: the bound is recomputed by the driver
     assert needed > MASS
+    # the mass it names (3 digits, rounded) is tight: 1 % below it is refused again ...
+    cfg = write_config(d / "below.toml", data, tend=2e5, mass=0.99 * needed)
+    assert cli.main(["run", str(cfg), "--output", str(d / "below"), "--quiet"]) == 2
+    assert "stable now but not after the necks grow" in capsys.readouterr().err
+    # ... and 1 % above it the run starts and runs: killed once its first restart file (step
+    # 1000) is written, without an error or a warning before it
+    cfg = write_config(d / "needed.toml", data, tend=2e5, mass=1.01 * needed, frames=2,
+                       restart_every=1000)
+    proc = subprocess.Popen([sinternet_exe(), "run", str(cfg), "--output", str(d / "needed"),
+                             "--quiet"], env=subprocess_env(), stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not glob.glob(str(d / "needed" / "restart.*")):
+        assert proc.poll() is None, f"the run with the named mass ended: {proc.stderr.read()}"
+        assert time.time() < deadline
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    _, err = proc.communicate()
+    assert "sinternet: error" not in err and "sinternet: warning" not in err, err
 
 
 def test_guard_accepts_a_stable_dt_and_auto_mass_is_stable(bench):

@@ -71,17 +71,18 @@ def test_forces_balance_in_every_frame(serial):
 
 
 def test_two_ranks_equal_one(serial, data, tmp_path):
-    """Same trajectory to the accuracy of the adaptive integration.
+    """Same trajectory to the accuracy of the solver at the driver's defaults (od_tol 1e-4,
+    od_adaptive 0.1).
 
-    The two decompositions sum the CG dot products in another order; the round-off, at the
-    solver tolerance, moves the adaptive step sequence, and the positions then differ by the
-    integration error of od_adaptive 0.03 (measured: 3.5e-5 R at 5000 s), not more.
+    The two decompositions sum the CG dot products in another order, so the CG stops on
+    another iterate within the tolerance and the adaptive step sequence may move; measured at
+    5000 s: the positions differ by 1.3e-6 R.
     """
     cfg = write_config(tmp_path / "od.toml", data, integrator="overdamped", tend=TEND,
                        frames=FRAMES, mass=2e10)
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet", np_=2)
     d = np.abs(last_positions(serial) - last_positions(tmp_path / "run")).max()
-    assert d < 1e-3 * R50, f"1 vs 2 ranks differ by {d / R50:.2e} R"
+    assert d < 4e-6 * R50, f"1 vs 2 ranks differ by {d / R50:.2e} R"
 
 
 def test_lmp_equals_sinternet_run(serial, data, tmp_path):
@@ -96,7 +97,9 @@ def test_lmp_equals_sinternet_run(serial, data, tmp_path):
 
 def test_resume_extends_to_the_same_end(serial, data, tmp_path):
     """A run to tend/2, resumed from its last restart to tend: the same end state to the
-    integration accuracy (after read_restart the first step is an Euler step)."""
+    integration accuracy of the defaults (od_adaptive 0.1): after read_restart the first step
+    is an Euler step and the step sequence differs from the unbroken run's.  Measured at 5000
+    s: 2.9e-5 R."""
     cfg = write_config(tmp_path / "od.toml", data, integrator="overdamped", tend=TEND / 2,
                        frames=FRAMES, mass=2e10, restart_every=50)
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet")
@@ -105,4 +108,4 @@ def test_resume_extends_to_the_same_end(serial, data, tmp_path):
     assert s["status"] == "complete"
     assert s["simulated_time"] == pytest.approx(TEND, rel=1e-12)
     d = np.abs(last_positions(serial) - last_positions(tmp_path / "run")).max()
-    assert d < 1e-3 * R50, f"resumed run differs by {d / R50:.2e} R"
+    assert d < 5e-5 * R50, f"resumed run differs by {d / R50:.2e} R"
