@@ -38,15 +38,33 @@ if(NOT MPICH_INCLUDE_DIR OR NOT MPICH_LIBRARY)
   message(FATAL_ERROR "sinternet: cannot find mpi.h and libmpi of the `mpich` wheel "
                       "(searched: '${MPICH_DIRS}'); install lammps[mpi]==2025.7.22.* first")
 endif()
-message(STATUS "sinternet: LAMMPS headers ${LAMMPS_INCLUDE_DIR}")
+# The LAMMPS version the plugin is compiled for, as LAMMPS spells it ("22 Jul 2025"): the
+# headers of the wheel carry no version.h, so LAMMPS_VERSION is made from the version of its
+# pkg-config file (2025.7.22.x); the plugin loader compares it with the running LAMMPS.
+file(STRINGS "${LAMMPS_PYTHON_DIR}/pkgconfig/liblammps.pc" _lmp_pc REGEX "^Version:")
+if(NOT _lmp_pc MATCHES "Version: *([0-9][0-9][0-9][0-9])\\.([0-9]+)\\.([0-9]+)")
+  message(FATAL_ERROR "sinternet: cannot read the LAMMPS version from "
+                      "'${LAMMPS_PYTHON_DIR}/pkgconfig/liblammps.pc' (got '${_lmp_pc}')")
+endif()
+set(_lmp_months Jan Feb Mar Apr May Jun Jul Aug Sep Oct Nov Dec)
+math(EXPR _lmp_month_index "${CMAKE_MATCH_2} - 1")
+list(GET _lmp_months ${_lmp_month_index} _lmp_month)
+set(LAMMPS_VERSION_STRING "${CMAKE_MATCH_3} ${_lmp_month} ${CMAKE_MATCH_1}")
+message(STATUS "sinternet: LAMMPS headers ${LAMMPS_INCLUDE_DIR} (LAMMPS ${LAMMPS_VERSION_STRING})")
 message(STATUS "sinternet: MPICH ${MPICH_INCLUDE_DIR} ${MPICH_LIBRARY}")
 
 add_library(sinternetplugin MODULE
   lammps_plugin/sinter_plugin.cpp
   lammps_plugin/pair_sinter_coble.cpp
-  lammps_plugin/fix_sinter_overdamped.cpp)
+  lammps_plugin/fix_sinter_overdamped.cpp
+  lammps_plugin/viscous_operator.cpp
+  lammps_plugin/cg_solver.cpp
+  lammps_plugin/unknowns.cpp
+  lammps_plugin/free_clusters.cpp
+  lammps_plugin/step_control.cpp)
 # LAMMPS in the wheel was built with -DLAMMPS_SMALLBIG (the default integer sizes).
-target_compile_definitions(sinternetplugin PRIVATE LAMMPS_SMALLBIG)
+target_compile_definitions(sinternetplugin PRIVATE LAMMPS_SMALLBIG
+                           "LAMMPS_VERSION=\"${LAMMPS_VERSION_STRING}\"")
 target_include_directories(sinternetplugin PRIVATE lammps_plugin ${LAMMPS_INCLUDE_DIR} ${MPICH_INCLUDE_DIR})
 target_link_libraries(sinternetplugin PRIVATE ${MPICH_LIBRARY})
 # -fopenmp-simd: honour '#pragma omp simd' (vectorised reductions in the CG loops of fix

@@ -24,6 +24,7 @@
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <vector>
 
 using namespace LAMMPS_NS;
 
@@ -136,8 +137,9 @@ void PairSinterCoble::settings(int narg, char **arg)
 void PairSinterCoble::coeff(int narg, char **arg)
 {
   if (narg < 2)
-    error->all(FLERR, "Pair coeff for sinter/coble: expected 'pair_coeff I J temperature T dDb0 D "
-                      "Qb Q gamma G omega O eta E'");
+    error->all(FLERR,
+               "Pair coeff for sinter/coble: expected 'pair_coeff I J temperature T dDb0 D "
+               "Qb Q gamma G omega O eta E'");
   if (!allocated) allocate();
 
   int ilo, ihi, jlo, jhi;
@@ -172,7 +174,8 @@ void PairSinterCoble::coeff(int narg, char **arg)
 
   const SinterLaw::Material m{value[0], value[1], value[2], value[3], value[4], value[5]};
   if (!(m.temperature > 0.0))
-    error->all(FLERR, "Pair coeff for sinter/coble: temperature must be > 0 K, got {}", m.temperature);
+    error->all(FLERR, "Pair coeff for sinter/coble: temperature must be > 0 K, got {}",
+               m.temperature);
   if (!(m.dDb0 > 0.0))
     error->all(FLERR, "Pair coeff for sinter/coble: dDb0 must be > 0 m^3/s, got {}", m.dDb0);
   if (!(m.Qb >= 0.0))
@@ -198,7 +201,8 @@ void PairSinterCoble::coeff(int narg, char **arg)
     }
   }
   if (count == 0)
-    error->all(FLERR, "Pair coeff for sinter/coble: no type pair I <= J in '{} {}'", arg[0], arg[1]);
+    error->all(FLERR, "Pair coeff for sinter/coble: no type pair I <= J in '{} {}'", arg[0],
+               arg[1]);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -223,20 +227,18 @@ void PairSinterCoble::init_style()
 
   // largest radius of each type: contacts exist only for r < R_i + R_j
   const int ntypes = atom->ntypes;
-  double *local = new double[ntypes + 1];
-  for (int t = 0; t <= ntypes; t++) local[t] = 0.0;
+  std::vector<double> local(ntypes + 1, 0.0);
   const double *radius = atom->radius;
   const int *type = atom->type;
   for (int i = 0; i < atom->nlocal; i++) local[type[i]] = MAX(local[type[i]], radius[i]);
-  MPI_Allreduce(local, maxrad, ntypes + 1, MPI_DOUBLE, MPI_MAX, world);
-  delete[] local;
+  MPI_Allreduce(local.data(), maxrad, ntypes + 1, MPI_DOUBLE, MPI_MAX, world);
 }
 
 /* ---------------------------------------------------------------------- */
 
 SinterLaw::Material PairSinterCoble::material(int i, int j) const
 {
-  return SinterLaw::Material{temperature[i][j], dDb0[i][j], Qb[i][j],
+  return SinterLaw::Material{temperature[i][j], dDb0[i][j],  Qb[i][j],
                              gamma[i][j],       omega[i][j], eta[i][j]};
 }
 
@@ -251,7 +253,7 @@ double PairSinterCoble::init_one(int i, int j)
                i, j, MIN(i, j), MAX(i, j));
   if (temperature[i][j] <= 0.0)
     error->all(FLERR, "Pair style sinter/coble: temperature of types {} {} must be > 0 K, got {}",
-                i, j, temperature[i][j]);
+               i, j, temperature[i][j]);
 
   law[i][j] = SinterLaw::derive(material(i, j));
   law[j][i] = law[i][j];
@@ -363,8 +365,7 @@ double PairSinterCoble::single(int i, int j, int itype, int jtype, double rsq,
   // N_s of compute pair/local is the applied force on any number of ranks; atom->v otherwise
   const int nall = atom->nlocal + atom->nghost;
   if (vcache_step == update->ntimestep && vcache_n == nall && i < nall && j < nall) {
-    SinterLaw::relative_velocity(c, vcache[i], vcache[j], vcache[i] + 3, vcache[j] + 3, hdot,
-                                 udot);
+    SinterLaw::relative_velocity(c, vcache[i], vcache[j], vcache[i] + 3, vcache[j] + 3, hdot, udot);
   } else {
     SinterLaw::relative_velocity(c, atom->v[i], atom->v[j], atom->omega[i], atom->omega[j], hdot,
                                  udot);

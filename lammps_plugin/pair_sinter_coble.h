@@ -49,8 +49,8 @@ class PairSinterCoble : public Pair {
   // per type pair: the pair_coeff values and what is derived from them
   double **temperature, **dDb0, **Qb, **gamma, **omega, **eta;
   SinterLaw::Coeffs **law;
-  double *maxrad;    // largest radius of each type (for the neighbor cutoff)
-  double **vcache;   // v and omega of owned + ghost atoms at the last cache_velocities()
+  double *maxrad;     // largest radius of each type (for the neighbor cutoff)
+  double **vcache;    // v and omega of owned + ghost atoms at the last cache_velocities()
   int vcache_max, vcache_n;
   bigint vcache_step;
 

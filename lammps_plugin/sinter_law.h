@@ -33,12 +33,13 @@
 #define SINTERNET_SINTER_LAW_H
 
 #include <cmath>
+#include <cstring>
 
 namespace SinterLaw {
 
 constexpr double PI = 3.14159265358979323846;
-constexpr double BOLTZMANN = 1.380649e-23;        // J/K
-constexpr double GAS_CONSTANT = 8.314462618;      // J/(mol K)
+constexpr double BOLTZMANN = 1.380649e-23;      // J/K
+constexpr double GAS_CONSTANT = 8.314462618;    // J/(mol K)
 
 /* The six material parameters of one type pair, as given to pair_coeff. */
 struct Material {
@@ -76,15 +77,15 @@ inline Coeffs derive(const Material &m)
 
 /* Geometry and viscous coefficients of one contact. */
 struct Contact {
-  double r;          // centre distance
-  double n[3];       // unit normal, j -> i
-  double h;          // overlap
-  double Rp;         // reduced radius
-  double a;          // neck radius (Coble), sqrt(2 h R_p)
-  double cn;         // normal viscous coefficient, N s/m
-  double ct;         // tangential viscous coefficient, N s/m
-  double Fs;         // magnitude of the attractive sintering force, N
-  double li, lj;     // lever arms: distances of the centres to the neck plane
+  double r;         // centre distance
+  double n[3];      // unit normal, j -> i
+  double h;         // overlap
+  double Rp;        // reduced radius
+  double a;         // neck radius (Coble), sqrt(2 h R_p)
+  double cn;        // normal viscous coefficient, N s/m
+  double ct;        // tangential viscous coefficient, N s/m
+  double Fs;        // magnitude of the attractive sintering force, N
+  double li, lj;    // lever arms: distances of the centres to the neck plane
 };
 
 /* Fill the contact from the centre offset del = x_i - x_j (r > 0, h > 0 assumed).
@@ -116,16 +117,15 @@ inline void contact(const Coeffs &k, const double del[3], double r, double ri, d
    rate hdot = -(v_i - v_j).n and the tangential vector u_dot.
    The neck centre sits at -l_i n from centre i and at +l_j n from centre j. */
 inline void relative_velocity(const Contact &c, const double vi[3], const double vj[3],
-                              const double wi[3], const double wj[3], double &hdot,
-                              double udot[3])
+                              const double wi[3], const double wj[3], double &hdot, double udot[3])
 {
-  const double ri = c.li, rj = c.lj;
+  const double li = c.li, lj = c.lj;
   const double *n = c.n;
   const double vr[3] = {vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]};
   const double vn = vr[0] * n[0] + vr[1] * n[1] + vr[2] * n[2];
   hdot = -vn;
   // (l_i w_i + l_j w_j) x n
-  const double s[3] = {ri * wi[0] + rj * wj[0], ri * wi[1] + rj * wj[1], ri * wi[2] + rj * wj[2]};
+  const double s[3] = {li * wi[0] + lj * wj[0], li * wi[1] + lj * wj[1], li * wi[2] + lj * wj[2]};
   const double sxn[3] = {s[1] * n[2] - s[2] * n[1], s[2] * n[0] - s[0] * n[2],
                          s[0] * n[1] - s[1] * n[0]};
   udot[0] = vr[0] - vn * n[0] - sxn[0];
@@ -138,7 +138,7 @@ inline void relative_velocity(const Contact &c, const double vi[3], const double
 inline double forces(const Contact &c, double hdot, const double udot[3], double fi[3],
                      double ti[3], double tj[3], double Ts[3])
 {
-  const double ri = c.li, rj = c.lj;
+  const double li = c.li, lj = c.lj;
   const double Ns = c.cn * hdot - c.Fs;
   const double *n = c.n;
   Ts[0] = -c.ct * udot[0];
@@ -150,12 +150,12 @@ inline double forces(const Contact &c, double hdot, const double udot[3], double
   // torque on i: (-l_i n) x T_s ; on j: (l_j n) x (-T_s)
   const double nxT[3] = {n[1] * Ts[2] - n[2] * Ts[1], n[2] * Ts[0] - n[0] * Ts[2],
                          n[0] * Ts[1] - n[1] * Ts[0]};
-  ti[0] = -ri * nxT[0];
-  ti[1] = -ri * nxT[1];
-  ti[2] = -ri * nxT[2];
-  tj[0] = -rj * nxT[0];
-  tj[1] = -rj * nxT[1];
-  tj[2] = -rj * nxT[2];
+  ti[0] = -li * nxT[0];
+  ti[1] = -li * nxT[1];
+  ti[2] = -li * nxT[2];
+  tj[0] = -lj * nxT[0];
+  tj[1] = -lj * nxT[1];
+  tj[2] = -lj * nxT[2];
   return Ns;
 }
 
@@ -188,6 +188,64 @@ inline void viscous_diagonal(const Contact &c, double dv[3], double dwi[3], doub
     dwi[k] = c.ct * c.li * c.li * (1.0 - nn);
     dwj[k] = c.ct * c.lj * c.lj * (1.0 - nn);
   }
+}
+
+/* The same viscous action for discs in the plane (2d: velocity components v_x, v_y, omega_z
+   per particle), in the compact form the inertia-free integrator streams over: each contact
+   acts as c_n g_n g_n^T + c_t g_t g_t^T on (v_i, w_i, v_j, w_j) with g_n = (n, 0, -n, 0) and
+   g_t = (t, -l_i, -t, -l_j), t = (-n_y, n_x).  The x, y parts are handled as pairs (v2d:
+   GCC/Clang vector extensions, one SSE2/NEON register each).  (The same operations in the
+   same order as the scalar form fn = c_n (dx n_x + dy n_y), ft = c_t (n_x dy - n_y dx -
+   l_i w_i - l_j w_j), F = fn n + ft t, torques -l_i ft, -l_j ft.) */
+typedef double v2d __attribute__((vector_size(16)));
+
+struct PlaneContact {
+  int oi, oj;    // offsets of the two particles in the vectors (3 entries per particle)
+  int ojw;       // where j's share is added (oj, or a scratch slot when it is dropped)
+  int unused;
+  v2d n;    // unit normal (x, y)
+  v2d c;    // (c_n, c_t)
+  v2d l;    // lever arms (l_i, l_j)
+};
+
+inline PlaneContact plane_contact(const Contact &c, int oi, int oj, int ojw)
+{
+  PlaneContact q;
+  q.oi = oi;
+  q.oj = oj;
+  q.ojw = ojw;
+  q.unused = 0;
+  q.n = v2d{c.n[0], c.n[1]};
+  q.c = v2d{c.cn, c.ct};
+  q.l = v2d{c.li, c.lj};
+  return q;
+}
+
+/* out += C_contact in, for one contact (in and out: 3 entries per particle).  The contact is
+   taken by value: the stores below cannot alias it. */
+inline void plane_viscous_add(const PlaneContact q, const double *in, double *out)
+{
+  auto load2 = [](const double *a) {
+    v2d r;
+    std::memcpy(&r, a, sizeof r);
+    return r;
+  };
+  auto store2 = [](double *a, v2d r) {
+    std::memcpy(a, &r, sizeof r);
+  };
+  const double *vi = in + q.oi, *vj = in + q.oj;
+  const v2d d = load2(vi) - load2(vj);    // (dx, dy)
+  const v2d t = {-q.n[1], q.n[0]};
+  const v2d dn2 = d * q.n, dt2 = d * t;
+  const double fn = q.c[0] * (dn2[0] + dn2[1]);
+  const double ft = q.c[1] * (dt2[0] + dt2[1] - q.l[0] * vi[2] - q.l[1] * vj[2]);
+  const v2d F = fn * q.n + ft * t;
+  const v2d tq = ft * q.l;    // (l_i ft, l_j ft)
+  double *oi = out + q.oi, *oj = out + q.ojw;
+  store2(oi, load2(oi) + F);
+  oi[2] -= tq[0];
+  store2(oj, load2(oj) - F);
+  oj[2] -= tq[1];
 }
 
 }    // namespace SinterLaw

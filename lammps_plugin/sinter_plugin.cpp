@@ -14,6 +14,15 @@
 #include "fix_sinter_overdamped.h"
 #include "pair_sinter_coble.h"
 
+// The LAMMPS version the plugin is compiled for: from version.h in a LAMMPS source tree, or
+// defined by CMakeLists.txt from the version of the lammps wheel (whose headers have none)
+#if !defined(LAMMPS_VERSION) && __has_include("version.h")
+#include "version.h"
+#endif
+#ifndef LAMMPS_VERSION
+#error "sinternet: LAMMPS_VERSION is not defined: build the plugin through CMakeLists.txt"
+#endif
+
 using namespace LAMMPS_NS;
 
 extern "C" {
@@ -54,11 +63,10 @@ Fix *make_fix_sinter_overdamped(LAMMPS *lmp, int argc, char **argv)
 void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
 {
   auto register_plugin = (lammpsplugin_regfunc) regfunc;
-  // the version string of the running LAMMPS: the plugin is built against its headers
-  const char *version = static_cast<LAMMPS *>(lmp)->version;
-
+  // the version of the headers the plugin was compiled with: LAMMPS warns when it loads the
+  // plugin into a different version (the classes' layout may differ)
   lammpsplugin_t plugin;
-  plugin.version = version;
+  plugin.version = LAMMPS_VERSION;
   plugin.style = "pair";
   plugin.name = "sinter/coble";
   plugin.info = "Coble-growth sintering contact law (Wang & Chen, Eq. 1), sinternet";

@@ -1,0 +1,76 @@
+/* -*- c++ -*- ------------------------------------------------------------
+   sinternet: preconditioned conjugate gradients over an operator and a
+   global reduction (the solver of fix sinter/overdamped).
+
+   The functions know nothing of LAMMPS: the operator (out = C in, with
+   whatever communication it needs) and the reduction (global sums of a few
+   numbers, MPI_Allreduce in the fix) are callables.  Failures are returned
+   as a status with the iteration count and the offending value, so that the
+   caller can say what went wrong in its own terms.
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#ifndef SINTERNET_CG_SOLVER_H
+#define SINTERNET_CG_SOLVER_H
+
+#include <functional>
+
+namespace SinterCG {
+
+// out = C in; in and out are the vectors below (x, u as input; w as output)
+using Operator = std::function<void(double *in, double *out)>;
+// global[k] = sum over ranks of local[k], k < n
+using Reduce = std::function<void(const double *local, double *global, int n)>;
+
+// The vectors of the solve, n entries each (the unknowns of this rank); x and u are read by
+// the operator, w is written by it (they may be longer: the operator's ghost entries)
+struct Vectors {
+  int n;
+  double *x;           // solution (increment), starts at 0
+  double *r;           // residual, starts at b
+  double *u;           // preconditioned residual (classic CG: the search direction)
+  double *w;           // C u
+  double *p;           // Chronopoulos-Gear: search direction
+  double *s;           // Chronopoulos-Gear: C p, by recurrence
+  const double *z;     // diagonal preconditioner M^-1 (0: component not solved for)
+  const double *wt;    // weights of the residual norm (0: not counted)
+  const double *b;     // right-hand side
+};
+
+enum class Status {
+  CONVERGED,    // the true residual meets the target
+  MAXITER,      // iteration limit reached without meeting it
+  BREAKDOWN,    // a curvature p.Cp (or r.M^-1 r) that is not positive
+  NOT_FINITE    // NaN or infinity in the iteration
+};
+
+struct Result {
+  Status status = Status::CONVERGED;
+  int iter = 0;          // iterations done (all passes)
+  double rn2 = 0.0;      // squared weighted norm of the (last) residual
+  double value = 0.0;    // BREAKDOWN: the offending curvature; NOT_FINITE: the value
+};
+
+// One pass of Chronopoulos-Gear CG from the current residual: the iterates of
+// preconditioned CG with one operator product and one reduction (of three numbers) per
+// iteration.  Stops when the recursive residual norm meets target (status CONVERGED), at
+// maxiter total iterations, or on a breakdown.
+Result chronopoulos_gear(const Operator &op, const Reduce &sum, Vectors &v, double target,
+                         int maxiter, int iter);
+
+// One pass of classic preconditioned CG from the current residual (two reductions per
+// iteration, better attainable accuracy).
+Result classic(const Operator &op, const Reduce &sum, Vectors &v, double target, int maxiter,
+               int iter);
+
+// C x = b from x = 0 (r = b on entry, rn2 its squared weighted norm): a first pass in the
+// Chronopoulos-Gear form (if chronopoulos_gear_first), then classic restarts, each checked on
+// the true residual b - C x (left in r, 0 where the weight is 0) until it meets target.
+Result solve(const Operator &op, const Reduce &sum, Vectors &v, double target, int maxiter,
+             bool chronopoulos_gear_first, double rn2);
+
+}    // namespace SinterCG
+
+#endif

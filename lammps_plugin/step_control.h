@@ -1,0 +1,71 @@
+/* -*- c++ -*- ------------------------------------------------------------
+   sinternet: the adaptive time step of fix sinter/overdamped.
+
+   After a solve: no overlap changes by more than max_change of
+   max(itself, hfloor R_p) per step, a closing gap lands on contact (gaps
+   land) or shrinks geometrically (gaps floor), no particle moves more than
+   a quarter of the neighbor skin; then the growth limit, dtmin, dtmax and
+   the landing on stoptime and the multiples of landevery.
+   See doc/fix_sinter_overdamped.md.
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#ifndef SINTERNET_STEP_CONTROL_H
+#define SINTERNET_STEP_CONTROL_H
+
+#include "pointers.h"
+#include "viscous_operator.h"
+
+#include <limits>
+
+namespace LAMMPS_NS {
+
+class StepControl : protected Pointers {
+ public:
+  // what limited the step (f_ID[7])
+  enum Rule { GROWTH_OR_BOUND = 0, GROWING = 1, SHRINKING = 2, CLOSING_GAP = 3, SKIN = 4 };
+
+  // the settings and their defaults
+  struct Settings {
+    double max_change = 0.0;    // 'adaptive': max relative change of an overlap per step
+    double hfloor = 3.0e-4;     // overlaps below hfloor R_p count as hfloor R_p
+    double growth = 1.2;        // max factor between consecutive steps
+    double dtmin = 0.0;
+    double dtmax = std::numeric_limits<double>::infinity();
+    double stoptime = -1.0;    // land on this time (< 0: none)
+    double landevery = 0.0;    // ... and on its multiples (0: none)
+    bool gaps_land = true;     // a closing gap may close within one step
+  };
+
+  StepControl(class LAMMPS *lmp) : Pointers(lmp), set(), rule(GROWTH_OR_BOUND), rule_h(0.0) {}
+
+  // the settings are consistent and the step rule is stable with the integrator of this
+  // order (1 Euler, 2 AB2): errors name the keyword to change
+  void check(int order) const;
+
+  // the next step from the solved velocities vel (v in the first 3 entries, owned and
+  // ghost atoms) of the contacts and gaps of op; old: the current step; limit_growth: the
+  // growth limit applies (all but the very first solve)
+  double choose(const ViscousOperator &op, double *const *vel, double old, bool limit_growth);
+
+  // change the time step as fix dt/reset does (the elapsed time so far is banked in
+  // update->atime first) and tell the pair, the fixes but self, and the output
+  void set_dt(double dt, class Fix *self);
+
+  // the overlap a landing gap is given, in units of R_p (also the AB2 guard's scale)
+  double landing_overlap() const { return 0.1 * set.max_change * set.hfloor; }
+
+  Settings set;
+  int rule;         // what limited the last step
+  double rule_h;    // h / R_p of that pair (negative: a gap)
+
+ private:
+  double critical(const ViscousOperator &op, double *const *vel);
+  void land(double &dt, double now, double target) const;
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
