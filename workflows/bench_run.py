@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from sinternet import packing
-from sinternet.lammps_env import mpiexec_command, subprocess_env
+from sinternet.lammps_env import executable, mpiexec_command, subprocess_env
 
 HERE = Path(__file__).resolve().parent
 
@@ -33,7 +33,7 @@ def bench(preset: str, steps: int, mass_tend: float, ranks: list[int], workdir: 
         data = workdir / f"{preset}.data"
         packing.write_data(packing.make_preset(preset, seed=0), data)
     data = Path(data).resolve()
-    exe = str(Path(sys.executable).parent / "sinternet")
+    exe = executable("sinternet")
     rows = []
     for np_ in ranks:
         # the mass of the default job (stable up to mass_tend), run for `steps` steps
