@@ -103,12 +103,17 @@ class SimResult:
         return min(self.snapshots, key=lambda s: abs(s.time - t))
 
 
-def _f(v: float) -> str:
+def lammps_number(v: float) -> str:
     """A float as LAMMPS input (full precision, no numpy repr)."""
     return repr(float(v))
 
 
-def _lammps():
+#: Short form of :func:`lammps_number` for the long LAMMPS input lines below.
+_f = lammps_number
+
+
+def open_lammps() -> Any:
+    """A new in-process LAMMPS instance with the plugin loaded (:mod:`sinternet.lammps_env`)."""
     from sinternet.lammps_env import new_lammps
 
     return new_lammps()
@@ -172,6 +177,58 @@ def simulate(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float,
     x = np.asarray(x, dtype=float)
     radii = np.asarray(radii, dtype=float)
     n = len(radii)
+    lines = _setup_lines(x, radii, mass=mass, dt=dt, integrator=integrator, od=od, eta=eta,
+                         rotations=rotations, dim=dim, amin=amin, material=material,
+                         box_factor=box_factor)
+    # quasi-static speed scale of the initial necks: a run far above it has blown up
+    v_qs = _quasi_static_speed(x, radii, amin, material)
+    ke_limit = KE_BLOWUP * 0.5 * mass * n * v_qs**2
+    lmp = open_lammps()
+    res = SimResult(status="ok")
+    adaptive = integrator == "overdamped" and bool(od) and float(od.get("adaptive", 0)) > 0
+    try:
+        lmp.commands_string("\n".join(lines))
+        lmp.command("run 0 post no")
+        rg0 = float(lmp.get_thermo("c_rg"))
+        n_contacts0 = _n_contacts(lmp)
+        rmin = float(radii.min())
+        t_now = 0.0
+        for t_out in times:
+            # split [t_now, t_out] into check intervals
+            for c in range(1, checks + 1):
+                t_target = t_now + (t_out - t_now) * c / checks
+                w0 = time.perf_counter()
+                if adaptive:
+                    _run_until_time(lmp, t_target, growth=float(od.get("growth", 1.2)))
+                else:
+                    _run_fixed_until(lmp, t_target, dt, land=c == checks)
+                res.wall += time.perf_counter() - w0
+                failure = _check_run(lmp, integrator, rmin=rmin, ke_limit=ke_limit, rg0=rg0,
+                                     n_contacts0=n_contacts0)
+                if failure is not None:
+                    res.status, res.message = failure
+                    break
+            if not res.ok:
+                break
+            t_now = t_out
+            res.snapshots.append(_snapshot(lmp, n, res.wall, LMP_STYLE_LOCAL, LMP_TYPE_ARRAY))
+        res.steps = int(lmp.get_thermo("step"))
+    except Exception as exc:  # LAMMPS errors (lost atoms, solver failure) arrive as exceptions
+        res.status, res.message = lammps_failure(exc)
+        try:
+            res.steps = int(lmp.get_thermo("step"))
+        except Exception:  # noqa: BLE001
+            pass
+    finally:
+        lmp.close()
+    return res
+
+
+def _setup_lines(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float, integrator: str,
+                 od: Mapping[str, Any] | None, eta: float, rotations: bool, dim: int,
+                 amin: float, material: Material, box_factor: float) -> list[str]:
+    """The LAMMPS input of :func:`simulate` up to the first ``run`` (same parameters)."""
+    n = len(radii)
     extent = float(np.max(np.abs(x)) + radii.max())
     half = box_factor * extent
     zhalf = half if dim == 3 else radii.max() * 2
@@ -207,67 +264,42 @@ def simulate(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float,
         "thermo_modify lost error norm no",
         "thermo 0",
     ]
-    # quasi-static speed scale of the initial necks: a run far above it has blown up
-    v_qs = _quasi_static_speed(x, radii, amin, m)
-    ke_limit = KE_BLOWUP * 0.5 * mass * n * v_qs**2
-    lmp = _lammps()
-    res = SimResult(status="ok")
-    adaptive = integrator == "overdamped" and bool(od) and float(od.get("adaptive", 0)) > 0
-    try:
-        lmp.commands_string("\n".join(lines))
-        lmp.command("run 0 post no")
-        rg0 = float(lmp.get_thermo("c_rg"))
-        n_contacts0 = _n_contacts(lmp)
-        rmin = float(radii.min())
-        t_now = 0.0
-        for t_out in times:
-            # split [t_now, t_out] into check intervals
-            for c in range(1, checks + 1):
-                t_target = t_now + (t_out - t_now) * c / checks
-                w0 = time.perf_counter()
-                if adaptive:
-                    _run_until_time(lmp, t_target, growth=float(od.get("growth", 1.2)))
-                else:
-                    _run_fixed_until(lmp, t_target, dt, land=c == checks)
-                res.wall += time.perf_counter() - w0
-                vmax = float(lmp.get_thermo("c_vmax"))
-                rg = float(lmp.get_thermo("c_rg"))
-                ke = float(lmp.get_thermo("ke"))
-                cur_dt = float(lmp.get_thermo("dt"))
-                if not (np.isfinite(vmax) and np.isfinite(rg) and np.isfinite(ke)):
-                    res.status, res.message = "nan", "NaN in velocities or positions"
-                elif integrator == "explicit" and vmax * cur_dt > 0.1 * rmin:
-                    res.status = "blowup"
-                    res.message = f"a particle moves {vmax * cur_dt / rmin:.3g} R per step"
-                elif integrator == "explicit" and ke > ke_limit:
-                    res.status = "blowup"
-                    res.message = (f"kinetic energy {ke / (ke_limit / KE_BLOWUP):.3g}x the "
-                                   "quasi-static scale")
-                elif rg > 2.0 * rg0:
-                    res.status, res.message = "apart", f"radius of gyration {rg / rg0:.3g}x initial"
-                elif n_contacts0 > 0 and _n_contacts(lmp) < 0.5 * n_contacts0:
-                    res.status = "apart"
-                    res.message = f"contacts fell from {n_contacts0} to {_n_contacts(lmp)}"
-                if not res.ok:
-                    break
-            if not res.ok:
-                break
-            t_now = t_out
-            res.snapshots.append(_snapshot(lmp, n, res.wall, LMP_STYLE_LOCAL, LMP_TYPE_ARRAY))
-        res.steps = int(lmp.get_thermo("step"))
-    except Exception as exc:  # LAMMPS errors (lost atoms, solver failure) arrive as exceptions
-        text = str(exc)
-        res.status = "lost" if "lost" in text.lower() else "error"
-        lines_ = [q for q in text.strip().splitlines() if q.strip()]
-        err = [q for q in lines_ if "ERROR" in q or "rror" in q]
-        res.message = (err or lines_ or [type(exc).__name__])[0][:300]
-        try:
-            res.steps = int(lmp.get_thermo("step"))
-        except Exception:  # noqa: BLE001
-            pass
-    finally:
-        lmp.close()
-    return res
+    return lines
+
+
+def _check_run(lmp: Any, integrator: str, *, rmin: float, ke_limit: float, rg0: float,
+               n_contacts0: int) -> tuple[str, str] | None:
+    """``(status, message)`` of :class:`SimResult` if the run has failed, else ``None``.
+
+    NaN, a particle moving more than 0.1 R in a step or a kinetic energy far above the
+    quasi-static scale (explicit only: the overdamped solver has no inertia to blow up), the
+    layer flying apart (radius of gyration doubled) or losing half its contacts.
+    """
+    vmax = float(lmp.get_thermo("c_vmax"))
+    rg = float(lmp.get_thermo("c_rg"))
+    ke = float(lmp.get_thermo("ke"))
+    cur_dt = float(lmp.get_thermo("dt"))
+    if not (np.isfinite(vmax) and np.isfinite(rg) and np.isfinite(ke)):
+        return "nan", "NaN in velocities or positions"
+    if integrator == "explicit" and vmax * cur_dt > 0.1 * rmin:
+        return "blowup", f"a particle moves {vmax * cur_dt / rmin:.3g} R per step"
+    if integrator == "explicit" and ke > ke_limit:
+        return "blowup", (f"kinetic energy {ke / (ke_limit / KE_BLOWUP):.3g}x the "
+                          "quasi-static scale")
+    if rg > 2.0 * rg0:
+        return "apart", f"radius of gyration {rg / rg0:.3g}x initial"
+    if n_contacts0 > 0 and _n_contacts(lmp) < 0.5 * n_contacts0:
+        return "apart", f"contacts fell from {n_contacts0} to {_n_contacts(lmp)}"
+    return None
+
+
+def lammps_failure(exc: Exception) -> tuple[str, str]:
+    """``(status, message)`` of a run that LAMMPS stopped with an exception."""
+    text = str(exc)
+    status = "lost" if "lost" in text.lower() else "error"
+    lines_ = [q for q in text.strip().splitlines() if q.strip()]
+    err = [q for q in lines_ if "ERROR" in q or "rror" in q]
+    return status, (err or lines_ or [type(exc).__name__])[0][:300]
 
 
 #: A run whose kinetic energy exceeds this multiple of N m v_qs^2 / 2 has blown up (v_qs: the
@@ -476,6 +508,7 @@ def md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     for r in rows:
         lines.append("| " + " | ".join(fmt(v) if not isinstance(v, str) else v for v in r) + " |")
     return "\n".join(lines)
+
 
 
 def fit_slope(x: Sequence[float], y: Sequence[float]) -> float:

@@ -50,8 +50,9 @@ import numpy as np
 
 from sinternet import physics
 from sinternet.physics import COPPER, Material
-from sinternet.report.common import (AMIN, _f, _lammps, fit_slope, fmt, md_table, rule_mass,
+from sinternet.report.common import (AMIN, fit_slope, fmt, md_table, open_lammps, rule_mass,
                                      simulate, write_csv, write_json)
+from sinternet.report.common import lammps_number as _f
 from sinternet.report.index import write_index
 
 #: The three-disc case: radius (m), initial overlap of the two necks and gap of discs 1-3 (/R).
@@ -329,7 +330,7 @@ def run_three_discs(x: np.ndarray, radii: np.ndarray, *, integrator: str, mass: 
     tr = Trace(label=label, integrator=integrator,
                mass=mass if integrator == "explicit" else float("nan"), dt=dt)
     gap0 = -(2 * R - float(np.linalg.norm(x[0] - x[2])))
-    lmp = _lammps()
+    lmp = open_lammps()
     rows: list[tuple[float, float, float, float]] = []
 
     def sample() -> tuple[float, float]:
