@@ -510,6 +510,17 @@ def md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     return "\n".join(lines)
 
 
+def rate_cell(v: Any) -> str:
+    """A rate or time for a table cell: 3 significant digits, large values without exponent."""
+    if isinstance(v, (int, float)) and math.isfinite(v) and abs(v) >= 1e4:
+        return f"{float(f'{v:.3g}'):.0f}"
+    return fmt(v)
+
+
+def count_cell(v: Any) -> str:
+    """A count for a table cell (``-`` when not recorded)."""
+    return "-" if v is None else str(int(v))
+
 
 def fit_slope(x: Sequence[float], y: Sequence[float]) -> float:
     """Least-squares slope of ``log y`` against ``log x`` (points with y > 0)."""
