@@ -64,70 +64,115 @@ def compare_with_coarse(run_dir: str | os.PathLike, window_dir: str | os.PathLik
     cc = {f.step: f for f in read_text_frames(rc, in_win, stop_after=s1)}
     da = read_text_frames(wa)
     dc = {f.step: f for f in read_text_frames(wc)}
-    empty = {"frames": [], "dx_R": math.nan, "dx_window": math.nan, "dN": math.nan,
-             "dN_start": math.nan,
-             "df": math.nan, "df_start": math.nan, "dt": math.nan, "same_contacts": False,
-             "mode": mode}
     if not ca or not da:
-        return empty
-    dense_t = np.array([dc[f.step].time if f.step in dc and dc[f.step].time is not None
-                        else math.nan for f in da])
-
-    def cols(fr: TextFrame, names: Sequence[str]) -> np.ndarray:
-        order = np.argsort(fr.col("id"))
-        return fr.data[order][:, [fr.columns.index(n) for n in names]]
-
-    def contacts_at(q: int) -> tuple[np.ndarray, np.ndarray]:
-        return _contact_table(dc[da[q].step]) if da[q].step in dc else (np.zeros(0, np.int64),
-                                                                         np.zeros(0))
-
+        return {"frames": [], "dx_R": math.nan, "dx_window": math.nan, "dN": math.nan,
+                "dN_start": math.nan,
+                "df": math.nan, "df_start": math.nan, "dt": math.nan, "same_contacts": False,
+                "mode": mode}
+    dense = _DenseFrames(da, dc)
     rmean = float(np.mean(ca[0].col("radius")))
-    x_first, x_last = cols(ca[0], ("x", "y")), cols(ca[-1], ("x", "y"))
+    x_first, x_last = _by_id(ca[0], ("x", "y")), _by_id(ca[-1], ("x", "y"))
     moved = float(np.max(np.linalg.norm(x_last - x_first, axis=1))) if len(ca) > 1 else 0.0
-    by_step = {f.step: q for q, f in enumerate(da)}
     rows = []
     for f in ca:
         t = cc[f.step].time if f.step in cc else None
-        if mode == "step" or t is None:
-            if f.step not in by_step:
-                continue
-            q0 = q1 = by_step[f.step]
-            w = 0.0
-        else:
-            if not np.isfinite(dense_t).any():
-                continue
-            q1 = int(np.searchsorted(dense_t, t))
-            if q1 <= 0 or q1 >= len(da):
-                q0 = q1 = min(max(q1, 0), len(da) - 1)
-                w = 0.0
-            else:
-                q0 = q1 - 1
-                span = dense_t[q1] - dense_t[q0]
-                w = float((t - dense_t[q0]) / span) if span > 0 else 0.0
-        near = q1 if w >= 0.5 else q0
-        x = (1 - w) * cols(da[q0], ("x", "y")) + w * cols(da[q1], ("x", "y"))
-        dx = float(np.max(np.linalg.norm(x - cols(f, ("x", "y")), axis=1)))
-        row: dict[str, Any] = {
-            "step": f.step, "time": t, "dense_step": da[near].step,
-            "dense_time": float(dense_t[near]) if np.isfinite(dense_t[near]) else None,
-            "dx_R": dx / rmean, "dx_window": dx / moved if moved > 0 else math.nan,
-            "at_start": start_step is not None and q0 == q1 and da[q0].step == start_step}
-        if q0 == q1:
-            fc = cols(f, ("fx", "fy"))
-            row["df"] = float(np.max(np.abs(cols(da[q0], ("fx", "fy")) - fc))
-                              / max(float(np.mean(np.abs(fc))), 1e-300))
-        if f.step in cc:
-            k1, n1 = _contact_table(cc[f.step])
-            ka, na = contacts_at(q0)
-            kb, nb = contacts_at(q1)
-            common, ia, ib = np.intersect1d(ka, kb, return_indices=True)
-            n2 = (1 - w) * na[ia] + w * nb[ib]
-            both, i1, i2 = np.intersect1d(k1, common, return_indices=True)
-            mean = float(np.mean(np.abs(n1))) if len(n1) else math.nan
-            row["dN"] = float(np.max(np.abs(n1[i1] - n2[i2])) / mean) if len(both) else math.nan
-            row["same_contacts"] = bool(np.array_equal(k1, ka) and np.array_equal(k1, kb))
-        rows.append(row)
+        bracket = dense.bracket(f.step, t, mode)
+        if bracket is None:
+            continue
+        rows.append(_compare_frame(f, cc.get(f.step), t, dense, bracket, rmean, moved,
+                                   start_step))
+    return _summary(rows, mode)
 
+
+def _by_id(fr: TextFrame, names: Sequence[str]) -> np.ndarray:
+    """Columns ``names`` of a per-atom frame, rows sorted by atom id."""
+    order = np.argsort(fr.col("id"))
+    return fr.data[order][:, [fr.columns.index(n) for n in names]]
+
+
+class _DenseFrames:
+    """The dense frames of a window: per-atom frames in order, local frames by step.
+
+    Parameters
+    ----------
+    atoms : list of TextFrame
+        Per-atom frames of the window, by increasing step.
+    contacts : dict
+        Local-dump frames of the window by step (their ``time`` dates the per-atom frames).
+    """
+
+    def __init__(self, atoms: list[TextFrame], contacts: dict[int, TextFrame]) -> None:
+        self.atoms = atoms
+        self.contacts = contacts
+        self.time = np.array([contacts[f.step].time
+                              if f.step in contacts and contacts[f.step].time is not None
+                              else math.nan for f in atoms])
+        self.by_step = {f.step: q for q, f in enumerate(atoms)}
+
+    def bracket(self, step: int, t: float | None, mode: str) -> tuple[int, int, float] | None:
+        """Dense frames ``q0, q1`` and weight ``w`` of ``q1`` to compare a coarse frame with.
+
+        ``mode="step"`` (or no coarse time) takes the dense frame of the same step; ``"time"``
+        the two dense frames around ``t`` (the nearest one outside the dense range).  ``None``
+        when there is nothing to compare with.
+        """
+        if mode == "step" or t is None:
+            if step not in self.by_step:
+                return None
+            q = self.by_step[step]
+            return q, q, 0.0
+        dense_t = self.time
+        if not np.isfinite(dense_t).any():
+            return None
+        q1 = int(np.searchsorted(dense_t, t))
+        if q1 <= 0 or q1 >= len(self.atoms):
+            q = min(max(q1, 0), len(self.atoms) - 1)
+            return q, q, 0.0
+        q0 = q1 - 1
+        span = dense_t[q1] - dense_t[q0]
+        return q0, q1, float((t - dense_t[q0]) / span) if span > 0 else 0.0
+
+    def contacts_at(self, q: int) -> tuple[np.ndarray, np.ndarray]:
+        """Sorted contact keys and ``N_s`` of dense frame ``q`` (empty without a local frame)."""
+        step = self.atoms[q].step
+        if step in self.contacts:
+            return _contact_table(self.contacts[step])
+        return np.zeros(0, np.int64), np.zeros(0)
+
+
+def _compare_frame(f: TextFrame, fc_local: TextFrame | None, t: float | None,
+                   dense: _DenseFrames, bracket: tuple[int, int, float], rmean: float,
+                   moved: float, start_step: int | None) -> dict[str, Any]:
+    """One row of :func:`compare_with_coarse`: a coarse frame against its dense bracket."""
+    q0, q1, w = bracket
+    da, dense_t = dense.atoms, dense.time
+    near = q1 if w >= 0.5 else q0
+    x = (1 - w) * _by_id(da[q0], ("x", "y")) + w * _by_id(da[q1], ("x", "y"))
+    dx = float(np.max(np.linalg.norm(x - _by_id(f, ("x", "y")), axis=1)))
+    row: dict[str, Any] = {
+        "step": f.step, "time": t, "dense_step": da[near].step,
+        "dense_time": float(dense_t[near]) if np.isfinite(dense_t[near]) else None,
+        "dx_R": dx / rmean, "dx_window": dx / moved if moved > 0 else math.nan,
+        "at_start": start_step is not None and q0 == q1 and da[q0].step == start_step}
+    if q0 == q1:
+        fc = _by_id(f, ("fx", "fy"))
+        row["df"] = float(np.max(np.abs(_by_id(da[q0], ("fx", "fy")) - fc))
+                          / max(float(np.mean(np.abs(fc))), 1e-300))
+    if fc_local is not None:
+        k1, n1 = _contact_table(fc_local)
+        ka, na = dense.contacts_at(q0)
+        kb, nb = dense.contacts_at(q1)
+        common, ia, ib = np.intersect1d(ka, kb, return_indices=True)
+        n2 = (1 - w) * na[ia] + w * nb[ib]
+        both, i1, i2 = np.intersect1d(k1, common, return_indices=True)
+        mean = float(np.mean(np.abs(n1))) if len(n1) else math.nan
+        row["dN"] = float(np.max(np.abs(n1[i1] - n2[i2])) / mean) if len(both) else math.nan
+        row["same_contacts"] = bool(np.array_equal(k1, ka) and np.array_equal(k1, kb))
+    return row
+
+
+def _summary(rows: list[dict[str, Any]], mode: str) -> dict[str, Any]:
+    """The maxima over the rows of :func:`compare_with_coarse` (its return value)."""
     def mx(name: str, skip_start: bool = False) -> float:
         vals = [r[name] for r in rows if r.get(name) is not None and np.isfinite(r[name])
                 and not (skip_start and r["at_start"])]
@@ -146,5 +191,3 @@ def compare_with_coarse(run_dir: str | os.PathLike, window_dir: str | os.PathLik
             "dt": float(max(dts)) if dts else math.nan,
             "same_contacts": bool(rows) and all(r.get("same_contacts", False) for r in rows),
             "mode": mode}
-
-
