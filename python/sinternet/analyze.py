@@ -150,57 +150,24 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
     lost = 0 if state.prev_keys is None else len(state.prev_keys) - int(m - new.sum())
     state.prev_keys = np.sort(keys)
 
-    # planar embedding, faces, pores
+    # planar embedding, faces, pores, polygon lineage
     keep = planarize(pos, radius, i, j)
     ei, ej = i[keep], j[keep]
     faces = planar_faces(pos, ei, ej)
     deg_emb = np.bincount(np.concatenate([ei, ej]), minlength=n)
     pore = pore_areas(faces, pos, radius, deg_emb)
-    closed_sides = faces.sides[faces.closed]
-    poly_hist = np.bincount(closed_sides) if len(closed_sides) else np.zeros(1, dtype=np.int64)
     pockets = open_polygons(faces, pos, radius, ei, ej)
-
-    # polygon lineage
+    tracking_init = None
     if state.polygons is None:
         state.polygons = PolygonTracker(faces, ids, pore, close_fraction=CLOSE_FRACTION)
         tr = state.polygons
         tracking_init = {"face": tr.face_index, "sides": tr.sides, "vertex_offsets": tr.start,
                          "vertices": tr.vertex_ids, "initial_pore_area": tr.initial_pore}
-    else:
-        tracking_init = None
     tracked = state.polygons.update(ids, pos, faces, pore)
 
-    # chains
-    ch = force_chains(n, i, j, high, MIN_CHAIN_PARTICLES)
-    chain_of_contact = np.where(high, ch.label[i], -1).astype(np.int32)
-    sizes = ch.sizes
-    c_mean = np.array([absN[c].mean() for c in ch.contacts])
-    c_max = np.array([absN[c].max() for c in ch.contacts])
-    c_rep = np.array([int((N_s[c] > 0).sum()) for c in ch.contacts], dtype=np.int64)
-    c_att = np.array([int((N_s[c] < 0).sum()) for c in ch.contacts], dtype=np.int64)
-    chain_members = [ids[mb] for mb in ch.members]
-    chain_track = state.chains.update(k, contacts.step, contacts.time, chain_members,
-                                      values=c_mean)
-
-    # rings
-    rings = force_rings(faces, n, np.sign(N_s[keep]).astype(np.int64), absN[keep])
-    ring_members = [ids[r.members] for r in rings]
-    ring_sign = np.array([r.sign for r in rings], dtype=np.int64)
-    ring_keys = [mb * 2 + (s > 0) for mb, s in zip(ring_members, ring_sign)]
-    ring_track = state.rings.update(k, contacts.step, contacts.time, ring_keys,
-                                    sizes=np.array([len(x) for x in ring_members]),
-                                    values=np.array([r.F_on for r in rings]), signs=ring_sign)
-    ratio = np.array([r.ratio for r in rings])
-
-    # geometry of the layer
-    hull = disc_hull_area(pos, radius)
-    solid = float(np.sum(np.pi * radius ** 2))
-    if m:
-        solid -= float(lens_area(np.linalg.norm(pos[i] - pos[j], axis=1), radius[i],
-                                 radius[j]).sum())
-    rg = float(np.sqrt(np.mean(np.sum((pos - pos.mean(axis=0)) ** 2, axis=1)))) if n else 0.0
-    if k == 0:
-        state.hull0, state.rg0 = hull, rg
+    chains, chain_members, chain_of_contact = _chains(ids, i, j, N_s, high, contacts, state)
+    rings, ring_members, ring_ratio = _rings(ids, faces, keep, N_s, contacts, state)
+    layer = _layer_geometry(pos, radius, i, j, m, k, state)
 
     new_high = new & high
     series = {
@@ -216,36 +183,35 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
         "new_contacts_high_attractive": int((new_high & (N_s < 0)).sum()),
         "new_contacts_high_repulsive": int((new_high & (N_s > 0)).sum()),
         "lost_contacts": int(lost),
-        "high_force_chains": int(ch.n),
-        "max_chain_particles": int(sizes.max()) if ch.n else 0,
-        "rings": int(len(rings)),
-        "ring_ratio_mean": float(np.nanmean(ratio)) if len(rings) and np.any(np.isfinite(ratio))
-        else math.nan,
+        "high_force_chains": int(len(chains["n_particles"])),
+        "max_chain_particles": int(chains["n_particles"].max()) if len(chains["n_particles"])
+        else 0,
+        "rings": int(len(rings["sign"])),
+        "ring_ratio_mean": float(np.nanmean(ring_ratio))
+        if len(ring_ratio) and np.any(np.isfinite(ring_ratio)) else math.nan,
         "pore_area": float(pore[faces.closed].sum()),
         "faces_closed": int(faces.closed.sum()),
         "open_polygons": int(pockets.n),
         "open_pore_area": float(pockets.pore_area.sum()),
         "crossings_dropped": int((~keep).sum()),
-        "hull_area": hull, "relative_density": solid / hull if hull > 0 else math.nan,
-        "shrinkage": 1.0 - math.sqrt(hull / state.hull0) if state.hull0 > 0 else math.nan,
-        "gyration_radius": rg, "gyration_ratio": rg / state.rg0 if state.rg0 > 0 else math.nan,
+        **layer,
         "tracked_split": int((tracked["n_inside"] > 1).sum()),
         "tracked_closed": int((state.polygons.closed_frame >= 0).sum()),
     }
+    closed_sides = faces.sides[faces.closed]
     hist = {
-        "polygons": poly_hist,
+        "polygons": np.bincount(closed_sides) if len(closed_sides)
+        else np.zeros(1, dtype=np.int64),
         "coordination_hist": np.bincount(degree) if n else np.zeros(1, dtype=np.int64),
         "open_polygon_sides": np.bincount(pockets.sides) if pockets.n
         else np.zeros(1, dtype=np.int64),
         "force_hist": np.histogram(N_norm[np.isfinite(N_norm)], FORCE_EDGES)[0],
     }
     rec_atoms = {"position": pos, "radius": radius, "degree": degree}
-    if atoms.vel is not None:
-        rec_atoms["velocity"] = atoms.vel
-    if atoms.force is not None:
-        rec_atoms["force"] = atoms.force
-    if atoms.omegaz is not None:
-        rec_atoms["omegaz"] = atoms.omegaz
+    for name, value in (("velocity", atoms.vel), ("force", atoms.force),
+                        ("omegaz", atoms.omegaz)):
+        if value is not None:
+            rec_atoms[name] = value
     return {
         "series": series, "hist": hist, "atoms": rec_atoms,
         "contacts": {"id1": contacts.id1, "id2": contacts.id2, "r": contacts.r, "N_s": N_s,
@@ -258,19 +224,63 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
         "face_vertices": (ids[faces.he_origin], faces.sides),
         "open": {"sides": pockets.sides, "area": pockets.area, "pore_area": pockets.pore_area},
         "open_vertices": [ids[p] for p in pockets.vertices],
-        "chains": {"track": chain_track, "n_particles": sizes,
-                   "n_contacts": np.array([len(c) for c in ch.contacts], dtype=np.int64),
-                   "mean_abs_N": c_mean, "max_abs_N": c_max, "n_repulsive": c_rep,
-                   "n_attractive": c_att},
-        "chain_members": chain_members,
-        "rings": {"track": ring_track, "sign": ring_sign,
-                  "n_boundary": np.array([len(r.boundary) for r in rings], dtype=np.int64),
-                  "n_inside": np.array([len(r.inside) for r in rings], dtype=np.int64),
-                  "F_on": np.array([r.F_on for r in rings]),
-                  "F_in": np.array([r.F_in for r in rings]), "ratio": ratio},
-        "ring_members": ring_members,
+        "chains": chains, "chain_members": chain_members,
+        "rings": rings, "ring_members": ring_members,
         "tracking": tracked, "tracking_init": tracking_init,
     }
+
+
+def _chains(ids, i, j, N_s, high, contacts: ContactFrame, state: AnalysisState):
+    """The frame's high-force chains: their rows, member ids and each contact's chain index."""
+    absN = np.abs(N_s)
+    ch = force_chains(len(ids), i, j, high, MIN_CHAIN_PARTICLES)
+    chain_of_contact = np.where(high, ch.label[i], -1).astype(np.int32)
+    c_mean = np.array([absN[c].mean() for c in ch.contacts])
+    members = [ids[mb] for mb in ch.members]
+    track = state.chains.update(state.frame, contacts.step, contacts.time, members, values=c_mean)
+    rows = {"track": track, "n_particles": ch.sizes,
+            "n_contacts": np.array([len(c) for c in ch.contacts], dtype=np.int64),
+            "mean_abs_N": c_mean, "max_abs_N": np.array([absN[c].max() for c in ch.contacts]),
+            "n_repulsive": np.array([int((N_s[c] > 0).sum()) for c in ch.contacts],
+                                    dtype=np.int64),
+            "n_attractive": np.array([int((N_s[c] < 0).sum()) for c in ch.contacts],
+                                     dtype=np.int64)}
+    return rows, members, chain_of_contact
+
+
+def _rings(ids, faces, keep, N_s, contacts: ContactFrame, state: AnalysisState):
+    """The frame's force rings: their rows, member ids and F_in/F_on ratios."""
+    rings = force_rings(faces, len(ids), np.sign(N_s[keep]).astype(np.int64), np.abs(N_s)[keep])
+    members = [ids[r.members] for r in rings]
+    sign = np.array([r.sign for r in rings], dtype=np.int64)
+    ring_keys = [mb * 2 + (s > 0) for mb, s in zip(members, sign)]
+    track = state.rings.update(state.frame, contacts.step, contacts.time, ring_keys,
+                               sizes=np.array([len(x) for x in members]),
+                               values=np.array([r.F_on for r in rings]), signs=sign)
+    ratio = np.array([r.ratio for r in rings])
+    rows = {"track": track, "sign": sign,
+            "n_boundary": np.array([len(r.boundary) for r in rings], dtype=np.int64),
+            "n_inside": np.array([len(r.inside) for r in rings], dtype=np.int64),
+            "F_on": np.array([r.F_on for r in rings]),
+            "F_in": np.array([r.F_in for r in rings]), "ratio": ratio}
+    return rows, members, ratio
+
+
+def _layer_geometry(pos, radius, i, j, m: int, k: int, state: AnalysisState) -> dict[str, float]:
+    """Hull area, relative density, shrinkage and radius of gyration of the layer."""
+    n = len(radius)
+    hull = disc_hull_area(pos, radius)
+    solid = float(np.sum(np.pi * radius ** 2))
+    if m:
+        solid -= float(lens_area(np.linalg.norm(pos[i] - pos[j], axis=1), radius[i],
+                                 radius[j]).sum())
+    rg = float(np.sqrt(np.mean(np.sum((pos - pos.mean(axis=0)) ** 2, axis=1)))) if n else 0.0
+    if k == 0:
+        state.hull0, state.rg0 = hull, rg
+    return {"hull_area": hull, "relative_density": solid / hull if hull > 0 else math.nan,
+            "shrinkage": 1.0 - math.sqrt(hull / state.hull0) if state.hull0 > 0 else math.nan,
+            "gyration_radius": rg,
+            "gyration_ratio": rg / state.rg0 if state.rg0 > 0 else math.nan}
 
 
 def _provenance(run_dir: Path, apath: Path, cpath: Path, high_factor: float, every: int,

@@ -20,9 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import re
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -36,67 +33,20 @@ from .config import Config, load_config, to_toml, validate
 from .dumps import truncate_dump
 from .errors import UserError
 from .geometry import contact_pairs
+from .rundir import (CONFIG_NAME, INPUT_NAME, METADATA_NAME, PROGRESS_NAME, RESTART_RE,  # noqa: F401
+                     RUN_FILES, SUMMARY_NAME, prepare_directory, restart_files,
+                     truncate_thermo, write_json_atomic)
 from .simulation import (DATA_NAME, Simulation, check_no_spaces, lammps_message, lammps_variables,
                          root_call, world)
 from .stability import (TANGENTIAL_WEIGHT, Stiffness, auto_mass, end_of_stability,  # noqa: F401
                         stiffness)
 
-#: Names of the files of a run directory.
-INPUT_NAME = "input.toml"
-CONFIG_NAME = "config.toml"
-METADATA_NAME = "packing.json"
-SUMMARY_NAME = "summary.json"
-PROGRESS_NAME = "progress.json"
-RUN_FILES = ("atoms.dump", "contacts.dump", "thermo.dat", "log.lammps", SUMMARY_NAME,
-             PROGRESS_NAME)
-RESTART_RE = re.compile(r"^restart\.(\d+)$")
 
 #: Inertia indicator above which the summary warns.
 INERTIA_WARN = 0.1
 #: Wall seconds between progress lines (the checks run after every chunk).
 PROGRESS_SECONDS = 3.0
 
-
-
-# ---------------------------------------------------------------------------------------------
-# Files of a run directory
-# ---------------------------------------------------------------------------------------------
-def restart_files(run_dir: Path) -> list[tuple[int, Path]]:
-    """Restart files ``restart.<step>`` of a run directory, oldest first."""
-    out = []
-    for p in Path(run_dir).iterdir():
-        m = RESTART_RE.match(p.name)
-        if m and p.is_file() and p.stat().st_size > 0:
-            out.append((int(m.group(1)), p))
-    return sorted(out)
-
-
-def truncate_thermo(path: Path, step: int | None = None) -> None:
-    """Drop the lines of ``thermo.dat`` at steps >= ``step`` and repeated title lines.
-
-    (A resumed ``fix ave/time ... append`` writes its two title lines again.)
-    """
-    if not path.exists():
-        return
-    keep = []
-    seen_data = False
-    for line in path.read_text().splitlines(keepends=True):
-        if not line.strip():
-            continue
-        if line.startswith("#"):
-            if not seen_data:
-                keep.append(line)
-            continue
-        seen_data = True
-        if step is None or int(float(line.split()[0])) < step:
-            keep.append(line)
-    path.write_text("".join(keep))
-
-
-def write_json_atomic(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
-    os.replace(tmp, path)
 
 
 class _Printer:
@@ -135,47 +85,6 @@ def _pairs_set(x: np.ndarray, radii: np.ndarray) -> set[tuple[int, int]]:
     return {(int(a) + 1, int(b) + 1) for a, b in zip(c.i, c.j)}
 
 
-def _prepare_directory(cfg: Config, out: Path, force: bool, quiet: bool,
-                       input_text: str | None) -> dict[str, Any]:
-    """Rank 0: make the run directory, write the data file and the input config copy."""
-    from . import packing as packing_mod
-
-    out.mkdir(parents=True, exist_ok=True)
-    existing = [n for n in RUN_FILES if (out / n).exists()] + [p.name for _, p in
-                                                               restart_files(out)]
-    if existing:
-        if not force:
-            raise UserError(
-                f"{out} already holds a run ({', '.join(sorted(existing)[:3])}...); continue it "
-                f"with 'sinternet run --resume {out}' or start over with --force"
-            )
-        for name in existing:
-            (out / name).unlink()
-    if input_text is not None:
-        target = out / INPUT_NAME
-        if not (cfg.source is not None and target.resolve() == cfg.source.resolve()):
-            target.write_text(input_text)
-    data_target = out / DATA_NAME
-    lines: list[str] = []
-    src = cfg.data_path()
-    if src is not None:
-        if src.resolve() != data_target.resolve():
-            shutil.copyfile(src, data_target)
-            meta = src.with_suffix(".json")
-            if meta.is_file():
-                shutil.copyfile(meta, out / METADATA_NAME)
-        lines.append(f"data file {src}")
-    else:
-        p = cfg.packing
-        packing = packing_mod.make_preset(p.preset, seed=p.seed, **p.overrides())
-        packing_mod.write_data(packing, data_target)
-        packing_mod.write_metadata(packing, out / METADATA_NAME)
-        lines.append(f"packing {p.preset} (seed {p.seed}):")
-        lines += ["  " + s for s in packing_mod.summary_lines(packing)]
-    return {"lines": lines}
-
-
-
 def run(cfg: Config, output: str | Path, *, quiet: bool = False, force: bool = False,
         input_text: str | None = None, comm=None) -> dict[str, Any]:
     """Run a configuration into the directory ``output``; returns the summary (every rank).
@@ -208,7 +117,7 @@ def run(cfg: Config, output: str | Path, *, quiet: bool = False, force: bool = F
     validate(cfg)
     if cfg.run.integrator == "overdamped":
         _require_overdamped(comm)
-    prep = root_call(comm, lambda: _prepare_directory(cfg, out, force, quiet, input_text))
+    prep = root_call(comm, lambda: prepare_directory(cfg, out, force, quiet, input_text))
     for line in prep["lines"]:
         say(line)
     mass = cfg.run.mass
@@ -399,11 +308,7 @@ def _loop(sim: Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
             write_json_atomic(out / PROGRESS_NAME, {**info, "step": step, "time": sim.time,
                                               "wall_time": wall_before + wall})
         if r.integrator == "explicit" and r.stability != "off" and r.dt > st.dt_bound:
-            msg = (f"the run became unstable at step {step} (t = {sim.time:.4g} s): dt = "
-                   f"{r.dt:g} s is above the explicit bound {st.dt_bound:.3g} s of the current "
-                   f"state (particle {st.particle}, {st.coordination} contacts: the necks grew "
-                   f"faster than predicted); start again with run.mass >= "
-                   f"{st.mass_for(r.dt, r.safety):.3g} kg or a smaller dt")
+            msg = _unstable_message(cfg, step, sim.time, st)
             if r.stability == "refuse":
                 status, error = "unstable", msg
                 break
@@ -430,6 +335,14 @@ def _loop(sim: Simulation, cfg: Config, out: Path, info: dict, now: Stiffness,
         f"{summary['contacts']['lost']} lost), shrinkage {100 * summary['shrinkage']:.3f} %")
     say(f"run directory: {out} (summary.json, atoms.dump, contacts.dump, thermo.dat, log.lammps)")
     return summary
+
+
+def _unstable_message(cfg: Config, step: int, time_now: float, st: Stiffness) -> str:
+    r = cfg.run
+    return (f"the run became unstable at step {step} (t = {time_now:.4g} s): dt = {r.dt:g} s is "
+            f"above the explicit bound {st.dt_bound:.3g} s of the current state (particle "
+            f"{st.particle}, {st.coordination} contacts: the necks grew faster than predicted); "
+            f"start again with run.mass >= {st.mass_for(r.dt, r.safety):.3g} kg or a smaller dt")
 
 
 def _summary(cfg, out, info, sim, status, error, stab_start, pred, last, inertia_series,
