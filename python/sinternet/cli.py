@@ -4,7 +4,7 @@ Subcommands::
 
     sinternet pack [--preset paper500|random50|regular50] [--n N] [--radius R]
                    [--diameter D | --area-fraction PHI] [--seed S] [--h0 H] [--polydispersity P]
-                   --output FILE.data
+                   [--h0-spread S] --output FILE.data
     sinternet run CONFIG.toml --output DIR [--quiet] [--force]
     sinternet run --resume DIR [--tend T] [--quiet]
     sinternet analyze RUN_DIR --output FILE.h5 [--high-factor F] [--every N] [--quiet]
@@ -107,6 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="initial overlap h0/R of a contact (preset default 1e-3)")
     pk.add_argument("--polydispersity", type=float, default=None,
                     help="relative standard deviation of the radii (0 = equal discs)")
+    pk.add_argument("--h0-spread", type=float, default=None, metavar="S",
+                    help="spread of the initial necks (random presets): S >= 1 is the ratio of "
+                    "the largest to the smallest initial overlap, drawn log-uniformly in "
+                    "[h0/sqrt(S), h0 sqrt(S)] (default: every neck h0)")
     pk.add_argument("--output", "-o", required=True, help="data file to write (FILE.data)")
 
     rn = sub.add_parser("run", formatter_class=_Formatter, help="run a config (or resume)",
@@ -194,7 +198,7 @@ def cmd_pack(args) -> int:
     pk = packing.pack_from_options(
         args.preset, n=args.n, radius=args.radius, diameter=args.diameter,
         area_fraction=args.area_fraction, seed=args.seed, h0=args.h0,
-        polydispersity=args.polydispersity)
+        polydispersity=args.polydispersity, h0_spread=args.h0_spread)
     out = Path(args.output)
     if out.parent and not out.parent.exists():
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -275,6 +275,7 @@ class Packing:
                 "max": float(self.radii.max()),
             },
             "h0_over_R": self.h0_over_R,
+            "h0_spread": self.params.get("h0_spread"),
             "contacts": int(len(pairs)),
             "mean_coordination": 2.0 * len(pairs) / self.n,
             "coordination_histogram": np.bincount(counts).tolist(),
@@ -328,6 +329,56 @@ def _h0(value: Any) -> float:
     if v > MAX_H0_OVER_R:
         raise UserError(f"h0/R = {v:g} is not a small initial neck; use at most {MAX_H0_OVER_R:g}")
     return v
+
+
+def _spread(value: Any, h0: float) -> float | None:
+    """Validate the neck spread S (largest / smallest initial overlap); None means no spread."""
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise UserError(f"h0 spread must be a number >= 1, got {value!r}") from None
+    if not math.isfinite(v) or v < 1.0:
+        raise UserError(
+            f"h0 spread (largest / smallest initial overlap) must be a number >= 1, got {value!r}"
+        )
+    if h0 * math.sqrt(v) > MAX_H0_OVER_R:
+        raise UserError(
+            f"h0 spread {v:g} around h0/R = {h0:g} reaches h0/R = {h0 * math.sqrt(v):.3g}, not "
+            f"a small initial neck; keep h0 sqrt(spread) at most {MAX_H0_OVER_R:g}"
+        )
+    return v
+
+
+def _pair_uniform(i: np.ndarray, j: np.ndarray, n: int, seed: int) -> np.ndarray:
+    """A uniform number in [0, 1) for each pair (i, j), a fixed function of (i, j, n, seed).
+
+    The splitmix64 finaliser of the pair key: the draw of a pair does not depend on when the
+    pair became a contact, so the necks are reproducible from the seed.
+    """
+    with np.errstate(over="ignore"):
+        z = (np.asarray(i, np.uint64) * np.uint64(n) + np.asarray(j, np.uint64)
+             + np.uint64(seed + 1) * np.uint64(0x9E3779B97F4A7C15))
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        z = z ^ (z >> np.uint64(31))
+    return (z >> np.uint64(11)).astype(np.float64) * (1.0 / 2.0**53)
+
+
+def neck_targets(
+    pairs: np.ndarray, n: int, h0_over_R: float, h0_spread: float | None, seed: int | None,
+) -> np.ndarray:
+    """Initial overlap h0_k / R_p of each contact ``pairs`` (M, 2) of a random packing.
+
+    Without a spread every contact gets ``h0_over_R``; with a spread ``S`` the overlaps are
+    log-uniform in ``[h0 / sqrt(S), h0 sqrt(S)]``, drawn per pair from ``(i, j, seed)``.
+    """
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    if h0_spread is None or h0_spread == 1.0:
+        return np.full(len(pairs), float(h0_over_R))
+    u = _pair_uniform(pairs[:, 0], pairs[:, 1], n, int(seed or 0))
+    return h0_over_R * np.exp((u - 0.5) * math.log(h0_spread))
 
 
 def _circle(
@@ -568,12 +619,13 @@ def _reduced(radii: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
 
 
 def _relax_bonds(
-    p: np.ndarray, radii: np.ndarray, bonds: np.ndarray, apart: np.ndarray, h0: float,
-    capture: float, ftol: float, max_steps: int,
+    p: np.ndarray, radii: np.ndarray, bonds: np.ndarray, apart: np.ndarray,
+    h0: float | np.ndarray, capture: float, ftol: float, max_steps: int,
 ) -> tuple[np.ndarray, int]:
     """Relax the neck springs; pairs ``apart`` are kept a capture gap apart, others only repel.
 
-    ``bonds`` (sorted pairs) are harmonic springs of rest distance ``R_i + R_j - h0 R_p``;
+    ``bonds`` (sorted pairs) are harmonic springs of rest distance ``R_i + R_j - h0 R_p``
+    (``h0`` a number or one per bond);
     ``apart`` (sorted pairs) repel below ``R_i + R_j + capture R_p``.
     """
     n = p.shape[1]
@@ -615,8 +667,11 @@ def _remove(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
 
 def _necks(
     p: np.ndarray, radii: np.ndarray, h0: float, capture: float, max_steps: int,
+    target: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """Give every contact the overlap h0 R_p (see the module docstring, step 3).
+
+    ``target(bonds)`` gives each bond its own h0 (a neck spread); None: ``h0`` for all.
 
     Rounds of relaxation: pairs that come within the capture gap are bonded; the few bonds
     that the over-constrained parts of the network stretch below ``(1 - 0.8 bound) h0`` are
@@ -628,12 +683,14 @@ def _necks(
     apart = np.empty((0, 2), np.int64)
     info = {"neck_rounds": 0, "neck_steps": 0, "released": 0}
     for _ in range(40):
-        p, s = _relax_bonds(p, radii, bonds, apart, h0, capture, 1e-3 * h0, max_steps)
+        h0_k = h0 if target is None or not len(bonds) else target(bonds)
+        p, s = _relax_bonds(p, radii, bonds, apart, h0_k, capture, 1e-3 * np.min(h0_k),
+                            max_steps)
         info["neck_rounds"] += 1
         info["neck_steps"] += s
         _, _, r = _separation(p, bonds[:, 0], bonds[:, 1])
         rp = _reduced(radii, bonds[:, 0], bonds[:, 1])
-        h = (radii[bonds[:, 0]] + radii[bonds[:, 1]] - r) / (h0 * rp)
+        h = (radii[bonds[:, 0]] + radii[bonds[:, 1]] - r) / (h0_k * rp)
         loose = h < 1.0 - 0.8 * OVERLAP_BOUND
         # a bond squeezed beyond the bound is held by a loop in tension: release the most
         # stretched bond at either of its discs
@@ -667,6 +724,7 @@ def random_packing(
     distribution: str = "lognormal",
     capture_gap_over_R: float | None = None,
     max_steps: int = 200_000,
+    h0_spread: float | None = None,
 ) -> Packing:
     """A dense random layer of discs jammed near its jamming point, every contact with a neck.
 
@@ -697,6 +755,11 @@ def random_packing(
         Surfaces closer than this (units of R_p) become contacts; default ``h0_over_R``.
     max_steps : int
         Cap on FIRE steps per minimisation.
+    h0_spread : float, optional
+        Spread ``S >= 1`` of the initial necks: the ratio of the largest to the smallest
+        initial overlap.  Each contact's overlap h0_k / R_p is drawn log-uniformly in
+        ``[h0 / sqrt(S), h0 sqrt(S)]`` (a fixed function of the pair and the seed; see
+        :func:`neck_targets`).  None (default): every contact gets ``h0_over_R``.
 
     Returns
     -------
@@ -714,6 +777,7 @@ def random_packing(
     radius = _positive("the disc radius", radius)
     seed = _seed(seed)
     h0 = _h0(h0_over_R)
+    spread = _spread(h0_spread, h0)
     try:
         poly = float(polydispersity)
     except (TypeError, ValueError):
@@ -754,11 +818,14 @@ def random_packing(
         p, radii = p[:, order], radii[order]
         radii_si = radii_si[order]
         t0 = time.perf_counter()
-        p, wall, jam = _jam(p, radii, wall, _JAM_OVERLAP * h0, max_steps)
+        h0_min = h0 if spread is None else h0 / math.sqrt(spread)
+        p, wall, jam = _jam(p, radii, wall, _JAM_OVERLAP * h0_min, max_steps)
         info.update(jam)
         info["jam_seconds"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        p, necks = _necks(p, radii, h0, capture, max_steps)
+        target = None if spread is None else (
+            lambda pairs: neck_targets(pairs, n, h0, spread, seed))
+        p, necks = _necks(p, radii, h0, capture, max_steps, target)
         info.update(necks)
         info["neck_seconds"] = time.perf_counter() - t0
     reach = float(np.max(np.hypot(p[0], p[1])))
@@ -780,6 +847,7 @@ def random_packing(
             "polydispersity": poly,
             "distribution": distribution if poly > 0 else "monodisperse",
             "capture_gap_over_R": capture,
+            "h0_spread": spread,
             "jamming_wall_over_circle": wall / circle if n > 1 else 0.0,
             **info,
         },
@@ -800,11 +868,15 @@ _JAM_STEPS = 2000
 
 
 def _check_necks(packing: Packing) -> None:
-    """Refuse to return a packing whose contacts do not all carry the chosen neck."""
-    x = packing._overlaps_over_rp() / packing.h0_over_R
+    """Refuse to return a packing whose contacts do not all carry their chosen neck."""
+    pairs, h, r_p = packing.contact_data()
+    target = neck_targets(pairs, packing.n, packing.h0_over_R,
+                          packing.params.get("h0_spread"), packing.seed)
+    x = h / r_p / target
     if len(x) and (x.min() < 1 - OVERLAP_BOUND or x.max() > 1 + OVERLAP_BOUND):
         raise UserError(
-            f"could not relax the packing: contact overlaps span {x.min():.3g}..{x.max():.3g} h0"
+            f"could not relax the packing: contact overlaps span {x.min():.3g}..{x.max():.3g} "
+            "times their initial neck h0"
         )
 
 
@@ -910,7 +982,9 @@ PRESETS: dict[str, dict[str, Any]] = {
 DEFAULT_PRESET = "paper500"
 
 
-def make_preset(name: str = DEFAULT_PRESET, seed: int = 0, **overrides: Any) -> Packing:
+def make_preset(
+    name: str = DEFAULT_PRESET, seed: int = 0, h0_spread: float | None = None, **overrides: Any,
+) -> Packing:
     """Build a preset packing, optionally overriding its parameters.
 
     Parameters
@@ -919,6 +993,8 @@ def make_preset(name: str = DEFAULT_PRESET, seed: int = 0, **overrides: Any) -> 
         A key of :data:`PRESETS`.
     seed : int
         Seed (ignored by the regular lattice).
+    h0_spread : float, optional
+        Spread of the initial necks (see :func:`random_packing`); random presets only.
     **overrides
         Keyword arguments of :func:`random_packing` / :func:`regular_packing`; giving
         ``area_fraction`` replaces the preset's circle diameter.
@@ -938,12 +1014,17 @@ def make_preset(name: str = DEFAULT_PRESET, seed: int = 0, **overrides: Any) -> 
         p = kwargs.pop("polydispersity", 0.0) or 0.0
         if p != 0:
             raise UserError("the regular (triangular-lattice) packing has equal discs only")
+        if h0_spread is not None:
+            raise UserError("the regular (triangular-lattice) packing has equal necks only; "
+                            "h0 spread applies to the random presets")
         allowed = {"n", "radius", "circle_diameter", "h0_over_R", "area_fraction"}
         func: Callable[..., Packing] = regular_packing
     else:
         kwargs["seed"] = seed
+        kwargs["h0_spread"] = h0_spread
         allowed = {"n", "radius", "circle_diameter", "area_fraction", "seed", "h0_over_R",
-                   "polydispersity", "distribution", "capture_gap_over_R", "max_steps"}
+                   "polydispersity", "distribution", "capture_gap_over_R", "max_steps",
+                   "h0_spread"}
         func = random_packing
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
@@ -955,7 +1036,7 @@ def make_preset(name: str = DEFAULT_PRESET, seed: int = 0, **overrides: Any) -> 
 _OPTION_NAMES = {"n": "n", "radius": "radius", "diameter": "circle_diameter",
                  "circle_diameter": "circle_diameter", "area_fraction": "area_fraction",
                  "h0": "h0_over_R", "h0_over_R": "h0_over_R", "polydispersity": "polydispersity",
-                 "distribution": "distribution"}
+                 "distribution": "distribution", "h0_spread": "h0_spread"}
 
 
 def pack_from_options(preset: str | None = None, **options: Any) -> Packing:
@@ -967,7 +1048,8 @@ def pack_from_options(preset: str | None = None, **options: Any) -> Packing:
         Preset name; None means ``paper500``.
     **options
         ``n``, ``radius``, ``diameter``, ``area_fraction``, ``seed``, ``h0`` (h0/R),
-        ``polydispersity``, ``distribution``; None means "not given" (the preset's value).
+        ``polydispersity``, ``distribution``, ``h0_spread``; None means "not given" (the
+        preset's value).
 
     Raises
     ------
@@ -975,6 +1057,7 @@ def pack_from_options(preset: str | None = None, **options: Any) -> Packing:
         Unknown option, both ``diameter`` and ``area_fraction``, or an impossible packing.
     """
     seed = options.pop("seed", None)
+    spread = options.pop("h0_spread", None)
     overrides: dict[str, Any] = {}
     for key, value in options.items():
         if value is None:
@@ -982,7 +1065,8 @@ def pack_from_options(preset: str | None = None, **options: Any) -> Packing:
         if key not in _OPTION_NAMES:
             raise UserError(f"unknown packing option {key!r}")
         overrides[_OPTION_NAMES[key]] = value
-    return make_preset(preset or DEFAULT_PRESET, seed=0 if seed is None else seed, **overrides)
+    return make_preset(preset or DEFAULT_PRESET, seed=0 if seed is None else seed,
+                       h0_spread=spread, **overrides)
 
 
 def summary_lines(packing: Packing) -> list[str]:
@@ -1003,9 +1087,13 @@ def summary_lines(packing: Packing) -> list[str]:
         f"cluster {100 * s['largest_cluster_fraction']:.1f} % of the discs",
     ]
     if ov["min"] is not None:
+        spread = packing.params.get("h0_spread")
         lines.append(
             f"overlap h/R_p: min {ov['min']:.4g}, max {ov['max']:.4g} (h0/R = "
-            f"{packing.h0_over_R:g}, neck a0/R_p = {math.sqrt(2 * packing.h0_over_R):.4f})"
+            f"{packing.h0_over_R:g}, neck a0/R_p = {math.sqrt(2 * packing.h0_over_R):.4f}"
+            + (f", h0 spread {spread:g}: necks drawn log-uniform in "
+               f"{packing.h0_over_R / math.sqrt(spread):.3g}..{packing.h0_over_R * math.sqrt(spread):.3g}"
+               if spread else "") + ")"
         )
     else:
         lines.append("no contacts")
