@@ -85,10 +85,12 @@ def test_no_excess_overlap_and_inside(paper: Packing) -> None:
 
 def test_connected_dense_random_network(paper: Packing) -> None:
     assert paper.largest_cluster_fraction >= 0.95
-    assert 3.5 <= paper.coordination <= 5.0  # near isostatic (4), well below the crystal's 6
+    # a random layer below jamming, every near contact captured: about 3.3-3.45 for seeds
+    # 0-2 (the old jammed protocol had 4), far below the crystal's 6
+    assert 3.0 <= paper.coordination <= 4.0
     assert paper.six_coordinated_fraction < 0.5  # local order is reported, not dominant
     assert paper.rattler_fraction < 0.05
-    assert paper.triangle_count() > 100
+    assert paper.triangle_count() > 50  # 72-107 for seeds 0-2
     # contacts: sorted pairs i < j, each with h > 0
     c = paper.contacts()
     assert c.shape[1] == 2 and np.all(c[:, 0] < c[:, 1])
@@ -338,5 +340,11 @@ def test_bench_packing_fast(tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
     assert bench["main"](["--fast", "--output", str(out)]) == 0
     data = json.loads(out.read_text())
-    assert [c["n"] for c in data["cases"]] == [50, 500]
-    assert all(c["wall_seconds"] > 0 and 0.5 <= c["overlap_over_h0"]["min"] for c in data["cases"])
+    assert [c["n"] for c in data["cases"]] == [50, 200, 500]
+    assert all(c["wall_seconds"] > 0 and c["cpu_seconds"] > 0 for c in data["cases"])
+    assert all(0.5 <= c["overlap_over_h0"]["min"] for c in data["cases"])
+    assert all(c["crystalline_fraction"] <= 0.2 for c in data["cases"])
+    # the fitted exponent is the least-squares slope: check it on the data it was fitted to
+    x = np.log([c["n"] * math.log(c["n"]) for c in data["cases"]])
+    y = np.log([c["cpu_seconds"] for c in data["cases"]])
+    assert data["fit"]["p_cpu"] == pytest.approx(np.polyfit(x, y, 1)[0], rel=1e-9)
