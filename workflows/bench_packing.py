@@ -89,10 +89,11 @@ def main(argv: list[str] | None = None) -> int:
     sizes = args.sizes or (FAST_SIZES if args.fast else FULL_SIZES)
     if any(n < 2 for n in sizes):
         parser.error("every size must be at least 2 discs")
-    results = []
+    results: list[dict[str, Any]] = []
     for n in sizes:
         r = bench(n)
         results.append(r)
+        _write(args.output, args.fast, results, complete=False)
         print(f"{n:7d} discs: wall {r['wall_seconds']:7.2f} s, cpu {r['cpu_seconds']:7.2f} s "
               f"(load {r['load_average_1min'][0]:.1f}), coordination "
               f"{r['mean_coordination']:.2f}, largest cluster "
@@ -100,18 +101,26 @@ def main(argv: list[str] | None = None) -> int:
               f"{100 * r['crystalline_fraction']:.1f} %, overlap "
               f"{r['overlap_over_h0']['min']:.3f}..{r['overlap_over_h0']['max']:.3f} h0",
               flush=True)
+    fit = _write(args.output, args.fast, results, complete=True)
+    if fit["p_cpu"] is not None:
+        print(f"exponent p of time ~ (N ln N)^p: wall {fit['p_wall']:.2f}, cpu {fit['p_cpu']:.2f}")
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _write(path: Path, fast: bool, results: list[dict[str, Any]], complete: bool
+           ) -> dict[str, Any]:
+    """Write the JSON (after every case, so that a long run keeps what it measured)."""
     ns = [r["n"] for r in results]
     fit = {"model": "time = a (N ln N)^p",
            "p_wall": fit_exponent(ns, [r["wall_seconds"] for r in results]),
            "p_cpu": fit_exponent(ns, [r["cpu_seconds"] for r in results])}
-    if fit["p_cpu"] is not None:
-        print(f"exponent p of time ~ (N ln N)^p: wall {fit['p_wall']:.2f}, cpu {fit['p_cpu']:.2f}")
-    out = {"benchmark": "packing", "fast": args.fast, "python": platform.python_version(),
-           "machine": platform.machine(), "cpus": os.cpu_count(), "fit": fit, "cases": results}
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(out, indent=2) + "\n")
-    print(f"wrote {args.output}")
-    return 0
+    out = {"benchmark": "packing", "fast": fast, "complete": complete,
+           "python": platform.python_version(), "machine": platform.machine(),
+           "cpus": os.cpu_count(), "fit": fit, "cases": results}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=2) + "\n")
+    return fit
 
 
 if __name__ == "__main__":
