@@ -1,0 +1,151 @@
+"""fix sinter/overdamped on 2 MPI ranks (``mpiexec -n 2``) against 1 rank.
+
+The parts of the fix that only run in parallel: the forward and reverse communication of the CG
+vectors and of the diagonal, the cluster labels propagated across ranks (a cluster split by the
+subdomain boundary is one cluster), and the momentum projection summed over ranks.  A hand-built
+set of structures straddling the boundary x = 0 of the two subdomains (``processors * 1 1``):
+isolated discs on both sides, separate clusters, and mechanisms (a hinged chain, a hanging disc)
+split over the ranks; then the paper's 500-disc layer.  Independent answers: the serial run, and
+the zero momentum and angular momentum of every free cluster.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from odtools import INERTIA, atoms, box, cluster_momenta, contacts, fix_line, header, pair
+from pairtools import read_custom_dump, run_lmp
+from runtools import write_preset
+
+R = 40e-6
+MASS = 4.5e-11
+FINAL = ("write_dump all custom final.dump id x y vx vy omegaz radius mass modify sort id "
+         "format float %.17g\n"
+         'print "FINAL $(step) $(time:%.17g) $(f_od[4]) $(f_od[6])"\n')
+INITIAL = "write_dump all custom initial.dump id x y modify sort id format float %.17g\n"
+
+
+def structures():
+    """Discs (2D): a 5-disc flower centred near x = 0 with a disc hanging on a petal, a hinged
+    3-disc chain and a pair across x = 0, a 4-disc chain wholly on the right, and one isolated
+    disc on each side.  Overlaps of 1e-3 .. 3e-3 R_p, unequal radii."""
+    rng = np.random.default_rng(7)
+    pts, rad = [], []
+
+    def add(p, r):
+        pts.append(np.array([p[0], p[1], 0.0]))
+        rad.append(r)
+
+    def touching(k, r, angle, f):
+        """A disc of radius r touching disc k at the angle, overlap f R_p."""
+        rk = rad[k]
+        rp = 2 * rk * r / (rk + r)
+        d = rk + r - f * rp
+        add(pts[k][:2] + d * np.array([np.cos(angle), np.sin(angle)]), r)
+
+    add((0.2 * R, 0.0), R)                                  # 0: the flower's centre
+    for a in range(4):                                      # 1..4: petals
+        touching(0, R * (0.96 + 0.02 * a), np.pi / 2 * a + 0.1 * a, 1e-3 * (1 + a * 0.5))
+    touching(3, 0.9 * R, np.pi + 0.7, 2e-3)                 # 5: hanging on petal 3
+    add((-1.0 * R, 9 * R), R)                               # 6, 7, 8: the chain
+    touching(6, 0.95 * R, 0.2, 1.5e-3)
+    touching(7, 1.05 * R, -0.5, 2.5e-3)
+    add((-0.9 * R, -9 * R), R)                              # 9, 10: the pair
+    touching(9, 1.1 * R, 0.1, 2e-3)
+    add((10 * R, 2 * R), R)                                 # 11..14: right chain
+    touching(11, R, 0.0, 1e-3)
+    touching(11, 0.9 * R, 2.0, 2e-3)
+    touching(12, 1.1 * R, -1.0, 3e-3)
+    add((-12 * R, 0.0), R)                                  # 15: isolated, left
+    add((12 * R, -8 * R), 0.9 * R)                          # 16: isolated, right
+    x = np.array(pts)
+    x[:, :2] += rng.uniform(-1e-4 * R, 1e-4 * R, size=(len(x), 2))
+    return x, np.array(rad)
+
+
+CLUSTERS = [np.arange(6), np.arange(6, 9), np.arange(9, 11), np.arange(11, 15)]
+ISOLATED = (15, 16)
+
+
+def structures_script(x, radii, fix, steps):
+    return (header(2) + "processors * 1 1\n" + box((-16 * R, -16 * R, -R), (16 * R, 16 * R, R))
+            + atoms(x, radii, MASS * (radii / R) ** 2) + pair(amin=0.01, skin=0.05 * R)
+            + fix + "\nfix e2d all enforce2d\ntimestep 0.05\n"
+            + f"thermo {steps}\n" + INITIAL + f"run {steps}\n" + FINAL)
+
+
+def run_both(tmp_path, script, name):
+    out = {}
+    for ranks in (1, 2):
+        d = tmp_path / f"{name}{ranks}"
+        d.mkdir()
+        run_lmp(script, d, np_ranks=ranks)
+        log = (d / "log.lammps").read_text()
+        out[ranks] = (read_custom_dump(d / "final.dump"), read_custom_dump(d / "initial.dump"),
+                      log)
+    return out
+
+
+def final_values(log: str) -> list[float]:
+    """step, time, contacts, free clusters at the end of the run (the FINAL line)."""
+    rows = re.findall(r"^FINAL (\S+) (\S+) (\S+) (\S+)$", log, flags=re.M)
+    assert rows, "no FINAL line in the log"
+    return [float(v) for v in rows[-1]]
+
+
+def test_structures_split_over_two_ranks(tmp_path):
+    """Clusters, mechanisms and isolated discs split by the subdomain boundary: 2 ranks give
+    the same trajectory as 1 (to 1e-9 of the displacement), count the same 4 free clusters,
+    and every cluster keeps zero momentum and angular momentum; the isolated discs stay."""
+    x, radii = structures()
+    assert len(contacts(x, radii)) == 4 + 1 + 2 + 1 + 3
+    script = structures_script(x, radii, fix_line(1e-12, 0.0), 40)
+    out = run_both(tmp_path, script, "s")
+    (a, a0, log1), (b, _, log2) = out[1], out[2]
+    assert final_values(log1)[3] == 4 and final_values(log2)[3] == 4      # free clusters
+    disp = np.hypot(a["x"] - a0["x"], a["y"] - a0["y"]).max()
+    assert disp > 1e-4 * R
+    for key in ("x", "y"):
+        assert np.abs(a[key] - b[key]).max() <= 1e-9 * disp, key
+    vscale = np.hypot(a["vx"], a["vy"]).max()
+    for key in ("vx", "vy"):
+        assert np.abs(a[key] - b[key]).max() <= 1e-8 * vscale, key
+    assert np.abs(a["omegaz"] - b["omegaz"]).max() * R <= 1e-8 * vscale
+    for s in (a, b):
+        pos = np.column_stack([s["x"], s["y"], np.zeros_like(s["x"])])
+        vel = np.column_stack([s["vx"], s["vy"], np.zeros_like(s["x"])])
+        w = np.column_stack([np.zeros((len(s["x"]), 2)), s["omegaz"]])
+        for members in CLUSTERS:
+            p, L = cluster_momenta(pos, vel, w, s["mass"], s["radius"], members, INERTIA)
+            m = s["mass"][members].sum()
+            assert np.abs(p).max() <= 1e-9 * m * vscale
+            assert abs(L[2]) <= 1e-9 * m * vscale * R
+        for k in ISOLATED:
+            assert s["vx"][k] == 0.0 and s["vy"][k] == 0.0
+            assert s["x"][k] == x[k, 0] and s["y"][k] == x[k, 1]
+
+
+def test_paper_layer_two_ranks_equal_one(tmp_path):
+    """The paper's 500-disc layer, overdamped with adaptive steps to 500 s: 2 ranks give the
+    same positions as 1 (to 1e-7 of the displacement: the CG sums round differently, at the
+    solver tolerance), the same contacts, clusters and number of steps."""
+    data = write_preset("paper500", tmp_path / "paper500.data")
+    script = (header(2) + f"read_data {data}\nset group all mass 2e10\n"
+              + pair(amin=0.01, skin=0.25 * 127e-6)
+              + fix_line(1e-10, 0.3, "growth 1.5 stoptime 500") + "\nfix e2d all enforce2d\n"
+              + "timestep 1e-3\nvariable t equal time\n"
+              + "fix halt all halt 1 v_t >= 500 error continue\n"
+              + "thermo 100000\n"
+              + INITIAL + "run 100000\n" + FINAL)
+    out = run_both(tmp_path, script, "p")
+    (a, a0, log1), (b, _, log2) = out[1], out[2]
+    t1, t2 = final_values(log1), final_values(log2)
+    assert t1[1] >= 500 and t2[1] >= 500
+    assert t1[0] == t2[0] and t1[2] == t2[2] and t1[3] == t2[3]          # steps, contacts, clusters
+    assert len(a["id"]) == 500
+    disp = np.hypot(a["x"] - a0["x"], a["y"] - a0["y"]).max()
+    assert disp > 1e-3 * 127e-6
+    d = max(np.abs(a["x"] - b["x"]).max(), np.abs(a["y"] - b["y"]).max())
+    assert d <= 1e-7 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"

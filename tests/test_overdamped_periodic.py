@@ -1,0 +1,137 @@
+"""fix sinter/overdamped in a periodic box (single rank: the periodic images are ghosts, so
+these tests exercise the fix's ghost communication without MPI).
+
+A layer periodic along x, free along y: a row of discs of radius R in contact with each other
+(row A), and under it a row of smaller discs (row B, radius 0.9 R, apart from each other), each
+resting on two discs of A.  All discs of a row are equivalent, and each is on a mirror line of
+the layer, so: equal velocities along a row, no spin, no motion along x, equal neck growth, and
+zero net momentum.  The closing rate of the A-B necks follows from the y balance of one disc
+(two mirror contacts, normal and tangential terms):
+
+    u = v_B - v_A = F_s n_y / (c_n n_y^2 + c_t n_x^2),   m_A v_A + m_B v_B = 0.
+
+A jittered layer checks the same through the images: shifted by a fraction of the period it
+must sinter identically.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from odtools import atoms, box, fix_line, geometry, header, lammps_state, pair
+from sinternet.lammps_env import new_lammps
+from sinternet.physics import COPPER, normal_viscosity, sintering_force, tangential_viscosity
+
+R = 40e-6
+RB = 0.9 * R
+MASS = 4.5e-11
+NCOL = 6
+D = 2 * R - 1e-3 * R                 # spacing along the row (A-A overlap 1e-3 R)
+H0 = 2e-3 * 2 * R * RB / (R + RB)    # A-B overlap 2e-3 R_p
+LX = NCOL * D
+
+
+def layer(jitter: float = 0.0, shift: float = 0.0, seed: int = 4):
+    dy = np.sqrt((R + RB - H0) ** 2 - (0.5 * D) ** 2)
+    xa = np.column_stack([np.arange(NCOL) * D, np.zeros(NCOL), np.zeros(NCOL)])
+    xb = np.column_stack([(np.arange(NCOL) + 0.5) * D, np.full(NCOL, -dy), np.zeros(NCOL)])
+    x = np.vstack([xa, xb])
+    radii = np.r_[np.full(NCOL, R), np.full(NCOL, RB)]
+    masses = MASS * (radii / R) ** 2
+    if jitter:
+        x[:, :2] += np.random.default_rng(seed).uniform(-jitter, jitter, size=(2 * NCOL, 2))
+    x[:, 0] = np.mod(x[:, 0] + shift, LX)
+    return x, radii, masses
+
+
+def layer_lammps(x, radii, masses, fix):
+    lmp = new_lammps()
+    lmp.commands_string(header(2, boundary="p f p") + box((0.0, -6 * R, -R), (LX, 4 * R, R))
+                        + atoms(x, radii, masses) + pair(amin=0.01, skin=0.05 * R) + fix
+                        + "\nfix e2d all enforce2d\ntimestep 1e-2\nthermo 0\n")
+    return lmp
+
+
+def test_symmetric_layer_rate_and_symmetry():
+    """The setup solve: the closed-form closing rate, equal velocities along each row, no
+    spin and no x motion, zero momentum."""
+    x, radii, masses = layer()
+    lmp = layer_lammps(x, radii, masses, fix_line(1e-13, 0.0))
+    lmp.command("run 0")
+    s = lammps_state(lmp)
+    assert lmp.numpy.extract_fix("od", 0, 1, 3) == 3 * NCOL      # contacts, across the images
+    assert lmp.numpy.extract_fix("od", 0, 1, 5) == 1             # one cluster through the images
+    lmp.close()
+    g = geometry(x, radii, COPPER, 0.01, np.array([[0, NCOL]]))     # one A-B contact
+    n = g["n"][0]
+    h = g["h"][0]
+    rp = g["rp"][0]
+    u = sintering_force(rp) * abs(n[1]) / (normal_viscosity(h, rp) * n[1] ** 2
+                                           + tangential_viscosity(h, rp) * n[0] ** 2)
+    va, vb = s["v"][:NCOL, 1], s["v"][NCOL:, 1]
+    scale = abs(u)
+    assert np.abs(va - va.mean()).max() <= 1e-10 * scale
+    assert np.abs(vb - vb.mean()).max() <= 1e-10 * scale
+    # the B row rises towards A (A at y = 0, B below): v_B - v_A = +u
+    assert abs((vb.mean() - va.mean()) / u - 1.0) <= 1e-9
+    assert abs(masses[0] * va.mean() + masses[-1] * vb.mean()) <= 1e-10 * masses[0] * scale
+    assert np.abs(s["v"][:, 0]).max() <= 1e-10 * scale
+    assert np.abs(s["w"][:, 2]).max() * R <= 1e-10 * scale
+
+
+def test_symmetric_layer_sinters_uniformly():
+    """Adaptive steps: every A-B neck grows alike, the A-A necks keep their overlap (the row
+    cannot shorten in its period), the rows stay rows, the momentum stays zero."""
+    x, radii, masses = layer()
+    lmp = layer_lammps(x, radii, masses, fix_line(1e-12, 0.05))
+    lmp.command("run 0 post no")
+    for _ in range(12):
+        lmp.command("run 2 pre no post no")
+    s = lammps_state(lmp)
+    t = lmp.get_thermo("time")
+    lmp.close()
+    assert t > 10.0
+    # A-B overlaps from the positions, with the minimum image along x
+    ab = []
+    for a in range(NCOL):
+        for b in range(NCOL, 2 * NCOL):
+            d = s["x"][a, :2] - s["x"][b, :2]
+            d[0] -= LX * np.round(d[0] / LX)
+            h = R + RB - np.hypot(*d)
+            if h > 0:
+                ab.append(h)
+    ab = np.array(ab)
+    assert len(ab) == 2 * NCOL
+    assert ab.min() > 1.5 * H0                                      # the necks grew
+    assert ab.max() - ab.min() <= 1e-9 * ab.mean()
+    ya, yb = s["x"][:NCOL, 1], s["x"][NCOL:, 1]
+    assert np.ptp(ya) <= 1e-12 * R and np.ptp(yb) <= 1e-12 * R
+    gaps = np.diff(np.sort(s["x"][:NCOL, 0]))
+    assert np.abs(gaps - D).max() <= 1e-12 * R
+    p = masses @ s["v"][:, 1]
+    assert abs(p) <= 1e-10 * MASS * np.abs(s["v"][:, 1]).max()
+
+
+def test_jittered_layer_is_shift_invariant():
+    """An irregular periodic layer and the same layer shifted by 0.37 of its period (other
+    discs straddle the boundary, other contacts go through images): the same motion."""
+    jit = 2e-4 * R
+    out = []
+    for shift in (0.0, 0.37 * LX):
+        x, radii, masses = layer(jitter=jit, shift=shift)
+        lmp = layer_lammps(x, radii, masses, fix_line(1e-12, 0.05))
+        lmp.command("run 0 post no")
+        for _ in range(10):
+            lmp.command("run 2 pre no post no")
+        s = lammps_state(lmp)
+        d = s["x"][:, :2] - x[:, :2]
+        d[:, 0] -= LX * np.round(d[:, 0] / LX)
+        out.append((d, s["v"][:, :2], s["w"][:, 2], lmp.get_thermo("time"), masses))
+        lmp.close()
+    (d0, v0, w0, t0, m), (d1, v1, w1, t1, _) = out
+    assert abs(t1 / t0 - 1.0) <= 1e-9
+    assert np.abs(d0).max() > 1e-4 * R                               # it moved
+    assert np.abs(d1 - d0).max() <= 1e-8 * np.abs(d0).max()
+    assert np.abs(v1 - v0).max() <= 1e-8 * np.abs(v0).max()
+    assert np.abs(w1 - w0).max() <= 1e-8 * np.abs(w0).max()
+    assert np.abs(m @ v0).max() <= 1e-9 * MASS * np.abs(v0).max()      # zero net momentum
