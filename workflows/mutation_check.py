@@ -46,15 +46,18 @@ FIX = "lammps_plugin/fix_sinter_overdamped.cpp"
 POLY = "python/sinternet/network/polygons.py"
 ANALYZE = "python/sinternet/analyze.py"
 
-# test groups (pytest node ids, relative to the repository)
+# test groups (pytest node ids, relative to the repository); the targeted runs keep MPI tests
+# few (2 ranks on a shared, oversubscribed machine are slow); '--tests all' runs everything
 OD = "tests/test_overdamped.py"
-T_CLOSED = [f"{OD}::test_two_particles_closed_form", "tests/test_pair_style.py",
+PS = "tests/test_pair_style.py"
+T_CLOSED = [f"{OD}::test_two_particles_closed_form", f"{PS}::test_two_particles_follow_closed_form",
             "tests/test_overdamped_3d.py"]
 T_DIRECT = [f"{OD}::test_cg_equals_direct_sparse_solve", "tests/test_overdamped_groups.py",
             "tests/test_overdamped_3d.py"]
-T_MPI = ["tests/test_overdamped_mpi.py", "tests/test_overdamped_periodic.py",
-         "tests/test_pair_parallel.py::test_dumped_contact_forces_same_on_two_ranks"]
-T_POLY = ["tests/test_network_polygons.py", "tests/test_analyze.py"]
+T_GHOST = ["tests/test_overdamped_periodic.py",
+           "tests/test_overdamped_mpi.py::test_structures_split_over_two_ranks"]
+T_POLY = ["tests/test_network_polygons.py", "tests/test_analyze.py::test_square_patch_series",
+          "tests/test_analyze.py::test_hexagon_new_contacts_ring_and_split"]
 
 
 @dataclass
@@ -89,12 +92,14 @@ DEFECTS = [
     Defect("ts_sign", "sign of T_s reversed (the law: pair style, 3D operator)", LAW,
            "Ts[0] = -c.ct * udot[0];\n  Ts[1] = -c.ct * udot[1];\n  Ts[2] = -c.ct * udot[2];",
            "Ts[0] = c.ct * udot[0];\n  Ts[1] = c.ct * udot[1];\n  Ts[2] = c.ct * udot[2];",
-           ["tests/test_pair_style.py", "tests/test_overdamped_3d.py", T_DIRECT[0]]),
+           [f"{PS}::test_tangential_force_by_hand",
+            f"{PS}::test_forces_match_independent_sum_over_contacts"] + T_DIRECT),
     Defect("ts_sign_2d", "sign of T_s reversed in the fix's 2D operator", FIX,
            "const double ft = l.c[1] * (", "const double ft = -l.c[1] * (", T_DIRECT),
     Defect("lever_arms_R", "lever arms l_i, l_j set to R_i, R_j", LAW,
            "c.li = 0.5 * (r + (ri - rj) * (ri + rj) * rinv);\n  c.lj = r - c.li;",
-           "c.li = ri;\n  c.lj = rj;", ["tests/test_pair_style.py"] + T_DIRECT),
+           "c.li = ri;\n  c.lj = rj;",
+           [f"{PS}::test_forces_obey_newton_and_conserve_angular_momentum"] + T_DIRECT),
     Defect("cn_a2", "a^4 -> a^2 in c_n", LAW, "c.cn = k.kn * a2 * a2;", "c.cn = k.kn * a2;",
            T_CLOSED),
     Defect("fs_one", "9/8 -> 1 in F_s", LAW, "c.ks = 9.0 / 8.0 * PI * m.gamma;",
@@ -115,12 +120,12 @@ DEFECTS = [
            [f"{OD}::test_hinge_takes_the_explicit_limit", "tests/test_overdamped_3d.py",
             "tests/test_overdamped_groups.py"]),
     Defect("ghost_forward_dropped", "forward comm of the CG vector to ghosts dropped (apply)",
-           FIX, "comm_vec = in;\n  comm->forward_comm(this, ndof);", "comm_vec = in;", T_MPI),
+           FIX, "comm_vec = in;\n  comm->forward_comm(this, ndof);", "comm_vec = in;", T_GHOST),
     Defect("ghost_reverse_dropped", "reverse comm of ghost contributions dropped (apply)", FIX,
-           "comm_vec = out;\n    comm->reverse_comm(this, ndof);", "comm_vec = out;", T_MPI),
+           "comm_vec = out;\n    comm->reverse_comm(this, ndof);", "comm_vec = out;", T_GHOST),
     Defect("label_reverse_dropped", "reverse comm of the cluster labels dropped", FIX,
            "commflag = COMM_LABEL;\n      comm->reverse_comm(this, 1);",
-           "commflag = COMM_LABEL;", ["tests/test_overdamped_mpi.py"]),
+           "commflag = COMM_LABEL;", [T_GHOST[1]]),
     Defect("polygon_orientation", "face walk orientation reversed (the next half-edge "
            "counter-clockwise instead of clockwise)", POLY,
            "nxt = order[first[v] + (local - 1) % np.maximum(deg[v], 1)]",
@@ -134,7 +139,9 @@ DEFECTS = [
            "    high = (absN > state.high_factor * getattr(state, '_prev_mean', mean)\n"
            "            * (1 + 1e-9)) if m else np.zeros(0, dtype=bool)\n"
            "    state._prev_mean = mean\n",
-           ["tests/test_analyze.py", "tests/test_network_events.py"]),
+           ["tests/test_analyze.py::test_hexagon_new_contacts_ring_and_split",
+            "tests/test_analyze.py::test_high_factor_changes_high_contacts",
+            "tests/test_network_events.py", "tests/test_analyze_high_force.py"]),
 ]
 
 
