@@ -1,9 +1,9 @@
 """The high-force threshold of each analysed frame is that frame's own mean |N_s|.
 
 Hand-built run (``dumpfactory``): a 4 x 4 square patch whose contact forces change from frame to
-frame so that the mean moves; the high-force contacts, chains and new high-force contacts are
-counted by hand.  (Added for the mutation check: a threshold taken one frame late passed every
-other test, whose frames keep their mean or keep the same contacts above it.)
+frame so that the mean moves and the contacts above it are counted by hand.  (Of the older
+tests only test_analyze.py::test_high_factor_changes_high_contacts sees a threshold taken one
+frame late, through its high_factor 2; this one does at the default factor.)
 """
 
 from __future__ import annotations

@@ -136,7 +136,8 @@ def cluster3d():
     dist = lambda i, j, f: radii[i] + radii[j] - h(i, j, f)
     x = np.zeros((9, 3))
     x[1] = x[0] + dist(0, 1, 2e-3) * np.array([0.8, 0.6, 0.0])
-    x[2] = circle_point(x[0], x[1], dist(0, 2, 1.5e-3), dist(1, 2, 3e-3), np.array([0.1, -0.2, 1.0]))
+    x[2] = circle_point(x[0], x[1], dist(0, 2, 1.5e-3), dist(1, 2, 3e-3),
+                        np.array([0.1, -0.2, 1.0]))
     x[3] = trilaterate(x[:3], [dist(0, 3, 2.5e-3), dist(1, 3, 1e-3), dist(2, 3, 2e-3)])
     centre = x[:4].mean(0)
     out = (x[3] - centre) / np.linalg.norm(x[3] - centre)

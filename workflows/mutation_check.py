@@ -255,7 +255,8 @@ def parse_junit(path: Path) -> tuple[set[str], set[str]]:
 # ----------------------------------------------------------------------------- the check
 
 
-def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float) -> dict:
+def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float,
+              override: list[str] | None = None) -> dict:
     python = REPO / ".venv" / "bin" / "python"
     if not python.exists():
         raise SystemExit("mutation_check: error: no .venv in the repository: run 'make setup'")
@@ -275,7 +276,12 @@ def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float) -> d
         ws.save_baseline_build()
         build_base = time.perf_counter() - t0
         ws.check_plugin_location()
-        tests_of = (lambda d: ["tests"]) if mode == "all" else (lambda d: d.tests)
+        if override:
+            tests_of = lambda d: list(override)
+        elif mode == "all":
+            tests_of = lambda d: ["tests"]
+        else:
+            tests_of = lambda d: d.tests
         union = sorted({t for d in defects for t in tests_of(d)})
         print(f"baseline: {len(union)} test targets (build {build_base:.0f} s)", flush=True)
         failed, passed, secs, tail = ws.pytest(union, timeout)
@@ -302,7 +308,8 @@ def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float) -> d
                 os.utime(target, ns=(stat.st_atime_ns, stat.st_mtime_ns))
                 if cxx:
                     ws.restore_baseline_build()
-                    shutil.copy2(ws.snapshot / "sinternetplugin.so", ws.libdir / "sinternetplugin.so")
+                    shutil.copy2(ws.snapshot / "sinternetplugin.so",
+                                 ws.libdir / "sinternetplugin.so")
             caught = bool(failed) and built
             results.append({"name": d.name, "what": d.what, "file": d.path, "tests": tests_of(d),
                             "failed": sorted(failed), "passed": len(passed), "caught": caught,
@@ -316,7 +323,7 @@ def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float) -> d
             print(f"(kept {tmp})")
         else:
             shutil.rmtree(tmp, ignore_errors=True)
-    return {"mode": mode, "baseline": baseline, "defects": results,
+    return {"mode": "given" if override else mode, "baseline": baseline, "defects": results,
             "total_seconds": time.perf_counter() - t_start}
 
 
@@ -345,6 +352,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="run only this defect (repeatable)")
     ap.add_argument("--tests", choices=["targeted", "all"], default="targeted",
                     help="each defect's targeted tests (default) or the whole suite")
+    ap.add_argument("--test", action="append", metavar="NODEID", dest="override",
+                    help="run these tests (pytest node ids, repeatable) for every defect instead "
+                         "(e.g. to see whether older tests catch a defect too)")
     ap.add_argument("--output", type=Path, help="write the results as JSON here")
     ap.add_argument("--keep", action="store_true", help="keep the temporary copy")
     ap.add_argument("--timeout", type=float, default=1800.0,
@@ -361,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
         if bad:
             raise SystemExit(f"mutation_check: error: unknown defect(s) {bad}; see --list")
         defects = [d for d in DEFECTS if d.name in args.only]
-    report = run_check(defects, args.tests, args.keep, args.timeout)
+    report = run_check(defects, args.tests, args.keep, args.timeout, args.override)
     print(markdown(report))
     if args.output:
         args.output.write_text(json.dumps(report, indent=2) + "\n")
