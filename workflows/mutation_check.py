@@ -73,12 +73,13 @@ class Defect:
     tests: list[str] = field(default_factory=list)
     regex: bool = False
 
+    def hits(self, text: str) -> int:
+        """How often the target occurs in ``text``."""
+        return len(re.findall(self.old, text, flags=re.M)) if self.regex else text.count(self.old)
+
     def apply(self, text: str) -> str:
         """The text with the defect; SystemExit unless the target occurs exactly once."""
-        if self.regex:
-            hits = len(re.findall(self.old, text, flags=re.M))
-        else:
-            hits = text.count(self.old)
+        hits = self.hits(text)
         if hits != 1:
             raise SystemExit(f"mutation_check: error: defect '{self.name}': its target occurs "
                              f"{hits} times in {self.path} (expected exactly once); re-target "
@@ -361,9 +362,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="seconds allowed per pytest run (default 1800)")
     args = ap.parse_args(argv)
     if args.list:
+        bad = 0
         for d in DEFECTS:
-            print(f"{d.name:28s} {d.path}: {d.what}\n{'':28s} tests: {' '.join(d.tests)}")
-        return 0
+            path = REPO / d.path
+            n = d.hits(path.read_text()) if path.exists() else 0
+            bad += n != 1
+            state = "target ok" if n == 1 else f"TARGET FOUND {n} TIMES: re-target it"
+            print(f"{d.name:26s} {d.path}: {d.what}\n{'':26s} {state}; tests: "
+                  f"{' '.join(d.tests)}")
+        return 1 if bad else 0
     defects = DEFECTS
     if args.only:
         names = {d.name for d in DEFECTS}
