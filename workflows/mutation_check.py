@@ -43,6 +43,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 LAW = "lammps_plugin/sinter_law.h"
 FIX = "lammps_plugin/fix_sinter_overdamped.cpp"
+UNKNOWNS = "lammps_plugin/unknowns.cpp"
 POLY = "python/sinternet/network/polygons.py"
 ANALYZE = "python/sinternet/analyze.py"
 
@@ -95,8 +96,8 @@ DEFECTS = [
            "Ts[0] = c.ct * udot[0];\n  Ts[1] = c.ct * udot[1];\n  Ts[2] = c.ct * udot[2];",
            [f"{PS}::test_tangential_force_by_hand",
             f"{PS}::test_forces_match_independent_sum_over_contacts"] + T_DIRECT),
-    Defect("ts_sign_2d", "sign of T_s reversed in the fix's 2D operator", FIX,
-           "const double ft = l.c[1] * (", "const double ft = -l.c[1] * (", T_DIRECT),
+    Defect("ts_sign_2d", "sign of T_s reversed in the fix's 2D operator", LAW,
+           "const double ft = q.c[1] * (", "const double ft = -q.c[1] * (", T_DIRECT),
     Defect("lever_arms_R", "lever arms l_i, l_j set to R_i, R_j", LAW,
            "c.li = 0.5 * (r + (ri - rj) * (ri + rj) * rinv);\n  c.lj = r - c.li;",
            "c.li = ri;\n  c.lj = rj;",
@@ -108,16 +109,17 @@ DEFECTS = [
     Defect("amin_in_fs", "amin used in the sintering force (F_s scaled by a / max(a, amin R_p))",
            LAW, "c.Fs = k.ks * c.Rp;", "c.Fs = k.ks * c.Rp * std::sqrt(2.0 * c.h * c.Rp / a2);",
            [f"{OD}::test_new_contact_regularisation_bias", "tests/test_overdamped_3d.py"]),
-    Defect("tol_ignored", "the tol keyword ignored (parsed, default kept)", FIX,
-           "tol = utils::numeric(FLERR, val, false, lmp);",
-           "(void) utils::numeric(FLERR, val, false, lmp);",
+    Defect("tol_ignored", "the tol keyword ignored by the solve (its default 1e-6 used)", FIX,
+           "const double target = tol * bnorm;\n  const bool chronopoulos_gear = tol >= 1.0e-9;",
+           "const double target = 1.0e-6 * bnorm;\n  const bool chronopoulos_gear = true;",
            [T_DIRECT[0], f"{OD}::test_errors", "tests/test_overdamped_3d.py"]),
     Defect("ab2_to_euler", "AB2 -> explicit Euler", FIX,
            "if (ab2 && vprev[i][NPREV - 1] != 0.0) {",
            "if (false && ab2 && vprev[i][NPREV - 1] != 0.0) {",
            [f"{OD}::test_two_particles_closed_form", "tests/test_overdamped_3d.py"]),
     Defect("mechanisms_off", "mass-orthogonal treatment of mechanisms off (globalmass acts "
-           "as jacobi)", FIX, "dinv[i][d] = 1.0 / mi[d / 3];", "dinv[i][d] = 1.0 / dinv[i][d];",
+           "as jacobi)", UNKNOWNS, "diag[i][d] = 1.0 / mi[d / 3];",
+           "diag[i][d] = 1.0 / diag[i][d];",
            [f"{OD}::test_hinge_takes_the_explicit_limit", "tests/test_overdamped_3d.py",
             "tests/test_overdamped_groups.py"]),
     Defect("ghost_forward_dropped", "forward comm of the CG vector to ghosts dropped (apply)",
@@ -125,8 +127,9 @@ DEFECTS = [
     Defect("ghost_reverse_dropped", "reverse comm of ghost contributions dropped (apply)", FIX,
            "comm_vec = out;\n    comm->reverse_comm(this, ndof);", "comm_vec = out;", T_GHOST),
     Defect("label_reverse_dropped", "reverse comm of the cluster labels dropped", FIX,
-           "commflag = COMM_LABEL;\n      comm->reverse_comm(this, 1);",
-           "commflag = COMM_LABEL;", [T_GHOST[1]]),
+           "if (reverse)\n        comm->reverse_comm(this, 1);\n      else\n"
+           "        comm->forward_comm(this, 1);",
+           "if (!reverse) comm->forward_comm(this, 1);", [T_GHOST[1]]),
     Defect("polygon_orientation", "face walk orientation reversed (the next half-edge "
            "counter-clockwise instead of clockwise)", POLY,
            "nxt = order[first[v] + (local - 1) % np.maximum(deg[v], 1)]",
