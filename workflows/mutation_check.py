@@ -340,7 +340,8 @@ def markdown(report: dict) -> str:
     rows = ["| defect | file | failing tests | caught |", "|---|---|---|---|"]
     for r in report["defects"]:
         fails = ", ".join(f"`{short(t)}`" for t in r["failed"]) or "none"
-        rows.append(f"| `{r['name']}`: {r['what']} | `{r['file'].split('/')[-1]}` | {fails} "
+        what = r["what"].replace("|", "\\|")
+        rows.append(f"| `{r['name']}`: {what} | `{r['file'].split('/')[-1]}` | {fails} "
                     f"| {'yes' if r['caught'] else '**no**'} |")
     n = sum(r["caught"] for r in report["defects"])
     rows.append("")
