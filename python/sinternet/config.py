@@ -45,7 +45,7 @@ class PackingConfig:
     data : str
         Path of an existing LAMMPS data file (atom_style sphere, SI); replaces the preset when
         given.  A relative path is taken from the config file's folder.
-    n, radius, circle_diameter, area_fraction, h0_over_R, polydispersity : optional
+    n, radius, circle_diameter, area_fraction, h0_over_R, polydispersity, h0_spread : optional
         Overrides of the preset (None = the preset's value).
     """
 
@@ -58,10 +58,12 @@ class PackingConfig:
     area_fraction: float | None = None
     h0_over_R: float | None = None
     polydispersity: float | None = None
+    h0_spread: float | None = None
 
     def overrides(self) -> dict[str, Any]:
         """The preset overrides that are set, as keyword arguments of ``make_preset``."""
-        keys = ("n", "radius", "circle_diameter", "area_fraction", "h0_over_R", "polydispersity")
+        keys = ("n", "radius", "circle_diameter", "area_fraction", "h0_over_R", "polydispersity",
+                "h0_spread")
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
 
 
@@ -307,6 +309,9 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
         _positive("packing.h0_over_R", p.h0_over_R)
     if p.polydispersity is not None:
         _non_negative("packing.polydispersity", p.polydispersity)
+    if p.h0_spread is not None and not p.h0_spread >= 1.0:
+        raise UserError(f"config: packing.h0_spread must be >= 1 (the ratio of the largest to the "
+                        f"smallest initial overlap), not {p.h0_spread!r}")
     if check_files and p.data:
         path = cfg.data_path()
         if path is None or not path.is_file():

@@ -174,7 +174,7 @@ def _resolved(cfg: Config, out: Path, mass: float) -> Config:
     res = copy.deepcopy(cfg)
     res.packing.data = DATA_NAME
     for key in ("n", "radius", "circle_diameter", "area_fraction", "h0_over_R",
-                "polydispersity"):
+                "polydispersity", "h0_spread"):
         setattr(res.packing, key, None)
     res.run.mass = mass
     res.run.dump_every = cfg.run.resolved_dump_every()
