@@ -129,9 +129,16 @@ def test_free_chain_hinge_is_reported(tr):
     gaps = [q["gap13_over_R"] for q in ex]
     # explicit DEM converges as the mass falls (differences shrink) ...
     assert abs(gaps[2] - gaps[1]) < abs(gaps[1] - gaps[0])
-    # ... and the limit and the overdamped value are both finite numbers the section prints
-    assert math.isfinite(fc["explicit_limit_gap13_over_R"])
-    assert math.isfinite(fc["overdamped_gap13_over_R"])
+    # ... to a limit (extrapolated from the three lightest runs) that the overdamped fix takes:
+    # it is closer to the limit than the lightest explicit run (measured: 2.0e-6 R against
+    # 3.7e-6 R) and does not move with its step control (3.5e-7 R between adaptive 1e-2 and
+    # 3e-3)
+    lim, od = fc["explicit_limit_gap13_over_R"], fc["overdamped_gap13_over_R"]
+    d2 = gaps[2] - gaps[1]
+    assert lim == pytest.approx(gaps[2] + d2 * (d2 / (gaps[1] - gaps[0]))
+                                / (1 - d2 / (gaps[1] - gaps[0])), rel=1e-12)
+    assert abs(od - lim) < abs(gaps[2] - lim) and abs(od - lim) < 3e-6
+    assert fc["overdamped_change_with_A"] < 1e-6
 
 
 def test_run_three_discs_detects_an_unstable_explicit_step():

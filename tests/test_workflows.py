@@ -68,9 +68,10 @@ def test_work_precision_rule_mass_and_overdamped_orders(wp):
     # stability-rule mass m ∝ dt: the error is first order in dt
     for T, p in wp["slope_dt_rule"].items():
         assert 0.85 < p < 1.15, (T, p)
-    # the overdamped integrator converges in dt at least at first order
+    # the overdamped integrator (AB2, fixed dt) is second order in dt against the closed form
+    # (measured slopes 2.02 at 98 s and 1.99 at 1000 s over dt = 0.01 .. 10 s)
     for T, p in wp["slope_dt_overdamped"].items():
-        assert p > 0.9, (T, p)
+        assert 1.95 < p < 2.05, (T, p)
 
 
 def test_work_precision_fixed_heavy_mass_is_inertia_dominated(out):
@@ -174,7 +175,12 @@ def test_features(out):
     assert all(q["status"] == "ok" for q in rows.values())
     # the same spheres in 3D stay in the plane: identical to 2D up to round-off
     assert rows["3D (same spheres, no enforce2d)"]["pos_max_vs_base"] < 1e-6
-    assert rows["eta = 0"]["pos_max_vs_base"] > 0
+    # eta = 0 (no tangential viscosity) is a change of the physics, not of the integrator: the
+    # inertia-free run (a different integrator, without mass) sees the same effect.  Measured:
+    # max |dx| 0.0079 R (explicit) vs 0.0092 R (overdamped), 1 of 65 contacts differs in both
+    ex, od = rows["eta = 0"], rows["overdamped, eta = 0"]
+    assert ex["contacts_differ"] == pytest.approx(od["contacts_differ"], abs=1e-12)
+    assert 0.8 < ex["pos_max_vs_base"] / od["pos_max_vs_base"] < 1.0
 
 
 # ---------------------------------------------------------------------------- performance
@@ -340,8 +346,13 @@ def test_paper_figures_from_a_run(out, tmp_path):
     assert len(claims) == len(summ["claims"])  # one row per claim
     # only the explicit run given: its column is filled, the overdamped one says so
     assert claims["Fig. 4"]["overdamped_verdict"] == "not run"
-    assert claims["Fig. 4"]["explicit_verdict"].split(":")[0] in ("holds", "does not hold",
-                                                                  "not tested")
+    # Fig. 4 compares the frames nearest 5000 s and 25000 s: this run ends at 1000 s, so both
+    # are its last frame and the claim cannot be tested; the fractions are those of the
+    # simulated N_s (recomputed here from the snapshots written to the dumps)
+    last = res.snapshots[-1]
+    assert r500["t_frac_5000"] == r500["t_frac_25000"] == pytest.approx(1000.0, rel=1e-9)
+    assert r500["frac_attractive_5000"] == pytest.approx(float(np.mean(last.N_s < 0)), abs=1e-12)
+    assert claims["Fig. 4"]["explicit_verdict"] == "not tested: the run ends at 1e+03 s"
     assert claims["Fig. 4"]["depends_on_inertia"] == "cannot tell: overdamped not run"
     # Fig. 1: at fixed mass, dt = 1 s and 0.01 s give nearly the same force network
     f1 = [q for q in summ["fig1_rows"] if q["dt"] == 1.0]
