@@ -18,7 +18,7 @@ import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from pairtools import HEADER_2D, atoms_commands, box_command, hex_patch, read_custom_dump, run_lmp
+from pairtools import HEADER_2D, atoms_commands, box_command, read_custom_dump, run_lmp
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, Material, delta_b, two_particle_overlap
 
@@ -156,17 +156,15 @@ def direct_velocities(x, radii, masses, m: Material = COPPER, amin: float = 0.0)
 # ---------------------------------------------------------------------------------------------
 
 def packing50(seed: int = 3, jitter: float = 0.5):
-    """50 discs of 40 um: the packing module's random layer if available, else a jittered
-    triangular patch; positions moved by up to ``jitter`` h0 so that overlaps differ."""
-    h0 = 1e-3 * R50
-    try:
-        from sinternet.packing import random_packing
+    """50 discs of 40 um: the packing module's random layer (the random50 preset's size and
+    circle), positions moved by up to ``jitter`` h0 so that overlaps differ.  A packing that
+    fails raises: there is no fallback to another case."""
+    from sinternet.packing import random_packing
 
-        p = random_packing(n=50, radius=R50, circle_diameter=640e-6, seed=seed)
-        x, radii = np.array(p.positions, dtype=float), np.array(p.radii, dtype=float)
-    except Exception:     # the packing module is not there (or refuses): a lattice patch
-        x = hex_patch(50, R50, h0, 0.0, seed=seed)
-        radii = np.full(len(x), R50)
+    h0 = 1e-3 * R50
+    p = random_packing(n=50, radius=R50, circle_diameter=640e-6, seed=seed)
+    x, radii = np.array(p.positions, dtype=float), np.array(p.radii, dtype=float)
+    assert x.shape == (50, 2) and np.all(radii == R50), "random_packing gave another layer"
     rng = np.random.default_rng(seed)
     x = x + rng.uniform(-jitter * h0, jitter * h0, size=x.shape)
     return x, radii
@@ -367,7 +365,8 @@ def test_one_vs_two_ranks(tmp_path):
 
 def test_explicit_converges_to_overdamped(tmp_path):
     """fix nve/sphere with mass scaling: the error against the overdamped trajectory falls
-    monotonically (roughly in proportion) as the mass and the step go down together."""
+    as the mass and the step go down together, by about 2 per quartering (measured RMS errors
+    over the RMS displacement: 0.131, 0.064, 0.029 for m = 2e5, 5e4, 1.25e4 kg)."""
     x, radii = packing50(seed=3)
     T = 100.0
     stop = "variable t equal time\nfix halt all halt 1 v_t >= {T} error continue\nrun 100000000\n"
@@ -382,9 +381,11 @@ def test_explicit_converges_to_overdamped(tmp_path):
             x, radii, "fix nve all nve/sphere", mass=mass) + f"timestep {dt}\nrun {int(round(T / dt))}\n")
         err = np.sqrt(np.mean((out["x"] - ref["x"]) ** 2 + (out["y"] - ref["y"]) ** 2)) / disp
         errors.append(err)
-    assert errors[0] > errors[1] > errors[2], errors
-    assert errors[2] < 0.5 * errors[0], errors
-    assert errors[2] < 0.05, errors
+    # each quartering of the mass at least halves the error (measured: / 2.06, / 2.19) ...
+    assert errors[1] < 0.5 * errors[0] and errors[2] < 0.5 * errors[1], errors
+    # ... so mass / 16 cuts it by 4.5 (measured 0.222 of the first); the lightest is 2.9 %
+    assert errors[2] < 0.24 * errors[0], errors
+    assert errors[2] < 0.032, errors
 
 
 def trajectory_to(tmpdir, name, script):
@@ -609,17 +610,86 @@ def test_errors():
     lmp.close()
 
 
-def test_benchmark_fast_mode(tmp_path):
-    """workflows/bench_overdamped.py --fast: the paper's layer to 1e4 s on 2 ranks; the
-    overdamped run is within 1 % of the converged reference and closer than explicit DEM."""
+def _bench_overdamped():
     import importlib.util
-    import json
     from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "workflows" / "bench_overdamped.py"
     spec = importlib.util.spec_from_file_location("bench_overdamped", path)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
+    return bench
+
+
+def min_norm_velocities(x, radii, masses, m: Material = COPPER, amin: float = 0.0):
+    """The velocities of least kinetic energy that balance the forces: C V = b solved by the
+    eigen-decomposition of M^-1/2 C M^-1/2 (dense), M = diag(m, m, 0.4 m R^2) per disc.  Unlike
+    :func:`direct_velocities` it needs no list of the mechanisms: a disc with one contact (it
+    can roll on it) or a loose chain has zero modes of C besides the rigid motions of its
+    cluster, and the least-energy solution has none of them.
+
+    Returns the velocities (N, 3), the weights ``M^1/2`` (3N,) and an orthonormal basis (3N, k)
+    of the zero modes in the coordinates ``M^1/2 V``."""
+    C, b, _ = viscous_system(x, radii, m, amin)
+    mdiag = np.column_stack([masses, masses, INERTIA * masses * radii**2]).ravel()
+    s = 1.0 / np.sqrt(mdiag)
+    lam, q = np.linalg.eigh(s[:, None] * C.toarray() * s[None, :])
+    keep = lam > 1e-12 * lam[-1]
+    y = q[:, keep] @ ((q[:, keep].T @ (s * b)) / lam[keep])
+    return (s * y).reshape(len(x), 3), 1.0 / s, q[:, ~keep]
+
+
+def test_benchmark_layer_steps_equal_a_direct_solve():
+    """The benchmark's 500-particle layer (the paper's), checked independently of the fix: at
+    each of three Euler steps (order 1, dt = 1 s) the fix's velocities equal the direct solve
+    of C V = F_s assembled in Python from Eq. (1) at the fix's positions, and the positions
+    move by dt V.
+
+    C has 46 zero modes on this layer (rigid motions of its clusters and rattlers, and
+    mechanisms: 46 is not a multiple of 3), which the force balance leaves free.  The first
+    solve (from V = 0) takes none of them, like the least-energy solve (measured 1.3e-14 of
+    |V|); later solves start from the previous V, whose part in the zero modes of the moved
+    geometry stays (measured 2.7e-7 of |V| per step).  The part that the balance determines
+    equals the direct solve at every step (measured <= 3.3e-12 relative)."""
+    bench = _bench_overdamped()
+    x, radii, _ = bench.make_packing(0)
+    assert len(x) == 500
+    lmp = new_lammps()
+    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-12 "
+                                     "maxiter 100000 adaptive 0 order 1") + "timestep 1.0\n")
+    lmp.command("run 0 post no")
+    balanced, free, moves, prev = [], [], [], None
+    for _ in range(3):
+        s = state(lmp)
+        ref, w, zero = min_norm_velocities(s["x"], s["radius"], s["mass"], COPPER, amin=0.01)
+        # the difference in the coordinates M^1/2 V, split into zero modes and the rest
+        d = w * (np.column_stack([s["v"], s["w"]]) - ref).ravel()
+        d_free = zero @ (zero.T @ d)
+        norm = np.linalg.norm(w * ref.ravel())
+        balanced.append(np.linalg.norm(d - d_free) / norm)
+        free.append(np.linalg.norm(d_free) / norm)
+        if prev is not None:  # Euler: x_n = x_(n-1) + dt v_(n-1)
+            moves.append(np.abs(s["x"] - prev["x"] - 1.0 * prev["v"]).max()
+                         / np.abs(prev["v"]).max())
+        prev = s
+        lmp.command("run 1 pre no post no")
+    lmp.close()
+    assert zero.shape[1] == 46
+    assert max(balanced) <= 1e-11, balanced
+    assert free[0] <= 1e-12 and max(free) <= 7e-7, free
+    # (round-off of the positions, ~3 mm, against a step of ~5 nm: measured 4.8e-11)
+    assert max(moves) <= 1e-9, moves
+
+
+def test_benchmark_fast_mode_self_convergence(tmp_path):
+    """workflows/bench_overdamped.py --fast: the paper's layer to 1e4 s on 2 ranks.  A
+    self-convergence check: the "reference" is the same fix at tight settings (tol 1e-10,
+    adaptive 0.005), so this tests that the benchmark's setting is within 1 % of the fix's
+    own converged answer and closer to it than explicit DEM; the fix itself is checked
+    against an independent direct solve on this layer by the test above."""
+    import json
+
+    bench = _bench_overdamped()
     out = tmp_path / "bench.json"
     bench.main(["--fast", "--output", str(out)])
     run = json.loads(out.read_text())["runs"][0]
