@@ -60,6 +60,7 @@ add_library(sinternetplugin MODULE
   lammps_plugin/viscous_operator.cpp
   lammps_plugin/cg_solver.cpp
   lammps_plugin/unknowns.cpp
+  lammps_plugin/solve_checks.cpp
   lammps_plugin/free_clusters.cpp
   lammps_plugin/step_control.cpp)
 # LAMMPS in the wheel was built with -DLAMMPS_SMALLBIG (the default integer sizes).

@@ -61,10 +61,7 @@ Result SinterCG::chronopoulos_gear(const Operator &op, const Reduce &sum, Vector
     s1 += r * u;
   }
   while (true) {
-    op(U, W);    // w = C u
-    double s2 = 0.0;
-#pragma omp simd reduction(+ : s2)
-    for (int k = 0; k < n; k++) s2 += W[k] * U[k];
+    const double s2 = op(U, W);    // w = C u, and u.C u
     const double local[3] = {s0, s1, s2};
     double global[3];
     sum(local, global, 3);
@@ -128,10 +125,7 @@ Result SinterCG::classic(const Operator &op, const Reduce &sum, Vectors &v, doub
   }
   while (iter < maxiter) {
     iter++;
-    op(U, W);
-    double local = 0.0;
-#pragma omp simd reduction(+ : local)
-    for (int k = 0; k < n; k++) local += U[k] * W[k];
+    const double local = op(U, W);    // w = C p, and p.C p
     double pq;
     sum(&local, &pq, 1);
     if (!is_finite(pq)) return failure(Status::NOT_FINITE, iter, rn2, pq);
@@ -177,11 +171,14 @@ Result SinterCG::solve(const Operator &op, const Reduce &sum, Vectors &v, double
   bool use_cg_form = chronopoulos_gear_first;
   while (!converged) {
     // (re)start from the current residual
-    res = use_cg_form ? chronopoulos_gear(op, sum, v, target, maxiter, res.iter)
-                      : classic(op, sum, v, target, maxiter, res.iter);
-    if (res.status == Status::BREAKDOWN || res.status == Status::NOT_FINITE) return res;
-    const bool inner_converged = res.status == Status::CONVERGED;
+    const bool cg_form = use_cg_form;
+    res = cg_form ? chronopoulos_gear(op, sum, v, target, maxiter, res.iter)
+                  : classic(op, sum, v, target, maxiter, res.iter);
     use_cg_form = false;
+    if (res.status == Status::NOT_FINITE) return res;
+    if (res.status == Status::BREAKDOWN && !cg_form) return res;
+    // a restart may follow a converged pass or a Chronopoulos-Gear breakdown (round-off)
+    const bool restartable = res.status != Status::MAXITER;
     // the true residual b - C x decides (the recursive one drifts)
     op(v.x, v.w);
 #pragma omp simd
@@ -191,7 +188,7 @@ Result SinterCG::solve(const Operator &op, const Reduce &sum, Vectors &v, double
     for (int k = 0; k < n; k++) local += Wt[k] * R[k] * R[k];
     sum(&local, &res.rn2, 1);
     converged = std::sqrt(res.rn2) <= target;
-    if (!converged && (res.iter >= maxiter || !inner_converged)) {
+    if (!converged && (res.iter >= maxiter || !restartable)) {
       res.status = Status::MAXITER;
       return res;
     }

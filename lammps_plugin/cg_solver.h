@@ -19,8 +19,9 @@
 
 namespace SinterCG {
 
-// out = C in; in and out are the vectors below (x, u as input; w as output)
-using Operator = std::function<void(double *in, double *out)>;
+// out = C in; in and out are the vectors below (x, u as input; w as output).  Returns this
+// rank's share of in.C in, computed as a sum of squares (the curvature: never negative)
+using Operator = std::function<double(double *in, double *out)>;
 // global[k] = sum over ranks of local[k], k < n
 using Reduce = std::function<void(const double *local, double *global, int n)>;
 
@@ -42,7 +43,7 @@ struct Vectors {
 enum class Status {
   CONVERGED,    // the true residual meets the target
   MAXITER,      // iteration limit reached without meeting it
-  BREAKDOWN,    // a curvature p.Cp (or r.M^-1 r) that is not positive
+  BREAKDOWN,    // zero curvature p.Cp along a direction the residual has a part of
   NOT_FINITE    // NaN or infinity in the iteration
 };
 
@@ -67,7 +68,10 @@ Result classic(const Operator &op, const Reduce &sum, Vectors &v, double target,
 
 // C x = b from x = 0 (r = b on entry, rn2 its squared weighted norm): a first pass in the
 // Chronopoulos-Gear form (if chronopoulos_gear_first), then classic restarts, each checked on
-// the true residual b - C x (left in r, 0 where the weight is 0) until it meets target.
+// the true residual b - C x (left in r, 0 where the weight is 0) until it meets target.  A
+// non-positive curvature in the Chronopoulos-Gear recurrence is round-off (its curvature is
+// a difference): the solve restarts in the classic form, whose curvature is computed
+// directly as a sum of squares; only a zero one there is a BREAKDOWN.
 Result solve(const Operator &op, const Reduce &sum, Vectors &v, double target, int maxiter,
              bool chronopoulos_gear_first, double rn2);
 

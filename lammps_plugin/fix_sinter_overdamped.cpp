@@ -6,9 +6,12 @@
    fixes computed f and torque with the old velocities at the new
    positions) solve C dV = f for the velocity increment (C: the viscous
    matrix of all contacts, ViscousOperator; preconditioned CG, SinterCG),
-   fix the null space physically (FreeClusters), choose the next step
-   (StepControl); at the start of the next step (initial_integrate) move
-   the positions with the solved velocities (AB2 or Euler).
+   fix the null space physically (FreeClusters), choose the next step or
+   check the fixed one (StepControl); at the start of the next step
+   (initial_integrate) move the positions with the solved velocities (AB2
+   or Euler).  Forces that no velocity balances and failed solves stop the
+   run with an error naming their cause (SolveChecks).  New necks: the
+   pair's viscous terms use a >= amin R_p (keyword amin, default 0.01).
 
    The keywords, the method, the singular modes and the output are
    documented in doc/fix_sinter_overdamped.md.
@@ -29,6 +32,7 @@
 #include "modify.h"
 #include "neighbor.h"
 #include "pair_sinter_coble.h"
+#include "solve_checks.h"
 #include "update.h"
 #include "utils.h"
 
@@ -48,13 +52,14 @@ constexpr int NVEC = 6;
 /* ---------------------------------------------------------------------- */
 
 FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), unknowns(lmp), clusters(lmp), steps(lmp)
+    Fix(lmp, narg, arg), unknowns(lmp), clusters(lmp), steps(lmp), checks(lmp)
 {
   for (int iarg = 3; iarg < narg; iarg += 2) {
     if (iarg + 2 > narg)
       error->all(FLERR, "Fix sinter/overdamped: keyword {} needs a value", arg[iarg]);
     parse_keyword(arg[iarg], arg[iarg + 1]);
   }
+  steps.set.order = order;
   steps.check(order);
 
   time_integrate = 1;
@@ -102,7 +107,8 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
       {"dtmax", &s.dtmax, 0.0, INF, false, "the largest adaptive step"},
       {"stoptime", &s.stoptime, -INF, INF, false, "the time the adaptive step lands on"},
       {"landevery", &s.landevery, 0.0, INF, false, "the interval of landing times"},
-      {"inertia", &inertia, 0.0, INF, false, "the moment of inertia factor I / (m R^2)"}};
+      {"inertia", &inertia, 0.0, INF, false, "the moment of inertia factor I / (m R^2)"},
+      {"amin", &neck, 0.0, 1.0, true, "the minimum neck radius / R_p of the viscous terms"}};
   for (const Number &num : numbers) {
     if (key != num.name) continue;
     if (!utils::is_double(val))
@@ -147,7 +153,8 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
   } else {
     error->all(FLERR,
                "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "
-               "hfloor, gaps, growth, dtmin, dtmax, stoptime, landevery, order, precond, inertia)",
+               "hfloor, gaps, growth, dtmin, dtmax, stoptime, landevery, order, precond, inertia, "
+               "amin)",
                key);
   }
 }
@@ -185,6 +192,15 @@ void FixSinterOverdamped::init()
 
   unknowns.init(domain->dimension);
   ndof = unknowns.ndof;
+
+  // new necks: the viscous terms of the pair use a >= amin R_p (the pair's amin if larger),
+  // so that a contact with a -> 0 still resists (its sintering force is exact)
+  pair->set_neck_floor(neck);
+  if (comm->me == 0 && neck > 0.0 && pair->neck_min() == neck)
+    utils::logmesg(lmp,
+                   "fix sinter/overdamped: viscous terms of necks below a = {:g} R_p use "
+                   "a = {:g} R_p (fix keyword amin)\n",
+                   neck, neck);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -193,7 +209,10 @@ void FixSinterOverdamped::setup(int /*vflag*/)
 {
   insetup = true;
   solve();
-  if (adaptive) choose_dt();
+  if (adaptive)
+    choose_dt();
+  else
+    steps.check_fixed(op, vsolved, update->dt, order);
   insetup = false;
 }
 
@@ -284,7 +303,10 @@ int FixSinterOverdamped::unpack_exchange(int nlocal, double *buf)
 void FixSinterOverdamped::final_integrate()
 {
   solve();
-  if (adaptive) choose_dt();
+  if (adaptive)
+    choose_dt();
+  else
+    steps.check_fixed(op, vsolved, update->dt, order);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -310,8 +332,8 @@ void FixSinterOverdamped::build_links()
   const ViscousOperator::Atoms atoms{atom->x,   atom->radius, atom->type,
                                      atom->tag, atom->nlocal, atom->nghost};
   double checksum = 0.0;
-  const double count = op.build(list, atoms, *pair, force->newton_pair, domain->dimension, ndof,
-                                adaptive != 0, checksum);
+  const double count =
+      op.build(list, atoms, *pair, force->newton_pair, domain->dimension, ndof, true, checksum);
   const double loc[2] = {count, checksum};
   double glob[2];
   MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, world);
@@ -327,17 +349,18 @@ void FixSinterOverdamped::build_links()
    last one is the scratch slot of the dropped shares)
 ------------------------------------------------------------------------- */
 
-void FixSinterOverdamped::apply(double *in, double *out)
+double FixSinterOverdamped::apply(double *in, double *out)
 {
   commflag = COMM_VEC;
   comm_vec = in;
   comm->forward_comm(this, ndof);
-  op.apply(in, out);
+  const double form = op.apply(in, out);
   if (force->newton_pair) {
     commflag = COMM_VEC;
     comm_vec = out;
     comm->reverse_comm(this, ndof);
   }
+  return form;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -357,12 +380,17 @@ void FixSinterOverdamped::solve()
 {
   grow();
   build_links();
+  label_clusters();
   const double bnorm = assemble_preconditioner();
   unknowns.load(dinv);
+  // forces that no velocity balances stop the run before the solve (scale: tol times the
+  // RMS sintering force of a contact)
+  checks.consistent(unknowns, dinv, groupbit, clusters,
+                    tol * bnorm / std::sqrt(std::max(ncontacts, 1.0)));
   run_cg(bnorm);
   // V = V0 + dV; the force arrays become the true residual (what the pair gives with V)
   unknowns.store(dinv, groupbit);
-  project_clusters();
+  clusters.project(inertia, dinv);
   share_velocities();
 }
 
@@ -406,7 +434,7 @@ void FixSinterOverdamped::run_cg(double bnorm)
     MPI_Allreduce(local, global, n, MPI_DOUBLE, MPI_SUM, world);
   };
   const SinterCG::Operator product = [this](double *in, double *out) {
-    apply(in, out);
+    return apply(in, out);
   };
 
   double sum = 0.0, rn2 = 0.0;
@@ -422,40 +450,21 @@ void FixSinterOverdamped::run_cg(double bnorm)
   const bool chronopoulos_gear = tol >= 1.0e-9;
   const SinterCG::Result res =
       SinterCG::solve(product, allsum, vec, target, maxiter, chronopoulos_gear, rn2);
-  switch (res.status) {
-    case SinterCG::Status::NOT_FINITE:
-      error->all(FLERR, "Fix sinter/overdamped: NaN in the solve at step {}", update->ntimestep);
-      break;
-    case SinterCG::Status::BREAKDOWN:
-      error->all(FLERR,
-                 "Fix sinter/overdamped: CG breakdown at step {} (p.Cp = {:.3g}): the forces are "
-                 "not in the range of the viscous matrix, e.g. a net external force on a free "
-                 "cluster or on a particle without contacts",
-                 update->ntimestep, res.value);
-      break;
-    case SinterCG::Status::MAXITER:
-      error->all(FLERR,
-                 "Fix sinter/overdamped: CG did not converge at step {}: relative residual {:.3g} "
-                 "> tol {:.3g} after {} iterations (raise maxiter or tol)",
-                 update->ntimestep, bnorm > 0.0 ? std::sqrt(res.rn2) / bnorm : std::sqrt(res.rn2),
-                 tol, res.iter);
-      break;
-    case SinterCG::Status::CONVERGED:
-      break;
-  }
+  if (res.status != SinterCG::Status::CONVERGED)
+    checks.failure(res, bnorm, tol, maxiter, op, pair->neck_min());
   last_iter = res.iter;
   total_iter += res.iter;
   last_residual = bnorm > 0.0 ? std::sqrt(res.rn2) / bnorm : 0.0;
 }
 
 /* ----------------------------------------------------------------------
-   zero momentum and angular momentum of every free cluster (null space).
-   The clusters change only when contacts form or break, and their local
-   indices only when the atoms are re-sorted (a neighbor-list build):
-   relabel only then
+   the free clusters (for the consistency check before the solve and the
+   momentum projection after it).  They change only when contacts form or
+   break, and their local indices only when the atoms are re-sorted (a
+   neighbor-list build): relabel only then
 ------------------------------------------------------------------------- */
 
-void FixSinterOverdamped::project_clusters()
+void FixSinterOverdamped::label_clusters()
 {
   if (relabel || neighbor->ago == 0 || clusters.nlabelled() != atom->nlocal) {
     const FreeClusters::Exchange exchange = [this](bool reverse) {
@@ -469,7 +478,6 @@ void FixSinterOverdamped::project_clusters()
     nclusters = clusters.count();
   }
   relabel = false;
-  clusters.project(inertia, dinv);
 }
 
 /* ----------------------------------------------------------------------

@@ -18,6 +18,7 @@
 
 #include "fix.h"
 #include "free_clusters.h"
+#include "solve_checks.h"
 #include "step_control.h"
 #include "unknowns.h"
 #include "viscous_operator.h"
@@ -58,9 +59,10 @@ class FixSinterOverdamped : public Fix {
   static constexpr int NPREV = 4;    // per atom: v of the previous step, and whether it exists
 
   // settings and their defaults (the step control's are in steps.set)
-  double tol = 1.0e-6;     // relative residual (force norm) at which CG stops
+  double tol = 1.0e-4;     // relative residual (force norm) at which CG stops
   int maxiter = 2000;      // CG iterations allowed per step
-  int adaptive = 0;        // 1 if the fix chooses the time step
+  int adaptive = 1;        // 1 if the fix chooses the time step
+  double neck = 0.01;      // amin: minimum neck radius / R_p of the viscous terms
   double inertia = 0.4;    // moment of inertia factor (0.4 sphere, 0.5 disc), momentum projection
   int precond = Unknowns::PC_GLOBALMASS;
   int order = 2;    // 1 = explicit Euler, 2 = Adams-Bashforth 2 (variable step)
@@ -76,6 +78,7 @@ class FixSinterOverdamped : public Fix {
   ViscousOperator op;    // the contacts of the current step and the product C u
   FreeClusters clusters;
   StepControl steps;
+  SolveChecks checks;
 
   // per-atom work arrays (owned + ghost), valid within one solve
   int nmax = 0;
@@ -99,11 +102,11 @@ class FixSinterOverdamped : public Fix {
   void grow();
   void build_links();
   void forward(double **, int mode);
-  void apply(double *in, double *out);
+  double apply(double *in, double *out);
   void solve();
   double assemble_preconditioner();
   void run_cg(double bnorm);
-  void project_clusters();
+  void label_clusters();
   void share_velocities();
   void choose_dt();
   int comm_stride() const;

@@ -14,6 +14,7 @@
 #include "memory.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 
 using namespace LAMMPS_NS;
@@ -122,6 +123,12 @@ void FreeClusters::index_clusters()
       index[kv.first] = k;
     }
   nclus = (int) index.size();
+  sizes.assign(nclus, 0.0);
+  labels.assign(nclus, 0.0);
+  for (auto &kv : index) {
+    labels[kv.second] = kv.first;
+    sizes[kv.second] = count[kv.first];
+  }
   cluster_of.assign(nlocal, -1);
   for (int i = 0; i < nlocal; i++) {
     auto it = index.find(label[i]);
@@ -243,4 +250,26 @@ void FreeClusters::rigid_motion(const std::vector<double> &tot, std::vector<doub
       }
     }
   }
+}
+
+/* ---------------------------------------------------------------------- */
+
+FreeClusters::Resultant FreeClusters::largest_resultant(double *const *f) const
+{
+  Resultant res{0.0, 0, 0.0};
+  if (nclus == 0) return res;
+  const int nlocal = atom->nlocal;
+  std::vector<double> sums((size_t) nclus * 3, 0.0), tot((size_t) nclus * 3);
+  for (int i = 0; i < nlocal; i++) {
+    const int c = cluster_of[i];
+    if (c < 0) continue;
+    for (int k = 0; k < 3; k++) sums[3 * c + k] += f[i][k];
+  }
+  MPI_Allreduce(sums.data(), tot.data(), 3 * nclus, MPI_DOUBLE, MPI_SUM, world);
+  for (int c = 0; c < nclus; c++) {
+    const double *F = &tot[3 * c];
+    const double mag = std::sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]);
+    if (mag > res.force) res = Resultant{mag, (int) sizes[c], labels[c]};
+  }
+  return res;
 }

@@ -49,6 +49,15 @@ class FreeClusters : protected Pointers {
   // part only there
   void project(double inertia, double *const *live);
 
+  // the largest net force |sum f| over the free clusters (f: per atom, 3 components), the
+  // cluster's size and label (its smallest atom ID); 0 without clusters
+  struct Resultant {
+    double force;
+    int size;
+    double label;
+  };
+  Resultant largest_resultant(double *const *f) const;
+
   int count() const { return nclus; }
   int nlabelled() const { return (int) cluster_of.size(); }
 
@@ -58,6 +67,8 @@ class FreeClusters : protected Pointers {
   std::vector<int> cluster_of;    // owned atom -> index of its cluster of >= 2 atoms, or -1
   int nclus;                      // number of such clusters
   std::vector<double> xunwrap;    // unwrapped positions of the owned atoms
+  std::vector<double> sizes;      // atoms per cluster
+  std::vector<double> labels;     // the label of each cluster
 
   void index_clusters();
   void rigid_motion(const std::vector<double> &tot, std::vector<double> &motion) const;

@@ -46,6 +46,7 @@ PairSinterCoble::PairSinterCoble(LAMMPS *lmp) : Pair(lmp)
   reinitflag = 1;
   no_virial_fdotr_compute = 1;    // forces depend on velocities and sizes: tally per pair
   amin = 0.0;
+  neck_floor = 0.0;
 
   temperature = dDb0 = Qb = gamma = omega = eta = nullptr;
   law = nullptr;
@@ -224,6 +225,9 @@ void PairSinterCoble::init_style()
                update->unit_style);
 
   neighbor->add_request(this, NeighConst::REQ_SIZE);
+  // the own amin only, unless fix sinter/overdamped raises the floor again in its init()
+  // (which follows this one): an unfixed integrator leaves no trace
+  neck_floor = 0.0;
 
   // largest radius of each type: contacts exist only for r < R_i + R_j
   const int ntypes = atom->ntypes;
@@ -293,6 +297,7 @@ void PairSinterCoble::compute(int eflag, int vflag)
 
   SinterLaw::Contact c;
   double del[3], udot[3], fi[3], ti[3], tj[3], Ts[3], hdot;
+  const double neck = neck_min();
 
   cache_velocities();
 
@@ -316,7 +321,7 @@ void PairSinterCoble::compute(int eflag, int vflag)
 
       const double r = std::sqrt(rsq);
       const SinterLaw::Coeffs &k = law[itype][type[j]];
-      SinterLaw::contact(k, del, r, ri, rj, amin, c);
+      SinterLaw::contact(k, del, r, ri, rj, neck, c);
       SinterLaw::relative_velocity(c, v[i], v[j], omega_[i], omega_[j], hdot, udot);
       SinterLaw::forces(c, hdot, udot, fi, ti, tj, Ts);
 
@@ -360,7 +365,7 @@ double PairSinterCoble::single(int i, int j, int itype, int jtype, double rsq,
   const double r = std::sqrt(rsq);
   SinterLaw::Contact c;
   double udot[3], fi[3], ti[3], tj[3], Ts[3], hdot;
-  SinterLaw::contact(law[itype][jtype], del, r, ri, rj, amin, c);
+  SinterLaw::contact(law[itype][jtype], del, r, ri, rj, neck_min(), c);
   // the velocities the forces of this step were computed with (see cache_velocities), so that
   // N_s of compute pair/local is the applied force on any number of ranks; atom->v otherwise
   const int nall = atom->nlocal + atom->nghost;

@@ -37,14 +37,18 @@ class PairSinterCoble : public Pair {
   // used by fix sinter/overdamped: coefficients of a type pair and the
   // regularisation of the viscous coefficients, shared with the explicit path
   const SinterLaw::Coeffs &coeffs(int itype, int jtype) const { return law[itype][jtype]; }
-  double neck_min() const { return amin; }
+  // the minimum neck radius of the viscous terms: the style's amin, or the floor that fix
+  // sinter/overdamped sets if larger (set_neck_floor(0): none)
+  double neck_min() const { return amin > neck_floor ? amin : neck_floor; }
+  void set_neck_floor(double a) { neck_floor = a; }
   class NeighList *neighbor_list() const { return list; }
   // single() evaluates the law with the velocities kept here: those of the last compute(),
   // or, after fix sinter/overdamped's solve, the solved ones (owned and ghost atoms alike)
   void cache_velocities();
 
  protected:
-  double amin;    // minimum neck radius in units of R_p (viscous terms only)
+  double amin;          // minimum neck radius in units of R_p (viscous terms only)
+  double neck_floor;    // ... raised to this by fix sinter/overdamped (0: none)
 
   // per type pair: the pair_coeff values and what is derived from them
   double **temperature, **dDb0, **Qb, **gamma, **omega, **eta;

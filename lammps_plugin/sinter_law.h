@@ -32,6 +32,7 @@
 #ifndef SINTERNET_SINTER_LAW_H
 #define SINTERNET_SINTER_LAW_H
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -102,7 +103,9 @@ inline void contact(const Coeffs &k, const double del[3], double r, double ri, d
   c.n[2] = del[2] * rinv;
   c.h = ri + rj - r;
   c.Rp = 2.0 * ri * rj / (ri + rj);
-  double a2 = 2.0 * c.h * c.Rp;
+  // (h > 0 for a contact; a pair at or past touching gets a = 0, never a negative a^2, so
+  // that c_n, c_t >= 0 and the viscous matrix stays positive semi-definite for any geometry)
+  double a2 = std::max(2.0 * c.h * c.Rp, 0.0);
   c.a = std::sqrt(a2);
   const double amin2 = amin * amin * c.Rp * c.Rp;
   if (a2 < amin2) a2 = amin2;
@@ -164,16 +167,19 @@ inline double forces(const Contact &c, double hdot, const double udot[3], double
    (not as a difference, which would cancel catastrophically for small
    velocities).  Force fi on i (j receives -fi), torques ti on i and tj on j.
    Minus these is the action of the symmetric positive semi-definite viscous
-   matrix C of the contact: the operator of the inertia-free integrator. */
-inline void viscous_forces(const Contact &c, const double vi[3], const double vj[3],
-                           const double wi[3], const double wj[3], double fi[3], double ti[3],
-                           double tj[3])
+   matrix C of the contact: the operator of the inertia-free integrator.
+   Returns the quadratic form V.C V = c_n hdot^2 + c_t |u_dot|^2 of the contact (the
+   dissipation rate), a sum of squares: never negative. */
+inline double viscous_forces(const Contact &c, const double vi[3], const double vj[3],
+                             const double wi[3], const double wj[3], double fi[3], double ti[3],
+                             double tj[3])
 {
   Contact cv = c;
   cv.Fs = 0.0;
   double hdot, udot[3], Ts[3];
   relative_velocity(cv, vi, vj, wi, wj, hdot, udot);
   forces(cv, hdot, udot, fi, ti, tj, Ts);
+  return c.cn * hdot * hdot + c.ct * (udot[0] * udot[0] + udot[1] * udot[1] + udot[2] * udot[2]);
 }
 
 /* Diagonal of the contact's viscous matrix C for the velocity components of
@@ -202,10 +208,10 @@ typedef double v2d __attribute__((vector_size(16)));
 struct PlaneContact {
   int oi, oj;    // offsets of the two particles in the vectors (3 entries per particle)
   int ojw;       // where j's share is added (oj, or a scratch slot when it is dropped)
-  int unused;
-  v2d n;    // unit normal (x, y)
-  v2d c;    // (c_n, c_t)
-  v2d l;    // lever arms (l_i, l_j)
+  int half;      // 1 when j's share is dropped (the contact's other half is on j's rank)
+  v2d n;         // unit normal (x, y)
+  v2d c;         // (c_n, c_t)
+  v2d l;         // lever arms (l_i, l_j)
 };
 
 inline PlaneContact plane_contact(const Contact &c, int oi, int oj, int ojw)
@@ -214,16 +220,17 @@ inline PlaneContact plane_contact(const Contact &c, int oi, int oj, int ojw)
   q.oi = oi;
   q.oj = oj;
   q.ojw = ojw;
-  q.unused = 0;
+  q.half = ojw != oj ? 1 : 0;
   q.n = v2d{c.n[0], c.n[1]};
   q.c = v2d{c.cn, c.ct};
   q.l = v2d{c.li, c.lj};
   return q;
 }
 
-/* out += C_contact in, for one contact (in and out: 3 entries per particle).  The contact is
-   taken by value: the stores below cannot alias it. */
-inline void plane_viscous_add(const PlaneContact q, const double *in, double *out)
+/* out += C_contact in, for one contact (in and out: 3 entries per particle); returns the
+   contact's quadratic form in.C_contact in = c_n (g_n.in)^2 + c_t (g_t.in)^2 >= 0.  The
+   contact is taken by value: the stores below cannot alias it. */
+inline double plane_viscous_add(const PlaneContact q, const double *in, double *out)
 {
   auto load2 = [](const double *a) {
     v2d r;
@@ -237,8 +244,10 @@ inline void plane_viscous_add(const PlaneContact q, const double *in, double *ou
   const v2d d = load2(vi) - load2(vj);    // (dx, dy)
   const v2d t = {-q.n[1], q.n[0]};
   const v2d dn2 = d * q.n, dt2 = d * t;
-  const double fn = q.c[0] * (dn2[0] + dn2[1]);
-  const double ft = q.c[1] * (dt2[0] + dt2[1] - q.l[0] * vi[2] - q.l[1] * vj[2]);
+  const double gn = dn2[0] + dn2[1];
+  const double gt = dt2[0] + dt2[1] - q.l[0] * vi[2] - q.l[1] * vj[2];
+  const double fn = q.c[0] * gn;
+  const double ft = q.c[1] * gt;
   const v2d F = fn * q.n + ft * t;
   const v2d tq = ft * q.l;    // (l_i ft, l_j ft)
   double *oi = out + q.oi, *oj = out + q.ojw;
@@ -246,6 +255,7 @@ inline void plane_viscous_add(const PlaneContact q, const double *in, double *ou
   oi[2] -= tq[0];
   store2(oj, load2(oj) - F);
   oj[2] -= tq[1];
+  return fn * gn + ft * gt;
 }
 
 }    // namespace SinterLaw

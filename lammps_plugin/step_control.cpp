@@ -20,6 +20,7 @@
 #include "update.h"
 
 #include <algorithm>
+#include <string>
 #include <cmath>
 #include <limits>
 
@@ -57,12 +58,13 @@ void StepControl::check(int order) const
    pair's rule and h / R_p: MPI_MINLOC over the ranks)
 ------------------------------------------------------------------------- */
 
-double StepControl::critical(const ViscousOperator &op, double *const *vel)
+double StepControl::critical(const ViscousOperator &op, double *const *vel, const Limits &lim)
 {
   const int nlocal = atom->nlocal;
-  const double A = set.max_change, hfloor = set.hfloor;
+  const tagint *tag = atom->tag;
+  const double A = lim.A, hfloor = set.hfloor;
   double best = INF, best_h = 0.0;
-  int best_rule = GROWTH_OR_BOUND;
+  int best_rule = GROWTH_OR_BOUND, best_i = -1, best_j = -1;
   for (const auto &l : op.links()) {
     const double *vi = vel[l.i], *vj = vel[l.j];
     const double *n = l.c.n;
@@ -74,6 +76,8 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel)
       best = dt;
       best_rule = hdot > 0.0 ? GROWING : SHRINKING;
       best_h = l.c.h / l.c.Rp;
+      best_i = l.i;
+      best_j = l.j;
     }
   }
   for (const auto &g : op.gaps()) {
@@ -83,25 +87,35 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel)
     if (closing <= 0.0) continue;
     // land: the step may carry the gap to contact and a small overlap, no further;
     // floor: the gap shrinks by at most A max(gap, hfloor R_p) per step
-    const double dt = set.gaps_land ? (g.gap + landing_overlap() * g.Rp) / closing
+    const double dt = lim.gaps_land ? (g.gap + lim.land * g.Rp) / closing
                                     : A * std::max(g.gap, hfloor * g.Rp) / closing;
     if (dt < best) {
       best = dt;
       best_rule = CLOSING_GAP;
       best_h = -g.gap / g.Rp;
+      best_i = g.i;
+      best_j = g.j;
     }
   }
   // no particle moves more than a quarter of the skin per step: a pair outside the list
   // (and so outside the gaps above) cannot reach contact within one step
   double vmax2 = 0.0;
-  for (int i = 0; i < nlocal; i++)
-    vmax2 = std::max(vmax2, vel[i][0] * vel[i][0] + vel[i][1] * vel[i][1] + vel[i][2] * vel[i][2]);
+  int imax = -1;
+  for (int i = 0; i < nlocal; i++) {
+    const double v2 = vel[i][0] * vel[i][0] + vel[i][1] * vel[i][1] + vel[i][2] * vel[i][2];
+    if (v2 > vmax2) {
+      vmax2 = v2;
+      imax = i;
+    }
+  }
   if (vmax2 > 0.0) {
-    const double dt = 0.25 * neighbor->skin / std::sqrt(vmax2);
+    const double dt = lim.skin_fraction * neighbor->skin / std::sqrt(vmax2);
     if (dt < best) {
       best = dt;
       best_rule = SKIN;
       best_h = 0.0;
+      best_i = imax;
+      best_j = -1;
     }
   }
   struct {
@@ -109,10 +123,13 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel)
     int rank;
   } mine = {best, comm->me}, winner;
   MPI_Allreduce(&mine, &winner, 1, MPI_DOUBLE_INT, MPI_MINLOC, world);
-  double info[2] = {(double) best_rule, best_h};
-  MPI_Bcast(info, 2, MPI_DOUBLE, winner.rank, world);
+  double info[4] = {(double) best_rule, best_h, best_i >= 0 ? (double) tag[best_i] : 0.0,
+                    best_j >= 0 ? (double) tag[best_j] : 0.0};
+  MPI_Bcast(info, 4, MPI_DOUBLE, winner.rank, world);
   rule = (int) info[0];
   rule_h = info[1];
+  rule_tags[0] = (tagint) info[2];
+  rule_tags[1] = (tagint) info[3];
   return winner.value;
 }
 
@@ -137,7 +154,7 @@ void StepControl::land(double &dt, double now, double target) const
 double StepControl::choose(const ViscousOperator &op, double *const *vel, double old,
                            bool limit_growth)
 {
-  double dt = critical(op, vel);
+  double dt = critical(op, vel, Limits{set.max_change, landing_overlap(), 0.25, set.gaps_land});
   // no contact moves: keep (or grow) the step; the growth limit holds across runs too (a run
   // split into chunks takes the same steps): only the very first solve may start anywhere
   if (limit_growth && set.growth * old < dt) {
@@ -145,7 +162,20 @@ double StepControl::choose(const ViscousOperator &op, double *const *vel, double
     rule = GROWTH_OR_BOUND;
   }
   if (!std::isfinite(dt)) dt = old;
+  const double chosen = dt;
   dt = std::max(std::min(dt, set.dtmax), set.dtmin);
+  // dtmin may force a step above the rule's: never past the hard limits
+  if (dt > chosen) {
+    const int saved_rule = rule;
+    const double saved_h = rule_h, safe = hard_limit(op, vel, set.order);
+    if (dt > safe)
+      error->all(FLERR,
+                 "Fix sinter/overdamped: dtmin {:g} forces a step that cannot be accurate at "
+                 "step {}: {}; lower dtmin below {:.3g} s",
+                 set.dtmin, update->ntimestep, explain(dt, safe, set.order), safe);
+    rule = saved_rule;
+    rule_h = saved_h;
+  }
   const double now = update->atime + (update->ntimestep - update->atimestep) * old;
   if (set.stoptime >= 0.0) land(dt, now, set.stoptime);
   if (set.landevery > 0.0)
@@ -167,4 +197,48 @@ void StepControl::set_dt(double dt, Fix *self)
   for (auto &ifix : modify->get_fix_list())
     if (ifix != self) ifix->reset_dt();
   output->reset_dt();
+}
+
+/* ----------------------------------------------------------------------
+   the fixed step against the hard limits: the stability limit of the
+   integrator on the overlaps (AB2 at the step ratio 1: 1/2, Euler: 1), a
+   closing gap landing with at most the overlap hfloor R_p, half the skin
+------------------------------------------------------------------------- */
+
+void StepControl::check_fixed(const ViscousOperator &op, double *const *vel, double dt, int order)
+{
+  const double safe = hard_limit(op, vel, order);
+  if (dt > safe)
+    error->all(FLERR,
+               "Fix sinter/overdamped: the fixed timestep {:g} s cannot be accurate at step {}: "
+               "{}; use the keyword 'adaptive' (e.g. adaptive 0.1) or a timestep below {:.3g} s",
+               dt, update->ntimestep, explain(dt, safe, order), safe);
+}
+
+/* ---------------------------------------------------------------------- */
+
+double StepControl::hard_limit(const ViscousOperator &op, double *const *vel, int order)
+{
+  return critical(op, vel, Limits{order == 2 ? 0.5 : 1.0, set.hfloor, 0.5, true});
+}
+
+/* ----------------------------------------------------------------------
+   what the step dt above the hard limit safe would do (the rule that set it)
+------------------------------------------------------------------------- */
+
+std::string StepControl::explain(double dt, double safe, int order) const
+{
+  const double limit = order == 2 ? 0.5 : 1.0;
+  if (rule == GROWING || rule == SHRINKING)
+    return fmt::format(
+        "the overlap of atoms {} and {} (h = {:.3g} R_p) would change by {:.3g} "
+        "of max(h, hfloor R_p) in one step, above the stability limit {} of order {}",
+        rule_tags[0], rule_tags[1], rule_h, limit * dt / safe, limit, order);
+  if (rule == CLOSING_GAP)
+    return fmt::format("the gap between atoms {} and {} (gap = {:.3g} R_p) would close into an "
+                       "overlap above hfloor R_p = {:g} R_p in one step",
+                       rule_tags[0], rule_tags[1], -rule_h, set.hfloor);
+  return fmt::format("atom {} would move by {:.3g} neighbor skins in one step (more than half "
+                     "a skin: pairs outside the neighbor list could meet unseen)",
+                     rule_tags[0], 0.5 * dt / safe);
 }

@@ -19,6 +19,7 @@
 #include "viscous_operator.h"
 
 #include <limits>
+#include <string>
 
 namespace LAMMPS_NS {
 
@@ -29,7 +30,7 @@ class StepControl : protected Pointers {
 
   // the settings and their defaults
   struct Settings {
-    double max_change = 0.0;    // 'adaptive': max relative change of an overlap per step
+    double max_change = 0.1;    // 'adaptive': max relative change of an overlap per step
     double hfloor = 3.0e-4;     // overlaps below hfloor R_p count as hfloor R_p
     double growth = 1.2;        // max factor between consecutive steps
     double dtmin = 0.0;
@@ -37,6 +38,7 @@ class StepControl : protected Pointers {
     double stoptime = -1.0;    // land on this time (< 0: none)
     double landevery = 0.0;    // ... and on its multiples (0: none)
     bool gaps_land = true;     // a closing gap may close within one step
+    int order = 2;             // of the integrator (1 Euler, 2 AB2), for the stability limits
   };
 
   StepControl(class LAMMPS *lmp) : Pointers(lmp), set(), rule(GROWTH_OR_BOUND), rule_h(0.0) {}
@@ -57,12 +59,29 @@ class StepControl : protected Pointers {
   // the overlap a landing gap is given, in units of R_p (also the AB2 guard's scale)
   double landing_overlap() const { return 0.1 * set.max_change * set.hfloor; }
 
+  // a fixed step (no adaptive) that cannot be accurate stops the run with an error naming
+  // the keyword to change: an overlap that changes by more than the stability limit of the
+  // integrator in one step, a gap that closes into an overlap above hfloor R_p, a particle
+  // that moves by more than half the neighbor skin (pairs outside the list could meet unseen)
+  void check_fixed(const ViscousOperator &op, double *const *vel, double dt, int order);
+
   Settings set;
-  int rule;         // what limited the last step
-  double rule_h;    // h / R_p of that pair (negative: a gap)
+  int rule;                        // what limited the last step
+  double rule_h;                   // h / R_p of that pair (negative: a gap)
+  tagint rule_tags[2] = {0, 0};    // its atoms (0: none)
 
  private:
-  double critical(const ViscousOperator &op, double *const *vel);
+  // the largest step by the rules: overlaps change by at most A max(h, hfloor R_p), gaps
+  // land with at most the overlap land R_p (gaps_land) or shrink by A max(gap, hfloor R_p),
+  // no particle moves more than skin_fraction of the skin
+  struct Limits {
+    double A, land, skin_fraction;
+    bool gaps_land;
+  };
+  double critical(const ViscousOperator &op, double *const *vel, const Limits &lim);
+  // the largest step within the hard limits of check_fixed
+  double hard_limit(const ViscousOperator &op, double *const *vel, int order);
+  std::string explain(double dt, double safe, int order) const;
   void land(double &dt, double now, double target) const;
 };
 

@@ -10,6 +10,8 @@
 
 #include "atom.h"
 
+#include <cmath>
+
 using namespace LAMMPS_NS;
 
 namespace {
@@ -159,4 +161,26 @@ double Unknowns::memory_usage() const
       (double) (x.capacity() + r.capacity() + u.capacity() + w.capacity() + p.capacity() +
                 s.capacity() + z.capacity() + wt.capacity() + b.capacity());
   return n * sizeof(double);
+}
+
+/* ---------------------------------------------------------------------- */
+
+Unknowns::Frozen Unknowns::largest_frozen_force(double *const *minv, int groupbit) const
+{
+  const int nlocal = atom->nlocal;
+  const int *mask = atom->mask;
+  const double *radius = atom->radius;
+  double **f = atom->f;
+  double **torque = atom->torque;
+  Frozen worst{0.0, 0};
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    for (int k = 0; k < ndof; k++) {
+      const int m = dofs[k];
+      if (minv[i][m] != 0.0) continue;
+      const double value = m < 3 ? std::fabs(f[i][m]) : std::fabs(torque[i][m - 3]) / radius[i];
+      if (value > worst.force) worst = Frozen{value, atom->tag[i]};
+    }
+  }
+  return worst;
 }

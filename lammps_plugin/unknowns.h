@@ -38,6 +38,13 @@ class Unknowns : protected Pointers {
 
   // the vectors of C x = b (f, torque), from x = 0, for the preconditioner minv
   void load(double *const *minv);
+  // the largest force (or torque / R) on a component of a group atom that is not an unknown
+  // (no contact resists it: the balance has no solution), and that atom's ID (0: none)
+  struct Frozen {
+    double force;
+    tagint tag;
+  };
+  Frozen largest_frozen_force(double *const *minv, int groupbit) const;
   SinterCG::Vectors vectors();
   // V += x on the live components of group atoms, frozen ones 0; f, torque = the residual
   void store(double *const *minv, int groupbit) const;

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 using namespace LAMMPS_NS;
 
@@ -98,8 +99,9 @@ double ViscousOperator::build(NeighList *list, const Atoms &atoms, const PairSin
    read by the solver: their weight and preconditioner are 0.)
 ------------------------------------------------------------------------- */
 
-void ViscousOperator::apply(const double *in, double *out) const
+double ViscousOperator::apply(const double *in, double *out) const
 {
+  double form = 0.0;
   const int ndof = ndof_;
   if (newton_) {
     std::fill(out, out + (size_t) (nall_ + 1) * ndof, 0.0);
@@ -112,13 +114,17 @@ void ViscousOperator::apply(const double *in, double *out) const
     // j's share goes to the offset ojw (the scratch slot when dropped): no branch
     const SinterLaw::PlaneContact *const L = plane_.data();
     const int nl = (int) plane_.size();
-    for (int k = 0; k < nl; k++) SinterLaw::plane_viscous_add(L[k], in, out);
+    for (int k = 0; k < nl; k++) {
+      const double q = SinterLaw::plane_viscous_add(L[k], in, out);
+      form += L[k].half ? 0.5 * q : q;
+    }
   } else {
     // 3d: entries v (3), omega (3) per atom
     double fi[3], ti[3], tj[3];
     for (const Link &l : links_) {
       const double *vi = in + NVEC * l.i, *vj = in + NVEC * l.j;
-      SinterLaw::viscous_forces(l.c, vi, vj, vi + 3, vj + 3, fi, ti, tj);
+      const double q = SinterLaw::viscous_forces(l.c, vi, vj, vi + 3, vj + 3, fi, ti, tj);
+      form += (newton_ || l.jlocal) ? q : 0.5 * q;
       // C V = - (viscous forces and torques)
       double *oi = out + NVEC * l.i;
       for (int k = 0; k < 3; k++) {
@@ -134,6 +140,7 @@ void ViscousOperator::apply(const double *in, double *out) const
       }
     }
   }
+  return form;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -166,4 +173,22 @@ double ViscousOperator::memory_usage() const
   return (double) links_.capacity() * sizeof(Link) +
       (double) plane_.capacity() * sizeof(SinterLaw::PlaneContact) +
       (double) gaps_.capacity() * sizeof(Gap);
+}
+
+/* ---------------------------------------------------------------------- */
+
+ViscousOperator::Spread ViscousOperator::spread() const
+{
+  Spread s{std::numeric_limits<double>::infinity(), 0.0, -1};
+  double amin = std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < links_.size(); k++) {
+    const SinterLaw::Contact &c = links_[k].c;
+    s.cmin = std::min(s.cmin, c.cn);
+    s.cmax = std::max(s.cmax, c.cn);
+    if (c.a / c.Rp < amin) {
+      amin = c.a / c.Rp;
+      s.smallest = (int) k;
+    }
+  }
+  return s;
 }

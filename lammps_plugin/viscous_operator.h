@@ -51,12 +51,22 @@ class ViscousOperator {
                int newton, int dimension, int ndof, bool want_gaps, double &checksum);
 
   // out = C in on the owned atoms (and, with newton on, the ghost shares to be summed back).
-  // in: ndof entries per owned and ghost atom; out: one scratch atom more
-  void apply(const double *in, double *out) const;
+  // in: ndof entries per owned and ghost atom; out: one scratch atom more.  Returns this
+  // rank's share of in.C in, summed per contact as c_n (g_n.in)^2 + c_t (g_t.in)^2: the
+  // curvature the solver uses is a sum of squares, never negative for any geometry
+  double apply(const double *in, double *out) const;
 
   // add the diagonal of C (6 components per atom: v, omega) to diag, owned atoms and, with
   // newton on, ghosts; returns the local share of sum over contacts of F_s^2
   double add_diagonal(double **diag) const;
+
+  // this rank's extremes of the normal viscous coefficients over the contacts, and the
+  // contact of the smallest neck a / R_p (link index, -1: no contacts)
+  struct Spread {
+    double cmin, cmax;
+    int smallest;
+  };
+  Spread spread() const;
 
   const std::vector<Link> &links() const { return links_; }
   const std::vector<Gap> &gaps() const { return gaps_; }

@@ -1,0 +1,119 @@
+/* ----------------------------------------------------------------------
+   sinternet: the checks around the solve of fix sinter/overdamped (see
+   solve_checks.h and doc/fix_sinter_overdamped.md).
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#include "solve_checks.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "error.h"
+#include "update.h"
+
+#include <cmath>
+
+using namespace LAMMPS_NS;
+
+namespace {
+// coefficients spanning more than this factor make CG with a diagonal preconditioner need
+// more than ~1e4 iterations (about sqrt of the condition number)
+constexpr double ILL_CONDITIONED = 1.0e8;
+}    // namespace
+
+/* ---------------------------------------------------------------------- */
+
+void SolveChecks::consistent(const Unknowns &unknowns, double *const *minv, int groupbit,
+                             const FreeClusters &clusters, double scale)
+{
+  const Unknowns::Frozen frozen = unknowns.largest_frozen_force(minv, groupbit);
+  struct {
+    double value;
+    int rank;
+  } mine = {frozen.force, comm->me}, worst;
+  MPI_Allreduce(&mine, &worst, 1, MPI_DOUBLE_INT, MPI_MAXLOC, world);
+  if (worst.value > scale) {
+    double tag = (double) frozen.tag;
+    MPI_Bcast(&tag, 1, MPI_DOUBLE, worst.rank, world);
+    error->all(FLERR,
+               "Fix sinter/overdamped: atom {} has a force (or torque / R) of {:.3g} N at step {} "
+               "along a motion that no contact resists (it has no contact, or eta 0 leaves its "
+               "spin free): without inertia no velocity balances it; remove the external force "
+               "or take the atom out of the fix group",
+               (tagint) tag, worst.value, update->ntimestep);
+  }
+  const FreeClusters::Resultant res = clusters.largest_resultant(atom->f);
+  if (res.force > scale)
+    error->all(FLERR,
+               "Fix sinter/overdamped: a net force of {:.3g} N acts on the free cluster of {} "
+               "atoms containing atom {} at step {}: the sintering forces are internal, so it is "
+               "external, and without inertia no velocity balances it; remove it, or anchor the "
+               "cluster (atoms outside the fix group are walls)",
+               res.force, res.size, (tagint) res.label, update->ntimestep);
+}
+
+/* ---------------------------------------------------------------------- */
+
+std::string SolveChecks::conditioning(const ViscousOperator &op, double neck, bool always)
+{
+  const ViscousOperator::Spread s = op.spread();
+  double ext[2] = {s.cmin, -s.cmax}, glob[2];
+  MPI_Allreduce(ext, glob, 2, MPI_DOUBLE, MPI_MIN, world);
+  const double span = glob[0] > 0.0 ? -glob[1] / glob[0] : INFINITY;
+  struct {
+    double value;
+    int rank;
+  } mine = {s.smallest >= 0 ? op.links()[s.smallest].c.a / op.links()[s.smallest].c.Rp : INFINITY,
+            comm->me},
+    best;
+  MPI_Allreduce(&mine, &best, 1, MPI_DOUBLE_INT, MPI_MINLOC, world);
+  double info[3] = {0.0, 0.0, 0.0};
+  if (s.smallest >= 0) {
+    const ViscousOperator::Link &l = op.links()[s.smallest];
+    info[0] = (double) atom->tag[l.i];
+    info[1] = (double) atom->tag[l.j];
+    info[2] = l.c.h / l.c.Rp;
+  }
+  MPI_Bcast(info, 3, MPI_DOUBLE, best.rank, world);
+  if (!always && !(span > ILL_CONDITIONED)) return "";
+  return fmt::format("the normal viscous coefficients of the contacts span a factor {:.3g} "
+                     "(smallest neck a = {:.3g} R_p, h = {:.3g} R_p, atoms {} and {}; viscous "
+                     "terms use a >= {:g} R_p){}",
+                     span, best.value, info[2], (tagint) info[0], (tagint) info[1], neck,
+                     span > ILL_CONDITIONED
+                         ? ": the system is ill-conditioned; raise the fix keyword amin, the "
+                           "minimum neck radius of the viscous terms"
+                         : "");
+}
+
+/* ---------------------------------------------------------------------- */
+
+void SolveChecks::failure(const SinterCG::Result &res, double bnorm, double tol, int maxiter,
+                          const ViscousOperator &op, double neck)
+{
+  const bigint step = update->ntimestep;
+  if (res.status == SinterCG::Status::NOT_FINITE) {
+    const std::string cond = conditioning(op, neck, true);
+    error->all(FLERR, "Fix sinter/overdamped: NaN or infinity in the solve at step {}: {}", step,
+               cond);
+  } else if (res.status == SinterCG::Status::BREAKDOWN) {
+    error->all(FLERR,
+               "Fix sinter/overdamped: CG breakdown at step {}: a search direction that no "
+               "contact resists (p.Cp = {:.3g}) carries part of the forces, so they are not in "
+               "the range of the viscous matrix: an external force along a mechanism (a disc "
+               "rolling on its only neck, a hinge)? Remove the force or anchor the particles",
+               step, res.value);
+  } else if (res.status == SinterCG::Status::MAXITER) {
+    const double rel = bnorm > 0.0 ? std::sqrt(res.rn2) / bnorm : std::sqrt(res.rn2);
+    std::string cause = conditioning(op, neck, false);
+    if (cause.empty())
+      cause = fmt::format("the iteration limit: raise maxiter (now {}) or tol (now {:g})", maxiter,
+                          tol);
+    error->all(FLERR,
+               "Fix sinter/overdamped: CG did not converge at step {}: relative residual {:.3g} "
+               "> tol {:.3g} after {} iterations; cause: {}",
+               step, rel, tol, res.iter, cause);
+  }
+}

@@ -1,0 +1,46 @@
+/* -*- c++ -*- ------------------------------------------------------------
+   sinternet: the checks around the solve of fix sinter/overdamped.
+
+   Before the solve: forces that the inertia-free balance cannot balance
+   (on a component that no contact resists, or a net force on a free
+   cluster) stop the run with an error that names them.  After a failed
+   solve: an error that names its cause (the conditioning of the viscous
+   matrix, a direction no contact resists, the iteration limit).
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#ifndef SINTERNET_SOLVE_CHECKS_H
+#define SINTERNET_SOLVE_CHECKS_H
+
+#include "cg_solver.h"
+#include "free_clusters.h"
+#include "pointers.h"
+#include "unknowns.h"
+#include "viscous_operator.h"
+
+#include <string>
+
+namespace LAMMPS_NS {
+
+class SolveChecks : protected Pointers {
+ public:
+  SolveChecks(class LAMMPS *lmp) : Pointers(lmp) {}
+
+  // scale: the force below which an unbalanced force is within the solver tolerance
+  void consistent(const Unknowns &unknowns, double *const *minv, int groupbit,
+                  const FreeClusters &clusters, double scale);
+
+  // the error of a failed solve; neck: the minimum neck radius / R_p of the viscous terms
+  void failure(const SinterCG::Result &res, double bnorm, double tol, int maxiter,
+               const ViscousOperator &op, double neck);
+
+ private:
+  // a sentence on the conditioning of C when it explains a failure ("" otherwise)
+  std::string conditioning(const ViscousOperator &op, double neck, bool always);
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
