@@ -129,7 +129,7 @@ def test_dumped_contact_forces_same_on_two_ranks(tmp_path, integrator):
     (overdamped), not a mix of updated owned and stale ghost velocities."""
     script = setup_commands("on")
     if integrator == "overdamped":
-        script = script.replace("fix 1 all nve/sphere", "fix 1 all sinter/overdamped tol 1e-12")
+        script = script.replace("fix 1 all nve/sphere", "fix 1 all sinter/overdamped tol 1e-12 adaptive 0")
     script += LOCAL.format(every=50) + "run 200\n"
     forces = {}
     for ranks in (1, 2):
