@@ -37,6 +37,9 @@ Studies
     by side and whether the claim depends on inertia (computed from the two verdicts).
 ``features``
     Cost and effect of the tangential term, of rotations and of 3D for a small case.
+``robustness``
+    Every claim of Fig. 3-9 over many packings: "holds in k of n seeds" with the spread of its
+    measure, per integrator, for equal and for spread initial necks (not part of ``all``).
 ``performance``
     Curated tables from the JSON results of the benchmarks under ``workflows/results/``: pair
     throughput against ``pair_style granular`` and the cost per particle-step against N, run
@@ -78,6 +81,7 @@ from sinternet.report.features import study_features
 from sinternet.report.index import SECTION_TITLES, STUDIES, write_index
 from sinternet.report.paper import (_contacts_of, chain_stats, paper_run_figures,
                                     pipeline_figures, study_paper)
+from sinternet.report.robustness import study_robustness
 from sinternet.report.performance import (analysis_rows, overdamped_rows, packing_rows,
                                           pair_rows, pair_speedups, run_rows, study_performance)
 from sinternet.report.stability import classify, largest_dts, real_mass, study_stability
@@ -105,7 +109,7 @@ __all__ = [
     "largest_dts", "real_mass", "stability_method",
     "LAYER500_COMMAND", "LAYER500_FILE", "layer500_part", "layer500_rows",
     "Trace", "closing_mode_mass", "inertial_scales", "run_three_discs", "study_transient",
-    "three_discs", "transient_metrics", "universal_transient",
+    "three_discs", "transient_metrics", "universal_transient", "study_robustness",
 ]
 
 
@@ -120,7 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The options of ``sinternet report``."""
     p = argparse.ArgumentParser(prog="sinternet report", description=(
         "Run a study and (re)write report/index.md. Studies: work_precision, stability, "
-        "transient, paper, features, performance, all, index (only rewrite index.md)."))
+        "transient, paper, robustness, features, performance, all (all but robustness), "
+        "index (only rewrite index.md)."))
     p.add_argument("study", help="study name (or all / index)")
     p.add_argument("--fast", action="store_true", help="tiny sizes (seconds; what the tests run)")
     p.add_argument("--output", "-o", default="report", help="report folder (default report/)")
@@ -138,7 +143,8 @@ def main(args: Sequence[str] | argparse.Namespace | None = None) -> int:
     if not isinstance(args, argparse.Namespace):
         args = build_parser().parse_args(list(args) if args is not None else None)
     study = ALIASES.get(args.study, args.study)
-    todo = list(STUDIES) if study == "all" else [study]
+    # robustness runs many layers (an hour): only on request, not in "all"
+    todo = [s for s in STUDIES if s != "robustness"] if study == "all" else [study]
     for s in todo:
         if s == "index":
             continue
@@ -160,6 +166,8 @@ def main(args: Sequence[str] | argparse.Namespace | None = None) -> int:
             study_features(args.output, args.fast)
         elif s == "performance":
             study_performance(args.output, getattr(args, "results", None), args.fast)
+        elif s == "robustness":
+            study_robustness(args.output, args.fast)
     path = write_index(args.output)
     print(f"report: {path}")
     return 0

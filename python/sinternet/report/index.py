@@ -5,12 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 #: Order of the sections in ``index.md``.
-STUDIES = ("work_precision", "stability", "transient", "paper", "features", "performance")
+STUDIES = ("work_precision", "stability", "transient", "paper", "robustness", "features",
+           "performance")
 
 
 SECTION_TITLES = {"work_precision": "Work-precision", "stability": "Stability map",
                   "transient": "New-contact transient",
-                  "paper": "The paper reproduced", "features": "Model features",
+                  "paper": "The paper reproduced", "robustness": "Robustness over packings",
+                  "features": "Model features",
                   "performance": "Performance"}
 
 
