@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sinternet import physics, store
+from sinternet import packing, physics, store
 from sinternet.errors import UserError
 from sinternet.report import robustness as rb
 
@@ -112,13 +112,15 @@ def test_the_spread_necks_are_the_ones_asked_for(study):
     st = rb.fast_settings()
     lo = rb.SPREAD_NECKS.h0_over_R / math.sqrt(rb.SPREAD_NECKS.h0_spread)
     hi = rb.SPREAD_NECKS.h0_over_R * math.sqrt(rb.SPREAD_NECKS.h0_spread)
-    for necks, (a, b) in ((rb.DEFAULT_NECKS, (0.5e-3, 1.5e-3)), (rb.SPREAD_NECKS, (lo, hi))):
+    tol = packing.OVERLAP_BOUND  # the packer's documented tolerance on every overlap
+    for necks, (a, b) in ((rb.DEFAULT_NECKS, ((1 - tol) * 1e-3, (1 + tol) * 1e-3)),
+                          (rb.SPREAD_NECKS, ((1 - tol) * lo, (1 + tol) * hi))):
         for seed in st.seeds["overdamped"]:
             folder = rb.Case(seed, necks, "overdamped").folder(out / "robustness" / "runs")
             meta = json.loads((folder / "packing.json").read_text())
             assert meta["N"] == st.n and meta["seed"] == seed
             ov = meta["overlap_over_Rp"]
-            assert a * (1 - 1e-6) <= ov["min"] and ov["max"] <= b * (1 + 1e-6)
+            assert a <= ov["min"] and ov["max"] <= b
             if necks is rb.SPREAD_NECKS:  # the necks really spread (60 discs: most of S)
                 assert ov["max"] / ov["min"] > 0.5 * rb.SPREAD_NECKS.h0_spread
 

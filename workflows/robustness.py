@@ -3,7 +3,7 @@
 
     python workflows/robustness.py [--fast] [--output report/] [--results workflows/results]
         [--seeds-overdamped 10] [--seeds-explicit 3] [--necks default,spread]
-        [--h0 3.16e-4] [--h0-spread 10] [--tend 5e6] [--frame-dt 1e4] [--n N] [--np 1]
+        [--h0 3.16e-4] [--h0-spread 10] [--tend 2e5] [--frame-dt 2500] [--n N] [--np 1]
 
 Runs the paper's layer for many seeds with both integrators and two initial neck states (the
 packer's equal necks, and necks spread log-uniformly over a ratio --h0-spread around --h0), and
@@ -49,11 +49,14 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--h0-spread", type=float, default=rb.SPREAD_NECKS.h0_spread,
                    help="ratio of the largest to the smallest initial overlap (>= 1)")
     p.add_argument("--tend", type=float, default=None, help="simulated time of every run, s "
-                   "(default 5e6, fast 3e4)")
+                   "(default 2e5, fast 3e4)")
     p.add_argument("--frame-dt", type=float, default=None, help="time between analysed frames,"
-                   " s (default 1e4, fast 2500)")
+                   " s (default 2500)")
     p.add_argument("--n", type=int, default=None, help="discs per layer (default 500, fast 60)")
     p.add_argument("--np", type=int, default=1, help="MPI ranks per run")
+    p.add_argument("--runs-only", action="store_true", help="only run and analyse the cases "
+                   "into the cache (no claims, no result files): several such calls can run "
+                   "side by side, a last call without it gathers them")
     return p.parse_args(argv)
 
 
@@ -91,10 +94,16 @@ def main(argv: list[str] | None = None) -> int:
         args = parse(argv)
         st = settings_from(args)
         out = rb.study_robustness(args.output, fast=args.fast, settings=st,
-                                  results=args.results, runs=args.runs)
+                                  results=args.results, runs=args.runs,
+                                  runs_only=args.runs_only)
     except UserError as exc:
         print(f"sinternet: error: {exc}", file=sys.stderr)
         return 2
+    if args.runs_only:
+        failed = [r for r in out["records"] if r["status"] == "failed"]
+        print(f"robustness: {len(out['records'])} runs ready in {out['seconds']:.0f} s, "
+              f"{len(failed)} failed")
+        return 1 if failed else 0
     print(Path(out["paths"]["md"]).read_text())
     print(f"robustness: {len(out['records'])} runs in {out['seconds']:.0f} s; "
           f"results in {args.results}")

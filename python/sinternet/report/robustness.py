@@ -35,7 +35,7 @@ import numpy as np
 
 from sinternet.errors import UserError
 from sinternet.report import claims as claims_mod
-from sinternet.report.common import fmt, md_table, write_json
+from sinternet.report.common import fmt, write_json
 
 #: The integrators, in the order of the table's columns.
 INTEGRATORS = ("explicit", "overdamped")
@@ -105,8 +105,8 @@ class Settings:
 
     preset: str = "paper500"
     n: int | None = None
-    tend: float = 5.0e6
-    frame_dt: float = 1.0e4
+    tend: float = 2.0e5
+    frame_dt: float = 2.5e3
     seeds: Mapping[str, tuple[int, ...]] = field(default_factory=lambda: {
         "explicit": (0, 1, 2), "overdamped": tuple(range(10))})
     necks: tuple[NeckState, ...] = (DEFAULT_NECKS, SPREAD_NECKS)
@@ -164,8 +164,7 @@ class Case:
         """Everything the run's result depends on (the cache key)."""
         return {"preset": st.preset, "n": st.n, "tend": st.tend, "frames": st.frames,
                 "seed": self.seed, "integrator": self.integrator,
-                "h0_over_R": self.necks.h0_over_R, "h0_spread": self.necks.h0_spread,
-                "force_times": list(st.force_times)}
+                "h0_over_R": self.necks.h0_over_R, "h0_spread": self.necks.h0_spread}
 
 
 def cases(st: Settings) -> list[Case]:
@@ -373,7 +372,7 @@ def _code_sha() -> str:
 
 
 def run_case(case: Case, st: Settings, root: str | Path,
-             log: Callable[[str], None] = print) -> dict[str, Any]:
+             log: Callable[[str], None] = print, measure: bool = True) -> dict[str, Any]:
     """Run (or reuse) one case and measure its claims; the per-seed record of the study.
 
     The run and its analysis are reused when the packing and the config are the same (their
@@ -389,6 +388,8 @@ def run_case(case: Case, st: Settings, root: str | Path,
         Cache folder; the run goes to :meth:`Case.folder`.
     log : callable
         Progress messages.
+    measure : bool
+        False: only run and analyse (the record then has no ``claims``).
 
     Returns
     -------
@@ -403,7 +404,7 @@ def run_case(case: Case, st: Settings, root: str | Path,
 
     folder = case.folder(root)
     key, text, pk = _prepare(case, st, folder)
-    mkey = {**key, "code": _code_sha()}
+    mkey = {**key, "force_times": list(st.force_times), "code": _code_sha()}
     path, run_path = folder / MEASURES_NAME, folder / "run.json"
     old = json.loads(path.read_text()) if path.is_file() else {}
     if old.get("key") == mkey and old.get("status") == "complete":
@@ -425,6 +426,8 @@ def run_case(case: Case, st: Settings, root: str | Path,
                **{k: summary.get(k) for k in ("steps", "mass", "contacts", "shrinkage")}}
         write_json(run_path, run)
     (folder / "packing.new.data").unlink(missing_ok=True)
+    if not measure:
+        return {**rec, "status": "ran", **{k: v for k, v in run.items() if k != "key"}}
     gamma = config.load_config(folder / "input.toml").material.gamma
     rec["force"] = force_measures(folder / "network.h5", st.force_times, gamma)
     figs = paper_run_figures(folder / "network.h5", folder / "figures", gif_frames=2)
@@ -532,89 +535,10 @@ def across_necks(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str], str
     return out
 
 
-def _cell(r: Mapping[str, Any] | None) -> str:
-    if r is None:
-        return "not run"
-    text = f"**{r['verdict']}**"
-    if r["not_tested"]:
-        text += f" ({r['not_tested']} not tested)"
-    if r["n_finite"]:
-        text += (f"; median {fmt(r['median'])}, IQR [{fmt(r['q25'])}, {fmt(r['q75'])}], "
-                 f"range [{fmt(r['min'])}, {fmt(r['max'])}]")
-    return text
-
-
-def robustness_markdown(rows: Sequence[Mapping[str, Any]], st: Settings) -> str:
-    """The table: one row per claim and integrator, one column per neck state."""
-    dep = across_necks(rows)
-    keys = list(dict.fromkeys(r["key"] for r in rows))
-    body = []
-    for key in keys:
-        for integ in INTEGRATORS:
-            rs = {r["necks"]: r for r in rows if r["key"] == key and r["integrator"] == integ}
-            if not rs:
-                continue
-            proto = next(iter(rs.values()))
-            body.append([proto["claim"].replace("|", "\\|"), proto["figure"],
-                         f"{proto['measure_name']} (threshold {fmt(proto['threshold'])})".replace(
-                             "|", "\\|"), integ] +
-                        [_cell(rs.get(s.name)).replace("|", "\\|") for s in st.necks] +
-                        [dep[(key, integ)]])
-    return md_table(["claim", "paper figure", "measure", "integrator"] +
-                    [f"necks {s.label()}" for s in st.necks] + ["across neck states"], body)
-
-
-_COLOURS = {HOLDS: "#2ca02c", FAILS: "#d62728", NOT_TESTED: "#7f7f7f"}
-
-
-def robustness_figure(records: Sequence[Mapping[str, Any]], st: Settings,
-                      path: str | Path) -> Path:
-    """One panel per claim: its measure in every seed, per neck state and integrator.
-
-    Points are coloured by the seed's verdict (green holds, red fails, grey not tested) and
-    the threshold is dashed; measures that are undefined in a seed are not drawn.
-    """
-    from sinternet import plots
-
-    keys: dict[str, Mapping[str, Any]] = {}
-    for r in records:
-        for c in r.get("claims", []):
-            keys.setdefault(c["key"], c)
-    groups = [(s, i) for s in st.necks for i in INTEGRATORS if st.seeds.get(i)]
-    ncol = min(3, max(1, len(keys)))
-    nrow = max(1, math.ceil(len(keys) / ncol))
-    fig, axes = plots.plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.6 * nrow), squeeze=False)
-    for ax, (key, proto) in zip(axes.flat, keys.items()):
-        positive = []
-        for g, (necks, integ) in enumerate(groups):
-            sel = [r for r in records if r["necks"] == necks.name and r["integrator"] == integ]
-            for q, r in enumerate(sel):
-                c = next((c for c in r.get("claims", []) if c["key"] == key), None)
-                if c is None or not math.isfinite(c["measure"]):
-                    continue
-                positive.append(c["measure"] > 0)
-                x = g + 0.5 * (q + 0.5) / max(1, len(sel)) - 0.25
-                ax.plot(x, c["measure"], "o", ms=4, color=_COLOURS[c["class"]])
-        ax.axhline(proto["threshold"], color="k", ls="--", lw=0.8)
-        if key.startswith("force@") and positive and all(positive):
-            ax.set_yscale("log")
-        ax.set_xlim(-0.5, len(groups) - 0.5)
-        ax.set_xticks(range(len(groups)))
-        ax.set_xticklabels([f"{n.name}\n{i}" for n, i in groups], fontsize=7)
-        ax.set_title(f"{proto['figure']}: {proto['measure_name']}", fontsize=8)
-        ax.grid(True, alpha=0.3)
-    for cls, colour in _COLOURS.items():
-        axes.flat[0].plot([], [], "o", color=colour, label=cls)
-    axes.flat[0].legend(fontsize=7, title="verdict of the seed", title_fontsize=7)
-    for ax in list(axes.flat)[len(keys):]:
-        ax.axis("off")
-    return plots.save(fig, path)
-
-
 def study_robustness(output: str | Path = "report", fast: bool = False,
                      settings: Settings | None = None, results: str | Path | None = None,
-                     runs: str | Path | None = None, log: Callable[[str], None] = print
-                     ) -> dict[str, Any]:
+                     runs: str | Path | None = None, log: Callable[[str], None] = print,
+                     runs_only: bool = False) -> dict[str, Any]:
     """The robustness study: every claim's verdict over seeds and neck states.
 
     Parameters
@@ -624,7 +548,7 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
     fast : bool
         :func:`fast_settings` (what the tests run) unless ``settings`` is given.
     settings : Settings, optional
-        What to run (default: 10 overdamped and 3 explicit seeds of ``paper500`` to 5e6 s,
+        What to run (default: 10 overdamped and 3 explicit seeds of ``paper500`` to 2e5 s,
         default and spread necks).
     results : path, optional
         Folder of ``robustness.json``, ``robustness.md`` and ``robustness.png`` (default
@@ -633,6 +557,9 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
         Cache folder of the runs (default ``<output>/robustness/runs``).
     log : callable
         Progress messages.
+    runs_only : bool
+        Only run and analyse the cases (no claims, no output files): to fill the cache from
+        several processes side by side.
 
     Returns
     -------
@@ -641,6 +568,7 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
         ``across_necks``, ``seconds`` and the paths written.
     """
     from sinternet.report.index import write_index
+    from sinternet.report.robustness_output import robustness_figure, robustness_markdown, section
 
     st = (settings or (fast_settings() if fast else Settings())).check()
     folder = Path(output) / "robustness"
@@ -648,7 +576,9 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
     root = Path(runs) if runs is not None else folder / "runs"
     res_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    records = [run_case(c, st, root, log) for c in cases(st)]
+    records = [run_case(c, st, root, log, measure=not runs_only) for c in cases(st)]
+    if runs_only:
+        return {"settings": st, "records": records, "seconds": time.perf_counter() - t0}
     table = aggregate(records, st)
     dep = across_necks(table)
     md = robustness_markdown(table, st)
@@ -662,34 +592,10 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
            "run_wall_total": float(sum(r.get("wall_run") or 0 for r in records)),
            "analysis_wall_total": float(sum(r.get("wall_analysis") or 0 for r in records))}
     write_json(res_dir / "robustness.json", out)
-    (res_dir / "robustness.md").write_text(_section(md, st, out, png, folder) + "\n")
+    (res_dir / "robustness.md").write_text(section(md, st, out, png, folder) + "\n")
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "section.md").write_text(_section(md, st, out, png, folder) + "\n")
+    (folder / "section.md").write_text(section(md, st, out, png, folder) + "\n")
     write_index(output)
     out["paths"] = {"json": str(res_dir / "robustness.json"), "md": str(res_dir / "robustness.md"),
                     "png": str(png)}
     return out
-
-
-def _section(md: str, st: Settings, out: Mapping[str, Any], png: Path, folder: Path) -> str:
-    layer = f"{st.preset}" + (f" with {st.n} discs" if st.n else "")
-    seeds = ", ".join(f"{len(v)} {k} seeds" for k, v in st.seeds.items())
-    failed = [r for r in out["records"] if r.get("status") != "complete"]
-    try:
-        rel = png.resolve().relative_to(folder.parent.resolve())
-    except ValueError:
-        rel = png.resolve()
-    L = ["## Robustness over packings", "",
-         f"The claims of Fig. 3-9 evaluated on many layers: {layer}, {seeds}, to "
-         f"t = {st.tend:g} s with a frame every {st.frame_dt:g} s, for the neck states " +
-         "; ".join(s.label() for s in st.necks) + ". A verdict is \"holds in k of n seeds\"; "
-         "the spread is that of the measure the verdict compares with its threshold "
-         "(median, interquartile range, range over the seeds where it is defined). Not tested: "
-         "the run could not decide the claim (or failed).", "",
-         md, "", f"![robustness]({rel})", "",
-         f"Wall time: runs {out['run_wall_total']:.0f} s, analysis {out['analysis_wall_total']:.0f}"
-         f" s, the study {out['seconds']:.0f} s (cached runs cost nothing)."]
-    if failed:
-        L += ["", "Failed runs: " + "; ".join(
-            f"{r['necks']}/{r['integrator']}/seed {r['seed']}: {r['error']}" for r in failed)]
-    return "\n".join(L)
