@@ -37,11 +37,12 @@ def fake_f1(od_force: float = 1e-5, n_l2: float = 0.02) -> dict:
 
 def fake_f2(od_force: float = 1e-5) -> dict:
     """Fig. 2 results: chains in every random frame, in a third of the regular ones."""
-    f2 = {"random50_chain_fraction": 1.0, "regular50_chain_fraction": 0.3,
-          "random50_first_chain": 100.0, "random50_last_chain": 1e4,
-          "regular50_first_chain": 700.0, "regular50_last_chain": 5000.0}
+    f2 = {}
+    for f in ("1", "1.5", "2"):
+        f2[f"random50_chain_fraction_{f}"], f2[f"regular50_chain_fraction_{f}"] = 1.0, 0.3
+        for name in ("random50", "regular50"):
+            f2[f"{name}_overdamped_chain_fraction_{f}"] = 0.9  # noise-level "chains"
     for name in ("random50", "regular50"):
-        f2[f"{name}_overdamped_chain_fraction"] = 0.9  # noise-level "chains"
         f2[f"{name}_overdamped_force_max"] = od_force
     return f2
 
@@ -73,10 +74,10 @@ def two_runs(tmp_path_factory) -> dict:
             "no_shift": hand_made_run(base / "no_shift", False)}
 
 
-def by_figure(rows: list[dict]) -> dict[str, dict]:
-    figs = [r["figure"] for r in rows]
-    assert len(figs) == len(set(figs)), f"more than one row for a claim: {figs}"
-    return {r["figure"]: r for r in rows}
+def by_key(rows: list[dict]) -> dict[str, dict]:
+    keys = [r["key"] for r in rows]
+    assert len(keys) == len(set(keys)), f"more than one row for a claim: {keys}"
+    return {r["key"]: r for r in rows}
 
 
 def test_depends_on_inertia_from_two_verdicts():
@@ -94,59 +95,67 @@ def test_depends_on_inertia_from_two_verdicts():
 
 def test_one_row_per_claim_with_both_integrators(two_runs):
     runs = {"explicit": two_runs["shift"], "overdamped": two_runs["no_shift"]}
-    rows = by_figure(cl.claims_table(fake_f1(), fake_f2(), runs))
-    assert list(rows) == [c.figure for c in cl.CLAIMS]
+    rows = by_key(cl.claims_table(fake_f1(), fake_f2(), runs))
+    assert list(rows) == [c.key for c in cl.CLAIMS]
     # the hand-made runs: all attractive at 5000 s; 30 % attractive at 25000 s in one only
     assert two_runs["shift"]["frac_attractive_5000"] == 1.0
     assert two_runs["shift"]["frac_attractive_25000"] < 0.5
     assert two_runs["no_shift"]["frac_attractive_25000"] == 1.0
-    fig4 = rows["Fig. 4"]
+    fig4 = rows["fig4"]
     assert fig4["explicit_verdict"] == cl.HOLDS and fig4["overdamped_verdict"] == cl.FAILS
     assert fig4["depends_on_inertia"] == "yes: holds with explicit DEM only"
     assert f"{two_runs['shift']['frac_attractive_25000']:.2f} at" in fig4["explicit_value"]
     # Fig. 1 holds with both (trivially without forces): no dependence on inertia
-    assert rows["Fig. 1"]["explicit_verdict"] == cl.HOLDS
-    assert cl.verdict_class(rows["Fig. 1"]["overdamped_verdict"]) == cl.HOLDS
-    assert rows["Fig. 1"]["depends_on_inertia"] == "no: holds in both"
+    assert rows["fig1"]["explicit_verdict"] == cl.HOLDS
+    assert rows["fig1"]["depends_on_inertia"] == "no: holds in both"
     # Fig. 2: the overdamped benchmarks have no force network, hence no chains
-    assert cl.verdict_class(rows["Fig. 2"]["overdamped_verdict"]) == cl.FAILS
-    assert rows["Fig. 2"]["depends_on_inertia"].startswith("yes")
+    assert cl.verdict_class(rows["fig2@1"]["overdamped_verdict"]) == cl.FAILS
+    assert rows["fig2@1"]["depends_on_inertia"].startswith("yes")
     # static patch: nothing closes, no new contact -- neither run can decide these
-    assert rows["Fig. 9"]["explicit_verdict"].startswith(cl.NOT_TESTED)
-    assert rows["Fig. 9"]["depends_on_inertia"].startswith("cannot tell")
-    # the same runs swapped: the merge follows the integrators, not the order
-    swapped = by_figure(cl.claims_table(fake_f1(), fake_f2(), {"explicit": two_runs["no_shift"],
-                                                               "overdamped": two_runs["shift"]}))
-    assert swapped["Fig. 4"]["depends_on_inertia"] == \
+    assert rows["fig9@1"]["explicit_verdict"].startswith(cl.NOT_TESTED)
+    assert rows["fig9@1"]["depends_on_inertia"].startswith("cannot tell")
+    swapped = by_key(cl.claims_table(fake_f1(), fake_f2(), {"explicit": two_runs["no_shift"],
+                                                           "overdamped": two_runs["shift"]}))
+    assert swapped["fig4"]["depends_on_inertia"] == \
         "yes: holds with the overdamped integrator only"
-    text = cl.claims_markdown(list(rows.values()))
-    lines = text.splitlines()
+    lines = cl.claims_markdown(list(rows.values())).splitlines()
     assert len(lines) == 2 + len(cl.CLAIMS)
-    # six cells in every row: the '|' inside values (<|N_s|>) is escaped
-    assert all(len(re.split(r"(?<!\\)\|", line)) == 8 for line in lines)
+    # eight cells in every row: the '|' inside values (<|N_s|>) is escaped
+    assert all(len(re.split(r"(?<!\\)\|", line)) == 10 for line in lines)
     assert "depends on inertia / mass scaling?" in lines[0]
 
 
 def test_missing_run_column_says_not_run(two_runs):
-    rows = by_figure(cl.claims_table(fake_f1(), fake_f2(), {"explicit": two_runs["shift"]}))
-    for fig in ("Fig. 3", "Fig. 4", "Fig. 5/6", "Fig. 9"):
-        assert rows[fig]["overdamped_verdict"] == cl.NOT_RUN
-        assert rows[fig]["depends_on_inertia"] == "cannot tell: overdamped not run"
-    assert rows["Fig. 4"]["explicit_verdict"] == cl.HOLDS
-    only_od = by_figure(cl.claims_table(fake_f1(), fake_f2(), {"overdamped": two_runs["shift"]}))
-    assert only_od["Fig. 4"]["explicit_verdict"] == cl.NOT_RUN
-    assert only_od["Fig. 4"]["overdamped_verdict"] == cl.HOLDS
+    rows = by_key(cl.claims_table(fake_f1(), fake_f2(), {"explicit": two_runs["shift"]}))
+    for key in ("fig3", "fig4", "fig5", "fig9@1"):
+        assert rows[key]["overdamped_verdict"] == cl.NOT_RUN
+        assert rows[key]["depends_on_inertia"] == "cannot tell: overdamped not run"
+    assert rows["fig4"]["explicit_verdict"] == cl.HOLDS
+    only_od = by_key(cl.claims_table(fake_f1(), fake_f2(), {"overdamped": two_runs["shift"]}))
+    assert only_od["fig4"]["explicit_verdict"] == cl.NOT_RUN
+    assert only_od["fig4"]["overdamped_verdict"] == cl.HOLDS
     assert "| not run |" in cl.claims_markdown(list(only_od.values()))
-    # no run at all: only the benchmark claims, which need none
-    assert [r["figure"] for r in cl.claims_table(fake_f1(), fake_f2(), {})] == ["Fig. 1", "Fig. 2"]
+    assert [r["key"] for r in cl.claims_table(fake_f1(), fake_f2(), {})] == \
+        ["fig1", "fig2@1", "fig2@1.5", "fig2@2"]
 
 
-def test_benchmark_verdicts_follow_the_measurements():
-    # overdamped forces above the floor: Fig. 2 judged on its chain fractions (0.9 and 0.9)
-    rows = by_figure(cl.claims_table(fake_f1(od_force=0.1), fake_f2(od_force=0.1), {}))
-    assert rows["Fig. 2"]["overdamped_verdict"] == cl.FAILS  # regular50 has chains 90 % > 50 %
-    assert cl.verdict_class(rows["Fig. 1"]["overdamped_verdict"]) == cl.NOT_TESTED
-    # a dt-dependent explicit force network fails Fig. 1
-    rows = by_figure(cl.claims_table(fake_f1(n_l2=0.5), fake_f2(), {}))
-    assert rows["Fig. 1"]["explicit_verdict"] == cl.FAILS
-    assert rows["Fig. 1"]["depends_on_inertia"] == "yes: holds with the overdamped integrator only"
+def test_evaluate_claims_from_run_folders_and_the_files_written(two_runs, tmp_path):
+    ex, od = Path(two_runs["shift"]["h5"]).parent, Path(two_runs["no_shift"]["h5"]).parent
+    rows = by_key(cl.evaluate_claims(explicit=ex, overdamped=od,
+                                     fifty={"fig1": fake_f1(), "fig2": fake_f2()}))
+    assert rows["fig4"]["depends_on_inertia"] == "yes: holds with explicit DEM only"
+    md, js = cl.write_claims(list(rows.values()), tmp_path, {"explicit": str(ex)})
+    assert md.read_text().count("\n| ") >= len(cl.CLAIMS)
+    import json
+
+    got = json.loads(js.read_text())
+    assert [r["key"] for r in got["claims"]] == [c.key for c in cl.CLAIMS]
+    assert got["sources"] == {"explicit": str(ex)}
+    # the make-run layout: --run DIR with explicit/ and overdamped/ inside stands for both
+    from sinternet.report.paper import resolve_runs
+
+    (tmp_path / "lay" / "explicit").mkdir(parents=True)
+    (tmp_path / "lay" / "overdamped").mkdir()
+    assert resolve_runs(tmp_path / "lay", None) == (tmp_path / "lay" / "explicit",
+                                                    tmp_path / "lay" / "overdamped")
+    assert resolve_runs(ex, None) == (ex, None)

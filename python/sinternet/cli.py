@@ -32,10 +32,14 @@ from typing import Sequence
 from . import __version__
 from .errors import UserError
 
-#: Default simulated time of ``sinternet pipeline`` (and ``make run``), s; see pipeline_config.
-PIPELINE_TEND = 2.0e6
-#: Dump frames of the pipeline run.
-PIPELINE_FRAMES = 200
+#: Default simulated time of ``sinternet pipeline`` (and ``make run``), s: the paper's Fig. 3b
+#: is at 5e6 steps of dt = 1 s.
+PIPELINE_TEND = 5.0e6
+#: Dump frames of the pipeline run (5000 s apart at the default time: frames at 5000 and
+#: 25000 s for Fig. 4).
+PIPELINE_FRAMES = 1000
+#: Restart files of an explicit pipeline run (shorter lead-ins for ``sinternet refine``).
+PIPELINE_RESTARTS = 50
 
 
 def _rank() -> int:
@@ -251,7 +255,9 @@ def pipeline_config(tend: float, frames: int, preset: str = "paper500", seed: in
         f"tend = {float(tend)!r}\n"
         'mass = "auto"\n'
         f"frames = {int(frames)}\n"
-        f"# packing: preset {preset}, seed {seed} (written by the pipeline's pack step)\n"
+        + (f"restart_every = {max(int(tend) // PIPELINE_RESTARTS, 1)}\n"
+           if integrator == "explicit" else "")
+        + f"# packing: preset {preset}, seed {seed} (written by the pipeline's pack step)\n"
     )
 
 
@@ -282,7 +288,7 @@ def cmd_pipeline(args) -> int:
 
     # 1. pack
     if action == "fresh":
-        say(f"[1/4] pack: preset {args.preset}, seed {args.seed}")
+        say(f"[1/5] pack: preset {args.preset}, seed {args.seed}")
         pk = packing.make_preset(args.preset, seed=args.seed)
         packing.write_data(pk, out / "packing.data")
         meta = packing.write_metadata(pk, out / "packing.json")
@@ -292,47 +298,65 @@ def cmd_pipeline(args) -> int:
         input_path.write_text(text)
         del meta
     else:
-        say(f"[1/4] pack: reusing {out / 'packing.data'}")
+        say(f"[1/5] pack: reusing {out / 'packing.data'}")
 
     # 2. run on --np ranks
     sinternet = _sinternet_executable()
     if action == "reuse":
-        say(f"[2/4] run: reusing the finished run in {out} (--fresh to redo it)")
+        say(f"[2/5] run: reusing the finished run in {out} (--fresh to redo it)")
     else:
         if action == "resume":
             cmd = mpiexec_command(args.np) + [sinternet, "run", "--resume", str(out)]
-            say(f"[2/4] run: resuming the interrupted run in {out}")
+            say(f"[2/5] run: resuming the interrupted run in {out}")
         else:
             cmd = mpiexec_command(args.np) + [sinternet, "run", str(input_path), "--output",
                                               str(out), "--force"]
-            say(f"[2/4] run: {' '.join(cmd)}")
+            say(f"[2/5] run: {' '.join(cmd)}")
         if args.quiet:
             cmd.append("--quiet")
         rc = subprocess.call(cmd, env=subprocess_env())
         if rc != 0:
             raise UserError(f"the run failed (exit status {rc}); its files are in {out}")
 
-    # 3. analyse (+ figures)
+    # 3. analyse, reused when newer than the finished run
     h5 = out / "network.h5"
-    say(f"[3/4] analyze: {h5}")
-    try:
-        from .analyze import analyze_run
-    except ImportError as exc:
-        raise UserError(f"the post-processor is not available: {exc}") from None
-    analyze_run(out, h5, progress=not args.quiet)
-    figures = _pipeline_figures(out, h5, say)
+    if action == "reuse" and _newer(h5, summary_path):
+        say(f"[3/5] analyze: reusing {h5}")
+    else:
+        say(f"[3/5] analyze: {h5}")
+        try:
+            from .analyze import analyze_run
+        except ImportError as exc:
+            raise UserError(f"the post-processor is not available: {exc}") from None
+        analyze_run(out, h5, progress=not args.quiet)
 
     # 4. dense re-runs around events (Fig. 7/8), from the run's restart files
     events = None
+    index = out / "events" / "index.json"
     if args.no_refine:
-        say("[4/4] refine: skipped (--no-refine)")
+        say("[4/5] refine: skipped (--no-refine)")
+    elif _newer(index, h5) and "wall_time" in json.loads(index.read_text()):
+        events = out / "events"
+        say(f"[4/5] refine: reusing {index}")
     else:
         from .refine import refine_events
 
-        say(f"[4/4] refine: dense re-runs around force-network events on {args.np} rank(s)")
+        say(f"[4/5] refine: dense re-runs around force-network events on {args.np} rank(s)")
         res = refine_events(out, top=2, np=args.np, quiet=args.quiet)
         events = out / "events"
         say(f"  {len(res.get('events', []))} events refined")
+
+    # 5. claim measures and figures (they read the refined windows too)
+    t5 = time.perf_counter()
+    done = out / "figures" / "run_summary.json"
+    if (_newer(done, h5) and (events is None or _newer(done, index))
+            and '"measures"' in done.read_text()):
+        figures = done.parent
+        say(f"[5/5] figures: reusing {figures}")
+    else:
+        say("[5/5] figures and claim measures")
+        figures = _pipeline_figures(out, h5, say)
+        say(f"  done in {time.perf_counter() - t5:.0f} s")
 
     summary = json.loads(summary_path.read_text())
     print(f"pipeline done in {time.perf_counter() - t_start:.0f} s: {summary['steps']} steps "
@@ -346,6 +370,11 @@ def cmd_pipeline(args) -> int:
     if events is not None:
         print(f"  events         {events}  (Fig. 7/8: fig7_*.png, fig8_*.png)")
     return 0
+
+
+def _newer(path: Path, than: Path) -> bool:
+    """``path`` exists and was written after ``than`` (a finished part to reuse)."""
+    return path.is_file() and than.is_file() and path.stat().st_mtime >= than.stat().st_mtime
 
 
 def _pack_key(out: Path):

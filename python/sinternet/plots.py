@@ -176,6 +176,58 @@ def series(ax, x: np.ndarray, ys: Mapping[str, np.ndarray], xlabel: str, ylabel:
     return ax
 
 
+FATE_STYLE = {"keeps a pore": ("o", "#1f77b4"), "annihilated": ("x", "#d62728"),
+              "merged": ("s", "#7f7f7f")}
+
+
+def pore_fates(ax, area: np.ndarray, fates: Sequence[str], sides: np.ndarray | None = None,
+               title: str | None = None):
+    """Fate of each tracked polygon against its initial pore area (Fig. 3's claim).
+
+    One row per fate (keeps a pore / annihilated / merged), one marker per polygon at its
+    initial pore area (log axis), jittered vertically by its number of sides when given.
+    """
+    area = np.asarray(area, dtype=float)
+    fates = np.asarray(fates)
+    names = [f for f in FATE_STYLE if np.any(fates == f)]
+    for row, name in enumerate(names):
+        sel = fates == name
+        y = np.full(sel.sum(), float(row))
+        if sides is not None:
+            y = y + 0.06 * (np.asarray(sides)[sel] - 5)
+        mk, col = FATE_STYLE[name]
+        ax.plot(np.maximum(area[sel], 1e-6), y, mk, color=col, ms=4, alpha=0.7,
+                label=f"{name} ({int(sel.sum())})")
+    ax.set_yticks(range(len(names)))
+    ax.set_yticklabels(names)
+    ax.set_xscale("log")
+    ax.set_xlabel("initial pore area / R^2")
+    ax.grid(True, axis="x", which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def survival(ax, curves: Mapping[str, tuple[np.ndarray, np.ndarray]], title: str | None = None,
+             xlabel: str = "lifetime (s)"):
+    """Kaplan-Meier survival curves (step plots) of named track kinds."""
+    for name, (t, s) in curves.items():
+        if len(t):
+            ax.step(np.concatenate([[0.0], t]), np.concatenate([[1.0], s]), where="post",
+                    label=name)
+    ax.set_xscale("symlog", linthresh=max([float(t[0]) for t, _ in curves.values() if len(t)]
+                                          or [1.0]))
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("fraction still alive")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
 def work_precision(ax, groups: Mapping[str, tuple[np.ndarray, np.ndarray, Sequence[str]]],
                    title: str | None = None, ylabel: str = "relative error"):
     """Log-log error against wall time, one marker series per method.

@@ -187,3 +187,150 @@ class OverlapTracker:
         cols["lifetime"] = cols["last_time"] - cols["first_time"]
         cols["censored"] = cols["last_frame"] == last_frame
         return cols
+
+
+# ----------------------------------------------------------------------------- lifetimes
+
+
+def survival_curve(durations: np.ndarray, censored: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Kaplan-Meier survival curve of track lifetimes (:func:`scipy.stats.ecdf`).
+
+    Parameters
+    ----------
+    durations : numpy.ndarray
+        Lifetime of each track (any unit; see :func:`track_durations`).
+    censored : numpy.ndarray of bool
+        The track was still alive when observation ended (its lifetime is a lower bound).
+
+    Returns
+    -------
+    (times, survival) : tuple of numpy.ndarray
+        The distinct event times and the probability to live longer than each (empty arrays
+        when every track is censored or there is none).
+    """
+    from scipy.stats import CensoredData, ecdf
+
+    d = np.asarray(durations, dtype=float)
+    c = np.asarray(censored, dtype=bool)
+    if not np.any(~c):
+        return np.zeros(0), np.zeros(0)
+    sf = ecdf(CensoredData.right_censored(d, c)).sf
+    return np.asarray(sf.quantiles, dtype=float), np.asarray(sf.probabilities, dtype=float)
+
+
+def median_survival(durations: np.ndarray, censored: np.ndarray) -> float:
+    """Smallest time at which the Kaplan-Meier survival falls to 1/2 or below (NaN: never)."""
+    t, s = survival_curve(durations, censored)
+    hit = np.flatnonzero(s <= 0.5)
+    return float(t[hit[0]]) if len(hit) else float("nan")
+
+
+def track_durations(lifetime_frames: np.ndarray, interval: float) -> np.ndarray:
+    """Lifetime of tracks seen in ``k`` consecutive frames of spacing ``interval``: ``k * interval``.
+
+    A structure seen in ``k`` frames lived between ``(k - 1)`` and ``(k + 1)`` intervals; ``k``
+    intervals is the middle of that bracket (and is > 0 for a structure seen once).
+    """
+    return np.asarray(lifetime_frames, dtype=float) * float(interval)
+
+
+def compare_lifetimes(a: np.ndarray, a_censored: np.ndarray, b: np.ndarray,
+                      b_censored: np.ndarray) -> dict[str, float]:
+    """Log-rank test that tracks ``a`` outlive tracks ``b`` (:func:`scipy.stats.logrank`).
+
+    Parameters
+    ----------
+    a, b : numpy.ndarray
+        Lifetimes of the two kinds of tracks.
+    a_censored, b_censored : numpy.ndarray of bool
+        Right-censored (still alive at the end).
+
+    Returns
+    -------
+    dict
+        ``n_a``, ``n_b``, ``median_a``, ``median_b`` (Kaplan-Meier medians, NaN if the curve
+        never falls to 1/2), ``mean_a``, ``mean_b`` (plain means, censored ones included),
+        ``z`` and ``p`` (one-sided: survival of ``a`` favoured; NaN when a sample is empty).
+    """
+    from scipy.stats import CensoredData, logrank
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ac, bc = np.asarray(a_censored, dtype=bool), np.asarray(b_censored, dtype=bool)
+    out = {"n_a": int(len(a)), "n_b": int(len(b)),
+           "median_a": median_survival(a, ac) if len(a) else float("nan"),
+           "median_b": median_survival(b, bc) if len(b) else float("nan"),
+           "mean_a": float(a.mean()) if len(a) else float("nan"),
+           "mean_b": float(b.mean()) if len(b) else float("nan"),
+           "z": float("nan"), "p": float("nan")}
+    if len(a) and len(b) and (np.any(~ac) or np.any(~bc)):
+        t = logrank(CensoredData.right_censored(a, ac), CensoredData.right_censored(b, bc),
+                    alternative="less")
+        out["z"], out["p"] = float(t.statistic), float(t.pvalue)
+    return out
+
+
+# ----------------------------------------------------------------------------- new high forces
+
+
+def nearest_distances(points: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Distance from every point to the nearest reference point (inf without references)."""
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    ref = np.asarray(ref, dtype=float).reshape(-1, 2)
+    if not len(ref):
+        return np.full(len(points), np.inf)
+    return cKDTree(ref).query(points)[0] if len(points) else np.zeros(0)
+
+
+def rise_decay_times(t: np.ndarray, y: np.ndarray, lo: float = 0.1, hi: float = 0.9
+                     ) -> dict[str, float]:
+    """Rise and decay times of the peak of a series (a force against time).
+
+    The amplitude is ``A = peak - base`` with ``base`` the smallest value before the peak.  The
+    *rise time* is the time from the last crossing of ``base + lo A`` before the peak to the
+    first crossing of ``base + hi A``; the *decay time* the time from the last ``base + hi A``
+    after the peak to the first ``base + lo A`` after it.  Crossings are interpolated linearly
+    between samples.  A series that does not fall back to ``base + lo A`` by its end has a
+    censored decay time: ``decay`` is then the lower bound ``t_end - t(hi crossing)``.
+
+    Returns
+    -------
+    dict
+        ``t_peak``, ``amplitude``, ``rise``, ``decay``, ``decay_censored`` (1.0 / 0.0); rise
+        NaN when the peak is the first sample (no rise seen).
+    """
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    k = int(np.argmax(y))
+    base = float(np.min(y[:k + 1]))
+    amp = float(y[k]) - base
+    out = {"t_peak": float(t[k]), "amplitude": amp, "rise": float("nan"),
+           "decay": float("nan"), "decay_censored": 1.0}
+    if not amp > 0:
+        return out
+    y_lo, y_hi = base + lo * amp, base + hi * amp
+
+    def cross(i0: int, i1: int, level: float) -> float:  # level between y[i0] and y[i1]
+        f = (level - y[i0]) / (y[i1] - y[i0]) if y[i1] != y[i0] else 0.0
+        return float(t[i0] + f * (t[i1] - t[i0]))
+
+    if k > 0:
+        below = np.flatnonzero(y[:k] <= y_lo)
+        i = int(below[-1])  # exists: base <= y_lo
+        above = i + int(np.argmax(y[i:k + 1] >= y_hi))
+        out["rise"] = cross(above - 1, above, y_hi) - cross(i, i + 1, y_lo)
+    fall = np.flatnonzero(y[k:] < y_hi)  # the first sample below base + hi A after the peak
+    if not len(fall):
+        out["decay"] = float(t[-1] - t[k])
+        return out
+    j = k + int(fall[0])
+    t_hi = cross(j - 1, j, y_hi)
+    low = np.flatnonzero(y[j:] <= y_lo)
+    if not len(low):
+        out["decay"] = float(t[-1] - t_hi)
+        return out
+    m = j + int(low[0])
+    out["decay"] = cross(m - 1, m, y_lo) - t_hi
+    out["decay_censored"] = 0.0
+    return out

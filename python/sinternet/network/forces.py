@@ -22,6 +22,14 @@ Force ring
     particle lies strictly inside.  The smallest is 7 particles: 6 on the boundary and 1 inside.
     ``F_in / F_on`` is the mean ``|N_s|`` of the contacts inside over the mean ``|N_s|`` of the
     boundary contacts.  Only contacts of the planar embedding take part.
+Thresholds compared by the claims table
+    :data:`HIGH_FACTORS` (1, 1.5, 2).  The *strong network* of the granular literature
+    (Radjai et al., PRL 80, 61 (1998)) is the set of contacts whose force exceeds the mean
+    force, i.e. ``high_factor = 1``; :data:`STRONG_NETWORK_FACTOR` names it.
+Uniformity
+    The coefficient of variation of ``|N_s|`` over the contacts of a frame
+    (:func:`coefficient_of_variation`): 0 when every contact carries the same force, larger as
+    the forces distribute less uniformly.
 """
 
 from __future__ import annotations
@@ -36,6 +44,17 @@ from sinternet.network.polygons import Faces
 
 #: Relative margin of the high-force test, above rounding of equal forces.
 HIGH_RTOL = 1e-9
+#: The high-force thresholds (in units of <|N_s|>) at which the claims are stated.
+HIGH_FACTORS: tuple[float, ...] = (1.0, 1.5, 2.0)
+#: The strong network of Radjai et al. (1998): forces above the mean.
+STRONG_NETWORK_FACTOR = 1.0
+
+
+def coefficient_of_variation(N_s: np.ndarray) -> float:
+    """Standard deviation over mean of ``|N_s|`` (NaN without contacts or forces)."""
+    a = np.abs(np.asarray(N_s, dtype=float))
+    m = float(a.mean()) if len(a) else 0.0
+    return float(a.std() / m) if m > 0 else float("nan")
 
 
 def mean_abs(N_s: np.ndarray) -> float:

@@ -16,11 +16,17 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from sinternet import physics
-from sinternet.report.claims import claims_markdown, claims_table
+from sinternet.network.forces import HIGH_FACTORS
+from sinternet.report.claims import (claims_markdown, claims_table, claims_text, dump_json,
+                                     write_claims)
 from sinternet.report.common import (AMIN, Snapshot, benchmark_packing, contact_keys, fmt,
                                      frame_errors, initial_necks, md_table, neck_scale,
                                      reference_run, rule_mass, simulate, write_csv, write_json)
 from sinternet.report.index import write_index
+from sinternet.report.paper_run import paper_run_figures
+
+__all__ = ["chain_stats", "find_h5", "paper_run_figures", "pipeline_figures", "resolve_runs",
+           "study_paper"]
 
 
 def chain_stats(snap: Snapshot, radius: float, high_factor: float = 1.0) -> dict[str, float]:
@@ -145,7 +151,9 @@ def _paper_fig2(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
         for method, rr in (("explicit", res), ("overdamped", ref)):
             for s in rr.snapshots:
                 result["series"].append({"benchmark": name, "method": method, "time": s.time,
-                                         **chain_stats(s, R)})
+                                         **chain_stats(s, R), **{
+                                             f"chains_{f:g}": chain_stats(s, R, f)["chains"]
+                                             for f in HIGH_FACTORS}})
         result[f"{name}_mass"] = mass
     fig2 = plots.save(fig, out / "fig2_random_vs_regular.png")
     write_csv(out / "fig2_chains.csv", result["series"])
@@ -178,240 +186,27 @@ def _paper_fig2(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
             sum(q["chains"] > 0 for q in od) / len(od) if od else float("nan"))
         result[f"{name}_overdamped_force_max"] = float(np.nanmax(
             [q["mean_absN_Fs"] for q in od])) if od else float("nan")
+        for f in HIGH_FACTORS:
+            for pre, sel in (("", ex), ("overdamped_", od)):
+                result[f"{name}_{pre}chain_fraction_{f:g}"] = (
+                    sum(q[f"chains_{f:g}"] > 0 for q in sel) / len(sel) if sel else float("nan"))
     log("paper: Fig. 2 done")
     result["figures"] = [fig2.name, fig2b.name]
     return result
 
 
-def _h5_frame(h5: Path, k: int) -> dict[str, Any]:
-    """A frame of an analysis file as arrays with contact ends as row indices."""
-    from sinternet import store
-
-    fr = store.read_frame(h5, k)
-    ids = np.asarray(fr["ids"])
-    row = {int(v): q for q, v in enumerate(ids)}
-    c = fr["contacts"]
-    i = np.array([row[int(v)] for v in c["id1"]], dtype=int)
-    j = np.array([row[int(v)] for v in c["id2"]], dtype=int)
-    return {"time": fr["time"], "step": fr["step"], "pos": np.asarray(fr["pos"]),
-            "radius": np.asarray(fr["radius"]), "ids": ids, "row": row, "i": i, "j": j,
-            "N_s": np.asarray(c["N_s"]), "new": np.asarray(c.get("new", np.zeros(len(i), bool))),
-            "high": np.asarray(c.get("high", np.zeros(len(i), bool)))}
-
-
-def _nearest_frame(times: np.ndarray, t: float) -> int:
-    return int(np.argmin(np.abs(np.asarray(times) - t)))
-
-
-def paper_run_figures(h5: str | Path, folder: str | Path, gif_frames: int = 60
-                      ) -> dict[str, Any]:
-    """Fig. 3, 4, 5/6, 9 and the animation from an analysed run (``analysis HDF5``).
-
-    Parameters
-    ----------
-    h5 : path
-        The file written by :func:`sinternet.analyze.analyze_run` (``network.h5`` of a pipeline).
-    folder : path
-        Where the PNG/GIF/CSV/JSON go.
-    gif_frames : int
-        Largest number of frames of the animation (evenly subsampled).
-
-    Returns
-    -------
-    dict
-        Measured numbers (pores formed/closed, attractive fractions, rings, new contacts ...).
-    """
-    import h5py
-
-    from sinternet import plots, store
-
-    h5 = Path(h5)
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
-    ser = store.read_series(h5)
-    times = np.asarray(ser["time"])
-    nf = len(times)
-    res: dict[str, Any] = {"h5": str(h5), "frames": nf, "t_end": float(times[-1]),
-                           "figures": []}
-    with h5py.File(h5, "r") as f:
-        attrs = dict(f.attrs)
-        run = json.loads(attrs["summary_json"]) if "summary_json" in attrs else {}
-        tr = {k: f[f"tracking/{k}"][()] for k in f["tracking"]} if "tracking" in f else {}
-        rings = {k: f[f"rings/{k}"][()] for k in f["rings"]} if "rings" in f else {}
-        rtracks = {k: f[f"ring_tracks/{k}"][()] for k in f["ring_tracks"]} \
-            if "ring_tracks" in f else {}
-        ctracks = {k: f[f"chain_tracks/{k}"][()] for k in f["chain_tracks"]} \
-            if "chain_tracks" in f else {}
-    res["run"] = {k: run.get(k) for k in ("mass", "dt", "integrator", "steps", "simulated_time")
-                  if k in run}
-    first, last = _h5_frame(h5, 0), _h5_frame(h5, nf - 1)
-    R = float(np.mean(first["radius"]))
-
-    # ---- Fig. 3: contact networks, the eight largest tracked polygons
-    P = len(tr.get("sides", []))
-    polys, table = [], []
-    if P:
-        order = np.argsort(-np.asarray(tr["initial_pore_area"]))[:8]
-        voff = tr["vertex_offsets"]
-        for lab, p in enumerate(order):
-            verts = tr["vertices"][voff[p]:voff[p + 1]]
-            polys.append(np.array([first["row"][int(v)] for v in verts], dtype=int))
-            a0 = float(tr["initial_pore_area"][p])
-            a1 = float(tr["pore_area"][-1, p])
-            cf = int(tr["closed_frame"][p])
-            table.append({"polygon": f"P{lab + 1}", "sides": int(tr["sides"][p]),
-                          "initial_pore_area_R2": a0 / R**2, "final_pore_area_R2": a1 / R**2,
-                          "final_over_initial": a1 / a0 if a0 > 0 else float("nan"),
-                          "inside_final": int(tr["n_inside"][-1, p]),
-                          "triangles_final": int(tr["n_triangles"][-1, p]),
-                          "max_sides_final": int(tr["max_sides"][-1, p]),
-                          "closed_at": float(times[cf]) if cf >= 0 else float("nan"),
-                          "fate": "closed" if cf >= 0 else "pore remains"})
-    fig, axes = plots.plt.subplots(1, 2, figsize=(11, 5.5))
-    plots.contact_network(first["pos"], first["radius"], first["i"], first["j"], ax=axes[0],
-                          polygons=polys, title=f"contact network, t = {first['time']:g} s")
-    plots.contact_network(last["pos"], last["radius"], last["i"], last["j"], ax=axes[1],
-                          polygons=polys, title=f"t = {last['time']:.3g} s")
-    res["figures"].append(plots.save(fig, out / "fig3_contact_network.png").name)
-    write_csv(out / "fig3_polygons.csv", table)
-    res["polygons"] = table
-    if table:
-        big = [q for q in table if q["fate"] == "pore remains"]
-        res["pores_remaining_mean_initial_area_R2"] = float(np.mean(
-            [q["initial_pore_area_R2"] for q in big])) if big else float("nan")
-        closed = [q for q in table if q["fate"] == "closed"]
-        res["closed_mean_initial_area_R2"] = float(np.mean(
-            [q["initial_pore_area_R2"] for q in closed])) if closed else float("nan")
-
-    # ---- Fig. 4: force networks early / late; attractive and repulsive fractions
-    picks = sorted({_nearest_frame(times, t) for t in (5000.0, 25000.0)} |
-                   {nf // 2, nf - 1})
-    fig, axes = plots.plt.subplots(1, len(picks), figsize=(4.2 * len(picks), 4.4), squeeze=False)
-    for ax, k in zip(axes[0], picks):
-        fr = _h5_frame(h5, k)
-        plots.force_network(fr["pos"], fr["radius"], fr["i"], fr["j"], fr["N_s"], ax=ax,
-                            title=f"t = {fr['time']:.4g} s (step {fr['step']})", discs=False)
-    res["figures"].append(plots.save(fig, out / "fig4_force_networks.png").name)
-    fig, ax = plots.plt.subplots(figsize=(6, 3.8))
-    fa = np.asarray(ser["frac_attractive"])
-    fr_ = np.asarray(ser.get("frac_repulsive", 1 - fa))
-    ax.plot(times, fa, color=plots.ATTRACTIVE, label="attractive (N_s < 0, 'compressive')")
-    ax.plot(times, fr_, color=plots.REPULSIVE, label="repulsive (N_s > 0, 'tensile')")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("fraction of contacts")
-    ax.set_xscale("symlog", linthresh=max(times[1] if nf > 1 else 1.0, 1.0))
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
-    res["figures"].append(plots.save(fig, out / "fig4_attractive_fraction.png").name)
-    res["frac_attractive_first"] = float(fa[0])
-    res["frac_attractive_last"] = float(fa[-1])
-    k5, k25 = _nearest_frame(times, 5000.0), _nearest_frame(times, 25000.0)
-    res["frac_attractive_5000"], res["frac_attractive_25000"] = float(fa[k5]), float(fa[k25])
-    res["t_frac_5000"], res["t_frac_25000"] = float(times[k5]), float(times[k25])
-    res["frac_attractive_max"] = float(fa.max())
-    res["t_frac_attractive_max"] = float(times[int(np.argmax(fa))])
-    # ---- Fig. 5/6: force rings, F_in / F_on, lifetimes
-    nr = np.asarray(ser.get("rings", np.zeros(nf)))
-    res["max_rings"] = int(nr.max()) if nf else 0
-    res["ring_tracks"] = int(len(rtracks.get("id", [])))
-    if res["max_rings"] > 0:
-        k = int(np.argmax(nr))
-        fr = _h5_frame(h5, k)
-        fig, ax = plots.plt.subplots(figsize=(6, 6))
-        plots.force_network(fr["pos"], fr["radius"], fr["i"], fr["j"], fr["N_s"], ax=ax,
-                            title=f"force rings at t = {fr['time']:.4g} s ({int(nr[k])} rings)",
-                            discs=False)
-        roff = rings["offsets"]
-        moff = rings["member_offsets"]
-        for q in range(int(roff[k]), int(roff[k + 1])):
-            mem = rings["members"][moff[q]:moff[q + 1]]
-            nb = int(rings["n_boundary"][q])
-            b = np.array([fr["row"][int(v)] for v in mem[:nb]], dtype=int)
-            ax.fill(fr["pos"][b, 0], fr["pos"][b, 1], alpha=0.2, color="#1f77b4")
-            c = fr["pos"][b].mean(axis=0)
-            ax.text(c[0], c[1], f"R{q - int(roff[k]) + 1}", fontsize=7, ha="center")
-        res["figures"].append(plots.save(fig, out / "fig5_force_rings.png").name)
-    fig, axes = plots.plt.subplots(1, 2, figsize=(10, 3.8))
-    if len(rings.get("ratio", [])):
-        roff = rings["offsets"]
-        frame_of = np.repeat(np.arange(nf), np.diff(roff))
-        for tid in np.unique(rings["track"])[:12]:
-            sel = rings["track"] == tid
-            axes[0].plot(times[frame_of[sel]], rings["ratio"][sel], "o-", ms=3, label=f"track {tid}")
-        axes[0].axhline(1.0, color="k", lw=0.5)
-        res["ring_ratio_median"] = float(np.median(rings["ratio"]))
-    axes[0].set_xlabel("time (s)")
-    axes[0].set_ylabel("F_in / F_on")
-    axes[0].set_title("Fig. 6: force rings", fontsize=9)
-    lr = np.asarray(rtracks.get("lifetime", []), dtype=float)
-    lc = np.asarray(ctracks.get("lifetime", []), dtype=float)
-    res["ring_lifetime_median"] = float(np.median(lr)) if len(lr) else float("nan")
-    res["chain_lifetime_median"] = float(np.median(lc)) if len(lc) else float("nan")
-    res["chain_tracks"] = int(len(lc))
-    bins = np.logspace(0, np.log10(max(float(times[-1]), 10.0)), 25)
-    if len(lc):
-        axes[1].hist(np.maximum(lc, 1.0), bins=bins, alpha=0.6, label=f"chains ({len(lc)})")
-    if len(lr):
-        axes[1].hist(np.maximum(lr, 1.0), bins=bins, alpha=0.6, label=f"rings ({len(lr)})")
-    axes[1].set_xscale("log")
-    axes[1].set_xlabel("lifetime (s)")
-    axes[1].set_ylabel("tracks")
-    axes[1].legend(fontsize=7)
-    res["figures"].append(plots.save(fig, out / "fig6_rings_lifetimes.png").name)
-
-    # ---- Fig. 9: new contacts vs new contacts with high force
-    nc = np.asarray(ser["new_contacts"])
-    nh = np.asarray(ser["new_contacts_high"])
-    res["new_contacts_total"] = int(nc.sum())
-    res["new_contacts_high_total"] = int(nh.sum())
-    res["new_high_repulsive"] = int(np.sum(ser.get("new_contacts_high_repulsive", [0])))
-    res["new_high_attractive"] = int(np.sum(ser.get("new_contacts_high_attractive", [0])))
-    fig, ax = plots.plt.subplots(figsize=(6.5, 3.8))
-    ax.plot(times, nc, "o-", ms=3, label=f"new contacts (total {res['new_contacts_total']})")
-    ax.plot(times, nh, "x--", ms=4, label=f"new contacts with high force "
-            f"(total {res['new_contacts_high_total']})")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("per analysed frame")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
-    res["figures"].append(plots.save(fig, out / "fig9_new_contacts.png").name)
-
-    # ---- series summary and the animation
-    fig, axes = plots.plt.subplots(1, 3, figsize=(13, 3.6))
-    axes[0].plot(times, ser["coordination"])
-    axes[0].set_ylabel("mean coordination")
-    axes[1].plot(times, np.asarray(ser["pore_area"]) / R**2)
-    axes[1].set_ylabel("pore area / R^2")
-    axes[2].plot(times, ser["high_force_chains"], label="high-force chains")
-    axes[2].plot(times, nr, label="force rings")
-    axes[2].legend(fontsize=7)
-    for ax in axes:
-        ax.set_xlabel("time (s)")
-        ax.grid(True, alpha=0.3)
-    res["figures"].append(plots.save(fig, out / "run_series.png").name)
-    write_csv(out / "run_series.csv", [{k: float(np.asarray(v)[q]) for k, v in ser.items()
-                                        if np.ndim(v) == 1 and len(v) == nf}
-                                       for q in range(nf)])
-    ks = np.unique(np.linspace(0, nf - 1, min(gif_frames, nf)).round().astype(int))
-
-    def frames():
-        for k in ks:
-            fr = _h5_frame(h5, int(k))
-            yield {"pos": fr["pos"], "radius": fr["radius"], "i": fr["i"], "j": fr["j"],
-                   "N_s": fr["N_s"], "title": f"t = {fr['time']:.4g} s"}
-
-    res["figures"].append(plots.animate_force_network(frames(), out / "force_network.gif").name)
-    res["gif_frames"] = int(len(ks))
-    write_json(out / "run_summary.json", res)
-    return res
-
-
 def pipeline_figures(h5: str | Path, folder: str | Path) -> dict[str, Any]:
-    """The hook of ``sinternet pipeline``: the run's figures into ``folder``."""
-    return paper_run_figures(h5, folder)
+    """The hook of ``sinternet pipeline``: the run's figures into ``folder``.
+
+    The run folder is the HDF5's folder (its refined ``events/`` enter the measures, which are
+    cached in ``claim_measures.json`` there).
+    """
+    return paper_run_figures(h5, folder, run_dir=Path(h5).parent)
 
 
-def _find_h5(run_dir: Path) -> Path:
+def find_h5(run_dir: Path) -> Path:
+    """The analysis HDF5 of a run folder (``network.h5``, ``analysis.h5`` or the one ``*.h5``)."""
+    run_dir = Path(run_dir)
     for name in ("network.h5", "analysis.h5"):
         if (run_dir / name).exists():
             return run_dir / name
@@ -419,61 +214,159 @@ def _find_h5(run_dir: Path) -> Path:
     if not found:
         from sinternet.errors import UserError
 
+        hint = " (make run writes runs/paper500/explicit and runs/paper500/overdamped)"
         raise UserError(f"no analysis HDF5 in {run_dir}: run 'sinternet analyze {run_dir} "
-                        f"--output {run_dir}/network.h5' (or make run) first")
+                        f"--output {run_dir}/network.h5' (or make run) first{hint}")
     return found[0]
+
+
+_find_h5 = find_h5
+
+
+def resolve_runs(run: str | Path | None, run_overdamped: str | Path | None
+                 ) -> tuple[Path | None, Path | None]:
+    """The explicit and overdamped run folders of ``--run`` / ``--run-overdamped``.
+
+    A ``--run`` folder without an analysis of its own but with ``explicit/`` (and
+    ``overdamped/``) run folders inside, as ``make run`` writes ``runs/paper500``, stands for
+    both: ``explicit/`` is the explicit run and ``overdamped/`` the overdamped one unless
+    ``--run-overdamped`` is given.
+    """
+    ex = Path(run) if run is not None else None
+    od = Path(run_overdamped) if run_overdamped is not None else None
+    if ex is not None and not list(ex.glob("*.h5")) and (ex / "explicit").is_dir():
+        if od is None and (ex / "overdamped").is_dir():
+            od = ex / "overdamped"
+        ex = ex / "explicit"
+    return ex, od
+
+
+def _fingerprint(fast: bool) -> str:
+    """Key of the cached 50-particle results: the code that makes them and the mode."""
+    import hashlib
+
+    import sinternet
+    from sinternet.network import forces
+
+    h = hashlib.sha256(f"{sinternet.__version__} fast={fast}".encode())
+    for mod in (__file__, forces.__file__, Path(__file__).with_name("common.py")):
+        h.update(Path(mod).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def fifty_results(out: Path, fast: bool, log: Callable[[str], None], reuse: bool = True
+                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Fig. 1 and 2 (the 50-particle benchmarks), reused from ``out/fifty.json`` when the code
+    and the mode are unchanged (``reuse``) and their figures are there."""
+    cache = out / "fifty.json"
+    key = _fingerprint(fast)
+    if reuse and cache.is_file():
+        try:
+            got = json.loads(cache.read_text())
+        except ValueError:
+            got = {}
+        figs = [got.get("fig1", {}).get("figure")] + list(got.get("fig2", {}).get("figures", []))
+        if got.get("key") == key and all(f and (out / f).is_file() for f in figs):
+            log(f"paper: Fig. 1 and 2 reused from {cache}")
+            return got["fig1"], got["fig2"]
+    f1 = _paper_fig1(out, fast, log)
+    f2 = _paper_fig2(out, fast, log)
+    dump_json(cache, {"key": key, "fig1": f1, "fig2": f2})
+    return f1, f2
+
+
+def _up_to_date(path: Path, *deps: Path) -> bool:
+    return path.is_file() and all(path.stat().st_mtime >= d.stat().st_mtime
+                                  for d in deps if d.is_file())
+
+
+def _run_part(key: str, rd: Path, out: Path, log: Callable[[str], None]) -> dict[str, Any]:
+    """Figures, measures and refined events of one run, reused when up to date."""
+    import shutil
+
+    from sinternet.report.claims import measures_of
+
+    h5 = find_h5(rd)
+    folder = out / f"run_{key}"
+    folder.mkdir(parents=True, exist_ok=True)
+    m = measures_of(rd)
+    cached = rd / "claim_measures.json"
+    own = rd / "figures" / "run_summary.json"  # drawn by the pipeline
+    if _up_to_date(own, h5, cached):
+        res = json.loads(own.read_text())
+        for name in res.get("figures", []):
+            shutil.copy2(rd / "figures" / name, folder / name)
+        res["measures"] = m
+        log(f"paper: run figures ({key}) reused from {own.parent}")
+    else:
+        res = paper_run_figures(h5, folder, measures=m)
+        log(f"paper: run figures ({key}) done")
+    res["run_dir"] = str(rd)
+    res["events"] = _event_figures(rd, folder / "events")
+    return res
 
 
 def _event_figures(run_dir: Path, folder: Path) -> dict[str, Any]:
     """Fig. 7/8 of a run refined by ``sinternet refine`` (its ``events/index.json``), drawn into
-    ``folder``; without refined events, a note of the command that makes them."""
+    ``folder`` (reused while newer than the index); without refined events, a note of the
+    command that makes them."""
     from sinternet import refine
 
-    if not (run_dir / refine.EVENTS_DIR / refine.INDEX_NAME).is_file():
+    index = run_dir / refine.EVENTS_DIR / refine.INDEX_NAME
+    if not index.is_file():
         return {"figures": {}, "events": {},
                 "note": f"no refined events: run `sinternet refine {run_dir}` first"}
     folder.mkdir(parents=True, exist_ok=True)
+    done = folder / "event_figures.json"
+    if _up_to_date(done, index):
+        got = json.loads(done.read_text())
+        if all((folder / v).is_file() for v in got["figures"].values()):
+            return got
     res = refine.event_figures(run_dir, folder=folder)
-    return {"figures": {k: Path(v).name for k, v in res["figures"].items()},
-            "events": res["events"], "note": ""}
+    got = {"figures": {k: Path(v).name for k, v in res["figures"].items()},
+           "events": res["events"], "note": ""}
+    dump_json(done, got)
+    return got
 
 
 def study_paper(output: str | Path = "report", fast: bool = False,
                 run: str | Path | None = None, run_overdamped: str | Path | None = None,
-                log: Callable[[str], None] = print) -> dict[str, Any]:
+                log: Callable[[str], None] = print, reuse: bool = True) -> dict[str, Any]:
     """Study 3: the paper's figures and the claims table.
 
     Parameters
     ----------
     output : path
-        Report folder (writes ``<output>/paper/``).
+        Report folder: writes ``<output>/paper/`` and the claims table
+        ``<output>/claims.md`` and ``<output>/claims.json``.
     fast : bool
         Coarser series for Fig. 2.
     run : path, optional
-        A run folder of the 500-particle layer with its analysis (``network.h5``, from
-        ``make run``): adds Fig. 3-9, the animation and the explicit column of the Fig. 3-9
-        claims.
+        A run folder of the 500-particle layer with its analysis (``network.h5``): adds
+        Fig. 3-9, the animation and the explicit column of the Fig. 3-9 claims.  A folder of
+        ``make run`` (``runs/paper500`` with ``explicit/`` and ``overdamped/``) gives both
+        columns (:func:`resolve_runs`).
     run_overdamped : path, optional
         The same layer run with the overdamped integrator: its figures and the overdamped column
         of the Fig. 3-9 claims (``not run`` without it).
     log : callable
-        Progress messages.
+        Progress messages; the claims table is printed through it at the end.
+    reuse : bool
+        Reuse the 50-particle results, measures and figures made by the same code from the same
+        inputs (``False``: redo everything).
     """
     out = Path(output) / "paper"
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    f1 = _paper_fig1(out, fast, log)
-    f2 = _paper_fig2(out, fast, log)
+    f1, f2 = fifty_results(out, fast, log, reuse)
     runs: dict[str, Any] = {}
-    for key, rd in (("explicit", run), ("overdamped", run_overdamped)):
+    ex, od = resolve_runs(run, run_overdamped)
+    for key, rd in (("explicit", ex), ("overdamped", od)):
         if rd is not None:
-            rd = Path(rd)
-            runs[key] = paper_run_figures(_find_h5(rd), out / f"run_{key}")
-            runs[key]["run_dir"] = str(rd)
-            runs[key]["events"] = _event_figures(rd, out / f"run_{key}" / "events")
-            log(f"paper: run figures ({key}) done")
+            runs[key] = _run_part(key, rd, out, log)
     claims = claims_table(f1, f2, runs)
     write_csv(out / "claims.csv", claims)
+    md, js = write_claims(claims, output, {k: r["run_dir"] for k, r in runs.items()})
     summary = {"fig1": {k: v for k, v in f1.items() if k != "rows"}, "fig1_rows": f1["rows"],
                "fig2": {k: v for k, v in f2.items() if k != "series"},
                "runs": runs, "claims": claims, "fast": fast,
@@ -481,6 +374,8 @@ def study_paper(output: str | Path = "report", fast: bool = False,
     write_json(out / "summary.json", summary)
     (out / "section.md").write_text(_section_paper(f1, f2, runs, claims, fast))
     write_index(output)
+    log("claims of the paper (explicit DEM | overdamped | depends on inertia):\n"
+        + claims_text(claims) + f"\n  table with the measured values: {md} and {js}")
     return summary
 
 
@@ -524,13 +419,21 @@ def _section_paper(f1: Mapping, f2: Mapping, runs: Mapping, claims: Sequence[Map
                         for k, v in r["run"].items()) + ".", "",
               f"![Fig. 3]({d}/fig3_contact_network.png)", ""]
         if r.get("polygons"):
-            L += [md_table(["polygon", "sides", "initial pore / R^2", "final pore / R^2",
-                            "final/initial", "particles inside", "triangles inside",
-                            "largest sub-polygon", "closed at (s)", "fate"],
+            f3 = r["measures"]["fig3"]
+            L += [f"All {f3['polygons']} closed polygons of >= 4 sides of the first frame were "
+                  f"tracked: {f3['n_pore']} keep a pore (median initial pore "
+                  f"{fmt(f3['median_pore'])} R^2), {f3['n_annihilated']} were annihilated "
+                  f"(cut into triangles; median {fmt(f3['median_annihilated'])} R^2), "
+                  f"{f3['n_merged']} merged into a larger face; one-sided Mann-Whitney U test "
+                  f"of the initial pore area, kept > annihilated: p = {fmt(f3['p'], 2)}. The "
+                  "figure highlights the four largest and the four smallest:", "",
+                  md_table(["polygon", "sides", "initial pore / R^2", "final pore / R^2",
+                            "final/initial", "faces inside", "triangles inside",
+                            "largest face inside", "fate"],
                            [[q["polygon"], q["sides"], fmt(q["initial_pore_area_R2"]),
                              fmt(q["final_pore_area_R2"]), fmt(q["final_over_initial"]),
                              q["inside_final"], q["triangles_final"], q["max_sides_final"],
-                             fmt(q["closed_at"]), q["fate"]] for q in r["polygons"]]), ""]
+                             q["fate"]] for q in r["polygons"]]), ""]
         else:
             L += ["No closed polygon of >= 4 sides in the first frame (nothing to track).", ""]
         for fig, cap in (("fig4_force_networks.png", "Fig. 4: force networks"),
