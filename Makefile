@@ -1,5 +1,5 @@
 # sinternet — the two commands of the README:
-#   make run    set everything up, then run the main job (the paper's 500-particle layer)
+#   make run    set everything up, then run the main job (the paper's layer, both integrators)
 #   make test   set everything up, then run the test suite
 PYTHON ?= python3
 VENV   := .venv
@@ -10,7 +10,6 @@ SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(wildcard 
 PINS   := "lammps[mpi]==2025.7.22.4.0" "scikit-build-core==1.1.2"
 RUN    ?= runs/paper500
 NP     ?= 2
-INTEGRATOR ?= explicit
 
 .PHONY: all setup run test bench clean
 
@@ -28,8 +27,16 @@ $(STAMP): $(PY) $(SOURCES)
 
 setup: $(STAMP)
 
+# The main job: the paper's layer to 5e6 s with explicit DEM (the paper's method) and with the
+# inertia-free integrator, both analysed, refined and drawn, then the 50-particle benchmarks and
+# the claims table (printed; also $(RUN)/claims.md and claims.json). Finished parts are reused.
 run: $(STAMP)
-	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP) --integrator $(INTEGRATOR)
+	@echo "== [1/3] explicit DEM (dt = 1 s, mass by the stability guard) -> $(RUN)/explicit"
+	$(BIN)/sinternet pipeline --output $(RUN)/explicit --np $(NP) --integrator explicit
+	@echo "== [2/3] inertia-free integrator (fix sinter/overdamped) -> $(RUN)/overdamped"
+	$(BIN)/sinternet pipeline --output $(RUN)/overdamped --np $(NP) --integrator overdamped
+	@echo "== [3/3] Fig. 1/2 benchmarks, figures and the claims table -> $(RUN)/claims.md"
+	$(BIN)/sinternet report paper --run $(RUN) --output $(RUN)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
