@@ -170,3 +170,64 @@ def test_run_measures_of_a_hand_made_run(made_run):
     assert rows["fig6dense"]["explicit_verdict"].startswith(cl.NOT_TESTED)  # not refined
     # the measures are cached next to the HDF5 and reused
     assert (run / "claim_measures.json").is_file()
+
+
+@pytest.fixture(scope="module")
+def decaying_chain(tmp_path_factory):
+    """A 4 x 4 square patch.  Frames 0-1: the bottom row (particles 0-3) is an attractive
+    high-force chain (3 F_s); frame 2: every contact at F_s (the chain has decayed); frame 3:
+    contact 1-2 carries a repulsive 3 F_s, the opposite sign at the chain's place.  Refined
+    windows: a new high force rising over 1 s and decaying over 4 s, a chain falling over 8 s."""
+    from sinternet.analyze import analyze_run
+
+    x = dumpfactory.square_patch(4, 4, R, overlap=1e-3 * R)
+    pairs = [tuple(p) for p in dumpfactory.touching_pairs(x, R)]
+    fs = physics.sintering_force(R)
+    chain = [pairs.index(p) for p in ((0, 1), (1, 2), (2, 3))]
+    frames = []
+    for k in range(9):
+        n_s = -fs * np.ones(len(pairs))
+        if k <= 1:
+            n_s[chain] = -3.0 * fs
+        if k == 3:
+            n_s[chain[1]] = 3.0 * fs
+        frames.append(dumpfactory.frame(5000 * k, x, R, pairs, n_s))
+    run = tmp_path_factory.mktemp("chain") / "run"
+    dumpfactory.write_run(run, frames, time=False, dt=1.0)
+    analyze_run(run, run / "network.h5", progress=False, dt=1.0)
+    # two dense windows and their index, as sinternet refine writes them
+    t = np.arange(11.0)
+    shapes = {"new_high_1": ("new_high", [(1, 2)], np.interp(t, [0, 2, 3, 8, 10],
+                                                                [0, 0, 1, 0, 0])),
+              "chain_decay_1": ("chain_decay", [(1, 2), (2, 3)], 1.0 - 0.08 * t)}
+    events = []
+    for name, (kind, cont, y) in shapes.items():
+        wdir = run / "events" / name
+        fr = []
+        for k, tk in enumerate(t):
+            n_s = -fs * np.ones(len(pairs))
+            for c in cont:
+                n_s[pairs.index((c[0] - 1, c[1] - 1))] = -fs * (1.0 + 4.0 * y[k])
+            fr.append(dumpfactory.frame(int(tk), x, R, pairs, n_s))
+        dumpfactory.write_run(wdir, fr, time=False, dt=1.0)
+        analyze_run(wdir, wdir / "network.h5", progress=False, dt=1.0)
+        events.append({"name": name, "kind": kind, "contacts": [list(c) for c in cont],
+                       "h5": str(wdir / "network.h5")})
+    import json
+
+    (run / "events" / "index.json").write_text(json.dumps({"events": events}))
+    return run
+
+
+def test_opposite_sign_after_a_decayed_chain_and_refined_times(decaying_chain):
+    m = run_measures(decaying_chain / "network.h5", decaying_chain)
+    for f in ("1", "1.5", "2"):
+        t = m["thresholds"][f]
+        assert (t["decayed_chains"], t["decayed_opposite"], t["decayed_same"]) == (1, 1, 0)
+        assert t["chain_tracks"] == 1
+    ref = m["refined"]
+    nh = ref["new_high"][0]
+    # |N_s| = F_s (1 + 4 y): the same 10-90 % times as y itself
+    assert nh["rise"] == pytest.approx(0.8) and nh["decay"] == pytest.approx(4.0)
+    cd = ref["chain_decay"][0]
+    assert cd["fall"] == pytest.approx(8.0) and cd["fall_intervals"] == pytest.approx(8.0)

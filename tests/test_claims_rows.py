@@ -28,8 +28,7 @@ def thr(f: float) -> dict:
             "n_control_distances": 500, "distance_new_median_R": 5.0,
             "distance_control_median_R": 2.0, "distance_p": 0.001,
             "chain_durations": [1e4] * 12, "chain_censored": [False] * 12,
-            "decayed_chains": 10, "decayed_opposite": 8, "control_chains": 20,
-            "control_opposite": 5}
+            "decayed_chains": 10, "decayed_opposite": 8, "decayed_same": 5}
 
 
 def good() -> dict:
@@ -45,7 +44,8 @@ def good() -> dict:
                  "frac_attractive_first": 1.0, "frac_attractive_last": 0.45,
                  "cv_early": 0.5, "cv_late": 0.9, "cv_early_frames": 5, "cv_late_frames": 100,
                  "t_late_from": 4.5e6, "cv_p": 0.001},
-        "rings": {"rings": 40, "ring_size_min": 7, "ring_size_max": 17,
+        "rings": {"rings": 40, "ring_size_min": 7, "ring_size_max": 30,
+                  "frames_with_rings": 20, "largest_per_frame_median": 17.0,
                   "ring_size_median": 9.0, "ratio_median": 0.95, "n_small": 10,
                   "n_large": 30, "dev_small": 0.05, "dev_large": 0.3, "dev_p": 0.001},
         "thresholds": {f: thr(float(f)) for f in FACTORS},
@@ -143,7 +143,8 @@ RUN_CASES = [
     ("fig4cv", setp("fig4.cv_early_frames", 1), T),
     ("fig5", None, H),
     ("fig5", setp("rings.ring_size_min", 8), F),
-    ("fig5", setp("rings.ring_size_max", 40), F),
+    ("fig5", setp("rings.largest_per_frame_median", 40.0), F),
+    ("fig5", setp("rings.largest_per_frame_median", 9.0), F),
     ("fig5", setp("rings.rings", 0), F),
     ("fig6", None, H),
     ("fig6", setp("rings.ratio_median", 0.4), F),
@@ -182,7 +183,7 @@ for f in FACTORS:
         (f"fig7far@{f}", each("n_new_high_distances", 0), T),
         (f"fig8opp@{f}", None, H),
         (f"fig8opp@{f}", each("decayed_opposite", 4), F),  # 0.4 < 0.5
-        (f"fig8opp@{f}", several(each("control_opposite", 19)), F),  # 0.8 < 0.95
+        (f"fig8opp@{f}", each("decayed_same", 9), F),  # own sign more often
         (f"fig8opp@{f}", each("decayed_chains", 2), T),
         (f"fig9@{f}", None, H),
         (f"fig9@{f}", each("new_high", 80), F),

@@ -328,7 +328,8 @@ def cmd_pipeline(args) -> int:
             from .analyze import analyze_run
         except ImportError as exc:
             raise UserError(f"the post-processor is not available: {exc}") from None
-        analyze_run(out, h5, progress=not args.quiet)
+        a = analyze_run(out, h5, progress=not args.quiet)
+        say(f"  {a['frames']} frames in {a['seconds']:.0f} s")
 
     # 4. dense re-runs around events (Fig. 7/8), from the run's restart files
     events = None
@@ -344,7 +345,7 @@ def cmd_pipeline(args) -> int:
         say(f"[4/5] refine: dense re-runs around force-network events on {args.np} rank(s)")
         res = refine_events(out, top=2, np=args.np, quiet=args.quiet)
         events = out / "events"
-        say(f"  {len(res.get('events', []))} events refined")
+        say(f"  {len(res.get('events', []))} events refined in {res['wall_time']:.0f} s")
 
     # 5. claim measures and figures (they read the refined windows too)
     t5 = time.perf_counter()

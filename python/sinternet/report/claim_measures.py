@@ -15,7 +15,8 @@ Fig. 4
     early window 5000-25000 s against the last :data:`LATE_FRACTION` of the frames
     (medians, Mann-Whitney U one-sided: late > early).
 Fig. 5/6
-    Ring sizes (particles on the boundary + inside), ``F_in/F_on``, and |ln F_in/F_on| of the
+    Ring sizes (particles on the boundary + inside; the smallest of all, and the median over
+    the frames of each frame's largest ring), ``F_in/F_on``, and |ln F_in/F_on| of the
     smallest rings (7 particles) against the larger ones (Mann-Whitney U, one-sided: smaller).
 Per high-force threshold (:data:`~sinternet.network.forces.HIGH_FACTORS`), recomputed from the
 stored ``N_s`` of every frame:
@@ -31,8 +32,8 @@ stored ``N_s`` of every frame:
       chosen at random); Mann-Whitney U, one-sided: new ones farther;
     * decayed chains (the track ends before the run does and at most half of its contacts
       are still high in the next frame): whether a high-force contact of the opposite sign
-      joins two of its particles within :data:`OPPOSITE_WINDOW` frames, against the same test
-      for chains that live on (up to :data:`CONTROL_PER_FRAME` per frame).
+      joins two of its particles within :data:`OPPOSITE_WINDOW` frames, and whether one of
+      the chain's own sign does.
 Refined windows (Fig. 7/8; :func:`refined_measures`)
     ``new_high`` events: the rise and decay times of the contact's ``|N_s|``
     (:func:`~sinternet.network.events.rise_decay_times`); ``chain_decay`` events: the 90 -> 10 %
@@ -57,8 +58,6 @@ from sinternet.network.forces import (HIGH_FACTORS, coefficient_of_variation, fo
 
 #: Coarse frames after a chain's death in which an opposite-sign high force is looked for.
 OPPOSITE_WINDOW = 5
-#: Chains that live on, per frame, used as the control of the opposite-sign test.
-CONTROL_PER_FRAME = 5
 #: The late window of the uniformity comparison: the last 10 % of the frames.
 LATE_FRACTION = 0.1
 #: The early window of the uniformity comparison (s): Fig. 4's 5000 and 25000 steps.
@@ -150,6 +149,10 @@ def _rings(run: _Run) -> dict[str, Any]:
                            if len(size) else 0, "ring_size_max": int(size.max())
                            if len(size) else 0, "ring_size_median": float(np.median(size))
                            if len(size) else math.nan}
+    off = np.asarray(rg.get("offsets", np.zeros(1)), dtype=int)
+    per = [int(size[a:b].max()) for a, b in zip(off[:-1], off[1:]) if b > a]
+    out["frames_with_rings"] = len(per)
+    out["largest_per_frame_median"] = float(np.median(per)) if per else math.nan
     ok = np.isfinite(ratio) & (ratio > 0)
     out["ratio_median"] = float(np.median(ratio[ok])) if ok.any() else math.nan
     dev = np.abs(np.log(np.where(ok, ratio, 1.0)))
@@ -213,32 +216,29 @@ def _step_factor(fc: _Factor, run: _Run, k: int, i, j, keys, N, new) -> None:
         newly = (high & ~was_high)[~was_high]
         fc.d_new.append(d[newly])
         fc.d_ctrl.append(d)
-    # opposite-sign high forces at the places of earlier chains
+    # high forces at the places of chains that decayed: of the opposite sign, or the same
     alive, still = set(tid.tolist()), []
     for rec in fc.pending:
-        if k == rec["frame"] + 1:  # decided now: did it decay, or does it live on?
+        if k == rec["frame"] + 1:  # decided now: did it decay (not merge, not live on)?
             w, ok = _lookup(rec["keys"], keys)
             frac = float(np.mean(ok & np.where(ok, high[w], False)))
-            rec["decayed"] = rec["track"] not in alive and frac <= 0.5
-            if not rec["decayed"] and (rec["track"] not in alive
-                                       or rec["rank"] >= CONTROL_PER_FRAME):
-                continue  # merged, or not among the controls
-        if not rec["found"]:
-            inm = np.zeros(n, dtype=bool)
-            inm[rec["rows"]] = True
-            rec["found"] = bool(np.any(high & (sign == -rec["sign"]) & inm[i] & inm[j]))
+            if rec["track"] in alive or frac > 0.5:
+                continue
+        inm = np.zeros(n, dtype=bool)
+        inm[rec["rows"]] = True
+        here = high & inm[i] & inm[j]
+        rec["opposite"] = rec["opposite"] or bool(np.any(here & (sign == -rec["sign"])))
+        rec["same"] = rec["same"] or bool(np.any(here & (sign == rec["sign"])))
         if k >= rec["frame"] + OPPOSITE_WINDOW:
-            fc.done.append((rec["decayed"], rec["found"]))
+            fc.done.append((rec["opposite"], rec["same"]))
         elif k < run.n - 1:  # a window cut by the end of the run is dropped
             still.append(rec)
     fc.pending = still
-    rank = np.empty(ch.n, dtype=int)
-    rank[np.argsort(-ch.sizes, kind="stable")] = np.arange(ch.n)
     for q, c in enumerate(ch.members):
         cont = ch.contacts[q]
         s = int(np.sign(np.sum(sign[cont]))) or int(np.sign(np.sum(N[cont])))
         fc.pending.append({"frame": k, "rows": c, "sign": s, "track": int(tid[q]),
-                           "found": False, "keys": keys[cont], "rank": int(rank[q])})
+                           "opposite": False, "same": False, "keys": keys[cont]})
     fc.prev = {"high_keys": keys[high]}
 
 
@@ -252,8 +252,8 @@ def _finish_factor(fc: _Factor, run: _Run, rings: dict[str, Any]) -> dict[str, A
     d_new = np.concatenate(fc.d_new) if fc.d_new else np.zeros(0)
     d_ctrl = np.concatenate(fc.d_ctrl) if fc.d_ctrl else np.zeros(0)
     d_new, d_ctrl = d_new[np.isfinite(d_new)], d_ctrl[np.isfinite(d_ctrl)]
-    dec = [f for d, f in fc.done if d]
-    ctl = [f for d, f in fc.done if not d]
+    opp = [o for o, _ in fc.done]
+    same = [x for _, x in fc.done]
     return {
         "factor": fc.factor, "chain_frame_fraction": fc.chain_frames / run.n,
         "chain_tracks": int(len(lc)), "lifetimes": life,
@@ -267,8 +267,8 @@ def _finish_factor(fc: _Factor, run: _Run, rings: dict[str, Any]) -> dict[str, A
         if len(d_new) and len(d_ctrl) else math.nan,
         "chain_durations": lc.tolist(),
         "chain_censored": np.asarray(tab["censored"], dtype=bool).tolist(),
-        "decayed_chains": len(dec), "decayed_opposite": int(sum(dec)),
-        "control_chains": len(ctl), "control_opposite": int(sum(ctl)),
+        "decayed_chains": len(opp), "decayed_opposite": int(sum(opp)),
+        "decayed_same": int(sum(same)),
     }
 
 
@@ -378,7 +378,7 @@ def refined_measures(run_dir: str | Path) -> dict[str, Any] | None:
     out: dict[str, Any] = {"new_high": [], "chain_decay": []}
     life = {"ring": ([], []), "chain": ([], [])}
     for ev in events:
-        h5 = Path(ev.get("h5", ""))
+        h5 = Path(run_dir) / "events" / ev["name"] / "network.h5"  # the folder may have moved
         if not h5.is_file() or not ev.get("contacts"):
             continue
         t, y, tracks = _window_series(h5, ev["contacts"])

@@ -38,7 +38,8 @@ SHIFT_DROP = 0.05
 CV_RATIO = 1.2
 #: Fig. 5: the smallest ring (1 inside, 6 on the boundary).
 SMALLEST_RING = 7
-#: Fig. 5: "up to about 17" particles: the largest ring within this range.
+#: Fig. 5: "up to about 17" particles: the median over the frames of a frame's largest ring
+#: within this range.
 LARGEST_RING = (12, 25)
 #: Fig. 6: F_in/F_on ~ 1: the median within this range.
 RATIO_RANGE = (2.0 / 3.0, 1.5)
@@ -48,6 +49,8 @@ SUDDEN = 0.2
 GRADUAL_INTERVALS = 3.0
 #: Fig. 8: "in most cases".
 MOST = 0.5
+#: Fig. 8: frames after the decay searched (:data:`sinternet.report.claim_measures.OPPOSITE_WINDOW`).
+OPPOSITE_FRAMES = 5
 #: Fig. 9: the paper's 172 of 175 new contacts carry a high force: at least this fraction.
 NEW_HIGH = 0.9
 #: Fig. 9 split: the paper's 100 repulsive of 172: a repulsive majority.
@@ -220,10 +223,12 @@ def fig5_sizes(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     r = m["rings"]
     if not r["rings"]:
         return Verdict("no force ring in any frame", f"{FAILS}: no force rings")
-    value = (f"{r['rings']} rings over the frames, {r['ring_size_min']} to "
-             f"{r['ring_size_max']} particles (median {fmt(r['ring_size_median'])})")
+    big = r["largest_per_frame_median"]
+    value = (f"{r['rings']} rings over {r['frames_with_rings']} frames, {r['ring_size_min']} "
+             f"to {r['ring_size_max']} particles (median {fmt(r['ring_size_median'])}); a "
+             f"frame's largest ring: median {fmt(big)}")
     ok = (r["ring_size_min"] == SMALLEST_RING
-          and LARGEST_RING[0] <= r["ring_size_max"] <= LARGEST_RING[1])
+          and LARGEST_RING[0] <= big <= LARGEST_RING[1])
     return Verdict(value, HOLDS if ok else FAILS)
 
 
@@ -365,15 +370,16 @@ def fig8_opposite(factor: float) -> Callable[[Mapping[str, Any], str], Verdict |
         t = _thr(m, factor)
         if t is None:
             return Verdict("-", f"{NOT_TESTED}: not measured at {factor:g} <|N_s|>")
-        nd, nc = t["decayed_chains"], t["control_chains"]
+        nd = t["decayed_chains"]
         fd = t["decayed_opposite"] / nd if nd else math.nan
-        fc = t["control_opposite"] / nc if nc else math.nan
-        value = (f"opposite-sign high force among its particles within 5 frames: "
-                 f"{t['decayed_opposite']} of {nd} decayed chains ({fmt(fd, 2)}) vs "
-                 f"{t['control_opposite']} of {nc} chains that live on ({fmt(fc, 2)})")
-        if nd < MIN_GROUP or nc < MIN_GROUP:
-            return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} chains")
-        return Verdict(value, HOLDS if (fd > MOST and fd > fc) else FAILS)
+        fs = t["decayed_same"] / nd if nd else math.nan
+        value = (f"of {nd} decayed chains, {t['decayed_opposite']} ({fmt(fd, 2)}) get a high "
+                 f"force of the opposite sign between two of their particles within "
+                 f"{OPPOSITE_FRAMES} frames, {t['decayed_same']} ({fmt(fs, 2)}) one of their "
+                 "own sign")
+        if nd < MIN_GROUP:
+            return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} decayed chains")
+        return Verdict(value, HOLDS if (fd > MOST and fd > fs) else FAILS)
     return ev
 
 
@@ -478,7 +484,7 @@ def _per_factor() -> list[Claim]:
                   "decays, in most cases a force of the opposite sign arises at the same place",
                   "decayed chains (track ends, <= half its contacts still high) with a high "
                   "force of the opposite sign between two of their particles within 5 frames",
-                  f"fraction > {MOST} and above that of the chains that live on", hf,
+                  f"fraction > {MOST}, and more often than one of the chain's own sign", hf,
                   fig8_opposite(f)),
             Claim(f"fig9@{f:g}", f"Fig. 9{sfx}", "A new contact carries a high force (172 of "
                   "175)", "new contacts (absent in the previous frame) with a high force",
@@ -522,8 +528,9 @@ def all_claims() -> tuple[Claim, ...]:
               f"late median >= {CV_RATIO} x early and one-sided Mann-Whitney p < {ALPHA}", "-",
               fig4_uniformity),
         Claim("fig5", "Fig. 5/6", "Force rings from 7 particles (1 inside, 6 on the boundary) "
-              "up to about 17", "particles of every force ring of every frame",
-              f"smallest {SMALLEST_RING}, largest {LARGEST_RING[0]}-{LARGEST_RING[1]}", "-",
+              "up to about 17", "particles of every force ring of every frame; each frame's "
+              "largest ring", f"smallest {SMALLEST_RING}; the median of a frame's largest "
+              f"{LARGEST_RING[0]}-{LARGEST_RING[1]}", "-",
               fig5_sizes),
         Claim("fig6", "Fig. 6 F_in/F_on", "F_in/F_on ~ 1", "F_in/F_on of every ring",
               f"median in {RATIO_RANGE[0]:.2f}-{RATIO_RANGE[1]:.2f}", "-", fig6_ratio),

@@ -269,9 +269,11 @@ def fifty_results(out: Path, fast: bool, log: Callable[[str], None], reuse: bool
         if got.get("key") == key and all(f and (out / f).is_file() for f in figs):
             log(f"paper: Fig. 1 and 2 reused from {cache}")
             return got["fig1"], got["fig2"]
+    t0 = time.perf_counter()
     f1 = _paper_fig1(out, fast, log)
     f2 = _paper_fig2(out, fast, log)
     dump_json(cache, {"key": key, "fig1": f1, "fig2": f2})
+    log(f"paper: Fig. 1 and 2 (50-particle benchmarks) in {time.perf_counter() - t0:.0f} s")
     return f1, f2
 
 
@@ -286,6 +288,7 @@ def _run_part(key: str, rd: Path, out: Path, log: Callable[[str], None]) -> dict
 
     from sinternet.report.claims import measures_of
 
+    t0 = time.perf_counter()
     h5 = find_h5(rd)
     folder = out / f"run_{key}"
     folder.mkdir(parents=True, exist_ok=True)
@@ -300,9 +303,9 @@ def _run_part(key: str, rd: Path, out: Path, log: Callable[[str], None]) -> dict
         log(f"paper: run figures ({key}) reused from {own.parent}")
     else:
         res = paper_run_figures(h5, folder, measures=m)
-        log(f"paper: run figures ({key}) done")
     res["run_dir"] = str(rd)
     res["events"] = _event_figures(rd, folder / "events")
+    log(f"paper: run {key} ({rd}): measures and figures in {time.perf_counter() - t0:.0f} s")
     return res
 
 
