@@ -19,6 +19,7 @@ import pytest
 
 from sinternet import packing, physics, store
 from sinternet.errors import UserError
+from sinternet.report import claims
 from sinternet.report import robustness as rb
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,8 +39,37 @@ def test_every_case_ran_and_was_measured(study):
     for r in res["records"]:
         assert r["status"] == "complete", r.get("error")
         keys = [c["key"] for c in r["claims"]]
-        assert keys[:4] == ["Fig. 3", "Fig. 4", "Fig. 5/6", "Fig. 9"]
+        assert keys == [c.key for c in claims.CLAIMS if c.key.partition("@")[0]
+                        not in rb.EXCLUDED] + [f"force@{t:g}" for t in st.force_times]
         assert all(c["class"] in (rb.HOLDS, rb.FAILS, rb.NOT_TESTED) for c in r["claims"])
+
+
+def test_per_seed_verdicts_are_the_claims_table_of_that_run(study):
+    out, res = study
+    for r in res["records"][::3]:
+        folder = rb.Case(r["seed"], {"default": rb.DEFAULT_NECKS, "spread": rb.SPREAD_NECKS}[
+            r["necks"]], r["integrator"]).folder(out / "robustness" / "runs")
+        table = {row["key"]: row for row in claims.evaluate_claims(**{r["integrator"]: folder})}
+        for c in r["claims"]:
+            if c["key"].startswith("force@"):
+                continue
+            assert c["verdict"] == table[c["key"]][f"{r['integrator']}_verdict"]
+
+
+def test_measures_sit_on_the_side_of_the_threshold_their_verdict_says(study):
+    _, res = study
+    checked = 0
+    for r in res["records"]:
+        for c in r["claims"]:
+            base = c["key"].partition("@")[0]
+            if c["class"] == rb.NOT_TESTED or base not in ("fig3", "fig4", "fig9", "force"):
+                continue
+            checked += 1
+            if base == "fig3":  # a p-value: holds below alpha
+                assert (c["measure"] < c["threshold"]) == (c["class"] == rb.HOLDS)
+            else:
+                assert (c["measure"] >= c["threshold"]) == (c["class"] == rb.HOLDS)
+    assert checked >= 16
 
 
 def test_k_of_n_recomputed_from_the_per_seed_records(study):
@@ -159,11 +189,17 @@ def test_across_necks_by_hand():
             {"key": "k", "integrator": "explicit", "necks": "spread", "holds": 0, "n": 3},
             {"key": "k", "integrator": "overdamped", "necks": "default", "holds": 1, "n": 3},
             {"key": "k", "integrator": "overdamped", "necks": "spread", "holds": 3, "n": 3},
-            {"key": "j", "integrator": "explicit", "necks": "default", "holds": 2, "n": 2}]
-    dep = rb.across_necks(rows)
+            {"key": "j", "integrator": "explicit", "necks": "default", "holds": 2, "n": 2},
+            {"key": "j", "integrator": "overdamped", "necks": "default", "holds": 0, "n": 2,
+             "not_tested": 1},
+            {"key": "i", "integrator": "explicit", "necks": "default", "holds": 0, "n": 2,
+             "not_tested": 2}]
+    dep = rb.across_necks([{"not_tested": 0, **r} for r in rows])
     assert dep[("k", "explicit")] == "depends on the necks: holds with default only"
     assert dep[("k", "overdamped")] == "depends on the seed"
     assert dep[("j", "explicit")] == "holds in every seed and neck state"
+    assert dep[("j", "overdamped")] == "holds in no seed"
+    assert dep[("i", "explicit")] == "not tested in any seed"
 
 
 @pytest.mark.parametrize("kwargs, word", [

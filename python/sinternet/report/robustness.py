@@ -199,18 +199,40 @@ def _sha(data: bytes) -> str:
 
 def _prepare(case: Case, st: Settings, folder: Path) -> tuple[dict[str, Any], str, Any]:
     """The run key of a case (its packing and config, hashed), its config text and packing."""
-    from sinternet import cli, config, packing
+    from sinternet import cli, packing
 
     folder.mkdir(parents=True, exist_ok=True)
     pk = packing.make_preset(st.preset, seed=case.seed, **_packing_overrides(case, st))
     new = folder / "packing.new.data"
     packing.write_data(pk, new)
     text = cli.pipeline_config(st.tend, st.frames, st.preset, case.seed, case.integrator)
-    cfg = config.config_from_dict(tomllib.loads(text), source=None, check_files=False)
-    key = {**case.key(st), "packing_sha": _sha(new.read_bytes()),
-           "config_sha": _sha(json.dumps(cfg.as_dict(), sort_keys=True).encode()),
+    key = {**case.key(st), "packing_sha": _sha(new.read_bytes()), "config_sha": _config_sha(text),
            "np": st.np}
     return key, text, pk
+
+
+#: Run settings that change only the output files, not the trajectory.
+OUTPUT_ONLY = ("restart_every", "progress_every")
+
+
+def _config_sha(text: str) -> str:
+    """A hash of a run config (TOML text) without its :data:`OUTPUT_ONLY` settings."""
+    from sinternet import config
+
+    d = config.config_from_dict(tomllib.loads(text), source=None, check_files=False).as_dict()
+    d["run"] = {k: v for k, v in d["run"].items() if k not in OUTPUT_ONLY}
+    return _sha(json.dumps(d, sort_keys=True).encode())
+
+
+def _reusable(run: Mapping[str, Any], key: Mapping[str, Any], folder: Path) -> bool:
+    """Whether the finished run in ``folder`` (its ``run.json``) is the run of ``key``: the same
+    settings and packing, and a config that differs at most in :data:`OUTPUT_ONLY`."""
+    old = run.get("key") or {}
+    if not (folder / "network.h5").is_file() or not (folder / "input.toml").is_file():
+        return False
+    same = {k: v for k, v in old.items() if k != "config_sha"} == {
+        k: v for k, v in key.items() if k != "config_sha"}
+    return same and _config_sha((folder / "input.toml").read_text()) == key["config_sha"]
 
 
 def _simulate(folder: Path, text: str, pk: Any, np_: int) -> tuple[dict[str, Any], float]:
@@ -288,57 +310,111 @@ def force_measures(h5: str | Path, times: Sequence[float], gamma: float
 # ------------------------------------------------------------- the claims of one run
 
 
-def _ratio(a: float | None, b: float | None) -> float:
-    a = math.nan if a is None else float(a)
-    b = math.nan if b is None else float(b)
+def _div(a: Any, b: Any) -> float:
+    try:
+        a, b = float(a), float(b)
+    except (TypeError, ValueError):
+        return math.nan
     return a / b if (math.isfinite(a) and math.isfinite(b) and b > 0) else math.nan
 
 
-#: The number each claim's verdict rests on (current claims API): figure -> (what, threshold,
-#: measure of a run summary of :func:`sinternet.report.paper.paper_run_figures`).
-_MEASURES: dict[str, tuple[str, float, Callable[[Mapping[str, Any]], float]]] = {
-    "Fig. 3": ("mean initial pore of the polygons keeping a pore / of those closed", 1.0,
-               lambda r: _ratio(r.get("pores_remaining_mean_initial_area_R2"),
-                                r.get("closed_mean_initial_area_R2"))),
-    "Fig. 4": ("attractive fraction near 5000 s minus near 25000 s", 0.0,
-               lambda r: float(r["frac_attractive_5000"] - r["frac_attractive_25000"])),
-    "Fig. 5/6": ("median lifetime of ring tracks / of chain tracks", 1.0,
-                 lambda r: _ratio(r.get("ring_lifetime_median"), r.get("chain_lifetime_median"))),
-    "Fig. 9": ("fraction of the new contacts with a high force", 0.8,
-               lambda r: _ratio(r.get("new_contacts_high_total"), r.get("new_contacts_total"))),
-}
+def _get(m: Mapping[str, Any], *path: str) -> float:
+    for p in path:
+        if not isinstance(m, Mapping) or p not in m:
+            return math.nan
+        m = m[p]
+    try:
+        return float(m)
+    except (TypeError, ValueError):
+        return math.nan
 
 
-def claim_rows(run_summary: Mapping[str, Any], integrator: str) -> list[dict[str, Any]]:
+def _share(t: Mapping[str, Any], a: str, b: str) -> float:
+    """t[a] / (t[a] + t[b])."""
+    return _div(_get(t, a), _get(t, a) + _get(t, b))
+
+
+#: Rows of the claims table not stated per run here: the 50-particle benchmarks (Fig. 1, 2 and
+#: the threshold match) and those of the refined windows (``sinternet refine``: Fig. 6 dense,
+#: 7 and 8), which the study does not run.
+EXCLUDED = ("fig1", "fig2", "threshold", "fig6dense", "fig7", "fig8")
+
+
+def _measure(key: str, m: Mapping[str, Any]) -> tuple[str, float, float, bool]:
+    """The number a claim row's verdict compares with its threshold: (what, threshold, value,
+    log scale); NaN for rows without one."""
+    from sinternet.report import claim_rows as cr
+
+    base, _, f = key.partition("@")
+    t = (m.get("thresholds") or {}).get(f, {}) if f else {}
+    f4, rg = m.get("fig4") or {}, m.get("rings") or {}
+    t1 = (m.get("thresholds") or {}).get("1", {})
+    table: dict[str, tuple[str, float, Callable[[], float], bool]] = {
+        "fig3": ("Mann-Whitney p (kept pores larger)", cr.ALPHA,
+                 lambda: _get(m, "fig3", "p"), True),
+        "fig4": ("attractive fraction near 5000 s minus near 25000 s", cr.SHIFT_DROP,
+                 lambda: _get(f4, "frac_attractive_5000") - _get(f4, "frac_attractive_25000"),
+                 False),
+        "fig4cv": ("CV of |N_s| late / early", cr.CV_RATIO,
+                   lambda: _div(f4.get("cv_late"), f4.get("cv_early")), False),
+        "fig5": ("median of a frame's largest ring (particles)", cr.LARGEST_RING[0],
+                 lambda: _get(rg, "largest_per_frame_median"), False),
+        "fig6": ("median F_in/F_on", 1.0, lambda: _get(rg, "ratio_median"), False),
+        "fig6small": ("Mann-Whitney p (7-particle rings closer to 1)", cr.ALPHA,
+                      lambda: _get(rg, "dev_p"), True),
+        "fig6life": ("log-rank p (rings outlive chains)", cr.ALPHA,
+                     lambda: _get(t, "lifetimes", "p"), True),
+        "fig7far": ("Mann-Whitney p (new high forces farther)", cr.ALPHA,
+                    lambda: _get(t, "distance_p"), True),
+        "fig8opp": ("fraction of decayed chains with an opposite-sign high force", cr.MOST,
+                    lambda: _div(t.get("decayed_opposite"), t.get("decayed_chains")), False),
+        "fig9": ("fraction of the new contacts with a high force", cr.NEW_HIGH,
+                 lambda: _div(t.get("new_high"), t.get("new_contacts")), False),
+        "fig9split": ("repulsive share of the new high forces", cr.REPULSIVE_MAJORITY,
+                      lambda: _share(t, "new_high_repulsive", "new_high_attractive"), False),
+        "fig9age": ("change of the repulsive share one frame later", cr.AGE_SHIFT,
+                    lambda: abs(_share(t1, "next_frame_repulsive", "next_frame_attractive")
+                                - _share(t1, "new_high_repulsive", "new_high_attractive")), False),
+    }
+    if base not in table:
+        return "-", math.nan, math.nan, False
+    name, thr, fn, log = table[base]
+    return name, float(thr), fn(), log
+
+
+def claim_rows(measures: Mapping[str, Any], integrator: str) -> list[dict[str, Any]]:
     """The claims of Fig. 3-9 for one analysed run: verdict and the measure behind it.
 
-    A thin adapter of :mod:`sinternet.report.claims`: each claim that needs a 500-particle run
-    is evaluated on this run alone, and given the number its verdict compares with a threshold.
+    A thin adapter of :func:`sinternet.report.claims.evaluate_claims`: every row that one
+    500-particle run can decide (not :data:`EXCLUDED`) for this run alone, with the number
+    its verdict compares with a threshold (:func:`_measure`).
 
     Parameters
     ----------
-    run_summary : mapping
-        What :func:`sinternet.report.paper.paper_run_figures` returned for the run.
+    measures : mapping
+        :func:`sinternet.report.claim_measures.run_measures` of the run.
     integrator : str
         ``explicit`` or ``overdamped``.
 
     Returns
     -------
     list of dict
-        ``key``, ``claim``, ``figure``, ``measured``, ``measure_name``, ``threshold``,
-        ``measure`` (float, NaN when undefined), ``value`` (text), ``verdict`` (text) and
-        ``class`` (:data:`HOLDS`, :data:`FAILS` or :data:`NOT_TESTED`).
+        ``key``, ``claim``, ``figure``, ``measured`` (the measure and the criterion),
+        ``measure_name``, ``threshold``, ``measure`` (float, NaN when undefined), ``log``,
+        ``value`` (text), ``verdict`` (text) and ``class`` (:data:`HOLDS`, :data:`FAILS` or
+        :data:`NOT_TESTED`).
     """
     out = []
-    for c in claims_mod.CLAIMS:
-        if not c.needs_run:
+    for row in claims_mod.evaluate_claims(**{integrator: measures}):
+        if row["key"].partition("@")[0] in EXCLUDED:
             continue
-        v = c.evaluate({}, {}, {integrator: run_summary}, integrator)
-        name, thr, fn = _MEASURES[c.figure]
-        out.append({"key": c.figure, "claim": c.claim, "figure": c.figure,
-                    "measured": c.measured, "measure_name": name, "threshold": thr,
-                    "measure": fn(run_summary), "value": v.value, "verdict": v.verdict,
-                    "class": claims_mod.verdict_class(v.verdict)})
+        verdict = row[f"{integrator}_verdict"]
+        name, thr, value, log = _measure(row["key"], measures)
+        out.append({"key": row["key"], "claim": row["claim"], "figure": row["figure"],
+                    "measured": f"{row['measured']} (holds: {row['criterion']})",
+                    "measure_name": name, "threshold": thr, "measure": value, "log": log,
+                    "value": row[f"{integrator}_value"], "verdict": verdict,
+                    "class": claims_mod.verdict_class(verdict)})
     return out
 
 
@@ -358,17 +434,20 @@ def force_row(force: Mapping[str, float], t: float) -> dict[str, Any]:
     return {"key": f"force@{t:g}", "claim": f"A force network exists at t = {t:g} s",
             "figure": "Fig. 2, 4-9", "measured": f"<|N_s|>/F_s over the contacts at the frame "
             f"nearest {t:g} s (holds: >= {floor:g})", "measure_name": f"<|N_s|>/F_s at {t:g} s",
-            "threshold": floor, "measure": m, "value": f"<|N_s|>/F_s = {fmt(m)}, max "
+            "threshold": floor, "measure": m, "log": True,
+            "value": f"<|N_s|>/F_s = {fmt(m)}, max "
             f"{fmt(force.get(f'max_absN_Fs@{t:g}'))}, attractive "
             f"{fmt(force.get(f'frac_attractive@{t:g}'))}", "verdict": verdict, "class": cls}
 
 
 def _code_sha() -> str:
     """A hash of the code that turns an analysed run into claim verdicts."""
-    from sinternet.report import paper
+    from sinternet.network import events, fates, forces
+    from sinternet.report import claim_measures, claim_rows, verdicts
 
-    return _sha(b"".join(Path(m.__file__).read_bytes() for m in (claims_mod, paper,
-                                                                   sys.modules[__name__])))
+    mods = (claims_mod, claim_rows, claim_measures, verdicts, events, fates, forces,
+            sys.modules[__name__])
+    return _sha(b"".join(Path(m.__file__).read_bytes() for m in mods))
 
 
 def run_case(case: Case, st: Settings, root: str | Path,
@@ -400,7 +479,7 @@ def run_case(case: Case, st: Settings, root: str | Path,
         (:func:`claim_rows` and a :func:`force_row` per force time); also in ``measures.json``.
     """
     from sinternet import config
-    from sinternet.report.paper import paper_run_figures
+    from sinternet.report.claim_measures import run_measures
 
     folder = case.folder(root)
     key, text, pk = _prepare(case, st, folder)
@@ -412,7 +491,7 @@ def run_case(case: Case, st: Settings, root: str | Path,
     run = json.loads(run_path.read_text()) if run_path.is_file() else {}
     rec: dict[str, Any] = {"seed": case.seed, "necks": case.necks.name,
                            "integrator": case.integrator, "key": mkey, "error": None}
-    if run.get("key") != key or not (folder / "network.h5").is_file():
+    if not _reusable(run, key, folder):
         log(f"robustness: {case.necks.name} necks, {case.integrator}, seed {case.seed} ...")
         run_path.unlink(missing_ok=True)
         try:
@@ -430,9 +509,11 @@ def run_case(case: Case, st: Settings, root: str | Path,
         return {**rec, "status": "ran", **{k: v for k, v in run.items() if k != "key"}}
     gamma = config.load_config(folder / "input.toml").material.gamma
     rec["force"] = force_measures(folder / "network.h5", st.force_times, gamma)
-    figs = paper_run_figures(folder / "network.h5", folder / "figures", gif_frames=2)
-    rec["claims"] = claim_rows(figs, case.integrator) + [force_row(rec["force"], t)
-                                                         for t in st.force_times]
+    t1 = time.perf_counter()
+    m = run_measures(folder / "network.h5")
+    rec["claims"] = claim_rows(m, case.integrator) + [force_row(rec["force"], t)
+                                                      for t in st.force_times]
+    rec["wall_measures"] = time.perf_counter() - t1
     meta = json.loads((folder / "packing.json").read_text())
     rec.update(status="complete", packing={k: meta.get(k) for k in (
         "N", "seed", "area_fraction", "contacts", "overlap_over_Rp")},
@@ -514,9 +595,10 @@ def across_necks(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str], str
     Returns
     -------
     dict
-        (claim key, integrator) -> ``"holds in every seed and neck state"``, ``"holds in
-        none"``, ``"depends on the necks: holds with <names> only"`` (each neck state
-        unanimous, but not the same), or ``"depends on the seed"`` (some neck state split).
+        (claim key, integrator) -> ``"holds in every seed and neck state"``, ``"not tested in
+        any seed"``, ``"holds in no seed"``, ``"depends on the necks: holds with <names>
+        only"`` (each neck state unanimous, but not the same), or ``"depends on the seed"``
+        (some neck state split).
     """
     out: dict[tuple[str, str], str] = {}
     groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
@@ -525,8 +607,10 @@ def across_necks(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str], str
     for g, rs in groups.items():
         if all(r["holds"] == r["n"] for r in rs):
             out[g] = "holds in every seed and neck state"
+        elif all(r["not_tested"] == r["n"] for r in rs):
+            out[g] = "not tested in any seed"
         elif all(r["holds"] == 0 for r in rs):
-            out[g] = "holds in none"
+            out[g] = "holds in no seed"
         elif all(r["holds"] in (0, r["n"]) for r in rs):
             out[g] = "depends on the necks: holds with " + ", ".join(
                 r["necks"] for r in rs if r["holds"] == r["n"]) + " only"

@@ -48,7 +48,8 @@ _COLOURS = {HOLDS: "#2ca02c", FAILS: "#d62728", NOT_TESTED: "#7f7f7f"}
 
 def robustness_figure(records: Sequence[Mapping[str, Any]], st: Settings,
                       path: str | Path) -> Path:
-    """One panel per claim: its measure in every seed, per neck state and integrator.
+    """One panel per claim (at the high-force threshold 1 <|N_s|>): its measure in every seed,
+    per neck state and integrator.
 
     Points are coloured by the seed's verdict (green holds, red fails, grey not tested) and
     the threshold is dashed; measures that are undefined in a seed are not drawn.
@@ -58,11 +59,13 @@ def robustness_figure(records: Sequence[Mapping[str, Any]], st: Settings,
     keys: dict[str, Mapping[str, Any]] = {}
     for r in records:
         for c in r.get("claims", []):
-            keys.setdefault(c["key"], c)
+            if c["key"].partition("@")[2] in ("", "1") or c["key"].startswith("force@"):
+                if math.isfinite(c["threshold"]):
+                    keys.setdefault(c["key"], c)
     groups = [(s, i) for s in st.necks for i in INTEGRATORS if st.seeds.get(i)]
-    ncol = min(3, max(1, len(keys)))
+    ncol = min(4, max(1, len(keys)))
     nrow = max(1, math.ceil(len(keys) / ncol))
-    fig, axes = plots.plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.6 * nrow), squeeze=False)
+    fig, axes = plots.plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.3 * nrow), squeeze=False)
     for ax, (key, proto) in zip(axes.flat, keys.items()):
         positive = []
         for g, (necks, integ) in enumerate(groups):
@@ -75,12 +78,12 @@ def robustness_figure(records: Sequence[Mapping[str, Any]], st: Settings,
                 x = g + 0.5 * (q + 0.5) / max(1, len(sel)) - 0.25
                 ax.plot(x, c["measure"], "o", ms=4, color=_COLOURS[c["class"]])
         ax.axhline(proto["threshold"], color="k", ls="--", lw=0.8)
-        if key.startswith("force@") and positive and all(positive):
+        if proto.get("log") and positive and all(positive):
             ax.set_yscale("log")
         ax.set_xlim(-0.5, len(groups) - 0.5)
         ax.set_xticks(range(len(groups)))
         ax.set_xticklabels([f"{n.name}\n{i}" for n, i in groups], fontsize=7)
-        ax.set_title(f"{proto['figure']}: {proto['measure_name']}", fontsize=8)
+        ax.set_title(f"{proto['figure']}:\n{proto['measure_name']}", fontsize=8)
         ax.grid(True, alpha=0.3)
     for cls, colour in _COLOURS.items():
         axes.flat[0].plot([], [], "o", color=colour, label=cls)
@@ -106,8 +109,18 @@ def section(md: str, st: Settings, out: Mapping[str, Any], png: Path, folder: Pa
          "; ".join(s.label() for s in st.necks) + ". A verdict is \"holds in k of n seeds\"; "
          "the spread is that of the measure the verdict compares with its threshold "
          "(median, interquartile range, range over the seeds where it is defined). Not tested: "
-         "the run could not decide the claim (or failed).", "",
-         md, "", f"![robustness]({rel})", "",
+         "the run could not decide the claim (or failed). Rows that need the 50-particle "
+         "benchmarks (Fig. 1, 2) or refined windows (`sinternet refine`: Fig. 6 dense, 7, 8) "
+         "are not stated here (the paper study has them for one layer).", ""]
+    for s in st.necks:
+        recs = [r for r in out["records"] if r["necks"] == s.name and r.get("packing")]
+        if recs:
+            c = [r["packing"]["contacts"] for r in recs]
+            lo = min(r["packing"]["overlap_over_Rp"]["min"] for r in recs)
+            hi = max(r["packing"]["overlap_over_Rp"]["max"] for r in recs)
+            L.append(f"- necks {s.name}: {min(c)}-{max(c)} initial contacts, overlaps "
+                     f"{fmt(lo)}-{fmt(hi)} R_p over the seeds")
+    L += ["", md, "", f"![robustness]({rel})", "",
          f"Wall time: runs {out['run_wall_total']:.0f} s, analysis {out['analysis_wall_total']:.0f}"
          f" s, the study {out['seconds']:.0f} s (cached runs cost nothing)."]
     if failed:
