@@ -129,11 +129,18 @@ def test_a_seed_run_twice_gives_the_same_verdicts(study, tmp_path):
 
 def test_finished_runs_are_reused(study):
     out, res = study
-    stamps = {p: p.stat().st_mtime_ns for p in (out / "robustness" / "runs").rglob(
-        rb.MEASURES_NAME)}
-    assert len(stamps) == len(res["records"])
-    again = rb.study_robustness(out, fast=True, log=lambda m: None)
-    assert again["records"] == json.loads(json.dumps(res["records"]))
+    runs = out / "robustness" / "runs"
+    stamps = {p: p.stat().st_mtime_ns for name in ("run.json", rb.RUN_MEASURES_NAME,
+                                                   "network.h5") for p in runs.rglob(name)}
+    assert len(stamps) == 3 * len(res["records"])
+    said = []
+    again = rb.study_robustness(out, fast=True, log=said.append)
+    assert said == [] and all(r["wall_measures"] == 0 for r in again["records"])
+
+    def strip(recs):
+        return json.dumps([{k: v for k, v in r.items() if k != "wall_measures"} for r in recs])
+
+    assert strip(again["records"]) == strip(res["records"])
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
 
 

@@ -57,6 +57,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--runs-only", action="store_true", help="only run and analyse the cases "
                    "into the cache (no claims, no result files): several such calls can run "
                    "side by side, a last call without it gathers them")
+    p.add_argument("--ready-only", action="store_true", help="run nothing: state the claims "
+                   "over the finished runs (the others are listed as pending)")
     return p.parse_args(argv)
 
 
@@ -95,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         st = settings_from(args)
         out = rb.study_robustness(args.output, fast=args.fast, settings=st,
                                   results=args.results, runs=args.runs,
-                                  runs_only=args.runs_only)
+                                  runs_only=args.runs_only, ready_only=args.ready_only)
     except UserError as exc:
         print(f"sinternet: error: {exc}", file=sys.stderr)
         return 2

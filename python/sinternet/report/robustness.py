@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -35,12 +36,17 @@ import numpy as np
 
 from sinternet.errors import UserError
 from sinternet.report import claims as claims_mod
-from sinternet.report.common import fmt, write_json
+from sinternet.report.robustness_claims import (EXCLUDED, claim_rows, force_measures,
+                                                 force_row)
 
 #: The integrators, in the order of the table's columns.
 INTEGRATORS = ("explicit", "overdamped")
-#: Name of the per-run result file in a case folder.
+#: The per-seed record of a case, in its folder.
 MEASURES_NAME = "measures.json"
+#: The claim measures of a case's run (cached), in its folder.
+RUN_MEASURES_NAME = "run_measures.json"
+#: Marks a case folder whose run is in progress (holds the process id).
+LOCK_NAME = ".running"
 #: Verdict classes, as counted.
 HOLDS, FAILS, NOT_TESTED = claims_mod.HOLDS, claims_mod.FAILS, claims_mod.NOT_TESTED
 
@@ -197,18 +203,19 @@ def _sha(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()[:16]
 
 
-def _prepare(case: Case, st: Settings, folder: Path) -> tuple[dict[str, Any], str, Any]:
-    """The run key of a case (its packing and config, hashed), its config text and packing."""
+def _prepare(case: Case, st: Settings) -> tuple[dict[str, Any], str]:
+    """The run key of a case and its config text.
+
+    The key holds the case's settings, a hash of the packer's code (the packing is a
+    function of the settings and that code; packing takes a minute, a hash none), a hash of
+    the config without its :data:`OUTPUT_ONLY` settings, and the ranks.
+    """
     from sinternet import cli, packing
 
-    folder.mkdir(parents=True, exist_ok=True)
-    pk = packing.make_preset(st.preset, seed=case.seed, **_packing_overrides(case, st))
-    new = folder / "packing.new.data"
-    packing.write_data(pk, new)
     text = cli.pipeline_config(st.tend, st.frames, st.preset, case.seed, case.integrator)
-    key = {**case.key(st), "packing_sha": _sha(new.read_bytes()), "config_sha": _config_sha(text),
-           "np": st.np}
-    return key, text, pk
+    key = {**case.key(st), "packing_code": _sha(Path(packing.__file__).read_bytes()),
+           "config_sha": _config_sha(text), "np": st.np}
+    return key, text
 
 
 #: Run settings that change only the output files, not the trajectory.
@@ -235,24 +242,27 @@ def _reusable(run: Mapping[str, Any], key: Mapping[str, Any], folder: Path) -> b
     return same and _config_sha((folder / "input.toml").read_text()) == key["config_sha"]
 
 
-def _simulate(folder: Path, text: str, pk: Any, np_: int) -> tuple[dict[str, Any], float]:
-    """Run and analyse a prepared case in ``folder``: the run's summary, the analysis time."""
+def _simulate(case: Case, st: Settings, folder: Path, text: str
+              ) -> tuple[dict[str, Any], float]:
+    """Pack, run and analyse a case in ``folder``: the run's summary, the analysis time."""
     from sinternet import config, driver, packing
     from sinternet.analyze import analyze_run
 
-    (folder / "packing.new.data").replace(folder / "packing.data")
+    folder.mkdir(parents=True, exist_ok=True)
+    pk = packing.make_preset(st.preset, seed=case.seed, **_packing_overrides(case, st))
+    packing.write_data(pk, folder / "packing.data")
     packing.write_metadata(pk, folder / "packing.json")
     (folder / "input.toml").write_text(text)
-    if np_ == 1:
+    if st.np == 1:
         cfg = config.load_config(folder / "input.toml")
         summary = driver.run(cfg, folder, quiet=True, force=True, input_text=text)
     else:
         from sinternet.lammps_env import mpiexec_command, subprocess_env
 
         exe = Path(sys.executable).parent / "sinternet"
-        cmd = mpiexec_command(np_) + [str(exe) if exe.exists() else "sinternet", "run",
-                                      str(folder / "input.toml"), "--output", str(folder),
-                                      "--force", "--quiet"]
+        cmd = mpiexec_command(st.np) + [str(exe) if exe.exists() else "sinternet", "run",
+                                        str(folder / "input.toml"), "--output", str(folder),
+                                        "--force", "--quiet"]
         proc = subprocess.run(cmd, env=subprocess_env(), capture_output=True, text=True)
         if proc.returncode != 0:
             tail = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
@@ -263,199 +273,63 @@ def _simulate(folder: Path, text: str, pk: Any, np_: int) -> tuple[dict[str, Any
     return summary, time.perf_counter() - t0
 
 
-def force_measures(h5: str | Path, times: Sequence[float], gamma: float
-                   ) -> dict[str, float]:
-    """The size of the force network at given times, in units of the sintering force.
-
-    Parameters
-    ----------
-    h5 : path
-        An analysis file of :func:`sinternet.analyze.analyze_run`.
-    times : sequence of float
-        Times in s; each is read from the analysed frame nearest to it (NaN when that frame is
-        further from it than half the frame interval, e.g. after the end of the run).
-    gamma : float
-        Surface energy (J/m^2) of the run: F_s = 9/8 pi R_p gamma per contact.
-
-    Returns
-    -------
-    dict
-        ``mean_absN_Fs@T`` (<|N_s|/F_s> over the contacts), ``max_absN_Fs@T`` and
-        ``frac_attractive@T`` (N_s < 0) for each time T (formatted with ``%g``).
-    """
-    from sinternet import store
-
-    t = np.asarray(store.read_series(h5)["time"], dtype=float)
-    half = 0.5 * float(np.median(np.diff(t))) if len(t) > 1 else math.inf
-    out: dict[str, float] = {}
-    for T in times:
-        k = int(np.argmin(np.abs(t - T)))
-        vals = (math.nan, math.nan, math.nan)
-        if abs(t[k] - T) <= half * (1 + 1e-9):
-            fr = store.read_frame(h5, k)
-            row = {int(v): q for q, v in enumerate(np.asarray(fr["ids"]))}
-            c, rad = fr["contacts"], np.asarray(fr["radius"], dtype=float)
-            ri = rad[[row[int(v)] for v in c["id1"]]]
-            rj = rad[[row[int(v)] for v in c["id2"]]]
-            f_s = 9.0 / 8.0 * math.pi * gamma * 2 * ri * rj / (ri + rj)
-            n = np.asarray(c["N_s"], dtype=float)
-            if len(n):
-                vals = (float(np.mean(np.abs(n) / f_s)), float(np.max(np.abs(n) / f_s)),
-                        float(np.mean(n < 0)))
-        for name, v in zip(("mean_absN_Fs", "max_absN_Fs", "frac_attractive"), vals):
-            out[f"{name}@{T:g}"] = v
-    return out
+def _lock(folder: Path) -> bool:
+    """Take the case folder for this process (False: a live process has it)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    lock = folder / LOCK_NAME
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                os.kill(int(lock.read_text() or 0), 0)
+                return False
+            except (ProcessLookupError, ValueError):
+                lock.unlink(missing_ok=True)  # its process is gone
+                continue
+            except PermissionError:
+                return False
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+        return True
+    return False
 
 
-# ------------------------------------------------------------- the claims of one run
-
-
-def _div(a: Any, b: Any) -> float:
-    try:
-        a, b = float(a), float(b)
-    except (TypeError, ValueError):
-        return math.nan
-    return a / b if (math.isfinite(a) and math.isfinite(b) and b > 0) else math.nan
-
-
-def _get(m: Mapping[str, Any], *path: str) -> float:
-    for p in path:
-        if not isinstance(m, Mapping) or p not in m:
-            return math.nan
-        m = m[p]
-    try:
-        return float(m)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-def _share(t: Mapping[str, Any], a: str, b: str) -> float:
-    """t[a] / (t[a] + t[b])."""
-    return _div(_get(t, a), _get(t, a) + _get(t, b))
-
-
-#: Rows of the claims table not stated per run here: the 50-particle benchmarks (Fig. 1, 2 and
-#: the threshold match) and those of the refined windows (``sinternet refine``: Fig. 6 dense,
-#: 7 and 8), which the study does not run.
-EXCLUDED = ("fig1", "fig2", "threshold", "fig6dense", "fig7", "fig8")
-
-
-def _measure(key: str, m: Mapping[str, Any]) -> tuple[str, float, float, bool]:
-    """The number a claim row's verdict compares with its threshold: (what, threshold, value,
-    log scale); NaN for rows without one."""
-    from sinternet.report import claim_rows as cr
-
-    base, _, f = key.partition("@")
-    t = (m.get("thresholds") or {}).get(f, {}) if f else {}
-    f4, rg = m.get("fig4") or {}, m.get("rings") or {}
-    t1 = (m.get("thresholds") or {}).get("1", {})
-    table: dict[str, tuple[str, float, Callable[[], float], bool]] = {
-        "fig3": ("Mann-Whitney p (kept pores larger)", cr.ALPHA,
-                 lambda: _get(m, "fig3", "p"), True),
-        "fig4": ("attractive fraction near 5000 s minus near 25000 s", cr.SHIFT_DROP,
-                 lambda: _get(f4, "frac_attractive_5000") - _get(f4, "frac_attractive_25000"),
-                 False),
-        "fig4cv": ("CV of |N_s| late / early", cr.CV_RATIO,
-                   lambda: _div(f4.get("cv_late"), f4.get("cv_early")), False),
-        "fig5": ("median of a frame's largest ring (particles)", cr.LARGEST_RING[0],
-                 lambda: _get(rg, "largest_per_frame_median"), False),
-        "fig6": ("median F_in/F_on", 1.0, lambda: _get(rg, "ratio_median"), False),
-        "fig6small": ("Mann-Whitney p (7-particle rings closer to 1)", cr.ALPHA,
-                      lambda: _get(rg, "dev_p"), True),
-        "fig6life": ("log-rank p (rings outlive chains)", cr.ALPHA,
-                     lambda: _get(t, "lifetimes", "p"), True),
-        "fig7far": ("Mann-Whitney p (new high forces farther)", cr.ALPHA,
-                    lambda: _get(t, "distance_p"), True),
-        "fig8opp": ("fraction of decayed chains with an opposite-sign high force", cr.MOST,
-                    lambda: _div(t.get("decayed_opposite"), t.get("decayed_chains")), False),
-        "fig9": ("fraction of the new contacts with a high force", cr.NEW_HIGH,
-                 lambda: _div(t.get("new_high"), t.get("new_contacts")), False),
-        "fig9split": ("repulsive share of the new high forces", cr.REPULSIVE_MAJORITY,
-                      lambda: _share(t, "new_high_repulsive", "new_high_attractive"), False),
-        "fig9age": ("change of the repulsive share one frame later", cr.AGE_SHIFT,
-                    lambda: abs(_share(t1, "next_frame_repulsive", "next_frame_attractive")
-                                - _share(t1, "new_high_repulsive", "new_high_attractive")), False),
-    }
-    if base not in table:
-        return "-", math.nan, math.nan, False
-    name, thr, fn, log = table[base]
-    return name, float(thr), fn(), log
-
-
-def claim_rows(measures: Mapping[str, Any], integrator: str) -> list[dict[str, Any]]:
-    """The claims of Fig. 3-9 for one analysed run: verdict and the measure behind it.
-
-    A thin adapter of :func:`sinternet.report.claims.evaluate_claims`: every row that one
-    500-particle run can decide (not :data:`EXCLUDED`) for this run alone, with the number
-    its verdict compares with a threshold (:func:`_measure`).
-
-    Parameters
-    ----------
-    measures : mapping
-        :func:`sinternet.report.claim_measures.run_measures` of the run.
-    integrator : str
-        ``explicit`` or ``overdamped``.
-
-    Returns
-    -------
-    list of dict
-        ``key``, ``claim``, ``figure``, ``measured`` (the measure and the criterion),
-        ``measure_name``, ``threshold``, ``measure`` (float, NaN when undefined), ``log``,
-        ``value`` (text), ``verdict`` (text) and ``class`` (:data:`HOLDS`, :data:`FAILS` or
-        :data:`NOT_TESTED`).
-    """
-    out = []
-    for row in claims_mod.evaluate_claims(**{integrator: measures}):
-        if row["key"].partition("@")[0] in EXCLUDED:
-            continue
-        verdict = row[f"{integrator}_verdict"]
-        name, thr, value, log = _measure(row["key"], measures)
-        out.append({"key": row["key"], "claim": row["claim"], "figure": row["figure"],
-                    "measured": f"{row['measured']} (holds: {row['criterion']})",
-                    "measure_name": name, "threshold": thr, "measure": value, "log": log,
-                    "value": row[f"{integrator}_value"], "verdict": verdict,
-                    "class": claims_mod.verdict_class(verdict)})
-    return out
-
-
-def force_row(force: Mapping[str, float], t: float) -> dict[str, Any]:
-    """The force-network premise of Fig. 2 and 4-9 as a claim row: <|N_s|>/F_s at time t.
-
-    Holds when <|N_s|>/F_s >= :data:`sinternet.report.claims.FORCE_FLOOR` (below it the
-    contacts are balanced to solver noise: no force network).
-    """
-    m = float(force.get(f"mean_absN_Fs@{t:g}", math.nan))
-    floor = claims_mod.FORCE_FLOOR
-    if not math.isfinite(m):
-        cls, verdict = NOT_TESTED, f"{NOT_TESTED}: no frame at {t:g} s"
-    else:
-        cls = HOLDS if m >= floor else FAILS
-        verdict = cls
-    return {"key": f"force@{t:g}", "claim": f"A force network exists at t = {t:g} s",
-            "figure": "Fig. 2, 4-9", "measured": f"<|N_s|>/F_s over the contacts at the frame "
-            f"nearest {t:g} s (holds: >= {floor:g})", "measure_name": f"<|N_s|>/F_s at {t:g} s",
-            "threshold": floor, "measure": m, "log": True,
-            "value": f"<|N_s|>/F_s = {fmt(m)}, max "
-            f"{fmt(force.get(f'max_absN_Fs@{t:g}'))}, attractive "
-            f"{fmt(force.get(f'frac_attractive@{t:g}'))}", "verdict": verdict, "class": cls}
-
-
-def _code_sha() -> str:
-    """A hash of the code that turns an analysed run into claim verdicts."""
+def _claims_code_sha() -> str:
+    """A hash of the code that measures an analysed run for the claims (the verdicts are
+    made again from the measures on every call)."""
     from sinternet.network import events, fates, forces
-    from sinternet.report import claim_measures, claim_rows, verdicts
+    from sinternet.report import claim_measures
 
-    mods = (claims_mod, claim_rows, claim_measures, verdicts, events, fates, forces,
-            sys.modules[__name__])
+    mods = (claim_measures, events, fates, forces)
     return _sha(b"".join(Path(m.__file__).read_bytes() for m in mods))
 
 
+def _run_measures(folder: Path, key: Mapping[str, Any]) -> tuple[dict[str, Any], float]:
+    """:func:`~sinternet.report.claim_measures.run_measures` of a run, cached in
+    :data:`RUN_MEASURES_NAME` for the run's key and the claims code; and the seconds it took."""
+    from sinternet.report.claim_measures import run_measures
+
+    path = folder / RUN_MEASURES_NAME
+    mkey = {**key, "code": _claims_code_sha()}
+    if path.is_file():
+        old = json.loads(path.read_text())
+        if old.get("key") == mkey:
+            return old["measures"], 0.0
+    t0 = time.perf_counter()
+    m = run_measures(folder / "network.h5")
+    claims_mod.dump_json(path, {"key": mkey, "measures": m})
+    return json.loads(path.read_text())["measures"], time.perf_counter() - t0
+
+
 def run_case(case: Case, st: Settings, root: str | Path,
-             log: Callable[[str], None] = print, measure: bool = True) -> dict[str, Any]:
+             log: Callable[[str], None] = print, measure: bool = True,
+             ready_only: bool = False) -> dict[str, Any]:
     """Run (or reuse) one case and measure its claims; the per-seed record of the study.
 
-    The run and its analysis are reused when the packing and the config are the same (their
-    hashes, ``run.json``); the claims are re-evaluated when their code changed.
+    The run and its analysis are reused when the packing and the physics config are the same
+    (``run.json``, :func:`_reusable`); the claim measures when also the claims code is
+    (:func:`_run_measures`).
 
     Parameters
     ----------
@@ -469,59 +343,61 @@ def run_case(case: Case, st: Settings, root: str | Path,
         Progress messages.
     measure : bool
         False: only run and analyse (the record then has no ``claims``).
+    ready_only : bool
+        Do not run: a case without a finished run gets the status ``pending``.
 
     Returns
     -------
     dict
-        ``seed``, ``necks``, ``integrator``, ``key``, ``status`` (``complete`` or ``failed``),
-        ``error``, ``wall_run`` and ``wall_analysis`` (s), ``steps``, ``mass``, ``contacts``,
-        ``shrinkage``, ``packing``, ``force`` (:func:`force_measures`) and ``claims``
-        (:func:`claim_rows` and a :func:`force_row` per force time); also in ``measures.json``.
+        ``seed``, ``necks``, ``integrator``, ``key``, ``status`` (``complete``, ``ran``,
+        ``pending`` or ``failed``), ``error``, ``wall_run``, ``wall_analysis`` and
+        ``wall_measures`` (s, 0 when reused), ``steps``, ``mass``, ``contacts``, ``shrinkage``, ``packing``, ``force``
+        (:func:`force_measures`) and ``claims`` (:func:`claim_rows` and a :func:`force_row`
+        per force time); also written to ``measures.json``.
     """
     from sinternet import config
-    from sinternet.report.claim_measures import run_measures
 
     folder = case.folder(root)
-    key, text, pk = _prepare(case, st, folder)
-    mkey = {**key, "force_times": list(st.force_times), "code": _code_sha()}
+    key, text = _prepare(case, st)
     path, run_path = folder / MEASURES_NAME, folder / "run.json"
-    old = json.loads(path.read_text()) if path.is_file() else {}
-    if old.get("key") == mkey and old.get("status") == "complete":
-        return old
     run = json.loads(run_path.read_text()) if run_path.is_file() else {}
     rec: dict[str, Any] = {"seed": case.seed, "necks": case.necks.name,
-                           "integrator": case.integrator, "key": mkey, "error": None}
+                           "integrator": case.integrator, "key": key, "error": None}
     if not _reusable(run, key, folder):
+        if ready_only:
+            return {**rec, "status": "pending", "claims": []}
+        if not _lock(folder):
+            log(f"robustness: {folder} is being run by another process; left pending")
+            return {**rec, "status": "pending", "claims": []}
         log(f"robustness: {case.necks.name} necks, {case.integrator}, seed {case.seed} ...")
         run_path.unlink(missing_ok=True)
         try:
-            summary, t_an = _simulate(folder, text, pk, st.np)
+            summary, t_an = _simulate(case, st, folder, text)
         except UserError as exc:
             rec.update(status="failed", error=str(exc), claims=[])
-            write_json(path, rec)
+            claims_mod.dump_json(path, rec)
             log(f"  failed: {exc}")
             return rec
+        finally:
+            (folder / LOCK_NAME).unlink(missing_ok=True)
         run = {"key": key, "wall_run": summary.get("wall_time_total"), "wall_analysis": t_an,
                **{k: summary.get(k) for k in ("steps", "mass", "contacts", "shrinkage")}}
-        write_json(run_path, run)
-    (folder / "packing.new.data").unlink(missing_ok=True)
+        claims_mod.dump_json(run_path, run)
+    rec.update({k: v for k, v in run.items() if k != "key"})
     if not measure:
-        return {**rec, "status": "ran", **{k: v for k, v in run.items() if k != "key"}}
+        return {**rec, "status": "ran"}
     gamma = config.load_config(folder / "input.toml").material.gamma
     rec["force"] = force_measures(folder / "network.h5", st.force_times, gamma)
-    t1 = time.perf_counter()
-    m = run_measures(folder / "network.h5")
+    m, rec["wall_measures"] = _run_measures(folder, key)
     rec["claims"] = claim_rows(m, case.integrator) + [force_row(rec["force"], t)
                                                       for t in st.force_times]
-    rec["wall_measures"] = time.perf_counter() - t1
     meta = json.loads((folder / "packing.json").read_text())
     rec.update(status="complete", packing={k: meta.get(k) for k in (
-        "N", "seed", "area_fraction", "contacts", "overlap_over_Rp")},
-        **{k: v for k, v in run.items() if k != "key"})
-    write_json(path, rec)
-    log(f"  {case.necks.name}/{case.integrator}/seed {case.seed}: run {rec['wall_run']:.1f} s, "
-        "analysis {:.1f} s; ".format(rec["wall_analysis"]) +
-        ", ".join(f"{c['key']} {c['class']}" for c in rec["claims"]))
+        "N", "seed", "area_fraction", "contacts", "overlap_over_Rp")})
+    claims_mod.dump_json(path, rec)
+    if rec["wall_measures"]:
+        log(f"  {case.necks.name}/{case.integrator}/seed {case.seed}: run {rec['wall_run']:.1f} "
+            f"s, analysis {rec['wall_analysis']:.1f} s, measures {rec['wall_measures']:.1f} s")
     return rec
 
 
@@ -622,7 +498,7 @@ def across_necks(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str], str
 def study_robustness(output: str | Path = "report", fast: bool = False,
                      settings: Settings | None = None, results: str | Path | None = None,
                      runs: str | Path | None = None, log: Callable[[str], None] = print,
-                     runs_only: bool = False) -> dict[str, Any]:
+                     runs_only: bool = False, ready_only: bool = False) -> dict[str, Any]:
     """The robustness study: every claim's verdict over seeds and neck states.
 
     Parameters
@@ -644,6 +520,9 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
     runs_only : bool
         Only run and analyse the cases (no claims, no output files): to fill the cache from
         several processes side by side.
+    ready_only : bool
+        Run nothing: state the claims over the finished runs only (the others are listed as
+        pending), e.g. while other processes fill the cache.
 
     Returns
     -------
@@ -660,9 +539,12 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
     root = Path(runs) if runs is not None else folder / "runs"
     res_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    records = [run_case(c, st, root, log, measure=not runs_only) for c in cases(st)]
+    records = [run_case(c, st, root, log, measure=not runs_only, ready_only=ready_only)
+               for c in cases(st)]
     if runs_only:
         return {"settings": st, "records": records, "seconds": time.perf_counter() - t0}
+    pending = [r for r in records if r["status"] == "pending"]
+    records = [r for r in records if r["status"] != "pending"]
     table = aggregate(records, st)
     dep = across_necks(table)
     md = robustness_markdown(table, st)
@@ -670,12 +552,13 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
     out = {"settings": {**asdict(st), "necks": [asdict(s) for s in st.necks],
                         "seeds": {k: list(v) for k, v in st.seeds.items()}},
            "records": records, "table": table,
+           "pending": [{k: r[k] for k in ("necks", "integrator", "seed")} for r in pending],
            "across_necks": [{"key": k, "integrator": i, "verdict": v}
                             for (k, i), v in dep.items()],
            "seconds": time.perf_counter() - t0, "fast": fast,
            "run_wall_total": float(sum(r.get("wall_run") or 0 for r in records)),
            "analysis_wall_total": float(sum(r.get("wall_analysis") or 0 for r in records))}
-    write_json(res_dir / "robustness.json", out)
+    claims_mod.dump_json(res_dir / "robustness.json", out)
     (res_dir / "robustness.md").write_text(section(md, st, out, png, folder) + "\n")
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "section.md").write_text(section(md, st, out, png, folder) + "\n")

@@ -97,7 +97,7 @@ def robustness_figure(records: Sequence[Mapping[str, Any]], st: Settings,
 def section(md: str, st: Settings, out: Mapping[str, Any], png: Path, folder: Path) -> str:
     """The Markdown section of the study: settings, the table, the figure, wall times."""
     layer = f"{st.preset}" + (f" with {st.n} discs" if st.n else "")
-    seeds = ", ".join(f"{len(v)} {k} seeds" for k, v in st.seeds.items())
+    seeds = ", ".join(f"seeds {', '.join(map(str, v))} with {k}" for k, v in st.seeds.items())
     failed = [r for r in out["records"] if r.get("status") != "complete"]
     try:
         rel = png.resolve().relative_to(folder.parent.resolve())
@@ -123,6 +123,9 @@ def section(md: str, st: Settings, out: Mapping[str, Any], png: Path, folder: Pa
     L += ["", md, "", f"![robustness]({rel})", "",
          f"Wall time: runs {out['run_wall_total']:.0f} s, analysis {out['analysis_wall_total']:.0f}"
          f" s, the study {out['seconds']:.0f} s (cached runs cost nothing)."]
+    if out.get("pending"):
+        L += ["", "Pending (no finished run yet, left out of the counts): " + "; ".join(
+            f"{r['necks']}/{r['integrator']}/seed {r['seed']}" for r in out["pending"])]
     if failed:
         L += ["", "Failed runs: " + "; ".join(
             f"{r['necks']}/{r['integrator']}/seed {r['seed']}: {r['error']}" for r in failed)]
