@@ -288,7 +288,7 @@ def cmd_pipeline(args) -> int:
 
     # 1. pack
     if action == "fresh":
-        say(f"[1/5] pack: preset {args.preset}, seed {args.seed}")
+        say(f"[1/4] pack: preset {args.preset}, seed {args.seed}")
         pk = packing.make_preset(args.preset, seed=args.seed)
         packing.write_data(pk, out / "packing.data")
         meta = packing.write_metadata(pk, out / "packing.json")
@@ -298,20 +298,20 @@ def cmd_pipeline(args) -> int:
         input_path.write_text(text)
         del meta
     else:
-        say(f"[1/5] pack: reusing {out / 'packing.data'}")
+        say(f"[1/4] pack: reusing {out / 'packing.data'}")
 
     # 2. run on --np ranks
     sinternet = _sinternet_executable()
     if action == "reuse":
-        say(f"[2/5] run: reusing the finished run in {out} (--fresh to redo it)")
+        say(f"[2/4] run: reusing the finished run in {out} (--fresh to redo it)")
     else:
         if action == "resume":
             cmd = mpiexec_command(args.np) + [sinternet, "run", "--resume", str(out)]
-            say(f"[2/5] run: resuming the interrupted run in {out}")
+            say(f"[2/4] run: resuming the interrupted run in {out}")
         else:
             cmd = mpiexec_command(args.np) + [sinternet, "run", str(input_path), "--output",
                                               str(out), "--force"]
-            say(f"[2/5] run: {' '.join(cmd)}")
+            say(f"[2/4] run: {' '.join(cmd)}")
         if args.quiet:
             cmd.append("--quiet")
         rc = subprocess.call(cmd, env=subprocess_env())
@@ -321,9 +321,9 @@ def cmd_pipeline(args) -> int:
     # 3. analyse, reused when newer than the finished run
     h5 = out / "network.h5"
     if action == "reuse" and _newer(h5, summary_path):
-        say(f"[3/5] analyze: reusing {h5}")
+        say(f"[3/4] analyze: reusing {h5}")
     else:
-        say(f"[3/5] analyze: {h5}")
+        say(f"[3/4] analyze: {h5}")
         try:
             from .analyze import analyze_run
         except ImportError as exc:
@@ -335,27 +335,27 @@ def cmd_pipeline(args) -> int:
     events = None
     index = out / "events" / "index.json"
     if args.no_refine:
-        say("[4/5] refine: skipped (--no-refine)")
+        say("[4/4] refine: skipped (--no-refine)")
     elif _newer(index, h5) and "wall_time" in json.loads(index.read_text()):
         events = out / "events"
-        say(f"[4/5] refine: reusing {index}")
+        say(f"[4/4] refine: reusing {index}")
     else:
         from .refine import refine_events
 
-        say(f"[4/5] refine: dense re-runs around force-network events on {args.np} rank(s)")
+        say(f"[4/4] refine: dense re-runs around force-network events on {args.np} rank(s)")
         res = refine_events(out, top=2, np=args.np, quiet=args.quiet)
         events = out / "events"
         say(f"  {len(res.get('events', []))} events refined in {res['wall_time']:.0f} s")
 
-    # 5. claim measures and figures (they read the refined windows too)
+    # then the claim measures and figures (they read the refined windows too)
     t5 = time.perf_counter()
     done = out / "figures" / "run_summary.json"
     if (_newer(done, h5) and (events is None or _newer(done, index))
             and '"measures"' in done.read_text()):
         figures = done.parent
-        say(f"[5/5] figures: reusing {figures}")
+        say(f"  figures: reusing {figures}")
     else:
-        say("[5/5] figures and claim measures")
+        say("  figures and claim measures (Fig. 3-9)")
         figures = _pipeline_figures(out, h5, say)
         say(f"  done in {time.perf_counter() - t5:.0f} s")
 
