@@ -229,5 +229,7 @@ def test_opposite_sign_after_a_decayed_chain_and_refined_times(decaying_chain):
     nh = ref["new_high"][0]
     # |N_s| = F_s (1 + 4 y): the same 10-90 % times as y itself
     assert nh["rise"] == pytest.approx(0.8) and nh["decay"] == pytest.approx(4.0)
+    # the rise, 4 F_s, over the window's median <|N_s|> (F_s: y = 0 in 6 of the 11 frames)
+    assert nh["amplitude_rel"] == pytest.approx(4.0)
     cd = ref["chain_decay"][0]
     assert cd["fall"] == pytest.approx(8.0) and cd["fall_intervals"] == pytest.approx(8.0)

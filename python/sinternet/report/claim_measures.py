@@ -56,6 +56,8 @@ from sinternet.network.fates import fate_rank_test, pore_fates
 from sinternet.network.forces import (HIGH_FACTORS, coefficient_of_variation, force_chains,
                                       high_force_mask)
 
+#: Version of the measures (cached ``claim_measures.json`` of another version are redone).
+MEASURES_VERSION = 2
 #: Coarse frames after a chain's death in which an opposite-sign high force is looked for.
 OPPOSITE_WINDOW = 5
 #: The late window of the uniformity comparison: the last 10 % of the frames.
@@ -307,7 +309,7 @@ def run_measures(h5: str | Path, run_dir: str | Path | None = None,
             _step_factor(fc, run, k, i, j, keys, N, new)
         prev_keys = keys
     rings = _rings(run)
-    out = {"h5": str(h5), "frames": run.n, "t_end": float(run.time[-1]),
+    out = {"version": MEASURES_VERSION, "h5": str(h5), "frames": run.n, "t_end": float(run.time[-1]),
            "interval": run.interval, "R": run.R, "integrator": summ.get("integrator", ""),
            "mass": summ.get("mass"), "fig3": _fig3(run), "fig4": _fig4(run, cv),
            "cv_series": cv.tolist(),
@@ -332,12 +334,14 @@ def _window_series(h5: Path, contacts: Sequence[Sequence[int]]
                   for g in ("chain_tracks", "ring_tracks") if g in f}
     base = int(max(id2.max() if len(id2) else 0, max(max(c) for c in contacts))) + 1
     want = np.array([min(c) * base + max(c) for c in contacts], dtype=np.int64)
-    y = np.zeros(len(t))
+    y, mean = np.zeros(len(t)), np.zeros(len(t))
     for k in range(len(t)):
         sl = slice(int(off[k]), int(off[k + 1]))
         keys = id1[sl].astype(np.int64) * base + id2[sl]
         w, ok = _lookup(want, keys)
         y[k] = float(np.sum(np.abs(N[sl][w[ok]]))) / len(want)
+        mean[k] = float(np.mean(np.abs(N[sl]))) if sl.stop > sl.start else math.nan
+    tracks["mean_abs_N"] = float(np.nanmedian(mean)) if len(t) else math.nan
     return t, y, tracks
 
 
@@ -367,7 +371,7 @@ def refined_measures(run_dir: str | Path) -> dict[str, Any] | None:
     -------
     dict or None
         ``new_high`` (per event: ``name``, ``rise``, ``decay``, ``decay_censored``,
-        ``interval``), ``chain_decay`` (per event: ``name``, ``fall``, ``interval``,
+        ``interval``, ``amplitude_rel``: the rise over the window's median ``<|N_s|>``), ``chain_decay`` (per event: ``name``, ``fall``, ``interval``,
         ``fall_intervals``) and ``lifetimes`` (rings against chains born inside the windows,
         :func:`~sinternet.network.events.compare_lifetimes`); None without refined events.
     """
@@ -385,13 +389,14 @@ def refined_measures(run_dir: str | Path) -> dict[str, Any] | None:
         dt = float(np.median(np.diff(t))) if len(t) > 1 else math.nan
         if ev["kind"] == "new_high":
             r = rise_decay_times(t, y)
+            r["amplitude_rel"] = r["amplitude"] / tracks["mean_abs_N"]
             out["new_high"].append({"name": ev["name"], "interval": dt, **r})
         else:
             fall = decay_time(t, y)
             out["chain_decay"].append({"name": ev["name"], "interval": dt, "fall": fall,
                                        "fall_intervals": fall / dt if dt > 0 else math.nan})
         for kind, g in (("ring", "ring_tracks"), ("chain", "chain_tracks")):
-            tab = tracks.get(g, {})
+            tab = tracks.get(g) or {}
             if not len(tab.get("first_frame", [])):
                 continue
             born = np.asarray(tab["first_frame"]) > 0  # born inside the window

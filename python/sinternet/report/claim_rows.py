@@ -45,6 +45,8 @@ LARGEST_RING = (12, 25)
 RATIO_RANGE = (2.0 / 3.0, 1.5)
 #: Fig. 7: "suddenly": rise time below this fraction of the decay time.
 SUDDEN = 0.2
+#: Fig. 7: a window counts when the force rises by at least this many <|N_s|> (of the window).
+MIN_RISE = 0.5
 #: Fig. 8: "gradually": the 90 -> 10 % fall spans at least this many dense frame intervals.
 GRADUAL_INTERVALS = 3.0
 #: Fig. 8: "in most cases".
@@ -306,6 +308,11 @@ def fig7_sudden(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     evs = (ref or {}).get("new_high") or []
     if not evs:
         return Verdict("no refined new high forces", f"{NOT_TESTED}: run sinternet refine first")
+    small = [e for e in evs if not e.get("amplitude_rel", math.inf) >= MIN_RISE]
+    evs = [e for e in evs if e not in small]
+    if not evs:
+        return Verdict(f"{len(small)} refined windows, none with a rise of >= {MIN_RISE} "
+                       "<|N_s|>", f"{NOT_TESTED}: no high force appears in the windows")
     sudden = slow = 0
     parts = []
     for e in evs:
@@ -316,7 +323,8 @@ def fig7_sudden(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
             slow += 1
         parts.append(f"{fmt(rise, 2)}/{'>' if cens else ''}{fmt(decay, 2)} s")
     value = (f"rise/decay of |N_s| in {len(evs)} dense windows (interval "
-             f"{fmt(evs[0]['interval'], 2)} s): " + ", ".join(parts))
+             f"{fmt(evs[0]['interval'], 2)} s): " + ", ".join(parts)
+             + (f" ({len(small)} more with a rise below {MIN_RISE} <|N_s|>)" if small else ""))
     if 2 * sudden > len(evs):
         return Verdict(value, HOLDS)
     if 2 * slow >= len(evs):
@@ -545,7 +553,8 @@ def all_claims() -> tuple[Claim, ...]:
                    f"one-sided log-rank p < {ALPHA}", "the run's (1 <|N_s|>)", fig6_dense),
              Claim("fig7", "Fig. 7", "A high-force chain appears suddenly",
                    "rise (10->90 %) and decay (90->10 %) times of |N_s| of the new high force "
-                   "in the refined windows", f"rise < {SUDDEN} x decay in most windows",
+                   "in the refined windows (rises of >= 0.5 <|N_s|>)",
+                   f"rise < {SUDDEN} x decay in most windows",
                    "the run's (1 <|N_s|>)", fig7_sudden)]
     rows += fam("fig7far")
     rows += [Claim("fig8", "Fig. 8", "A high-force chain decays gradually",

@@ -86,7 +86,7 @@ def measures_of(run: str | Path | Mapping[str, Any] | None) -> Mapping[str, Any]
     """
     if run is None or isinstance(run, Mapping):
         return run
-    from sinternet.report.claim_measures import run_measures
+    from sinternet.report.claim_measures import MEASURES_VERSION, run_measures
     from sinternet.report.paper import find_h5
 
     p = Path(run)
@@ -99,7 +99,7 @@ def measures_of(run: str | Path | Mapping[str, Any] | None) -> Mapping[str, Any]
     if cache.is_file() and all(cache.stat().st_mtime >= q.stat().st_mtime for q in deps):
         try:
             got = json.loads(cache.read_text())
-            if got.get("h5") == str(h5):
+            if got.get("h5") == str(h5) and got.get("version") == MEASURES_VERSION:
                 return got
         except ValueError:
             pass
