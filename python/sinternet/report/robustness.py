@@ -295,23 +295,22 @@ def _lock(folder: Path) -> bool:
     return False
 
 
-def _claims_code_sha() -> str:
-    """A hash of the code that measures an analysed run for the claims (the verdicts are
-    made again from the measures on every call)."""
-    from sinternet.network import events, fates, forces
+def _claims_code_version() -> Any:
+    """The version of the claim measures (a new one redoes the cached measures; the verdicts
+    are made again from the measures on every call)."""
     from sinternet.report import claim_measures
 
-    mods = (claim_measures, events, fates, forces)
-    return _sha(b"".join(Path(m.__file__).read_bytes() for m in mods))
+    return getattr(claim_measures, "MEASURES_VERSION", None)
 
 
 def _run_measures(folder: Path, key: Mapping[str, Any]) -> tuple[dict[str, Any], float]:
     """:func:`~sinternet.report.claim_measures.run_measures` of a run, cached in
-    :data:`RUN_MEASURES_NAME` for the run's key and the claims code; and the seconds it took."""
+    :data:`RUN_MEASURES_NAME` for the run's key and the measures' version; and the seconds it
+    took."""
     from sinternet.report.claim_measures import run_measures
 
     path = folder / RUN_MEASURES_NAME
-    mkey = {**key, "code": _claims_code_sha()}
+    mkey = {**key, "measures_version": _claims_code_version()}
     if path.is_file():
         old = json.loads(path.read_text())
         if old.get("key") == mkey:
