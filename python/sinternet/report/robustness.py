@@ -213,7 +213,9 @@ def _prepare(case: Case, st: Settings) -> tuple[dict[str, Any], str]:
     from sinternet import cli, packing
 
     text = cli.pipeline_config(st.tend, st.frames, st.preset, case.seed, case.integrator)
-    key = {**case.key(st), "packing_code": _sha(Path(packing.__file__).read_bytes()),
+    src = Path(packing.__file__)
+    files = sorted(src.parent.glob("*.py")) if src.name == "__init__.py" else [src]
+    key = {**case.key(st), "packing_code": _sha(b"".join(f.read_bytes() for f in files)),
            "config_sha": _config_sha(text), "np": st.np}
     return key, text
 
