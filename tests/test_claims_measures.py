@@ -5,6 +5,7 @@ log-rank test, and :func:`run_measures` on a hand-made run (dumps -> analysis ->
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -168,8 +169,21 @@ def test_run_measures_of_a_hand_made_run(made_run):
     assert rows["fig9split@1"]["explicit_verdict"] == cl.HOLDS
     assert rows["fig3"]["explicit_verdict"] == cl.FAILS  # equal squares: kept ones not larger
     assert rows["fig6dense"]["explicit_verdict"].startswith(cl.NOT_TESTED)  # not refined
-    # the measures are cached next to the HDF5 and reused
-    assert (run / "claim_measures.json").is_file()
+    # the measures are cached next to the HDF5 and reused, however the run is named
+    cache = run / "claim_measures.json"
+    assert cache.is_file()
+    stamp = cache.stat().st_mtime_ns
+    import os
+
+    here = os.getcwd()
+    try:
+        os.chdir(run.parent)
+        again = cl.evaluate_claims(explicit=Path(run.name))
+    finally:
+        os.chdir(here)
+    assert cache.stat().st_mtime_ns == stamp  # not recomputed
+    assert [r["explicit_verdict"] for r in again] == [r["explicit_verdict"]
+                                                       for r in rows.values()]
 
 
 @pytest.fixture(scope="module")

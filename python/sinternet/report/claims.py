@@ -99,7 +99,8 @@ def measures_of(run: str | Path | Mapping[str, Any] | None) -> Mapping[str, Any]
     if cache.is_file() and all(cache.stat().st_mtime >= q.stat().st_mtime for q in deps):
         try:
             got = json.loads(cache.read_text())
-            if got.get("h5") == str(h5) and got.get("version") == MEASURES_VERSION:
+            same = Path(got.get("h5", "")).resolve() == h5.resolve()
+            if same and got.get("version") == MEASURES_VERSION:
                 return got
         except ValueError:
             pass
