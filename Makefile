@@ -6,7 +6,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 PY     := $(BIN)/python
 STAMP  := $(VENV)/.sinternet-installed
-SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(wildcard inputs/*) $(shell find python -name "*.py")
+SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(wildcard inputs/*) $(shell find python -name "*.py") \
+           workflows/pyproject.toml $(wildcard workflows/sinternet_studies/*.py)
 # the build requirements (the lammps wheel whose headers the plugin is built against, and the
 # build backend), read from pyproject.toml: the one place where versions are pinned
 PINS   := $(shell sed -n 's/^requires = \[\(.*\)\]$$/\1/p' pyproject.toml | tr ',' ' ')
@@ -21,10 +22,12 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 
 # The plugin is compiled against the headers of the lammps wheel, so that wheel (and the build
-# backend) go in first; then the package builds without an isolated build environment.
+# backend) go in first; then the package builds without an isolated build environment, and the
+# studies (sinternet_studies, in workflows/: not part of the core package) beside it.
 $(STAMP): $(PY) $(SOURCES)
 	$(PY) -m pip install --quiet --disable-pip-version-check $(PINS)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-build-isolation ".[test]"
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-build-isolation --no-deps ./workflows
 	@touch $(STAMP)
 
 setup: $(STAMP)

@@ -15,8 +15,8 @@ from sinternet import physics
 from sinternet.network import events as ev
 from sinternet.network import fates
 from sinternet.network.forces import coefficient_of_variation
-from sinternet.report import claims as cl
-from sinternet.report.claim_measures import decay_time, run_measures
+from sinternet_studies import claims as cl
+from sinternet_studies.claim_measures import decay_time, run_measures
 
 
 def test_pore_fates_by_the_faces_inside():

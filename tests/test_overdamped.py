@@ -710,8 +710,8 @@ def test_hinge_takes_the_explicit_limit():
     makes every CG increment exactly mass-orthogonal to the mechanisms, as the m -> 0 limit of
     explicit DEM does, and reproduces that limit.  The per-particle scaled mass preconditioner
     ('mass') takes the hinge differently (a few 1e-4 R on the gap)."""
-    from sinternet.report.common import rule_mass, simulate
-    from sinternet.report.transient import AMIN, three_discs
+    from sinternet_studies.common import rule_mass, simulate
+    from sinternet_studies.transient import AMIN, three_discs
 
     x, r = three_discs()
     R, T = float(r[0]), 100.0

@@ -16,8 +16,8 @@ import pytest
 
 import dumpfactory
 from sinternet import physics
-from sinternet.report import claims as cl
-from sinternet.report.paper import paper_run_figures
+from sinternet_studies import claims as cl
+from sinternet_studies.paper import paper_run_figures
 
 R = 40e-6
 STEPS = (0, 5000, 10000, 25000, 30000)
@@ -152,7 +152,7 @@ def test_evaluate_claims_from_run_folders_and_the_files_written(two_runs, tmp_pa
     assert [r["key"] for r in got["claims"]] == [c.key for c in cl.CLAIMS]
     assert got["sources"] == {"explicit": str(ex)}
     # the make-run layout: --run DIR with explicit/ and overdamped/ inside stands for both
-    from sinternet.report.paper import resolve_runs
+    from sinternet_studies.paper import resolve_runs
 
     (tmp_path / "lay" / "explicit").mkdir(parents=True)
     (tmp_path / "lay" / "overdamped").mkdir()

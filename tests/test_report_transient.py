@@ -1,4 +1,4 @@
-"""Study ``transient`` (sinternet.report.transient) in fast mode: its outputs checked for content.
+"""Study ``transient`` (sinternet_studies.transient) in fast mode: its outputs checked for content.
 
 The study runs once (a module fixture, a few seconds) into a temporary report folder.
 """
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sinternet import physics, report
-from sinternet.report import transient
+from sinternet_studies import transient
 
 
 @pytest.fixture(scope="module")

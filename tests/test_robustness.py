@@ -1,4 +1,4 @@
-"""The robustness study (sinternet.report.robustness) in fast mode, checked on its values.
+"""The robustness study (sinternet_studies.robustness) in fast mode, checked on its values.
 
 The fast study (a 60-disc layer, two seeds per integrator, equal and spread necks) runs once
 into a temporary folder; the checks recompute its counts and statistics from the per-seed
@@ -19,8 +19,8 @@ import pytest
 
 from sinternet import packing, physics, store
 from sinternet.errors import UserError
-from sinternet.report import claims
-from sinternet.report import robustness as rb
+from sinternet_studies import claims
+from sinternet_studies import robustness as rb
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
-"""The studies of sinternet.report in fast mode: their outputs checked for content.
+"""The studies of sinternet_studies in fast mode: their outputs checked for content.
 
 Each study runs once (module fixtures) into a temporary report folder; together they take
 well under a minute.
@@ -408,7 +408,7 @@ def test_work_precision_500_section_without_the_json(tmp_path):
     out.mkdir()
     info = report.layer500_part(empty, out)
     assert info["status"] == "missing" and info["rows"] == []
-    from sinternet.report.work_precision import _section_layer500
+    from sinternet_studies.work_precision import _section_layer500
 
     text = "\n".join(_section_layer500(info))
     assert "No result file" in text and f"`{report.LAYER500_COMMAND}`" in text

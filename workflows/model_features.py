@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Study 'features' of the sinternet report (thin wrapper of sinternet.report).
+"""Study 'features' of the sinternet report (thin wrapper of sinternet_studies).
 
     python workflows/model_features.py [--fast] [--output report/]
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 
-from sinternet import report
+import sinternet_studies as report
 
 if __name__ == "__main__":
     sys.exit(report.main(["features", *sys.argv[1:]]))

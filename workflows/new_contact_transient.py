@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Study 'transient' of the sinternet report (thin wrapper of sinternet.report).
+"""Study 'transient' of the sinternet report (thin wrapper of sinternet_studies).
 
     python workflows/new_contact_transient.py [--fast] [--output report/]
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 
-from sinternet import report
+import sinternet_studies as report
 
 if __name__ == "__main__":
     sys.exit(report.main(["transient", *sys.argv[1:]]))

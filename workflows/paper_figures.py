@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Study 'paper' of the sinternet report (thin wrapper of sinternet.report).
+"""Study 'paper' of the sinternet report (thin wrapper of sinternet_studies).
 
     python workflows/paper_figures.py [--fast] [--output report/] [--run runs/paper500]
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 
-from sinternet import report
+import sinternet_studies as report
 
 if __name__ == "__main__":
     sys.exit(report.main(["paper", *sys.argv[1:]]))

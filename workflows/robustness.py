@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Robustness of the paper's claims over packings (sinternet.report.robustness).
+"""Robustness of the paper's claims over packings (sinternet_studies.robustness).
 
     python workflows/robustness.py [--fast] [--output report/] [--results workflows/results]
         [--seeds-overdamped 10] [--seeds-explicit 3] [--necks default,spread]
@@ -22,7 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from sinternet.errors import UserError
-from sinternet.report import robustness as rb
+from sinternet_studies import robustness as rb
 
 HERE = Path(__file__).resolve().parent
 

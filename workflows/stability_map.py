@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Study 'stability' of the sinternet report (thin wrapper of sinternet.report).
+"""Study 'stability' of the sinternet report (thin wrapper of sinternet_studies).
 
     python workflows/stability_map.py [--fast] [--output report/]
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 
-from sinternet import report
+import sinternet_studies as report
 
 if __name__ == "__main__":
     sys.exit(report.main(["stability", *sys.argv[1:]]))

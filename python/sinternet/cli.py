@@ -10,7 +10,7 @@ Subcommands::
     sinternet analyze RUN_DIR --output FILE.h5 [--high-factor F] [--every N] [--quiet]
     sinternet pipeline --output DIR [--np 2] [--tend T] [--seed S] [--fresh] [--quiet]
     sinternet refine RUN_DIR [--top K] [--frames N] [--np N] [--kinds ...] [--quiet]
-    sinternet report ...           (sinternet.report, when it exists)
+    sinternet report ...           (the studies, sinternet_studies, when installed)
 
 Every :class:`~sinternet.errors.UserError` is printed as one line ``sinternet: error: ...``
 and the command exits with status 2, without a traceback.
@@ -147,7 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="pack, run and analyse the paper's 500-disc layer (make run)",
                         description="The main job: pack the paper's 500-particle layer, sinter "
                         "it on --np MPI ranks (explicit DEM, dt = 1 s, automatic mass scaling), "
-                        "analyse it to DIR/network.h5 and draw the figures if sinternet.report "
+                        "analyse it to DIR/network.h5 and draw the figures if sinternet_studies "
                         "can. Everything goes to DIR.")
     pl.add_argument("--output", "-o", required=True, help="output folder")
     pl.add_argument("--np", type=_positive_int, default=2, help="MPI ranks of the run")
@@ -190,7 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
     rf.add_argument("--no-figures", action="store_true", help="no figures")
     rf.add_argument("--quiet", "-q", action="store_true", help="only the final lines")
 
-    rp = sub.add_parser("report", help="studies and figures (sinternet.report)", add_help=False)
+    rp = sub.add_parser("report", help="studies and figures (sinternet_studies)", add_help=False)
     rp.add_argument("args", nargs=argparse.REMAINDER)
     return p
 
@@ -268,7 +268,7 @@ def pipeline_config(tend: float, frames: int, preset: str = "paper500", seed: in
 
 def cmd_pipeline(args) -> int:
     from . import packing
-    from .lammps_env import mpiexec_command, subprocess_env
+    from .lammps_env import executable, mpiexec_command, subprocess_env
 
     out = Path(args.output).resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -306,7 +306,7 @@ def cmd_pipeline(args) -> int:
         say(f"[1/4] pack: reusing {out / 'packing.data'}")
 
     # 2. run on --np ranks
-    sinternet = _sinternet_executable()
+    sinternet = executable("sinternet")
     if action == "reuse":
         say(f"[2/4] run: reusing the finished run in {out} (--fresh to redo it)")
     else:
@@ -390,32 +390,29 @@ def _pack_key(out: Path):
         return None
 
 
-def _pipeline_figures(out: Path, h5: Path, say) -> Path | None:
-    """Hook: ``sinternet.report.pipeline_figures(h5, folder)`` draws the figures if it exists."""
-    if importlib.util.find_spec("sinternet.report") is None:
-        say("  (no figures: sinternet.report is not available yet)")
+#: The studies (paper figures, claims, benchmarks tables) are a package of their own, installed
+#: beside the core package by ``make setup`` (``pip install ./workflows``).
+STUDIES_MISSING = ("the studies package (sinternet_studies) is not installed: run "
+                   "'pip install --no-build-isolation ./workflows' in the repository (make setup does)")
+
+
+def _studies():
+    """The studies package, or None when it is not installed."""
+    if importlib.util.find_spec("sinternet_studies") is None:
         return None
-    report = importlib.import_module("sinternet.report")
-    fn = getattr(report, "pipeline_figures", None)
-    if fn is None:
-        say("  (no figures: sinternet.report has no pipeline_figures(h5, folder) yet)")
+    return importlib.import_module("sinternet_studies")
+
+
+def _pipeline_figures(out: Path, h5: Path, say) -> Path | None:
+    """The paper's figures of a run, drawn by the studies package when it is installed."""
+    studies = _studies()
+    if studies is None:
+        say(f"  (no figures: {STUDIES_MISSING})")
         return None
     folder = out / "figures"
     folder.mkdir(exist_ok=True)
-    fn(h5, folder)
+    studies.pipeline_figures(h5, folder)
     return folder
-
-
-def _sinternet_executable() -> str:
-    here = Path(sys.executable).parent / "sinternet"
-    if here.exists():
-        return str(here)
-    from shutil import which
-
-    found = which("sinternet")
-    if found is None:
-        raise UserError("the 'sinternet' command is not on PATH (pip install the package)")
-    return found
 
 
 def cmd_refine(args) -> int:
@@ -445,12 +442,10 @@ def cmd_refine(args) -> int:
 
 
 def cmd_report(args) -> int:
-    if importlib.util.find_spec("sinternet.report") is None:
-        raise UserError("sinternet report is not available yet (no sinternet.report module)")
-    report = importlib.import_module("sinternet.report")
-    if not hasattr(report, "main"):
-        raise UserError("sinternet report is not available yet (sinternet.report has no main)")
-    return int(report.main(args.args) or 0)
+    studies = _studies()
+    if studies is None:
+        raise UserError(f"sinternet report needs the studies: {STUDIES_MISSING}")
+    return int(studies.main(args.args) or 0)
 
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
@@ -491,7 +486,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _main(argv: list[str]) -> int:
     try:
         parser = build_parser()
-        if argv[:1] == ["report"]:  # everything after 'report' belongs to sinternet.report
+        if argv[:1] == ["report"]:  # everything after 'report' belongs to sinternet_studies
             ns = argparse.Namespace(command="report", args=argv[1:])
         else:
             ns = parser.parse_args(argv)

@@ -17,7 +17,7 @@ import numpy as np
 
 from sinternet import physics
 from sinternet.physics import COPPER, Material
-from sinternet.report.common import (SimResult, fit_slope, fmt, md_table, rule_mass, simulate,
+from sinternet_studies.common import (SimResult, fit_slope, fmt, md_table, rule_mass, simulate,
                                      write_csv)
 
 #: The two-particle problem: the paper's copper discs (R = 127 um) with h0 = 1e-3 R.

@@ -37,9 +37,9 @@ dt is stable and << T).  :func:`universal_transient` solves the dimensionless pr
 and the line 1-3), together with the floor time m / (2 c_n(amin)) that the naive estimate
 would give.
 
-The study lives in four modules: :mod:`~sinternet.report.transient_scales` (the case and its
-inertial scales), :mod:`~sinternet.report.transient_runs` (the three-disc simulation and its
-measures), :mod:`~sinternet.report.transient_report` (CSV, figures, section) and this one (the
+The study lives in four modules: :mod:`~sinternet_studies.transient_scales` (the case and its
+inertial scales), :mod:`~sinternet_studies.transient_runs` (the three-disc simulation and its
+measures), :mod:`~sinternet_studies.transient_report` (CSV, figures, section) and this one (the
 study's runs and summary).  Every public name of the four is importable from here.
 """
 
@@ -53,12 +53,12 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from sinternet import physics
-from sinternet.report.common import AMIN, fit_slope, rule_mass, simulate, write_csv, write_json
-from sinternet.report.index import write_index
-from sinternet.report.transient_report import (figure_curves, figure_scaled, section_transient,
+from sinternet_studies.common import AMIN, fit_slope, rule_mass, simulate, write_csv, write_json
+from sinternet_studies.index import write_index
+from sinternet_studies.transient_report import (figure_curves, figure_scaled, section_transient,
                                                write_traces)
-from sinternet.report.transient_runs import Trace, run_three_discs, transient_metrics
-from sinternet.report.transient_scales import (INERTIA, TRANSIENT_GAP_OVER_R, TRANSIENT_H0_OVER_R,
+from sinternet_studies.transient_runs import Trace, run_three_discs, transient_metrics
+from sinternet_studies.transient_scales import (INERTIA, TRANSIENT_GAP_OVER_R, TRANSIENT_H0_OVER_R,
                                                TRANSIENT_RADIUS, closing_mode_mass,
                                                inertial_scales, three_discs,
                                                universal_transient)

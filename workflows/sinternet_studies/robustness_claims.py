@@ -1,6 +1,6 @@
-"""The claims of one analysed run, for the robustness study (:mod:`sinternet.report.robustness`).
+"""The claims of one analysed run, for the robustness study (:mod:`sinternet_studies.robustness`).
 
-:func:`claim_rows` is a thin adapter of :func:`sinternet.report.claims.evaluate_claims`: the
+:func:`claim_rows` is a thin adapter of :func:`sinternet_studies.claims.evaluate_claims`: the
 rows one run can decide, each with the number its verdict compares with a threshold;
 :func:`force_measures` and :func:`force_row` add the size of the force network.
 """
@@ -13,8 +13,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from sinternet.report import claims as claims_mod
-from sinternet.report.common import fmt
+from sinternet_studies import claims as claims_mod
+from sinternet_studies.common import fmt
 
 HOLDS, FAILS, NOT_TESTED = claims_mod.HOLDS, claims_mod.FAILS, claims_mod.NOT_TESTED
 
@@ -99,7 +99,7 @@ EXCLUDED = ("fig1", "fig2", "threshold", "fig6dense", "fig7", "fig8")
 def _measure(key: str, m: Mapping[str, Any]) -> tuple[str, float, float, bool]:
     """The number a claim row's verdict compares with its threshold: (what, threshold, value,
     log scale); NaN for rows without one."""
-    from sinternet.report import claim_rows as cr
+    from sinternet_studies import claim_rows as cr
 
     base, _, f = key.partition("@")
     t = (m.get("thresholds") or {}).get(f, {}) if f else {}
@@ -141,14 +141,14 @@ def _measure(key: str, m: Mapping[str, Any]) -> tuple[str, float, float, bool]:
 def claim_rows(measures: Mapping[str, Any], integrator: str) -> list[dict[str, Any]]:
     """The claims of Fig. 3-9 for one analysed run: verdict and the measure behind it.
 
-    A thin adapter of :func:`sinternet.report.claims.evaluate_claims`: every row that one
+    A thin adapter of :func:`sinternet_studies.claims.evaluate_claims`: every row that one
     500-particle run can decide (not :data:`EXCLUDED`) for this run alone, with the number
     its verdict compares with a threshold (:func:`_measure`).
 
     Parameters
     ----------
     measures : mapping
-        :func:`sinternet.report.claim_measures.run_measures` of the run.
+        :func:`sinternet_studies.claim_measures.run_measures` of the run.
     integrator : str
         ``explicit`` or ``overdamped``.
 
@@ -177,7 +177,7 @@ def claim_rows(measures: Mapping[str, Any], integrator: str) -> list[dict[str, A
 def force_row(force: Mapping[str, float], t: float) -> dict[str, Any]:
     """The force-network premise of Fig. 2 and 4-9 as a claim row: <|N_s|>/F_s at time t.
 
-    Holds when <|N_s|>/F_s >= :data:`sinternet.report.claims.FORCE_FLOOR` (below it the
+    Holds when <|N_s|>/F_s >= :data:`sinternet_studies.claims.FORCE_FLOOR` (below it the
     contacts are balanced to solver noise: no force network).
     """
     m = float(force.get(f"mean_absN_Fs@{t:g}", math.nan))

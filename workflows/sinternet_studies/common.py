@@ -1,4 +1,4 @@
-"""The simulation core and the helpers shared by every study of :mod:`sinternet.report`.
+"""The simulation core and the helpers shared by every study of :mod:`sinternet_studies`.
 
 :func:`simulate` runs free sintering of a few discs in-process (``lammps.lammps`` with the
 plugin) and returns :class:`Snapshot` objects; :func:`frame_errors` compares two snapshots; the

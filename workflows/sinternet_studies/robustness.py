@@ -9,7 +9,7 @@ layer in fast mode) for several seeds, with two initial neck states,
 
 and with both integrators (explicit DEM at the pipeline's settings, the inertia-free
 overdamped integrator).  Every run is analysed (:func:`sinternet.analyze.analyze_run`) and its
-claims are evaluated by :mod:`sinternet.report.claims` through :func:`claim_rows`, a thin
+claims are evaluated by :mod:`sinternet_studies.claims` through :func:`claim_rows`, a thin
 adapter that gives each claim one number (its measure) and the verdict.  The study then counts,
 per claim, neck state and integrator, in how many seeds the claim holds, with the median,
 quartiles and range of the measure over the seeds (:func:`aggregate`).
@@ -35,8 +35,8 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from sinternet.errors import UserError
-from sinternet.report import claims as claims_mod
-from sinternet.report.robustness_claims import (EXCLUDED, claim_rows, force_measures,
+from sinternet_studies import claims as claims_mod
+from sinternet_studies.robustness_claims import (EXCLUDED, claim_rows, force_measures,
                                                  force_row)
 
 #: The integrators, in the order of the table's columns.
@@ -300,16 +300,16 @@ def _lock(folder: Path) -> bool:
 def _claims_code_version() -> Any:
     """The version of the claim measures (a new one redoes the cached measures; the verdicts
     are made again from the measures on every call)."""
-    from sinternet.report import claim_measures
+    from sinternet_studies import claim_measures
 
     return getattr(claim_measures, "MEASURES_VERSION", None)
 
 
 def _run_measures(folder: Path, key: Mapping[str, Any]) -> tuple[dict[str, Any], float]:
-    """:func:`~sinternet.report.claim_measures.run_measures` of a run, cached in
+    """:func:`~sinternet_studies.claim_measures.run_measures` of a run, cached in
     :data:`RUN_MEASURES_NAME` for the run's key and the measures' version; and the seconds it
     took."""
-    from sinternet.report.claim_measures import run_measures
+    from sinternet_studies.claim_measures import run_measures
 
     path = folder / RUN_MEASURES_NAME
     mkey = {**key, "measures_version": _claims_code_version()}
@@ -531,8 +531,8 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
         ``settings``, ``records`` (per seed, :func:`run_case`), ``table`` (:func:`aggregate`),
         ``across_necks``, ``seconds`` and the paths written.
     """
-    from sinternet.report.index import write_index
-    from sinternet.report.robustness_output import robustness_figure, robustness_markdown, section
+    from sinternet_studies.index import write_index
+    from sinternet_studies.robustness_output import robustness_figure, robustness_markdown, section
 
     st = (settings or (fast_settings() if fast else Settings())).check()
     folder = Path(output) / "robustness"

@@ -1,12 +1,12 @@
 """The claims table of the paper study: one row per claim, explicit DEM and overdamped side by side.
 
-Each claim of Wang & Chen (rows: :data:`CLAIMS`, defined in :mod:`sinternet.report.claim_rows`
+Each claim of Wang & Chen (rows: :data:`CLAIMS`, defined in :mod:`sinternet_studies.claim_rows`
 with their measures and criteria) is evaluated separately for the two integrators from
 
 * Fig. 1 and Fig. 2: the 50-particle benchmarks (explicit DEM at three steps; the overdamped
   reference of the same packings), optional;
 * Fig. 3-9: the analysed 500-particle runs, measured by
-  :func:`sinternet.report.claim_measures.run_measures`; a run not given makes its column
+  :func:`sinternet_studies.claim_measures.run_measures`; a run not given makes its column
   ``not run``.
 
 Every evaluation gives a value (what was measured, as text) and a verdict beginning with one of
@@ -22,8 +22,8 @@ import json
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from sinternet.report.claim_rows import CLAIMS, Claim
-from sinternet.report.verdicts import (FAILS, FORCE_FLOOR, HOLDS, INTEGRATORS, NOT_RUN,
+from sinternet_studies.claim_rows import CLAIMS, Claim
+from sinternet_studies.verdicts import (FAILS, FORCE_FLOOR, HOLDS, INTEGRATORS, NOT_RUN,
                                        NOT_TESTED, PACKINGS, Verdict, depends_on_inertia,
                                        verdict_class)
 
@@ -46,9 +46,9 @@ def claims_table(f1: Mapping[str, Any] | None, f2: Mapping[str, Any] | None,
         Fig. 2 results (``<benchmark>_chain_fraction_<factor>`` and the ``_overdamped_``
         counterparts, ``<benchmark>_overdamped_force_max``).
     runs : mapping
-        :func:`~sinternet.report.claim_measures.run_measures` of the 500-particle runs under
+        :func:`~sinternet_studies.claim_measures.run_measures` of the 500-particle runs under
         ``"explicit"`` and/or ``"overdamped"`` (a run summary of
-        :func:`~sinternet.report.paper.paper_run_figures` also works: its ``measures``).
+        :func:`~sinternet_studies.paper.paper_run_figures` also works: its ``measures``).
         The rows of Fig. 3-9 are listed only when at least one is given.
 
     Returns
@@ -86,8 +86,8 @@ def measures_of(run: str | Path | Mapping[str, Any] | None) -> Mapping[str, Any]
     """
     if run is None or isinstance(run, Mapping):
         return run
-    from sinternet.report.claim_measures import MEASURES_VERSION, run_measures
-    from sinternet.report.paper import find_h5
+    from sinternet_studies.claim_measures import MEASURES_VERSION, run_measures
+    from sinternet_studies.paper import find_h5
 
     p = Path(run)
     if p.is_dir():
@@ -139,11 +139,11 @@ def evaluate_claims(explicit: str | Path | Mapping[str, Any] | None = None,
     explicit, overdamped : path or mapping, optional
         The analysed 500-particle run of each integrator: its run folder (``network.h5``,
         optionally refined: ``events/``), its analysis HDF5, or measures already made by
-        :func:`~sinternet.report.claim_measures.run_measures`.  None: that column is
+        :func:`~sinternet_studies.claim_measures.run_measures`.  None: that column is
         ``not run``.
     fifty : path or mapping, optional
         The 50-particle results of Fig. 1 and 2: a mapping with ``fig1`` and ``fig2`` (as
-        :func:`sinternet.report.paper.study_paper` caches them in ``paper/fifty.json``), or
+        :func:`sinternet_studies.paper.study_paper` caches them in ``paper/fifty.json``), or
         the path of that file.  None: the Fig. 1/2 rows are ``not run``.
 
     Returns
@@ -187,7 +187,7 @@ def claims_markdown(claims: Sequence[Mapping[str, Any]]) -> str:
         claim | paper figure | measure | criterion (holds if) | high force | explicit DEM |
         overdamped | depends on inertia / mass scaling?
     """
-    from sinternet.report.common import md_table
+    from sinternet_studies.common import md_table
 
     return md_table(["claim", "paper figure", "measure", "holds if", "high force",
                      "explicit DEM", "overdamped", "depends on inertia / mass scaling?"],

@@ -3,8 +3,8 @@
 Two free particles against the closed form ``h^3 = h0^3 + 27 gamma Delta_b t / (4 R_p)``, and
 the 50-particle random and regular benchmarks against a converged overdamped reference; the
 paper's 500-particle layer from its benchmark's result file.  One module per part
-(:mod:`~sinternet.report.work_precision_two`, :mod:`~sinternet.report.work_precision_bench50`,
-:mod:`~sinternet.report.work_precision_layer500`); this one runs the study and writes its
+(:mod:`~sinternet_studies.work_precision_two`, :mod:`~sinternet_studies.work_precision_bench50`,
+:mod:`~sinternet_studies.work_precision_layer500`); this one runs the study and writes its
 section.  Every public name of the parts is importable from here.
 """
 
@@ -15,13 +15,13 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from sinternet.report.common import read_csv, write_json
-from sinternet.report.index import write_index
-from sinternet.report.work_precision_bench50 import section_benchmarks, work_precision_benchmarks
-from sinternet.report.work_precision_layer500 import (LAYER500_COMMAND, LAYER500_FILE,
+from sinternet_studies.common import read_csv, write_json
+from sinternet_studies.index import write_index
+from sinternet_studies.work_precision_bench50 import section_benchmarks, work_precision_benchmarks
+from sinternet_studies.work_precision_layer500 import (LAYER500_COMMAND, LAYER500_FILE,
                                                       layer500_figure, layer500_part,
                                                       layer500_rows, section_layer500)
-from sinternet.report.work_precision_two import (DTS, FIXED_MASSES, TIMES_FAST, TIMES_FULL,
+from sinternet_studies.work_precision_two import (DTS, FIXED_MASSES, TIMES_FAST, TIMES_FULL,
                                                  TWO_H0_OVER_R, TWO_RADIUS, section_two,
                                                  two_particle_lag, two_particles,
                                                  work_precision_two)

@@ -2,7 +2,7 @@
 
 :func:`run_measures` reads the analysis HDF5 of a run (``network.h5``) and, when the run was
 refined, its dense event windows (``events/index.json`` and ``events/*/network.h5``), and
-returns plain numbers for every claim of Fig. 3-9 (:mod:`sinternet.report.claims` turns them
+returns plain numbers for every claim of Fig. 3-9 (:mod:`sinternet_studies.claims` turns them
 into verdicts).  Definitions:
 
 Fig. 3

@@ -11,8 +11,8 @@ import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from sinternet.report.common import fmt, md_table, write_csv
-from sinternet.report.results import BenchmarkLayoutError, need, positive, results_dir
+from sinternet_studies.common import fmt, md_table, write_csv
+from sinternet_studies.results import BenchmarkLayoutError, need, positive, results_dir
 
 LAYER500_FILE = "bench_overdamped.json"
 LAYER500_COMMAND = "python workflows/bench_overdamped.py"

@@ -6,10 +6,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 from sinternet.physics import COPPER
-from sinternet.report.common import (AMIN, benchmark_packing, fmt, frame_errors, md_table,
+from sinternet_studies.common import (AMIN, benchmark_packing, fmt, frame_errors, md_table,
                                      neck_scale, reference_run, rule_mass, simulate, write_csv,
                                      write_json)
-from sinternet.report.index import write_index
+from sinternet_studies.index import write_index
 
 
 def study_features(output: str | Path = "report", fast: bool = False,

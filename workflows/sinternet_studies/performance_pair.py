@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from sinternet.report.common import fmt, md_table
-from sinternet.report.results import BenchmarkLayoutError, need, positive
+from sinternet_studies.common import fmt, md_table
+from sinternet_studies.results import BenchmarkLayoutError, need, positive
 
 #: Labels of the two pair styles of ``bench_pair.json`` (its keys -> the style names).
 PAIR_STYLES = {"sinter": "sinter/coble", "granular": "granular"}

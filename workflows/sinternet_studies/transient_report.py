@@ -8,9 +8,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sinternet import physics
-from sinternet.report.common import fmt, md_table, write_csv
-from sinternet.report.transient_runs import Trace
-from sinternet.report.transient_scales import TRANSIENT_RADIUS, closing_mode_mass, inertial_scales
+from sinternet_studies.common import fmt, md_table, write_csv
+from sinternet_studies.transient_runs import Trace
+from sinternet_studies.transient_scales import TRANSIENT_RADIUS, closing_mode_mass, inertial_scales
 
 
 def write_traces(path: Path, traces: Sequence[Trace]) -> Path:
@@ -137,7 +137,7 @@ def section_transient(s: Mapping[str, Any]) -> str:
     Parameters
     ----------
     s : mapping
-        The summary of :func:`sinternet.report.transient.study_transient`.
+        The summary of :func:`sinternet_studies.transient.study_transient`.
 
     Returns
     -------

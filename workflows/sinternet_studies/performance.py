@@ -15,9 +15,9 @@ atom counts, memory), never copied from a derived field or typed in:
 A missing result file is reported in its section with the command that writes it; JSON files of
 no known benchmark are flattened into an appendix.
 
-The sections are built by :mod:`~sinternet.report.performance_pair` (a),
-:mod:`~sinternet.report.performance_runs` (b-d) and
-:mod:`~sinternet.report.performance_overdamped` (e); every public name of those is importable
+The sections are built by :mod:`~sinternet_studies.performance_pair` (a),
+:mod:`~sinternet_studies.performance_runs` (b-d) and
+:mod:`~sinternet_studies.performance_overdamped` (e); every public name of those is importable
 from here.
 """
 
@@ -27,15 +27,15 @@ import json
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from sinternet.report.common import fmt, md_table, write_csv, write_json
-from sinternet.report.index import write_index
-from sinternet.report.performance_overdamped import (GOAL_ERROR, GOAL_WALL, overdamped_rows,
+from sinternet_studies.common import fmt, md_table, write_csv, write_json
+from sinternet_studies.index import write_index
+from sinternet_studies.performance_overdamped import (GOAL_ERROR, GOAL_WALL, overdamped_rows,
                                                      section_overdamped)
-from sinternet.report.performance_pair import (PAIR_STYLES, pair_cost_figure, pair_rows,
+from sinternet_studies.performance_pair import (PAIR_STYLES, pair_cost_figure, pair_rows,
                                                pair_speedups, section_pair)
-from sinternet.report.performance_runs import (analysis_rows, packing_rows, run_rows,
+from sinternet_studies.performance_runs import (analysis_rows, packing_rows, run_rows,
                                                section_analysis, section_packing, section_run)
-from sinternet.report.results import BenchmarkLayoutError, results_dir
+from sinternet_studies.results import BenchmarkLayoutError, results_dir
 
 __all__ = [
     "BENCHMARKS", "GOAL_ERROR", "GOAL_WALL", "PAIR_STYLES", "analysis_rows", "overdamped_rows",

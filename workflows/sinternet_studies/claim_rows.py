@@ -5,9 +5,9 @@ its numbers, so that every verdict can fail) and the function that evaluates it 
 integrator from
 
 * ``f1``, ``f2``: the Fig. 1 / Fig. 2 results of the 50-particle benchmarks
-  (:func:`sinternet.report.paper.study_paper`), or None;
+  (:func:`sinternet_studies.paper.study_paper`), or None;
 * ``runs[integrator]``: the measures of an analysed 500-particle run
-  (:func:`sinternet.report.claim_measures.run_measures`), or absent.
+  (:func:`sinternet_studies.claim_measures.run_measures`), or absent.
 
 The threshold-dependent rows (chains, high forces) are stated at every factor of
 :data:`~sinternet.network.forces.HIGH_FACTORS`; the strong network of the granular literature
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 from sinternet.network.forces import HIGH_FACTORS, STRONG_NETWORK_FACTOR
-from sinternet.report.verdicts import (FAILS, FORCE_FLOOR, HOLDS, NOT_TESTED, PACKINGS,
+from sinternet_studies.verdicts import (FAILS, FORCE_FLOOR, HOLDS, NOT_TESTED, PACKINGS,
                                        Verdict)
 
 #: Significance level of every rank test.
@@ -51,7 +51,7 @@ MIN_RISE = 0.5
 GRADUAL_INTERVALS = 3.0
 #: Fig. 8: "in most cases".
 MOST = 0.5
-#: Fig. 8: frames after the decay searched (:data:`sinternet.report.claim_measures.OPPOSITE_WINDOW`).
+#: Fig. 8: frames after the decay searched (:data:`sinternet_studies.claim_measures.OPPOSITE_WINDOW`).
 OPPOSITE_FRAMES = 5
 #: Fig. 9: the paper's 172 of 175 new contacts carry a high force: at least this fraction.
 NEW_HIGH = 0.9

@@ -26,7 +26,7 @@ import numpy as np
 
 from sinternet import physics
 from sinternet.physics import COPPER, Material
-from sinternet.report.common import AMIN
+from sinternet_studies.common import AMIN
 
 #: The three-disc case: radius (m), initial overlap of the two necks and gap of discs 1-3 (/R).
 TRANSIENT_RADIUS = 40e-6

@@ -2,7 +2,7 @@
 
 Fig. 1 and 2 from the 50-particle benchmarks run in-process; Fig. 3-9 and the animation from an
 analysed run folder (:func:`paper_run_figures`, also the figure hook of ``sinternet pipeline``
-through :func:`pipeline_figures`); :func:`sinternet.report.claims.claims_table` turns the
+through :func:`pipeline_figures`); :func:`sinternet_studies.claims.claims_table` turns the
 measurements into the claims table (one row per claim, explicit DEM and overdamped side by side).
 """
 
@@ -17,13 +17,13 @@ import numpy as np
 
 from sinternet import physics
 from sinternet.network.forces import HIGH_FACTORS
-from sinternet.report.claims import (claims_markdown, claims_table, claims_text, dump_json,
+from sinternet_studies.claims import (claims_markdown, claims_table, claims_text, dump_json,
                                      write_claims)
-from sinternet.report.common import (AMIN, Snapshot, benchmark_packing, contact_keys, fmt,
+from sinternet_studies.common import (AMIN, Snapshot, benchmark_packing, contact_keys, fmt,
                                      frame_errors, initial_necks, md_table, neck_scale,
                                      reference_run, rule_mass, simulate, write_csv, write_json)
-from sinternet.report.index import write_index
-from sinternet.report.paper_run import paper_run_figures
+from sinternet_studies.index import write_index
+from sinternet_studies.paper_run import paper_run_figures
 
 __all__ = ["chain_stats", "find_h5", "paper_run_figures", "pipeline_figures", "resolve_runs",
            "study_paper"]
@@ -286,7 +286,7 @@ def _run_part(key: str, rd: Path, out: Path, log: Callable[[str], None]) -> dict
     """Figures, measures and refined events of one run, reused when up to date."""
     import shutil
 
-    from sinternet.report.claims import measures_of
+    from sinternet_studies.claims import measures_of
 
     t0 = time.perf_counter()
     h5 = find_h5(rd)

@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping, Sequence
 
-from sinternet.report.common import count_cell, fmt, md_table, rate_cell
-from sinternet.report.results import BenchmarkLayoutError, need, positive
+from sinternet_studies.common import count_cell, fmt, md_table, rate_cell
+from sinternet_studies.results import BenchmarkLayoutError, need, positive
 
 
 def run_rows(data: Mapping[str, Any], where: str = "bench_run.json") -> list[dict[str, Any]]:

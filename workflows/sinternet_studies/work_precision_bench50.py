@@ -12,9 +12,9 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from sinternet import physics
-from sinternet.report.common import (AMIN, SimResult, benchmark_packing, fmt, frame_errors,
+from sinternet_studies.common import (AMIN, SimResult, benchmark_packing, fmt, frame_errors,
                                      md_table, neck_scale, rule_mass, simulate, write_csv)
-from sinternet.report.work_precision_two import DTS, wp_figure
+from sinternet_studies.work_precision_two import DTS, wp_figure
 
 
 def _benchmark_runs(name: str, times: Sequence[float], fast: bool, log: Callable[[str], None],

@@ -1,6 +1,6 @@
 """The three-disc simulation of study ``transient``: one run, sampled around the new contact.
 
-:func:`run_three_discs` runs discs 1-2-3 (:func:`sinternet.report.transient_scales.three_discs`)
+:func:`run_three_discs` runs discs 1-2-3 (:func:`sinternet_studies.transient_scales.three_discs`)
 in-process until a window after discs 1 and 3 touch and returns a :class:`Trace`;
 :func:`transient_metrics` compares a trace's new-contact transient with a reference's.
 """
@@ -16,9 +16,9 @@ import numpy as np
 
 from sinternet import physics
 from sinternet.physics import COPPER, Material
-from sinternet.report.common import AMIN, lammps_failure, open_lammps
-from sinternet.report.common import lammps_number as _f
-from sinternet.report.transient_scales import TRANSIENT_RADIUS, sign_changes
+from sinternet_studies.common import AMIN, lammps_failure, open_lammps
+from sinternet_studies.common import lammps_number as _f
+from sinternet_studies.transient_scales import TRANSIENT_RADIUS, sign_changes
 
 
 @dataclass

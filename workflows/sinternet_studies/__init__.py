@@ -48,17 +48,17 @@ Studies
 
 Modules
 -------
-:mod:`~sinternet.report.common`
+:mod:`~sinternet_studies.common`
     :func:`simulate`, :class:`Snapshot`, :func:`frame_errors`, the shared run helpers and the
     CSV/JSON/Markdown writers.
-:mod:`~sinternet.report.work_precision`, :mod:`~sinternet.report.stability`,
-:mod:`~sinternet.report.transient`, :mod:`~sinternet.report.paper`,
-:mod:`~sinternet.report.features`,
-:mod:`~sinternet.report.performance`
+:mod:`~sinternet_studies.work_precision`, :mod:`~sinternet_studies.stability`,
+:mod:`~sinternet_studies.transient`, :mod:`~sinternet_studies.paper`,
+:mod:`~sinternet_studies.features`,
+:mod:`~sinternet_studies.performance`
     One study each.
-:mod:`~sinternet.report.claims`
+:mod:`~sinternet_studies.claims`
     The claims table of the paper study (:func:`claims_table`, :func:`depends_on_inertia`).
-:mod:`~sinternet.report.index`
+:mod:`~sinternet_studies.index`
     :data:`STUDIES` (the order of the sections) and :func:`write_index`.
 
 Everything is re-exported here, so ``from sinternet import report; report.simulate(...)`` and
@@ -70,26 +70,26 @@ from __future__ import annotations
 import argparse
 from typing import Sequence
 
-from sinternet.report.claims import (CLAIMS, claims_markdown, claims_table,
+from sinternet_studies.claims import (CLAIMS, claims_markdown, claims_table,
                                      depends_on_inertia, verdict_class)
-from sinternet.report.common import (AMIN, DENSITY, INERTIA_TOL, KE_BLOWUP, SAFETY, SimResult,
+from sinternet_studies.common import (AMIN, DENSITY, INERTIA_TOL, KE_BLOWUP, SAFETY, SimResult,
                                      Snapshot, benchmark_packing, contact_keys, fit_slope, fmt,
                                      frame_errors, initial_necks, md_table, neck_scale,
                                      read_csv, reference_run, rule_mass, shrinkage, simulate,
                                      write_csv, write_json)
-from sinternet.report.features import study_features
-from sinternet.report.index import SECTION_TITLES, STUDIES, write_index
-from sinternet.report.paper import (_contacts_of, chain_stats, paper_run_figures,
+from sinternet_studies.features import study_features
+from sinternet_studies.index import SECTION_TITLES, STUDIES, write_index
+from sinternet_studies.paper import (_contacts_of, chain_stats, paper_run_figures,
                                     pipeline_figures, study_paper)
-from sinternet.report.robustness import study_robustness
-from sinternet.report.performance import (analysis_rows, overdamped_rows, packing_rows,
+from sinternet_studies.robustness import study_robustness
+from sinternet_studies.performance import (analysis_rows, overdamped_rows, packing_rows,
                                           pair_rows, pair_speedups, run_rows, study_performance)
-from sinternet.report.stability import classify, largest_dts, real_mass, study_stability
-from sinternet.report.stability import method_of as stability_method
-from sinternet.report.transient import (Trace, closing_mode_mass, inertial_scales,
+from sinternet_studies.stability import classify, largest_dts, real_mass, study_stability
+from sinternet_studies.stability import method_of as stability_method
+from sinternet_studies.transient import (Trace, closing_mode_mass, inertial_scales,
                                         run_three_discs, study_transient, three_discs,
                                         transient_metrics, universal_transient)
-from sinternet.report.work_precision import (DTS, FIXED_MASSES, LAYER500_COMMAND, LAYER500_FILE,
+from sinternet_studies.work_precision import (DTS, FIXED_MASSES, LAYER500_COMMAND, LAYER500_FILE,
                                              TIMES_FAST, TIMES_FULL, TWO_H0_OVER_R, TWO_RADIUS,
                                              layer500_part, layer500_rows,
                                              rewrite_work_precision_section, study_work_precision,

@@ -1,6 +1,6 @@
 """Fig. 3-9 and the animation of an analysed 500-particle run (:func:`paper_run_figures`).
 
-The numbers come from :func:`sinternet.report.claim_measures.run_measures` (the claims table's
+The numbers come from :func:`sinternet_studies.claim_measures.run_measures` (the claims table's
 measures); this module only draws them and the run's frames.
 """
 
@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from sinternet.report.common import write_csv, write_json
+from sinternet_studies.common import write_csv, write_json
 
 #: Polygons highlighted in Fig. 3: this many of the largest and as many of the smallest.
 HIGHLIGHT_EACH = 4
@@ -242,7 +242,7 @@ def paper_run_figures(h5: str | Path, folder: str | Path, gif_frames: int = 60,
     gif_frames : int
         Largest number of frames of the animation (evenly subsampled).
     measures : mapping, optional
-        :func:`~sinternet.report.claim_measures.run_measures` of the run, if already made.
+        :func:`~sinternet_studies.claim_measures.run_measures` of the run, if already made.
     run_dir : path, optional
         The run folder (its refined ``events/`` enter the measures); default: the HDF5's folder.
 
@@ -253,7 +253,7 @@ def paper_run_figures(h5: str | Path, folder: str | Path, gif_frames: int = 60,
         polygons; attractive fractions, rings, new contacts ...), ``figures`` (file names).
     """
     from sinternet import store
-    from sinternet.report.claims import measures_of
+    from sinternet_studies.claims import measures_of
 
     h5 = Path(h5)
     out = Path(folder)

@@ -1,4 +1,4 @@
-"""Tables and the figure of the robustness study (:mod:`sinternet.report.robustness`)."""
+"""Tables and the figure of the robustness study (:mod:`sinternet_studies.robustness`)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from sinternet.report.common import fmt, md_table
-from sinternet.report.robustness import (FAILS, HOLDS, INTEGRATORS, NOT_TESTED, Settings,
+from sinternet_studies.common import fmt, md_table
+from sinternet_studies.robustness import (FAILS, HOLDS, INTEGRATORS, NOT_TESTED, Settings,
                                          across_necks)
 
 

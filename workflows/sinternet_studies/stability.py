@@ -19,11 +19,11 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from sinternet import physics
-from sinternet.report.common import (AMIN, DENSITY, INERTIA_TOL, SimResult, Snapshot,
+from sinternet_studies.common import (AMIN, DENSITY, INERTIA_TOL, SimResult, Snapshot,
                                      benchmark_packing, fit_slope, fmt, frame_errors,
                                      initial_necks, md_table, neck_scale, simulate, write_csv,
                                      write_json)
-from sinternet.report.index import write_index
+from sinternet_studies.index import write_index
 
 #: The overdamped reference of the map: tolerance, step control (full, fast) and hfloor; its
 #: check halves the step control.  hfloor is set here rather than left to the fix's default so

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
 
-from sinternet.report.common import count_cell, fmt, md_table
-from sinternet.report.results import BenchmarkLayoutError, need, positive
+from sinternet_studies.common import count_cell, fmt, md_table
+from sinternet_studies.results import BenchmarkLayoutError, need, positive
 
 #: The goal of the overdamped integrator: RMS error <= this fraction of the RMS displacement ...
 GOAL_ERROR = 0.01
