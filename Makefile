@@ -14,7 +14,7 @@ PINS   := $(shell sed -n 's/^requires = \[\(.*\)\]$$/\1/p' pyproject.toml | tr '
 RUN    ?= runs/paper500
 NP     ?= 2
 
-.PHONY: all setup run test bench clean
+.PHONY: all setup run test lint bench clean
 
 all: test
 
@@ -45,6 +45,12 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
+
+# style: ruff (lint and format) for Python, clang-format (.clang-format) for the plugin
+lint: $(STAMP)
+	$(BIN)/ruff check python tests workflows
+	$(BIN)/ruff format --check python tests workflows
+	$(BIN)/clang-format --dry-run --Werror lammps_plugin/*.h lammps_plugin/*.cpp
 
 # the benchmarks (minutes; results in workflows/results/*.json, tabulated by the report)
 BENCHMARKS := bench_pair bench_run bench_packing bench_analysis bench_overdamped
