@@ -99,3 +99,17 @@ def test_bad_config_exit_status_of_the_command(tmp_path):
 def test_missing_config_file(tmp_path, capsys):
     assert cli.main(["run", str(tmp_path / "nope.toml"), "--output", str(tmp_path)]) == 2
     assert "config file not found" in capsys.readouterr().err
+
+
+def test_od_adaptive_limit_is_the_fix_rule():
+    """One limit on adaptive: the fix's 1/(1 + growth) at in.sinter's growth (the fix's default)."""
+    import pytest
+
+    from sinternet.config import OD_ADAPTIVE_LIMIT, config_from_dict
+    from sinternet.errors import UserError
+
+    assert OD_ADAPTIVE_LIMIT == pytest.approx(1 / 2.2)
+    config_from_dict({"run": {"integrator": "overdamped", "od_adaptive": 0.45}}, check_files=False)
+    with pytest.raises(UserError, match="od_adaptive must be below 1/\\(1 \\+ growth\\)"):
+        config_from_dict({"run": {"integrator": "overdamped", "od_adaptive": 0.46}},
+                         check_files=False)

@@ -30,6 +30,10 @@ from .physics import COPPER, Material
 PRESET_NAMES = ("paper500", "random50", "regular50")
 INTEGRATORS = ("explicit", "overdamped")
 STABILITY_MODES = ("refuse", "warn", "off")
+#: The step regrowth of fix sinter/overdamped (its default, used by in.sinter), and the one limit
+#: on ``adaptive`` that the fix enforces with it (order 2): adaptive < 1 / (1 + growth).
+OD_GROWTH = 1.2
+OD_ADAPTIVE_LIMIT = 1.0 / (1.0 + OD_GROWTH)
 
 
 @dataclass
@@ -346,9 +350,11 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
     _positive("run.od_tol", r.od_tol)
     _non_negative("run.od_adaptive", r.od_adaptive)
     _positive("run.od_hfloor", r.od_hfloor)
-    if r.od_adaptive >= 0.5:
-        raise UserError(f"config: run.od_adaptive must be below 0.5 (the second-order step is "
-                        f"stable for smaller values), not {r.od_adaptive!r}")
+    if r.od_adaptive >= OD_ADAPTIVE_LIMIT:
+        raise UserError(f"config: run.od_adaptive must be below 1/(1 + growth) = "
+                        f"{OD_ADAPTIVE_LIMIT:.4g} (the fix's rule: Adams-Bashforth 2 is stable on "
+                        f"the Coble growth below it, with in.sinter's growth {OD_GROWTH:g}), not "
+                        f"{r.od_adaptive!r}")
     return cfg
 
 
