@@ -1,0 +1,118 @@
+"""workflows/bench_scaling.py --fast: 150 and 400 discs to 1e3 s on 1 rank, every case; the
+numbers it reports are checked against the logs and against independent answers."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+WORKFLOWS = Path(__file__).resolve().parents[1] / "workflows"
+
+
+def load():
+    spec = importlib.util.spec_from_file_location("bench_scaling", WORKFLOWS / "bench_scaling.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def fast(tmp_path_factory):
+    out = tmp_path_factory.mktemp("scaling") / "scaling.json"
+    bench = load()
+    res = bench.main(["--fast", "--cases", "driver,positions,explicit,reference,reference_check",
+                      "--output", str(out)])
+    return bench, res, out
+
+
+def rows_of(res, case):
+    return {r["n"]: r for r in res["rows"] if r["case"] == case}
+
+
+def test_outputs_written(fast):
+    _, res, out = fast
+    assert json.loads(out.read_text())["rows"] == json.loads(json.dumps(res["rows"]))
+    assert out.with_name(out.stem + "_cost.png").stat().st_size > 1000
+    md = out.with_suffix(".md").read_text()
+    # one table row per case run (5 cases x 2 sizes)
+    assert sum(1 for ln in md.splitlines() if ln.startswith("| 150 ") or ln.startswith("| 400 ")) == 10
+
+
+def test_every_run_reaches_the_end_time(fast):
+    _, res, _ = fast
+    for r in res["rows"]:
+        assert r["time"] == pytest.approx(1e3, rel=1e-9)
+    # explicit: exactly t / dt = 1e3 / 0.5 steps
+    for r in rows_of(res, "explicit").values():
+        assert r["steps"] == 2000
+
+
+def test_steps_and_limits_match_the_log(fast):
+    _, res, _ = fast
+    for r in res["rows"]:
+        if r["case"] == "explicit":
+            continue
+        # the last thermo row (every step) is the final step, and every step has one limit
+        assert r["logged_steps"] == r["steps"]
+        assert sum(r["limit_counts"].values()) == r["steps"]
+        assert r["cg_per_step"] == pytest.approx(r["cg_iterations"] / r["steps"])
+        assert r["steps_per_simulated_s"] == pytest.approx(r["steps"] / 1e3)
+        assert r["wall_per_disc_per_simulated_s"] == pytest.approx(r["loop_seconds"] / (r["n"] * 1e3))
+
+
+def test_reference_is_converged_and_orders_the_settings(fast):
+    """Finer settings land closer to the reference: its check (twice its step control), then
+    the driver's setting, then the positions setting; and finer settings take more steps."""
+    _, res, _ = fast
+    for n in (150, 400):
+        err = {c: rows_of(res, c)[n]["error"] for c in ("reference_check", "driver", "positions")}
+        rms = [err[c]["rms_dx_over_rms_displacement"] for c in ("reference_check", "driver", "positions")]
+        assert rms[0] < rms[1] < rms[2]
+        assert err["reference_check"]["max_dx_over_R"] < 1e-3
+        assert (rows_of(res, "reference")[n]["steps"] > rows_of(res, "reference_check")[n]["steps"]
+                > rows_of(res, "driver")[n]["steps"] > rows_of(res, "positions")[n]["steps"])
+
+
+def test_derived_ratios_are_the_rows_ratios(fast):
+    _, res, _ = fast
+    by = {(r["n"], r["case"]): r for r in res["rows"]}
+    for w in res["derived"]["wall_over_explicit"]:
+        assert w["ratio"] == pytest.approx(by[(w["n"], w["case"])]["loop_seconds"]
+                                           / by[(w["n"], "explicit")]["loop_seconds"])
+    ratios = {w["case"]: w["ratio"] for w in res["derived"]["steps_over_smallest"]}
+    assert ratios["positions"] == pytest.approx(by[(400, "positions")]["steps"]
+                                                / by[(150, "positions")]["steps"])
+
+
+def test_displacement_is_the_reference_against_the_packing(fast):
+    bench, res, _ = fast
+    x, _ = bench.packing(150)
+    ref = rows_of(res, "reference")[150]
+    # the sintering layer shrinks: every run moves the discs by a fraction of R, not more
+    assert 1e-4 < ref["rms_displacement_over_R"] < 0.1
+    assert len(x) == 150
+
+
+def test_bad_case_name_is_a_clear_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        load().main(["--cases", "nonsense"])
+    assert exc.value.code != 0
+    assert "unknown case(s) nonsense" in capsys.readouterr().err
+
+
+def test_packing_cache_round_trip(tmp_path):
+    bench = load()
+    x1, r1 = bench.packing(60, seed=3, cache=tmp_path)
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+    x2, r2 = bench.packing(60, seed=3, cache=tmp_path)
+    np.testing.assert_array_equal(x1, x2)
+    np.testing.assert_array_equal(r1, r2)
+    # the paper's area fraction, the circle grown with sqrt(N)
+    from sinternet.packing import random_packing
+
+    p = random_packing(n=60, area_fraction=0.8, seed=3)
+    np.testing.assert_allclose(x1, np.asarray(p.positions)[:, :2])

@@ -1,0 +1,338 @@
+"""Benchmark: the inertia-free integrator (fix sinter/overdamped) at scale (issue #11).
+
+Random layers of N discs (R = 127 um, copper at 1300 K) at the paper's area fraction 0.8 (the
+circle grows with sqrt(N)), from ``sinternet.packing.random_packing(n=N, area_fraction=0.8,
+seed=1)``, cached under ``workflows/results/cache/`` (git-ignored).  Each case is a fresh
+``[mpiexec -n P] lmp`` process with the input of ``bench_overdamped.script`` (pair_style
+sinter/coble amin 0.01, newton off), run to each end time of ``--tends``:
+
+* ``driver``: overdamped at the driver's setting, tol 1e-4, adaptive 0.1 (growth 1.2);
+* ``positions``: overdamped at the setting for positions, tol 1e-3, adaptive 0.3, growth 1.5;
+* ``explicit``: fix nve/sphere at dt = 0.5 s with m = 1e10 kg per particle (stable);
+* ``reference``: overdamped tol 1e-7, adaptive 0.03 (AB2), the converged reference of the same
+  layer (the error of the settings above is mostly their tolerance's: bench_overdamped's tol
+  series); ``reference_check`` (adaptive 0.06) bounds its step-control error (AB2: error ~
+  adaptive^2, so the reference carries about 1/3 of the difference between the two);
+* ``--extra NAME=KEYWORDS`` adds overdamped cases (e.g. a new step-control keyword).
+
+Per case: steps, CG iterations (``f_ID[5]``), LAMMPS loop time and process time, the histogram of
+what limited each step (``f_ID[7]``, logged every step: 0 growth/stoptime, 1 a growing overlap,
+2 a shrinking overlap, 3 a closing gap, 4 the skin limit), the steps per simulated second, the
+wall time per disc per simulated second, and (where the reference was run) the error against
+the reference: RMS |dx| over the RMS displacement and max |dx| / R.  Output: JSON
+(``--output``), a log-log chart of cost against N per case (``*_cost.png``) and a markdown table
+(``*.md``) next to the JSON.
+
+Usage::
+
+    python workflows/bench_scaling.py [--fast] [--sizes N ...] [--tends T ...] [--ranks P ...]
+        [--cases driver,positions,explicit,reference] [--extra NAME=KEYWORDS] [--append]
+        [--reference-max-n N] [--output PATH]
+
+``--fast`` (the test suite): 150 and 400 discs to 1e3 s on 1 rank.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_overdamped import R, errors, script, write_data  # noqa: E402
+
+RESULTS = ROOT / "workflows" / "results"
+CACHE = RESULTS / "cache"
+AREA_FRACTION = 0.8
+EXPLICIT = "explicit mass 1e10 dt 0.5"
+CASES = {
+    "driver": "tol 1e-4 adaptive 0.1 hfloor 3e-4",
+    "positions": "tol 1e-3 adaptive 0.3 hfloor 3e-4 growth 1.5",
+    "explicit": EXPLICIT,
+    "reference": "tol 1e-7 adaptive 0.03 hfloor 3e-4",
+    "reference_check": "tol 1e-7 adaptive 0.06 hfloor 3e-4",
+}
+LIMIT_NAMES = ("growth", "growing_overlap", "shrinking_overlap", "closing_gap", "skin")
+
+
+def packing(n: int, seed: int = 1, cache: Path = CACHE) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (n, 2) and radii of the random layer of ``n`` discs at area fraction 0.8,
+    from the cache if it holds it (random_packing is deterministic for a seed)."""
+    path = cache / f"packing_n{n}_seed{seed}_af{AREA_FRACTION:g}.npz"
+    if path.exists():
+        d = np.load(path)
+        return np.asarray(d["positions"], dtype=float)[:, :2], np.asarray(d["radii"], dtype=float)
+    from sinternet.packing import random_packing
+
+    p = random_packing(n=n, area_fraction=AREA_FRACTION, seed=seed)
+    cache.mkdir(parents=True, exist_ok=True)
+    np.savez(path, positions=np.asarray(p.positions), radii=np.asarray(p.radii),
+             circle_diameter=p.circle_diameter)
+    return np.asarray(p.positions, dtype=float)[:, :2], np.asarray(p.radii, dtype=float)
+
+
+def case_script(integrator: str, tend: float) -> str:
+    """bench_overdamped's input, with the overdamped runs' thermo every step (dt, the step's
+    limit f_ID[7] and the cumulative CG iterations f_ID[5])."""
+    text = script(integrator, tend)
+    if integrator.startswith("explicit"):
+        return text
+    old = "thermo_style custom step time dt f_integ[1] f_integ[2] f_integ[5]\nthermo 1000000\n"
+    if old not in text:
+        raise RuntimeError("bench_overdamped.script() changed its thermo lines: update "
+                           "bench_scaling.case_script")
+    return text.replace(old, "thermo_style custom step time dt f_integ[7] f_integ[5]\n"
+                             "thermo_modify norm no\nthermo 1\n")
+
+
+def parse_steps(log: str) -> np.ndarray:
+    """The per-step thermo rows (step, time, dt, limit, cumulative CG iterations) of the last
+    run of a log."""
+    block = log.rsplit("Step ", 1)[-1].split("Loop time", 1)[0]
+    rows = []
+    for ln in block.splitlines()[1:]:
+        w = ln.split()
+        if len(w) == 5:
+            try:
+                rows.append([float(v) for v in w])
+            except ValueError:
+                continue
+    return np.array(rows).reshape(-1, 5)
+
+
+def run_case(work: Path, name: str, integrator: str, tend: float, ranks: int) -> dict:
+    """One fresh LAMMPS process on ``work/layer.data``; its counts, timings and final state."""
+    from sinternet.lammps_env import executable, mpiexec_command, subprocess_env
+
+    d = work / name
+    d.mkdir()
+    (d / "layer.data").write_bytes((work / "layer.data").read_bytes())
+    (d / "in.bench").write_text(case_script(integrator, tend))
+    cmd = [executable("lmp"), "-in", "in.bench", "-log", "log.lammps", "-screen", "none"]
+    if ranks > 1:
+        cmd = mpiexec_command(ranks) + cmd
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=d, capture_output=True, text=True, env=subprocess_env())
+    wall = time.perf_counter() - t0
+    log = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
+    if proc.returncode != 0:
+        raise RuntimeError(f"{name} failed:\n{log[-3000:]}\n{proc.stderr[-2000:]}")
+    loop = float(re.findall(r"Loop time of ([0-9.eE+-]+) on", log)[-1])
+    final = re.findall(r"^FINAL (\S+) (\S+) (\S+)", log, flags=re.M)[-1]
+    out = {"integrator": integrator, "loop_seconds": loop, "process_seconds": wall,
+           "steps": int(final[0]), "time": float(final[1])}
+    if not integrator.startswith("explicit"):
+        rows = parse_steps(log)
+        out["cg_iterations"] = int(float(final[2]))
+        # the limit of each step taken: row k (k >= 1) is the state after step k, its dt the
+        # next step's; the limit recorded on row k-1 chose step k's dt
+        lim = rows[:-1, 3].astype(int) if len(rows) > 1 else np.zeros(0, dtype=int)
+        out["limit_counts"] = {nm: int(np.sum(lim == k)) for k, nm in enumerate(LIMIT_NAMES)}
+        out["logged_steps"] = int(rows[-1, 0]) if len(rows) else 0
+        out["cg_per_step"] = out["cg_iterations"] / max(out["steps"], 1)
+        out["dt_quantiles_s"] = [float(q) for q in np.quantile(rows[:, 2], [0.1, 0.5, 0.9])]
+    out["_xy"] = np.loadtxt(d / "final.dump", skiprows=9)[:, 1:3]
+    return out
+
+
+def bench_size(n: int, tends: list[float], ranks_list: list[int], cases: dict, seed: int,
+               reference: bool, work: Path, say) -> list[dict]:
+    """Every case of one layer size at every end time and rank count."""
+    x, radii = packing(n, seed)
+    rows = []
+    for tend in tends:
+        sub = work / f"n{n}_t{tend:g}"
+        sub.mkdir()
+        write_data(sub / "layer.data", x, radii)
+        ref_xy = None
+        if reference:
+            ref = run_case(sub, "reference", CASES["reference"], tend, max(ranks_list))
+            ref_xy = ref.pop("_xy")
+            disp = np.hypot(*(ref_xy - x).T)
+            rms_disp = float(np.sqrt(np.mean(disp**2)) / R)
+            rows.append(row_of(n, tend, max(ranks_list), "reference", ref, rms_disp))
+            say(rows[-1])
+        for ranks in ranks_list:
+            for name, integ in cases.items():
+                if name == "reference":
+                    continue
+                r = run_case(sub, f"{name}_p{ranks}", integ, tend, ranks)
+                xy = r.pop("_xy")
+                if ref_xy is not None:
+                    r["error"] = errors(xy, ref_xy, x)
+                rows.append(row_of(n, tend, ranks, name, r, rms_disp if reference else None))
+                say(rows[-1])
+    return rows
+
+
+def row_of(n: int, tend: float, ranks: int, name: str, r: dict, rms_disp) -> dict:
+    """One result row: the case's numbers plus the per-disc, per-simulated-second cost."""
+    r = dict(r, n=n, tend_s=tend, ranks=ranks, case=name)
+    r["steps_per_simulated_s"] = r["steps"] / tend
+    r["wall_per_disc_per_simulated_s"] = r["loop_seconds"] / (n * tend)
+    if rms_disp is not None:
+        r["rms_displacement_over_R"] = rms_disp
+    return r
+
+
+def derived(rows: list[dict]) -> dict:
+    """Ratios measured side by side: overdamped over explicit wall time, steps relative to the
+    smallest layer, 2-rank speedup."""
+    key = {(r["n"], r["tend_s"], r["ranks"], r["case"]): r for r in rows}
+    out = {"wall_over_explicit": [], "steps_over_smallest": [], "speedup_2_ranks": []}
+    sizes = sorted({r["n"] for r in rows})
+    for (n, tend, ranks, case), r in sorted(key.items()):
+        if case in ("explicit", "reference"):
+            continue
+        ex = key.get((n, tend, ranks, "explicit"))
+        if ex:
+            out["wall_over_explicit"].append({"n": n, "tend_s": tend, "ranks": ranks, "case": case,
+                                              "ratio": r["loop_seconds"] / ex["loop_seconds"]})
+        small = key.get((sizes[0], tend, ranks, case))
+        if small and n != sizes[0]:
+            out["steps_over_smallest"].append(
+                {"n": n, "n_smallest": sizes[0], "tend_s": tend, "ranks": ranks, "case": case,
+                 "ratio": r["steps"] / small["steps"],
+                 "wall_per_disc_ratio": r["wall_per_disc_per_simulated_s"]
+                 / small["wall_per_disc_per_simulated_s"]})
+        one = key.get((n, tend, 1, case))
+        if ranks == 2 and one:
+            out["speedup_2_ranks"].append({"n": n, "tend_s": tend, "case": case,
+                                           "speedup": one["loop_seconds"] / r["loop_seconds"]})
+    return out
+
+
+def cost_figure(rows: list[dict], path: Path) -> Path:
+    """Log-log: wall time per disc per simulated second, and steps, against N, per case."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    series = sorted({(r["case"], r["tend_s"], r["ranks"]) for r in rows if r["case"] != "reference"})
+    for case, tend, ranks in series:
+        pts = sorted((r["n"], r["wall_per_disc_per_simulated_s"], r["steps"]) for r in rows
+                     if (r["case"], r["tend_s"], r["ranks"]) == (case, tend, ranks))
+        style = dict(marker="s" if case == "explicit" else "o",
+                     ls="-" if ranks == 1 else "--", label=f"{case}, {tend:g} s, {ranks} rk")
+        axes[0].plot([p[0] for p in pts], [p[1] for p in pts], **style)
+        axes[1].plot([p[0] for p in pts], [p[2] / tend for p in pts], **style)
+    axes[0].set_ylabel("wall time / (disc x simulated s)")
+    axes[1].set_ylabel("steps / simulated s")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("discs N")
+    axes[1].legend(fontsize=6, ncol=2)
+    fig.suptitle("fix sinter/overdamped vs explicit DEM at scale (bench_scaling.py)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def table(results: dict) -> str:
+    """The markdown table of the results (one row per layer, end time, ranks and case)."""
+    lines = ["# bench_scaling results", "",
+             f"Written by `python workflows/bench_scaling.py {results.get('argv', '')}`; "
+             "machine shared, wall times noisy. Error: against the reference of the same layer "
+             "(RMS |dx| over the RMS displacement; max |dx| / R). Limits: the share of steps "
+             "limited by growth / a growing overlap / a shrinking overlap / a closing gap / "
+             "the skin.", "",
+             "| N | t_end (s) | ranks | case | steps | CG it/step | loop (s) | wall/(N t) (s) | "
+             "RMS err | max err / R | limits g/grow/shrink/gap/skin (%) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(results["rows"], key=lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])):
+        e = r.get("error", {})
+        lim = r.get("limit_counts")
+        lim_s = "/".join(f"{100 * lim[k] / max(sum(lim.values()), 1):.0f}" for k in LIMIT_NAMES) \
+            if lim else "-"
+        cg = f"{r['cg_per_step']:.1f}" if "cg_per_step" in r else "-"
+        rms = f"{e['rms_dx_over_rms_displacement']:.2e}" if e else "-"
+        mx = f"{e['max_dx_over_R']:.2e}" if e else "-"
+        lines.append(f"| {r['n']} | {r['tend_s']:g} | {r['ranks']} | {r['case']} | {r['steps']} | "
+                     f"{cg} | {r['loop_seconds']:.2f} | {r['wall_per_disc_per_simulated_s']:.2e} | "
+                     f"{rms} | {mx} | {lim_s} |")
+    d = results.get("derived", {})
+    if d.get("wall_over_explicit"):
+        lines += ["", "Wall time overdamped / explicit (same N, end time, ranks):", ""]
+        lines += [f"- N = {w['n']}, {w['tend_s']:g} s, {w['ranks']} rk, {w['case']}: "
+                  f"{w['ratio']:.3f}" for w in d["wall_over_explicit"]]
+    if d.get("steps_over_smallest"):
+        lines += ["", "Steps and wall per disc per simulated s relative to the smallest layer:", ""]
+        lines += [f"- N = {w['n']} / {w['n_smallest']}, {w['tend_s']:g} s, {w['ranks']} rk, "
+                  f"{w['case']}: steps x{w['ratio']:.2f}, wall/(N t) x{w['wall_per_disc_ratio']:.2f}"
+                  for w in d["steps_over_smallest"]]
+    if d.get("speedup_2_ranks"):
+        lines += ["", "2 ranks over 1 rank (loop time):", ""]
+        lines += [f"- N = {w['n']}, {w['tend_s']:g} s, {w['case']}: {w['speedup']:.2f}x"
+                  for w in d["speedup_2_ranks"]]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fast", action="store_true", help="150 and 400 discs to 1e3 s, 1 rank")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000, 8000])
+    ap.add_argument("--tends", type=float, nargs="+", default=[1e4])
+    ap.add_argument("--ranks", type=int, nargs="+", default=[1])
+    ap.add_argument("--cases", default="driver,positions,explicit,reference",
+                    help="comma-separated: driver, positions, explicit, reference (the reference "
+                         "is run only up to --reference-max-n), reference_check, and --extra names")
+    ap.add_argument("--extra", action="append", default=[], metavar="NAME=KEYWORDS",
+                    help="an extra overdamped case: its fix keywords")
+    ap.add_argument("--reference-max-n", type=int, default=8000)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--append", action="store_true",
+                    help="keep the rows of --output that this run does not redo")
+    ap.add_argument("--output", type=Path, default=RESULTS / "bench_scaling.json")
+    args = ap.parse_args(argv)
+    if args.fast:
+        args.sizes, args.tends, args.ranks = [150, 400], [1e3], [1]
+    known = dict(CASES)
+    for spec in args.extra:
+        name, _, kw = spec.partition("=")
+        if not kw:
+            ap.error(f"--extra {spec!r}: give NAME=KEYWORDS")
+        known[name] = kw
+    names = [c for c in args.cases.split(",") if c]
+    unknown = [c for c in names if c not in known]
+    if unknown:
+        ap.error(f"unknown case(s) {', '.join(unknown)}; choose from {', '.join(known)}")
+    cases = {c: known[c] for c in names}
+    rows: list[dict] = []
+    say = lambda r: print(f"N={r['n']} t={r['tend_s']:g} p={r['ranks']} {r['case']}: {r['steps']} "
+                          f"steps, {r['loop_seconds']:.2f} s"
+                          + (f", RMS err {r['error']['rms_dx_over_rms_displacement']:.2e}"
+                             if "error" in r else ""), flush=True)
+    with tempfile.TemporaryDirectory(prefix="bench_scaling_") as tmp:
+        for n in args.sizes:
+            rows += bench_size(n, args.tends, args.ranks, cases, args.seed,
+                               "reference" in cases and n <= args.reference_max_n, Path(tmp), say)
+    key = lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])
+    if args.append and args.output.exists():
+        done = {key(r) for r in rows}
+        rows = [r for r in json.loads(args.output.read_text())["rows"] if key(r) not in done] + rows
+    results = {"argv": " ".join(sys.argv[1:] if argv is None else argv), "area_fraction":
+               AREA_FRACTION, "seed": args.seed, "radius_m": R, "cases": known,
+               "rows": sorted(rows, key=key)}
+    results["derived"] = derived(results["rows"])
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(results, indent=2) + "\n")
+    cost_figure(results["rows"], args.output.with_name(args.output.stem + "_cost.png"))
+    args.output.with_suffix(".md").write_text(table(results))
+    return results
+
+
+if __name__ == "__main__":
+    main()
