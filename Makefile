@@ -1,5 +1,6 @@
 # sinternet — the two commands of the README:
-#   make run    set everything up, then run the main job (the paper's 500-particle layer)
+#   make run    set everything up, then run the main job (the paper's 500-particle layer;
+#               N=32000: a random layer of N discs at the paper's area fraction, in runs/nN)
 #   make test   set everything up, then run the test suite
 PYTHON ?= python3
 VENV   := .venv
@@ -8,7 +9,8 @@ PY     := $(BIN)/python
 STAMP  := $(VENV)/.sinternet-installed
 SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(wildcard inputs/*) $(shell find python -name "*.py")
 PINS   := "lammps[mpi]==2025.7.22.4.0" "scikit-build-core==1.1.2"
-RUN    ?= runs/paper500
+N      ?=
+RUN    ?= $(if $(N),runs/n$(N),runs/paper500)
 NP     ?= 2
 INTEGRATOR ?= explicit
 
@@ -29,7 +31,7 @@ $(STAMP): $(PY) $(SOURCES)
 setup: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP) --integrator $(INTEGRATOR)
+	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP) --integrator $(INTEGRATOR) $(if $(N),--n $(N))
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests

@@ -149,6 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--preset", choices=("paper500", "random50", "regular50"),
                     default="paper500", help="packing preset")
     pl.add_argument("--seed", type=int, default=0, help="seed of the packing")
+    pl.add_argument("--n", type=_positive_int, default=None,
+                    help="number of discs: a layer of N discs at the preset's area fraction "
+                    "(paper500: 0.80; the circle grows with sqrt(N)); default the preset's")
     pl.add_argument("--integrator", choices=("explicit", "overdamped"), default="explicit",
                     help="explicit DEM with mass scaling (the paper's method) or the "
                     "inertia-free fix sinter/overdamped (adaptive steps)")
@@ -235,11 +238,27 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def pipeline_packing(preset: str = "paper500", n: int | None = None) -> dict:
+    """The overrides of ``packing.make_preset`` for ``sinternet pipeline --n N``: N discs at the
+    preset's own area fraction (its circle scaled by sqrt(N / N_preset)); {} for the preset."""
+    from .packing import PRESETS
+
+    if n is None:
+        return {}
+    p = PRESETS[preset]
+    fraction = p["n"] * p["radius"] ** 2 / (0.5 * p["circle_diameter"]) ** 2
+    return {"n": int(n), "area_fraction": fraction}
+
+
 def pipeline_config(tend: float, frames: int, preset: str = "paper500", seed: int = 0,
-                    integrator: str = "explicit") -> str:
-    """The TOML config that ``sinternet pipeline`` runs (the paper's case otherwise)."""
+                    integrator: str = "explicit", n: int | None = None) -> str:
+    """The TOML config that ``sinternet pipeline`` runs (the paper's case otherwise; ``n``: a
+    layer of n discs at the preset's area fraction)."""
+    layer = "the paper's layer" if n is None else f"a layer of {int(n)} discs"
+    size = ("" if n is None else f", n {int(n)} (area fraction "
+            f"{pipeline_packing(preset, n)['area_fraction']:.4g})")
     return (
-        f"# sinternet pipeline: the paper's layer (Wang & Chen), {integrator}, dt = 1 s\n"
+        f"# sinternet pipeline: {layer} (Wang & Chen), {integrator}, dt = 1 s\n"
         "[packing]\n"
         'data = "packing.data"\n'
         "\n[material]\n"
@@ -251,7 +270,7 @@ def pipeline_config(tend: float, frames: int, preset: str = "paper500", seed: in
         f"tend = {float(tend)!r}\n"
         'mass = "auto"\n'
         f"frames = {int(frames)}\n"
-        f"# packing: preset {preset}, seed {seed} (written by the pipeline's pack step)\n"
+        f"# packing: preset {preset}, seed {seed}{size} (written by the pipeline's pack step)\n"
     )
 
 
@@ -264,8 +283,10 @@ def cmd_pipeline(args) -> int:
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     t_start = time.perf_counter()
     input_path = out / "input.toml"
-    text = pipeline_config(args.tend, args.frames, args.preset, args.seed, args.integrator)
+    text = pipeline_config(args.tend, args.frames, args.preset, args.seed, args.integrator, args.n)
     pack_key = {"preset": args.preset, "seed": args.seed}
+    if args.n is not None:
+        pack_key["n"] = args.n
     summary_path = out / "summary.json"
     same = (input_path.exists() and input_path.read_text() == text
             and (out / "packing.data").exists() and _pack_key(out) == pack_key)
@@ -283,7 +304,8 @@ def cmd_pipeline(args) -> int:
     # 1. pack
     if action == "fresh":
         say(f"[1/4] pack: preset {args.preset}, seed {args.seed}")
-        pk = packing.make_preset(args.preset, seed=args.seed)
+        pk = packing.make_preset(args.preset, seed=args.seed,
+                                 **pipeline_packing(args.preset, args.n))
         packing.write_data(pk, out / "packing.data")
         meta = packing.write_metadata(pk, out / "packing.json")
         (out / "pack.json").write_text(json.dumps(pack_key) + "\n")

@@ -1,0 +1,64 @@
+"""sinternet pipeline --n N (make run N=...): a random layer of N discs at the preset's area
+fraction, the circle grown with sqrt(N) (issue #11, item 5)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from sinternet import cli
+from sinternet.packing import PRESETS
+
+
+def test_pipeline_packing_keeps_the_area_fraction():
+    assert cli.pipeline_packing("paper500") == {}
+    opts = cli.pipeline_packing("paper500", 32000)
+    # the paper's layer: 500 discs of 127 um in a circle of 6.35 mm
+    assert opts["n"] == 32000 and opts["area_fraction"] == pytest.approx(
+        500 * 127e-6**2 / (0.5 * 6.35e-3) ** 2)
+    assert opts["area_fraction"] == pytest.approx(0.80, abs=1e-9)
+    p = PRESETS["random50"]
+    assert cli.pipeline_packing("random50", 60)["area_fraction"] == pytest.approx(
+        p["n"] * p["radius"] ** 2 / (0.5 * p["circle_diameter"]) ** 2)
+
+
+def test_pipeline_config_names_the_size():
+    text = cli.pipeline_config(1e4, 10, "paper500", 1, "overdamped", 8000)
+    assert "a layer of 8000 discs" in text and "n 8000 (area fraction 0.8)" in text
+    assert 'integrator = "overdamped"' in text
+    # without --n: the paper's case, as before
+    assert "the paper's layer" in cli.pipeline_config(1e4, 10)
+    assert cli.pipeline_config(1e4, 10) != cli.pipeline_config(1e4, 10, n=500)
+
+
+def test_pipeline_n_end_to_end(tmp_path):
+    """60 discs at random50's area fraction through pack, run (overdamped) and analyse: the
+    packing has 60 discs in a circle sqrt(60/50) times the preset's."""
+    pytest.importorskip("sinternet.analyze")
+    out = tmp_path / "pipe"
+    cmd = [sys.executable, "-m", "sinternet.cli", "pipeline", "--output", str(out), "--preset",
+           "random50", "--n", "60", "--tend", "200", "--frames", "2", "--np", "1",
+           "--integrator", "overdamped", "--no-refine", "--quiet"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    meta = json.loads((out / "packing.json").read_text())
+    assert meta.get("N", meta.get("n")) == 60
+    diameter = PRESETS["random50"]["circle_diameter"] * math.sqrt(60 / 50)
+    assert any(abs(v - diameter) < 1e-9 * diameter for v in _numbers(meta))
+    assert json.loads((out / "pack.json").read_text()) == {"preset": "random50", "seed": 0, "n": 60}
+    assert (out / "network.h5").exists()
+
+
+def _numbers(obj):
+    if isinstance(obj, dict):
+        for v in obj.values():
+            yield from _numbers(v)
+    elif isinstance(obj, list):
+        for v in obj:
+            yield from _numbers(v)
+    elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
+        yield float(obj)
