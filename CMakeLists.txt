@@ -61,7 +61,8 @@ add_library(sinternetplugin MODULE
   lammps_plugin/cg_solver.cpp
   lammps_plugin/unknowns.cpp
   lammps_plugin/free_clusters.cpp
-  lammps_plugin/step_control.cpp)
+  lammps_plugin/step_control.cpp
+  lammps_plugin/young_contacts.cpp)
 # LAMMPS in the wheel was built with -DLAMMPS_SMALLBIG (the default integer sizes).
 target_compile_definitions(sinternetplugin PRIVATE LAMMPS_SMALLBIG
                            "LAMMPS_VERSION=\"${LAMMPS_VERSION_STRING}\"")

@@ -60,7 +60,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   time_integrate = 1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 8;
+  size_vector = 10;
   global_freq = 1;
   extscalar = 0;
   extvector = 0;
@@ -102,7 +102,9 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
       {"dtmax", &s.dtmax, 0.0, INF, false, "the largest adaptive step"},
       {"stoptime", &s.stoptime, -INF, INF, false, "the time the adaptive step lands on"},
       {"landevery", &s.landevery, 0.0, INF, false, "the interval of landing times"},
-      {"inertia", &inertia, 0.0, INF, false, "the moment of inertia factor I / (m R^2)"}};
+      {"inertia", &inertia, 0.0, INF, false, "the moment of inertia factor I / (m R^2)"},
+      {"young", &s.young, 0.0, 1.0, true,
+       "the overlap, in R_p, below which growing contacts are implicit, 0 = off"}};
   for (const Number &num : numbers) {
     if (key != num.name) continue;
     if (!utils::is_double(val))
@@ -143,11 +145,14 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
     const int pc[] = {Unknowns::PC_GLOBALMASS, Unknowns::PC_MASS, Unknowns::PC_JACOBI};
     precond = pc[choice("globalmass, mass or jacobi", {"globalmass", "mass", "jacobi"})];
   } else if (key == "gaps") {
-    s.gaps_land = choice("land or floor", {"floor", "land"}) == 1;
+    const int gaps = choice("land, floor or pass", {"floor", "land", "pass"});
+    s.gaps_land = gaps >= 1;
+    s.gaps_pass = gaps == 2;
   } else {
     error->all(FLERR,
                "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "
-               "hfloor, gaps, growth, dtmin, dtmax, stoptime, landevery, order, precond, inertia)",
+               "hfloor, gaps, young, growth, dtmin, dtmax, stoptime, landevery, order, "
+               "precond, inertia)",
                key);
   }
 }
@@ -182,6 +187,15 @@ void FixSinterOverdamped::init()
     error->all(FLERR, "Fix sinter/overdamped requires 'atom_style sphere'");
   if (utils::strmatch(update->integrate_style, "^respa"))
     error->all(FLERR, "Fix sinter/overdamped does not support run_style respa");
+  if (steps.set.young > 0.0 && force->newton_pair)
+    error->all(FLERR,
+               "Fix sinter/overdamped: young needs 'newton off' (the corrections of a young "
+               "contact are applied by both of its owners)");
+  if (steps.set.gaps_pass && steps.set.young == 0.0)
+    error->all(FLERR,
+               "Fix sinter/overdamped: 'gaps pass' lets a gap pass into a young contact: set "
+               "young too (e.g. young 9e-4)");
+  steps.pair = pair;
 
   unknowns.init(domain->dimension);
   ndof = unknowns.ndof;
@@ -192,8 +206,12 @@ void FixSinterOverdamped::init()
 void FixSinterOverdamped::setup(int /*vflag*/)
 {
   insetup = true;
+  young_dt = steps.set.young > 0.0 ? young_step_guess() : update->dt;
   solve();
-  if (adaptive) choose_dt();
+  if (steps.set.young > 0.0)
+    step_and_young(young_dt);
+  else if (adaptive)
+    choose_dt();
   insetup = false;
 }
 
@@ -283,8 +301,12 @@ int FixSinterOverdamped::unpack_exchange(int nlocal, double *buf)
 
 void FixSinterOverdamped::final_integrate()
 {
+  young_dt = steps.set.young > 0.0 ? young_step_guess() : update->dt;
   solve();
-  if (adaptive) choose_dt();
+  if (steps.set.young > 0.0)
+    step_and_young(young_dt);
+  else if (adaptive)
+    choose_dt();
 }
 
 /* ---------------------------------------------------------------------- */
@@ -356,7 +378,10 @@ void FixSinterOverdamped::forward(double **a, int mode)
 void FixSinterOverdamped::solve()
 {
   grow();
-  build_links();
+  if (!newton_pass) {
+    build_links();
+    if (steps.set.young > 0.0) prepare_young(young_dt);
+  }
   const double bnorm = assemble_preconditioner();
   unknowns.load(dinv);
   run_cg(bnorm);
@@ -536,6 +561,10 @@ double FixSinterOverdamped::compute_vector(int n)
       return steps.rule;
     case 7:
       return steps.rule_h;
+    case 8:
+      return last_young;
+    case 9:
+      return (double) total_newton;
     default:
       return 0.0;
   }

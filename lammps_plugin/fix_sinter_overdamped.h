@@ -88,6 +88,19 @@ class FixSinterOverdamped : public Fix {
   double *comm_vec = nullptr;       // the CG vector they move (COMM_VEC: ndof entries per atom)
   bool insetup = false;             // solving in setup(): the first step is not growth-limited
 
+  // young contacts (young_contacts.cpp): index in op.links(), overlap and c_n at the start of
+  // the step, the law's constants, c_n of the linear model, of the Newton pass, hdot, the
+  // correction in f
+  struct Young {
+    int k;
+    double h0, c0, clin, cmin, hm, kap, fs, cj, hdot, applied;
+  };
+  std::vector<Young> youngs;
+  double young_dt = 0.0;       // the step the young contacts are solved for
+  bool newton_pass = false;    // solve() on the contacts as they are (no rebuild)
+  int last_young = 0, last_newton = 0;
+  bigint total_newton = 0;
+
   // diagnostics
   int last_iter = 0;
   double last_residual = 0.0;
@@ -106,6 +119,11 @@ class FixSinterOverdamped : public Fix {
   void project_clusters();
   void share_velocities();
   void choose_dt();
+  double young_step_guess();
+  void prepare_young(double dt);
+  void step_and_young(double guess);
+  void implicit_young(double dt, bool again);
+  double young_residual_norm();
   int comm_stride() const;
   double *comm_base();
 };

@@ -17,6 +17,7 @@
 #include "neighbor.h"
 #include "output.h"
 #include "pair.h"
+#include "pair_sinter_coble.h"
 #include "update.h"
 
 #include <algorithm>
@@ -67,6 +68,8 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel)
     const double *vi = vel[l.i], *vj = vel[l.j];
     const double *n = l.c.n;
     const double hdot = -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
+    // a young contact (growing, below young R_p) is implicit: it does not limit the step
+    if (hdot > 0.0 && l.c.h < set.young * l.c.Rp) continue;
     const double h = std::max(l.c.h, hfloor * l.c.Rp);
     if (hdot == 0.0) continue;
     const double dt = A * h / std::fabs(hdot);
@@ -81,9 +84,11 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel)
     const double closing =
         -((vi[0] - vj[0]) * g.n[0] + (vi[1] - vj[1]) * g.n[1] + (vi[2] - vj[2]) * g.n[2]);
     if (closing <= 0.0) continue;
-    // land: the step may carry the gap to contact and a small overlap, no further;
-    // floor: the gap shrinks by at most A max(gap, hfloor R_p) per step
-    const double dt = set.gaps_land ? (g.gap + landing_overlap() * g.Rp) / closing
+    // land: the step may carry the gap to contact and a small overlap, no further (pass:
+    // to the overlap of pass_overlap); floor: the gap shrinks by at most A max(gap,
+    // hfloor R_p) per step
+    const double dt = set.gaps_pass ? (g.gap + pass_overlap(g, closing)) / closing
+        : set.gaps_land             ? (g.gap + landing_overlap() * g.Rp) / closing
                                     : A * std::max(g.gap, hfloor * g.Rp) / closing;
     if (dt < best) {
       best = dt;
@@ -137,7 +142,39 @@ void StepControl::land(double &dt, double now, double target) const
 double StepControl::choose(const ViscousOperator &op, double *const *vel, double old,
                            bool limit_growth)
 {
-  double dt = critical(op, vel);
+  return limit(critical(op, vel), old, limit_growth);
+}
+
+double StepControl::bound(double old, bool limit_growth)
+{
+  rule = GROWTH_OR_BOUND;
+  rule_h = 0.0;
+  return limit(INF, old, limit_growth);
+}
+
+/* ----------------------------------------------------------------------
+   gaps pass: the overlap h* a closing gap may pass to within a step.  From
+   the instant of contact a free new neck pulled by F_s follows Phi(h) =
+   F_s t (Phi' = c_n = kap h^2, kap = 4 kn R_p^2); the pair moving on at the
+   closing speed v stays behind it while v t <= h(t), i.e. up to the overlap
+   where the mean c_n over [0, h*], kap h*^2 / 3, is F_s / v.  At most young
+   R_p (a young contact at the next step); a fast approach whose h* is inside
+   the amin plateau lands as with gaps land
+------------------------------------------------------------------------- */
+
+double StepControl::pass_overlap(const ViscousOperator::Gap &g, double closing) const
+{
+  const int *type = atom->type;
+  const SinterLaw::Coeffs &k = pair->coeffs(type[g.i], type[g.j]);
+  const double amin = pair->neck_min();
+  const double kap = 4.0 * k.kn * g.Rp * g.Rp;
+  const double hstar = std::min(std::sqrt(3.0 * k.ks * g.Rp / (closing * kap)), set.young * g.Rp);
+  const double land = landing_overlap() * g.Rp;
+  return hstar > 0.5 * amin * amin * g.Rp ? std::max(hstar, land) : land;
+}
+
+double StepControl::limit(double dt, double old, bool limit_growth)
+{
   // no contact moves: keep (or grow) the step; the growth limit holds across runs too (a run
   // split into chunks takes the same steps): only the very first solve may start anywhere
   if (limit_growth && set.growth * old < dt) {

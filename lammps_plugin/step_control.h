@@ -37,6 +37,8 @@ class StepControl : protected Pointers {
     double stoptime = -1.0;    // land on this time (< 0: none)
     double landevery = 0.0;    // ... and on its multiples (0: none)
     bool gaps_land = true;     // a closing gap may close within one step
+    bool gaps_pass = false;    // ... and pass into a young contact (needs young)
+    double young = 0.0;        // growing overlaps below young R_p are implicit: no limit
   };
 
   StepControl(class LAMMPS *lmp) : Pointers(lmp), set(), rule(GROWTH_OR_BOUND), rule_h(0.0) {}
@@ -49,6 +51,8 @@ class StepControl : protected Pointers {
   // ghost atoms) of the contacts and gaps of op; old: the current step; limit_growth: the
   // growth limit applies (all but the very first solve)
   double choose(const ViscousOperator &op, double *const *vel, double old, bool limit_growth);
+  // the largest step the bounds allow (growth, dtmin, dtmax, landing), no contact rule
+  double bound(double old, bool limit_growth);
 
   // change the time step as fix dt/reset does (the elapsed time so far is banked in
   // update->atime first) and tell the pair, the fixes but self, and the output
@@ -58,11 +62,14 @@ class StepControl : protected Pointers {
   double landing_overlap() const { return 0.1 * set.max_change * set.hfloor; }
 
   Settings set;
+  const class PairSinterCoble *pair = nullptr;    // the law's coefficients (gaps pass)
   int rule;         // what limited the last step
   double rule_h;    // h / R_p of that pair (negative: a gap)
 
  private:
   double critical(const ViscousOperator &op, double *const *vel);
+  double limit(double dt, double old, bool limit_growth);
+  double pass_overlap(const ViscousOperator::Gap &g, double closing) const;
   void land(double &dt, double now, double target) const;
 };
 

@@ -59,6 +59,12 @@ class ViscousOperator {
   double add_diagonal(double **diag) const;
 
   const std::vector<Link> &links() const { return links_; }
+  // the normal viscous coefficient of contact k in the product (young contacts' Newton passes)
+  void set_normal_viscosity(int k, double cn)
+  {
+    links_[k].c.cn = cn;
+    if (!plane_.empty()) plane_[k].c[0] = cn;
+  }
   const std::vector<Gap> &gaps() const { return gaps_; }
   double memory_usage() const;
 

@@ -1,0 +1,129 @@
+"""fix sinter/overdamped: young contacts (implicit per contact) and 'gaps pass' (issue #11).
+
+A growing contact below ``young R_p`` is integrated with c_n replaced by its mean over the step's
+overlap, (Phi(h0 + dt hdot) - Phi(h0)) / (dt hdot) with Phi' = c_n, solved by Newton.  For a free
+pair, c_n hdot = F_s, so Phi(h(t)) = Phi(h0) + F_s t exactly, for any step: checked here against
+that closed form of the regularised law (amin), computed in Python.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from sinternet.lammps_env import new_lammps
+from sinternet.physics import COPPER, delta_b
+from test_overdamped import R50, R_BIG, fix_vector, packing50, setup_script, three_discs_closing
+
+
+def phi(h, rp, amin):
+    """Phi(h) = int_0^h c_n(h') dh' of the regularised law c_n = kn max(2 h R_p, (amin R_p)^2)^2."""
+    kap = 4.0 * np.pi / (8.0 * delta_b(COPPER)) * rp**2
+    hm = 0.5 * amin**2 * rp
+    h = np.asarray(h, dtype=float)
+    return np.where(h <= hm, kap * hm**2 * h, kap * hm**3 + kap * (h**3 - hm**3) / 3.0)
+
+
+def free_pair_overlap(t, h0, rp, amin):
+    """h(t) of a free pair: Phi(h) = Phi(h0) + F_s t, by bisection."""
+    fs = 9.0 / 8.0 * np.pi * rp * COPPER.gamma
+    target = phi(h0, rp, amin) + fs * np.asarray(t, dtype=float)
+    lo, hi = np.zeros_like(target), np.full_like(target, rp)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        below = phi(mid, rp, amin) < target
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def free_pair_run(fix: str, h0: float, tend: float, amin: float = 0.01):
+    R = R_BIG
+    x = np.array([[-R + 0.5 * h0, 0.0], [R - 0.5 * h0, 0.0]])
+    lmp = new_lammps()
+    lmp.commands_string(setup_script(x, np.full(2, R), fix, amin=amin, half=1e-3, newton="off")
+                        + f"timestep 1e-3\nvariable h equal {2 * R!r}-(x[2]-x[1])\n")
+    out = []
+    while not out or out[-1][0] < tend:
+        lmp.command("run 1 pre no post no")
+        out.append((lmp.get_thermo("time"), lmp.extract_variable("h"), lmp.get_thermo("step")))
+    newton = fix_vector(lmp, "od", 9)
+    lmp.close()
+    return np.array(out), newton
+
+
+def test_young_free_pair_is_exact_at_any_step():
+    """A new neck (h0 = 1e-6 R, below the amin plateau) with young contacts: the overlap is the
+    closed form of the regularised law at every step, to the solver tolerance, with steps
+    limited only by dtmax (the explicit rule holds them to a few % of the neck's age)."""
+    h0 = 1e-6 * R_BIG
+    out, newton = free_pair_run("fix od all sinter/overdamped tol 1e-10 adaptive 0.3 growth 1.5 "
+                                "young 0.01 dtmax 200", h0, 2000.0)
+    t, h, steps = out.T
+    ref = free_pair_overlap(t, h0, R_BIG, 0.01)
+    assert np.abs(h / ref - 1.0).max() <= 1e-6
+    assert h[-1] > 0.002 * R_BIG and 10 <= steps[-1] <= 12    # (the first step at dtmax)
+    assert newton >= steps[-1]     # (Newton passes on every step)
+    # the explicit treatment of the same neck: twice the steps and more (measured 24)
+    ref_out, _ = free_pair_run("fix od all sinter/overdamped tol 1e-12 adaptive 0.3 growth 1.5",
+                               h0, 2000.0)
+    assert ref_out[-1, 2] >= 2 * steps[-1]
+    # ... and it is less accurate (measured 4 % on h at the end)
+    assert np.abs(ref_out[-1, 1] / free_pair_overlap(ref_out[-1, 0], h0, R_BIG, 0.01) - 1) > 1e-4
+
+
+def three_disc_final(fix: str, tend: float = 2000.0):
+    R = R50
+    lmp = new_lammps()
+    lmp.commands_string(setup_script(three_discs_closing(R), np.full(3, R), fix + f" stoptime {tend}",
+                                     half=1e-3, newton="off")
+                        + f"timestep 1e-2\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2"
+                        "+(y[1]-y[3])^2)\n")
+    lmp.command("run 0 post no")
+    steps = 0
+    while lmp.get_thermo("time") < tend and steps < 100000:
+        lmp.command("run 1 pre no post no")
+        steps += 1
+    nlocal = lmp.extract_global("nlocal")
+    ids = np.array(lmp.numpy.extract_atom("id")[:nlocal])
+    x = np.array(lmp.numpy.extract_atom("x")[:nlocal])[np.argsort(ids), :2]
+    h13 = lmp.extract_variable("h13")
+    lmp.close()
+    return x, h13, steps
+
+
+@pytest.fixture(scope="module")
+def three_disc_reference():
+    return three_disc_final("fix od all sinter/overdamped tol 1e-12 adaptive 0.02 hfloor 1e-6")
+
+
+def test_young_contact_in_a_hinge(three_disc_reference):
+    """Three discs, 1 and 3 closing a gap as 1-2 and 2-3 sinter, to 2000 s (the new neck 1-3
+    then grows to ~1e-2 R): at the positions setting (adaptive 0.3, growth 1.5) young contacts
+    take half the steps at the same error against a fine run (adaptive 0.02, hfloor 1e-6);
+    'gaps pass' fewer still, at a larger but bounded error (measured: 51, 27, 19 steps;
+    2.4e-4, 2.2e-4, 6.3e-4 R)."""
+    x_ref, h_ref, _ = three_disc_reference
+    base = "fix od all sinter/overdamped adaptive 0.3 growth 1.5"
+    x0, h0, n0 = three_disc_final(f"{base} tol 1e-12")
+    x1, h1, n1 = three_disc_final(f"{base} tol 1e-9 young 9e-4")
+    x2, h2, n2 = three_disc_final(f"{base} tol 1e-9 young 9e-4 gaps pass")
+    e0, e1, e2 = (np.abs(x - x_ref).max() / R50 for x in (x0, x1, x2))
+    assert h_ref > 0.005 * R50 and min(h0, h1, h2) > 0.005 * R50
+    assert e1 <= 1.2 * e0 and n1 <= 0.7 * n0
+    assert e2 <= 1e-3 and n2 < n1
+
+
+def test_young_errors():
+    x, radii = packing50()
+    for bad, newton, msg in [("young 1.5", "off", "young must be in [0, 1)"),
+                             ("gaps pass", "off", "'gaps pass' lets a gap"),
+                             ("young 1e-3", "on", "young needs 'newton off'"),
+                             ("gaps sometimes", "off", "gaps must be land, floor or pass")]:
+        lmp = new_lammps()
+        with pytest.raises(Exception, match=re.escape(msg)):
+            lmp.commands_string(setup_script(x, radii, f"fix od all sinter/overdamped {bad}",
+                                             newton=newton))
+            lmp.command("run 0")
+        lmp.close()
