@@ -8,6 +8,8 @@ sinter/coble amin 0.01, newton off), run to each end time of ``--tends``:
 
 * ``driver``: overdamped at the driver's setting, tol 1e-4, adaptive 0.1 (growth 1.2);
 * ``positions``: overdamped at the setting for positions, tol 1e-3, adaptive 0.3, growth 1.5;
+* ``driver_young``, ``positions_young``: the same with ``young 9e-4 gaps pass`` (new necks
+  implicit per contact, gaps closing inside a step: the events no longer set the global step);
 * ``explicit``: fix nve/sphere at dt = 0.5 s with m = 1e10 kg per particle (stable);
 * ``reference``: overdamped tol 1e-7, adaptive 0.03 (AB2), the converged reference of the same
   layer (the error of the settings above is mostly their tolerance's: bench_overdamped's tol
@@ -57,6 +59,9 @@ EXPLICIT = "explicit mass 1e10 dt 0.5"
 CASES = {
     "driver": "tol 1e-4 adaptive 0.1 hfloor 3e-4",
     "positions": "tol 1e-3 adaptive 0.3 hfloor 3e-4 growth 1.5",
+    # young contacts implicit, gaps passing into contact inside a step (issue #11)
+    "driver_young": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 9e-4 gaps pass",
+    "positions_young": "tol 1e-3 adaptive 0.3 hfloor 3e-4 growth 1.5 young 9e-4 gaps pass",
     "explicit": EXPLICIT,
     "reference": "tol 1e-7 adaptive 0.03 hfloor 3e-4",
     "reference_check": "tol 1e-7 adaptive 0.06 hfloor 3e-4",
@@ -286,7 +291,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000, 8000])
     ap.add_argument("--tends", type=float, nargs="+", default=[1e4])
     ap.add_argument("--ranks", type=int, nargs="+", default=[1])
-    ap.add_argument("--cases", default="driver,positions,explicit,reference",
+    ap.add_argument("--cases", default="driver,positions,driver_young,positions_young,explicit,"
+                                       "reference",
                     help="comma-separated: driver, positions, explicit, reference (the reference "
                          "is run only up to --reference-max-n), reference_check, and --extra names")
     ap.add_argument("--extra", action="append", default=[], metavar="NAME=KEYWORDS",
