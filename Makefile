@@ -1,5 +1,7 @@
 # sinternet — the two commands of the README:
-#   make run    set everything up, then run the main job (the paper's layer, both integrators)
+#   make run    set everything up, then run the main job (the paper's layer, both integrators;
+#               N=32000: a random layer of N discs at the paper's area fraction, in runs/nN,
+#               with the inertia-free integrator, or INTEGRATOR=explicit)
 #   make test   set everything up, then run the test suite
 PYTHON ?= python3
 VENV   := .venv
@@ -11,7 +13,9 @@ SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(wildcard 
 # the build requirements (the lammps wheel whose headers the plugin is built against, and the
 # build backend), read from pyproject.toml: the one place where versions are pinned
 PINS   := $(shell sed -n 's/^requires = \[\(.*\)\]$$/\1/p' pyproject.toml | tr ',' ' ')
-RUN    ?= runs/paper500
+N      ?=
+INTEGRATOR ?= overdamped
+RUN    ?= $(if $(N),runs/n$(N),runs/paper500)
 NP     ?= 2
 
 .PHONY: all setup run test lint bench clean
@@ -36,12 +40,16 @@ setup: $(STAMP)
 # inertia-free integrator, both analysed, refined and drawn, then the 50-particle benchmarks and
 # the claims table (printed; also $(RUN)/claims.md and claims.json). Finished parts are reused.
 run: $(STAMP)
+ifeq ($(N),)
 	@echo "== [1/3] explicit DEM (dt = 1 s, mass by the stability guard) -> $(RUN)/explicit"
 	$(BIN)/sinternet pipeline --output $(RUN)/explicit --np $(NP) --integrator explicit
 	@echo "== [2/3] inertia-free integrator (fix sinter/overdamped) -> $(RUN)/overdamped"
 	$(BIN)/sinternet pipeline --output $(RUN)/overdamped --np $(NP) --integrator overdamped
 	@echo "== [3/3] Fig. 1/2 benchmarks, figures and the claims table -> $(RUN)/claims.md"
 	$(BIN)/sinternet report paper --run $(RUN) --output $(RUN)
+else
+	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP) --integrator $(INTEGRATOR) --n $(N)
+endif
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests

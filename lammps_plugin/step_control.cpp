@@ -17,6 +17,7 @@
 #include "neighbor.h"
 #include "output.h"
 #include "pair.h"
+#include "pair_sinter_coble.h"
 #include "update.h"
 
 #include <algorithm>
@@ -69,6 +70,8 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
     const double *vi = vel[l.i], *vj = vel[l.j];
     const double *n = l.c.n;
     const double hdot = -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
+    // a young contact (growing, below young R_p) is implicit: it does not limit the step
+    if (hdot > 0.0 && l.c.h < set.young * l.c.Rp) continue;
     const double h = std::max(l.c.h, hfloor * l.c.Rp);
     if (hdot == 0.0) continue;
     const double dt = A * h / std::fabs(hdot);
@@ -85,9 +88,11 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
     const double closing =
         -((vi[0] - vj[0]) * g.n[0] + (vi[1] - vj[1]) * g.n[1] + (vi[2] - vj[2]) * g.n[2]);
     if (closing <= 0.0) continue;
-    // land: the step may carry the gap to contact and a small overlap, no further;
-    // floor: the gap shrinks by at most A max(gap, hfloor R_p) per step
-    const double dt = lim.gaps_land ? (g.gap + lim.land * g.Rp) / closing
+    // land: the step may carry the gap to contact and a small overlap, no further (pass:
+    // to the overlap of pass_overlap); floor: the gap shrinks by at most A max(gap,
+    // hfloor R_p) per step
+    const double dt = set.gaps_pass ? (g.gap + pass_overlap(g, closing)) / closing
+        : lim.gaps_land             ? (g.gap + lim.land * g.Rp) / closing
                                     : A * std::max(g.gap, hfloor * g.Rp) / closing;
     if (dt < best) {
       best = dt;
@@ -154,7 +159,41 @@ void StepControl::land(double &dt, double now, double target) const
 double StepControl::choose(const ViscousOperator &op, double *const *vel, double old,
                            bool limit_growth)
 {
-  double dt = critical(op, vel, Limits{set.max_change, landing_overlap(), 0.25, set.gaps_land});
+  return limit(critical(op, vel, Limits{set.max_change, landing_overlap(), 0.25, set.gaps_land}),
+               &op, vel, old, limit_growth);
+}
+
+double StepControl::bound(double old, bool limit_growth)
+{
+  rule = GROWTH_OR_BOUND;
+  rule_h = 0.0;
+  return limit(INF, nullptr, nullptr, old, limit_growth);
+}
+
+/* ----------------------------------------------------------------------
+   gaps pass: the overlap h* a closing gap may pass to within a step.  From
+   the instant of contact a free new neck pulled by F_s follows Phi(h) =
+   F_s t (Phi' = c_n = kap h^2, kap = 4 kn R_p^2); the pair moving on at the
+   closing speed v stays behind it while v t <= h(t), i.e. up to the overlap
+   where the mean c_n over [0, h*], kap h*^2 / 3, is F_s / v.  At most young
+   R_p (a young contact at the next step); a fast approach whose h* is inside
+   the amin plateau lands as with gaps land
+------------------------------------------------------------------------- */
+
+double StepControl::pass_overlap(const ViscousOperator::Gap &g, double closing) const
+{
+  const int *type = atom->type;
+  const SinterLaw::Coeffs &k = pair->coeffs(type[g.i], type[g.j]);
+  const double amin = pair->neck_min();
+  const double kap = 4.0 * k.kn * g.Rp * g.Rp;
+  const double hstar = std::min(std::sqrt(3.0 * k.ks * g.Rp / (closing * kap)), set.young * g.Rp);
+  const double land = landing_overlap() * g.Rp;
+  return hstar > 0.5 * amin * amin * g.Rp ? std::max(hstar, land) : land;
+}
+
+double StepControl::limit(double dt, const ViscousOperator *op, double *const *vel, double old,
+                          bool limit_growth)
+{
   // no contact moves: keep (or grow) the step; the growth limit holds across runs too (a run
   // split into chunks takes the same steps): only the very first solve may start anywhere
   if (limit_growth && set.growth * old < dt) {
@@ -165,9 +204,9 @@ double StepControl::choose(const ViscousOperator &op, double *const *vel, double
   const double chosen = dt;
   dt = std::max(std::min(dt, set.dtmax), set.dtmin);
   // dtmin may force a step above the rule's: never past the hard limits
-  if (dt > chosen) {
+  if (dt > chosen && op) {
     const int saved_rule = rule;
-    const double saved_h = rule_h, safe = hard_limit(op, vel, set.order);
+    const double saved_h = rule_h, safe = hard_limit(*op, vel, set.order);
     if (dt > safe)
       error->all(FLERR,
                  "Fix sinter/overdamped: dtmin {:g} forces a step that cannot be accurate at "

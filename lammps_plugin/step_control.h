@@ -39,6 +39,8 @@ class StepControl : protected Pointers {
     double landevery = 0.0;    // ... and on its multiples (0: none)
     bool gaps_land = true;     // a closing gap may close within one step
     int order = 2;             // of the integrator (1 Euler, 2 AB2), for the stability limits
+    bool gaps_pass = false;    // ... and pass into a young contact (needs young)
+    double young = 0.0;        // growing overlaps below young R_p are implicit: no limit
   };
 
   StepControl(class LAMMPS *lmp) : Pointers(lmp), set(), rule(GROWTH_OR_BOUND), rule_h(0.0) {}
@@ -51,6 +53,8 @@ class StepControl : protected Pointers {
   // ghost atoms) of the contacts and gaps of op; old: the current step; limit_growth: the
   // growth limit applies (all but the very first solve)
   double choose(const ViscousOperator &op, double *const *vel, double old, bool limit_growth);
+  // the largest step the bounds allow (growth, dtmin, dtmax, landing), no contact rule
+  double bound(double old, bool limit_growth);
 
   // change the time step as fix dt/reset does (the elapsed time so far is banked in
   // update->atime first) and tell the pair, the fixes but self, and the output
@@ -66,6 +70,7 @@ class StepControl : protected Pointers {
   void check_fixed(const ViscousOperator &op, double *const *vel, double dt, int order);
 
   Settings set;
+  const class PairSinterCoble *pair = nullptr;    // the law's coefficients (gaps pass)
   int rule;                        // what limited the last step
   double rule_h;                   // h / R_p of that pair (negative: a gap)
   tagint rule_tags[2] = {0, 0};    // its atoms (0: none)
@@ -79,6 +84,11 @@ class StepControl : protected Pointers {
     bool gaps_land;
   };
   double critical(const ViscousOperator &op, double *const *vel, const Limits &lim);
+  // the growth, dtmin/dtmax and landing bounds on a step dt (op, vel: for the hard limits of a
+  // step that dtmin forces up; null: none)
+  double limit(double dt, const ViscousOperator *op, double *const *vel, double old,
+               bool limit_growth);
+  double pass_overlap(const ViscousOperator::Gap &g, double closing) const;
   // the largest step within the hard limits of check_fixed
   double hard_limit(const ViscousOperator &op, double *const *vel, int order);
   std::string explain(double dt, double safe, int order) const;

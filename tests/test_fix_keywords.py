@@ -78,7 +78,9 @@ def test_precond_jacobi_solves_to_the_same_velocities():
 
 
 def step_series(fix: str, steps: int = 40):
-    x, radii = packing50(seed=2)
+    # seed 1 of the amorphous random50: its 40 steps hold no contact event that a step of
+    # 0.015 s would carry too far (seeds 0, 2, 4, 5 do: there dtmin 0.015 is rightly an error)
+    x, radii = packing50(seed=1)
     lmp = new_lammps()
     lmp.commands_string(setup_script(x, radii, fix) + "timestep 1e-2\n")
     lmp.command("run 0 post no")
