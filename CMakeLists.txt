@@ -57,6 +57,7 @@ add_library(sinternetplugin MODULE
   lammps_plugin/sinter_plugin.cpp
   lammps_plugin/pair_sinter_coble.cpp
   lammps_plugin/fix_sinter_overdamped.cpp
+  lammps_plugin/fix_sinter_overdamped_keywords.cpp
   lammps_plugin/viscous_operator.cpp
   lammps_plugin/cg_solver.cpp
   lammps_plugin/unknowns.cpp

@@ -71,9 +71,9 @@ class StepControl : protected Pointers {
 
   Settings set;
   const class PairSinterCoble *pair = nullptr;    // the law's coefficients (gaps pass)
-  int rule;                        // what limited the last step
-  double rule_h;                   // h / R_p of that pair (negative: a gap)
-  tagint rule_tags[2] = {0, 0};    // its atoms (0: none)
+  int rule;                                       // what limited the last step
+  double rule_h;                                  // h / R_p of that pair (negative: a gap)
+  tagint rule_tags[2] = {0, 0};                   // its atoms (0: none)
 
  private:
   // the largest step by the rules: overlaps change by at most A max(h, hfloor R_p), gaps

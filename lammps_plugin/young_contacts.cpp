@@ -41,14 +41,18 @@ using namespace LAMMPS_NS;
 namespace {
 struct YoungLaw {
   // c_n = kap max(h, hm)^2 (the regularised law: a >= amin R_p), Phi = int_0^h c_n
-  static double cn(double cmin, double hm, double kap, double h) { return h <= hm ? cmin : kap * h * h; }
+  static double cn(double cmin, double hm, double kap, double h)
+  {
+    return h <= hm ? cmin : kap * h * h;
+  }
   static double phi(double cmin, double hm, double kap, double h)
   {
     return h <= hm ? cmin * h : cmin * hm + kap * (h * h * h - hm * hm * hm) / 3.0;
   }
   static double phi_inv(double cmin, double hm, double kap, double value)
   {
-    return value <= cmin * hm ? value / cmin : std::cbrt(hm * hm * hm + 3.0 * (value - cmin * hm) / kap);
+    return value <= cmin * hm ? value / cmin
+                              : std::cbrt(hm * hm * hm + 3.0 * (value - cmin * hm) / kap);
   }
   static double mean(double cmin, double hm, double kap, double h0, double h1)
   {
@@ -87,8 +91,8 @@ void FixSinterOverdamped::prepare_young(double dt)
     y.cmin = y.kap * y.hm * y.hm;
     y.fs = l.c.Fs;
     const double *n = l.c.n;
-    const double hdot0 =
-        -((v[l.i][0] - v[l.j][0]) * n[0] + (v[l.i][1] - v[l.j][1]) * n[1] + (v[l.i][2] - v[l.j][2]) * n[2]);
+    const double hdot0 = -((v[l.i][0] - v[l.j][0]) * n[0] + (v[l.i][1] - v[l.j][1]) * n[1] +
+                           (v[l.i][2] - v[l.j][2]) * n[2]);
     const double hfree = YoungLaw::phi_inv(y.cmin, y.hm, y.kap,
                                            YoungLaw::phi(y.cmin, y.hm, y.kap, y.h0) + y.fs * dt);
     const double h1 = hfree;

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import math
 
+import dumpfactory as df
 import h5py
 import numpy as np
 import pytest
 
-import dumpfactory as df
 from sinternet.analyze import analyze_run, disc_hull_area
 from sinternet.errors import UserError
 from sinternet.store import read_series

@@ -8,9 +8,9 @@ frame late, through its high_factor 2; this one does at the default factor.)
 
 from __future__ import annotations
 
+import dumpfactory as df
 import numpy as np
 
-import dumpfactory as df
 from sinternet.analyze import analyze_run
 from sinternet.store import read_series
 

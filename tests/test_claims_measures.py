@@ -7,10 +7,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import dumpfactory
 import numpy as np
 import pytest
 
-import dumpfactory
 from sinternet import physics
 from sinternet.network import events as ev
 from sinternet.network import fates

@@ -12,8 +12,8 @@ import math
 
 import pytest
 
-from sinternet_studies import claims as cl
 from sinternet_studies import claim_rows as cr
+from sinternet_studies import claims as cl
 
 FACTORS = ("1", "1.5", "2")
 

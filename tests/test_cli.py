@@ -6,8 +6,8 @@ import json
 
 import numpy as np
 import pytest
-
 from runtools import frames, no_traceback, sinternet, thermo
+
 from sinternet import cli
 
 R50 = 40e-6  # the disc radius of the 50-disc presets
@@ -158,7 +158,7 @@ def test_pipeline_small(tmp_path):
         assert len(dense) == e["dense_frames"] > 2
         common = [f for f in dense if f[0] in coarse]
         assert len(common) >= 2, e["name"]
-        for step, rows, cols in common:
+        for step, rows, _cols in common:
             ref = coarse[step][1]
             dx = np.abs(rows[:, 2:4] - ref[:, 2:4]).max()
             # (read_restart re-evaluates the viscous forces: measured 3.3e-8 R)

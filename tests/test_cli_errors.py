@@ -4,13 +4,12 @@ pipeline end to end (its outputs checked against each other and against the posi
 from __future__ import annotations
 
 import json
-import re
-
-import numpy as np
-import pytest
 
 import dumpfactory
+import numpy as np
+import pytest
 from runtools import frames, no_traceback, sinternet, write_config, write_preset
+
 from sinternet import cli
 
 MASS = 6e7  # kg: stable for the 50-disc benchmark at dt = 1 s up to t ~ 1e4 s

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
-
 from runtools import REPO, no_traceback, sinternet
+
 from sinternet import cli, physics
-from sinternet.config import (Config, config_from_dict, load_config, to_toml)
+from sinternet.config import Config, config_from_dict, load_config, to_toml
 from sinternet.errors import UserError
 
 

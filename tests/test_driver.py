@@ -11,9 +11,19 @@ import time
 
 import numpy as np
 import pytest
+from runtools import (
+    IN_SINTER,
+    frames,
+    last_positions,
+    lmp,
+    no_traceback,
+    sinternet,
+    sinternet_exe,
+    thermo,
+    write_config,
+    write_preset,
+)
 
-from runtools import (IN_SINTER, frames, last_positions, lmp, no_traceback, sinternet,
-                      sinternet_exe, thermo, write_config, write_preset)
 from sinternet import driver, physics
 from sinternet.lammps_env import subprocess_env
 

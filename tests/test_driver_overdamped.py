@@ -11,8 +11,8 @@ import json
 
 import numpy as np
 import pytest
-
 from runtools import IN_SINTER, frames, last_positions, lmp, sinternet, write_config, write_preset
+
 from sinternet.physics import sintering_force
 
 R50 = 40e-6

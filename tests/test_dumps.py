@@ -5,12 +5,16 @@ from __future__ import annotations
 import gzip
 import warnings
 
+import dumpfactory as df
 import numpy as np
 import pytest
 
-import dumpfactory as df
 from sinternet.dumps import (
-    AtomDumpReader, LocalDumpReader, TruncatedFrameWarning, find_dumps, paired_frames,
+    AtomDumpReader,
+    LocalDumpReader,
+    TruncatedFrameWarning,
+    find_dumps,
+    paired_frames,
     run_timestep,
 )
 from sinternet.errors import UserError

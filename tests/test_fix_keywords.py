@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from pairtools import hex_patch
-from sinternet.lammps_env import new_lammps
 from test_overdamped import R50, packing50, setup_script, state
+
+from sinternet.lammps_env import new_lammps
 
 BAD = [
     ("precond cholesky", "precond"), ("precond", "precond"), ("gaps shut", "gaps"),

@@ -17,11 +17,11 @@ import re
 
 import numpy as np
 import pytest
-
 from pairtools import hex_patch, read_custom_dump, run_lmp
+from test_overdamped import INERTIA, R50, packing50, setup_script, state, three_discs_closing
+
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER
-from test_overdamped import INERTIA, R50, packing50, setup_script, state, three_discs_closing
 
 DUMP = "write_dump all custom v.dump id x y vx vy omegaz mass radius modify format float %.17g\n"
 

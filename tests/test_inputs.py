@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
-
 from runtools import IN_SINTER, REPO, frames, lmp, thermo, write_preset
 
 COLUMNS_ATOMS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius", "fx", "fy", "fz",
@@ -71,7 +69,7 @@ def test_contacts_dump_columns_and_row_alignment(lmp_run):
     atoms = frames(lmp_run / "atoms.dump")
     contacts = frames(lmp_run / "contacts.dump")
     assert [f[0] for f in contacts] == [f[0] for f in atoms]
-    for (step, a, acols), (_, c, ccols) in zip(atoms, contacts):
+    for (_step, a, _acols), (_, c, ccols) in zip(atoms, contacts):
         assert ccols == COLUMNS_CONTACTS
         pos = {int(row[0]): row[[2, 3]] for row in a}
         rad = {int(row[0]): row[8] for row in a}

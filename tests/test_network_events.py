@@ -5,7 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from sinternet.network.events import (
-    OverlapTracker, contact_keys, in_sorted, new_contacts, overlaps,
+    OverlapTracker,
+    contact_keys,
+    in_sorted,
+    new_contacts,
+    overlaps,
 )
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from dumpfactory import touching_pairs, triangular_patch
+
 from sinternet.network.forces import force_chains, force_rings, high_force_mask, mean_abs
 from sinternet.network.polygons import planar_faces, planarize
 

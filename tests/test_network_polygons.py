@@ -6,12 +6,17 @@ import math
 
 import numpy as np
 import pytest
-
 from dumpfactory import square_patch, touching_pairs, triangular_patch
+
 from sinternet.network.polygons import (
-    PolygonTracker, find_crossings, lens_area, open_polygons, planar_faces, planarize,
+    find_crossings,
+    lens_area,
+    open_polygons,
+    planar_faces,
+    planarize,
     pore_areas,
 )
+from sinternet.network.tracking import PolygonTracker
 
 R = 1.0e-4  # m: realistic size, so tolerances are tested at the scale of the runs
 

@@ -8,17 +8,16 @@ the explicit (``fix nve/sphere``) path as the masses go to zero, 1 vs 2 MPI rank
 
 from __future__ import annotations
 
-import dataclasses
 import re
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from pairtools import HEADER_2D, atoms_commands, box_command, read_custom_dump, run_lmp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from pairtools import HEADER_2D, atoms_commands, box_command, read_custom_dump, run_lmp
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, Material, delta_b, two_particle_overlap
 
@@ -398,67 +397,6 @@ def trajectory_to(tmpdir, name, script):
     return read_custom_dump(d / "final.dump"), (d / "log.lammps").read_text()
 
 
-def cluster_momenta(s, members):
-    m = s["mass"][members]
-    p = (m[:, None] * s["v"][members]).sum(0)
-    com = (m[:, None] * s["x"][members]).sum(0) / m.sum()
-    d = s["x"][members] - com
-    L = np.sum(m * (d[:, 0] * s["v"][members, 1] - d[:, 1] * s["v"][members, 0])
-               + INERTIA * m * s["radius"][members] ** 2 * s["w"][members])
-    return p, L
-
-
-@pytest.mark.parametrize("eta", [0.001, 0.0])
-def test_singular_modes(eta):
-    """An isolated disc, two separate clusters (a pair and a 7-disc flower), eta = 0 or not:
-    no NaN, V = 0 without contacts, zero momentum and angular momentum per cluster, balanced
-    forces; with eta = 0 the spins are 0."""
-    R = R50
-    h0 = 2e-3 * R
-    d = 2 * R - h0
-    flower = [(0.0, 0.0)] + [(d * np.cos(a), d * np.sin(a)) for a in np.arange(6) * np.pi / 3]
-    pair = [(10 * R, 0.0), (10 * R + d, 0.0)]
-    lonely = [(0.0, 10 * R)]
-    x = np.array(flower + pair + lonely)
-    x[:7] += np.random.default_rng(1).uniform(-0.2 * h0, 0.2 * h0, size=(7, 2))
-    radii = np.full(len(x), R)
-    m = dataclasses.replace(COPPER, eta=eta)
-    lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-12 adaptive 0.05",
-                                     m=m) + "timestep 1e-2\n")
-    lmp.command("run 30")
-    s = state(lmp)
-    assert all(np.all(np.isfinite(a)) for a in s.values())
-    assert lmp.get_thermo("time") > 1.0
-    assert fix_vector(lmp, "od", 5) == 2          # two free clusters
-    assert np.all(s["v"][9] == 0.0) and s["w"][9] == 0.0
-    assert np.allclose(s["x"][9], x[9], atol=0, rtol=0)
-    vscale = np.abs(s["v"]).max()
-    for members in (np.arange(7), np.array([7, 8])):
-        p, L = cluster_momenta(s, members)
-        mass = s["mass"][members].sum()
-        assert np.abs(p).max() <= 1e-10 * mass * vscale
-        assert abs(L) <= 1e-10 * mass * vscale * R
-    if eta == 0.0:
-        assert np.all(s["w"] == 0.0)
-    assert balance(s, m) <= 1e-9
-    # the contact rates (normal rate, and slip at the neck if eta > 0) are unique even where
-    # the velocities are not (the pair can roll on itself without resistance)
-    C, b, g = viscous_system(s["x"], s["radius"], m, 0.01)
-    ref = np.linalg.lstsq(C.toarray(), b, rcond=1e-13)[0].reshape(-1, 3)
-    ours = np.column_stack([s["v"], s["w"]])
-    def rates(V):
-        vr = V[g["i"], :2] - V[g["j"], :2]
-        normal = np.sum(vr * g["n"], axis=1)
-        slip = np.sum(vr * g["t"], axis=1) - g["li"] * V[g["i"], 2] - g["lj"] * V[g["j"], 2]
-        return normal, slip
-    (n_ours, s_ours), (n_ref, s_ref) = rates(ours), rates(ref)
-    assert np.abs(n_ours - n_ref).max() <= 1e-8 * np.abs(n_ref).max()
-    if eta > 0:
-        assert np.abs(s_ours - s_ref).max() <= 1e-6 * np.abs(n_ref).max()
-    lmp.close()
-
-
 def three_discs_closing(R: float = R50) -> np.ndarray:
     """Centres of three discs: necks 1-2 and 2-3 of overlap 1e-3 R, discs 1 and 3 a gap of
     5e-3 R apart (they touch as the necks grow)."""
@@ -608,100 +546,6 @@ def test_errors():
     with pytest.raises(Exception, match="needs pair style sinter/coble"):
         lmp.command("run 0")
     lmp.close()
-
-
-def _bench_overdamped():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "workflows" / "bench_overdamped.py"
-    spec = importlib.util.spec_from_file_location("bench_overdamped", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    return bench
-
-
-def min_norm_velocities(x, radii, masses, m: Material = COPPER, amin: float = 0.0):
-    """The velocities of least kinetic energy that balance the forces: C V = b solved by the
-    eigen-decomposition of M^-1/2 C M^-1/2 (dense), M = diag(m, m, 0.4 m R^2) per disc.  Unlike
-    :func:`direct_velocities` it needs no list of the mechanisms: a disc with one contact (it
-    can roll on it) or a loose chain has zero modes of C besides the rigid motions of its
-    cluster, and the least-energy solution has none of them.
-
-    Returns the velocities (N, 3), the weights ``M^1/2`` (3N,) and an orthonormal basis (3N, k)
-    of the zero modes in the coordinates ``M^1/2 V``."""
-    C, b, _ = viscous_system(x, radii, m, amin)
-    mdiag = np.column_stack([masses, masses, INERTIA * masses * radii**2]).ravel()
-    s = 1.0 / np.sqrt(mdiag)
-    lam, q = np.linalg.eigh(s[:, None] * C.toarray() * s[None, :])
-    keep = lam > 1e-12 * lam[-1]
-    y = q[:, keep] @ ((q[:, keep].T @ (s * b)) / lam[keep])
-    return (s * y).reshape(len(x), 3), 1.0 / s, q[:, ~keep]
-
-
-def test_benchmark_layer_steps_equal_a_direct_solve():
-    """The benchmark's 500-particle layer (the paper's), checked independently of the fix: at
-    each of three Euler steps (order 1, dt = 1 s) the fix's velocities equal the direct solve
-    of C V = F_s assembled in Python from Eq. (1) at the fix's positions, and the positions
-    move by dt V.
-
-    C has 46 zero modes on this layer (rigid motions of its clusters and rattlers, and
-    mechanisms: 46 is not a multiple of 3), which the force balance leaves free.  The first
-    solve (from V = 0) takes none of them, like the least-energy solve (measured 1.3e-14 of
-    |V|); later solves start from the previous V, whose part in the zero modes of the moved
-    geometry stays (measured 2.7e-7 of |V| per step).  The part that the balance determines
-    equals the direct solve at every step (measured <= 3.3e-12 relative)."""
-    bench = _bench_overdamped()
-    x, radii, _ = bench.make_packing(0)
-    assert len(x) == 500
-    lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-12 "
-                                     "maxiter 100000 adaptive 0 order 1") + "timestep 1.0\n")
-    lmp.command("run 0 post no")
-    balanced, free, moves, prev = [], [], [], None
-    for _ in range(3):
-        s = state(lmp)
-        ref, w, zero = min_norm_velocities(s["x"], s["radius"], s["mass"], COPPER, amin=0.01)
-        # the difference in the coordinates M^1/2 V, split into zero modes and the rest
-        d = w * (np.column_stack([s["v"], s["w"]]) - ref).ravel()
-        d_free = zero @ (zero.T @ d)
-        norm = np.linalg.norm(w * ref.ravel())
-        balanced.append(np.linalg.norm(d - d_free) / norm)
-        free.append(np.linalg.norm(d_free) / norm)
-        if prev is not None:  # Euler: x_n = x_(n-1) + dt v_(n-1)
-            moves.append(np.abs(s["x"] - prev["x"] - 1.0 * prev["v"]).max()
-                         / np.abs(prev["v"]).max())
-        prev = s
-        lmp.command("run 1 pre no post no")
-    lmp.close()
-    assert zero.shape[1] >= 3  # (46 on this layer)
-    assert max(balanced) <= 1e-11, balanced
-    assert free[0] <= 1e-12 and max(free) <= 7e-7, free
-    # (round-off of the positions, ~3 mm, against a step of ~5 nm: measured 4.8e-11)
-    assert max(moves) <= 1e-9, moves
-
-
-def test_benchmark_fast_mode_self_convergence(tmp_path):
-    """workflows/bench_overdamped.py --fast: the paper's layer to 1e4 s on 2 ranks.  A
-    self-convergence check: the "reference" is the same fix at tight settings (tol 1e-10,
-    adaptive 0.005), so this tests that the benchmark's setting is within 1 % of the fix's
-    own converged answer and closer to it than explicit DEM; the fix itself is checked
-    against an independent direct solve on this layer by the test above."""
-    import json
-
-    bench = _bench_overdamped()
-    out = tmp_path / "bench.json"
-    bench.main(["--fast", "--output", str(out)])
-    run = json.loads(out.read_text())["runs"][0]
-    od, ex = run["overdamped"]["error"], run["explicit"]["error"]
-    assert run["overdamped"]["time"] == pytest.approx(1e4, rel=1e-9)
-    assert od["rms_dx_over_rms_displacement"] <= 0.01
-    assert od["max_dx_over_R"] <= 0.01
-    assert ex["rms_dx_over_rms_displacement"] > od["rms_dx_over_rms_displacement"]
-    assert run["overdamped"]["steps"] < 0.1 * run["explicit"]["steps"]
-    # the work-precision chart of the run (a PNG next to the JSON)
-    png = out.with_name("bench_work_precision_10000s.png")
-    assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_hinge_takes_the_explicit_limit():

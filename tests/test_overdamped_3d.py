@@ -10,10 +10,24 @@ and a dense solve of the viscous system of Eq. (1) assembled in numpy (``odtools
 from __future__ import annotations
 
 import numpy as np
+from odtools import (
+    INERTIA,
+    atoms,
+    box,
+    cluster_momenta,
+    contacts,
+    dofs,
+    fix_line,
+    geometry,
+    header,
+    lammps_state,
+    law_forces,
+    mass_diagonal,
+    min_mass_solution,
+    pair,
+    viscous_system,
+)
 
-from odtools import (INERTIA, atoms, box, cluster_momenta, contacts, dofs, fix_line, geometry,
-                     header, lammps_state, law_forces, mass_diagonal, min_mass_solution, pair,
-                     viscous_system)
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, delta_b, two_particle_overlap
 

@@ -10,10 +10,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from odtools import (
+    atoms,
+    box,
+    cluster_momenta,
+    contacts,
+    dofs,
+    fix_line,
+    geometry,
+    header,
+    lammps_state,
+    law_forces,
+    mass_diagonal,
+    min_mass_solution,
+    pair,
+    viscous_system,
+)
 
-from odtools import (atoms, box, cluster_momenta, contacts, dofs, fix_line, geometry, header,
-                     lammps_state, law_forces, mass_diagonal, min_mass_solution, pair,
-                     viscous_system)
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, normal_viscosity, sintering_force
 

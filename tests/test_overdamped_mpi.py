@@ -14,7 +14,6 @@ from __future__ import annotations
 import re
 
 import numpy as np
-
 from odtools import INERTIA, atoms, box, cluster_momenta, contacts, fix_line, header, pair
 from pairtools import read_custom_dump, run_lmp
 from runtools import write_preset

@@ -17,8 +17,8 @@ must sinter identically.
 from __future__ import annotations
 
 import numpy as np
-
 from odtools import atoms, box, fix_line, geometry, header, lammps_state, pair
+
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, normal_viscosity, sintering_force, tangential_viscosity
 

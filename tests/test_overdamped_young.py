@@ -12,10 +12,10 @@ import re
 
 import numpy as np
 import pytest
+from test_overdamped import R50, R_BIG, fix_vector, packing50, setup_script, three_discs_closing
 
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, delta_b
-from test_overdamped import R50, R_BIG, fix_vector, packing50, setup_script, three_discs_closing
 
 
 def phi(h, rp, amin):

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sinternet.errors import UserError
 from sinternet import packing as pk
+from sinternet.errors import UserError
 from sinternet.packing import (
     PRESETS,
     Packing,

@@ -29,7 +29,7 @@ H0, S = 3.16e-4, 10.0
 
 
 @pytest.fixture(scope="module")
-def spread() -> "object":
+def spread() -> object:
     """200 discs with necks spread over 1e-4 .. 1e-3 R (the issue's example)."""
     return random_packing(n=200, radius=127e-6, area_fraction=0.8, seed=1, h0_over_R=H0,
                           h0_spread=S)

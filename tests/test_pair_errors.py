@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
 from pairtools import run_lmp
+
 from sinternet.physics import COPPER
 
 GOOD_COEFF = f"pair_coeff * * {COPPER.pair_coeff_args()}"

@@ -9,9 +9,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from pairtools import (HEADER_2D, atoms_commands, box_command, hex_patch, pair_lines,
-                       read_custom_dump, read_local_dump, run_lmp)
+from pairtools import (
+    HEADER_2D,
+    atoms_commands,
+    box_command,
+    hex_patch,
+    pair_lines,
+    read_custom_dump,
+    read_local_dump,
+    run_lmp,
+)
 
 R = 127e-6
 STEPS = 1000

@@ -11,11 +11,17 @@ import math
 
 import numpy as np
 import pytest
-
 from pairtools import HEADER_2D, atoms_commands, box_command, hex_patch, pair_lines
+
 from sinternet.lammps_env import new_lammps
-from sinternet.physics import (COPPER, Material, delta_b, reduced_radius, sintering_force,
-                               two_particle_overlap)
+from sinternet.physics import (
+    COPPER,
+    Material,
+    delta_b,
+    reduced_radius,
+    sintering_force,
+    two_particle_overlap,
+)
 
 R = 127e-6
 

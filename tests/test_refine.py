@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from dumpfactory import frame, triangular_patch, write_run
 from runtools import frames, sinternet, write_config, write_preset
+
 from sinternet import cli, refine
 from sinternet.analyze import analyze_run
 

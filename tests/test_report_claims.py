@@ -11,10 +11,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import dumpfactory
 import numpy as np
 import pytest
 
-import dumpfactory
 from sinternet import physics
 from sinternet_studies import claims as cl
 from sinternet_studies.paper import paper_run_figures

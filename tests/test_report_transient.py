@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sinternet import physics, report
+import sinternet_studies as report
+from sinternet import physics
 from sinternet_studies import transient
 
 

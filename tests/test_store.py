@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import dumpfactory as df
 import h5py
 import networkx as nx
 import numpy as np
 import pytest
 
-import dumpfactory as df
 from sinternet.analyze import analyze_run
 from sinternet.errors import UserError
 from sinternet.network.graphs import frame_graph

@@ -14,7 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sinternet import physics, report
+import sinternet_studies as report
+from sinternet import physics
+from sinternet.geometry import contact_pairs
 
 
 @pytest.fixture(scope="module")
@@ -300,10 +302,9 @@ def test_performance_bad_layout_and_unknown_files(tmp_path):
 
 def test_paper_figures_from_a_run(out, tmp_path):
     import dumpfactory
+    from pairtools import hex_patch
 
     from sinternet.analyze import analyze_run
-
-    from pairtools import hex_patch
 
     # a triangular patch with ten vacancies: ten hexagonal contact polygons (pores) to track
     R = 40e-6
@@ -324,9 +325,9 @@ def test_paper_figures_from_a_run(out, tmp_path):
     res = report.simulate(x, r, mass=mass, dt=1.0, times=list(np.arange(0, 1001, 100.0)[1:]),
                           amin=report.AMIN, checks=1)
     assert res.ok
-    frames = [dumpfactory.frame(0, x, r, list(zip(*report._contacts_of(x, r))),
-                                -physics.sintering_force(float(r[0])) * np.ones(
-                                    len(report._contacts_of(x, r)[0])))]
+    c0 = contact_pairs(x, r)
+    frames = [dumpfactory.frame(0, x, r, list(zip(c0.i, c0.j)),
+                                -physics.sintering_force(float(r[0])) * np.ones(len(c0)))]
     for s in res.snapshots:
         frames.append(dumpfactory.frame(s.step, s.pos, r, list(zip(s.id1, s.id2)), s.N_s))
     run = tmp_path / "run"
@@ -374,7 +375,7 @@ def test_work_precision_500_chart_ratios_are_recomputed_from_the_json(wp, out):
     text = (d / "section.md").read_text()
     assert "### The paper's 500-particle layer" in text
     assert "python workflows/bench_overdamped.py" in text
-    for k, run in enumerate(raw["runs"]):
+    for _k, run in enumerate(raw["runs"]):
         ex = run["explicit"]
         cases = {c: v for c, v in run.items() if isinstance(v, dict) and "loop_seconds" in v}
         sel = {q["case"]: q for q in rows if q["tend_s"] == run["tend_s"]}

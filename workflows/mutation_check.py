@@ -97,7 +97,7 @@ DEFECTS = [
            [f"{PS}::test_tangential_force_by_hand",
             f"{PS}::test_forces_match_independent_sum_over_contacts"] + T_DIRECT),
     Defect("ts_sign_2d", "sign of T_s reversed in the fix's 2D operator", LAW,
-           "const double ft = q.c[1] * (", "const double ft = -q.c[1] * (", T_DIRECT),
+           "const double ft = q.c[1] * gt;", "const double ft = -q.c[1] * gt;", T_DIRECT),
     Defect("lever_arms_R", "lever arms l_i, l_j set to R_i, R_j", LAW,
            "c.li = 0.5 * (r + (ri - rj) * (ri + rj) * rinv);\n  c.lj = r - c.li;",
            "c.li = ri;\n  c.lj = rj;",

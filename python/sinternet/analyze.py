@@ -50,7 +50,12 @@ from scipy.spatial import ConvexHull
 
 import sinternet
 from sinternet.dumps import (
-    AtomDumpReader, AtomFrame, ContactFrame, LocalDumpReader, find_dumps, paired_frames,
+    AtomDumpReader,
+    AtomFrame,
+    ContactFrame,
+    LocalDumpReader,
+    find_dumps,
+    paired_frames,
     run_timestep,
 )
 from sinternet.errors import UserError
@@ -58,8 +63,13 @@ from sinternet.network.events import OverlapTracker, contact_keys, new_contacts
 from sinternet.network.forces import force_chains, force_rings, high_force_mask
 from sinternet.network.graphs import contact_rows
 from sinternet.network.polygons import (
-    PolygonTracker, lens_area, open_polygons, planar_faces, planarize, pore_areas,
+    lens_area,
+    open_polygons,
+    planar_faces,
+    planarize,
+    pore_areas,
 )
+from sinternet.network.tracking import PolygonTracker
 from sinternet.store import RunWriter
 
 #: Bin edges of ``/series/force_hist`` (in units of <|N_s|>); the outer bins are open.

@@ -27,20 +27,34 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from . import physics
+from . import __version__, physics
 from .config import Config, load_config, to_toml, validate
 from .dumps import truncate_dump
 from .errors import UserError
 from .geometry import contact_pairs
-from .rundir import (CONFIG_NAME, INPUT_NAME, METADATA_NAME, PROGRESS_NAME, RESTART_RE,  # noqa: F401
-                     RUN_FILES, SUMMARY_NAME, prepare_directory, restart_files,
-                     truncate_thermo, write_json_atomic)
-from .simulation import (DATA_NAME, Simulation, check_no_spaces, lammps_message, lammps_variables,
-                         root_call, world)
-from .stability import (TANGENTIAL_WEIGHT, Stiffness, auto_mass, end_of_stability,  # noqa: F401
-                        stiffness)
-
+from .rundir import (  # noqa: F401
+    CONFIG_NAME,
+    INPUT_NAME,
+    METADATA_NAME,
+    PROGRESS_NAME,
+    RESTART_RE,
+    RUN_FILES,
+    SUMMARY_NAME,
+    prepare_directory,
+    restart_files,
+    truncate_thermo,
+    write_json_atomic,
+)
+from .simulation import (
+    DATA_NAME,
+    Simulation,
+    check_no_spaces,
+    lammps_message,
+    lammps_variables,
+    root_call,
+    world,
+)
+from .stability import TANGENTIAL_WEIGHT, Stiffness, auto_mass, end_of_stability, stiffness  # noqa: F401
 
 #: Inertia indicator above which the summary warns.
 INERTIA_WARN = 0.1

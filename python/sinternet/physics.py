@@ -15,7 +15,7 @@ with overlap ``h = R_i + R_j - r``, neck radius ``a = sqrt(2 h R_p)`` and
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, asdict
+from dataclasses import asdict, dataclass
 
 BOLTZMANN = 1.380649e-23  # J/K (exact, SI 2019)
 GAS_CONSTANT = 8.314462618  # J/(mol K) (N_A k, exact)

@@ -15,8 +15,8 @@ given) and return it; :func:`save` writes a PNG and closes the figure.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
 
 import matplotlib
 

@@ -10,9 +10,10 @@ into those variables.  ``sinternet run`` (:mod:`sinternet.driver`), the dense re
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

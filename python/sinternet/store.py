@@ -68,8 +68,9 @@ Reading back: :func:`read_series`, :func:`read_frame`, :func:`read_faces`,
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import h5py
 import networkx as nx

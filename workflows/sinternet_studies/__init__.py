@@ -61,39 +61,87 @@ Modules
 :mod:`~sinternet_studies.index`
     :data:`STUDIES` (the order of the sections) and :func:`write_index`.
 
-Everything is re-exported here, so ``from sinternet import report; report.simulate(...)`` and
+Everything is re-exported here, so ``import sinternet_studies as report; report.simulate(...)`` and
 ``report.study_paper(...)`` work without naming the submodule.
 """
 
 from __future__ import annotations
 
 import argparse
-from typing import Sequence
+from collections.abc import Sequence
 
-from sinternet_studies.claims import (CLAIMS, claims_markdown, claims_table,
-                                     depends_on_inertia, verdict_class)
-from sinternet_studies.common import (AMIN, DENSITY, INERTIA_TOL, KE_BLOWUP, SAFETY, SimResult,
-                                     Snapshot, benchmark_packing, contact_keys, fit_slope, fmt,
-                                     frame_errors, initial_necks, md_table, neck_scale,
-                                     read_csv, reference_run, rule_mass, shrinkage, simulate,
-                                     write_csv, write_json)
+from sinternet_studies.claims import (
+    CLAIMS,
+    claims_markdown,
+    claims_table,
+    depends_on_inertia,
+    verdict_class,
+)
+from sinternet_studies.common import (
+    AMIN,
+    DENSITY,
+    INERTIA_TOL,
+    KE_BLOWUP,
+    SAFETY,
+    SimResult,
+    Snapshot,
+    benchmark_packing,
+    contact_keys,
+    fit_slope,
+    fmt,
+    frame_errors,
+    initial_necks,
+    md_table,
+    neck_scale,
+    read_csv,
+    reference_run,
+    rule_mass,
+    shrinkage,
+    simulate,
+    write_csv,
+    write_json,
+)
 from sinternet_studies.features import study_features
 from sinternet_studies.index import SECTION_TITLES, STUDIES, write_index
-from sinternet_studies.paper import (_contacts_of, chain_stats, paper_run_figures,
-                                    pipeline_figures, study_paper)
+from sinternet_studies.paper import chain_stats, paper_run_figures, pipeline_figures, study_paper
+from sinternet_studies.performance import (
+    analysis_rows,
+    overdamped_rows,
+    packing_rows,
+    pair_rows,
+    pair_speedups,
+    run_rows,
+    study_performance,
+)
 from sinternet_studies.robustness import study_robustness
-from sinternet_studies.performance import (analysis_rows, overdamped_rows, packing_rows,
-                                          pair_rows, pair_speedups, run_rows, study_performance)
 from sinternet_studies.stability import classify, largest_dts, real_mass, study_stability
 from sinternet_studies.stability import method_of as stability_method
-from sinternet_studies.transient import (Trace, closing_mode_mass, inertial_scales,
-                                        run_three_discs, study_transient, three_discs,
-                                        transient_metrics, universal_transient)
-from sinternet_studies.work_precision import (DTS, FIXED_MASSES, LAYER500_COMMAND, LAYER500_FILE,
-                                             TIMES_FAST, TIMES_FULL, TWO_H0_OVER_R, TWO_RADIUS,
-                                             layer500_part, layer500_rows,
-                                             rewrite_work_precision_section, study_work_precision,
-                                             two_particle_lag, two_particles)
+from sinternet_studies.transient import (
+    Trace,
+    closing_mode_mass,
+    inertial_scales,
+    run_three_discs,
+    study_transient,
+    three_discs,
+    transient_metrics,
+    universal_transient,
+)
+from sinternet_studies.work_precision import (
+    DTS,
+    FIXED_MASSES,
+    LAYER500_COMMAND,
+    LAYER500_FILE,
+    TIMES_FAST,
+    TIMES_FULL,
+    TWO_H0_OVER_R,
+    TWO_RADIUS,
+    layer500_part,
+    layer500_rows,
+    rewrite_work_precision_section,
+    study_work_precision,
+    two_particle_lag,
+    two_particles,
+)
 
 __all__ = [
     "AMIN", "CLAIMS", "claims_markdown", "claims_table", "depends_on_inertia", "verdict_class",

@@ -45,16 +45,26 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-from sinternet.network.events import (OverlapTracker, compare_lifetimes, nearest_distances,
-                                      rise_decay_times, track_durations)
+from sinternet.network.events import (
+    OverlapTracker,
+    compare_lifetimes,
+    nearest_distances,
+    rise_decay_times,
+    track_durations,
+)
 from sinternet.network.fates import fate_rank_test, pore_fates
-from sinternet.network.forces import (HIGH_FACTORS, coefficient_of_variation, force_chains,
-                                      high_force_mask)
+from sinternet.network.forces import (
+    HIGH_FACTORS,
+    coefficient_of_variation,
+    force_chains,
+    high_force_mask,
+)
 
 #: Version of the measures (cached ``claim_measures.json`` of another version are redone).
 MEASURES_VERSION = 2

@@ -17,12 +17,12 @@ The threshold-dependent rows (chains, high forces) are stated at every factor of
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any
 
 from sinternet.network.forces import HIGH_FACTORS, STRONG_NETWORK_FACTOR
-from sinternet_studies.verdicts import (FAILS, FORCE_FLOOR, HOLDS, NOT_TESTED, PACKINGS,
-                                       Verdict)
+from sinternet_studies.verdicts import FAILS, FORCE_FLOOR, HOLDS, NOT_TESTED, PACKINGS, Verdict
 
 #: Significance level of every rank test.
 ALPHA = 0.05

@@ -19,13 +19,23 @@ The public entry point for any number of runs is :func:`evaluate_claims`.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from sinternet_studies.claim_rows import CLAIMS, Claim
-from sinternet_studies.verdicts import (FAILS, FORCE_FLOOR, HOLDS, INTEGRATORS, NOT_RUN,
-                                       NOT_TESTED, PACKINGS, Verdict, depends_on_inertia,
-                                       verdict_class)
+from sinternet_studies.verdicts import (
+    FAILS,
+    FORCE_FLOOR,
+    HOLDS,
+    INTEGRATORS,
+    NOT_RUN,
+    NOT_TESTED,
+    PACKINGS,
+    Verdict,
+    depends_on_inertia,
+    verdict_class,
+)
 
 __all__ = ["CLAIMS", "Claim", "FAILS", "FORCE_FLOOR", "HOLDS", "INTEGRATORS", "NOT_RUN",
            "NOT_TESTED", "PACKINGS", "Verdict", "claims_markdown", "claims_table",

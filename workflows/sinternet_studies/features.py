@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from sinternet.physics import COPPER
-from sinternet_studies.common import (AMIN, benchmark_packing, fmt, frame_errors, md_table,
-                                     neck_scale, reference_run, rule_mass, simulate, write_csv,
-                                     write_json)
+from sinternet_studies.common import (
+    AMIN,
+    benchmark_packing,
+    fmt,
+    frame_errors,
+    md_table,
+    neck_scale,
+    reference_run,
+    rule_mass,
+    simulate,
+    write_csv,
+    write_json,
+)
 from sinternet_studies.index import write_index
 
 

@@ -10,18 +10,38 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from sinternet import physics
+from sinternet.geometry import contact_pairs
 from sinternet.network.forces import HIGH_FACTORS
-from sinternet_studies.claims import (claims_markdown, claims_table, claims_text, dump_json,
-                                     write_claims)
-from sinternet_studies.common import (AMIN, Snapshot, benchmark_packing, contact_keys, fmt,
-                                     frame_errors, initial_necks, md_table, neck_scale,
-                                     reference_run, rule_mass, simulate, write_csv, write_json)
+from sinternet_studies.claims import (
+    claims_markdown,
+    claims_table,
+    claims_text,
+    dump_json,
+    write_claims,
+)
+from sinternet_studies.common import (
+    AMIN,
+    Snapshot,
+    benchmark_packing,
+    contact_keys,
+    fmt,
+    frame_errors,
+    initial_necks,
+    md_table,
+    neck_scale,
+    reference_run,
+    rule_mass,
+    simulate,
+    write_csv,
+    write_json,
+)
 from sinternet_studies.index import write_index
 from sinternet_studies.paper_run import paper_run_figures
 
@@ -84,7 +104,8 @@ def _paper_fig1(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
         if bad:
             raise RuntimeError(f"Fig. 1 {name}: explicit runs failed at dt = {bad}")
         c0 = initial_necks(x, r)
-        i0, j0 = _contacts_of(x, r)
+        c0 = contact_pairs(x, r)
+        i0, j0 = c0.i, c0.j
         plots.contact_network(x, r, i0, j0, ax=axes[row, 0],
                               title=f"{name}: initial state ({len(i0)} contacts)")
         for k, dt in enumerate((1.0, 0.1, 0.01)):
@@ -112,17 +133,6 @@ def _paper_fig1(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
     log("paper: Fig. 1 done")
     result["figure"] = fig1.name
     return result
-
-
-def _contacts_of(x: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    from scipy.spatial import cKDTree
-
-    pairs = cKDTree(x).query_pairs(2.0 * float(radii.max()), output_type="ndarray")
-    if len(pairs) == 0:
-        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-    d = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
-    keep = d < radii[pairs[:, 0]] + radii[pairs[:, 1]]
-    return pairs[keep, 0], pairs[keep, 1]
 
 
 def _paper_fig2(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, Any]:

@@ -24,17 +24,33 @@ from here.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 from sinternet_studies.common import fmt, md_table, write_csv, write_json
 from sinternet_studies.index import write_index
-from sinternet_studies.performance_overdamped import (GOAL_ERROR, GOAL_WALL, overdamped_rows,
-                                                     section_overdamped)
-from sinternet_studies.performance_pair import (PAIR_STYLES, pair_cost_figure, pair_rows,
-                                               pair_speedups, section_pair)
-from sinternet_studies.performance_runs import (analysis_rows, packing_rows, run_rows,
-                                               section_analysis, section_packing, section_run)
+from sinternet_studies.performance_overdamped import (
+    GOAL_ERROR,
+    GOAL_WALL,
+    overdamped_rows,
+    section_overdamped,
+)
+from sinternet_studies.performance_pair import (
+    PAIR_STYLES,
+    pair_cost_figure,
+    pair_rows,
+    pair_speedups,
+    section_pair,
+)
+from sinternet_studies.performance_runs import (
+    analysis_rows,
+    packing_rows,
+    run_rows,
+    section_analysis,
+    section_packing,
+    section_run,
+)
 from sinternet_studies.results import BenchmarkLayoutError, results_dir
 
 __all__ = [

@@ -7,7 +7,8 @@ explicit case of the same benchmark run, and whether the integrator meets its go
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from sinternet_studies.common import count_cell, fmt, md_table
 from sinternet_studies.results import BenchmarkLayoutError, need, positive

@@ -7,8 +7,9 @@ particle-step against N.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from sinternet_studies.common import fmt, md_table
 from sinternet_studies.results import BenchmarkLayoutError, need, positive

@@ -8,7 +8,8 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from sinternet_studies.common import count_cell, fmt, md_table, rate_cell
 from sinternet_studies.results import BenchmarkLayoutError, need, positive

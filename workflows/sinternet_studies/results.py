@@ -9,8 +9,9 @@ missing, so that a foreign or older file is reported with the command that rewri
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 #: Where the benchmarks write, relative to the repository's root.
 DEFAULT_RESULTS = Path("workflows") / "results"

@@ -27,17 +27,17 @@ import os
 import subprocess
 import sys
 import time
-import tomllib
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
+import tomllib
 
 from sinternet.errors import UserError
 from sinternet_studies import claims as claims_mod
-from sinternet_studies.robustness_claims import (EXCLUDED, claim_rows, force_measures,
-                                                 force_row)
+from sinternet_studies.robustness_claims import claim_rows, force_measures, force_row
 
 #: The integrators, in the order of the table's columns.
 INTEGRATORS = ("explicit", "overdamped")
@@ -119,7 +119,7 @@ class Settings:
     force_times: tuple[float, ...] = (1.0e4, 1.0e5)
     np: int = 1
 
-    def check(self) -> "Settings":
+    def check(self) -> Settings:
         """Validate; raises :class:`UserError` naming the setting to change."""
         if not self.tend > 0 or not self.frame_dt > 0 or self.frame_dt > self.tend:
             raise UserError(f"robustness: need 0 < frame interval ({self.frame_dt:g} s) <= "

@@ -8,8 +8,9 @@ rows one run can decide, each with the number its verdict compares with a thresh
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 

@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from sinternet_studies.common import fmt, md_table
-from sinternet_studies.robustness import (FAILS, HOLDS, INTEGRATORS, NOT_TESTED, Settings,
-                                         across_necks)
+from sinternet_studies.robustness import (
+    FAILS,
+    HOLDS,
+    INTEGRATORS,
+    NOT_TESTED,
+    Settings,
+    across_necks,
+)
 
 
 def _cell(r: Mapping[str, Any] | None) -> str:

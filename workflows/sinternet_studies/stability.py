@@ -13,16 +13,30 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from sinternet import physics
-from sinternet_studies.common import (AMIN, DENSITY, INERTIA_TOL, SimResult, Snapshot,
-                                     benchmark_packing, fit_slope, fmt, frame_errors,
-                                     initial_necks, md_table, neck_scale, simulate, write_csv,
-                                     write_json)
+from sinternet_studies.common import (
+    AMIN,
+    DENSITY,
+    INERTIA_TOL,
+    SimResult,
+    Snapshot,
+    benchmark_packing,
+    fit_slope,
+    fmt,
+    frame_errors,
+    initial_necks,
+    md_table,
+    neck_scale,
+    simulate,
+    write_csv,
+    write_json,
+)
 from sinternet_studies.index import write_index
 
 #: The overdamped reference of the map: tolerance, step control (full, fast) and hfloor; its

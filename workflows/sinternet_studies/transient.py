@@ -47,21 +47,32 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
 from sinternet import physics
 from sinternet_studies.common import AMIN, fit_slope, rule_mass, simulate, write_csv, write_json
 from sinternet_studies.index import write_index
-from sinternet_studies.transient_report import (figure_curves, figure_scaled, section_transient,
-                                               write_traces)
+from sinternet_studies.transient_report import (
+    figure_curves,
+    figure_scaled,
+    section_transient,
+    write_traces,
+)
 from sinternet_studies.transient_runs import Trace, run_three_discs, transient_metrics
-from sinternet_studies.transient_scales import (INERTIA, TRANSIENT_GAP_OVER_R, TRANSIENT_H0_OVER_R,
-                                               TRANSIENT_RADIUS, closing_mode_mass,
-                                               inertial_scales, three_discs,
-                                               universal_transient)
+from sinternet_studies.transient_scales import (
+    INERTIA,
+    TRANSIENT_GAP_OVER_R,
+    TRANSIENT_H0_OVER_R,
+    TRANSIENT_RADIUS,
+    closing_mode_mass,
+    inertial_scales,
+    three_discs,
+    universal_transient,
+)
 
 __all__ = [
     "AMIN", "INERTIA", "MASS_DIVISORS", "OD_FIXED_DTS", "REFERENCE_OD", "TRANSIENT_GAP_OVER_R",

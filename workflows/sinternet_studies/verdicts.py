@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-
 #: Verdict: the measurement supports the claim.
 HOLDS = "holds"
 #: Verdict: the measurement contradicts the claim.

@@ -12,19 +12,33 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 from sinternet_studies.common import read_csv, write_json
 from sinternet_studies.index import write_index
 from sinternet_studies.work_precision_bench50 import section_benchmarks, work_precision_benchmarks
-from sinternet_studies.work_precision_layer500 import (LAYER500_COMMAND, LAYER500_FILE,
-                                                      layer500_figure, layer500_part,
-                                                      layer500_rows, section_layer500)
-from sinternet_studies.work_precision_two import (DTS, FIXED_MASSES, TIMES_FAST, TIMES_FULL,
-                                                 TWO_H0_OVER_R, TWO_RADIUS, section_two,
-                                                 two_particle_lag, two_particles,
-                                                 work_precision_two)
+from sinternet_studies.work_precision_layer500 import (
+    LAYER500_COMMAND,
+    LAYER500_FILE,
+    layer500_figure,
+    layer500_part,
+    layer500_rows,
+    section_layer500,
+)
+from sinternet_studies.work_precision_two import (
+    DTS,
+    FIXED_MASSES,
+    TIMES_FAST,
+    TIMES_FULL,
+    TWO_H0_OVER_R,
+    TWO_RADIUS,
+    section_two,
+    two_particle_lag,
+    two_particles,
+    work_precision_two,
+)
 
 #: The old private name of :func:`section_layer500` (``tests/test_workflows.py`` imports it).
 _section_layer500 = section_layer500

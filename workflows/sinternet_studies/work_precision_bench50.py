@@ -6,14 +6,25 @@ controls, tolerances) against a converged adaptive overdamped reference.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from sinternet import physics
-from sinternet_studies.common import (AMIN, SimResult, benchmark_packing, fmt, frame_errors,
-                                     md_table, neck_scale, rule_mass, simulate, write_csv)
+from sinternet_studies.common import (
+    AMIN,
+    SimResult,
+    benchmark_packing,
+    fmt,
+    frame_errors,
+    md_table,
+    neck_scale,
+    rule_mass,
+    simulate,
+    write_csv,
+)
 from sinternet_studies.work_precision_two import DTS, wp_figure
 
 

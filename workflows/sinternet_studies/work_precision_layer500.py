@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from sinternet_studies.common import fmt, md_table, write_csv
 from sinternet_studies.results import BenchmarkLayoutError, need, positive, results_dir

@@ -10,15 +10,23 @@ part too.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from sinternet import physics
 from sinternet.physics import COPPER, Material
-from sinternet_studies.common import (SimResult, fit_slope, fmt, md_table, rule_mass, simulate,
-                                     write_csv)
+from sinternet_studies.common import (
+    SimResult,
+    fit_slope,
+    fmt,
+    md_table,
+    rule_mass,
+    simulate,
+    write_csv,
+)
 
 #: The two-particle problem: the paper's copper discs (R = 127 um) with h0 = 1e-3 R.
 TWO_RADIUS = 127e-6
@@ -246,7 +254,7 @@ def section_two(two: Mapping[str, Any], fast: bool) -> list[str]:
           "Stability-rule mass: m = z c_n dt / (2 x 0.5) with c_n of the neck at the comparison "
           "time (`physics.mass_for_dt`, z = 2).", "",
           "![two particles](work_precision/two_particles_work_precision.png)", "",
-          f"![mass order](work_precision/two_particles_mass_order.png)", "",
+          "![mass order](work_precision/two_particles_mass_order.png)", "",
           f"- Error against mass at dt = {DTS[0]:g} s, t = {times[0]:g} s: log-log slope "
           f"**{two['slope_mass']:.3f}** (inertial lag ∝ m); measured / predicted lag "
           f"m h'/(2 c h) = {two['lag_ratio_min']:.2f} ... {two['lag_ratio_max']:.2f}.",
@@ -266,7 +274,7 @@ def section_two(two: Mapping[str, Any], fast: bool) -> list[str]:
                else None, r.get("adaptive"), r.get("tol"))
         keyset.setdefault(key, {})[r["time"]] = r
     table = []
-    for (series, dt, mass, A, tol), by_t in keyset.items():
+    for (series, dt, _mass, A, tol), by_t in keyset.items():
         last = by_t[max(by_t)]
         am = "-" if series.startswith("explicit") else (f"A={A:g}" if A else f"tol={tol:g}")
         masses = sorted({r.get("mass") for r in by_t.values() if r.get("mass") is not None})

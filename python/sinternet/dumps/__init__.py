@@ -27,11 +27,17 @@ to 1e-7 R, :mod:`sinternet.refine`), :func:`read_text_frames` parses any dump as
 """
 
 from sinternet.dumps.atoms import (
-    OPTIONAL_ATOM_COLUMNS, REQUIRED_ATOM_COLUMNS, AtomDumpReader, AtomFrame,
+    OPTIONAL_ATOM_COLUMNS,
+    REQUIRED_ATOM_COLUMNS,
+    AtomDumpReader,
+    AtomFrame,
 )
 from sinternet.dumps.base import TruncatedFrameWarning
 from sinternet.dumps.local import (
-    CONTACT_COLUMNS, RAW_CONTACT_COLUMNS, ContactFrame, LocalDumpReader,
+    CONTACT_COLUMNS,
+    RAW_CONTACT_COLUMNS,
+    ContactFrame,
+    LocalDumpReader,
 )
 from sinternet.dumps.pairing import find_dumps, paired_frames, run_timestep
 from sinternet.dumps.text import TextFrame, open_text, read_text_frames, truncate_dump

@@ -10,9 +10,10 @@ from __future__ import annotations
 import gzip
 import io
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Callable
+from typing import IO
 
 import numpy as np
 
@@ -22,7 +23,7 @@ def open_text(path: str | Path) -> IO[str]:
     path = Path(path)
     if path.suffix == ".gz":
         return io.TextIOWrapper(gzip.open(path, "rb"), encoding="ascii", newline="\n")
-    return open(path, "r", encoding="ascii", newline="\n")
+    return open(path, encoding="ascii", newline="\n")
 
 
 @dataclass

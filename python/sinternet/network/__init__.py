@@ -10,13 +10,24 @@ Each submodule documents its definitions in its docstring:
 
 from sinternet.network.events import OverlapTracker, contact_keys, new_contacts
 from sinternet.network.forces import (
-    Chains, Ring, force_chains, force_rings, high_force_mask, mean_abs,
+    Chains,
+    Ring,
+    force_chains,
+    force_rings,
+    high_force_mask,
+    mean_abs,
 )
 from sinternet.network.graphs import contact_rows, frame_graph
 from sinternet.network.polygons import (
-    Faces, OpenPolygons, PolygonTracker, lens_area, open_polygons, planar_faces, planarize,
+    Faces,
+    OpenPolygons,
+    lens_area,
+    open_polygons,
+    planar_faces,
+    planarize,
     pore_areas,
 )
+from sinternet.network.tracking import PolygonTracker
 
 __all__ = [
     "Chains", "Faces", "OpenPolygons", "OverlapTracker", "Ring", "PolygonTracker", "contact_keys", "contact_rows", "force_chains",

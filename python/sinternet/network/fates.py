@@ -4,7 +4,7 @@ Definitions
 -----------
 Tracked polygon
     Every closed contact polygon of >= 4 sides of the first analysed frame
-    (:class:`sinternet.network.polygons.PolygonTracker`), followed to the last frame by the
+    (:class:`sinternet.network.tracking.PolygonTracker`), followed to the last frame by the
     faces whose centroids lie inside its moved boundary.
 Fate (at the last frame)
     * :data:`KEEPS_PORE` - a face of >= 4 sides remains inside it (``max_sides >= 4``) and

@@ -209,7 +209,6 @@ def force_rings(faces: Faces, n_particles: int, edge_sign: np.ndarray, edge_absN
     if n_faces == 0:
         return rings
     ef = faces.edge_faces
-    n_edges = len(ef)
     # each half-edge (in walk order) knows its edge; the twin's face is the other side
     he_other = np.where(ef[faces.he_edge, 0] == faces.he_face, ef[faces.he_edge, 1],
                         ef[faces.he_edge, 0])

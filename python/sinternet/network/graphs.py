@@ -14,7 +14,7 @@ with attributes ``N_s`` (N, > 0 repulsive), ``T_s`` (N), ``a`` (m), ``h`` (m), `
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import networkx as nx
 import numpy as np

@@ -56,9 +56,21 @@ from __future__ import annotations
 
 from ..physics import COPPER_DENSITY
 from .base import (
-    BENCHMARK_CIRCLE_DIAMETER, BENCHMARK_N, BENCHMARK_RADIUS, DEFAULT_H0_OVER_R, DISTRIBUTIONS,
-    MAX_H0_OVER_R, MAX_POLYDISPERSITY, MAX_RANDOM_AREA_FRACTION, OVERLAP_BOUND,
-    PAPER_CIRCLE_DIAMETER, PAPER_N, PAPER_RADIUS, Packing, neck_targets, sample_radii,
+    BENCHMARK_CIRCLE_DIAMETER,
+    BENCHMARK_N,
+    BENCHMARK_RADIUS,
+    DEFAULT_H0_OVER_R,
+    DISTRIBUTIONS,
+    MAX_H0_OVER_R,
+    MAX_POLYDISPERSITY,
+    MAX_RANDOM_AREA_FRACTION,
+    OVERLAP_BOUND,
+    PAPER_CIRCLE_DIAMETER,
+    PAPER_N,
+    PAPER_RADIUS,
+    Packing,
+    neck_targets,
+    sample_radii,
 )
 from .files import read_data, write_data, write_metadata
 from .generators import AUX_POLYDISPERSITY, random_packing, regular_packing

@@ -10,10 +10,26 @@ import numpy as np
 
 from ..errors import UserError
 from .base import (
-    BENCHMARK_CIRCLE_DIAMETER, BENCHMARK_N, BENCHMARK_RADIUS, DEFAULT_H0_OVER_R,
-    DISTRIBUTIONS, MAX_POLYDISPERSITY, MAX_RANDOM_AREA_FRACTION, OVERLAP_BOUND,
-    PAPER_CIRCLE_DIAMETER, PAPER_N, PAPER_RADIUS, Packing, _circle, _count, _h0, _positive,
-    _seed, _spread, neck_targets, sample_radii,
+    BENCHMARK_CIRCLE_DIAMETER,
+    BENCHMARK_N,
+    BENCHMARK_RADIUS,
+    DEFAULT_H0_OVER_R,
+    DISTRIBUTIONS,
+    MAX_POLYDISPERSITY,
+    MAX_RANDOM_AREA_FRACTION,
+    OVERLAP_BOUND,
+    PAPER_CIRCLE_DIAMETER,
+    PAPER_N,
+    PAPER_RADIUS,
+    Packing,
+    _circle,
+    _count,
+    _h0,
+    _positive,
+    _seed,
+    _spread,
+    neck_targets,
+    sample_radii,
 )
 from .relax import JAM_OVERLAP, necks, quench
 
@@ -88,18 +104,7 @@ def random_packing(
     seed = _seed(seed)
     h0 = _h0(h0_over_R)
     spread = _spread(h0_spread, h0)
-    try:
-        poly = float(polydispersity)
-    except (TypeError, ValueError):
-        raise UserError(f"polydispersity must be a number, got {polydispersity!r}") from None
-    if not (0.0 <= poly <= MAX_POLYDISPERSITY):
-        raise UserError(
-            f"polydispersity (relative std of the radii) must be in [0, {MAX_POLYDISPERSITY:g}], "
-            f"got {polydispersity!r}"
-        )
-    if distribution not in DISTRIBUTIONS:
-        raise UserError(f"radius distribution must be one of {', '.join(DISTRIBUTIONS)}, "
-                        f"got {distribution!r}")
+    poly = _polydispersity(polydispersity, distribution)
     if capture_gap_over_R is None:
         capture = CAPTURE_OVER_H0 * h0
     else:
@@ -120,29 +125,8 @@ def random_packing(
         p = np.zeros((2, 1))
         wall = 0.0
     else:
-        # the wall holds the centres one mean radius (and a margin for the necks' moves)
-        # inside the circle: the discs fill it at the requested area fraction
-        wall = max(circle - 1.0 - _WALL_MARGIN, 0.5 * circle)
-        rho = wall * np.sqrt(rng.random(n))
-        theta = 2.0 * np.pi * rng.random(n)
-        p = np.stack((rho * np.cos(theta), rho * np.sin(theta)))
-        # auxiliary radii of the first quench: polydisperse, same total area
-        aux = radii * (1.0 + AUX_POLYDISPERSITY * math.sqrt(3.0) * (2.0 * rng.random(n) - 1.0))
-        aux *= math.sqrt(float(np.sum(radii**2) / np.sum(aux**2)))
-        # number the discs in strips of 4 radii: neighbours are close in memory (faster gathers)
-        order = np.lexsort((p[0], np.floor(p[1] / 4.0)))
-        p, radii, aux, radii_si = p[:, order], radii[order], aux[order], radii_si[order]
-        t0 = time.perf_counter()
-        h0_min = h0 if spread is None else h0 / math.sqrt(spread)
-        p, wall, jam = quench(p, aux, radii, wall, JAM_OVERLAP * h0_min, max_steps)
-        info.update(jam)
-        info["jam_seconds"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        target = None if spread is None else (
-            lambda pairs: neck_targets(pairs, n, h0, spread, seed))
-        p, neck_info = necks(p, radii, h0, capture, max_steps, target)
-        info.update(neck_info)
-        info["neck_seconds"] = time.perf_counter() - t0
+        p, radii, radii_si, wall = _quench_and_necks(
+            rng, radii, radii_si, circle, h0, spread, capture, max_steps, seed, info)
     reach = float(np.max(np.hypot(p[0], p[1])))
     if reach > circle:
         raise UserError(
@@ -171,6 +155,55 @@ def random_packing(
     _check_necks(packing)
     packing.params["seconds"] = time.perf_counter() - t_start
     return packing
+
+
+def _polydispersity(polydispersity: Any, distribution: str) -> float:
+    """The checked relative standard deviation of the radii (one-line errors)."""
+    try:
+        poly = float(polydispersity)
+    except (TypeError, ValueError):
+        raise UserError(f"polydispersity must be a number, got {polydispersity!r}") from None
+    if not (0.0 <= poly <= MAX_POLYDISPERSITY):
+        raise UserError(
+            f"polydispersity (relative std of the radii) must be in [0, {MAX_POLYDISPERSITY:g}], "
+            f"got {polydispersity!r}"
+        )
+    if distribution not in DISTRIBUTIONS:
+        raise UserError(f"radius distribution must be one of {', '.join(DISTRIBUTIONS)}, "
+                        f"got {distribution!r}")
+    return poly
+
+
+def _quench_and_necks(rng, radii, radii_si, circle, h0, spread, capture, max_steps, seed, info):
+    """Random centres inside the wall, the quench with auxiliary radii, then the necks.
+
+    Reduced units (lengths in the mean radius). Returns the positions (2, n), the radii in
+    both units in the new disc order, and the wall radius; ``info`` gets the counters.
+    """
+    n = len(radii)
+    # the wall holds the centres one mean radius (and a margin for the necks' moves)
+    # inside the circle: the discs fill it at the requested area fraction
+    wall = max(circle - 1.0 - _WALL_MARGIN, 0.5 * circle)
+    rho = wall * np.sqrt(rng.random(n))
+    theta = 2.0 * np.pi * rng.random(n)
+    p = np.stack((rho * np.cos(theta), rho * np.sin(theta)))
+    # auxiliary radii of the first quench: polydisperse, same total area
+    aux = radii * (1.0 + AUX_POLYDISPERSITY * math.sqrt(3.0) * (2.0 * rng.random(n) - 1.0))
+    aux *= math.sqrt(float(np.sum(radii**2) / np.sum(aux**2)))
+    # number the discs in strips of 4 radii: neighbours are close in memory (faster gathers)
+    order = np.lexsort((p[0], np.floor(p[1] / 4.0)))
+    p, radii, aux, radii_si = p[:, order], radii[order], aux[order], radii_si[order]
+    t0 = time.perf_counter()
+    h0_min = h0 if spread is None else h0 / math.sqrt(spread)
+    p, wall, jam = quench(p, aux, radii, wall, JAM_OVERLAP * h0_min, max_steps)
+    info.update(jam)
+    info["jam_seconds"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    target = None if spread is None else (lambda pairs: neck_targets(pairs, n, h0, spread, seed))
+    p, neck_info = necks(p, radii, h0, capture, max_steps, target)
+    info.update(neck_info)
+    info["neck_seconds"] = time.perf_counter() - t0
+    return p, radii, radii_si, wall
 
 
 #: Relative std of the auxiliary radii of the first quench (uniform law).

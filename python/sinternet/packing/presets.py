@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from ..errors import UserError
 from .base import (
-    BENCHMARK_CIRCLE_DIAMETER, BENCHMARK_N, BENCHMARK_RADIUS, PAPER_CIRCLE_DIAMETER, PAPER_N,
-    PAPER_RADIUS, Packing,
+    BENCHMARK_CIRCLE_DIAMETER,
+    BENCHMARK_N,
+    BENCHMARK_RADIUS,
+    PAPER_CIRCLE_DIAMETER,
+    PAPER_N,
+    PAPER_RADIUS,
+    Packing,
 )
 from .generators import random_packing, regular_packing
-
 
 # ---------------------------------------------------------------------------------------------
 # Presets and the command-line entry point

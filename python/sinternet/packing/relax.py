@@ -9,7 +9,8 @@ forces are gathered and scattered with numpy (no Python loop over discs or pairs
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree

@@ -99,9 +99,19 @@ the coarse frames), :mod:`~sinternet.refine.figures` (Fig. 7/8, drawn by
 """
 
 from sinternet.errors import UserError
-from sinternet.refine.common import (DEFAULT_FRAMES, DEFAULT_TOP, EVENTS_DIR, FIGURE_OF,
-                                     INDEX_NAME, KINDS, SCHEDULE_VARIABLE, SPEC_NAME,
-                                     WINDOW_NAME, find_analysis, json_ready)
+from sinternet.refine.common import (
+                                     DEFAULT_FRAMES,
+                                     DEFAULT_TOP,
+                                     EVENTS_DIR,
+                                     FIGURE_OF,
+                                     INDEX_NAME,
+                                     KINDS,
+                                     SCHEDULE_VARIABLE,
+                                     SPEC_NAME,
+                                     WINDOW_NAME,
+                                     find_analysis,
+                                     json_ready,
+)
 from sinternet.refine.compare import compare_with_coarse
 from sinternet.refine.events import Event, find_events
 from sinternet.refine.figures import EventView, event_figures, event_view

@@ -6,9 +6,10 @@ Definitions: the docstring of :mod:`sinternet.refine`.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -78,7 +79,7 @@ class Event:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "Event":
+    def from_dict(cls, d: dict[str, Any]) -> Event:
         """Inverse of :meth:`as_dict`."""
         return cls(kind=d["kind"], rank=int(d["rank"]), frame=int(d["frame"]),
                    step=int(d["step"]), time=float(d["time"]),
@@ -120,7 +121,7 @@ class CoarseAnalysis:
     def close(self) -> None:
         self.f.close()
 
-    def __enter__(self) -> "CoarseAnalysis":
+    def __enter__(self) -> CoarseAnalysis:
         return self
 
     def __exit__(self, *exc) -> None:

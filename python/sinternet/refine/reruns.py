@@ -11,18 +11,24 @@ import shutil
 import subprocess
 import sys
 import time as _time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from sinternet import driver
-from sinternet.simulation import (Simulation, check_no_spaces, lammps_message, lammps_variables,
-                                  world)
 from sinternet.config import Config, load_config
 from sinternet.errors import UserError
 from sinternet.refine.common import DEFAULT_FRAMES, SCHEDULE_VARIABLE, SPEC_NAME
+from sinternet.simulation import (
+    Simulation,
+    check_no_spaces,
+    lammps_message,
+    lammps_variables,
+    world,
+)
 
 
 @dataclass

@@ -6,13 +6,22 @@ import json
 import math
 import os
 import time as _time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from sinternet import driver
 from sinternet.errors import UserError
-from sinternet.refine.common import (DEFAULT_FRAMES, DEFAULT_TOP, EVENTS_DIR, INDEX_NAME, KINDS,
-                                     WINDOW_NAME, find_analysis, json_ready)
+from sinternet.refine.common import (
+    DEFAULT_FRAMES,
+    DEFAULT_TOP,
+    EVENTS_DIR,
+    INDEX_NAME,
+    KINDS,
+    WINDOW_NAME,
+    find_analysis,
+    json_ready,
+)
 from sinternet.refine.compare import compare_with_coarse
 from sinternet.refine.events import CoarseAnalysis, Event, check_kinds, find_events
 from sinternet.refine.figures import event_figures

@@ -1,0 +1,105 @@
+/* ----------------------------------------------------------------------
+   sinternet: fix sinter/overdamped, its keywords (parse_keyword): every
+   error names the keyword, its range and what it means.  The keywords are
+   documented in doc/fix_sinter_overdamped.md.
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#include "fix_sinter_overdamped.h"
+
+#include "error.h"
+#include "utils.h"
+
+#include <limits>
+#include <string>
+
+using namespace LAMMPS_NS;
+
+namespace {
+constexpr double INF = std::numeric_limits<double>::infinity();
+}    // namespace
+
+/* ----------------------------------------------------------------------
+   one keyword and its value; every error names the keyword, its range and
+   what it means
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
+{
+  StepControl::Settings &s = steps.set;
+  // the numbers: where they go, their range (lo < v < hi, or lo <= v with lo_closed) and
+  // what they mean
+  struct Number {
+    const char *name;
+    double *dest;
+    double lo, hi;
+    bool lo_closed;
+    const char *meaning;
+  };
+  const Number numbers[] = {
+      {"tol", &tol, 0.0, 1.0, false, "the relative force residual at which CG stops"},
+      {"adaptive", &s.max_change, 0.0, 1.0, true,
+       "the maximum relative change of an overlap per step, 0 = off"},
+      {"hfloor", &s.hfloor, 0.0, 1.0, false, "the smallest overlap of the step rule, in R_p"},
+      {"growth", &s.growth, 1.0, INF, false, "the largest factor between consecutive steps"},
+      {"dtmin", &s.dtmin, 0.0, INF, true, "the smallest adaptive step"},
+      {"dtmax", &s.dtmax, 0.0, INF, false, "the largest adaptive step"},
+      {"stoptime", &s.stoptime, -INF, INF, false, "the time the adaptive step lands on"},
+      {"landevery", &s.landevery, 0.0, INF, false, "the interval of landing times"},
+      {"inertia", &inertia, 0.0, INF, false, "the moment of inertia factor I / (m R^2)"},
+      {"amin", &neck, 0.0, 1.0, true, "the minimum neck radius / R_p of the viscous terms"},
+      {"young", &s.young, 0.0, 1.0, true,
+       "the overlap, in R_p, below which growing contacts are implicit, 0 = off"}};
+  for (const Number &num : numbers) {
+    if (key != num.name) continue;
+    if (!utils::is_double(val))
+      error->all(FLERR, "Fix sinter/overdamped: {} needs a number, got '{}': {} is {}", key, val,
+                 key, num.meaning);
+    const double value = utils::numeric(FLERR, val, false, lmp);
+    const bool above = num.lo_closed ? value >= num.lo : value > num.lo;
+    if (!(above && value < num.hi)) {
+      const std::string range = num.hi == INF
+          ? fmt::format("{} {:g}", num.lo_closed ? ">=" : ">", num.lo)
+          : fmt::format("in {}{:g}, {:g})", num.lo_closed ? "[" : "(", num.lo, num.hi);
+      error->all(FLERR, "Fix sinter/overdamped: {} must be {}, got {}: {} is {}", key, range, val,
+                 key, num.meaning);
+    }
+    *num.dest = value;
+    if (key == "adaptive") adaptive = value > 0.0 ? 1 : 0;
+    return;
+  }
+  // the integers and the choices
+  auto choice = [&](const char *what, std::initializer_list<const char *> names) {
+    int k = 0;
+    for (const char *name : names) {
+      if (strcmp(val, name) == 0) return k;
+      k++;
+    }
+    error->all(FLERR, "Fix sinter/overdamped: {} must be {}, got '{}'", key, what, val);
+    return 0;
+  };
+  if (key == "maxiter") {
+    if (!utils::is_integer(val) || (maxiter = utils::inumeric(FLERR, val, false, lmp)) < 1)
+      error->all(FLERR,
+                 "Fix sinter/overdamped: maxiter (CG iterations per step) must be an "
+                 "integer >= 1, got '{}'",
+                 val);
+  } else if (key == "order") {
+    order = 1 + choice("1 (explicit Euler) or 2 (Adams-Bashforth 2)", {"1", "2"});
+  } else if (key == "precond") {
+    const int pc[] = {Unknowns::PC_GLOBALMASS, Unknowns::PC_MASS, Unknowns::PC_JACOBI};
+    precond = pc[choice("globalmass, mass or jacobi", {"globalmass", "mass", "jacobi"})];
+  } else if (key == "gaps") {
+    const int gaps = choice("land, floor or pass", {"floor", "land", "pass"});
+    s.gaps_land = gaps >= 1;
+    s.gaps_pass = gaps == 2;
+  } else {
+    error->all(FLERR,
+               "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "
+               "hfloor, gaps, young, growth, dtmin, dtmax, stoptime, landevery, order, precond, "
+               "inertia, amin)",
+               key);
+  }
+}
