@@ -170,7 +170,7 @@ def cluster_lammps(x, radii, fix):
     half = 20 * R
     lmp.commands_string(header(3) + box((-half,) * 3, (half,) * 3)
                         + atoms(x, radii, sphere_mass(radii)) + pair(amin=0.01, skin=0.05 * R)
-                        + fix + "\ntimestep 1e-2\nthermo 0\n")
+                        + fix + "\ntimestep 5e-4\nthermo 0\n")
     return lmp
 
 

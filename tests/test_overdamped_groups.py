@@ -258,6 +258,7 @@ def test_net_force_on_free_cluster_is_an_error():
     x, radii = wall_and_heap()
     lmp = heap_lammps(x, radii, extra="group lone id 11\nfix push lone addforce 1e-6 0.0 0.0\n")
     lmp.command("run 0 post no")
-    with pytest.raises(Exception, match="breakdown|did not converge"):
+    # the fix names the cause before it tries to solve
+    with pytest.raises(Exception, match="a net force of .* acts on the free cluster"):
         lmp.command("run 1 pre no post no")
     lmp.close()

@@ -120,11 +120,18 @@ def open_lammps() -> Any:
     return new_lammps()
 
 
+#: fix sinter/overdamped settings of the studies where a study does not give them.
+STUDY_OD_DEFAULTS = {"tol": 1e-6, "adaptive": 0}
+
+
 def _integrator_lines(integrator: str, rotations: bool, od: Mapping[str, Any] | None) -> str:
     if integrator == "explicit":
         return "fix integrate all nve/sphere\n" if rotations else "fix integrate all nve\n"
     if integrator == "overdamped":
-        kw = " ".join(f"{k} {v}" for k, v in (od or {}).items())
+        # the studies' settings are explicit: a fixed step and tol 1e-6 unless given (the fix's
+        # own defaults became adaptive 0.1, tol 1e-4)
+        settings = {**STUDY_OD_DEFAULTS, **(od or {})}
+        kw = " ".join(f"{k} {v}" for k, v in settings.items())
         return f"fix integrate all sinter/overdamped {kw}\n"
     raise ValueError(f"integrator must be explicit or overdamped, not {integrator!r}")
 

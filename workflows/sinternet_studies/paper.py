@@ -104,8 +104,8 @@ def _paper_fig1(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
         if bad:
             raise RuntimeError(f"Fig. 1 {name}: explicit runs failed at dt = {bad}")
         c0 = initial_necks(x, r)
-        c0 = contact_pairs(x, r)
-        i0, j0 = c0.i, c0.j
+        pairs0 = contact_pairs(x, r)
+        i0, j0 = pairs0.i, pairs0.j
         plots.contact_network(x, r, i0, j0, ax=axes[row, 0],
                               title=f"{name}: initial state ({len(i0)} contacts)")
         for k, dt in enumerate((1.0, 0.1, 0.01)):

@@ -37,7 +37,12 @@ import tomllib
 
 from sinternet.errors import UserError
 from sinternet_studies import claims as claims_mod
-from sinternet_studies.robustness_claims import claim_rows, force_measures, force_row
+from sinternet_studies.robustness_claims import (  # noqa: F401  (EXCLUDED: re-exported)
+    EXCLUDED,
+    claim_rows,
+    force_measures,
+    force_row,
+)
 
 #: The integrators, in the order of the table's columns.
 INTEGRATORS = ("explicit", "overdamped")

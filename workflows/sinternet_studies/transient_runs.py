@@ -17,7 +17,7 @@ import numpy as np
 
 from sinternet import physics
 from sinternet.physics import COPPER, Material
-from sinternet_studies.common import AMIN, lammps_failure, open_lammps
+from sinternet_studies.common import AMIN, STUDY_OD_DEFAULTS, lammps_failure, open_lammps
 from sinternet_studies.common import lammps_number as _f
 from sinternet_studies.transient_scales import TRANSIENT_RADIUS, sign_changes
 
@@ -98,7 +98,7 @@ def _script(x: np.ndarray, radii: np.ndarray, integrator: str, mass: float, dt: 
     if integrator == "explicit":
         lines.append("fix integrate mobile nve/sphere")
     else:
-        kw = " ".join(f"{k} {v}" for k, v in (od or {}).items())
+        kw = " ".join(f"{k} {v}" for k, v in {**STUDY_OD_DEFAULTS, **(od or {})}.items())
         lines.append(f"fix integrate mobile sinter/overdamped {kw}")
     lines += ["fix twod all enforce2d",
               "compute ids all property/local patom1 patom2 cutoff radius",
