@@ -70,20 +70,51 @@ def test_forces_balance_in_every_frame(serial):
     assert np.abs(c[:, ccols.index("N_s")]).max() > 1e-9 * fs
 
 
-@pytest.mark.xfail(strict=True, reason="PENDING RE-MEASURE (issue #14): bound measured on the packings and fix defaults before the amorphous presets and the new fix defaults landed together; fails on them, see CHANGELOG")
-def test_two_ranks_equal_one(serial, data, tmp_path):
-    """Same trajectory to the accuracy of the solver at the driver's defaults (od_tol 1e-4,
-    od_adaptive 0.1).
+@pytest.fixture(scope="module")
+def reference(data, tmp_path_factory):
+    """The same run converged: od_tol 1e-10, od_adaptive 0.01 (1109 steps against ~150)."""
+    d = tmp_path_factory.mktemp("odref")
+    cfg = write_config(d / "od.toml", data, integrator="overdamped", tend=TEND, frames=FRAMES,
+                       mass=2e10, od_tol=1e-10, od_adaptive=0.01)
+    sinternet("run", cfg, "--output", d / "run", "--quiet")
+    return last_positions(d / "run")
 
-    The two decompositions sum the CG dot products in another order, so the CG stops on
-    another iterate within the tolerance and the adaptive step sequence may move; measured at
-    5000 s: the positions differ by 1.3e-6 R.
-    """
+
+def _error(run_dir, reference) -> float:
+    """Max position error against the converged run, in R."""
+    return float(np.abs(last_positions(run_dir) - reference).max() / R50)
+
+
+def test_two_ranks_equal_one_at_a_tight_tolerance(data, tmp_path):
+    """The decomposition does not change the solution: at od_tol 1e-8 (the defaults' step
+    rule, od_adaptive 0.1) 1 and 2 ranks take the same steps and end at the same positions to
+    the solver's tolerance (measured 2.5e-9 R at 5000 s; the CG sums its dot products in
+    another order on 2 ranks)."""
+    ends = []
+    for np_ in (0, 2):
+        cfg = write_config(tmp_path / f"od{np_}.toml", data, integrator="overdamped", tend=TEND,
+                           frames=FRAMES, mass=2e10, od_tol=1e-8)
+        sinternet("run", cfg, "--output", tmp_path / f"run{np_}", "--quiet", np_=np_)
+        s = json.loads((tmp_path / f"run{np_}" / "summary.json").read_text())
+        ends.append((s["steps"], last_positions(tmp_path / f"run{np_}")))
+    assert ends[0][0] == ends[1][0]
+    d = np.abs(ends[0][1] - ends[1][1]).max()
+    assert d < 2e-8 * R50, f"1 vs 2 ranks differ by {d / R50:.2e} R"
+
+
+def test_two_ranks_at_the_defaults_within_their_accuracy(serial, reference, data, tmp_path):
+    """At the driver's defaults (od_tol 1e-4, od_adaptive 0.1) the CG stops on another iterate
+    within the tolerance on 2 ranks, so the adaptive step sequence branches (measured 152 vs
+    145 steps) and the two runs differ by 5.2e-5 R at 5000 s.  Both are as accurate as the
+    defaults are: their error against the converged run is 3.2e-4 and 3.3e-4 R, and the two
+    runs are closer to each other than either is to the converged answer."""
     cfg = write_config(tmp_path / "od.toml", data, integrator="overdamped", tend=TEND,
                        frames=FRAMES, mass=2e10)
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet", np_=2)
-    d = np.abs(last_positions(serial) - last_positions(tmp_path / "run")).max()
-    assert d < 4e-6 * R50, f"1 vs 2 ranks differ by {d / R50:.2e} R"
+    e1, e2 = _error(serial, reference), _error(tmp_path / "run", reference)
+    assert e1 < 5e-4 and e2 < 5e-4, (e1, e2)
+    d = np.abs(last_positions(serial) - last_positions(tmp_path / "run")).max() / R50
+    assert d < e1, f"1 vs 2 ranks differ by {d:.2e} R, more than the defaults' error {e1:.2e} R"
 
 
 def test_lmp_equals_sinternet_run(serial, data, tmp_path):
@@ -96,12 +127,12 @@ def test_lmp_equals_sinternet_run(serial, data, tmp_path):
     np.testing.assert_allclose(contact_times(tmp_path / "lmp"), contact_times(serial), rtol=1e-8)
 
 
-@pytest.mark.xfail(strict=True, reason="PENDING RE-MEASURE (issue #14): bound measured on the packings and fix defaults before the amorphous presets and the new fix defaults landed together; fails on them, see CHANGELOG")
-def test_resume_extends_to_the_same_end(serial, data, tmp_path):
+def test_resume_extends_to_the_same_end(serial, reference, data, tmp_path):
     """A run to tend/2, resumed from its last restart to tend: the same end state to the
-    integration accuracy of the defaults (od_adaptive 0.1): after read_restart the first step
-    is an Euler step and the step sequence differs from the unbroken run's.  Measured at 5000
-    s: 2.9e-5 R."""
+    integration accuracy of the defaults (od_adaptive 0.1).  After read_restart the first step
+    is an Euler step and the step sequence differs from the unbroken run's: measured at 5000 s
+    the resumed run is 9.2e-5 R from the unbroken one, whose own error against the converged
+    run is 3.2e-4 R; the resumed run is as accurate."""
     cfg = write_config(tmp_path / "od.toml", data, integrator="overdamped", tend=TEND / 2,
                        frames=FRAMES, mass=2e10, restart_every=50)
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet")
@@ -109,5 +140,7 @@ def test_resume_extends_to_the_same_end(serial, data, tmp_path):
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert s["status"] == "complete"
     assert s["simulated_time"] == pytest.approx(TEND, rel=1e-12)
-    d = np.abs(last_positions(serial) - last_positions(tmp_path / "run")).max()
-    assert d < 5e-5 * R50, f"resumed run differs by {d / R50:.2e} R"
+    e_unbroken, e_resumed = _error(serial, reference), _error(tmp_path / "run", reference)
+    assert e_resumed < 5e-4, e_resumed
+    d = np.abs(last_positions(serial) - last_positions(tmp_path / "run")).max() / R50
+    assert d < e_unbroken, f"resumed run differs by {d:.2e} R, the defaults' error {e_unbroken:.2e} R"

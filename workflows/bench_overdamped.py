@@ -8,8 +8,8 @@ script, each case a fresh ``mpiexec -n NP lmp`` process:
   the end time;
   its own error is estimated from a second run at adaptive 0.004 (AB2: error ~ adaptive^2, so
   the reference carries about a third of the difference between the two);
-* ``overdamped``: the setting for positions (the goal's measure) on this layer: tol 1e-3,
-  adaptive 0.3, growth 1.5, hfloor 3e-4 (the fix's default, as is precond globalmass);
+* ``overdamped``: the setting for positions (the goal's measure) on this layer: tol 5e-4,
+  adaptive 0.3, growth 1.3, hfloor 3e-4 (the fix's default, as is precond globalmass);
 * ``overdamped_default``: the driver's default (in.sinter, sinternet run), tol 1e-4, which also
   gives the N_s of the contacts to a few %;
 * ``explicit``: fix nve/sphere at dt = 1 s with the mass scaling m = 2e10 kg per particle (stable
@@ -17,7 +17,7 @@ script, each case a fresh ``mpiexec -n NP lmp`` process:
 * the work-precision series (not with ``--fast``): explicit with mass / 4 and / 16 and dt with
   it (the same stability margin; up to 1e5 s), overdamped around ``overdamped`` over tol,
   adaptive, growth, hfloor, ``gaps floor`` and ``precond mass``, the driver's step rule
-  (adaptive 0.1, growth 1.2) at tol 1e-3, and explicit and overdamped with ``newton on`` (all
+  (adaptive 0.1, growth 1.2) at tol 5e-4, and explicit and overdamped with ``newton on`` (all
   other cases run with newton off, as in.sinter does).
 
 For each: wall time (LAMMPS loop time and process time; the fastest of ``--repeat`` timings,
@@ -195,13 +195,14 @@ def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
 
 def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool,
           repeats: int = 5) -> dict:
-    base = "tol 1e-3 adaptive 0.3 hfloor 3e-4 growth 1.5"
+    base = "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3"
     cases = {"reference": "tol 1e-10 hfloor 3e-4 adaptive " + ("0.002" if check_reference else "0.005"),
-             # for positions (the goal's error measure) on this layer: tol 1e-3 (about a quarter
-             # of the 1 % budget), with the step rule at adaptive 0.3 and growth 1.5 (AB2 is
-             # stable on the Coble growth up to a relative change 1 / (1 + 1.5) = 0.4 per step;
-             # the trajectory error is the solver's, the steps add none measurable: see the
-             # adaptive and growth series)
+             # for positions (the goal's error measure) on this layer: tol 5e-4, with the step
+             # rule at adaptive 0.3 and growth 1.3 (AB2 is stable on the Coble growth up to a
+             # relative change 1 / (1 + 1.3) = 0.43 per step).  Measured on the amorphous
+             # paper500 layer to 1e4 s: 0.65 % RMS, 149 steps; the old setting (tol 1e-3,
+             # growth 1.5: 108 steps) is 1.36 %, half of it the tolerance's and half the
+             # growth's (tol 3e-4 growth 1.5: 1.12 %; tol 1e-3 growth 1.2: 1.09 %)
              "overdamped": base,
              # the driver's default (sinternet run, in.sinter; the fix's defaults otherwise):
              # tol 1e-4 also gives the N_s of the contacts to < 1 %
@@ -217,13 +218,14 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
             for k in (4, 16):
                 cases[f"explicit_mass_div{k}"] = (f"explicit mass {EXPLICIT_MASS / k:g} "
                                             f"dt {EXPLICIT_DT / k:g}")
-        for tol in ("1.5e-3", "2e-3", "1e-6"):
-            cases[f"overdamped_tol{tol}"] = base.replace("tol 1e-3", f"tol {tol}")
-        # the driver's step rule (adaptive 0.1, growth 1.2: the fix's default) at tol 1e-3
-        cases["overdamped_a0.1_growth1.2"] = "tol 1e-3 adaptive 0.1 hfloor 3e-4"
+        for tol in ("1e-3", "2e-3", "1e-6"):
+            cases[f"overdamped_tol{tol}"] = base.replace("tol 5e-4", f"tol {tol}")
+        # the driver's step rule (adaptive 0.1, growth 1.2: the fix's default) at tol 5e-4
+        cases["overdamped_a0.1_growth1.2"] = "tol 5e-4 adaptive 0.1 hfloor 3e-4"
         cases["overdamped_a0.2"] = base.replace("adaptive 0.3", "adaptive 0.2")
         cases["overdamped_a0.05"] = base.replace("adaptive 0.3", "adaptive 0.05")
-        cases["overdamped_growth1.2"] = base.replace("growth 1.5", "growth 1.2")
+        cases["overdamped_growth1.2"] = base.replace("growth 1.3", "growth 1.2")
+        cases["overdamped_growth1.5"] = base.replace("growth 1.3", "growth 1.5")
         for hf in ("1e-3", "3e-3", "1e-2"):
             cases[f"overdamped_hfloor{hf}"] = base.replace("hfloor 3e-4", f"hfloor {hf}")
         cases["overdamped_gaps_floor"] = base + " gaps floor"

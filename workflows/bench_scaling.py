@@ -7,7 +7,8 @@ seed=1)``, cached under ``workflows/results/cache/`` (git-ignored).  Each case i
 sinter/coble amin 0.01, newton off), run to each end time of ``--tends``:
 
 * ``driver``: overdamped at the driver's setting, tol 1e-4, adaptive 0.1 (growth 1.2);
-* ``positions``: overdamped at the setting for positions, tol 1e-3, adaptive 0.3, growth 1.5;
+* ``positions``: overdamped at the setting for positions, tol 5e-4, adaptive 0.3, growth 1.3
+  (bench_overdamped's; tol 1e-3 with growth 1.5 was 1.4 % RMS off on the amorphous layer);
 * ``driver_young``, ``positions_young``: the same with ``young 9e-4 gaps pass`` (new necks
   implicit per contact, gaps closing inside a step: the events no longer set the global step);
 * ``explicit``: fix nve/sphere at dt = 0.5 s with m = 1e10 kg per particle (stable);
@@ -58,10 +59,10 @@ AREA_FRACTION = 0.8
 EXPLICIT = "explicit mass 1e10 dt 0.5"
 CASES = {
     "driver": "tol 1e-4 adaptive 0.1 hfloor 3e-4",
-    "positions": "tol 1e-3 adaptive 0.3 hfloor 3e-4 growth 1.5",
+    "positions": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3",
     # young contacts implicit, gaps passing into contact inside a step (issue #11)
     "driver_young": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 9e-4 gaps pass",
-    "positions_young": "tol 1e-3 adaptive 0.3 hfloor 3e-4 growth 1.5 young 9e-4 gaps pass",
+    "positions_young": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3 young 9e-4 gaps pass",
     "explicit": EXPLICIT,
     "reference": "tol 1e-7 adaptive 0.03 hfloor 3e-4",
     "reference_check": "tol 1e-7 adaptive 0.06 hfloor 3e-4",
