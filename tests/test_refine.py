@@ -21,12 +21,14 @@ from sinternet.analyze import analyze_run
 
 DUMP_EVERY = 1000
 RESTART_EVERY = 2000
-TEND = 12000.0
+# (to 3e4 s: the 50-disc layer then has a new high force and a decaying chain to refine; to
+# 1.2e4 s it had no decaying chain that lives >= 2 coarse frames)
+TEND = 30000.0
 
 
 @pytest.fixture(scope="module")
 def coarse(tmp_path_factory) -> Path:
-    """The 50-disc benchmark, explicit, 13 coarse frames, restart files every 2000 steps."""
+    """The 50-disc benchmark, explicit, 31 coarse frames, restart files every 2000 steps."""
     d = tmp_path_factory.mktemp("refine")
     data = write_preset("random50", d / "random50.data")
     cfg = write_config(d / "r50.toml", data, tend=TEND, mass="auto", dump_every=DUMP_EVERY,
@@ -56,7 +58,7 @@ def _sorted_rows(rows: np.ndarray, cols: list[str], key: str = "id") -> np.ndarr
 def test_dense_rerun_reproduces_the_coarse_frames(coarse, tmp_path):
     s0, s1 = 5000, 7000
     info = refine.rerun_window(coarse, tmp_path / "w", (s0, s1), (float(s0), float(s1)),
-                               frames=20, coarse_steps=range(0, 12001, DUMP_EVERY))
+                               frames=20, coarse_steps=range(0, int(TEND) + 1, DUMP_EVERY))
     assert info["start"] == "restart.4000" and info["lead_in_steps"] == 1000
     ca, cc = _by_step(coarse / "atoms.dump"), _by_step(coarse / "contacts.dump")
     da, dc = _by_step(tmp_path / "w" / "atoms.dump"), _by_step(tmp_path / "w" / "contacts.dump")
@@ -152,7 +154,6 @@ def test_dense_schedule_times():
         refine.dense_schedule("step", 0, 100, 1)
 
 
-@pytest.mark.xfail(strict=True, reason="PENDING RE-MEASURE (issue #14): bound measured on the packings and fix defaults before the amorphous presets and the new fix defaults landed together; fails on them, see CHANGELOG")
 def test_overdamped_window_frames_by_time(tmp_path):
     data = write_preset("random50", tmp_path / "r50.data")
     cfg = write_config(tmp_path / "od.toml", data, integrator="overdamped", tend=6000.0,
@@ -165,15 +166,15 @@ def test_overdamped_window_frames_by_time(tmp_path):
                                frames=20, coarse_times=times)
     assert info["mode"] == "time" and info["start"].startswith("restart.")
     dense = _dump_times(tmp_path / "w" / "contacts.dump")
-    # inside the window (the first step at or after each scheduled time; the fix lands on t1)
-    assert t0 <= dense[0] and dense[-1] == pytest.approx(t1, rel=1e-12)
-    assert np.all(np.diff(dense) > 0)
-    assert len(dense) >= 15 and np.diff(dense).max() < np.diff(times).min()
+    # the adaptive fix lands on every scheduled time (in.sinter's landevery, chosen by the
+    # re-run so that the dense points are its multiples): 21 frames, every 100 s
+    np.testing.assert_allclose(dense, np.linspace(t0, t1, 21), rtol=1e-12)
     agree = refine.compare_with_coarse(tmp_path / "od", tmp_path / "w", (steps[2], steps[4]),
                                        info["start_step"], "time")
     # the overdamped fix restarts with an Euler step and its own steps: agreement to the
-    # integration accuracy (the resume test of the overdamped driver allows 1e-3 R)
-    assert len(agree["frames"]) == 3 and agree["dx_R"] < 1e-3
+    # integration accuracy (measured <= 4e-5 R over the three coarse frames; the defaults'
+    # own error on this layer is 3.2e-4 R at 5000 s, test_driver_overdamped)
+    assert len(agree["frames"]) == 3 and agree["dx_R"] < 1e-4, agree["dx_R"]
 
 
 def _dump_times(path: Path) -> np.ndarray:
@@ -249,7 +250,6 @@ def test_events_of_a_planted_series_are_exactly_the_planted_ones(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="PENDING RE-MEASURE (issue #14): bound measured on the packings and fix defaults before the amorphous presets and the new fix defaults landed together; fails on them, see CHANGELOG")
 def test_refine_command_end_to_end(coarse, capsys):
     assert cli.main(["refine", str(coarse), "--top", "1", "--frames", "10", "--quiet"]) == 0
     out = capsys.readouterr().out
@@ -302,7 +302,6 @@ def test_refine_bad_arguments_are_one_line(coarse, capsys):
         assert err.count("\n") == 1 and message in err
 
 
-@pytest.mark.xfail(strict=True, reason="PENDING RE-MEASURE (issue #14): bound measured on the packings and fix defaults before the amorphous presets and the new fix defaults landed together; fails on them, see CHANGELOG")
 def test_workflow_script_on_a_run(coarse, tmp_path, capsys):
     import importlib.util
 

@@ -84,7 +84,6 @@ def test_work_precision_fixed_heavy_mass_is_inertia_dominated(out):
     assert max(q["error"] for q in od if q["dt"] <= 1.0) < 1e-5
 
 
-@pytest.mark.xfail(strict=True, reason="PENDING RE-MEASURE (issue #14): bound measured on the packings and fix defaults before the amorphous presets and the new fix defaults landed together; fails on them, see CHANGELOG")
 def test_work_precision_benchmark_reference_converged(wp, out):
     info = wp["benchmarks"]["info"]["random50"]
     rows = [q for q in _rows(out / "work_precision" / "benchmarks50.csv") if q["status"] == "ok"]
@@ -119,7 +118,6 @@ def test_stability_map_bound(stab, out):
     assert (out / "stability" / "random50_stability_map.png").exists()
 
 
-@pytest.mark.xfail(strict=True, reason="PENDING RE-MEASURE (issue #14): bound measured on the packings and fix defaults before the amorphous presets and the new fix defaults landed together; fails on them, see CHANGELOG")
 def test_stability_overdamped_on_the_same_dt(stab, out):
     rows = _rows(out / "stability" / "stability.csv")
     grid = sorted({q["dt"] for q in rows if q["series"] == "explicit, scaled mass"})
@@ -130,11 +128,21 @@ def test_stability_overdamped_on_the_same_dt(stab, out):
     # grid (their bound is ~1e-15 s); the overdamped integrator at the same steps is not
     assert all(real[dt]["class"] == "unstable" for dt in grid)
     assert all(real[dt]["dt"] > 1e6 * real[dt]["bound_dt_tend"] for dt in grid)
-    assert all(fixed[dt]["class"] != "unstable" and fixed[dt]["status"] == "ok" for dt in grid)
+    # the fixed step runs where it can be accurate and is refused above that, with an error
+    # that names the safe step (below the refused dt, above the accepted ones) and 'adaptive'
+    # (measured: dt 0.1 and 1 s run, 10 s is refused with "a timestep below 1.62")
+    refused = [dt for dt in grid if fixed[dt]["class"] == "refused"]
+    assert all(fixed[dt]["class"] in ("stable", "inertia") and fixed[dt]["status"] == "ok"
+               for dt in grid if dt not in refused)
+    assert refused and refused[0] > grid[0] and refused == grid[grid.index(refused[0]):]
+    for dt in refused:
+        msg = fixed[dt]["message"]
+        safe = float(re.search(r"timestep below ([0-9.eE+-]+)", msg).group(1))
+        assert "'adaptive'" in msg and max(d for d in grid if d not in refused) < safe < dt, msg
     adaptive = [q for q in rows if q["series"].startswith("overdamped, adaptive")]
     T = stab["cases"][0]["T"]
     assert len(adaptive) >= 4 and len({q["series"] for q in adaptive}) == 2
-    for q in adaptive + list(fixed.values()):
+    for q in adaptive + [fixed[dt] for dt in grid if dt not in refused]:
         assert q["class"] == ("stable" if q["error"] <= report.INERTIA_TOL else "inertia")
     for q in adaptive:
         assert q["class"] != "unstable" and q["dt"] == pytest.approx(T / q["steps"], rel=1e-12)
@@ -153,7 +161,7 @@ def test_stability_largest_dt_table(stab, out):
     assert set(by_method) == set(limits)
     for name, qs in by_method.items():
         qs = sorted(qs, key=lambda q: q["dt"])
-        for key, ok in (("largest_stable", lambda c: c != "unstable"),
+        for key, ok in (("largest_stable", lambda c: c not in ("unstable", "refused")),
                         ("largest_accurate", lambda c: c == "stable")):
             expect = float("nan")
             for q in qs:

@@ -261,7 +261,7 @@ def work_precision(ax, groups: Mapping[str, tuple[np.ndarray, np.ndarray, Sequen
 
 #: Marker and colour of each stability class.
 STABILITY_STYLE = {"stable": ("o", "#2ca02c"), "inertia": ("s", "#ff7f0e"),
-                   "unstable": ("x", "#d62728")}
+                   "unstable": ("x", "#d62728"), "refused": ("D", "#7f7f7f")}
 
 
 def stability_map(ax, dt: np.ndarray, mass: np.ndarray, cls: Sequence[str],

@@ -307,7 +307,7 @@ def lammps_failure(exc: Exception) -> tuple[str, str]:
     status = "lost" if "lost" in text.lower() else "error"
     lines_ = [q for q in text.strip().splitlines() if q.strip()]
     err = [q for q in lines_ if "ERROR" in q or "rror" in q]
-    return status, (err or lines_ or [type(exc).__name__])[0][:300]
+    return status, (err or lines_ or [type(exc).__name__])[0][:600]
 
 
 #: A run whose kinetic energy exceeds this multiple of N m v_qs^2 / 2 has blown up (v_qs: the

@@ -55,18 +55,23 @@ OD_ADAPTIVE = {False: (0.1, 0.03, 0.01), True: (0.1, 0.03)}
 STRIPS = ("explicit, real mass", "overdamped, fixed dt", "overdamped, adaptive",
           "overdamped, adaptive, coarse hfloor")
 COARSE_HFLOOR = 1e-2
+#: The overdamped fix's error for a fixed step that cannot be accurate.
+REFUSAL = "cannot be accurate"
 
 
 def classify(res: SimResult, ref: Snapshot, x0: np.ndarray, radius: float,
              tol: float = INERTIA_TOL) -> tuple[str, float]:
-    """``("unstable"|"inertia"|"stable", error)`` of a run against the reference.
+    """``("unstable"|"refused"|"inertia"|"stable", error)`` of a run against the reference.
 
-    Unstable: the run did not finish (:class:`SimResult` status not ok); inertia(-dominated):
-    the RMS position error over the RMS displacement of the reference exceeds ``tol``.  The
-    same rule classifies explicit and overdamped runs.
+    Unstable: the run did not finish (:class:`SimResult` status not ok); refused: the
+    overdamped fix stopped before its first step because the fixed step cannot be accurate
+    (its error names the safe step and the keyword ``adaptive``: no wrong answer, no blow-up);
+    inertia(-dominated): the RMS position error over the RMS displacement of the reference
+    exceeds ``tol``.  The same rule classifies explicit and overdamped runs.
     """
     if not res.ok:
-        return "unstable", float("nan")
+        refused = res.status == "error" and REFUSAL in (res.message or "")
+        return ("refused" if refused else "unstable"), float("nan")
     err = frame_errors(res.snapshots[-1], ref, x0, radius)["pos_rms_rel"]
     return ("inertia" if err > tol else "stable"), err
 
@@ -228,9 +233,9 @@ def largest_dts(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     for key, d in methods.items():
         seq = sorted(runs[key])
         out.append({**d, "dts": [t for t, _ in seq],
-                    "largest_stable": largest(seq, lambda c: c != "unstable"),
+                    "largest_stable": largest(seq, lambda c: c not in ("unstable", "refused")),
                     "largest_accurate": largest(seq, lambda c: c == "stable"),
-                    "stable_at": [t for t, c in seq if c != "unstable"],
+                    "stable_at": [t for t, c in seq if c not in ("unstable", "refused")],
                     "accurate_at": [t for t, c in seq if c == "stable"]})
     return out
 
@@ -287,7 +292,8 @@ def _map_figure(name: str, T: float, rows: Sequence[Mapping[str, Any]], c0: floa
     present = [c for c in plots.STABILITY_STYLE if any(q["class"] == c for q in rows)]
     handles = [plots.plt.Line2D([], [], ls="none", marker=plots.STABILITY_STYLE[c][0],
                                 color=plots.STABILITY_STYLE[c][1], ms=7, mew=2) for c in present]
-    names = {"inertia": "stable, > 10 % off", "stable": "stable, accurate"}
+    names = {"inertia": "stable, > 10 % off", "stable": "stable, accurate",
+             "refused": "refused by the fix\n(cannot be accurate)"}
     strip.legend(handles, [names.get(c, c) for c in present], fontsize=6, loc="center left",
                  bbox_to_anchor=(1.01, 0.5))
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -38,7 +38,7 @@ def _benchmark_runs(name: str, times: Sequence[float], fast: bool, log: Callable
     # not: gaps of the packing close within the first seconds, and a new contact formed a
     # step late moves its particles by ~1e-2 R -- measured: fixed dt 0.02 vs 0.01 s differ by
     # 0.3 of the RMS displacement at 98 s, adaptive 0.004 vs 0.002 by 3e-4)
-    a_ref = 0.002 if fast else 0.001
+    a_ref = 0.0005 if fast else 0.00025
     dt_ref = float("nan")
     ref, half = (simulate(x, r, mass=1.0, dt=1e-3, times=list(times), integrator="overdamped",
                           od={"tol": 1e-10, "adaptive": a, "hfloor": 1e-3}, amin=AMIN, checks=1)

@@ -11,6 +11,7 @@ import shutil
 import subprocess
 import sys
 import time as _time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -189,8 +190,11 @@ def _spec(out: Path, cfg: Config, sched: Schedule, start: tuple[int, Path, bool]
         v["dump_every"] = every
         v["thermo_every"] = every
     else:
-        # the adaptive fix lands on tend (stoptime) and fix halt ends the run there
+        # the adaptive fix lands on tend (stoptime) and fix halt ends the run there, and on the
+        # multiples of tend / frames (in.sinter's landevery): chosen so that every point of the
+        # dense schedule is one of them, or the frames would be the first step after each point
         v["tend"] = repr(float(window_times[1]))
+        v["frames"] = _landing_frames(sched.points, float(window_times[1]))
     # a window that starts at the start step: its first frame is written at setup (with
     # adaptive steps the start time is only known once the file is read, see _run_spec)
     first = sched.mode == "step" and sched.start == s_start
@@ -198,6 +202,32 @@ def _spec(out: Path, cfg: Config, sched: Schedule, start: tuple[int, Path, bool]
             "formula": sched.formula(), "points": sched.points, "start_step": s_start,
             "first": bool(first), "end_step": window_steps[1], "end_time": window_times[1],
             "chunk": r.resolved_progress_every(), "out": str(out)}
+
+
+def _landing_frames(points: Sequence[float], tend: float, max_divisor: int = 1000) -> int:
+    """The ``frames`` of in.sinter that make the adaptive fix land on every dense point.
+
+    The fix lands on the multiples of ``L = tend / frames``.  ``L`` is the smallest even
+    spacing of the schedule divided by the least integer q for which every point is a multiple
+    of it (to 1e-9 of ``L``).  The driver's frames are multiples of its own interval, so q is
+    small (e.g. 30 dense frames over two coarse intervals: q = 1).
+
+    >>> _landing_frames([2000.0, 2100.0, 2200.0, 3000.0], 3000.0)
+    30
+    >>> _landing_frames([1000.0, 1500.0, 2000.0], 2000.0)
+    4
+    """
+    pts = np.asarray(points, dtype=float)
+    d = float(np.diff(pts).min())
+    for q in range(1, max_divisor + 1):
+        land = d / q
+        k = pts / land
+        if np.all(np.abs(k - np.round(k)) <= 1e-9 * np.maximum(1.0, np.abs(k))):
+            return int(round(tend / land))
+    warnings.warn(f"the dense frames of the window (from t = {pts[0]:.6g} s) are no multiples "
+                  f"of one interval; the adaptive steps land on each frame's first step after "
+                  f"it, and close frames may merge", stacklevel=2)
+    return int(round(tend / d))
 
 
 def _run_spec(spec: dict[str, Any], comm) -> dict[str, Any]:
