@@ -247,3 +247,27 @@ def test_opposite_sign_after_a_decayed_chain_and_refined_times(decaying_chain):
     assert nh["amplitude_rel"] == pytest.approx(4.0)
     cd = ref["chain_decay"][0]
     assert cd["fall"] == pytest.approx(8.0) and cd["fall_intervals"] == pytest.approx(8.0)
+
+
+def test_smallest_rings_are_the_smallest_size_with_three_rings():
+    """Fig. 6 'closest to 1 for the smallest rings': the smallest ring size that occurs at
+    least three times (a lone 7-ring does not make a group), against every larger ring; the
+    rank test is scipy's Mann-Whitney U on |ln F_in/F_on|, recomputed here by hand."""
+    from types import SimpleNamespace
+
+    from scipy.stats import mannwhitneyu
+
+    from sinternet_studies.claim_measures import _rings
+
+    n_boundary = np.array([6, 7, 7, 7, 8, 8, 9, 10])
+    n_inside = np.ones(8, dtype=int)
+    ratio = np.array([3.0, 1.05, 0.97, 1.1, 1.6, 0.5, 2.2, 0.4])
+    run = SimpleNamespace(groups={"rings": {"n_boundary": n_boundary, "n_inside": n_inside,
+                                            "ratio": ratio, "offsets": np.array([0, 8])}})
+    r = _rings(run)
+    assert r["small_size"] == 8 and r["n_small"] == 3 and r["n_large"] == 4
+    dev = np.abs(np.log(ratio))
+    assert r["dev_small"] == pytest.approx(np.median(dev[1:4]))
+    assert r["dev_p"] == pytest.approx(
+        mannwhitneyu(dev[1:4], dev[4:], alternative="less").pvalue)
+    assert r["ring_size_min"] == 7 and r["largest_per_frame_median"] == 11

@@ -17,7 +17,8 @@ Fig. 4
 Fig. 5/6
     Ring sizes (particles on the boundary + inside; the smallest of all, and the median over
     the frames of each frame's largest ring), ``F_in/F_on``, and |ln F_in/F_on| of the
-    smallest rings (7 particles) against the larger ones (Mann-Whitney U, one-sided: smaller).
+    smallest rings (the smallest size with >= 3 rings; the paper's is 7 particles) against the
+    larger ones (Mann-Whitney U, one-sided: smaller).
 Per high-force threshold (:data:`~sinternet.network.forces.HIGH_FACTORS`), recomputed from the
 stored ``N_s`` of every frame:
     * chains (connected high-force sets of >= 3 particles), tracked by shared particles
@@ -168,8 +169,13 @@ def _rings(run: _Run) -> dict[str, Any]:
     ok = np.isfinite(ratio) & (ratio > 0)
     out["ratio_median"] = float(np.median(ratio[ok])) if ok.any() else math.nan
     dev = np.abs(np.log(np.where(ok, ratio, 1.0)))
-    small = ok & (size == 7)
-    large = ok & (size > 7)
+    # the smallest rings: the smallest size with >= 3 rings (the paper's is 7: 1 inside, 6 on
+    # the boundary; a polydisperse amorphous layer may have none of 7)
+    sizes, counts = np.unique(size[ok], return_counts=True)
+    enough = sizes[counts >= 3]
+    out["small_size"] = int(enough[0]) if len(enough) else 0
+    small = ok & (size == out["small_size"])
+    large = ok & (size > out["small_size"])
     out["n_small"], out["n_large"] = int(small.sum()), int(large.sum())
     out["dev_small"] = float(np.median(dev[small])) if small.any() else math.nan
     out["dev_large"] = float(np.median(dev[large])) if large.any() else math.nan

@@ -253,9 +253,9 @@ def fig6_small(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     if m is None:
         return None
     r = m["rings"]
-    value = (f"median |ln F_in/F_on| {fmt(r['dev_small'])} for {r['n_small']} 7-particle "
-             f"rings, {fmt(r['dev_large'])} for {r['n_large']} larger; Mann-Whitney p = "
-             f"{_p(r['dev_p'])}")
+    value = (f"median |ln F_in/F_on| {fmt(r['dev_small'])} for {r['n_small']} "
+             f"{r.get('small_size', 7)}-particle rings (the smallest), {fmt(r['dev_large'])} for "
+             f"{r['n_large']} larger; Mann-Whitney p = {_p(r['dev_p'])}")
     if r["n_small"] < MIN_GROUP or r["n_large"] < MIN_GROUP:
         return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} rings of a kind")
     return Verdict(value, HOLDS if r["dev_p"] < ALPHA else FAILS)
@@ -543,7 +543,8 @@ def all_claims() -> tuple[Claim, ...]:
         Claim("fig6", "Fig. 6 F_in/F_on", "F_in/F_on ~ 1", "F_in/F_on of every ring",
               f"median in {RATIO_RANGE[0]:.2f}-{RATIO_RANGE[1]:.2f}", "-", fig6_ratio),
         Claim("fig6small", "Fig. 6 smallest rings", "F_in/F_on closest to 1 for the smallest "
-              "rings", "|ln F_in/F_on| of the 7-particle rings vs the larger ones",
+              "rings", "|ln F_in/F_on| of the smallest rings (the smallest size with >= 3; the "
+              "paper's 7) vs the larger ones",
               f"one-sided Mann-Whitney p < {ALPHA} (>= {MIN_GROUP} each)", "-", fig6_small),
     ]
     rows += fam("fig6life")

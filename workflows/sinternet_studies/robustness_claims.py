@@ -117,7 +117,7 @@ def _measure(key: str, m: Mapping[str, Any]) -> tuple[str, float, float, bool]:
         "fig5": ("median of a frame's largest ring (particles)", cr.LARGEST_RING[0],
                  lambda: _get(rg, "largest_per_frame_median"), False),
         "fig6": ("median F_in/F_on", 1.0, lambda: _get(rg, "ratio_median"), False),
-        "fig6small": ("Mann-Whitney p (7-particle rings closer to 1)", cr.ALPHA,
+        "fig6small": ("Mann-Whitney p (smallest rings closer to 1)", cr.ALPHA,
                       lambda: _get(rg, "dev_p"), True),
         "fig6life": ("log-rank p (rings outlive chains)", cr.ALPHA,
                      lambda: _get(t, "lifetimes", "p"), True),
