@@ -68,7 +68,7 @@ from sinternet.network.forces import (
 )
 
 #: Version of the measures (cached ``claim_measures.json`` of another version are redone).
-MEASURES_VERSION = 2
+MEASURES_VERSION = 3
 #: Coarse frames after a chain's death in which an opposite-sign high force is looked for.
 OPPOSITE_WINDOW = 5
 #: The late window of the uniformity comparison: the last 10 % of the frames.
