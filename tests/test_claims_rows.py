@@ -151,6 +151,7 @@ RUN_CASES = [
     ("fig6", setp("rings.ratio_median", math.nan), T),
     ("fig6small", None, H),
     ("fig6small", setp("rings.dev_p", 0.5), F),
+    ("fig6small", setp("rings.dev_small", 0.4), F),  # p small, but the median is not smaller
     ("fig6small", setp("rings.n_small", 2), T),
     ("fig6dense", None, H),
     ("fig6dense", setp("refined.lifetimes.p", 0.4), F),

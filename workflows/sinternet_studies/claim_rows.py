@@ -258,7 +258,8 @@ def fig6_small(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
              f"{r['n_large']} larger; Mann-Whitney p = {_p(r['dev_p'])}")
     if r["n_small"] < MIN_GROUP or r["n_large"] < MIN_GROUP:
         return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} rings of a kind")
-    return Verdict(value, HOLDS if r["dev_p"] < ALPHA else FAILS)
+    closer = r["dev_small"] < r["dev_large"]  # the medians agree with the rank test
+    return Verdict(value, HOLDS if closer and r["dev_p"] < ALPHA else FAILS)
 
 
 def _lifetime_verdict(life: Mapping[str, Any], what: str) -> Verdict:
@@ -545,7 +546,8 @@ def all_claims() -> tuple[Claim, ...]:
         Claim("fig6small", "Fig. 6 smallest rings", "F_in/F_on closest to 1 for the smallest "
               "rings", "|ln F_in/F_on| of the smallest rings (the smallest size with >= 3; the "
               "paper's 7) vs the larger ones",
-              f"one-sided Mann-Whitney p < {ALPHA} (>= {MIN_GROUP} each)", "-", fig6_small),
+              f"median smaller and one-sided Mann-Whitney p < {ALPHA} (>= {MIN_GROUP} each)",
+              "-", fig6_small),
     ]
     rows += fam("fig6life")
     rows += [Claim("fig6dense", "Fig. 6 lifetimes, dense", "Force rings live longer than "
