@@ -54,9 +54,11 @@ endif
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
 
-# style: ruff (lint) for Python, clang-format (.clang-format) for the plugin
+# style: ruff (lint and format, [tool.ruff] of pyproject.toml) for Python, clang-format
+# (.clang-format) for the plugin
 lint: $(STAMP)
 	$(BIN)/ruff check python tests workflows
+	$(BIN)/ruff format --check python tests workflows
 	$(BIN)/clang-format --dry-run --Werror lammps_plugin/*.h lammps_plugin/*.cpp
 
 # the benchmarks (minutes; results in workflows/results/*.json, tabulated by the report)

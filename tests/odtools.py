@@ -22,23 +22,27 @@ from scipy.spatial import cKDTree
 
 from sinternet.physics import COPPER, Material, delta_b
 
-INERTIA = 0.4      # I = 0.4 m R^2, passed explicitly to the fix as 'inertia 0.4'
+INERTIA = 0.4  # I = 0.4 m R^2, passed explicitly to the fix as 'inertia 0.4'
 #: the fix's keywords the tests pin (its defaults are not what the tests are about)
 OD_KEYS = "maxiter 20000 hfloor 3e-4 precond globalmass inertia 0.4 gaps land growth 1.2"
 
 
-def fix_line(tol: float = 1e-12, adaptive: float = 0.0, extra: str = "", group: str = "all",
-             fid: str = "od") -> str:
+def fix_line(
+    tol: float = 1e-12, adaptive: float = 0.0, extra: str = "", group: str = "all", fid: str = "od"
+) -> str:
     """``fix od <group> sinter/overdamped`` with every keyword the tests rely on explicit."""
-    return (f"fix {fid} {group} sinter/overdamped tol {tol!r} adaptive {adaptive!r} {OD_KEYS} "
-            f"{extra}").strip()
+    return (
+        f"fix {fid} {group} sinter/overdamped tol {tol!r} adaptive {adaptive!r} {OD_KEYS} {extra}"
+    ).strip()
 
 
 def header(dim: int = 2, boundary: str | None = None, newton: str = "on") -> str:
     if boundary is None:
         boundary = "f f p" if dim == 2 else "f f f"
-    return (f"units si\ndimension {dim}\natom_style sphere\ncomm_modify vel yes\n"
-            f"boundary {boundary}\nnewton {newton}\natom_modify map array\n")
+    return (
+        f"units si\ndimension {dim}\natom_style sphere\ncomm_modify vel yes\n"
+        f"boundary {boundary}\nnewton {newton}\natom_modify map array\n"
+    )
 
 
 def atoms(x: np.ndarray, radii: np.ndarray, masses: np.ndarray, types=None) -> str:
@@ -47,8 +51,9 @@ def atoms(x: np.ndarray, radii: np.ndarray, masses: np.ndarray, types=None) -> s
     for k in range(len(radii)):
         z = float(x[k, 2]) if x.shape[1] > 2 else 0.0
         ty = 1 if types is None else int(types[k])
-        lines.append(f"create_atoms {ty} single {float(x[k, 0])!r} {float(x[k, 1])!r} {z!r} "
-                     "units box")
+        lines.append(
+            f"create_atoms {ty} single {float(x[k, 0])!r} {float(x[k, 1])!r} {z!r} units box"
+        )
     for k in range(len(radii)):
         lines.append(f"set atom {k + 1} diameter {float(2 * radii[k])!r}")
         lines.append(f"set atom {k + 1} mass {float(masses[k])!r}")
@@ -56,13 +61,17 @@ def atoms(x: np.ndarray, radii: np.ndarray, masses: np.ndarray, types=None) -> s
 
 
 def box(lo, hi, ntypes: int = 1) -> str:
-    return (f"region box block {lo[0]!r} {hi[0]!r} {lo[1]!r} {hi[1]!r} {lo[2]!r} {hi[2]!r}\n"
-            f"create_box {ntypes} box\n")
+    return (
+        f"region box block {lo[0]!r} {hi[0]!r} {lo[1]!r} {hi[1]!r} {lo[2]!r} {hi[2]!r}\n"
+        f"create_box {ntypes} box\n"
+    )
 
 
 def pair(m: Material = COPPER, amin: float = 0.01, skin: float = 4e-6) -> str:
-    return (f"pair_style sinter/coble amin {amin!r}\npair_coeff * * {m.pair_coeff_args()}\n"
-            f"neighbor {skin!r} bin\nneigh_modify delay 0 every 1 check yes\n")
+    return (
+        f"pair_style sinter/coble amin {amin!r}\npair_coeff * * {m.pair_coeff_args()}\n"
+        f"neighbor {skin!r} bin\nneigh_modify delay 0 every 1 check yes\n"
+    )
 
 
 def lammps_state(lmp) -> dict[str, np.ndarray]:
@@ -74,8 +83,16 @@ def lammps_state(lmp) -> dict[str, np.ndarray]:
     def get(name):
         return np.array(lmp.numpy.extract_atom(name)[:nlocal])[order]
 
-    return dict(id=ids[order], x=get("x"), v=get("v"), w=get("omega"), f=get("f"),
-                t=get("torque"), radius=get("radius"), mass=get("rmass"))
+    return dict(
+        id=ids[order],
+        x=get("x"),
+        v=get("v"),
+        w=get("omega"),
+        f=get("f"),
+        t=get("torque"),
+        radius=get("radius"),
+        mass=get("rmass"),
+    )
 
 
 # ----------------------------------------------------------------------------- the law
@@ -90,8 +107,13 @@ def contacts(x: np.ndarray, radii: np.ndarray) -> np.ndarray:
     return pairs[d < radii[pairs[:, 0]] + radii[pairs[:, 1]]]
 
 
-def geometry(x: np.ndarray, radii: np.ndarray, m: Material = COPPER, amin: float = 0.0,
-             pairs: np.ndarray | None = None) -> dict[str, np.ndarray]:
+def geometry(
+    x: np.ndarray,
+    radii: np.ndarray,
+    m: Material = COPPER,
+    amin: float = 0.0,
+    pairs: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
     """Per contact: i, j, n, h, R_p, c_n, c_t, F_s, l_i, l_j (Eq. 1, amin in c_n, c_t only)."""
     if pairs is None:
         pairs = contacts(x, radii)
@@ -104,9 +126,18 @@ def geometry(x: np.ndarray, radii: np.ndarray, m: Material = COPPER, amin: float
     a2 = np.maximum(2 * h * rp, (amin * rp) ** 2)
     db = delta_b(m)
     li = (r**2 + radii[i] ** 2 - radii[j] ** 2) / (2 * r)
-    return dict(i=i, j=j, n=n, h=h, rp=rp, cn=np.pi * a2**2 / (8 * db),
-                ct=m.eta * np.pi * a2 * rp**2 / (8 * db), fs=9.0 / 8.0 * np.pi * rp * m.gamma,
-                li=li, lj=r - li)
+    return dict(
+        i=i,
+        j=j,
+        n=n,
+        h=h,
+        rp=rp,
+        cn=np.pi * a2**2 / (8 * db),
+        ct=m.eta * np.pi * a2 * rp**2 / (8 * db),
+        fs=9.0 / 8.0 * np.pi * rp * m.gamma,
+        li=li,
+        lj=r - li,
+    )
 
 
 def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -117,8 +148,13 @@ def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, np.cross(n, t1)
 
 
-def viscous_system(x: np.ndarray, radii: np.ndarray, m: Material = COPPER, amin: float = 0.0,
-                   pairs: np.ndarray | None = None):
+def viscous_system(
+    x: np.ndarray,
+    radii: np.ndarray,
+    m: Material = COPPER,
+    amin: float = 0.0,
+    pairs: np.ndarray | None = None,
+):
     """Dense C (6N x 6N, per particle v_x v_y v_z w_x w_y w_z) and b, F = b - C V."""
     g = geometry(x, radii, m, amin, pairs)
     N = len(x)
@@ -126,7 +162,7 @@ def viscous_system(x: np.ndarray, radii: np.ndarray, m: Material = COPPER, amin:
     b = np.zeros(6 * N)
     for k in range(len(g["i"])):
         i, j, n = g["i"][k], g["j"][k], g["n"][k]
-        idx = np.r_[6 * i:6 * i + 6, 6 * j:6 * j + 6]
+        idx = np.r_[6 * i : 6 * i + 6, 6 * j : 6 * j + 6]
         gn = np.concatenate([n, np.zeros(3), -n, np.zeros(3)])
         block = g["cn"][k] * np.outer(gn, gn)
         for t in tangents(n):
@@ -157,8 +193,13 @@ def mass_diagonal(masses: np.ndarray, radii: np.ndarray, inertia: float = INERTI
     return np.column_stack([masses, masses, masses, rot, rot, rot]).ravel()
 
 
-def min_mass_solution(C: np.ndarray, b: np.ndarray, mdiag: np.ndarray, active: np.ndarray,
-                      known: dict[int, float] | None = None) -> np.ndarray:
+def min_mass_solution(
+    C: np.ndarray,
+    b: np.ndarray,
+    mdiag: np.ndarray,
+    active: np.ndarray,
+    known: dict[int, float] | None = None,
+) -> np.ndarray:
     """V with C V = b on the ``active`` components (others: 0, or the ``known`` values of atoms
     outside the group), and of least kinetic energy V^T M V among all such V: every
     undetermined part (rigid motions of free clusters, mechanisms) zero in the mass metric, as
@@ -187,6 +228,7 @@ def cluster_momenta(x, v, w, masses, radii, members, inertia: float = INERTIA):
     p = (m[:, None] * v[members]).sum(0)
     com = (m[:, None] * x[members]).sum(0) / m.sum()
     d = x[members] - com
-    L = (m[:, None] * np.cross(d, v[members])).sum(0) + \
-        ((inertia * m * radii[members] ** 2)[:, None] * w[members]).sum(0)
+    L = (m[:, None] * np.cross(d, v[members])).sum(0) + (
+        (inertia * m * radii[members] ** 2)[:, None] * w[members]
+    ).sum(0)
     return p, L

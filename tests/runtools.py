@@ -35,13 +35,17 @@ def write_config(path: Path, data: Path, **run) -> Path:
     return path
 
 
-def run(cmd: list[str], cwd: Path | None = None, timeout: float = 300,
-        check: bool = True) -> subprocess.CompletedProcess:
-    proc = subprocess.run(cmd, cwd=cwd, env=subprocess_env(), capture_output=True, text=True,
-                          timeout=timeout)
+def run(
+    cmd: list[str], cwd: Path | None = None, timeout: float = 300, check: bool = True
+) -> subprocess.CompletedProcess:
+    proc = subprocess.run(
+        cmd, cwd=cwd, env=subprocess_env(), capture_output=True, text=True, timeout=timeout
+    )
     if check and proc.returncode != 0:
-        raise AssertionError(f"{' '.join(map(str, cmd))} failed ({proc.returncode}):\n"
-                             f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+        raise AssertionError(
+            f"{' '.join(map(str, cmd))} failed ({proc.returncode}):\n"
+            f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+        )
     return proc
 
 
@@ -66,7 +70,7 @@ def frames(path: Path) -> list[tuple[int, np.ndarray, list[str]]]:
             n = int(lines[k + 3])
             header = lines[k + 8]
             cols = header.split()[2:]
-            rows = lines[k + 9:k + 9 + n]
+            rows = lines[k + 9 : k + 9 + n]
             data = np.array([r.split() for r in rows], dtype=float).reshape(n, len(cols))
             out.append((step, data, cols))
             k += 9 + n
@@ -90,5 +94,17 @@ def no_traceback(text: str) -> bool:
     return "Traceback" not in text
 
 
-__all__ = ["REPO", "IN_SINTER", "write_preset", "write_config", "run", "sinternet", "lmp",
-           "frames", "last_positions", "thermo", "no_traceback", "os"]
+__all__ = [
+    "REPO",
+    "IN_SINTER",
+    "write_preset",
+    "write_config",
+    "run",
+    "sinternet",
+    "lmp",
+    "frames",
+    "last_positions",
+    "thermo",
+    "no_traceback",
+    "os",
+]

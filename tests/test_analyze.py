@@ -24,8 +24,7 @@ def hexagon_frames():
     ring = [(k, (k + 1) % 6) for k in range(6)]
     spokes = [(k, 6) for k in range(6)]
     f0 = df.frame(0, pos, R, ring, np.full(6, 1e-6))
-    f1 = df.frame(10, pos, R, ring + spokes, [1e-6] * 6 + [-4e-6] * 6,
-                  rng=np.random.default_rng(0))
+    f1 = df.frame(10, pos, R, ring + spokes, [1e-6] * 6 + [-4e-6] * 6, rng=np.random.default_rng(0))
     return [f0, f1]
 
 
@@ -44,14 +43,14 @@ def test_square_patch_series(tmp_path):
     assert s["coordination"][0] == pytest.approx(3.0)
     assert s["polygons"].shape[1] == 5 and s["polygons"][0].tolist() == [0, 0, 0, 0, 9]
     # positions pass through MDAnalysis's float32 (~1e-9 m here): pores to ~1e-5
-    np.testing.assert_allclose(s["pore_area"], 9 * (4 - math.pi) * R ** 2, rtol=1e-4)
+    np.testing.assert_allclose(s["pore_area"], 9 * (4 - math.pi) * R**2, rtol=1e-4)
     n_att = int((N < 0).sum())
     assert s["frac_attractive"][0] == pytest.approx(n_att / 24)
     assert s["mean_abs_N"][0] == pytest.approx(np.mean(np.abs(N)))
     # attractive contacts (2 uN) are above the mean (4/3 uN): high, but never 3 in a row here
     assert s["new_contacts"].tolist() == [0, 0]
     # discs hull: (6R)^2 + perimeter * R + pi R^2
-    hull = (36 + 24 + math.pi) * R ** 2
+    hull = (36 + 24 + math.pi) * R**2
     assert s["hull_area"][0] == pytest.approx(hull, rel=1e-3)
     assert s["relative_density"][0] == pytest.approx(16 * math.pi / (60 + math.pi), rel=1e-3)
     assert s["shrinkage"][1] == pytest.approx(0.0, abs=1e-12)
@@ -85,8 +84,7 @@ def test_hexagon_new_contacts_ring_and_split(tmp_path):
     assert s["high_force_chains"].tolist() == [0, 1] and s["max_chain_particles"][1] == 7
     assert s["polygons"][0, 6] == 1 and s["polygons"][1, 3] == 6
     # the void is conserved when the rattler becomes six sectors
-    np.testing.assert_allclose(s["pore_area"], (6 * math.sqrt(3) - 3 * math.pi) * R ** 2,
-                               rtol=1e-4)
+    np.testing.assert_allclose(s["pore_area"], (6 * math.sqrt(3) - 3 * math.pi) * R**2, rtol=1e-4)
     assert s["tracked_split"].tolist() == [0, 1] and s["rattlers"].tolist() == [1, 0]
     assert summary["new_contacts"] == 6 and summary["ring_tracks"] == 1
     with h5py.File(out) as f:
@@ -110,8 +108,9 @@ def test_high_factor_changes_high_contacts(tmp_path):
 def test_every_and_shrinkage(tmp_path):
     pos = df.square_patch(3, 3, R)
     pairs = df.touching_pairs(pos, R, 1e-12)
-    frames = [df.frame(k, pos * (1 - 0.05 * k), R, pairs, np.full(len(pairs), 1e-6))
-              for k in range(5)]
+    frames = [
+        df.frame(k, pos * (1 - 0.05 * k), R, pairs, np.full(len(pairs), 1e-6)) for k in range(5)
+    ]
     df.write_run(tmp_path, frames)
     analyze_run(tmp_path, tmp_path / "a.h5", progress=False, every=2)
     s = read_series(tmp_path / "a.h5")
@@ -136,8 +135,9 @@ def test_user_errors(tmp_path):
         analyze_run(tmp_path, tmp_path / "a.h5", progress=False, every=0)
     frames = hexagon_frames()
     bad = dict(frames[1])
-    bad["contacts"] = dict(bad["contacts"], id2=np.where(bad["contacts"]["id2"] == 7, 99,
-                                                         bad["contacts"]["id2"]))
+    bad["contacts"] = dict(
+        bad["contacts"], id2=np.where(bad["contacts"]["id2"] == 7, 99, bad["contacts"]["id2"])
+    )
     df.write_run(tmp_path / "r", [frames[0], bad])
     with pytest.raises(UserError, match="atom id 99 at step 10"):
         analyze_run(tmp_path / "r", tmp_path / "b.h5", progress=False)

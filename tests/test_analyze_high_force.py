@@ -21,11 +21,11 @@ def test_threshold_follows_each_frames_mean(tmp_path):
     pos = df.square_patch(4, 4, R)
     pairs = df.touching_pairs(pos, R, 1e-12)
     assert len(pairs) == 24
-    strong = np.arange(24) % 3 == 0                      # 8 contacts
-    n0 = np.full(24, 1e-6)                               # mean 1 uN: none above it
-    n1 = np.where(strong, -3e-6, 1.5e-6)                 # mean 2 uN: the 8 strong ones
-    n2 = np.full(24, 1e-6)                               # mean 1 uN again: none
-    n3 = np.where(strong, -1.2e-6, 0.9e-6)               # mean 1 uN: the 8 strong ones
+    strong = np.arange(24) % 3 == 0  # 8 contacts
+    n0 = np.full(24, 1e-6)  # mean 1 uN: none above it
+    n1 = np.where(strong, -3e-6, 1.5e-6)  # mean 2 uN: the 8 strong ones
+    n2 = np.full(24, 1e-6)  # mean 1 uN again: none
+    n3 = np.where(strong, -1.2e-6, 0.9e-6)  # mean 1 uN: the 8 strong ones
     frames = [df.frame(10 * k, pos, R, pairs, n) for k, n in enumerate((n0, n1, n2, n3))]
     df.write_run(tmp_path / "run", frames, dt=0.1)
     analyze_run(tmp_path / "run", tmp_path / "a.h5", progress=False)

@@ -24,8 +24,15 @@ def load():
 def fast(tmp_path_factory):
     out = tmp_path_factory.mktemp("scaling") / "scaling.json"
     bench = load()
-    res = bench.main(["--fast", "--cases", "driver,positions,explicit,reference,reference_check",
-                      "--output", str(out)])
+    res = bench.main(
+        [
+            "--fast",
+            "--cases",
+            "driver,positions,explicit,reference,reference_check",
+            "--output",
+            str(out),
+        ]
+    )
     return bench, res, out
 
 
@@ -39,7 +46,9 @@ def test_outputs_written(fast):
     assert out.with_name(out.stem + "_cost.png").stat().st_size > 1000
     md = out.with_suffix(".md").read_text()
     # one table row per case run (5 cases x 2 sizes)
-    assert sum(1 for ln in md.splitlines() if ln.startswith("| 150 ") or ln.startswith("| 400 ")) == 10
+    assert (
+        sum(1 for ln in md.splitlines() if ln.startswith("| 150 ") or ln.startswith("| 400 ")) == 10
+    )
 
 
 def test_every_run_reaches_the_end_time(fast):
@@ -61,7 +70,9 @@ def test_steps_and_limits_match_the_log(fast):
         assert sum(r["limit_counts"].values()) == r["steps"]
         assert r["cg_per_step"] == pytest.approx(r["cg_iterations"] / r["steps"])
         assert r["steps_per_simulated_s"] == pytest.approx(r["steps"] / 1e3)
-        assert r["wall_per_disc_per_simulated_s"] == pytest.approx(r["loop_seconds"] / (r["n"] * 1e3))
+        assert r["wall_per_disc_per_simulated_s"] == pytest.approx(
+            r["loop_seconds"] / (r["n"] * 1e3)
+        )
 
 
 def test_reference_is_converged_and_orders_the_settings(fast):
@@ -70,22 +81,31 @@ def test_reference_is_converged_and_orders_the_settings(fast):
     _, res, _ = fast
     for n in (150, 400):
         err = {c: rows_of(res, c)[n]["error"] for c in ("reference_check", "driver", "positions")}
-        rms = [err[c]["rms_dx_over_rms_displacement"] for c in ("reference_check", "driver", "positions")]
+        rms = [
+            err[c]["rms_dx_over_rms_displacement"]
+            for c in ("reference_check", "driver", "positions")
+        ]
         assert rms[0] < rms[1] < rms[2]
         assert err["reference_check"]["max_dx_over_R"] < 1e-3
-        assert (rows_of(res, "reference")[n]["steps"] > rows_of(res, "reference_check")[n]["steps"]
-                > rows_of(res, "driver")[n]["steps"] > rows_of(res, "positions")[n]["steps"])
+        assert (
+            rows_of(res, "reference")[n]["steps"]
+            > rows_of(res, "reference_check")[n]["steps"]
+            > rows_of(res, "driver")[n]["steps"]
+            > rows_of(res, "positions")[n]["steps"]
+        )
 
 
 def test_derived_ratios_are_the_rows_ratios(fast):
     _, res, _ = fast
     by = {(r["n"], r["case"]): r for r in res["rows"]}
     for w in res["derived"]["wall_over_explicit"]:
-        assert w["ratio"] == pytest.approx(by[(w["n"], w["case"])]["loop_seconds"]
-                                           / by[(w["n"], "explicit")]["loop_seconds"])
+        assert w["ratio"] == pytest.approx(
+            by[(w["n"], w["case"])]["loop_seconds"] / by[(w["n"], "explicit")]["loop_seconds"]
+        )
     ratios = {w["case"]: w["ratio"] for w in res["derived"]["steps_over_smallest"]}
-    assert ratios["positions"] == pytest.approx(by[(400, "positions")]["steps"]
-                                                / by[(150, "positions")]["steps"])
+    assert ratios["positions"] == pytest.approx(
+        by[(400, "positions")]["steps"] / by[(150, "positions")]["steps"]
+    )
 
 
 def test_displacement_is_the_reference_against_the_packing(fast):

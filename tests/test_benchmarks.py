@@ -35,8 +35,7 @@ def test_bench_pair_fast(tmp_path):
         assert 0 < c["pair_s"] <= c["loop_s"]
         # the throughputs are what the raw times say (particle-steps per second)
         assert c["Matom_step_per_s"] == pytest.approx(200 * 200 / c["loop_s"] / 1e6, rel=1e-12)
-        assert c["pair_Matom_step_per_s"] == pytest.approx(200 * 200 / c["pair_s"] / 1e6,
-                                                           rel=1e-12)
+        assert c["pair_Matom_step_per_s"] == pytest.approx(200 * 200 / c["pair_s"] / 1e6, rel=1e-12)
     # the ratios recomputed from the raw loop and pair times, not from the throughput fields
     s, g = row["sinter"], row["granular"]
     assert row["ratio_total"] == pytest.approx(g["loop_s"] / s["loop_s"], rel=1e-12)
@@ -48,7 +47,7 @@ def test_bench_pair_data_is_a_contact_rich_patch(tmp_path):
     bench.write_data(tmp_path / "b.data", 300)
     lines = (tmp_path / "b.data").read_text().splitlines()
     start = lines.index("Atoms # sphere") + 2
-    rows = np.array([[float(v) for v in ln.split()] for ln in lines[start:start + 300]])
+    rows = np.array([[float(v) for v in ln.split()] for ln in lines[start : start + 300]])
     from scipy.spatial import cKDTree
 
     pairs = cKDTree(rows[:, 4:6]).query_pairs(2 * bench.R)
@@ -76,7 +75,13 @@ def test_bench_run_fast(tmp_path):
     from sinternet import driver, packing, physics
 
     p = packing.make_preset("random50", seed=0)
-    st = driver.stiffness(p.positions, p.radii, np.ones(len(p.radii)),
-                          np.arange(1, len(p.radii) + 1), physics.COPPER, grow_for=2e4)
+    st = driver.stiffness(
+        p.positions,
+        p.radii,
+        np.ones(len(p.radii)),
+        np.arange(1, len(p.radii) + 1),
+        physics.COPPER,
+        grow_for=2e4,
+    )
     m = st.mass_for(1.0, 0.5)
     assert cases[1]["mass"] == cases[2]["mass"] and m <= cases[1]["mass"] < 1.1 * m

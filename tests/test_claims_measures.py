@@ -20,13 +20,21 @@ from sinternet_studies.claim_measures import decay_time, run_measures
 
 
 def test_pore_fates_by_the_faces_inside():
-    got = fates.pore_fates(n_inside=[1, 2, 2, 0, 3], max_sides=[5, 4, 3, 0, 6],
-                           pore_area=[1.0, 0.5, 0.2, np.nan, 0.001],
-                           initial_pore=[1.0, 1.0, 1.0, 1.0, 1.0])
+    got = fates.pore_fates(
+        n_inside=[1, 2, 2, 0, 3],
+        max_sides=[5, 4, 3, 0, 6],
+        pore_area=[1.0, 0.5, 0.2, np.nan, 0.001],
+        initial_pore=[1.0, 1.0, 1.0, 1.0, 1.0],
+    )
     # a face of >= 4 sides inside keeps the pore; triangles only, or a pore at <= 1 %,
     # is annihilated; no face inside is a merge
-    assert got.tolist() == [fates.KEEPS_PORE, fates.KEEPS_PORE, fates.ANNIHILATED,
-                            fates.MERGED, fates.ANNIHILATED]
+    assert got.tolist() == [
+        fates.KEEPS_PORE,
+        fates.KEEPS_PORE,
+        fates.ANNIHILATED,
+        fates.MERGED,
+        fates.ANNIHILATED,
+    ]
 
 
 def test_fate_rank_test_is_the_exact_mann_whitney():
@@ -84,13 +92,14 @@ def test_nearest_distances():
 
 def test_kaplan_meier_by_hand():
     # deaths at 1, 2 and 4, one censored at 3: S = 3/4, 3/4 x 2/3, ..., 0
-    t, s = ev.survival_curve(np.array([1.0, 2.0, 3.0, 4.0]),
-                             np.array([False, False, True, False]))
+    t, s = ev.survival_curve(np.array([1.0, 2.0, 3.0, 4.0]), np.array([False, False, True, False]))
     assert s[t == 1.0][0] == pytest.approx(0.75)
     assert s[t == 2.0][0] == pytest.approx(0.5)
     assert s[t == 4.0][0] == pytest.approx(0.0)
-    assert ev.median_survival(np.array([1.0, 2.0, 3.0, 4.0]),
-                              np.array([False, False, True, False])) == 2.0
+    assert (
+        ev.median_survival(np.array([1.0, 2.0, 3.0, 4.0]), np.array([False, False, True, False]))
+        == 2.0
+    )
     assert ev.track_durations(np.array([1, 3]), 5000.0).tolist() == [5000.0, 15000.0]
 
 
@@ -182,8 +191,7 @@ def test_run_measures_of_a_hand_made_run(made_run):
     finally:
         os.chdir(here)
     assert cache.stat().st_mtime_ns == stamp  # not recomputed
-    assert [r["explicit_verdict"] for r in again] == [r["explicit_verdict"]
-                                                       for r in rows.values()]
+    assert [r["explicit_verdict"] for r in again] == [r["explicit_verdict"] for r in rows.values()]
 
 
 @pytest.fixture(scope="module")
@@ -211,9 +219,10 @@ def decaying_chain(tmp_path_factory):
     analyze_run(run, run / "network.h5", progress=False, dt=1.0)
     # two dense windows and their index, as sinternet refine writes them
     t = np.arange(11.0)
-    shapes = {"new_high_1": ("new_high", [(1, 2)], np.interp(t, [0, 2, 3, 8, 10],
-                                                                [0, 0, 1, 0, 0])),
-              "chain_decay_1": ("chain_decay", [(1, 2), (2, 3)], 1.0 - 0.08 * t)}
+    shapes = {
+        "new_high_1": ("new_high", [(1, 2)], np.interp(t, [0, 2, 3, 8, 10], [0, 0, 1, 0, 0])),
+        "chain_decay_1": ("chain_decay", [(1, 2), (2, 3)], 1.0 - 0.08 * t),
+    }
     events = []
     for name, (kind, cont, y) in shapes.items():
         wdir = run / "events" / name
@@ -225,8 +234,14 @@ def decaying_chain(tmp_path_factory):
             fr.append(dumpfactory.frame(int(tk), x, R, pairs, n_s))
         dumpfactory.write_run(wdir, fr, time=False, dt=1.0)
         analyze_run(wdir, wdir / "network.h5", progress=False, dt=1.0)
-        events.append({"name": name, "kind": kind, "contacts": [list(c) for c in cont],
-                       "h5": str(wdir / "network.h5")})
+        events.append(
+            {
+                "name": name,
+                "kind": kind,
+                "contacts": [list(c) for c in cont],
+                "h5": str(wdir / "network.h5"),
+            }
+        )
     import json
 
     (run / "events" / "index.json").write_text(json.dumps({"events": events}))
@@ -262,12 +277,19 @@ def test_smallest_rings_are_the_smallest_size_with_three_rings():
     n_boundary = np.array([6, 7, 7, 7, 8, 8, 9, 10])
     n_inside = np.ones(8, dtype=int)
     ratio = np.array([3.0, 1.05, 0.97, 1.1, 1.6, 0.5, 2.2, 0.4])
-    run = SimpleNamespace(groups={"rings": {"n_boundary": n_boundary, "n_inside": n_inside,
-                                            "ratio": ratio, "offsets": np.array([0, 8])}})
+    run = SimpleNamespace(
+        groups={
+            "rings": {
+                "n_boundary": n_boundary,
+                "n_inside": n_inside,
+                "ratio": ratio,
+                "offsets": np.array([0, 8]),
+            }
+        }
+    )
     r = _rings(run)
     assert r["small_size"] == 8 and r["n_small"] == 3 and r["n_large"] == 4
     dev = np.abs(np.log(ratio))
     assert r["dev_small"] == pytest.approx(np.median(dev[1:4]))
-    assert r["dev_p"] == pytest.approx(
-        mannwhitneyu(dev[1:4], dev[4:], alternative="less").pvalue)
+    assert r["dev_p"] == pytest.approx(mannwhitneyu(dev[1:4], dev[4:], alternative="less").pvalue)
     assert r["ring_size_min"] == 7 and r["largest_per_frame_median"] == 11

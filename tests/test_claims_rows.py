@@ -19,52 +19,138 @@ FACTORS = ("1", "1.5", "2")
 
 
 def thr(f: float) -> dict:
-    return {"factor": f, "chain_frame_fraction": 1.0, "chain_tracks": 10,
-            "lifetimes": {"n_a": 10, "n_b": 12, "median_a": 5e4, "median_b": 1e4,
-                          "mean_a": 6e4, "mean_b": 1.2e4, "z": -3.0, "p": 0.001},
-            "new_contacts": 100, "new_high": 95, "new_high_repulsive": 60,
-            "new_high_attractive": 35, "next_frame_repulsive": 30,
-            "next_frame_attractive": 65, "n_new_high_distances": 50,
-            "n_control_distances": 500, "distance_new_median_R": 5.0,
-            "distance_control_median_R": 2.0, "distance_p": 0.001,
-            "chain_durations": [1e4] * 12, "chain_censored": [False] * 12,
-            "decayed_chains": 10, "decayed_opposite": 8, "decayed_same": 5}
+    return {
+        "factor": f,
+        "chain_frame_fraction": 1.0,
+        "chain_tracks": 10,
+        "lifetimes": {
+            "n_a": 10,
+            "n_b": 12,
+            "median_a": 5e4,
+            "median_b": 1e4,
+            "mean_a": 6e4,
+            "mean_b": 1.2e4,
+            "z": -3.0,
+            "p": 0.001,
+        },
+        "new_contacts": 100,
+        "new_high": 95,
+        "new_high_repulsive": 60,
+        "new_high_attractive": 35,
+        "next_frame_repulsive": 30,
+        "next_frame_attractive": 65,
+        "n_new_high_distances": 50,
+        "n_control_distances": 500,
+        "distance_new_median_R": 5.0,
+        "distance_control_median_R": 2.0,
+        "distance_p": 0.001,
+        "chain_durations": [1e4] * 12,
+        "chain_censored": [False] * 12,
+        "decayed_chains": 10,
+        "decayed_opposite": 8,
+        "decayed_same": 5,
+    }
 
 
 def good() -> dict:
     """Measures of a run for which every Fig. 3-9 claim holds."""
-    life = {"n_a": 10, "n_b": 12, "median_a": 900.0, "median_b": 300.0, "mean_a": 1e3,
-            "mean_b": 300.0, "z": -3.0, "p": 0.001}
+    life = {
+        "n_a": 10,
+        "n_b": 12,
+        "median_a": 900.0,
+        "median_b": 300.0,
+        "mean_a": 1e3,
+        "mean_b": 300.0,
+        "z": -3.0,
+        "p": 0.001,
+    }
     return {
-        "frames": 1001, "t_end": 5e6, "interval": 5000.0, "R": 1.27e-4,
-        "fig3": {"polygons": 20, "n_pore": 10, "n_annihilated": 8, "n_merged": 2,
-                 "median_pore": 2.0, "median_annihilated": 0.5, "U": 70.0, "p": 0.001},
-        "fig4": {"frac_attractive_5000": 0.9, "frac_attractive_25000": 0.4,
-                 "t_frac_5000": 5000.0, "t_frac_25000": 25000.0,
-                 "frac_attractive_first": 1.0, "frac_attractive_last": 0.45,
-                 "cv_early": 0.5, "cv_late": 0.9, "cv_early_frames": 5, "cv_late_frames": 100,
-                 "t_late_from": 4.5e6, "cv_p": 0.001},
-        "rings": {"rings": 40, "ring_size_min": 7, "ring_size_max": 30,
-                  "frames_with_rings": 20, "largest_per_frame_median": 17.0,
-                  "ring_size_median": 9.0, "ratio_median": 0.95, "n_small": 10,
-                  "n_large": 30, "dev_small": 0.05, "dev_large": 0.3, "dev_p": 0.001},
+        "frames": 1001,
+        "t_end": 5e6,
+        "interval": 5000.0,
+        "R": 1.27e-4,
+        "fig3": {
+            "polygons": 20,
+            "n_pore": 10,
+            "n_annihilated": 8,
+            "n_merged": 2,
+            "median_pore": 2.0,
+            "median_annihilated": 0.5,
+            "U": 70.0,
+            "p": 0.001,
+        },
+        "fig4": {
+            "frac_attractive_5000": 0.9,
+            "frac_attractive_25000": 0.4,
+            "t_frac_5000": 5000.0,
+            "t_frac_25000": 25000.0,
+            "frac_attractive_first": 1.0,
+            "frac_attractive_last": 0.45,
+            "cv_early": 0.5,
+            "cv_late": 0.9,
+            "cv_early_frames": 5,
+            "cv_late_frames": 100,
+            "t_late_from": 4.5e6,
+            "cv_p": 0.001,
+        },
+        "rings": {
+            "rings": 40,
+            "ring_size_min": 7,
+            "ring_size_max": 30,
+            "frames_with_rings": 20,
+            "largest_per_frame_median": 17.0,
+            "ring_size_median": 9.0,
+            "ratio_median": 0.95,
+            "n_small": 10,
+            "n_large": 30,
+            "dev_small": 0.05,
+            "dev_large": 0.3,
+            "dev_p": 0.001,
+        },
         "thresholds": {f: thr(float(f)) for f in FACTORS},
         "refined": {
-            "new_high": [{"name": f"new_high_{k}", "interval": 300.0, "rise": 100.0,
-                          "decay": 5000.0, "decay_censored": 0.0} for k in (1, 2, 3)],
-            "chain_decay": [{"name": f"chain_decay_{k}", "interval": 300.0, "fall": 3000.0,
-                             "fall_intervals": 10.0} for k in (1, 2, 3)],
-            "lifetimes": life},
+            "new_high": [
+                {
+                    "name": f"new_high_{k}",
+                    "interval": 300.0,
+                    "rise": 100.0,
+                    "decay": 5000.0,
+                    "decay_censored": 0.0,
+                }
+                for k in (1, 2, 3)
+            ],
+            "chain_decay": [
+                {
+                    "name": f"chain_decay_{k}",
+                    "interval": 300.0,
+                    "fall": 3000.0,
+                    "fall_intervals": 10.0,
+                }
+                for k in (1, 2, 3)
+            ],
+            "lifetimes": life,
+        },
     }
 
 
 def f1(od_force: float = 1e-5, n_l2: float = 0.02, jac: float = 0.95) -> dict:
-    rows = [{"benchmark": n, "dt": dt, "N_l2_vs_dt0.01": n_l2 if dt != 0.01 else 0.0,
-             "high_jaccard_vs_dt0.01": jac, "mean_absN_Fs": 0.25,
-             "pos_rms_rel_vs_overdamped": 0.4}
-            for n in ("random50", "regular50") for dt in (1.0, 0.1, 0.01)]
-    return {"rows": rows, "random50_overdamped": {"mean_absN_Fs": od_force},
-            "regular50_overdamped": {"mean_absN_Fs": 0.5 * od_force}}
+    rows = [
+        {
+            "benchmark": n,
+            "dt": dt,
+            "N_l2_vs_dt0.01": n_l2 if dt != 0.01 else 0.0,
+            "high_jaccard_vs_dt0.01": jac,
+            "mean_absN_Fs": 0.25,
+            "pos_rms_rel_vs_overdamped": 0.4,
+        }
+        for n in ("random50", "regular50")
+        for dt in (1.0, 0.1, 0.01)
+    ]
+    return {
+        "rows": rows,
+        "random50_overdamped": {"mean_absN_Fs": od_force},
+        "regular50_overdamped": {"mean_absN_Fs": 0.5 * od_force},
+    }
 
 
 def f2(random: float = 1.0, regular: float = 0.3, od_force: float = 1e-5) -> dict:
@@ -79,8 +165,13 @@ def f2(random: float = 1.0, regular: float = 0.3, od_force: float = 1e-5) -> dic
     return out
 
 
-def verdict(key: str, m: dict | None, fig1: dict | None = None, fig2: dict | None = None,
-            integ: str = "explicit") -> str:
+def verdict(
+    key: str,
+    m: dict | None,
+    fig1: dict | None = None,
+    fig2: dict | None = None,
+    integ: str = "explicit",
+) -> str:
     runs = {} if m is None else {integ: m}
     rows = {r["key"]: r for r in cl.claims_table(fig1, fig2, runs)}
     assert key in rows, f"no row {key}"
@@ -89,6 +180,7 @@ def verdict(key: str, m: dict | None, fig1: dict | None = None, fig2: dict | Non
 
 def setp(path: str, value):
     """A mutation of the good summary: set the item at a dotted path (None: delete it)."""
+
     def mutate(m: dict) -> dict:
         m = copy.deepcopy(m)
         *head, last = path.split(".")
@@ -102,11 +194,13 @@ def setp(path: str, value):
         else:
             d[last] = value
         return m
+
     return mutate
 
 
 def each(path_tail: str, value):
     """Set the item in every threshold's summary."""
+
     def mutate(m: dict) -> dict:
         m = copy.deepcopy(m)
         for f in FACTORS:
@@ -116,6 +210,7 @@ def each(path_tail: str, value):
                 d = d[k]
             d[last] = value
         return m
+
     return mutate
 
 
@@ -124,6 +219,7 @@ def several(*muts):
         for f in muts:
             m = f(m)
         return m
+
     return mutate
 
 
@@ -158,23 +254,80 @@ RUN_CASES = [
     ("fig6dense", setp("refined.lifetimes.n_b", 2), T),
     ("fig6dense", setp("refined", None), T),
     ("fig7", None, H),
-    ("fig7", setp("refined.new_high", [{"name": "a", "interval": 300.0, "rise": 2000.0,
-                                         "decay": 5000.0, "decay_censored": 0.0}] * 2), F),
-    ("fig7", setp("refined.new_high", [{"name": "a", "interval": 300.0, "rise": 2000.0,
-                                         "decay": 5000.0, "decay_censored": 1.0}] * 2), T),
+    (
+        "fig7",
+        setp(
+            "refined.new_high",
+            [
+                {
+                    "name": "a",
+                    "interval": 300.0,
+                    "rise": 2000.0,
+                    "decay": 5000.0,
+                    "decay_censored": 0.0,
+                }
+            ]
+            * 2,
+        ),
+        F,
+    ),
+    (
+        "fig7",
+        setp(
+            "refined.new_high",
+            [
+                {
+                    "name": "a",
+                    "interval": 300.0,
+                    "rise": 2000.0,
+                    "decay": 5000.0,
+                    "decay_censored": 1.0,
+                }
+            ]
+            * 2,
+        ),
+        T,
+    ),
     ("fig7", setp("refined.new_high", []), T),
-    ("fig7", setp("refined.new_high", [{"name": "a", "interval": 300.0, "rise": 2000.0,
-                                         "decay": 5000.0, "decay_censored": 0.0,
-                                         "amplitude_rel": 0.1}] * 3), T),
+    (
+        "fig7",
+        setp(
+            "refined.new_high",
+            [
+                {
+                    "name": "a",
+                    "interval": 300.0,
+                    "rise": 2000.0,
+                    "decay": 5000.0,
+                    "decay_censored": 0.0,
+                    "amplitude_rel": 0.1,
+                }
+            ]
+            * 3,
+        ),
+        T,
+    ),
     ("fig7", setp("refined", None), T),
     ("fig8", None, H),
-    ("fig8", setp("refined.chain_decay", [{"name": "c", "interval": 300.0, "fall": 300.0,
-                                            "fall_intervals": 1.0}] * 3), F),
+    (
+        "fig8",
+        setp(
+            "refined.chain_decay",
+            [{"name": "c", "interval": 300.0, "fall": 300.0, "fall_intervals": 1.0}] * 3,
+        ),
+        F,
+    ),
     ("fig8", setp("refined.chain_decay", []), T),
     ("fig9age", None, H),
     ("fig9age", setp("thresholds.1.next_frame_repulsive", 55), F),
-    ("fig9age", several(setp("thresholds.1.next_frame_repulsive", 0),
-                        setp("thresholds.1.next_frame_attractive", 0)), T),
+    (
+        "fig9age",
+        several(
+            setp("thresholds.1.next_frame_repulsive", 0),
+            setp("thresholds.1.next_frame_attractive", 0),
+        ),
+        T,
+    ),
 ]
 for f in FACTORS:
     RUN_CASES += [
@@ -194,8 +347,11 @@ for f in FACTORS:
         (f"fig9@{f}", each("new_contacts", 0), T),
         (f"fig9split@{f}", None, H),
         (f"fig9split@{f}", each("new_high_repulsive", 20), F),
-        (f"fig9split@{f}", several(each("new_high_repulsive", 0),
-                                   each("new_high_attractive", 0)), T),
+        (
+            f"fig9split@{f}",
+            several(each("new_high_repulsive", 0), each("new_high_attractive", 0)),
+            T,
+        ),
         (f"fig6life@{f}", setp("thresholds", {}), T),
     ]
 
@@ -264,27 +420,40 @@ def test_threshold_row_names_the_matching_threshold():
 
 def test_depends_on_inertia_follows_the_two_columns():
     shift, none = good(), setp("fig4.frac_attractive_25000", 0.9)(good())
-    rows = {r["key"]: r for r in cl.claims_table(f1(), f2(), {"explicit": shift,
-                                                              "overdamped": none})}
+    rows = {
+        r["key"]: r for r in cl.claims_table(f1(), f2(), {"explicit": shift, "overdamped": none})
+    }
     assert rows["fig4"]["depends_on_inertia"] == "yes: holds with explicit DEM only"
     assert rows["fig5"]["depends_on_inertia"] == "no: holds in both"
-    rows = {r["key"]: r for r in cl.claims_table(f1(), f2(), {"explicit": none,
-                                                              "overdamped": shift})}
-    assert rows["fig4"]["depends_on_inertia"] == \
-        "yes: holds with the overdamped integrator only"
+    rows = {
+        r["key"]: r for r in cl.claims_table(f1(), f2(), {"explicit": none, "overdamped": shift})
+    }
+    assert rows["fig4"]["depends_on_inertia"] == "yes: holds with the overdamped integrator only"
     # without runs only the benchmark rows, which need none
-    assert [r["key"] for r in cl.claims_table(f1(), f2(), {})] == \
-        ["fig1"] + [f"fig2@{f}" for f in FACTORS]
+    assert [r["key"] for r in cl.claims_table(f1(), f2(), {})] == ["fig1"] + [
+        f"fig2@{f}" for f in FACTORS
+    ]
 
 
 def test_rows_are_plain_and_unique():
-    rows = cl.evaluate_claims(explicit=good(), overdamped=good(),
-                              fifty={"fig1": f1(), "fig2": f2()})
+    rows = cl.evaluate_claims(
+        explicit=good(), overdamped=good(), fifty={"fig1": f1(), "fig2": f2()}
+    )
     assert len({r["figure"] for r in rows}) == len(rows) == len(cl.CLAIMS)
     for r in rows:
-        assert set(r) == {"key", "claim", "figure", "measured", "criterion", "high_force",
-                          "explicit_value", "explicit_verdict", "overdamped_value",
-                          "overdamped_verdict", "depends_on_inertia"}
+        assert set(r) == {
+            "key",
+            "claim",
+            "figure",
+            "measured",
+            "criterion",
+            "high_force",
+            "explicit_value",
+            "explicit_verdict",
+            "overdamped_value",
+            "overdamped_verdict",
+            "depends_on_inertia",
+        }
         assert all(isinstance(v, str) for v in r.values())
     text = cl.claims_text(rows)
     assert len(text.splitlines()) == 2 + len(rows)

@@ -13,10 +13,15 @@ from sinternet import cli
 R50 = 40e-6  # the disc radius of the 50-disc presets
 
 
-@pytest.mark.parametrize("command,default", [
-    ("pack", "default: paper500"), ("run", "--resume"), ("analyze", "default: 1.0"),
-    ("pipeline", "default: 2"),
-])
+@pytest.mark.parametrize(
+    "command,default",
+    [
+        ("pack", "default: paper500"),
+        ("run", "--resume"),
+        ("analyze", "default: 1.0"),
+        ("pipeline", "default: 2"),
+    ],
+)
 def test_help_shows_defaults(capsys, command, default):
     with pytest.raises(SystemExit) as exc:
         cli.main([command, "--help"])
@@ -40,7 +45,7 @@ def test_pack_writes_data_and_metadata(tmp_path, capsys):
     # the metadata against the data file, parsed here (columns id type diameter density x y z)
     lines = out.read_text().splitlines()
     start = lines.index("Atoms # sphere") + 2
-    rows = np.array([[float(v) for v in ln.split()] for ln in lines[start:start + 50]])
+    rows = np.array([[float(v) for v in ln.split()] for ln in lines[start : start + 50]])
     assert len(rows) == 50 and int(lines[2].split()[0]) == 50
     x, radius = rows[:, 4:6], rows[:, 2] / 2
     d = np.hypot(*(x[:, None, :] - x[None, :, :]).transpose(2, 0, 1))
@@ -57,15 +62,20 @@ def test_pack_writes_data_and_metadata(tmp_path, capsys):
     assert meta["overlap_over_Rp"]["max"] == pytest.approx(float(h[h > 0].max() / rp), rel=1e-6)
 
 
-@pytest.mark.parametrize("argv,message", [
-    (["run"], "give CONFIG.toml and --output DIR"),
-    (["run", "--resume", "/nonexistent/run"], "not a sinternet run directory"),
-    (["analyze", "/nonexistent/run", "--output", "x.h5"], "run directory not found"),
-    (["pack", "--n", "0", "--output", "x.data"], "must be >= 1"),
-    (["pack", "--diameter", "1e-3", "--area-fraction", "0.5", "--output", "x.data"],
-     "not allowed with argument"),
-    (["frobnicate"], "invalid choice"),
-])
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["run"], "give CONFIG.toml and --output DIR"),
+        (["run", "--resume", "/nonexistent/run"], "not a sinternet run directory"),
+        (["analyze", "/nonexistent/run", "--output", "x.h5"], "run directory not found"),
+        (["pack", "--n", "0", "--output", "x.data"], "must be >= 1"),
+        (
+            ["pack", "--diameter", "1e-3", "--area-fraction", "0.5", "--output", "x.data"],
+            "not allowed with argument",
+        ),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
 def test_user_errors_are_one_line(capsys, argv, message):
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
@@ -127,8 +137,10 @@ def check_pipeline_outputs(out, tend: float, frames_: int, integrator: str) -> d
         marginal = {(ids[a], ids[b]) for a, b in zip(i, j) if abs(h[a, b]) <= 1e-8 * R50}
         got = set(zip(fr["contacts"]["id1"].tolist(), fr["contacts"]["id2"].tolist()))
         crow, ccols = contacts[k][1], contacts[k][2]
-        dumped = {tuple(sorted((int(a), int(b)))) for a, b in
-                  crow[:, [ccols.index("id1"), ccols.index("id2")]]}
+        dumped = {
+            tuple(sorted((int(a), int(b))))
+            for a, b in crow[:, [ccols.index("id1"), ccols.index("id2")]]
+        }
         assert got - marginal == touching and dumped - marginal == touching, step
     return s
 
@@ -138,8 +150,19 @@ def test_pipeline_small(tmp_path):
     refine), its outputs checked against each other."""
     pytest.importorskip("sinternet.analyze")
     out = tmp_path / "pipe"
-    proc = sinternet("pipeline", "--output", out, "--preset", "random50", "--tend", "3000",
-                     "--frames", "10", "--np", "2")
+    proc = sinternet(
+        "pipeline",
+        "--output",
+        out,
+        "--preset",
+        "random50",
+        "--tend",
+        "3000",
+        "--frames",
+        "10",
+        "--np",
+        "2",
+    )
     assert "pipeline done" in proc.stdout
     s = check_pipeline_outputs(out, 3000.0, 10, "explicit")
     # dt = 1 s: 3000 steps, a frame every 300
@@ -164,8 +187,20 @@ def test_pipeline_small(tmp_path):
             # (read_restart re-evaluates the viscous forces: measured 3.3e-8 R)
             assert dx <= 1e-7 * R50, (e["name"], step, dx / R50)
     # a second call reuses the finished run
-    proc = sinternet("pipeline", "--output", out, "--preset", "random50", "--tend", "3000",
-                     "--frames", "10", "--np", "2", "--no-refine")
+    proc = sinternet(
+        "pipeline",
+        "--output",
+        out,
+        "--preset",
+        "random50",
+        "--tend",
+        "3000",
+        "--frames",
+        "10",
+        "--np",
+        "2",
+        "--no-refine",
+    )
     assert "reusing the finished run" in proc.stdout and "refine: skipped" in proc.stdout
 
 
@@ -173,8 +208,22 @@ def test_pipeline_overdamped(tmp_path):
     """sinternet pipeline --integrator overdamped end to end (2 ranks, adaptive steps): the run
     lands on tend, the frames are evenly spaced in time, the analysis matches the dumps."""
     out = tmp_path / "od"
-    proc = sinternet("pipeline", "--output", out, "--preset", "random50", "--tend", "3000",
-                     "--frames", "6", "--np", "2", "--integrator", "overdamped", "--no-refine")
+    proc = sinternet(
+        "pipeline",
+        "--output",
+        out,
+        "--preset",
+        "random50",
+        "--tend",
+        "3000",
+        "--frames",
+        "6",
+        "--np",
+        "2",
+        "--integrator",
+        "overdamped",
+        "--no-refine",
+    )
     assert "pipeline done" in proc.stdout and "refine: skipped" in proc.stdout
     s = check_pipeline_outputs(out, 3000.0, 6, "overdamped")
     from sinternet.store import read_series

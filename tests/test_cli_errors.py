@@ -34,8 +34,9 @@ def one_line_error(capsys, argv, *parts):
 # ---------------------------------------------------------------------------------- run
 
 
-@pytest.mark.parametrize("extra", [["CONFIG"], ["--output", "OUT"], ["--force"],
-                                   ["CONFIG", "--output", "OUT"]])
+@pytest.mark.parametrize(
+    "extra", [["CONFIG"], ["--output", "OUT"], ["--force"], ["CONFIG", "--output", "OUT"]]
+)
 def test_resume_takes_no_config_output_or_force(capsys, tmp_path, data, extra):
     cfg = write_config(tmp_path / "c.toml", data, tend=10.0, mass=MASS)
     argv = ["run", "--resume", tmp_path / "run"]
@@ -47,8 +48,12 @@ def test_resume_takes_no_config_output_or_force(capsys, tmp_path, data, extra):
 
 def test_tend_without_resume_is_refused(capsys, tmp_path, data):
     cfg = write_config(tmp_path / "c.toml", data, tend=10.0, mass=MASS)
-    one_line_error(capsys, ["run", cfg, "--output", tmp_path / "out", "--tend", "20"],
-                   "--tend goes with --resume", "run.tend in the config")
+    one_line_error(
+        capsys,
+        ["run", cfg, "--output", tmp_path / "out", "--tend", "20"],
+        "--tend goes with --resume",
+        "run.tend in the config",
+    )
     assert not (tmp_path / "out").exists()
 
 
@@ -62,8 +67,9 @@ def test_existing_run_needs_force_and_force_replaces_it(capsys, tmp_path, data):
     dump = (out / "atoms.dump").read_bytes()
     # a second run into the same directory is refused, naming both ways out
     second = write_config(tmp_path / "b.toml", data, tend=60.0, mass=MASS, frames=3)
-    one_line_error(capsys, ["run", second, "--output", out, "--quiet"],
-                   f"--resume {out}", "--force")
+    one_line_error(
+        capsys, ["run", second, "--output", out, "--quiet"], f"--resume {out}", "--force"
+    )
     assert (out / "atoms.dump").read_bytes() == dump  # untouched
     # --force replaces it: the new run's steps, frames and dumps, nothing of the old one
     assert cli.main(["run", str(second), "--output", str(out), "--quiet", "--force"]) == 0
@@ -82,8 +88,10 @@ def test_refine_under_mpiexec_is_one_error_line(tmp_path):
     assert proc.returncode != 0 and no_traceback(proc.stderr)
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("sinternet:")]
     # printed once (rank 0), naming the way to run it
-    assert lines == ["sinternet: error: run 'sinternet refine' without mpiexec; --np N runs each "
-                     "window on N ranks"], proc.stderr
+    assert lines == [
+        "sinternet: error: run 'sinternet refine' without mpiexec; --np N runs each "
+        "window on N ranks"
+    ], proc.stderr
 
 
 # ---------------------------------------------------------------------------- pipeline
@@ -93,15 +101,29 @@ def test_pipeline_whose_run_fails_is_one_error_line(tmp_path):
     # LAMMPS splits words: sinternet run refuses an output path with a space, so the pipeline's
     # run step fails after the pack step; the pipeline names the exit status and the folder
     out = tmp_path / "with space"
-    proc = sinternet("pipeline", "--output", out, "--preset", "random50", "--tend", "100",
-                     "--frames", "2", "--np", "1", "--no-refine", check=False)
+    proc = sinternet(
+        "pipeline",
+        "--output",
+        out,
+        "--preset",
+        "random50",
+        "--tend",
+        "100",
+        "--frames",
+        "2",
+        "--np",
+        "1",
+        "--no-refine",
+        check=False,
+    )
     assert proc.returncode == 2 and no_traceback(proc.stderr)
     assert "[2/4] run:" in proc.stdout and "[3/4]" not in proc.stdout
     errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("sinternet: error: ")]
     assert len(errors) == 2, proc.stderr
     assert "may not contain spaces" in errors[0]  # the run's own message
-    assert errors[1] == (f"sinternet: error: the run failed (exit status 2); its files are in "
-                         f"{out}")
+    assert errors[1] == (
+        f"sinternet: error: the run failed (exit status 2); its files are in {out}"
+    )
     assert (out / "packing.data").exists() and not (out / "summary.json").exists()
 
 
@@ -119,9 +141,11 @@ def test_truncated_dump_warning_is_one_sinternet_line(tmp_path):
     a.write_bytes(a.read_bytes()[: int(0.9 * len(a.read_bytes()))])
     proc = sinternet("analyze", tmp_path / "run", "--output", tmp_path / "n.h5", "--quiet")
     warn = [ln for ln in proc.stderr.splitlines() if "warning" in ln.lower()]
-    assert warn == ["sinternet: warning: atoms.dump: last frame is truncated; skipped",
-                    "sinternet: warning: atoms.dump ends early (truncated); 1 trailing frame(s) "
-                    "of contacts.dump from step 200 skipped"], proc.stderr
+    assert warn == [
+        "sinternet: warning: atoms.dump: last frame is truncated; skipped",
+        "sinternet: warning: atoms.dump ends early (truncated); 1 trailing frame(s) "
+        "of contacts.dump from step 200 skipped",
+    ], proc.stderr
     assert "Warning:" not in proc.stderr and ".py:" not in proc.stderr
     from sinternet.store import read_series
 

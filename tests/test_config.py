@@ -24,9 +24,13 @@ def test_example_config_is_the_defaults():
 
 
 def test_round_trip(tmp_path):
-    c = config_from_dict({"run": {"tend": 5e5, "mass": 2e10, "frames": 50},
-                          "material": {"eta": 0.0}, "packing": {"preset": "random50",
-                                                                "seed": 3}})
+    c = config_from_dict(
+        {
+            "run": {"tend": 5e5, "mass": 2e10, "frames": 50},
+            "material": {"eta": 0.0},
+            "packing": {"preset": "random50", "seed": 3},
+        }
+    )
     p = tmp_path / "c.toml"
     p.write_text(to_toml(c, header="test"))
     back = load_config(p)
@@ -50,21 +54,21 @@ def test_data_path_is_relative_to_the_config(tmp_path):
 
 
 BAD = [
-    ('[run]\ndtt = 1.0\n', "unknown key 'dtt' in [run] (did you mean 'dt'?)"),
-    ('[runn]\ndt = 1.0\n', "unknown table or key 'runn' (did you mean 'run'?)"),
-    ('dt = 1.0\n', "did you mean [run] dt"),
+    ("[run]\ndtt = 1.0\n", "unknown key 'dtt' in [run] (did you mean 'dt'?)"),
+    ("[runn]\ndt = 1.0\n", "unknown table or key 'runn' (did you mean 'run'?)"),
+    ("dt = 1.0\n", "did you mean [run] dt"),
     ('[run]\ndt = "one"\n', "run.dt must be a number, not a string"),
-    ('[run]\nframes = 2.5\n', "run.frames must be an integer"),
-    ('[run]\ndt = -1.0\n', "run.dt must be positive"),
-    ('[run]\ntend = 0.0\n', "run.tend must be positive"),
+    ("[run]\nframes = 2.5\n", "run.frames must be an integer"),
+    ("[run]\ndt = -1.0\n", "run.dt must be positive"),
+    ("[run]\ntend = 0.0\n", "run.tend must be positive"),
     ('[run]\nmass = "heavy"\n', 'run.mass must be a number (kg) or "auto"'),
-    ('[run]\nmass = -3.0\n', "run.mass must be positive"),
+    ("[run]\nmass = -3.0\n", "run.mass must be positive"),
     ('[run]\nintegrator = "overdamp"\n', "did you mean 'overdamped'?"),
-    ('[run]\nsafety = 2.0\n', "run.safety must be in (0, 1]"),
+    ("[run]\nsafety = 2.0\n", "run.safety must be in (0, 1]"),
     ('[packing]\ndata = "missing.data"\n', "packing.data file not found"),
     ('[packing]\npreset = "paper50"\n', "did you mean 'paper500'?"),
-    ('[material]\ntemperature = true\n', "material.temperature must be a number, not a boolean"),
-    ('[run\n', "not valid TOML"),
+    ("[material]\ntemperature = true\n", "material.temperature must be a number, not a boolean"),
+    ("[run\n", "not valid TOML"),
 ]
 
 
@@ -86,11 +90,12 @@ def test_bad_config_is_one_line_error(tmp_path, capsys, text, message):
 
 def test_bad_config_exit_status_of_the_command(tmp_path):
     p = tmp_path / "bad.toml"
-    p.write_text('[run]\ndt = -1.0\n')
+    p.write_text("[run]\ndt = -1.0\n")
     proc = sinternet("run", p, "--output", tmp_path / "out", check=False)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
-        "sinternet: error: config: run.dt must be positive, not -1.0"]
+        "sinternet: error: config: run.dt must be positive, not -1.0"
+    ]
     assert no_traceback(proc.stderr)
 
 
@@ -109,5 +114,6 @@ def test_od_adaptive_limit_is_the_fix_rule():
     assert OD_ADAPTIVE_LIMIT == pytest.approx(1 / 2.2)
     config_from_dict({"run": {"integrator": "overdamped", "od_adaptive": 0.45}}, check_files=False)
     with pytest.raises(UserError, match="od_adaptive must be below 1/\\(1 \\+ growth\\)"):
-        config_from_dict({"run": {"integrator": "overdamped", "od_adaptive": 0.46}},
-                         check_files=False)
+        config_from_dict(
+            {"run": {"integrator": "overdamped", "od_adaptive": 0.46}}, check_files=False
+        )

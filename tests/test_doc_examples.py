@@ -60,19 +60,25 @@ def code_blocks(page: Path) -> list[Block]:
             k += 1
         prev = lines[start - 1] if start > 0 else ""
         skip = NOT_RUN.search(prev)
-        blocks.append(Block(page, start + 1, lang, "\n".join(body) + "\n",
-                            skip.group(1) if skip else None))
+        blocks.append(
+            Block(page, start + 1, lang, "\n".join(body) + "\n", skip.group(1) if skip else None)
+        )
         k += 1
     return blocks
 
 
 def test_the_block_parser_reads_languages_and_markers(tmp_path):
     page = tmp_path / "p.md"
-    page.write_text("intro\n```sh\necho 1\n```\n<!-- not run: too long -->\n```python\nx = 1\n```\n"
-                    "```text\nsyntax\n```\n")
+    page.write_text(
+        "intro\n```sh\necho 1\n```\n<!-- not run: too long -->\n```python\nx = 1\n```\n"
+        "```text\nsyntax\n```\n"
+    )
     blocks = code_blocks(page)
     assert [(b.lang, b.line, b.skip_reason) for b in blocks] == [
-        ("sh", 2, None), ("python", 6, "too long"), ("text", 9, None)]
+        ("sh", 2, None),
+        ("python", 6, "too long"),
+        ("text", 9, None),
+    ]
     assert blocks[0].text == "echo 1\n"
 
 
@@ -101,16 +107,21 @@ def _run_block(block: Block, cwd: Path) -> None:
     proc = subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True, timeout=600)
     if proc.returncode != 0:
         tail = textwrap.indent((proc.stdout + proc.stderr)[-3000:], "    ")
-        pytest.fail(f"the example at {where} ({block.lang}) failed with exit status "
-                    f"{proc.returncode}:\n{tail}")
+        pytest.fail(
+            f"the example at {where} ({block.lang}) failed with exit status "
+            f"{proc.returncode}:\n{tail}"
+        )
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
 def test_examples_of_the_page_run(page, tmp_path):
     blocks = code_blocks(page)
-    unknown = [f"{page.name}:{b.line} ```{b.lang}" for b in blocks if b.lang not in RUNNABLE | {"text"}]
-    assert not unknown, ("give every code block a language (sh, python, lammps, toml or text): "
-                         + ", ".join(unknown))
+    unknown = [
+        f"{page.name}:{b.line} ```{b.lang}" for b in blocks if b.lang not in RUNNABLE | {"text"}
+    ]
+    assert not unknown, (
+        "give every code block a language (sh, python, lammps, toml or text): " + ", ".join(unknown)
+    )
     (tmp_path / "inputs").symlink_to(ROOT / "inputs")
     ran = 0
     for block in blocks:
@@ -150,8 +161,11 @@ def _config_defaults() -> dict[tuple[str, str], object]:
     from sinternet import config
 
     out = {}
-    for table, cls in (("packing", config.PackingConfig), ("material", config.MaterialConfig),
-                       ("run", config.RunConfig)):
+    for table, cls in (
+        ("packing", config.PackingConfig),
+        ("material", config.MaterialConfig),
+        ("run", config.RunConfig),
+    ):
         for f in dataclasses.fields(cls):
             out[(table, f.name)] = f.default
     return out
@@ -202,11 +216,20 @@ def _index_variables(path: Path) -> dict[str, str]:
 
 #: in.sinter variables that carry a config default (the rest, e.g. tend or mass, need concrete
 #: values for `lmp` where the config has "auto" or a whole-run default).
-SHARED = {"dt": ("run", "dt"), "integrator": ("run", "integrator"), "frames": ("run", "frames"),
-          "od_tol": ("run", "od_tol"), "od_adaptive": ("run", "od_adaptive"),
-          "od_hfloor": ("run", "od_hfloor"), "temperature": ("material", "temperature"),
-          "eta": ("material", "eta"), "dDb0": ("material", "dDb0"), "Qb": ("material", "Qb"),
-          "gamma": ("material", "gamma"), "omega": ("material", "omega")}
+SHARED = {
+    "dt": ("run", "dt"),
+    "integrator": ("run", "integrator"),
+    "frames": ("run", "frames"),
+    "od_tol": ("run", "od_tol"),
+    "od_adaptive": ("run", "od_adaptive"),
+    "od_hfloor": ("run", "od_hfloor"),
+    "temperature": ("material", "temperature"),
+    "eta": ("material", "eta"),
+    "dDb0": ("material", "dDb0"),
+    "Qb": ("material", "Qb"),
+    "gamma": ("material", "gamma"),
+    "omega": ("material", "omega"),
+}
 
 
 def test_in_sinter_defaults_agree_with_the_config():
@@ -216,8 +239,11 @@ def test_in_sinter_defaults_agree_with_the_config():
     for var, key in SHARED.items():
         default = defaults[key]
         value = variables.get(var)
-        ok = value == default if isinstance(default, str) else (
-            value is not None and float(value) == float(default))
+        ok = (
+            value == default
+            if isinstance(default, str)
+            else (value is not None and float(value) == float(default))
+        )
         if not ok:
             wrong.append(f"{var} = {value} (config [{key[0]}] {key[1]} = {default!r})")
     assert not wrong, "inputs/in.sinter disagrees with sinternet.config: " + "; ".join(wrong)
@@ -228,6 +254,10 @@ def test_the_example_config_states_the_defaults():
 
     raw = tomllib.loads((ROOT / "inputs" / "paper500.toml").read_text())
     defaults = _config_defaults()
-    wrong = [f"[{t}] {k} = {v!r} (default {defaults[(t, k)]!r})"
-             for t, table in raw.items() for k, v in table.items() if v != defaults[(t, k)]]
+    wrong = [
+        f"[{t}] {k} = {v!r} (default {defaults[(t, k)]!r})"
+        for t, table in raw.items()
+        for k, v in table.items()
+        if v != defaults[(t, k)]
+    ]
     assert not wrong, "inputs/paper500.toml says it shows the defaults, but: " + "; ".join(wrong)

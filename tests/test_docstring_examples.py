@@ -10,10 +10,16 @@ import pytest
 
 import sinternet
 
-MODULES = sorted(m.name for m in pkgutil.walk_packages(sinternet.__path__, "sinternet.")
-                 if not m.name.endswith("__main__"))
-WITH_EXAMPLES = [name for name in MODULES
-                 if ">>>" in (importlib.util.find_spec(name).loader.get_source(name) or "")]
+MODULES = sorted(
+    m.name
+    for m in pkgutil.walk_packages(sinternet.__path__, "sinternet.")
+    if not m.name.endswith("__main__")
+)
+WITH_EXAMPLES = [
+    name
+    for name in MODULES
+    if ">>>" in (importlib.util.find_spec(name).loader.get_source(name) or "")
+]
 
 
 def test_some_modules_have_examples():

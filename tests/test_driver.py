@@ -38,12 +38,38 @@ def bench(tmp_path_factory):
 
 def test_python_run_equals_lmp(bench):
     data, d = bench
-    cfg = write_config(d / "same.toml", data, tend=800.0, mass=MASS, dump_every=200,
-                       restart_every=400)
+    cfg = write_config(
+        d / "same.toml", data, tend=800.0, mass=MASS, dump_every=200, restart_every=400
+    )
     sinternet("run", cfg, "--output", d / "py", "--quiet")
-    lmp("-in", IN_SINTER, "-var", "data", data, "-var", "tend", "800.0", "-var", "mass",
-        repr(MASS), "-var", "dump_every", "200", "-var", "restart_every", "400", "-var", "out",
-        d / "lmp", "-log", "none", "-screen", "none", "-nocite", cwd=d)
+    lmp(
+        "-in",
+        IN_SINTER,
+        "-var",
+        "data",
+        data,
+        "-var",
+        "tend",
+        "800.0",
+        "-var",
+        "mass",
+        repr(MASS),
+        "-var",
+        "dump_every",
+        "200",
+        "-var",
+        "restart_every",
+        "400",
+        "-var",
+        "out",
+        d / "lmp",
+        "-log",
+        "none",
+        "-screen",
+        "none",
+        "-nocite",
+        cwd=d,
+    )
     # the same script, the same commands: the dumps agree bit for bit
     for name in ("atoms.dump", "contacts.dump", "thermo.dat"):
         assert (d / "py" / name).read_bytes() == (d / "lmp" / name).read_bytes(), name
@@ -52,8 +78,15 @@ def test_python_run_equals_lmp(bench):
     assert s["mass"] == MASS and s["mass_mode"] == "given" and s["ranks"] == 1
     assert s["contacts"]["start"] > 50 and s["shrinkage"] > 0  # mean coordination > 2
     assert s["frames"] == 5 and "inertia" in s and s["stability"]["start"]["dt_bound"] > 1
-    for name in ("input.toml", "config.toml", "packing.data", "log.lammps", "restart.400",
-                 "restart.800", "progress.json"):
+    for name in (
+        "input.toml",
+        "config.toml",
+        "packing.data",
+        "log.lammps",
+        "restart.400",
+        "restart.800",
+        "progress.json",
+    ):
         assert (d / "py" / name).exists(), name
 
 
@@ -70,17 +103,27 @@ def test_two_ranks_equal_one_rank(bench):
     disp = np.abs(x1 - frames(d / "np1" / "atoms.dump")[0][1][:, 2:4]).max()
     assert np.abs(x1 - x2).max() <= 1e-9 * disp + 1e-15
     assert len(frames(d / "np2" / "contacts.dump")[-1][1]) == len(
-        frames(d / "np1" / "contacts.dump")[-1][1])
+        frames(d / "np1" / "contacts.dump")[-1][1]
+    )
 
 
 def test_resume_equals_unbroken(bench):
     data, d = bench
-    cfg = write_config(d / "long.toml", data, tend=150000.0, mass=4e8, frames=15,
-                       restart_every=10000, progress_every=2000)
+    cfg = write_config(
+        d / "long.toml",
+        data,
+        tend=150000.0,
+        mass=4e8,
+        frames=15,
+        restart_every=10000,
+        progress_every=2000,
+    )
     sinternet("run", cfg, "--output", d / "full", "--quiet")
     # a real run, killed (SIGKILL) once its first restart file is there
-    proc = subprocess.Popen([sinternet_exe(), "run", str(cfg), "--output", str(d / "kill"),
-                             "--quiet"], env=subprocess_env())
+    proc = subprocess.Popen(
+        [sinternet_exe(), "run", str(cfg), "--output", str(d / "kill"), "--quiet"],
+        env=subprocess_env(),
+    )
     deadline = time.time() + 120
     while not glob.glob(str(d / "kill" / "restart.*")):
         assert proc.poll() is None, "the run ended before its first restart"
@@ -105,8 +148,11 @@ def test_resume_equals_unbroken(bench):
     # LAMMPS re-evaluates the velocity-dependent forces with full-step velocities after
     # read_restart: ~1e-7 of the displacement (README), far below this bound
     assert np.abs(xa - xb).max() < 1e-6 * moved
-    assert math.isclose(s["shrinkage"], json.loads(
-        (d / "full" / "summary.json").read_text())["shrinkage"], rel_tol=1e-7)
+    assert math.isclose(
+        s["shrinkage"],
+        json.loads((d / "full" / "summary.json").read_text())["shrinkage"],
+        rel_tol=1e-7,
+    )
 
 
 def test_resume_of_a_complete_run_is_refused(bench, capsys):
@@ -130,8 +176,9 @@ def test_stiffness_of_a_pair_matches_physics():
     r = 40e-6
     h = 1e-3 * r
     x = np.array([[0.0, 0.0, 0.0], [2 * r - h, 0.0, 0.0]])
-    st = driver.stiffness(x, np.array([r, r]), np.array([1.0, 1.0]), np.array([1, 2]),
-                          physics.COPPER)
+    st = driver.stiffness(
+        x, np.array([r, r]), np.array([1.0, 1.0]), np.array([1, 2]), physics.COPPER
+    )
     cn = physics.normal_viscosity(h, r)
     ct = physics.tangential_viscosity(h, r)
     c = max(cn, driver.TANGENTIAL_WEIGHT * ct)
@@ -139,12 +186,15 @@ def test_stiffness_of_a_pair_matches_physics():
     assert math.isclose(st.c_max, c, rel_tol=1e-9)
     assert math.isclose(st.dt_bound, physics.explicit_stable_dt(1.0, c, 1), rel_tol=1e-9)
     # predicted growth: the closed form
-    later = driver.stiffness(x, np.array([r, r]), np.array([1.0, 1.0]), np.array([1, 2]),
-                             physics.COPPER, grow_for=1e4)
+    later = driver.stiffness(
+        x, np.array([r, r]), np.array([1.0, 1.0]), np.array([1, 2]), physics.COPPER, grow_for=1e4
+    )
     h2 = physics.two_particle_overlap(1e4, h, r)
-    assert math.isclose(later.c_max, max(physics.normal_viscosity(h2, r),
-                                         3.5 * physics.tangential_viscosity(h2, r)),
-                        rel_tol=1e-9)
+    assert math.isclose(
+        later.c_max,
+        max(physics.normal_viscosity(h2, r), 3.5 * physics.tangential_viscosity(h2, r)),
+        rel_tol=1e-9,
+    )
 
 
 def test_guard_refuses_an_unstable_dt(bench, capsys):
@@ -171,10 +221,15 @@ def test_guard_refuses_an_unstable_dt(bench, capsys):
     assert "stable now but not after the necks grow" in capsys.readouterr().err
     # ... and 1 % above it the run starts and runs: killed once its first restart file (step
     # 1000) is written, without an error or a warning before it
-    cfg = write_config(d / "needed.toml", data, tend=2e5, mass=1.01 * needed, frames=2,
-                       restart_every=1000)
-    proc = subprocess.Popen([sinternet_exe(), "run", str(cfg), "--output", str(d / "needed"),
-                             "--quiet"], env=subprocess_env(), stderr=subprocess.PIPE, text=True)
+    cfg = write_config(
+        d / "needed.toml", data, tend=2e5, mass=1.01 * needed, frames=2, restart_every=1000
+    )
+    proc = subprocess.Popen(
+        [sinternet_exe(), "run", str(cfg), "--output", str(d / "needed"), "--quiet"],
+        env=subprocess_env(),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 120
     while not glob.glob(str(d / "needed" / "restart.*")):
         assert proc.poll() is None, f"the run with the named mass ended: {proc.stderr.read()}"
@@ -200,8 +255,15 @@ def test_guard_accepts_a_stable_dt_and_auto_mass_is_stable(bench):
 def test_blow_up_stops_with_a_clear_error(bench):
     data, d = bench
     # guard off and a mass 1e4 x too small: explicit integration explodes
-    cfg = write_config(d / "boom.toml", data, tend=2000.0, mass=1e3, stability="off",
-                       progress_every=100, dump_every=100)
+    cfg = write_config(
+        d / "boom.toml",
+        data,
+        tend=2000.0,
+        mass=1e3,
+        stability="off",
+        progress_every=100,
+        dump_every=100,
+    )
     proc = sinternet("run", cfg, "--output", d / "boom", "--quiet", check=False)
     assert proc.returncode == 2 and no_traceback(proc.stderr)
     assert proc.stderr.count("\n") == 1

@@ -30,8 +30,9 @@ def serial(data, tmp_path_factory):
     d = tmp_path_factory.mktemp("od1")
     # the mass plays no role in the balance, but it scales the preconditioner; in.sinter's
     # default (2e10 kg) is given so that lmp and sinternet run solve the very same systems
-    cfg = write_config(d / "od.toml", data, integrator="overdamped", tend=TEND, frames=FRAMES,
-                       mass=2e10)
+    cfg = write_config(
+        d / "od.toml", data, integrator="overdamped", tend=TEND, frames=FRAMES, mass=2e10
+    )
     sinternet("run", cfg, "--output", d / "run", "--quiet")
     return d / "run"
 
@@ -74,8 +75,16 @@ def test_forces_balance_in_every_frame(serial):
 def reference(data, tmp_path_factory):
     """The same run converged: od_tol 1e-10, od_adaptive 0.01 (1109 steps against ~150)."""
     d = tmp_path_factory.mktemp("odref")
-    cfg = write_config(d / "od.toml", data, integrator="overdamped", tend=TEND, frames=FRAMES,
-                       mass=2e10, od_tol=1e-10, od_adaptive=0.01)
+    cfg = write_config(
+        d / "od.toml",
+        data,
+        integrator="overdamped",
+        tend=TEND,
+        frames=FRAMES,
+        mass=2e10,
+        od_tol=1e-10,
+        od_adaptive=0.01,
+    )
     sinternet("run", cfg, "--output", d / "run", "--quiet")
     return last_positions(d / "run")
 
@@ -92,8 +101,15 @@ def test_two_ranks_equal_one_at_a_tight_tolerance(data, tmp_path):
     another order on 2 ranks)."""
     ends = []
     for np_ in (0, 2):
-        cfg = write_config(tmp_path / f"od{np_}.toml", data, integrator="overdamped", tend=TEND,
-                           frames=FRAMES, mass=2e10, od_tol=1e-8)
+        cfg = write_config(
+            tmp_path / f"od{np_}.toml",
+            data,
+            integrator="overdamped",
+            tend=TEND,
+            frames=FRAMES,
+            mass=2e10,
+            od_tol=1e-8,
+        )
         sinternet("run", cfg, "--output", tmp_path / f"run{np_}", "--quiet", np_=np_)
         s = json.loads((tmp_path / f"run{np_}" / "summary.json").read_text())
         ends.append((s["steps"], last_positions(tmp_path / f"run{np_}")))
@@ -108,8 +124,9 @@ def test_two_ranks_at_the_defaults_within_their_accuracy(serial, reference, data
     145 steps) and the two runs differ by 5.2e-5 R at 5000 s.  Both are as accurate as the
     defaults are: their error against the converged run is 3.2e-4 and 3.3e-4 R, and the two
     runs are closer to each other than either is to the converged answer."""
-    cfg = write_config(tmp_path / "od.toml", data, integrator="overdamped", tend=TEND,
-                       frames=FRAMES, mass=2e10)
+    cfg = write_config(
+        tmp_path / "od.toml", data, integrator="overdamped", tend=TEND, frames=FRAMES, mass=2e10
+    )
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet", np_=2)
     e1, e2 = _error(serial, reference), _error(tmp_path / "run", reference)
     assert e1 < 5e-4 and e2 < 5e-4, (e1, e2)
@@ -118,12 +135,32 @@ def test_two_ranks_at_the_defaults_within_their_accuracy(serial, reference, data
 
 
 def test_lmp_equals_sinternet_run(serial, data, tmp_path):
-    lmp("-in", IN_SINTER, "-var", "data", data, "-var", "integrator", "overdamped",
-        "-var", "tend", TEND, "-var", "frames", FRAMES, "-var", "out", tmp_path / "lmp",
-        "-log", "none", cwd=tmp_path)
+    lmp(
+        "-in",
+        IN_SINTER,
+        "-var",
+        "data",
+        data,
+        "-var",
+        "integrator",
+        "overdamped",
+        "-var",
+        "tend",
+        TEND,
+        "-var",
+        "frames",
+        FRAMES,
+        "-var",
+        "out",
+        tmp_path / "lmp",
+        "-log",
+        "none",
+        cwd=tmp_path,
+    )
     # the driver runs in chunks of steps; the fix keeps its step control across runs
-    np.testing.assert_allclose(last_positions(tmp_path / "lmp"), last_positions(serial),
-                               rtol=0, atol=1e-6 * R50)
+    np.testing.assert_allclose(
+        last_positions(tmp_path / "lmp"), last_positions(serial), rtol=0, atol=1e-6 * R50
+    )
     np.testing.assert_allclose(contact_times(tmp_path / "lmp"), contact_times(serial), rtol=1e-8)
 
 
@@ -133,8 +170,15 @@ def test_resume_extends_to_the_same_end(serial, reference, data, tmp_path):
     is an Euler step and the step sequence differs from the unbroken run's: measured at 5000 s
     the resumed run is 9.2e-5 R from the unbroken one, whose own error against the converged
     run is 3.2e-4 R; the resumed run is as accurate."""
-    cfg = write_config(tmp_path / "od.toml", data, integrator="overdamped", tend=TEND / 2,
-                       frames=FRAMES, mass=2e10, restart_every=50)
+    cfg = write_config(
+        tmp_path / "od.toml",
+        data,
+        integrator="overdamped",
+        tend=TEND / 2,
+        frames=FRAMES,
+        mass=2e10,
+        restart_every=50,
+    )
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet")
     sinternet("run", "--resume", tmp_path / "run", "--tend", TEND, "--quiet")
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
@@ -143,4 +187,6 @@ def test_resume_extends_to_the_same_end(serial, reference, data, tmp_path):
     e_unbroken, e_resumed = _error(serial, reference), _error(tmp_path / "run", reference)
     assert e_resumed < 5e-4, e_resumed
     d = np.abs(last_positions(serial) - last_positions(tmp_path / "run")).max() / R50
-    assert d < e_unbroken, f"resumed run differs by {d:.2e} R, the defaults' error {e_unbroken:.2e} R"
+    assert d < e_unbroken, (
+        f"resumed run differs by {d:.2e} R, the defaults' error {e_unbroken:.2e} R"
+    )

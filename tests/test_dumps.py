@@ -29,10 +29,19 @@ def small_frames(n_frames=3, rng=None):
     frames = []
     for k in range(n_frames):
         p = pos + rng.normal(scale=1e-3 * R, size=pos.shape)
-        frames.append(df.frame(100 * k, p, R, pairs, rng.normal(size=len(pairs)) * 1e-6, rng=rng,
-                               vel=rng.normal(size=p.shape) * 1e-6,
-                               force=rng.normal(size=p.shape) * 1e-5,
-                               omegaz=rng.normal(size=len(p))))
+        frames.append(
+            df.frame(
+                100 * k,
+                p,
+                R,
+                pairs,
+                rng.normal(size=len(pairs)) * 1e-6,
+                rng=rng,
+                vel=rng.normal(size=p.shape) * 1e-6,
+                force=rng.normal(size=p.shape) * 1e-5,
+                omegaz=rng.normal(size=len(p)),
+            )
+        )
     return frames
 
 
@@ -100,7 +109,7 @@ def test_step_going_backwards_is_an_error(tmp_path):
 
 def _truncate(path, keep_fraction):
     data = path.read_bytes()
-    path.write_bytes(data[:int(len(data) * keep_fraction)])
+    path.write_bytes(data[: int(len(data) * keep_fraction)])
 
 
 @pytest.mark.parametrize("which", ["atoms", "contacts", "both"])
@@ -140,8 +149,7 @@ def test_mismatched_timesteps_name_the_first(tmp_path):
 
 def test_missing_columns_are_named(tmp_path):
     frames = small_frames(1)
-    a, c = df.write_run(tmp_path, frames,
-                        atom_columns="id type x y z vx vy vz fx fy fz omegaz tqz")
+    a, c = df.write_run(tmp_path, frames, atom_columns="id type x y z vx vy vz fx fy fz omegaz tqz")
     with pytest.raises(UserError, match="column 'radius' missing"):
         AtomDumpReader(a)
     text = c.read_text().replace(" N_s ", " Nx ")

@@ -12,17 +12,39 @@ from test_overdamped import R50, packing50, setup_script, state
 from sinternet.lammps_env import new_lammps
 
 BAD = [
-    ("precond cholesky", "precond"), ("precond", "precond"), ("gaps shut", "gaps"),
-    ("hfloor 0", "hfloor"), ("hfloor 1", "hfloor"), ("hfloor tiny", "hfloor"),
-    ("growth 1", "growth"), ("growth 0.5", "growth"), ("growth fast", "growth"),
-    ("dtmin -1", "dtmin"), ("dtmin none", "dtmin"), ("dtmax 0", "dtmax"), ("dtmax -2", "dtmax"),
-    ("dtmin 2 dtmax 1", "dtmin"), ("inertia 0", "inertia"), ("inertia -0.4", "inertia"),
-    ("inertia disc", "inertia"), ("order 3", "order"), ("order 0", "order"),
-    ("order 2.5", "order"), ("tol 0", "tol"), ("tol 1", "tol"), ("maxiter 0", "maxiter"),
-    ("maxiter 1.5", "maxiter"), ("adaptive 1", "adaptive"), ("adaptive -0.1", "adaptive"),
-    ("adaptive 0.5", "adaptive"), ("adaptive 0.42 growth 1.5", "growth"),
-    ("amin 1", "amin"), ("amin -0.01", "amin"), ("landevery 0", "landevery"),
-    ("stoptime soon", "stoptime"), ("speed 1", "unknown keyword 'speed'"),
+    ("precond cholesky", "precond"),
+    ("precond", "precond"),
+    ("gaps shut", "gaps"),
+    ("hfloor 0", "hfloor"),
+    ("hfloor 1", "hfloor"),
+    ("hfloor tiny", "hfloor"),
+    ("growth 1", "growth"),
+    ("growth 0.5", "growth"),
+    ("growth fast", "growth"),
+    ("dtmin -1", "dtmin"),
+    ("dtmin none", "dtmin"),
+    ("dtmax 0", "dtmax"),
+    ("dtmax -2", "dtmax"),
+    ("dtmin 2 dtmax 1", "dtmin"),
+    ("inertia 0", "inertia"),
+    ("inertia -0.4", "inertia"),
+    ("inertia disc", "inertia"),
+    ("order 3", "order"),
+    ("order 0", "order"),
+    ("order 2.5", "order"),
+    ("tol 0", "tol"),
+    ("tol 1", "tol"),
+    ("maxiter 0", "maxiter"),
+    ("maxiter 1.5", "maxiter"),
+    ("adaptive 1", "adaptive"),
+    ("adaptive -0.1", "adaptive"),
+    ("adaptive 0.5", "adaptive"),
+    ("adaptive 0.42 growth 1.5", "growth"),
+    ("amin 1", "amin"),
+    ("amin -0.01", "amin"),
+    ("landevery 0", "landevery"),
+    ("stoptime soon", "stoptime"),
+    ("speed 1", "unknown keyword 'speed'"),
 ]
 
 
@@ -53,8 +75,11 @@ def patch(n: int = 19, seed: int = 1):
 
 
 def solved(fix: str, x, radii, runs: int = 0, masses=None):
-    extra = "" if masses is None else "".join(
-        f"set atom {k + 1} mass {float(m)!r}\n" for k, m in enumerate(masses))
+    extra = (
+        ""
+        if masses is None
+        else "".join(f"set atom {k + 1} mass {float(m)!r}\n" for k, m in enumerate(masses))
+    )
     lmp = new_lammps()
     lmp.commands_string(setup_script(x, radii, fix, extra=extra) + "timestep 1e-3\n")
     lmp.command("run 0")
@@ -87,14 +112,14 @@ def step_series(fix: str, steps: int = 40):
     dts = []
     for _ in range(steps):
         lmp.command("run 1 pre no post no")
-        dts.append(lmp.numpy.extract_fix("od", 0, 1, 2))     # f_od[3]: the current dt
+        dts.append(lmp.numpy.extract_fix("od", 0, 1, 2))  # f_od[3]: the current dt
     lmp.close()
     return np.array(dts)
 
 
 def test_dtmin_dtmax_bound_the_adaptive_step():
     free = step_series("fix od all sinter/overdamped adaptive 0.1 growth 1.2")
-    assert free.max() > 0.5 and free.min() < 0.05            # the step grows from 1e-2 s
+    assert free.max() > 0.5 and free.min() < 0.05  # the step grows from 1e-2 s
     capped = step_series("fix od all sinter/overdamped adaptive 0.1 growth 1.2 dtmax 0.2")
     assert capped.max() == pytest.approx(0.2) and np.all(capped <= 0.2)
     floored = step_series("fix od all sinter/overdamped adaptive 0.1 growth 1.2 dtmin 0.015")
@@ -109,8 +134,9 @@ def angular_momentum(s, factor: float) -> float:
     m, r = s["mass"], s["radius"]
     com = (m[:, None] * s["x"]).sum(0) / m.sum()
     d = s["x"] - com
-    return float(np.sum(m * (d[:, 0] * s["v"][:, 1] - d[:, 1] * s["v"][:, 0])
-                        + factor * m * r**2 * s["w"]))
+    return float(
+        np.sum(m * (d[:, 0] * s["v"][:, 1] - d[:, 1] * s["v"][:, 0]) + factor * m * r**2 * s["w"])
+    )
 
 
 @pytest.mark.parametrize("factor", [0.4, 0.5])
@@ -120,12 +146,13 @@ def test_inertia_sets_the_conserved_angular_momentum(factor):
     differ, so the spins do not cancel in it)."""
     x, radii = patch(n=12, seed=3)
     masses = np.random.default_rng(0).uniform(0.5, 2.0, len(x))
-    s = solved(f"fix od all sinter/overdamped tol 1e-12 inertia {factor}", x, radii, runs=3,
-               masses=masses)
+    s = solved(
+        f"fix od all sinter/overdamped tol 1e-12 inertia {factor}", x, radii, runs=3, masses=masses
+    )
     m, r = s["mass"], s["radius"]
     orbital = np.sum(m * np.hypot(*s["v"].T) * R50)
-    spin = np.sum(m * r**2 * s["w"])            # what the factor multiplies
-    assert abs(spin) >= 1e-4 * orbital    # the spins take part
+    spin = np.sum(m * r**2 * s["w"])  # what the factor multiplies
+    assert abs(spin) >= 1e-4 * orbital  # the spins take part
     assert np.abs((m[:, None] * s["v"]).sum(0)).max() <= 1e-9 * orbital / R50
     # the angular momentum with the given factor is zero, with the other one it is not
     other = 0.9 - factor

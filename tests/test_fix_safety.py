@@ -37,11 +37,11 @@ def random_cluster(seed: int, n: int = 9, R: float = R50) -> np.ndarray:
         base = x[rng.integers(len(x))]
         kind = rng.uniform()
         if kind < 0.6:
-            sep = 2 * R - R * 10.0 ** rng.uniform(-14, -2)       # a contact
+            sep = 2 * R - R * 10.0 ** rng.uniform(-14, -2)  # a contact
         elif kind < 0.75:
-            sep = 2 * R + 1e-14 * R                            # touching
+            sep = 2 * R + 1e-14 * R  # touching
         else:
-            sep = 2 * R + R * 10.0 ** rng.uniform(-12, -3)      # a gap
+            sep = 2 * R + R * 10.0 ** rng.uniform(-12, -3)  # a gap
         phi = rng.uniform(0, 2 * np.pi)
         cand = base + sep * np.array([np.cos(phi), np.sin(phi)])
         d = np.hypot(*(np.array(x) - cand).T)
@@ -96,8 +96,16 @@ def min_norm_velocities(x, radii, masses, amin: float):
     return V.reshape(-1, 3), C
 
 
-def solve_once(tmp_path, x, radii, fix: str, np_ranks: int = 1, newton: str = "on",
-               pair_amin: float = 0.0, name: str = "run"):
+def solve_once(
+    tmp_path,
+    x,
+    radii,
+    fix: str,
+    np_ranks: int = 1,
+    newton: str = "on",
+    pair_amin: float = 0.0,
+    name: str = "run",
+):
     """One solve (run 0) in a subprocess; the dump's columns sorted by id."""
     d = tmp_path / name
     d.mkdir()
@@ -106,17 +114,31 @@ def solve_once(tmp_path, x, radii, fix: str, np_ranks: int = 1, newton: str = "o
     return read_custom_dump(d / "v.dump")
 
 
-@pytest.mark.parametrize("seed,np_ranks,newton,amin", [(0, 1, "on", 0.01), (1, 1, "off", 3e-3),
-                                                       (2, 2, "off", 0.01), (3, 2, "on", 0.01),
-                                                       (4, 1, "on", 0.01), (5, 2, "off", 3e-3)])
+@pytest.mark.parametrize(
+    "seed,np_ranks,newton,amin",
+    [
+        (0, 1, "on", 0.01),
+        (1, 1, "off", 3e-3),
+        (2, 2, "off", 0.01),
+        (3, 2, "on", 0.01),
+        (4, 1, "on", 0.01),
+        (5, 2, "off", 3e-3),
+    ],
+)
 def test_operator_is_eq1_for_random_geometries(tmp_path, seed, np_ranks, newton, amin):
     """Random clusters with near-contacts (h down to 1e-14 R), pairs exactly at touching, gaps,
     the pair's amin 0: the fix's velocities (tol 1e-10, fix amin A) equal the direct solve of
     the symmetric positive semi-definite C of Eq. (1) with the neck floor A, to 1e-6."""
     x = random_cluster(seed)
     radii = np.full(len(x), R50)
-    cols = solve_once(tmp_path, x, radii, f"fix od all sinter/overdamped tol 1e-10 maxiter 20000 "
-                      f"adaptive 0 amin {amin!r}", np_ranks=np_ranks, newton=newton)
+    cols = solve_once(
+        tmp_path,
+        x,
+        radii,
+        f"fix od all sinter/overdamped tol 1e-10 maxiter 20000 adaptive 0 amin {amin!r}",
+        np_ranks=np_ranks,
+        newton=newton,
+    )
     xs = np.column_stack([cols["x"], cols["y"]])
     ref, dense = min_norm_velocities(xs, cols["radius"], cols["mass"], amin)
     # (the Python operator: symmetric and positive semi-definite)
@@ -134,12 +156,18 @@ def test_curvature_is_never_negative_at_touching_pairs():
     instead of reporting a breakdown with a negative p.Cp."""
     x = random_cluster(7, n=12)
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, np.full(len(x), R50), "fix od all sinter/overdamped "
-                                     "tol 1e-12 maxiter 200 adaptive 0 amin 0", amin=0.0)
-                        + "timestep 1e-12\n")
+    lmp.commands_string(
+        setup_script(
+            x,
+            np.full(len(x), R50),
+            "fix od all sinter/overdamped tol 1e-12 maxiter 200 adaptive 0 amin 0",
+            amin=0.0,
+        )
+        + "timestep 1e-12\n"
+    )
     try:
         lmp.command("run 0")
-    except Exception as exc:          # allowed: a clear failure with its cause
+    except Exception as exc:  # allowed: a clear failure with its cause
         msg = str(exc)
         assert "breakdown" not in msg and "p.Cp = -" not in msg
         assert "ill-conditioned" in msg and "amin" in msg
@@ -155,10 +183,12 @@ def test_fixed_step_overshoot_is_an_error():
 
     def run(fix: str, dt: float, steps: int):
         lmp = new_lammps()
-        lmp.commands_string(setup_script(x, radii, fix, amin=0.0, half=1e-3)
-                            + f"timestep {dt!r}\nvariable h13 equal "
-                            f"{2 * R50!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\nvariable t equal time\n"
-                            "fix halt all halt 1 v_t >= 1999.999 error continue\n")
+        lmp.commands_string(
+            setup_script(x, radii, fix, amin=0.0, half=1e-3)
+            + f"timestep {dt!r}\nvariable h13 equal "
+            f"{2 * R50!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\nvariable t equal time\n"
+            "fix halt all halt 1 v_t >= 1999.999 error continue\n"
+        )
         try:
             lmp.command(f"run {steps}")
             return None, lmp.extract_variable("h13") / R50, lmp.get_thermo("time")
@@ -184,8 +214,9 @@ def test_failure_messages_name_the_cause():
     def error_of(fix: str, extra: str = "", xs=x, rs=radii, amin: float = 0.01) -> str:
         lmp = new_lammps()
         try:
-            lmp.commands_string(setup_script(xs, rs, fix, amin=amin, extra=extra)
-                                + "timestep 1e-3\n")
+            lmp.commands_string(
+                setup_script(xs, rs, fix, amin=amin, extra=extra) + "timestep 1e-3\n"
+            )
             lmp.command("run 1")
         except Exception as exc:
             return str(exc)
@@ -194,26 +225,40 @@ def test_failure_messages_name_the_cause():
         return ""
 
     px = hex_patch(19, R50, 2e-3 * R50, 2e-4 * R50, seed=1)
-    msg = error_of("fix od all sinter/overdamped", "fix push all addforce 1e-4 0 0\n", xs=px,
-                   rs=np.full(len(px), R50))
+    msg = error_of(
+        "fix od all sinter/overdamped",
+        "fix push all addforce 1e-4 0 0\n",
+        xs=px,
+        rs=np.full(len(px), R50),
+    )
     assert "net force" in msg and "free cluster" in msg, msg
     lone = np.vstack([x, [[x[:, 0].max() + 10 * R50, 0.0]]])
-    msg = error_of("fix od all sinter/overdamped", "group lone id 51\nfix push lone addforce "
-                   "1e-4 0 0\n", xs=lone, rs=np.append(radii, R50))
+    msg = error_of(
+        "fix od all sinter/overdamped",
+        "group lone id 51\nfix push lone addforce 1e-4 0 0\n",
+        xs=lone,
+        rs=np.append(radii, R50),
+    )
     assert "atom 51" in msg and "no contact" in msg, msg
     msg = error_of("fix od all sinter/overdamped tol 1e-12 maxiter 2")
     assert "did not converge" in msg and "maxiter" in msg, msg
     near = random_cluster(7, n=12)
-    msg = error_of("fix od all sinter/overdamped tol 1e-12 maxiter 100 adaptive 0 amin 0",
-                   xs=near, rs=np.full(len(near), R50), amin=0.0)
+    msg = error_of(
+        "fix od all sinter/overdamped tol 1e-12 maxiter 100 adaptive 0 amin 0",
+        xs=near,
+        rs=np.full(len(near), R50),
+        amin=0.0,
+    )
     assert "did not converge" in msg and "ill-conditioned" in msg and "amin" in msg, msg
 
 
 def layer_run(fix: str, x, radii, tend: float):
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, f"{fix} stoptime {tend!r}", amin=0.0, newton="off")
-                        + "timestep 1\nvariable t equal time\n"
-                        f"fix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} error continue\n")
+    lmp.commands_string(
+        setup_script(x, radii, f"{fix} stoptime {tend!r}", amin=0.0, newton="off")
+        + "timestep 1\nvariable t equal time\n"
+        f"fix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} error continue\n"
+    )
     lmp.command("run 100000000")
     s = state(lmp)
     steps = lmp.get_thermo("step")
@@ -228,12 +273,13 @@ def test_defaults_are_accurate_on_a_small_layer():
     x, radii = packing50(seed=4)
     tend = 3000.0
     ours, steps = layer_run("fix od all sinter/overdamped", x, radii, tend)
-    ref, ref_steps = layer_run("fix od all sinter/overdamped tol 1e-10 adaptive 0.01", x, radii,
-                               tend)
+    ref, ref_steps = layer_run(
+        "fix od all sinter/overdamped tol 1e-10 adaptive 0.01", x, radii, tend
+    )
     disp = np.hypot(*(ref["x"] - x).T)
     err = np.hypot(*(ours["x"] - ref["x"]).T)
     rms = np.sqrt(np.mean(err**2)) / np.sqrt(np.mean(disp**2))
-    assert np.sqrt(np.mean(disp**2)) > 1e-3 * R50          # the layer did move
+    assert np.sqrt(np.mean(disp**2)) > 1e-3 * R50  # the layer did move
     assert rms <= 0.01, f"RMS error {rms:.2%} of the RMS displacement"
     assert err.max() <= 0.01 * R50
     assert steps < ref_steps / 5

@@ -8,8 +8,22 @@ import numpy as np
 import pytest
 from runtools import IN_SINTER, REPO, frames, lmp, thermo, write_preset
 
-COLUMNS_ATOMS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius", "fx", "fy", "fz",
-                 "omegaz", "tqz"]
+COLUMNS_ATOMS = [
+    "id",
+    "type",
+    "x",
+    "y",
+    "z",
+    "vx",
+    "vy",
+    "vz",
+    "radius",
+    "fx",
+    "fy",
+    "fz",
+    "omegaz",
+    "tqz",
+]
 COLUMNS_CONTACTS = ["id1", "id2", "r", "N_s", "T_s", "a", "h", "hdot"]
 
 
@@ -19,9 +33,34 @@ def lmp_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("lmp")
     data = write_preset("random50", d / "random50.data")
     out = d / "out"
-    lmp("-in", IN_SINTER, "-var", "data", data, "-var", "tend", "600", "-var", "mass", "6e7",
-        "-var", "dump_every", "200", "-var", "restart_every", "300", "-var", "out", out,
-        "-log", "none", "-screen", "none", "-nocite", cwd=d)
+    lmp(
+        "-in",
+        IN_SINTER,
+        "-var",
+        "data",
+        data,
+        "-var",
+        "tend",
+        "600",
+        "-var",
+        "mass",
+        "6e7",
+        "-var",
+        "dump_every",
+        "200",
+        "-var",
+        "restart_every",
+        "300",
+        "-var",
+        "out",
+        out,
+        "-log",
+        "none",
+        "-screen",
+        "none",
+        "-nocite",
+        cwd=d,
+    )
     return out
 
 
@@ -29,8 +68,18 @@ def test_every_variable_is_documented():
     text = IN_SINTER.read_text()
     header = text.split("# ---- defaults")[0]
     names = re.findall(r"^variable\s+(\w+)\s+index", text, flags=re.M)
-    assert {"data", "dt", "tend", "mass", "dump_every", "out", "integrator", "eta",
-            "temperature", "restart_every"} <= set(names)
+    assert {
+        "data",
+        "dt",
+        "tend",
+        "mass",
+        "dump_every",
+        "out",
+        "integrator",
+        "eta",
+        "temperature",
+        "restart_every",
+    } <= set(names)
     for name in names:
         assert re.search(rf"^#\s+.*\b{name}\b", header, flags=re.M), f"{name} undocumented"
 
@@ -43,8 +92,14 @@ def test_package_ships_the_same_script():
 
 def test_output_files(lmp_run):
     names = {p.name for p in lmp_run.iterdir()}
-    assert {"atoms.dump", "contacts.dump", "thermo.dat", "log.lammps", "restart.300",
-            "restart.600"} <= names
+    assert {
+        "atoms.dump",
+        "contacts.dump",
+        "thermo.dat",
+        "log.lammps",
+        "restart.300",
+        "restart.600",
+    } <= names
     t = thermo(lmp_run)
     assert t.shape[1] == 9  # step time dt KE contacts pressure Rg vmax fmax
     assert list(t[:, 0]) == [0, 200, 400, 600] and np.allclose(t[:, 1], t[:, 0])
@@ -86,17 +141,42 @@ def test_contacts_dump_columns_and_row_alignment(lmp_run):
 
 
 def test_missing_data_is_a_clear_error(tmp_path):
-    proc = lmp("-in", IN_SINTER, "-var", "out", tmp_path / "o", "-log", "none", "-nocite",
-               cwd=tmp_path, check=False)
+    proc = lmp(
+        "-in",
+        IN_SINTER,
+        "-var",
+        "out",
+        tmp_path / "o",
+        "-log",
+        "none",
+        "-nocite",
+        cwd=tmp_path,
+        check=False,
+    )
     assert proc.returncode != 0
     assert "give -var data FILE" in proc.stdout + proc.stderr
 
 
 def test_bad_integrator_is_a_clear_error(tmp_path):
     data = write_preset("regular50", tmp_path / "r.data")
-    proc = lmp("-in", IN_SINTER, "-var", "data", data, "-var", "integrator", "leapfrog",
-               "-var", "out", tmp_path / "o", "-log", "none", "-nocite", cwd=tmp_path,
-               check=False)
+    proc = lmp(
+        "-in",
+        IN_SINTER,
+        "-var",
+        "data",
+        data,
+        "-var",
+        "integrator",
+        "leapfrog",
+        "-var",
+        "out",
+        tmp_path / "o",
+        "-log",
+        "none",
+        "-nocite",
+        cwd=tmp_path,
+        check=False,
+    )
     assert proc.returncode != 0
     assert "integrator must be explicit or overdamped" in proc.stdout + proc.stderr
 
@@ -105,15 +185,37 @@ def test_bad_integrator_is_a_clear_error(tmp_path):
 def test_case_scripts_run(tmp_path, case, preset):
     data = write_preset(preset, tmp_path / f"{case}.data")
     out = tmp_path / "out"
-    lmp("-in", REPO / "inputs" / f"in.{case}", "-var", "sinter", IN_SINTER, "-var", "data",
-        data, "-var", "out", out, "-var", "tend", "100", "-log", "none", "-screen", "none",
-        "-nocite", cwd=tmp_path)
+    lmp(
+        "-in",
+        REPO / "inputs" / f"in.{case}",
+        "-var",
+        "sinter",
+        IN_SINTER,
+        "-var",
+        "data",
+        data,
+        "-var",
+        "out",
+        out,
+        "-var",
+        "tend",
+        "100",
+        "-log",
+        "none",
+        "-screen",
+        "none",
+        "-nocite",
+        cwd=tmp_path,
+    )
     assert len(frames(out / "atoms.dump")) == 11
 
 
 def test_case_scripts_document_the_packing():
-    for case, preset in [("paper500", "sinternet pack --output"),
-                         ("random50", "--preset random50"), ("regular50", "--preset regular50")]:
+    for case, preset in [
+        ("paper500", "sinternet pack --output"),
+        ("random50", "--preset random50"),
+        ("regular50", "--preset regular50"),
+    ]:
         text = (REPO / "inputs" / f"in.{case}").read_text()
         assert "include ${sinter}" in text and preset in text
     slurm = (REPO / "inputs" / "slurm_sinter.sh").read_text()

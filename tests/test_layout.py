@@ -53,14 +53,25 @@ def test_the_brace_counter_measures_a_hand_made_function(tmp_path):
 
 
 def test_no_source_file_is_longer_than_the_rule():
-    long = [f"{p.relative_to(ROOT)}: {n}" for p in PYTHON + CPP
-            if (n := len(p.read_text().splitlines())) > MAX_FILE]
+    long = [
+        f"{p.relative_to(ROOT)}: {n}"
+        for p in PYTHON + CPP
+        if (n := len(p.read_text().splitlines())) > MAX_FILE
+    ]
     assert not long, f"files over {MAX_FILE} lines: " + ", ".join(long)
 
 
 def test_no_function_is_longer_than_the_rule():
-    long = [f"{p.relative_to(ROOT)}:{line} {name} ({n} lines)"
-            for p in PYTHON for name, line, n in _python_functions(p) if n > MAX_FUNCTION]
-    long += [f"{p.relative_to(ROOT)}:{line} {name} ({n} lines)"
-             for p in CPP for name, line, n in _cpp_functions(p) if n > MAX_FUNCTION]
+    long = [
+        f"{p.relative_to(ROOT)}:{line} {name} ({n} lines)"
+        for p in PYTHON
+        for name, line, n in _python_functions(p)
+        if n > MAX_FUNCTION
+    ]
+    long += [
+        f"{p.relative_to(ROOT)}:{line} {name} ({n} lines)"
+        for p in CPP
+        for name, line, n in _cpp_functions(p)
+        if n > MAX_FUNCTION
+    ]
     assert not long, f"functions over {MAX_FUNCTION} lines: " + "; ".join(long)

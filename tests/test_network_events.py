@@ -4,13 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sinternet.network.events import (
-    OverlapTracker,
-    contact_keys,
-    in_sorted,
-    new_contacts,
-    overlaps,
-)
+from sinternet.network.events import OverlapTracker, contact_keys, in_sorted, new_contacts, overlaps
 
 
 def test_contact_appearing_between_frames():
@@ -23,8 +17,10 @@ def test_contact_appearing_between_frames():
 
 
 def test_overlaps():
-    p, c, n = overlaps([np.array([1, 2, 3]), np.array([7, 8])],
-                       [np.array([3, 2, 9]), np.array([8]), np.array([50])])
+    p, c, n = overlaps(
+        [np.array([1, 2, 3]), np.array([7, 8])],
+        [np.array([3, 2, 9]), np.array([8]), np.array([50])],
+    )
     assert sorted(zip(p.tolist(), c.tolist(), n.tolist())) == [(0, 0, 2), (1, 1, 1)]
 
 

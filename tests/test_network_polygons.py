@@ -53,7 +53,7 @@ def grid_void(poly, discs, radius, n=1500):
     for a, b in zip(poly, np.roll(poly, -1, axis=0)):  # convex, counter-clockwise
         inside &= (b[0] - a[0]) * (Y - a[1]) - (b[1] - a[1]) * (X - a[0]) >= 0
     for c in discs:
-        inside &= (X - c[0]) ** 2 + (Y - c[1]) ** 2 > radius ** 2
+        inside &= (X - c[0]) ** 2 + (Y - c[1]) ** 2 > radius**2
     cell = (xs[1] - xs[0]) * (ys[1] - ys[0])
     return inside.sum() * cell
 
@@ -66,7 +66,7 @@ def test_triangular_patch_only_triangles():
     # 3 strips between 4 rows of 5, each a zigzag of 8 triangles
     assert len(closed) == 24 and np.all(closed == 3)
     assert np.sum(~faces.closed) == 1  # one outer face, never a pore
-    each = (math.sqrt(3) - math.pi / 2) * R ** 2  # touching discs on an equilateral triangle
+    each = (math.sqrt(3) - math.pi / 2) * R**2  # touching discs on an equilateral triangle
     np.testing.assert_allclose(pore[faces.closed], each, rtol=1e-9)
     assert np.all(pore[~faces.closed] == 0)
 
@@ -75,8 +75,8 @@ def test_square_patch_only_squares_and_pore():
     pos = square_patch(4, 4, R)
     faces, pore, _, _ = analyse(pos, touching_pairs(pos, R, 1e-12))
     assert np.all(faces.sides[faces.closed] == 4) and faces.closed.sum() == 9
-    np.testing.assert_allclose(pore[faces.closed], (4 - math.pi) * R ** 2, rtol=1e-9)
-    np.testing.assert_allclose(faces.area[faces.closed], 4 * R ** 2, rtol=1e-9)
+    np.testing.assert_allclose(pore[faces.closed], (4 - math.pi) * R**2, rtol=1e-9)
+    np.testing.assert_allclose(faces.area[faces.closed], 4 * R**2, rtol=1e-9)
     # open polygons: a convex patch has none
     assert open_polygons(faces, pos, np.full(len(pos), R), *touching_pairs(pos, R, 1e-12).T).n == 0
 
@@ -87,7 +87,7 @@ def test_square_pore_against_grid_count():
     (f,) = np.flatnonzero(faces.closed)
     poly = pos[[0, 1, 3, 2]]
     assert pore[f] == pytest.approx(grid_void(poly, pos, R), rel=2e-3)
-    assert pore[f] == pytest.approx((4 - math.pi) * R ** 2, rel=1e-12)
+    assert pore[f] == pytest.approx((4 - math.pi) * R**2, rel=1e-12)
 
 
 def test_overlapping_triangle_pore_against_grid_count():
@@ -98,8 +98,8 @@ def test_overlapping_triangle_pore_against_grid_count():
     expect = grid_void(pos, pos, R, n=2500)
     assert pore[f] == pytest.approx(expect, rel=5e-3)
     # and the closed form: triangle - 3 sixth-discs + 3 half lenses
-    lens = 2 * R ** 2 * math.acos(d / (2 * R)) - d / 2 * math.sqrt(4 * R ** 2 - d ** 2)
-    closed_form = math.sqrt(3) / 4 * d ** 2 - math.pi * R ** 2 / 2 + 1.5 * lens
+    lens = 2 * R**2 * math.acos(d / (2 * R)) - d / 2 * math.sqrt(4 * R**2 - d**2)
+    closed_form = math.sqrt(3) / 4 * d**2 - math.pi * R**2 / 2 + 1.5 * lens
     assert pore[f] == pytest.approx(closed_form, rel=1e-9)
 
 
@@ -109,28 +109,33 @@ def test_lens_area_limits():
     # d = R: grid count of the intersection of two unit discs
     xs = np.linspace(-1, 2, 3001)
     X, Y = np.meshgrid(xs, np.linspace(-1.5, 1.5, 3001))
-    both = (X ** 2 + Y ** 2 < 1) & ((X - 1) ** 2 + Y ** 2 < 1)
+    both = (X**2 + Y**2 < 1) & ((X - 1) ** 2 + Y**2 < 1)
     assert lens_area(np.array([1.0]), 1.0, 1.0)[0] == pytest.approx(
-        both.sum() * (xs[1] - xs[0]) ** 2, rel=2e-3)
+        both.sum() * (xs[1] - xs[0]) ** 2, rel=2e-3
+    )
 
 
 def test_hexagon_pore_and_rattler():
     pos, ring = hexagon()
     faces, pore, _, _ = analyse(pos, ring)
     assert faces.sides[faces.closed].tolist() == [6]
-    hexa = 6 * math.sqrt(3) * R ** 2 - 2 * math.pi * R ** 2  # area - 6 sectors of 120 degrees
+    hexa = 6 * math.sqrt(3) * R**2 - 2 * math.pi * R**2  # area - 6 sectors of 120 degrees
     assert pore[faces.closed][0] == pytest.approx(hexa, rel=1e-9)
     # a particle without contact in the middle fills pi R^2 of it
     pos7, _ = hexagon(centre=True)
     faces, pore, _, _ = analyse(pos7, ring)
-    assert pore[faces.closed][0] == pytest.approx(hexa - math.pi * R ** 2, rel=1e-9)
+    assert pore[faces.closed][0] == pytest.approx(hexa - math.pi * R**2, rel=1e-9)
 
 
 def test_nested_component_is_removed_from_pore():
     # a big square ring of 12 touching discs with a touching pair floating inside
     side = 4
-    pts = [(x, 0) for x in range(side)] + [(side, y) for y in range(side)] + \
-        [(side - x, side) for x in range(side)] + [(0, side - y) for y in range(side)]
+    pts = (
+        [(x, 0) for x in range(side)]
+        + [(side, y) for y in range(side)]
+        + [(side - x, side) for x in range(side)]
+        + [(0, side - y) for y in range(side)]
+    )
     pos = 2 * R * np.array(pts, dtype=float)
     ring = [(k, (k + 1) % len(pos)) for k in range(len(pos))]
     faces, pore0, _, _ = analyse(pos, ring)
@@ -139,7 +144,7 @@ def test_nested_component_is_removed_from_pore():
     faces2, pore2, _, _ = analyse(pos2, ring + [(16, 17)])
     big = np.flatnonzero(faces2.closed)
     assert len(big) == 1
-    assert pore0[faces.closed][0] - pore2[big][0] == pytest.approx(2 * math.pi * R ** 2, rel=1e-9)
+    assert pore0[faces.closed][0] - pore2[big][0] == pytest.approx(2 * math.pi * R**2, rel=1e-9)
 
 
 def test_dangling_particle_inside_face():
@@ -148,8 +153,8 @@ def test_dangling_particle_inside_face():
     pos = np.vstack([pos, [0.0, 0.0]])
     faces, pore, _, _ = analyse(pos, ring + [(0, 6)])
     assert faces.sides[faces.closed].tolist() == [8]
-    hexa = 6 * math.sqrt(3) * R ** 2 - 2 * math.pi * R ** 2
-    assert pore[faces.closed][0] == pytest.approx(hexa - math.pi * R ** 2, rel=1e-9)
+    hexa = 6 * math.sqrt(3) * R**2 - 2 * math.pi * R**2
+    assert pore[faces.closed][0] == pytest.approx(hexa - math.pi * R**2, rel=1e-9)
 
 
 def test_crossing_edges_dropped_weaker():
@@ -172,7 +177,7 @@ def test_open_polygon_ring_missing_a_contact():
     i, j = np.array(ring).T
     op = open_polygons(faces, pos, radius, i, j)
     assert op.n == 1 and op.sides.tolist() == [6]
-    hexa = 6 * math.sqrt(3) * R ** 2 - 2 * math.pi * R ** 2
+    hexa = 6 * math.sqrt(3) * R**2 - 2 * math.pi * R**2
     assert op.pore_area[0] == pytest.approx(hexa, rel=1e-9)
 
 
@@ -201,7 +206,7 @@ def test_tracking_split_and_close():
         out = tr.update(ids, square(s), f, p)
         assert out["n_inside"].tolist() == [1]
         if k == 0:
-            assert out["pore_area"][0] == pytest.approx((4 - math.pi) * R ** 2)
+            assert out["pore_area"][0] == pytest.approx((4 - math.pi) * R**2)
     assert out["pore_area"][0] < 1e-3 * tr.initial_pore[0]
     assert tr.closed_frame.tolist() == [2]
 
@@ -239,7 +244,7 @@ def test_tracking_hexagon_splits_into_six_triangles():
     assert out["n_inside"].tolist() == [6] and out["n_triangles"].tolist() == [6]
     # void is conserved: the rattler's disc is now the six sectors
     assert out["pore_area"][0] == pytest.approx(tr.initial_pore[0], rel=1e-9)
-    assert out["pore_area"][0] == pytest.approx(6 * (math.sqrt(3) - math.pi / 2) * R ** 2)
+    assert out["pore_area"][0] == pytest.approx(6 * (math.sqrt(3) - math.pi / 2) * R**2)
 
 
 def test_random_packing_faces_are_consistent():

@@ -21,14 +21,15 @@ from scipy.spatial import cKDTree
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, Material, delta_b, two_particle_overlap
 
-R_BIG = 127e-6      # the paper's particles (two-particle tests)
-R50 = 40e-6         # the 50-particle packing
-INERTIA = 0.4       # fix nve/sphere and fix sinter/overdamped default: I = 0.4 m R^2
+R_BIG = 127e-6  # the paper's particles (two-particle tests)
+R50 = 40e-6  # the 50-particle packing
+INERTIA = 0.4  # fix nve/sphere and fix sinter/overdamped default: I = 0.4 m R^2
 
 
 # ---------------------------------------------------------------------------------------------
 # the law of Eq. (1) in Python (2D: velocities vx, vy and spin w = omega_z)
 # ---------------------------------------------------------------------------------------------
+
 
 def contacts(x, radii):
     """Overlapping pairs (i < j) of discs at ``x``."""
@@ -47,7 +48,7 @@ def contact_geometry(x, radii, m: Material, amin: float):
     d = x[i] - x[j]
     r = np.hypot(*d.T)
     n = d / r[:, None]
-    t = np.stack([-n[:, 1], n[:, 0]], axis=1)      # z x n
+    t = np.stack([-n[:, 1], n[:, 0]], axis=1)  # z x n
     h = radii[i] + radii[j] - r
     rp = 2 * radii[i] * radii[j] / (radii[i] + radii[j])
     a2 = np.maximum(2 * h * rp, (amin * rp) ** 2)
@@ -55,7 +56,7 @@ def contact_geometry(x, radii, m: Material, amin: float):
     cn = np.pi * a2**2 / (8 * db)
     ct = m.eta * np.pi * a2 * rp**2 / (8 * db)
     fs = 9.0 / 8.0 * np.pi * rp * m.gamma
-    li = (r**2 + radii[i] ** 2 - radii[j] ** 2) / (2 * r)    # centres to the neck plane
+    li = (r**2 + radii[i] ** 2 - radii[j] ** 2) / (2 * r)  # centres to the neck plane
     lj = r - li
     return dict(i=i, j=j, n=n, t=t, h=h, cn=cn, ct=ct, fs=fs, li=li, lj=lj)
 
@@ -102,8 +103,9 @@ def viscous_system(x, radii, m: Material = COPPER, amin: float = 0.0):
         vals.append(block.ravel())
         b[idx] += -g["fs"][k] * gn
     nd = 3 * len(x)
-    C = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(nd, nd)).tocsr()
+    C = sp.coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(nd, nd)
+    ).tocsr()
     return C, b, g
 
 
@@ -154,6 +156,7 @@ def direct_velocities(x, radii, masses, m: Material = COPPER, amin: float = 0.0)
 # LAMMPS set-ups
 # ---------------------------------------------------------------------------------------------
 
+
 def packing50(seed: int = 3, jitter: float = 0.5):
     """50 discs of 40 um: the packing module's random layer (the random50 preset's size and
     circle), positions moved by up to ``jitter`` h0 so that overlaps differ.  A packing that
@@ -169,17 +172,30 @@ def packing50(seed: int = 3, jitter: float = 0.5):
     return x, radii
 
 
-def setup_script(x, radii, fix: str, m: Material = COPPER, amin: float = 0.01, mass: float = 1.0,
-                 newton: str = "on", half: float | None = None, extra: str = "") -> str:
+def setup_script(
+    x,
+    radii,
+    fix: str,
+    m: Material = COPPER,
+    amin: float = 0.01,
+    mass: float = 1.0,
+    newton: str = "on",
+    half: float | None = None,
+    extra: str = "",
+) -> str:
     if half is None:
         half = 3.0 * float(np.abs(x).max() + radii.max())
     skin = 0.1 * float(radii.max())
-    return (HEADER_2D + f"newton {newton}\natom_modify map array\n" + box_command(float(half))
-            + atoms_commands(x, radii, mass=mass)
-            + f"pair_style sinter/coble amin {amin!r}\npair_coeff * * {m.pair_coeff_args()}\n"
-            + f"neighbor {skin!r} bin\nneigh_modify delay 0 every 1 check yes\n"
-            + f"{fix}\nfix e2d all enforce2d\n{extra}"
-            + "thermo_style custom step time dt\nthermo 0\n")
+    return (
+        HEADER_2D
+        + f"newton {newton}\natom_modify map array\n"
+        + box_command(float(half))
+        + atoms_commands(x, radii, mass=mass)
+        + f"pair_style sinter/coble amin {amin!r}\npair_coeff * * {m.pair_coeff_args()}\n"
+        + f"neighbor {skin!r} bin\nneigh_modify delay 0 every 1 check yes\n"
+        + f"{fix}\nfix e2d all enforce2d\n{extra}"
+        + "thermo_style custom step time dt\nthermo 0\n"
+    )
 
 
 def state(lmp):
@@ -188,8 +204,15 @@ def state(lmp):
     ids = np.array(lmp.numpy.extract_atom("id")[:nlocal])
     o = np.argsort(ids)
     get = lambda name: np.array(lmp.numpy.extract_atom(name)[:nlocal])[o]
-    return dict(x=get("x")[:, :2], v=get("v")[:, :2], w=get("omega")[:, 2], f=get("f")[:, :2],
-                t=get("torque")[:, 2], radius=get("radius"), mass=get("rmass"))
+    return dict(
+        x=get("x")[:, :2],
+        v=get("v")[:, :2],
+        w=get("omega")[:, 2],
+        f=get("f")[:, :2],
+        t=get("torque")[:, 2],
+        radius=get("radius"),
+        mass=get("rmass"),
+    )
 
 
 def fix_vector(lmp, fid: str, k: int) -> float:
@@ -208,15 +231,23 @@ def balance(s, m: Material = COPPER, amin: float = 0.01):
 # the tests
 # ---------------------------------------------------------------------------------------------
 
+
 def two_particle_run(h0, alpha, order=2, amin=0.0, hfloor=1e-6, tend=1e5, chunk=10):
     R = R_BIG
     x = np.array([[-R + 0.5 * h0, 0.0], [R - 0.5 * h0, 0.0]])
     radii = np.full(2, R)
     lmp = new_lammps()
-    lmp.commands_string(setup_script(
-        x, radii, f"fix od all sinter/overdamped tol 1e-12 adaptive {alpha} hfloor {hfloor} "
-                  f"order {order}", amin=amin, half=1e-3)
-        + f"timestep 1e-3\nvariable h equal {2 * R!r}-(x[2]-x[1])\n")
+    lmp.commands_string(
+        setup_script(
+            x,
+            radii,
+            f"fix od all sinter/overdamped tol 1e-12 adaptive {alpha} hfloor {hfloor} "
+            f"order {order}",
+            amin=amin,
+            half=1e-3,
+        )
+        + f"timestep 1e-3\nvariable h equal {2 * R!r}-(x[2]-x[1])\n"
+    )
     out = []
     while True:
         lmp.command(f"run {chunk} pre no post no")
@@ -248,11 +279,19 @@ def test_two_particle_steps_grow():
     R = R_BIG
     h0 = 1e-3 * R
     x = np.array([[-R + 0.5 * h0, 0.0], [R - 0.5 * h0, 0.0]])
-    lmp.commands_string(setup_script(x, np.full(2, R), "fix od all sinter/overdamped adaptive 0.01 "
-                                     "hfloor 1e-6 growth 2", amin=0.0, half=1e-3) + "timestep 1e-3\n")
+    lmp.commands_string(
+        setup_script(
+            x,
+            np.full(2, R),
+            "fix od all sinter/overdamped adaptive 0.01 hfloor 1e-6 growth 2",
+            amin=0.0,
+            half=1e-3,
+        )
+        + "timestep 1e-3\n"
+    )
     lmp.command("run 300 pre no post no")
     t, dt = lmp.get_thermo("time"), lmp.get_thermo("dt")
-    t_eff = t + 4 * R * h0**3 / (27 * COPPER.gamma * delta_b(COPPER))    # time since h = 0
+    t_eff = t + 4 * R * h0**3 / (27 * COPPER.gamma * delta_b(COPPER))  # time since h = 0
     assert 0.8 < dt / (3 * 0.01 * t_eff) < 1.2
     assert fix_vector(lmp, "od", 2) == pytest.approx(dt)
     lmp.close()
@@ -262,8 +301,10 @@ def test_time_is_sum_of_steps_and_stoptime():
     """Each step advances 'time' by the dt it was taken with; stoptime lands on the time."""
     x, radii = packing50()
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped adaptive 0.05 "
-                                     "stoptime 123.456") + "timestep 1e-3\n")
+    lmp.commands_string(
+        setup_script(x, radii, "fix od all sinter/overdamped adaptive 0.05 stoptime 123.456")
+        + "timestep 1e-3\n"
+    )
     lmp.command("run 0 post no")
     total = 0.0
     times = []
@@ -298,8 +339,11 @@ def test_cg_equals_direct_sparse_solve(newton):
     the positions (with the same null-space choice), to 1e-8 relative (spins as w R)."""
     x, radii = packing50()
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-14 maxiter 20000",
-                                     newton=newton))
+    lmp.commands_string(
+        setup_script(
+            x, radii, "fix od all sinter/overdamped tol 1e-14 maxiter 20000", newton=newton
+        )
+    )
     lmp.command("run 0")
     s = state(lmp)
     iters = fix_vector(lmp, "od", 0)
@@ -319,9 +363,10 @@ def test_balance_after_every_solve():
     the fix's x, v, omega) to the solver tolerance, and the force arrays show it too."""
     x, radii = packing50(seed=5)
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-10 adaptive 0.05 "
-                                     "hfloor 1e-3")
-                        + "timestep 1e-2\n")
+    lmp.commands_string(
+        setup_script(x, radii, "fix od all sinter/overdamped tol 1e-10 adaptive 0.05 hfloor 1e-3")
+        + "timestep 1e-2\n"
+    )
     lmp.command("run 0 post no")
     worst = 0.0
     for _ in range(25):
@@ -340,8 +385,12 @@ def test_balance_after_every_solve():
 def trajectory(tmpdir, name, script, np_ranks):
     d = tmpdir / name
     d.mkdir()
-    run_lmp(script + "run 40\nwrite_dump all custom final.dump id x y vx vy omegaz modify sort id "
-            "format float %.17g\n", d, np_ranks=np_ranks)
+    run_lmp(
+        script + "run 40\nwrite_dump all custom final.dump id x y vx vy omegaz modify sort id "
+        "format float %.17g\n",
+        d,
+        np_ranks=np_ranks,
+    )
     log = (d / "log.lammps").read_text()
     return read_custom_dump(d / "final.dump"), log
 
@@ -369,15 +418,25 @@ def test_explicit_converges_to_overdamped(tmp_path):
     x, radii = packing50(seed=3)
     T = 100.0
     stop = "variable t equal time\nfix halt all halt 1 v_t >= {T} error continue\nrun 100000000\n"
-    ref, _ = trajectory_to(tmp_path, "ref", setup_script(
-        x, radii, f"fix od all sinter/overdamped tol 1e-10 adaptive 0.005 stoptime {T}")
-        + "timestep 1e-3\n" + stop.format(T=T * (1 - 1e-12)))
+    ref, _ = trajectory_to(
+        tmp_path,
+        "ref",
+        setup_script(
+            x, radii, f"fix od all sinter/overdamped tol 1e-10 adaptive 0.005 stoptime {T}"
+        )
+        + "timestep 1e-3\n"
+        + stop.format(T=T * (1 - 1e-12)),
+    )
     x0 = read_custom_dump(tmp_path / "ref" / "initial.dump")
     disp = np.sqrt(np.mean((ref["x"] - x0["x"]) ** 2 + (ref["y"] - x0["y"]) ** 2))
     errors = []
     for k, (mass, dt) in enumerate([(2e5, 1e-2), (5e4, 2.5e-3), (1.25e4, 6.25e-4)]):
-        out, _ = trajectory_to(tmp_path, f"ex{k}", setup_script(
-            x, radii, "fix nve all nve/sphere", mass=mass) + f"timestep {dt}\nrun {int(round(T / dt))}\n")
+        out, _ = trajectory_to(
+            tmp_path,
+            f"ex{k}",
+            setup_script(x, radii, "fix nve all nve/sphere", mass=mass)
+            + f"timestep {dt}\nrun {int(round(T / dt))}\n",
+        )
         err = np.sqrt(np.mean((out["x"] - ref["x"]) ** 2 + (out["y"] - ref["y"]) ** 2)) / disp
         errors.append(err)
     # each quartering of the mass about halves the error (measured: / 2.06, / 2.19) ...
@@ -390,10 +449,16 @@ def test_explicit_converges_to_overdamped(tmp_path):
 def trajectory_to(tmpdir, name, script):
     d = tmpdir / name
     d.mkdir()
-    script = script.replace("thermo 0\n", "thermo 0\nwrite_dump all custom initial.dump id x y "
-                            "modify sort id format float %.17g\n", 1)
-    run_lmp(script + "write_dump all custom final.dump id x y vx vy modify sort id format float "
-            "%.17g\n", d)
+    script = script.replace(
+        "thermo 0\n",
+        "thermo 0\nwrite_dump all custom initial.dump id x y modify sort id format float %.17g\n",
+        1,
+    )
+    run_lmp(
+        script + "write_dump all custom final.dump id x y vx vy modify sort id format float "
+        "%.17g\n",
+        d,
+    )
     return read_custom_dump(d / "final.dump"), (d / "log.lammps").read_text()
 
 
@@ -404,8 +469,13 @@ def three_discs_closing(R: float = R50) -> np.ndarray:
     d = 2 * R - h0
     gap = 5e-3 * R
     half_angle = np.arcsin((2 * R + gap) / (2 * d))
-    return np.array([[-d * np.sin(half_angle), -d * np.cos(half_angle)], [0.0, 0.0],
-                     [d * np.sin(half_angle), -d * np.cos(half_angle)]])
+    return np.array(
+        [
+            [-d * np.sin(half_angle), -d * np.cos(half_angle)],
+            [0.0, 0.0],
+            [d * np.sin(half_angle), -d * np.cos(half_angle)],
+        ]
+    )
 
 
 def test_new_contact_forms():
@@ -416,9 +486,16 @@ def test_new_contact_forms():
     x = three_discs_closing(R)
     radii = np.full(3, R)
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-12 adaptive 0.02 "
-                                     "stoptime 1000", half=1e-3) + "timestep 1e-2\nvariable h13 equal "
-                        f"{2 * R!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\n")
+    lmp.commands_string(
+        setup_script(
+            x,
+            radii,
+            "fix od all sinter/overdamped tol 1e-12 adaptive 0.02 stoptime 1000",
+            half=1e-3,
+        )
+        + "timestep 1e-2\nvariable h13 equal "
+        f"{2 * R!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\n"
+    )
     lmp.command("run 0 post no")
     seen = []
     while lmp.get_thermo("time") < 1000.0:
@@ -430,8 +507,8 @@ def test_new_contact_forms():
     seen = np.array(seen)
     assert seen[0, 1] == 2 and seen[-1, 1] == 3
     formed = np.flatnonzero(seen[:, 1] == 3)[0]
-    assert np.all(np.diff(seen[formed:, 2]) > 0)      # the new neck grows
-    assert seen[-1, 2] < 0.1 * R                      # no blow-up
+    assert np.all(np.diff(seen[formed:, 2]) > 0)  # the new neck grows
+    assert seen[-1, 2] < 0.1 * R  # no blow-up
     lmp.close()
 
 
@@ -441,10 +518,16 @@ def three_disc_contact(gaps: str, alpha: float = 0.02, hfloor: float = 1e-2):
     R = R50
     x = three_discs_closing(R)
     lmp = new_lammps()
-    lmp.commands_string(setup_script(
-        x, np.full(3, R), f"fix od all sinter/overdamped tol 1e-12 adaptive {alpha} "
-        f"hfloor {hfloor} gaps {gaps} stoptime 1000", half=1e-3)
-        + f"timestep 1e-2\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\n")
+    lmp.commands_string(
+        setup_script(
+            x,
+            np.full(3, R),
+            f"fix od all sinter/overdamped tol 1e-12 adaptive {alpha} "
+            f"hfloor {hfloor} gaps {gaps} stoptime 1000",
+            half=1e-3,
+        )
+        + f"timestep 1e-2\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\n"
+    )
     lmp.command("run 0 post no")
     t_before = 0.0
     while lmp.get_thermo("time") < 1000.0:
@@ -452,7 +535,12 @@ def three_disc_contact(gaps: str, alpha: float = 0.02, hfloor: float = 1e-2):
         lmp.command("run 1 pre no post no")
         if lmp.extract_variable("h13") > 0.0:
             break
-    out = (lmp.get_thermo("step"), t_before, lmp.get_thermo("time"), lmp.extract_variable("h13") / R)
+    out = (
+        lmp.get_thermo("step"),
+        t_before,
+        lmp.get_thermo("time"),
+        lmp.extract_variable("h13") / R,
+    )
     lmp.close()
     return out
 
@@ -470,7 +558,7 @@ def test_gap_lands_on_contact():
     # travel after it, the floor run resolves it to within its last (small) step
     assert t0_land < t_floor and t_land > t0_floor
     assert t_land == pytest.approx(t_floor, rel=0.02)
-    assert steps_land < 0.7 * steps_floor     # (most of the steps follow the two necks)
+    assert steps_land < 0.7 * steps_floor  # (most of the steps follow the two necks)
 
 
 def test_new_contact_stays_closed_with_coarse_steps():
@@ -480,10 +568,16 @@ def test_new_contact_stays_closed_with_coarse_steps():
     again, step after step; such steps are explicit Euler.)"""
     R = R50
     lmp = new_lammps()
-    lmp.commands_string(setup_script(
-        three_discs_closing(R), np.full(3, R), "fix od all sinter/overdamped tol 1e-10 "
-        "adaptive 0.2 hfloor 1e-2 growth 1.5 stoptime 2000", half=1e-3)
-        + f"timestep 1e-2\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\n")
+    lmp.commands_string(
+        setup_script(
+            three_discs_closing(R),
+            np.full(3, R),
+            "fix od all sinter/overdamped tol 1e-10 "
+            "adaptive 0.2 hfloor 1e-2 growth 1.5 stoptime 2000",
+            half=1e-3,
+        )
+        + f"timestep 1e-2\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\n"
+    )
     lmp.command("run 0 post no")
     h13, steps = [], 0
     while lmp.get_thermo("time") < 2000.0 and steps < 5000:
@@ -495,7 +589,7 @@ def test_new_contact_stays_closed_with_coarse_steps():
     first = np.flatnonzero(h13 > 0.0)[0]
     assert np.all(h13[first:] > 0.0), "the new contact opened again"
     assert np.all(np.diff(h13[first:]) >= 0.0)
-    assert steps < 200      # (with the contact chattering: thousands)
+    assert steps < 200  # (with the contact chattering: thousands)
 
 
 def test_landevery_lands_on_output_times():
@@ -503,8 +597,12 @@ def test_landevery_lands_on_output_times():
     no step is a sliver: the ones next to such a time are at least half the one before."""
     x, radii = packing50()
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped adaptive 0.05 "
-                                     "landevery 7.5 stoptime 60") + "timestep 1e-3\n")
+    lmp.commands_string(
+        setup_script(
+            x, radii, "fix od all sinter/overdamped adaptive 0.05 landevery 7.5 stoptime 60"
+        )
+        + "timestep 1e-3\n"
+    )
     lmp.command("run 0 post no")
     times, dts = [], []
     while lmp.get_thermo("time") < 60.0 * (1 - 1e-12):
@@ -517,11 +615,11 @@ def test_landevery_lands_on_output_times():
         hit = np.abs(times - 7.5 * k)
         j = int(hit.argmin())
         assert hit[j] <= 1e-12 * 7.5 * k, f"no step lands on {7.5 * k}"
-        assert times[j] >= 7.5 * k          # on or just past: time >= T holds
+        assert times[j] >= 7.5 * k  # on or just past: time >= T holds
         # no sliver: a landing step is at least half the step before it (the one that would
         # have stopped just short was halved instead)
         assert dts[j] >= 0.5 * dts[j - 1] * (1 - 1e-9), (k, dts[j - 1], dts[j])
-    assert len(times) > 30                  # the steps between landings are the controller's
+    assert len(times) > 30  # the steps between landings are the controller's
 
 
 def test_errors():
@@ -532,16 +630,22 @@ def test_errors():
     with pytest.raises(Exception, match="did not converge"):
         lmp.command("run 0")
     lmp.close()
-    for bad, msg in [("tol 2", "tol must be"), ("order 3", "order must be"),
-                     ("adaptive 1.5", "adaptive is"), ("speed 1", "unknown keyword")]:
+    for bad, msg in [
+        ("tol 2", "tol must be"),
+        ("order 3", "order must be"),
+        ("adaptive 1.5", "adaptive is"),
+        ("speed 1", "unknown keyword"),
+    ]:
         lmp = new_lammps()
         with pytest.raises(Exception, match=re.escape(msg)):
             lmp.commands_string(setup_script(x, radii, f"fix od all sinter/overdamped {bad}"))
         lmp.close()
     lmp = new_lammps()
-    script = setup_script(x, radii, "fix od all sinter/overdamped").replace(
-        "pair_style sinter/coble amin 0.01", "pair_style zero 1e-4").replace(
-        f"pair_coeff * * {COPPER.pair_coeff_args()}", "pair_coeff * *")
+    script = (
+        setup_script(x, radii, "fix od all sinter/overdamped")
+        .replace("pair_style sinter/coble amin 0.01", "pair_style zero 1e-4")
+        .replace(f"pair_coeff * * {COPPER.pair_coeff_args()}", "pair_coeff * *")
+    )
     lmp.commands_string(script)
     with pytest.raises(Exception, match="needs pair style sinter/coble"):
         lmp.command("run 0")
@@ -559,8 +663,9 @@ def test_hinge_takes_the_explicit_limit():
 
     x, r = three_discs()
     R, T = float(r[0]), 100.0
-    gap = lambda res: (float(np.linalg.norm(res.snapshots[-1].pos[0]
-                                            - res.snapshots[-1].pos[2])) - 2 * R) / R
+    gap = lambda res: (
+        (float(np.linalg.norm(res.snapshots[-1].pos[0] - res.snapshots[-1].pos[2])) - 2 * R) / R
+    )
     h_end = float(two_particle_overlap(T, 1e-3 * R, R))
     from sinternet.physics import normal_viscosity
 
@@ -571,13 +676,21 @@ def test_hinge_takes_the_explicit_limit():
         assert res.ok, res.message
         explicit.append(gap(res))
     d1, d2 = explicit[1] - explicit[0], explicit[2] - explicit[1]
-    assert abs(d2) < abs(d1)                       # explicit DEM converges as the mass falls
+    assert abs(d2) < abs(d1)  # explicit DEM converges as the mass falls
     limit = explicit[2] + d2 * (d2 / d1) / (1 - d2 / d1)
     od = {}
     for pc in ("globalmass", "mass"):
-        res = simulate(x, r, mass=1.0, dt=1e-3, times=[T], integrator="overdamped", amin=AMIN,
-                       od={"tol": 1e-12, "adaptive": 1e-2, "hfloor": 1e-3, "precond": pc},
-                       checks=1)
+        res = simulate(
+            x,
+            r,
+            mass=1.0,
+            dt=1e-3,
+            times=[T],
+            integrator="overdamped",
+            amin=AMIN,
+            od={"tol": 1e-12, "adaptive": 1e-2, "hfloor": 1e-3, "precond": pc},
+            checks=1,
+        )
         assert res.ok, res.message
         od[pc] = gap(res)
     # globalmass: the explicit limit to within the extrapolation's own uncertainty

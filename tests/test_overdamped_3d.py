@@ -51,9 +51,14 @@ def two_sphere_lammps(ri, rj, h0, amin, fix, half=1e-3):
     radii = np.array([ri, rj])
     lmp = new_lammps()
     lmp.commands_string(
-        header(3) + box((-half,) * 3, (half,) * 3) + atoms(x, radii, sphere_mass(radii))
-        + pair(amin=amin, skin=0.05 * rj) + fix + "\ntimestep 1e-3\nthermo 0\n"
-        + f"variable h equal {ri + rj!r}-sqrt((x[2]-x[1])^2+(y[2]-y[1])^2+(z[2]-z[1])^2)\n")
+        header(3)
+        + box((-half,) * 3, (half,) * 3)
+        + atoms(x, radii, sphere_mass(radii))
+        + pair(amin=amin, skin=0.05 * rj)
+        + fix
+        + "\ntimestep 1e-3\nthermo 0\n"
+        + f"variable h equal {ri + rj!r}-sqrt((x[2]-x[1])^2+(y[2]-y[1])^2+(z[2]-z[1])^2)\n"
+    )
     return lmp
 
 
@@ -99,7 +104,7 @@ def test_two_spheres_regularised_start_is_linear():
     rp = 2 * ri * rj / (ri + rj)
     amin, h0 = 0.1, 1e-7 * rp
     rate = 9 * COPPER.gamma * delta_b(COPPER) / (amin**4 * rp**3)
-    hc = 0.5 * amin**2 * rp            # a = amin R_p
+    hc = 0.5 * amin**2 * rp  # a = amin R_p
     lmp = two_sphere_lammps(ri, rj, h0, amin, fix_line(1e-12, 0.1, "order 2"))
     lmp.command("run 0 post no")
     t, h = follow(lmp, 3 * hc / rate, chunk=1).T
@@ -115,6 +120,7 @@ def test_two_spheres_regularised_start_is_linear():
 # ---------------------------------------------------------------------------------------------
 # a small 3D cluster against a direct solve
 # ---------------------------------------------------------------------------------------------
+
 
 def trilaterate(c, d, pick=1):
     """A point at distances d[0..2] from the centres c[0..2] (one of the two solutions)."""
@@ -146,19 +152,20 @@ def cluster3d():
     on that one by a new neck below amin R_p (a chain of mechanisms), a separate pair and an
     isolated sphere.  Overlaps differ from neck to neck."""
     radii = R * np.array([1.0, 0.9, 1.1, 0.95, 1.05, 0.85, 1.0, 0.9, 1.0])
-    h = lambda i, j, f: f * 2 * radii[i] * radii[j] / (radii[i] + radii[j])   # f R_p
+    h = lambda i, j, f: f * 2 * radii[i] * radii[j] / (radii[i] + radii[j])  # f R_p
     dist = lambda i, j, f: radii[i] + radii[j] - h(i, j, f)
     x = np.zeros((9, 3))
     x[1] = x[0] + dist(0, 1, 2e-3) * np.array([0.8, 0.6, 0.0])
-    x[2] = circle_point(x[0], x[1], dist(0, 2, 1.5e-3), dist(1, 2, 3e-3),
-                        np.array([0.1, -0.2, 1.0]))
+    x[2] = circle_point(
+        x[0], x[1], dist(0, 2, 1.5e-3), dist(1, 2, 3e-3), np.array([0.1, -0.2, 1.0])
+    )
     x[3] = trilaterate(x[:3], [dist(0, 3, 2.5e-3), dist(1, 3, 1e-3), dist(2, 3, 2e-3)])
     centre = x[:4].mean(0)
     out = (x[3] - centre) / np.linalg.norm(x[3] - centre)
     x[4] = x[3] + dist(3, 4, 1.8e-3) * out
     side = np.cross(out, [0.3, 0.5, 0.8])
     side = side / np.linalg.norm(side)
-    x[5] = x[4] + dist(4, 5, 2e-5) * (0.6 * out + 0.8 * side)        # a = 0.0063 R_p < 0.01 R_p
+    x[5] = x[4] + dist(4, 5, 2e-5) * (0.6 * out + 0.8 * side)  # a = 0.0063 R_p < 0.01 R_p
     x[6] = np.array([8 * R, -6 * R, 1 * R])
     x[7] = x[6] + dist(6, 7, 1.2e-3) * np.array([0.0, 0.6, -0.8])
     x[8] = np.array([-7 * R, 5 * R, -4 * R])
@@ -168,9 +175,14 @@ def cluster3d():
 def cluster_lammps(x, radii, fix):
     lmp = new_lammps()
     half = 20 * R
-    lmp.commands_string(header(3) + box((-half,) * 3, (half,) * 3)
-                        + atoms(x, radii, sphere_mass(radii)) + pair(amin=0.01, skin=0.05 * R)
-                        + fix + "\ntimestep 5e-4\nthermo 0\n")
+    lmp.commands_string(
+        header(3)
+        + box((-half,) * 3, (half,) * 3)
+        + atoms(x, radii, sphere_mass(radii))
+        + pair(amin=0.01, skin=0.05 * R)
+        + fix
+        + "\ntimestep 5e-4\nthermo 0\n"
+    )
     return lmp
 
 
@@ -181,13 +193,13 @@ def test_cluster_equals_direct_solve():
     at rest; both clusters carry zero momentum and angular momentum."""
     x, radii = cluster3d()
     pairs = contacts(x, radii)
-    assert len(pairs) == 9           # 6 (tetrahedron) + 2 (the hanging chain) + 1 (the pair)
+    assert len(pairs) == 9  # 6 (tetrahedron) + 2 (the hanging chain) + 1 (the pair)
     g = geometry(x, radii, COPPER, 0.01, pairs)
     assert np.sqrt(2 * g["h"].min() * g["rp"][g["h"].argmin()]) < 0.01 * g["rp"].min()
     lmp = cluster_lammps(x, radii, fix_line(1e-13, 0.0))
     lmp.command("run 0")
     s = lammps_state(lmp)
-    assert lmp.numpy.extract_fix("od", 0, 1, 5) == 2       # two free clusters
+    assert lmp.numpy.extract_fix("od", 0, 1, 5) == 2  # two free clusters
     lmp.close()
     masses = s["mass"]
     C, b, _ = viscous_system(s["x"], radii, COPPER, 0.01)
@@ -224,7 +236,7 @@ def test_cluster_balanced_and_conserving_over_steps():
             vref = np.abs(s["v"][members]).max()
             assert np.abs(p).max() <= 1e-9 * s["mass"][members].sum() * vref
             assert np.abs(L).max() <= 1e-9 * s["mass"][members].sum() * vref * R
-    assert lmp.get_thermo("time") > 1e-3     # (the new neck, 2e-5 R_p, sets the steps)
+    assert lmp.get_thermo("time") > 1e-3  # (the new neck, 2e-5 R_p, sets the steps)
     lmp.close()
     h_end = geometry(s["x"], radii, COPPER, 0.01)["h"]
     assert len(h_end) == len(h_start) and np.all(h_end > h_start)
@@ -237,9 +249,14 @@ def test_cluster_newton_off():
     x, radii = cluster3d()
     lmp = new_lammps()
     half = 20 * R
-    lmp.commands_string(header(3, newton=newton) + box((-half,) * 3, (half,) * 3)
-                        + atoms(x, radii, sphere_mass(radii)) + pair(amin=0.01, skin=0.05 * R)
-                        + fix_line(1e-13, 0.0) + "\nthermo 0\n")
+    lmp.commands_string(
+        header(3, newton=newton)
+        + box((-half,) * 3, (half,) * 3)
+        + atoms(x, radii, sphere_mass(radii))
+        + pair(amin=0.01, skin=0.05 * R)
+        + fix_line(1e-13, 0.0)
+        + "\nthermo 0\n"
+    )
     lmp.command("run 0")
     s = lammps_state(lmp)
     lmp.close()

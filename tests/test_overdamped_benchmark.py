@@ -59,8 +59,12 @@ def test_benchmark_layer_steps_equal_a_direct_solve():
     x, radii, _ = bench.make_packing(0)
     assert len(x) == 500
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-12 "
-                                     "maxiter 100000 adaptive 0 order 1") + "timestep 1.0\n")
+    lmp.commands_string(
+        setup_script(
+            x, radii, "fix od all sinter/overdamped tol 1e-12 maxiter 100000 adaptive 0 order 1"
+        )
+        + "timestep 1.0\n"
+    )
     lmp.command("run 0 post no")
     balanced, free, carried, moves, prev = [], [], [], [], None
     for _ in range(3):
@@ -75,8 +79,9 @@ def test_benchmark_layer_steps_equal_a_direct_solve():
         if prev is not None:  # Euler: x_n = x_(n-1) + dt v_(n-1)
             y_prev = w * np.column_stack([prev["v"], prev["w"]]).ravel()
             carried.append(np.linalg.norm(d_free - zero @ (zero.T @ y_prev)) / norm)
-            moves.append(np.abs(s["x"] - prev["x"] - 1.0 * prev["v"]).max()
-                         / np.abs(prev["v"]).max())
+            moves.append(
+                np.abs(s["x"] - prev["x"] - 1.0 * prev["v"]).max() / np.abs(prev["v"]).max()
+            )
         prev = s
         lmp.command("run 1 pre no post no")
     lmp.close()
@@ -115,5 +120,3 @@ def test_benchmark_fast_mode_self_convergence(tmp_path):
     # the work-precision chart of the run (a PNG next to the JSON)
     png = out.with_name("bench_work_precision_10000s.png")
     assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-

@@ -31,7 +31,7 @@ from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, normal_viscosity, sintering_force
 
 R = 40e-6
-MASS = 4.5e-11          # ~ a copper disc of 40 um, 1 um thick: only the metric of the solve
+MASS = 4.5e-11  # ~ a copper disc of 40 um, 1 um thick: only the metric of the solve
 NWALL = 6
 
 
@@ -58,7 +58,7 @@ def wall_and_heap():
     # 7 sits on wall disc 3 and touches 6
     x[7] = on_two(x[6], x[3], dist(6, 7, 1.5e-3), dist(3, 7, 2.5e-3))
     x[8] = on_two(x[6], x[7], dist(6, 8, 1e-3), dist(7, 8, 2e-3))
-    up = (x[8] - 0.5 * (x[6] + x[7]))
+    up = x[8] - 0.5 * (x[6] + x[7])
     up /= np.linalg.norm(up)
     hang = 0.8 * up + np.array([0.6, 0.0, 0.0])
     x[9] = x[8] + dist(8, 9, 1.7e-3) * hang / np.linalg.norm(hang)
@@ -72,11 +72,17 @@ def heap_lammps(x, radii, before="", extra="", adaptive=0.05):
     setup then sees their forces; ``extra``: after it."""
     lmp = new_lammps()
     lmp.commands_string(
-        header(2) + box((-20 * R, -20 * R, -R), (20 * R, 20 * R, R))
-        + atoms(x, radii, np.full(len(radii), MASS)) + pair(amin=0.01, skin=0.05 * R)
-        + f"group wall id 1:{NWALL}\ngroup mobile subtract all wall\n" + before
-        + fix_line(1e-13, adaptive, group="mobile") + "\nfix e2d all enforce2d\n"
-        + extra + "timestep 1e-2\nthermo 0\n")
+        header(2)
+        + box((-20 * R, -20 * R, -R), (20 * R, 20 * R, R))
+        + atoms(x, radii, np.full(len(radii), MASS))
+        + pair(amin=0.01, skin=0.05 * R)
+        + f"group wall id 1:{NWALL}\ngroup mobile subtract all wall\n"
+        + before
+        + fix_line(1e-13, adaptive, group="mobile")
+        + "\nfix e2d all enforce2d\n"
+        + extra
+        + "timestep 1e-2\nthermo 0\n"
+    )
     return lmp
 
 
@@ -110,7 +116,7 @@ def test_static_wall_anchors_the_heap():
     lmp = heap_lammps(x, radii)
     lmp.command("run 0 post no")
     s = lammps_state(lmp)
-    assert lmp.numpy.extract_fix("od", 0, 1, 5) == 1          # only the pair is free
+    assert lmp.numpy.extract_fix("od", 0, 1, 5) == 1  # only the pair is free
     ref, _ = reference(s, radii)
     ours = np.column_stack([s["v"], s["w"]])
     assert rel_diff(ours, ref) <= 1e-8
@@ -132,16 +138,20 @@ def test_static_wall_anchors_the_heap():
     h1 = geometry(s["x"], radii, COPPER, 0.01)["h"]
     walls = g0["j"] < NWALL
     assert walls.sum() == NWALL - 1
-    assert np.all(h1[~walls] > g0["h"][~walls])              # the heap's necks grew
-    assert np.array_equal(h1[walls], g0["h"][walls])         # the wall's did not
+    assert np.all(h1[~walls] > g0["h"][~walls])  # the heap's necks grew
+    assert np.array_equal(h1[walls], g0["h"][walls])  # the wall's did not
 
 
 def rates(V, g):
     """Normal rate and slip at the neck of every contact (2D): unique where V is not."""
     vr = V[g["i"], :3] - V[g["j"], :3]
     normal = np.sum(vr * g["n"], axis=1)
-    slip = (vr[:, 0] * -g["n"][:, 1] + vr[:, 1] * g["n"][:, 0]
-            - g["li"] * V[g["i"], 5] - g["lj"] * V[g["j"], 5])
+    slip = (
+        vr[:, 0] * -g["n"][:, 1]
+        + vr[:, 1] * g["n"][:, 0]
+        - g["li"] * V[g["i"], 5]
+        - g["lj"] * V[g["j"], 5]
+    )
     return np.concatenate([normal, slip])
 
 
@@ -168,7 +178,7 @@ def test_external_load_on_anchored_heap_is_balanced():
     ours = np.column_stack([s["v"], s["w"]])
     assert rel_diff(ours, ref) <= 1e-8
     unloaded, _ = reference(s, radii)
-    assert rel_diff(unloaded, ref) > 0.05                     # the load matters
+    assert rel_diff(unloaded, ref) > 0.05  # the load matters
     f, _ = law_forces(s["x"], radii, s["v"], s["w"], COPPER, 0.01)
     on_wall = f[:NWALL, :2].sum(0)
     np.testing.assert_allclose(on_wall, [0.0, -3 * load], rtol=0, atol=1e-8 * load)
@@ -199,9 +209,9 @@ def test_moving_wall_drives_the_heap():
     velocities (the rates are unique where the hanging disc's rolling is not), and the lifted
     discs moved by v t, the others not at all."""
     x, radii = wall_and_heap()
-    vw = 0.5 * sintering_force(R) / normal_viscosity(2e-3 * R, R)    # the heap's own speed
+    vw = 0.5 * sintering_force(R) / normal_viscosity(2e-3 * R, R)  # the heap's own speed
     extra = f"group lift id 3:4\nfix mv lift move linear 0.0 {vw!r} 0.0\n"
-    lmp = heap_lammps(x, radii, extra=extra, adaptive=0.0)   # (fix move needs a fixed step)
+    lmp = heap_lammps(x, radii, extra=extra, adaptive=0.0)  # (fix move needs a fixed step)
     lmp.command("run 0 post no")
     lmp.command("run 3 pre no post no")
     s = lammps_state(lmp)
@@ -216,7 +226,7 @@ def test_moving_wall_drives_the_heap():
     r_ours, r_ref = rates(np.column_stack([s["v"], s["w"]]), g), rates(ref, g)
     assert np.abs(r_ours - r_ref).max() <= 1e-8 * np.abs(r_ref).max()
     still, _ = reference(s, radii)
-    assert np.abs(rates(still, g) - r_ref).max() > 0.1 * np.abs(r_ref).max()   # the wall matters
+    assert np.abs(rates(still, g) - r_ref).max() > 0.1 * np.abs(r_ref).max()  # the wall matters
 
 
 def test_pair_pulled_apart_by_external_forces():
@@ -227,18 +237,22 @@ def test_pair_pulled_apart_by_external_forces():
     F = 0.4 * sintering_force(R)
     lmp = new_lammps()
     lmp.commands_string(
-        header(2) + box((-5 * R, -5 * R, -R), (5 * R, 5 * R, R)) + atoms(x, radii, np.full(2, MASS))
+        header(2)
+        + box((-5 * R, -5 * R, -R), (5 * R, 5 * R, R))
+        + atoms(x, radii, np.full(2, MASS))
         + pair(amin=0.01, skin=0.05 * R)
         + f"group one id 1\ngroup two id 2\nfix p1 one addforce {F!r} 0.0 0.0\n"
         + f"fix p2 two addforce {-F!r} 0.0 0.0\n"
-        + fix_line(1e-13, 0.0) + "\nfix e2d all enforce2d\nthermo 0\n")
+        + fix_line(1e-13, 0.0)
+        + "\nfix e2d all enforce2d\nthermo 0\n"
+    )
     lmp.command("run 0")
     s = lammps_state(lmp)
     lmp.close()
     hdot = -(s["v"][0, 0] - s["v"][1, 0])
     expected = (sintering_force(R) - F) / normal_viscosity(2e-3 * R, R)
     assert hdot == pytest.approx(expected, rel=1e-9)
-    assert s["v"][0, 0] == pytest.approx(-s["v"][1, 0], rel=1e-12)        # zero momentum
+    assert s["v"][0, 0] == pytest.approx(-s["v"][1, 0], rel=1e-12)  # zero momentum
 
 
 def test_load_on_a_mechanism_is_an_error():

@@ -18,8 +18,10 @@ def cluster_momenta(s, members):
     p = (m[:, None] * s["v"][members]).sum(0)
     com = (m[:, None] * s["x"][members]).sum(0) / m.sum()
     d = s["x"][members] - com
-    L = np.sum(m * (d[:, 0] * s["v"][members, 1] - d[:, 1] * s["v"][members, 0])
-               + INERTIA * m * s["radius"][members] ** 2 * s["w"][members])
+    L = np.sum(
+        m * (d[:, 0] * s["v"][members, 1] - d[:, 1] * s["v"][members, 0])
+        + INERTIA * m * s["radius"][members] ** 2 * s["w"][members]
+    )
     return p, L
 
 
@@ -39,13 +41,15 @@ def test_singular_modes(eta):
     radii = np.full(len(x), R)
     m = dataclasses.replace(COPPER, eta=eta)
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, radii, "fix od all sinter/overdamped tol 1e-12 adaptive 0.05",
-                                     m=m) + "timestep 1e-2\n")
+    lmp.commands_string(
+        setup_script(x, radii, "fix od all sinter/overdamped tol 1e-12 adaptive 0.05", m=m)
+        + "timestep 1e-2\n"
+    )
     lmp.command("run 30")
     s = state(lmp)
     assert all(np.all(np.isfinite(a)) for a in s.values())
     assert lmp.get_thermo("time") > 1.0
-    assert fix_vector(lmp, "od", 5) == 2          # two free clusters
+    assert fix_vector(lmp, "od", 5) == 2  # two free clusters
     assert np.all(s["v"][9] == 0.0) and s["w"][9] == 0.0
     assert np.allclose(s["x"][9], x[9], atol=0, rtol=0)
     vscale = np.abs(s["v"]).max()
@@ -62,11 +66,13 @@ def test_singular_modes(eta):
     C, b, g = viscous_system(s["x"], s["radius"], m, 0.01)
     ref = np.linalg.lstsq(C.toarray(), b, rcond=1e-13)[0].reshape(-1, 3)
     ours = np.column_stack([s["v"], s["w"]])
+
     def rates(V):
         vr = V[g["i"], :2] - V[g["j"], :2]
         normal = np.sum(vr * g["n"], axis=1)
         slip = np.sum(vr * g["t"], axis=1) - g["li"] * V[g["i"], 2] - g["lj"] * V[g["j"], 2]
         return normal, slip
+
     (n_ours, s_ours), (n_ref, s_ref) = rates(ours), rates(ref)
     assert np.abs(n_ours - n_ref).max() <= 1e-8 * np.abs(n_ref).max()
     if eta > 0:

@@ -20,9 +20,11 @@ from runtools import write_preset
 
 R = 40e-6
 MASS = 4.5e-11
-FINAL = ("write_dump all custom final.dump id x y vx vy omegaz radius mass modify sort id "
-         "format float %.17g\n"
-         'print "FINAL $(step) $(time:%.17g) $(f_od[4]) $(f_od[6])"\n')
+FINAL = (
+    "write_dump all custom final.dump id x y vx vy omegaz radius mass modify sort id "
+    "format float %.17g\n"
+    'print "FINAL $(step) $(time:%.17g) $(f_od[4]) $(f_od[6])"\n'
+)
 INITIAL = "write_dump all custom initial.dump id x y modify sort id format float %.17g\n"
 
 
@@ -44,21 +46,21 @@ def structures():
         d = rk + r - f * rp
         add(pts[k][:2] + d * np.array([np.cos(angle), np.sin(angle)]), r)
 
-    add((0.2 * R, 0.0), R)                                  # 0: the flower's centre
-    for a in range(4):                                      # 1..4: petals
+    add((0.2 * R, 0.0), R)  # 0: the flower's centre
+    for a in range(4):  # 1..4: petals
         touching(0, R * (0.96 + 0.02 * a), np.pi / 2 * a + 0.1 * a, 1e-3 * (1 + a * 0.5))
-    touching(3, 0.9 * R, np.pi + 0.7, 2e-3)                 # 5: hanging on petal 3
-    add((-1.0 * R, 9 * R), R)                               # 6, 7, 8: the chain
+    touching(3, 0.9 * R, np.pi + 0.7, 2e-3)  # 5: hanging on petal 3
+    add((-1.0 * R, 9 * R), R)  # 6, 7, 8: the chain
     touching(6, 0.95 * R, 0.2, 1.5e-3)
     touching(7, 1.05 * R, -0.5, 2.5e-3)
-    add((-0.9 * R, -9 * R), R)                              # 9, 10: the pair
+    add((-0.9 * R, -9 * R), R)  # 9, 10: the pair
     touching(9, 1.1 * R, 0.1, 2e-3)
-    add((10 * R, 2 * R), R)                                 # 11..14: right chain
+    add((10 * R, 2 * R), R)  # 11..14: right chain
     touching(11, R, 0.0, 1e-3)
     touching(11, 0.9 * R, 2.0, 2e-3)
     touching(12, 1.1 * R, -1.0, 3e-3)
-    add((-12 * R, 0.0), R)                                  # 15: isolated, left
-    add((12 * R, -8 * R), 0.9 * R)                          # 16: isolated, right
+    add((-12 * R, 0.0), R)  # 15: isolated, left
+    add((12 * R, -8 * R), 0.9 * R)  # 16: isolated, right
     x = np.array(pts)
     x[:, :2] += rng.uniform(-1e-4 * R, 1e-4 * R, size=(len(x), 2))
     return x, np.array(rad)
@@ -69,10 +71,19 @@ ISOLATED = (15, 16)
 
 
 def structures_script(x, radii, fix, steps):
-    return (header(2) + "processors * 1 1\n" + box((-16 * R, -16 * R, -R), (16 * R, 16 * R, R))
-            + atoms(x, radii, MASS * (radii / R) ** 2) + pair(amin=0.01, skin=0.05 * R)
-            + fix + "\nfix e2d all enforce2d\ntimestep 0.05\n"
-            + f"thermo {steps}\n" + INITIAL + f"run {steps}\n" + FINAL)
+    return (
+        header(2)
+        + "processors * 1 1\n"
+        + box((-16 * R, -16 * R, -R), (16 * R, 16 * R, R))
+        + atoms(x, radii, MASS * (radii / R) ** 2)
+        + pair(amin=0.01, skin=0.05 * R)
+        + fix
+        + "\nfix e2d all enforce2d\ntimestep 0.05\n"
+        + f"thermo {steps}\n"
+        + INITIAL
+        + f"run {steps}\n"
+        + FINAL
+    )
 
 
 def run_both(tmp_path, script, name):
@@ -82,8 +93,7 @@ def run_both(tmp_path, script, name):
         d.mkdir()
         run_lmp(script, d, np_ranks=ranks)
         log = (d / "log.lammps").read_text()
-        out[ranks] = (read_custom_dump(d / "final.dump"), read_custom_dump(d / "initial.dump"),
-                      log)
+        out[ranks] = (read_custom_dump(d / "final.dump"), read_custom_dump(d / "initial.dump"), log)
     return out
 
 
@@ -103,7 +113,7 @@ def test_structures_split_over_two_ranks(tmp_path):
     script = structures_script(x, radii, fix_line(1e-12, 0.0), 40)
     out = run_both(tmp_path, script, "s")
     (a, a0, log1), (b, _, log2) = out[1], out[2]
-    assert final_values(log1)[3] == 4 and final_values(log2)[3] == 4      # free clusters
+    assert final_values(log1)[3] == 4 and final_values(log2)[3] == 4  # free clusters
     disp = np.hypot(a["x"] - a0["x"], a["y"] - a0["y"]).max()
     assert disp > 1e-4 * R
     for key in ("x", "y"):
@@ -131,18 +141,24 @@ def test_paper_layer_two_ranks_equal_one(tmp_path):
     same positions as 1 (to 1e-7 of the displacement: the CG sums round differently, at the
     solver tolerance), the same contacts, clusters and number of steps."""
     data = write_preset("paper500", tmp_path / "paper500.data")
-    script = (header(2) + f"read_data {data}\nset group all mass 2e10\n"
-              + pair(amin=0.01, skin=0.25 * 127e-6)
-              + fix_line(1e-10, 0.3, "growth 1.5 stoptime 500") + "\nfix e2d all enforce2d\n"
-              + "timestep 1e-3\nvariable t equal time\n"
-              + "fix halt all halt 1 v_t >= 500 error continue\n"
-              + "thermo 100000\n"
-              + INITIAL + "run 100000\n" + FINAL)
+    script = (
+        header(2)
+        + f"read_data {data}\nset group all mass 2e10\n"
+        + pair(amin=0.01, skin=0.25 * 127e-6)
+        + fix_line(1e-10, 0.3, "growth 1.5 stoptime 500")
+        + "\nfix e2d all enforce2d\n"
+        + "timestep 1e-3\nvariable t equal time\n"
+        + "fix halt all halt 1 v_t >= 500 error continue\n"
+        + "thermo 100000\n"
+        + INITIAL
+        + "run 100000\n"
+        + FINAL
+    )
     out = run_both(tmp_path, script, "p")
     (a, a0, log1), (b, _, log2) = out[1], out[2]
     t1, t2 = final_values(log1), final_values(log2)
     assert t1[1] >= 500 and t2[1] >= 500
-    assert t1[0] == t2[0] and t1[2] == t2[2] and t1[3] == t2[3]          # steps, contacts, clusters
+    assert t1[0] == t2[0] and t1[2] == t2[2] and t1[3] == t2[3]  # steps, contacts, clusters
     assert len(a["id"]) == 500
     disp = np.hypot(a["x"] - a0["x"], a["y"] - a0["y"]).max()
     assert disp > 1e-3 * 127e-6

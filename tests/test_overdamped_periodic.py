@@ -26,8 +26,8 @@ R = 40e-6
 RB = 0.9 * R
 MASS = 4.5e-11
 NCOL = 6
-D = 2 * R - 1e-3 * R                 # spacing along the row (A-A overlap 1e-3 R)
-H0 = 2e-3 * 2 * R * RB / (R + RB)    # A-B overlap 2e-3 R_p
+D = 2 * R - 1e-3 * R  # spacing along the row (A-A overlap 1e-3 R)
+H0 = 2e-3 * 2 * R * RB / (R + RB)  # A-B overlap 2e-3 R_p
 LX = NCOL * D
 
 
@@ -46,9 +46,14 @@ def layer(jitter: float = 0.0, shift: float = 0.0, seed: int = 4):
 
 def layer_lammps(x, radii, masses, fix):
     lmp = new_lammps()
-    lmp.commands_string(header(2, boundary="p f p") + box((0.0, -6 * R, -R), (LX, 4 * R, R))
-                        + atoms(x, radii, masses) + pair(amin=0.01, skin=0.05 * R) + fix
-                        + "\nfix e2d all enforce2d\ntimestep 1e-2\nthermo 0\n")
+    lmp.commands_string(
+        header(2, boundary="p f p")
+        + box((0.0, -6 * R, -R), (LX, 4 * R, R))
+        + atoms(x, radii, masses)
+        + pair(amin=0.01, skin=0.05 * R)
+        + fix
+        + "\nfix e2d all enforce2d\ntimestep 1e-2\nthermo 0\n"
+    )
     return lmp
 
 
@@ -59,15 +64,18 @@ def test_symmetric_layer_rate_and_symmetry():
     lmp = layer_lammps(x, radii, masses, fix_line(1e-13, 0.0))
     lmp.command("run 0")
     s = lammps_state(lmp)
-    assert lmp.numpy.extract_fix("od", 0, 1, 3) == 3 * NCOL      # contacts, across the images
-    assert lmp.numpy.extract_fix("od", 0, 1, 5) == 1             # one cluster through the images
+    assert lmp.numpy.extract_fix("od", 0, 1, 3) == 3 * NCOL  # contacts, across the images
+    assert lmp.numpy.extract_fix("od", 0, 1, 5) == 1  # one cluster through the images
     lmp.close()
-    g = geometry(x, radii, COPPER, 0.01, np.array([[0, NCOL]]))     # one A-B contact
+    g = geometry(x, radii, COPPER, 0.01, np.array([[0, NCOL]]))  # one A-B contact
     n = g["n"][0]
     h = g["h"][0]
     rp = g["rp"][0]
-    u = sintering_force(rp) * abs(n[1]) / (normal_viscosity(h, rp) * n[1] ** 2
-                                           + tangential_viscosity(h, rp) * n[0] ** 2)
+    u = (
+        sintering_force(rp)
+        * abs(n[1])
+        / (normal_viscosity(h, rp) * n[1] ** 2 + tangential_viscosity(h, rp) * n[0] ** 2)
+    )
     va, vb = s["v"][:NCOL, 1], s["v"][NCOL:, 1]
     scale = abs(u)
     assert np.abs(va - va.mean()).max() <= 1e-10 * scale
@@ -102,7 +110,7 @@ def test_symmetric_layer_sinters_uniformly():
                 ab.append(h)
     ab = np.array(ab)
     assert len(ab) == 2 * NCOL
-    assert ab.min() > 1.5 * H0                                      # the necks grew
+    assert ab.min() > 1.5 * H0  # the necks grew
     assert ab.max() - ab.min() <= 1e-9 * ab.mean()
     ya, yb = s["x"][:NCOL, 1], s["x"][NCOL:, 1]
     assert np.ptp(ya) <= 1e-12 * R and np.ptp(yb) <= 1e-12 * R
@@ -130,8 +138,8 @@ def test_jittered_layer_is_shift_invariant():
         lmp.close()
     (d0, v0, w0, t0, m), (d1, v1, w1, t1, _) = out
     assert abs(t1 / t0 - 1.0) <= 1e-9
-    assert np.abs(d0).max() > 1e-4 * R                               # it moved
+    assert np.abs(d0).max() > 1e-4 * R  # it moved
     assert np.abs(d1 - d0).max() <= 1e-8 * np.abs(d0).max()
     assert np.abs(v1 - v0).max() <= 1e-8 * np.abs(v0).max()
     assert np.abs(w1 - w0).max() <= 1e-8 * np.abs(w0).max()
-    assert np.abs(m @ v0).max() <= 1e-9 * MASS * np.abs(v0).max()      # zero net momentum
+    assert np.abs(m @ v0).max() <= 1e-9 * MASS * np.abs(v0).max()  # zero net momentum

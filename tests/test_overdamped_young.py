@@ -42,8 +42,10 @@ def free_pair_run(fix: str, h0: float, tend: float, amin: float = 0.01):
     R = R_BIG
     x = np.array([[-R + 0.5 * h0, 0.0], [R - 0.5 * h0, 0.0]])
     lmp = new_lammps()
-    lmp.commands_string(setup_script(x, np.full(2, R), fix, amin=amin, half=1e-3, newton="off")
-                        + f"timestep 1e-3\nvariable h equal {2 * R!r}-(x[2]-x[1])\n")
+    lmp.commands_string(
+        setup_script(x, np.full(2, R), fix, amin=amin, half=1e-3, newton="off")
+        + f"timestep 1e-3\nvariable h equal {2 * R!r}-(x[2]-x[1])\n"
+    )
     out = []
     while not out or out[-1][0] < tend:
         lmp.command("run 1 pre no post no")
@@ -58,16 +60,20 @@ def test_young_free_pair_is_exact_at_any_step():
     closed form of the regularised law at every step, to the solver tolerance, with steps
     limited only by dtmax (the explicit rule holds them to a few % of the neck's age)."""
     h0 = 1e-6 * R_BIG
-    out, newton = free_pair_run("fix od all sinter/overdamped tol 1e-10 adaptive 0.3 growth 1.5 "
-                                "young 0.01 dtmax 200", h0, 2000.0)
+    out, newton = free_pair_run(
+        "fix od all sinter/overdamped tol 1e-10 adaptive 0.3 growth 1.5 young 0.01 dtmax 200",
+        h0,
+        2000.0,
+    )
     t, h, steps = out.T
     ref = free_pair_overlap(t, h0, R_BIG, 0.01)
     assert np.abs(h / ref - 1.0).max() <= 1e-6
-    assert h[-1] > 0.002 * R_BIG and 10 <= steps[-1] <= 12    # (the first step at dtmax)
-    assert newton >= steps[-1]     # (Newton passes on every step)
+    assert h[-1] > 0.002 * R_BIG and 10 <= steps[-1] <= 12  # (the first step at dtmax)
+    assert newton >= steps[-1]  # (Newton passes on every step)
     # the explicit treatment of the same neck: twice the steps and more (measured 24)
-    ref_out, _ = free_pair_run("fix od all sinter/overdamped tol 1e-12 adaptive 0.3 growth 1.5",
-                               h0, 2000.0)
+    ref_out, _ = free_pair_run(
+        "fix od all sinter/overdamped tol 1e-12 adaptive 0.3 growth 1.5", h0, 2000.0
+    )
     assert ref_out[-1, 2] >= 2 * steps[-1]
     # ... and it is less accurate (measured 4 % on h at the end)
     assert np.abs(ref_out[-1, 1] / free_pair_overlap(ref_out[-1, 0], h0, R_BIG, 0.01) - 1) > 1e-4
@@ -76,10 +82,17 @@ def test_young_free_pair_is_exact_at_any_step():
 def three_disc_final(fix: str, tend: float = 2000.0):
     R = R50
     lmp = new_lammps()
-    lmp.commands_string(setup_script(three_discs_closing(R), np.full(3, R), fix + f" stoptime {tend}",
-                                     half=1e-3, newton="off")
-                        + f"timestep 1e-2\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2"
-                        "+(y[1]-y[3])^2)\n")
+    lmp.commands_string(
+        setup_script(
+            three_discs_closing(R),
+            np.full(3, R),
+            fix + f" stoptime {tend}",
+            half=1e-3,
+            newton="off",
+        )
+        + f"timestep 1e-2\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2"
+        "+(y[1]-y[3])^2)\n"
+    )
     lmp.command("run 0 post no")
     steps = 0
     while lmp.get_thermo("time") < tend and steps < 100000:
@@ -117,13 +130,16 @@ def test_young_contact_in_a_hinge(three_disc_reference):
 
 def test_young_errors():
     x, radii = packing50()
-    for bad, newton, msg in [("young 1.5", "off", "young must be in [0, 1)"),
-                             ("gaps pass", "off", "'gaps pass' lets a gap"),
-                             ("young 1e-3", "on", "young needs 'newton off'"),
-                             ("gaps sometimes", "off", "gaps must be land, floor or pass")]:
+    for bad, newton, msg in [
+        ("young 1.5", "off", "young must be in [0, 1)"),
+        ("gaps pass", "off", "'gaps pass' lets a gap"),
+        ("young 1e-3", "on", "young needs 'newton off'"),
+        ("gaps sometimes", "off", "gaps must be land, floor or pass"),
+    ]:
         lmp = new_lammps()
         with pytest.raises(Exception, match=re.escape(msg)):
-            lmp.commands_string(setup_script(x, radii, f"fix od all sinter/overdamped {bad}",
-                                             newton=newton))
+            lmp.commands_string(
+                setup_script(x, radii, f"fix od all sinter/overdamped {bad}", newton=newton)
+            )
             lmp.command("run 0")
         lmp.close()

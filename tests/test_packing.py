@@ -222,7 +222,7 @@ def test_data_file_layout(tmp_path: Path, random50: Packing) -> None:
     assert box["xhi"] == [-half, half] and box["yhi"] == [-half, half]
     assert box["zhi"][1] >= 2 * random50.radii.max() and box["zhi"][0] == -box["zhi"][1]
     start = lines.index("Atoms # sphere") + 2
-    rows = [ln.split() for ln in lines[start:start + 50]]
+    rows = [ln.split() for ln in lines[start : start + 50]]
     assert [int(r[0]) for r in rows] == list(range(1, 51))
     assert all(r[1] == "1" and float(r[3]) == 8000.0 and float(r[6]) == 0.0 for r in rows)
     assert float(rows[0][2]) == 2 * random50.radii[0]
@@ -234,8 +234,13 @@ def test_lammps_reads_the_data_file(tmp_path: Path, random50: Packing) -> None:
     path = write_data(random50, tmp_path / "r.data")
     lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     try:
-        for cmd in ("units si", "dimension 2", "atom_style sphere", "boundary f f p",
-                    f"read_data {path}"):
+        for cmd in (
+            "units si",
+            "dimension 2",
+            "atom_style sphere",
+            "boundary f f p",
+            f"read_data {path}",
+        ):
             lmp.command(cmd)
         assert lmp.get_natoms() == 50
         x = np.array(lmp.numpy.extract_atom("x"))[:, :2]
@@ -267,16 +272,30 @@ def test_summary_lines(paper: Packing) -> None:
     lines = summary_lines(paper)
     assert all(isinstance(ln, str) and "\n" not in ln for ln in lines)
     text = " ".join(lines)
-    for word in ("500 discs", "area fraction 0.8000", "mean coordination", "largest cluster",
-                 "h/R_p", "6-coordinated"):
+    for word in (
+        "500 discs",
+        "area fraction 0.8000",
+        "mean coordination",
+        "largest cluster",
+        "h/R_p",
+        "6-coordinated",
+    ):
         assert word in text
 
 
 # --- presets and the command line ------------------------------------------------------------
 def test_presets_and_options(random50: Packing) -> None:
     assert set(PRESETS) == {"paper500", "random50", "regular50"}
-    p = pack_from_options("random50", n=None, radius=None, diameter=None, area_fraction=None,
-                          seed=None, h0=None, polydispersity=None)
+    p = pack_from_options(
+        "random50",
+        n=None,
+        radius=None,
+        diameter=None,
+        area_fraction=None,
+        seed=None,
+        h0=None,
+        polydispersity=None,
+    )
     assert np.array_equal(p.positions, random50.positions)
     q = pack_from_options("random50", area_fraction=0.7, seed=4, n=30)
     assert q.n == 30 and q.seed == 4 and q.area_fraction == pytest.approx(0.7)
@@ -335,8 +354,9 @@ def test_read_data_errors(tmp_path: Path) -> None:
 def test_bench_packing_fast(tmp_path: Path) -> None:
     import runpy
 
-    bench = runpy.run_path(str(Path(__file__).resolve().parents[1] / "workflows" /
-                               "bench_packing.py"))
+    bench = runpy.run_path(
+        str(Path(__file__).resolve().parents[1] / "workflows" / "bench_packing.py")
+    )
     out = tmp_path / "bench.json"
     assert bench["main"](["--fast", "--output", str(out)]) == 0
     data = json.loads(out.read_text())

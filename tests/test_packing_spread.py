@@ -31,8 +31,9 @@ H0, S = 3.16e-4, 10.0
 @pytest.fixture(scope="module")
 def spread() -> object:
     """200 discs with necks spread over 1e-4 .. 1e-3 R (the issue's example)."""
-    return random_packing(n=200, radius=127e-6, area_fraction=0.8, seed=1, h0_over_R=H0,
-                          h0_spread=S)
+    return random_packing(
+        n=200, radius=127e-6, area_fraction=0.8, seed=1, h0_over_R=H0, h0_spread=S
+    )
 
 
 def _overlaps(p) -> np.ndarray:
@@ -90,8 +91,16 @@ def test_preset_and_options_pass_the_spread_on() -> None:
     assert x.max() / x.min() > 2.5
 
 
-@pytest.mark.parametrize("value, words", [(0.5, ">= 1"), (-2.0, ">= 1"), (float("nan"), ">= 1"),
-                                          ("wide", "number"), (1e6, "not a small initial neck")])
+@pytest.mark.parametrize(
+    "value, words",
+    [
+        (0.5, ">= 1"),
+        (-2.0, ">= 1"),
+        (float("nan"), ">= 1"),
+        ("wide", "number"),
+        (1e6, "not a small initial neck"),
+    ],
+)
 def test_bad_spread_is_refused(value, words: str) -> None:
     with pytest.raises(UserError) as err:
         random_packing(n=10, radius=40e-6, area_fraction=0.5, h0_spread=value)
@@ -105,12 +114,38 @@ def test_regular_preset_refuses_a_spread() -> None:
 
 def test_cli_h0_spread(tmp_path: Path, capsys) -> None:
     out = tmp_path / "s.data"
-    assert cli.main(["pack", "--preset", "random50", "--h0", "3.16e-4", "--h0-spread", "10",
-                     "--output", str(out)]) == 0
+    assert (
+        cli.main(
+            [
+                "pack",
+                "--preset",
+                "random50",
+                "--h0",
+                "3.16e-4",
+                "--h0-spread",
+                "10",
+                "--output",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert "h0 spread 10" in capsys.readouterr().out
     meta = json.loads(out.with_suffix(".json").read_text())
     assert meta["h0_spread"] == 10.0
-    assert cli.main(["pack", "--preset", "random50", "--h0-spread", "0.5",
-                     "--output", str(tmp_path / "bad.data")]) != 0
+    assert (
+        cli.main(
+            [
+                "pack",
+                "--preset",
+                "random50",
+                "--h0-spread",
+                "0.5",
+                "--output",
+                str(tmp_path / "bad.data"),
+            ]
+        )
+        != 0
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("sinternet: error:") and "h0 spread" in err[0]

@@ -120,8 +120,9 @@ def test_contact_network_is_isotropic(layers: list[Packing]) -> None:
     # an anisotropic network shows up: stretch x by 1 % (the contacts along x open) and
     # squeeze y by 3 % (near pairs along y touch)
     p = layers[0]
-    strained = Packing(p.positions * [1.01, 0.97], p.radii, p.circle_diameter, None,
-                       "test", p.h0_over_R)
+    strained = Packing(
+        p.positions * [1.01, 0.97], p.radii, p.circle_diameter, None, "test", p.h0_over_R
+    )
     assert fabric_anisotropy(strained) > 0.3
 
 
@@ -129,15 +130,15 @@ def test_contact_network_is_isotropic(layers: list[Packing]) -> None:
 def test_g_of_r_is_amorphous(layers: list[Packing], lattice: Packing) -> None:
     edges = np.linspace(0.5, 5.0, 91)
     mid = 0.5 * (edges[1:] + edges[:-1])
-    between = (mid > 1.15) & (mid < 1.6)   # between the lattice's first and second shells
+    between = (mid > 1.15) & (mid < 1.6)  # between the lattice's first and second shells
     far = (mid > 3.0) & (mid < 5.0)
     g_lat = g_of_r(lattice, edges)
-    assert g_lat[between].max() == 0.0      # the triangular lattice has no pair there
+    assert g_lat[between].max() == 0.0  # the triangular lattice has no pair there
     for p in layers:
         g = g_of_r(p, edges)
         first = mid[np.argmax(g)]
-        assert 0.95 <= first <= 1.05        # contact peak at 2R (bins of 0.05)
-        assert g[between].mean() > 0.25     # a continuum between the shells (measured ~0.4)
+        assert 0.95 <= first <= 1.05  # contact peak at 2R (bins of 0.05)
+        assert g[between].mean() > 0.25  # a continuum between the shells (measured ~0.4)
         # the order decays: beyond 3 diameters g stays near 1 (the lattice keeps its peaks)
         assert np.abs(g[far] - np.mean(g[far])).max() < 0.6
     assert np.abs(g_lat[far] - np.mean(g_lat[far])).max() > 2.0
@@ -149,7 +150,7 @@ def test_area_fraction_necks_and_seed(layers: list[Packing]) -> None:
         assert p.area_fraction == pytest.approx(0.80, rel=1e-12)
         i, j, d = _pairs(p)
         h = p.radii[i] + p.radii[j] - np.hypot(d[:, 0], d[:, 1])
-        x = h[h > 0] / p.radii[0] / 1e-3   # R_p = R for equal discs
+        x = h[h > 0] / p.radii[0] / 1e-3  # R_p = R for equal discs
         assert 0.9 <= x.min() and x.max() <= 1.1
         assert np.all(np.hypot(*p.positions.T) + p.radii <= p.circle_radius)
     again = make_preset("paper500", seed=1)
@@ -157,8 +158,10 @@ def test_area_fraction_necks_and_seed(layers: list[Packing]) -> None:
     assert not np.allclose(layers[0].positions, layers[1].positions)
 
 
-@pytest.mark.skipif(os.environ.get("SINTERNET_BIG_PACKING") != "1",
-                    reason="100 000-disc smoke test: set SINTERNET_BIG_PACKING=1")
+@pytest.mark.skipif(
+    os.environ.get("SINTERNET_BIG_PACKING") != "1",
+    reason="100 000-disc smoke test: set SINTERNET_BIG_PACKING=1",
+)
 def test_hundred_thousand_discs() -> None:
     p = random_packing(n=100_000, radius=127e-6, area_fraction=0.80, seed=0)
     s = p.stats()

@@ -10,8 +10,15 @@ from sinternet.physics import COPPER
 GOOD_COEFF = f"pair_coeff * * {COPPER.pair_coeff_args()}"
 
 
-def script(units="si", atom_style="sphere", comm="comm_modify vel yes", style="pair_style sinter/coble",
-           coeff=GOOD_COEFF, ntypes=1, run="run 1"):
+def script(
+    units="si",
+    atom_style="sphere",
+    comm="comm_modify vel yes",
+    style="pair_style sinter/coble",
+    coeff=GOOD_COEFF,
+    ntypes=1,
+    run="run 1",
+):
     if atom_style == "sphere":
         particles = "set type 1 diameter 2.54e-4\nset type 1 mass 1.0"
     else:
@@ -37,28 +44,53 @@ CASES = {
     "atom style without radius": (script(atom_style="atomic"), "atom_style sphere"),
     "ghost velocities off": (script(comm="comm_modify vel no"), "comm_modify vel yes"),
     "units not si": (script(units="metal"), "units si"),
-    "missing keyword": (script(coeff=GOOD_COEFF.replace(" eta 0.001", "")), "missing keyword 'eta'"),
+    "missing keyword": (
+        script(coeff=GOOD_COEFF.replace(" eta 0.001", "")),
+        "missing keyword 'eta'",
+    ),
     "unknown keyword": (script(coeff=GOOD_COEFF + " viscosity 2"), "unknown keyword 'viscosity'"),
-    "non-numeric value": (script(coeff=GOOD_COEFF.replace("gamma 1.72", "gamma hot")),
-                          "Expected floating point parameter instead of 'hot'"),
-    "keyword without value": (script(coeff="pair_coeff * * temperature"), "keyword 'temperature' needs a value"),
+    "non-numeric value": (
+        script(coeff=GOOD_COEFF.replace("gamma 1.72", "gamma hot")),
+        "Expected floating point parameter instead of 'hot'",
+    ),
+    "keyword without value": (
+        script(coeff="pair_coeff * * temperature"),
+        "keyword 'temperature' needs a value",
+    ),
     "keyword twice": (script(coeff=GOOD_COEFF + " eta 0"), "keyword 'eta' given twice"),
-    "temperature zero": (script(coeff=GOOD_COEFF.replace("temperature 1300.0", "temperature 0")),
-                         "temperature must be > 0 K"),
-    "negative temperature": (script(coeff=GOOD_COEFF.replace("temperature 1300.0", "temperature -5")),
-                             "temperature must be > 0 K"),
+    "temperature zero": (
+        script(coeff=GOOD_COEFF.replace("temperature 1300.0", "temperature 0")),
+        "temperature must be > 0 K",
+    ),
+    "negative temperature": (
+        script(coeff=GOOD_COEFF.replace("temperature 1300.0", "temperature -5")),
+        "temperature must be > 0 K",
+    ),
     "dDb0 zero": (script(coeff=GOOD_COEFF.replace("dDb0 5.12e-15", "dDb0 0")), "dDb0 must be > 0"),
-    "omega negative": (script(coeff=GOOD_COEFF.replace("omega 1.18e-29", "omega -1e-29")), "omega must be > 0"),
+    "omega negative": (
+        script(coeff=GOOD_COEFF.replace("omega 1.18e-29", "omega -1e-29")),
+        "omega must be > 0",
+    ),
     "gamma zero": (script(coeff=GOOD_COEFF.replace("gamma 1.72", "gamma 0")), "gamma must be > 0"),
     "Qb negative": (script(coeff=GOOD_COEFF.replace("Qb 105000.0", "Qb -1")), "Qb must be >= 0"),
     "eta negative": (script(coeff=GOOD_COEFF.replace("eta 0.001", "eta -0.1")), "eta must be >= 0"),
     "type out of range": (script(coeff=GOOD_COEFF.replace("* *", "1 3")), "out of bounds"),
     "coefficients not set": (script(coeff=""), "All pair coeffs are not set"),
-    "unlike types not mixed": (script(coeff=GOOD_COEFF.replace("* *", "1 1") + "\n"
-                                      + GOOD_COEFF.replace("* *", "2 2"), ntypes=2),
-                               "coefficients for atom types 1 2 are not set"),
-    "unknown pair_style setting": (script(style="pair_style sinter/coble 0.5"), "unknown keyword '0.5'"),
-    "amin out of range": (script(style="pair_style sinter/coble amin 2"), "amin is the minimum neck radius"),
+    "unlike types not mixed": (
+        script(
+            coeff=GOOD_COEFF.replace("* *", "1 1") + "\n" + GOOD_COEFF.replace("* *", "2 2"),
+            ntypes=2,
+        ),
+        "coefficients for atom types 1 2 are not set",
+    ),
+    "unknown pair_style setting": (
+        script(style="pair_style sinter/coble 0.5"),
+        "unknown keyword '0.5'",
+    ),
+    "amin out of range": (
+        script(style="pair_style sinter/coble amin 2"),
+        "amin is the minimum neck radius",
+    ),
 }
 
 

@@ -28,15 +28,21 @@ def setup_commands(newton: str = "on") -> str:
     rng = np.random.default_rng(11)
     x = hex_patch(60, R, 0.02 * R, 0.01 * R, seed=11)
     radii = R * rng.uniform(0.95, 1.05, size=len(x))
-    return (HEADER_2D + f"newton {newton}\n" + box_command(4e-3)
-            + atoms_commands(x, radii, mass=2e11) + pair_lines()
-            + "neighbor 2e-5 bin\nneigh_modify every 1 delay 0 check yes\n"
-            "fix 1 all nve/sphere\nfix 2 all enforce2d\ntimestep 1.0\n"
-            "thermo 500\nthermo_style custom step time ke press\n")
+    return (
+        HEADER_2D
+        + f"newton {newton}\n"
+        + box_command(4e-3)
+        + atoms_commands(x, radii, mass=2e11)
+        + pair_lines()
+        + "neighbor 2e-5 bin\nneigh_modify every 1 delay 0 check yes\n"
+        "fix 1 all nve/sphere\nfix 2 all enforce2d\ntimestep 1.0\n"
+        "thermo 500\nthermo_style custom step time ke press\n"
+    )
 
 
-FINAL = ("write_dump all custom final.dump id x y vx vy omegaz fx fy modify sort id "
-         "format float %.17g\n")
+FINAL = (
+    "write_dump all custom final.dump id x y vx vy omegaz fx fy modify sort id format float %.17g\n"
+)
 
 
 def final_state(tmp_path, name, script, np_ranks=1):
@@ -46,7 +52,7 @@ def final_state(tmp_path, name, script, np_ranks=1):
     return read_custom_dump(d / "final.dump")
 
 
-INITIAL = ("write_dump all custom initial.dump id x y modify sort id format float %.17g\n")
+INITIAL = "write_dump all custom initial.dump id x y modify sort id format float %.17g\n"
 
 
 def rel_diff(a, b, key, origin=None):
@@ -69,7 +75,9 @@ def reference(tmp_path_factory):
 
 def test_reference_moves(reference):
     """The comparison means something: the patch moved (by ~1e-5 R in 1000 s at these late-stage necks)."""
-    disp = np.hypot(reference["x"] - reference["initial"]["x"], reference["y"] - reference["initial"]["y"])
+    disp = np.hypot(
+        reference["x"] - reference["initial"]["x"], reference["y"] - reference["initial"]["y"]
+    )
     assert disp.max() > 1e-5 * R
 
 
@@ -86,7 +94,9 @@ def test_newton_off_equals_newton_on(tmp_path, reference):
 
 
 def test_two_ranks_equal_one(tmp_path, reference):
-    other = final_state(tmp_path, "mpi2", setup_commands("on") + f"run {STEPS}\n" + FINAL, np_ranks=2)
+    other = final_state(
+        tmp_path, "mpi2", setup_commands("on") + f"run {STEPS}\n" + FINAL, np_ranks=2
+    )
     assert len(other["id"]) == len(reference["id"])
     compare(reference, other, 1e-9)
 
@@ -101,11 +111,15 @@ def test_restart_split_equals_unbroken(tmp_path, reference):
     """
     d = tmp_path / "split"
     d.mkdir()
-    run_lmp(setup_commands("on") + f"run {STEPS // 2}\nwrite_restart half.restart\n", d, name="in.a")
-    second = ("read_restart half.restart\ncomm_modify vel yes\nneighbor 2e-5 bin\n"
-              "neigh_modify every 1 delay 0 check yes\n"
-              "fix 1 all nve/sphere\nfix 2 all enforce2d\ntimestep 1.0\n"
-              f"run {STEPS // 2}\n" + FINAL)
+    run_lmp(
+        setup_commands("on") + f"run {STEPS // 2}\nwrite_restart half.restart\n", d, name="in.a"
+    )
+    second = (
+        "read_restart half.restart\ncomm_modify vel yes\nneighbor 2e-5 bin\n"
+        "neigh_modify every 1 delay 0 check yes\n"
+        "fix 1 all nve/sphere\nfix 2 all enforce2d\ntimestep 1.0\n"
+        f"run {STEPS // 2}\n" + FINAL
+    )
     run_lmp(second, d, name="in.b", np_ranks=2)
     split = read_custom_dump(d / "final.dump")
     # pair style settings and coefficients came from the restart file (none were given)
@@ -114,17 +128,21 @@ def test_restart_split_equals_unbroken(tmp_path, reference):
         assert rel_diff(reference, split, key, reference["initial"]) <= 1e-5, key
 
 
-LOCAL = ("compute ids all property/local patom1 patom2\n"
-         "compute pc all pair/local p1 p2 p3 p4 p5\n"
-         "dump loc all local {every} contacts.dump c_ids[1] c_ids[2] c_pc[1] c_pc[2] c_pc[3] c_pc[4]\n"
-         "dump_modify loc format float %.17g\n")
+LOCAL = (
+    "compute ids all property/local patom1 patom2\n"
+    "compute pc all pair/local p1 p2 p3 p4 p5\n"
+    "dump loc all local {every} contacts.dump c_ids[1] c_ids[2] c_pc[1] c_pc[2] c_pc[3] c_pc[4]\n"
+    "dump_modify loc format float %.17g\n"
+)
 
 
 def contact_forces(d):
     """Last frame of contacts.dump as {(id1, id2): (N_s, |T_s|)} with id1 < id2."""
     c = read_local_dump(d / "contacts.dump")
-    keys = zip(np.minimum(c["c_ids[1]"], c["c_ids[2]"]).astype(int),
-               np.maximum(c["c_ids[1]"], c["c_ids[2]"]).astype(int))
+    keys = zip(
+        np.minimum(c["c_ids[1]"], c["c_ids[2]"]).astype(int),
+        np.maximum(c["c_ids[1]"], c["c_ids[2]"]).astype(int),
+    )
     return {k: (n, t) for k, n, t in zip(keys, c["c_pc[1]"], c["c_pc[2]"])}
 
 
@@ -136,7 +154,9 @@ def test_dumped_contact_forces_same_on_two_ranks(tmp_path, integrator):
     (overdamped), not a mix of updated owned and stale ghost velocities."""
     script = setup_commands("on")
     if integrator == "overdamped":
-        script = script.replace("fix 1 all nve/sphere", "fix 1 all sinter/overdamped tol 1e-12 adaptive 0")
+        script = script.replace(
+            "fix 1 all nve/sphere", "fix 1 all sinter/overdamped tol 1e-12 adaptive 0"
+        )
     script += LOCAL.format(every=50) + "run 200\n"
     forces = {}
     for ranks in (1, 2):

@@ -73,9 +73,14 @@ def test_two_particles_follow_closed_form(radii):
     h0 = 1e-3 * rp
     x = np.array([[-ri + h0 / 2, 0.0], [rj - h0 / 2, 0.0]])
     # mass scaling: m / c_n ~ 1e-3 s << the times compared (1..1000 s); dt well inside m / c_n
-    lmp = lammps_with(HEADER_2D + box_command(1e-3) + atoms_commands(x, np.array(radii), mass=1e4)
-                      + pair_lines() + "neighbor 1e-5 bin\nfix 1 all nve/sphere\nfix 2 all enforce2d\n"
-                      "timestep 2e-4\n")
+    lmp = lammps_with(
+        HEADER_2D
+        + box_command(1e-3)
+        + atoms_commands(x, np.array(radii), mass=1e4)
+        + pair_lines()
+        + "neighbor 1e-5 bin\nfix 1 all nve/sphere\nfix 2 all enforce2d\n"
+        "timestep 2e-4\n"
+    )
     t = 0.0
     for t_next in (1.0, 10.0, 100.0, 1000.0):
         lmp.command(f"run {int(round((t_next - t) / 2e-4))} pre no post no")
@@ -103,13 +108,20 @@ def cluster_instance(dim=2, newton="on"):
     z = None
     header = HEADER_2D
     if dim == 3:
-        header = HEADER_2D.replace("dimension 2", "dimension 3").replace("boundary f f p", "boundary f f f")
+        header = HEADER_2D.replace("dimension 2", "dimension 3").replace(
+            "boundary f f p", "boundary f f f"
+        )
         z = np.random.default_rng(5).uniform(-0.05 * R, 0.05 * R, size=len(radii))
         v[:, 2] = np.random.default_rng(6).normal(scale=1e-9, size=len(radii))
         w = np.random.default_rng(7).normal(scale=1e-5, size=(len(radii), 3))
-    lmp = lammps_with(header + f"newton {newton}\n" + box_command(3e-3, zhalf=3e-3, dim=dim)
-                      + atoms_commands(x, radii, v=v, w=w, mass=1e9, z=z) + pair_lines()
-                      + "neighbor 2e-5 bin\nrun 0 post no\n")
+    lmp = lammps_with(
+        header
+        + f"newton {newton}\n"
+        + box_command(3e-3, zhalf=3e-3, dim=dim)
+        + atoms_commands(x, radii, v=v, w=w, mass=1e9, z=z)
+        + pair_lines()
+        + "neighbor 2e-5 bin\nrun 0 post no\n"
+    )
     return lmp, x, radii, v, w, z
 
 
@@ -140,8 +152,9 @@ def test_forces_match_independent_sum_over_contacts(dim):
     for i in range(n):
         for j in range(i + 1, n):
             if np.linalg.norm(x[i] - x[j]) < radii[i] + radii[j]:
-                Fi, ti, tj, *_ = expected_pair_forces(x[i], x[j], radii[i], radii[j], v[i], v[j],
-                                                      w[i], w[j])
+                Fi, ti, tj, *_ = expected_pair_forces(
+                    x[i], x[j], radii[i], radii[j], v[i], v[j], w[i], w[j]
+                )
                 f_exp[i] += Fi
                 f_exp[j] -= Fi
                 t_exp[i] += ti
@@ -149,8 +162,9 @@ def test_forces_match_independent_sum_over_contacts(dim):
                 contacts += 1
     assert contacts > n  # a contact-rich patch
     np.testing.assert_allclose(by_id(lmp, "f"), f_exp, rtol=1e-9, atol=1e-12 * np.abs(f_exp).max())
-    np.testing.assert_allclose(by_id(lmp, "torque"), t_exp, rtol=1e-9,
-                               atol=1e-12 * np.abs(t_exp).max())
+    np.testing.assert_allclose(
+        by_id(lmp, "torque"), t_exp, rtol=1e-9, atol=1e-12 * np.abs(t_exp).max()
+    )
     lmp.close()
 
 
@@ -170,9 +184,13 @@ def test_tangential_force_by_hand(motion):
         # neck at l = r/2 from both centres; n = -x (from 2 to 1): the neck material of 1 moves at
         # w l (z cross x) = +w l y, that of 2 at -w l y, so 1 slips by 2 w l relative to 2
         slip = (R - h / 2) * 2e-5
-    lmp = lammps_with(HEADER_2D + box_command(1e-3) + atoms_commands(x, np.array([R, R]), v=v, w=w,
-                                                                     mass=1.0) + pair_lines()
-                      + "neighbor 1e-5 bin\nrun 0 post no\n")
+    lmp = lammps_with(
+        HEADER_2D
+        + box_command(1e-3)
+        + atoms_commands(x, np.array([R, R]), v=v, w=w, mass=1.0)
+        + pair_lines()
+        + "neighbor 1e-5 bin\nrun 0 post no\n"
+    )
     f = by_id(lmp, "f")
     tq = by_id(lmp, "torque")
     a2 = 2 * h * R
@@ -194,18 +212,24 @@ def test_pair_local_values_equal_applied_forces(tmp_path):
     x = np.array([[-R * 0.999, 0.0], [R * 0.999, 0.0]])
     v = np.array([[2e-9, 1e-9, 0.0], [-1e-9, 3e-9, 0.0]])
     w = np.array([[0.0, 0.0, 2e-5], [0.0, 0.0, -1e-5]])
-    lmp = lammps_with(HEADER_2D + box_command(1e-3) + atoms_commands(x, np.array([R, R]), v=v, w=w,
-                                                                     mass=1.0) + pair_lines()
-                      + "neighbor 1e-5 bin\n"
-                      "compute pc all pair/local dist p1 p2 p3 p4 p5 cutoff radius\n"
-                      "compute ids all property/local patom1 patom2 cutoff radius\n"
-                      "run 0 post no\n")
+    lmp = lammps_with(
+        HEADER_2D
+        + box_command(1e-3)
+        + atoms_commands(x, np.array([R, R]), v=v, w=w, mass=1.0)
+        + pair_lines()
+        + "neighbor 1e-5 bin\n"
+        "compute pc all pair/local dist p1 p2 p3 p4 p5 cutoff radius\n"
+        "compute ids all property/local patom1 patom2 cutoff radius\n"
+        "run 0 post no\n"
+    )
     loc = np.array(lmp.numpy.extract_compute("pc", 2, 2))  # local array
     ids = np.array(lmp.numpy.extract_compute("ids", 2, 2))
     assert loc.shape == (1, 6)
     xs, vs, ws = by_id(lmp, "x"), by_id(lmp, "v"), by_id(lmp, "omega")
     i, j = int(ids[0, 0]) - 1, int(ids[0, 1]) - 1
-    Fi, _, _, Ns, Ts, a, h, hdot = expected_pair_forces(xs[i], xs[j], R, R, vs[i], vs[j], ws[i], ws[j])
+    Fi, _, _, Ns, Ts, a, h, hdot = expected_pair_forces(
+        xs[i], xs[j], R, R, vs[i], vs[j], ws[i], ws[j]
+    )
     f = by_id(lmp, "f")
     np.testing.assert_allclose(f[i], Fi, rtol=1e-12, atol=1e-20)
     n = (xs[i] - xs[j]) / np.linalg.norm(xs[i] - xs[j])
@@ -224,9 +248,14 @@ def test_virial_gives_layer_stress():
     """compute pressure (virial only) equals -sum(r_ij . F_ij) / (d V) for one contact."""
     h = 2e-3 * R
     x = np.array([[-R + h / 2, 0.0], [R - h / 2, 0.0]])
-    lmp = lammps_with(HEADER_2D + box_command(1e-3) + atoms_commands(x, np.array([R, R]), mass=1.0)
-                      + pair_lines() + "neighbor 1e-5 bin\ncompute p all pressure NULL virial\n"
-                      "thermo_style custom step c_p c_p[1] c_p[2]\nrun 0 post no\n")
+    lmp = lammps_with(
+        HEADER_2D
+        + box_command(1e-3)
+        + atoms_commands(x, np.array([R, R]), mass=1.0)
+        + pair_lines()
+        + "neighbor 1e-5 bin\ncompute p all pressure NULL virial\n"
+        "thermo_style custom step c_p c_p[1] c_p[2]\nrun 0 post no\n"
+    )
     f = by_id(lmp, "f")
     xs = by_id(lmp, "x")
     area = (2e-3) ** 2  # 2d: "volume" is the box area
@@ -240,12 +269,16 @@ def test_fix_adapt_heating_changes_the_law():
     """extract('temperature') lets fix adapt change T; forces follow Delta_b(T)."""
     x = np.array([[-R * 0.999, 0.0], [R * 0.999, 0.0]])
     v = np.array([[1e-9, 0.0, 0.0], [-1e-9, 0.0, 0.0]])
-    lmp = lammps_with(HEADER_2D + box_command(1e-3) + atoms_commands(x, np.array([R, R]), v=v,
-                                                                     mass=1e30)
-                      + pair_lines() + "neighbor 1e-5 bin\n"
-                      "variable T equal 1100\n"
-                      "fix heat all adapt 1 pair sinter/coble temperature * * v_T\n"
-                      "fix 1 all nve/sphere\nrun 1 post no\n")
+    lmp = lammps_with(
+        HEADER_2D
+        + box_command(1e-3)
+        + atoms_commands(x, np.array([R, R]), v=v, mass=1e30)
+        + pair_lines()
+        + "neighbor 1e-5 bin\n"
+        "variable T equal 1100\n"
+        "fix heat all adapt 1 pair sinter/coble temperature * * v_T\n"
+        "fix 1 all nve/sphere\nrun 1 post no\n"
+    )
     xs, vs = by_id(lmp, "x"), by_id(lmp, "v")
     m = Material(temperature=1100.0)
     Fi, *_ = expected_pair_forces(xs[0], xs[1], R, R, vs[0], vs[1], np.zeros(3), np.zeros(3), m)

@@ -19,11 +19,13 @@ def test_pipeline_packing_keeps_the_area_fraction():
     opts = cli.pipeline_packing("paper500", 32000)
     # the paper's layer: 500 discs of 127 um in a circle of 6.35 mm
     assert opts["n"] == 32000 and opts["area_fraction"] == pytest.approx(
-        500 * 127e-6**2 / (0.5 * 6.35e-3) ** 2)
+        500 * 127e-6**2 / (0.5 * 6.35e-3) ** 2
+    )
     assert opts["area_fraction"] == pytest.approx(0.80, abs=1e-9)
     p = PRESETS["random50"]
     assert cli.pipeline_packing("random50", 60)["area_fraction"] == pytest.approx(
-        p["n"] * p["radius"] ** 2 / (0.5 * p["circle_diameter"]) ** 2)
+        p["n"] * p["radius"] ** 2 / (0.5 * p["circle_diameter"]) ** 2
+    )
 
 
 def test_pipeline_config_names_the_size():
@@ -40,9 +42,28 @@ def test_pipeline_n_end_to_end(tmp_path):
     packing has 60 discs in a circle sqrt(60/50) times the preset's."""
     pytest.importorskip("sinternet.analyze")
     out = tmp_path / "pipe"
-    cmd = [sys.executable, "-m", "sinternet.cli", "pipeline", "--output", str(out), "--preset",
-           "random50", "--n", "60", "--tend", "200", "--frames", "2", "--np", "1",
-           "--integrator", "overdamped", "--no-refine", "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "sinternet.cli",
+        "pipeline",
+        "--output",
+        str(out),
+        "--preset",
+        "random50",
+        "--n",
+        "60",
+        "--tend",
+        "200",
+        "--frames",
+        "2",
+        "--np",
+        "1",
+        "--integrator",
+        "overdamped",
+        "--no-refine",
+        "--quiet",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     meta = json.loads((out / "packing.json").read_text())

@@ -57,8 +57,10 @@ def test_contact_network_fills_polygons(tmp_path):
 
 def test_animation_writes_a_gif(tmp_path):
     pos, radius, i, j, N_s = _square()
-    frames = [{"pos": pos, "radius": radius, "i": i, "j": j, "N_s": N_s * s, "title": str(s)}
-              for s in (1.0, -1.0, 2.0)]
+    frames = [
+        {"pos": pos, "radius": radius, "i": i, "j": j, "N_s": N_s * s, "title": str(s)}
+        for s in (1.0, -1.0, 2.0)
+    ]
     path = plots.animate_force_network(frames, tmp_path / "a.gif", dpi=40)
     PIL = pytest.importorskip("PIL.Image")
     with PIL.open(path) as im:

@@ -29,15 +29,21 @@ def test_entry_point_names_the_plugin_directory():
     assert len(ours) == 1
     directory = Path(ours[0].load()())
     files = [p.name for p in directory.iterdir()]
-    assert "sinternetplugin.so" in files and all(not f.endswith("plugin.so") or f == "sinternetplugin.so"
-                                                 for f in files)
+    assert "sinternetplugin.so" in files and all(
+        not f.endswith("plugin.so") or f == "sinternetplugin.so" for f in files
+    )
     assert Path(sinternet.plugin_path()).parent == directory
 
 
 def test_lmp_command_autoloads_the_plugin(tmp_path):
     (tmp_path / "in.x").write_text(SCRIPT.format(load=""))
-    proc = subprocess.run([executable("lmp"), "-in", "in.x", "-log", "none"], cwd=tmp_path,
-                          capture_output=True, text=True, env=subprocess_env())
+    proc = subprocess.run(
+        [executable("lmp"), "-in", "in.x", "-log", "none"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=subprocess_env(),
+    )
     assert proc.returncode == 0, proc.stdout
     assert "pair style plugin sinter/coble" in proc.stdout
 
@@ -50,12 +56,22 @@ def test_plugin_load_with_the_bare_binary(tmp_path):
     mpich_lib = next(p for p in md.files("mpich") if p.name == "libmpi.so.12").locate().parent
     env["LD_LIBRARY_PATH"] = f"{Path(mpich_lib).resolve()}:{env.get('LD_LIBRARY_PATH', '')}"
     (tmp_path / "in.y").write_text(SCRIPT.format(load=""))
-    bare = subprocess.run([str(binary), "-in", "in.y", "-log", "none"], cwd=tmp_path,
-                          capture_output=True, text=True, env=env)
+    bare = subprocess.run(
+        [str(binary), "-in", "in.y", "-log", "none"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert bare.returncode != 0  # without loading it, LAMMPS does not know the style
     (tmp_path / "in.z").write_text(SCRIPT.format(load=f"plugin load {sinternet.plugin_path()}"))
-    loaded = subprocess.run([str(binary), "-in", "in.z", "-log", "none"], cwd=tmp_path,
-                            capture_output=True, text=True, env=env)
+    loaded = subprocess.run(
+        [str(binary), "-in", "in.z", "-log", "none"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert loaded.returncode == 0, loaded.stdout + loaded.stderr
     assert "pair style plugin sinter/coble" in loaded.stdout
 

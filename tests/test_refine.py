@@ -31,8 +31,14 @@ def coarse(tmp_path_factory) -> Path:
     """The 50-disc benchmark, explicit, 31 coarse frames, restart files every 2000 steps."""
     d = tmp_path_factory.mktemp("refine")
     data = write_preset("random50", d / "random50.data")
-    cfg = write_config(d / "r50.toml", data, tend=TEND, mass="auto", dump_every=DUMP_EVERY,
-                       restart_every=RESTART_EVERY)
+    cfg = write_config(
+        d / "r50.toml",
+        data,
+        tend=TEND,
+        mass="auto",
+        dump_every=DUMP_EVERY,
+        restart_every=RESTART_EVERY,
+    )
     sinternet("run", cfg, "--output", d / "run", "--quiet")
     analyze_run(d / "run", d / "run" / "network.h5", progress=False)
     return d / "run"
@@ -57,8 +63,14 @@ def _sorted_rows(rows: np.ndarray, cols: list[str], key: str = "id") -> np.ndarr
 # ---------------------------------------------------------------------------------------------
 def test_dense_rerun_reproduces_the_coarse_frames(coarse, tmp_path):
     s0, s1 = 5000, 7000
-    info = refine.rerun_window(coarse, tmp_path / "w", (s0, s1), (float(s0), float(s1)),
-                               frames=20, coarse_steps=range(0, int(TEND) + 1, DUMP_EVERY))
+    info = refine.rerun_window(
+        coarse,
+        tmp_path / "w",
+        (s0, s1),
+        (float(s0), float(s1)),
+        frames=20,
+        coarse_steps=range(0, int(TEND) + 1, DUMP_EVERY),
+    )
     assert info["start"] == "restart.4000" and info["lead_in_steps"] == 1000
     ca, cc = _by_step(coarse / "atoms.dump"), _by_step(coarse / "contacts.dump")
     da, dc = _by_step(tmp_path / "w" / "atoms.dump"), _by_step(tmp_path / "w" / "contacts.dump")
@@ -104,8 +116,9 @@ def test_window_before_the_first_restart_reruns_from_the_data_bit_for_bit(coarse
 
 
 def test_rerun_on_two_ranks(coarse, tmp_path):
-    info = refine.rerun_window(coarse, tmp_path / "w", (5000, 7000), (5000.0, 7000.0),
-                               frames=4, np=2)
+    info = refine.rerun_window(
+        coarse, tmp_path / "w", (5000, 7000), (5000.0, 7000.0), frames=4, np=2
+    )
     assert info["ranks"] == 2 and info["end_step"] == 7000
     ref, got = _by_step(coarse / "atoms.dump"), _by_step(tmp_path / "w" / "atoms.dump")
     assert sorted(got) == [5000, 5500, 6000, 6500, 7000]
@@ -146,8 +159,9 @@ def test_dense_schedule_times():
     assert np.all(np.diff(pts) > 0) and np.diff(pts).max() <= (3002.1 - 1000.987) / 20 * 1.0001
     for x in np.linspace(900.0, 3002.1, 157):
         later = pts[pts > x]
-        assert _formula_next(sched, x) == pytest.approx(later[0] if len(later) else
-                                                        3002.1 + 2001.113, rel=1e-15)
+        assert _formula_next(sched, x) == pytest.approx(
+            later[0] if len(later) else 3002.1 + 2001.113, rel=1e-15
+        )
     with pytest.raises(refine.UserError):
         refine.dense_schedule("time", 5.0, 5.0, 10)
     with pytest.raises(refine.UserError):
@@ -156,21 +170,35 @@ def test_dense_schedule_times():
 
 def test_overdamped_window_frames_by_time(tmp_path):
     data = write_preset("random50", tmp_path / "r50.data")
-    cfg = write_config(tmp_path / "od.toml", data, integrator="overdamped", tend=6000.0,
-                       frames=6, mass=2e10, restart_every=50)
+    cfg = write_config(
+        tmp_path / "od.toml",
+        data,
+        integrator="overdamped",
+        tend=6000.0,
+        frames=6,
+        mass=2e10,
+        restart_every=50,
+    )
     sinternet("run", cfg, "--output", tmp_path / "od", "--quiet")
     times = [float(x) for x in _dump_times(tmp_path / "od" / "contacts.dump")]
     steps = sorted(_by_step(tmp_path / "od" / "contacts.dump"))
     t0, t1 = times[2], times[4]
-    info = refine.rerun_window(tmp_path / "od", tmp_path / "w", (steps[2], steps[4]), (t0, t1),
-                               frames=20, coarse_times=times)
+    info = refine.rerun_window(
+        tmp_path / "od",
+        tmp_path / "w",
+        (steps[2], steps[4]),
+        (t0, t1),
+        frames=20,
+        coarse_times=times,
+    )
     assert info["mode"] == "time" and info["start"].startswith("restart.")
     dense = _dump_times(tmp_path / "w" / "contacts.dump")
     # the adaptive fix lands on every scheduled time (in.sinter's landevery, chosen by the
     # re-run so that the dense points are its multiples): 21 frames, every 100 s
     np.testing.assert_allclose(dense, np.linspace(t0, t1, 21), rtol=1e-12)
-    agree = refine.compare_with_coarse(tmp_path / "od", tmp_path / "w", (steps[2], steps[4]),
-                                       info["start_step"], "time")
+    agree = refine.compare_with_coarse(
+        tmp_path / "od", tmp_path / "w", (steps[2], steps[4]), info["start_step"], "time"
+    )
     # the overdamped fix restarts with an Euler step and its own steps: agreement to the
     # integration accuracy (measured <= 4e-5 R over the three coarse frames; the defaults'
     # own error on this layer is 3.2e-4 R at 5000 s, test_driver_overdamped)
@@ -186,12 +214,12 @@ def _dump_times(path: Path) -> np.ndarray:
 R_FAKE = 1e-5
 NX, NY = 10, 6
 # particle rows of the patch (index = iy * NX + ix); atom id = index + 1
-CHAIN_KEEP = [(0, 1), (1, 2)]            # high in every frame: a chain that lives on
+CHAIN_KEEP = [(0, 1), (1, 2)]  # high in every frame: a chain that lives on
 CHAIN_DECAY = [(20, 21), (21, 22), (22, 23)]  # high in frames 0-3, then not: decays
-CROSSING = (46, 47)                      # low in frames 0-4, high from frame 5
-NEW_HIGH = (42, 43)                      # absent in frames 0-5, appears high in frame 6
-PAIR_DROP = (7, 8)                       # high in frames 0-2, then low (2 particles: no chain)
-NEW_LOW = (56, 57)                       # absent in frames 0-3, appears low in frame 4
+CROSSING = (46, 47)  # low in frames 0-4, high from frame 5
+NEW_HIGH = (42, 43)  # absent in frames 0-5, appears high in frame 6
+PAIR_DROP = (7, 8)  # high in frames 0-2, then low (2 particles: no chain)
+NEW_LOW = (56, 57)  # absent in frames 0-3, appears low in frame 4
 N_FRAMES = 8
 
 
@@ -280,11 +308,14 @@ def _copy_run(src: Path, dst: Path, drop: str) -> Path:
     return dst
 
 
-@pytest.mark.parametrize("drop,message", [
-    ("network.h5", "run 'sinternet analyze"),
-    ("restart.*", "run.restart_every"),
-    ("config.toml", "not a sinternet run directory"),
-])
+@pytest.mark.parametrize(
+    "drop,message",
+    [
+        ("network.h5", "run 'sinternet analyze"),
+        ("restart.*", "run.restart_every"),
+        ("config.toml", "not a sinternet run directory"),
+    ],
+)
 def test_refine_user_errors_name_the_fix(coarse, tmp_path, capsys, drop, message):
     run = _copy_run(coarse, tmp_path / "run", drop)
     assert cli.main(["refine", str(run)]) == 2
@@ -294,9 +325,11 @@ def test_refine_user_errors_name_the_fix(coarse, tmp_path, capsys, drop, message
 
 
 def test_refine_bad_arguments_are_one_line(coarse, capsys):
-    for argv, message in ((["refine", str(coarse), "--kinds", "rings"], "unknown event kind"),
-                          (["refine", str(coarse), "--frames", "2"], "--frames must be"),
-                          (["refine", "/nonexistent/run"], "run directory not found")):
+    for argv, message in (
+        (["refine", str(coarse), "--kinds", "rings"], "unknown event kind"),
+        (["refine", str(coarse), "--frames", "2"], "--frames must be"),
+        (["refine", "/nonexistent/run"], "run directory not found"),
+    ):
         assert cli.main(argv) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err

@@ -28,11 +28,21 @@ def fake_f1(od_force: float = 1e-5, n_l2: float = 0.02) -> dict:
     rows = []
     for name in ("random50", "regular50"):
         for dt in (1.0, 0.1, 0.01):
-            rows.append({"benchmark": name, "dt": dt, "N_l2_vs_dt0.01": n_l2 if dt != 0.01 else 0.0,
-                         "high_jaccard_vs_dt0.01": 0.95, "mean_absN_Fs": 0.25,
-                         "pos_rms_rel_vs_overdamped": 0.4})
-    return {"rows": rows, "random50_overdamped": {"mean_absN_Fs": od_force},
-            "regular50_overdamped": {"mean_absN_Fs": 0.5 * od_force}}
+            rows.append(
+                {
+                    "benchmark": name,
+                    "dt": dt,
+                    "N_l2_vs_dt0.01": n_l2 if dt != 0.01 else 0.0,
+                    "high_jaccard_vs_dt0.01": 0.95,
+                    "mean_absN_Fs": 0.25,
+                    "pos_rms_rel_vs_overdamped": 0.4,
+                }
+            )
+    return {
+        "rows": rows,
+        "random50_overdamped": {"mean_absN_Fs": od_force},
+        "regular50_overdamped": {"mean_absN_Fs": 0.5 * od_force},
+    }
 
 
 def fake_f2(od_force: float = 1e-5) -> dict:
@@ -70,8 +80,10 @@ def hand_made_run(folder: Path, turns_repulsive: bool) -> dict:
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory) -> dict:
     base = tmp_path_factory.mktemp("claims")
-    return {"shift": hand_made_run(base / "shift", True),
-            "no_shift": hand_made_run(base / "no_shift", False)}
+    return {
+        "shift": hand_made_run(base / "shift", True),
+        "no_shift": hand_made_run(base / "no_shift", False),
+    }
 
 
 def by_key(rows: list[dict]) -> dict[str, dict]:
@@ -81,15 +93,21 @@ def by_key(rows: list[dict]) -> dict[str, dict]:
 
 
 def test_depends_on_inertia_from_two_verdicts():
-    assert cl.depends_on_inertia("holds", "does not hold: no rings") == \
-        "yes: holds with explicit DEM only"
-    assert cl.depends_on_inertia("does not hold", "holds") == \
-        "yes: holds with the overdamped integrator only"
+    assert (
+        cl.depends_on_inertia("holds", "does not hold: no rings")
+        == "yes: holds with explicit DEM only"
+    )
+    assert (
+        cl.depends_on_inertia("does not hold", "holds")
+        == "yes: holds with the overdamped integrator only"
+    )
     assert cl.depends_on_inertia("holds", "holds: trivially").startswith("no")
     assert cl.depends_on_inertia("does not hold", "does not hold") == "no: fails in both"
     assert cl.depends_on_inertia("holds", "not run") == "cannot tell: overdamped not run"
-    assert cl.depends_on_inertia("not tested: no new contacts", "holds") == \
-        "cannot tell: explicit DEM not tested"
+    assert (
+        cl.depends_on_inertia("not tested: no new contacts", "holds")
+        == "cannot tell: explicit DEM not tested"
+    )
     assert cl.verdict_class("does not hold: x") == cl.FAILS  # not mistaken for "holds"
 
 
@@ -114,10 +132,14 @@ def test_one_row_per_claim_with_both_integrators(two_runs):
     # static patch: nothing closes, no new contact -- neither run can decide these
     assert rows["fig9@1"]["explicit_verdict"].startswith(cl.NOT_TESTED)
     assert rows["fig9@1"]["depends_on_inertia"].startswith("cannot tell")
-    swapped = by_key(cl.claims_table(fake_f1(), fake_f2(), {"explicit": two_runs["no_shift"],
-                                                           "overdamped": two_runs["shift"]}))
-    assert swapped["fig4"]["depends_on_inertia"] == \
-        "yes: holds with the overdamped integrator only"
+    swapped = by_key(
+        cl.claims_table(
+            fake_f1(),
+            fake_f2(),
+            {"explicit": two_runs["no_shift"], "overdamped": two_runs["shift"]},
+        )
+    )
+    assert swapped["fig4"]["depends_on_inertia"] == "yes: holds with the overdamped integrator only"
     lines = cl.claims_markdown(list(rows.values())).splitlines()
     assert len(lines) == 2 + len(cl.CLAIMS)
     # eight cells in every row: the '|' inside values (<|N_s|>) is escaped
@@ -135,14 +157,19 @@ def test_missing_run_column_says_not_run(two_runs):
     assert only_od["fig4"]["explicit_verdict"] == cl.NOT_RUN
     assert only_od["fig4"]["overdamped_verdict"] == cl.HOLDS
     assert "| not run |" in cl.claims_markdown(list(only_od.values()))
-    assert [r["key"] for r in cl.claims_table(fake_f1(), fake_f2(), {})] == \
-        ["fig1", "fig2@1", "fig2@1.5", "fig2@2"]
+    assert [r["key"] for r in cl.claims_table(fake_f1(), fake_f2(), {})] == [
+        "fig1",
+        "fig2@1",
+        "fig2@1.5",
+        "fig2@2",
+    ]
 
 
 def test_evaluate_claims_from_run_folders_and_the_files_written(two_runs, tmp_path):
     ex, od = Path(two_runs["shift"]["h5"]).parent, Path(two_runs["no_shift"]["h5"]).parent
-    rows = by_key(cl.evaluate_claims(explicit=ex, overdamped=od,
-                                     fifty={"fig1": fake_f1(), "fig2": fake_f2()}))
+    rows = by_key(
+        cl.evaluate_claims(explicit=ex, overdamped=od, fifty={"fig1": fake_f1(), "fig2": fake_f2()})
+    )
     assert rows["fig4"]["depends_on_inertia"] == "yes: holds with explicit DEM only"
     md, js = cl.write_claims(list(rows.values()), tmp_path, {"explicit": str(ex)})
     assert md.read_text().count("\n| ") >= len(cl.CLAIMS)
@@ -156,6 +183,8 @@ def test_evaluate_claims_from_run_folders_and_the_files_written(two_runs, tmp_pa
 
     (tmp_path / "lay" / "explicit").mkdir(parents=True)
     (tmp_path / "lay" / "overdamped").mkdir()
-    assert resolve_runs(tmp_path / "lay", None) == (tmp_path / "lay" / "explicit",
-                                                    tmp_path / "lay" / "overdamped")
+    assert resolve_runs(tmp_path / "lay", None) == (
+        tmp_path / "lay" / "explicit",
+        tmp_path / "lay" / "overdamped",
+    )
     assert resolve_runs(ex, None) == (ex, None)

@@ -28,8 +28,12 @@ def tr(out):
 
 
 def _runs(summary, integrator=None, series=None):
-    return [q for q in summary["runs"] if (integrator is None or q["integrator"] == integrator)
-            and (series is None or q.get("series") == series)]
+    return [
+        q
+        for q in summary["runs"]
+        if (integrator is None or q["integrator"] == integrator)
+        and (series is None or q.get("series") == series)
+    ]
 
 
 def test_universal_transient_is_the_inertia_free_growth_late_and_one_swing():
@@ -60,8 +64,10 @@ def test_three_discs_geometry():
 
 
 def test_explicit_deviation_shrinks_monotonically_with_mass(tr):
-    rule = sorted([q for q in _runs(tr, "explicit", "rule mass") if q["status"] == "ok"],
-                  key=lambda q: q["mass"])
+    rule = sorted(
+        [q for q in _runs(tr, "explicit", "rule mass") if q["status"] == "ok"],
+        key=lambda q: q["mass"],
+    )
     assert len(rule) >= 3
     devs = [q["dev_max"] for q in rule]
     assert all(b > a for a, b in zip(devs, devs[1:])), devs
@@ -136,8 +142,9 @@ def test_free_chain_hinge_is_reported(tr):
     # 3e-3)
     lim, od = fc["explicit_limit_gap13_over_R"], fc["overdamped_gap13_over_R"]
     d2 = gaps[2] - gaps[1]
-    assert lim == pytest.approx(gaps[2] + d2 * (d2 / (gaps[1] - gaps[0]))
-                                / (1 - d2 / (gaps[1] - gaps[0])), rel=1e-12)
+    assert lim == pytest.approx(
+        gaps[2] + d2 * (d2 / (gaps[1] - gaps[0])) / (1 - d2 / (gaps[1] - gaps[0])), rel=1e-12
+    )
     assert abs(od - lim) < abs(gaps[2] - lim) and abs(od - lim) < 3e-6
     assert fc["overdamped_change_with_A"] < 1e-6
 
@@ -147,8 +154,9 @@ def test_run_three_discs_detects_an_unstable_explicit_step():
     R = r[0]
     c = physics.normal_viscosity(1e-3 * R, R)
     # bound 2 m / (z c) = 1e-3 s, run at 1 s
-    tr_ = report.run_three_discs(x, r, integrator="explicit", mass=1e-3 * c, dt=1.0, window=10.0,
-                                 t_max=50.0)
+    tr_ = report.run_three_discs(
+        x, r, integrator="explicit", mass=1e-3 * c, dt=1.0, window=10.0, t_max=50.0
+    )
     assert tr_.status == "unstable" and tr_.message
 
 

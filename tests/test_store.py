@@ -25,8 +25,17 @@ def run(tmp_path_factory):
     for k in range(4):
         p = pos + rng.normal(scale=1e-3 * R, size=pos.shape)
         use = pairs[: len(pairs) - 3 + k]  # one contact appears per frame
-        frames.append(df.frame(10 * k, p, R, use, rng.normal(size=len(use)) * 1e-6, rng=rng,
-                               vel=rng.normal(size=p.shape)))
+        frames.append(
+            df.frame(
+                10 * k,
+                p,
+                R,
+                use,
+                rng.normal(size=len(use)) * 1e-6,
+                rng=rng,
+                vel=rng.normal(size=p.shape),
+            )
+        )
     df.write_run(tmp / "run", frames, dt=1e-3)
     (tmp / "run" / "config.toml").write_text("[run]\nsteps = 30\n")
     out = tmp / "run.h5"
@@ -77,10 +86,11 @@ def test_faces_and_offsets_consistent(run):
         n_closed = f["series/faces_closed"][()]
         fo = f["faces/offsets"][()]
         closed = f["faces/closed"][()]
-        assert [int(closed[fo[k]:fo[k + 1]].sum()) for k in range(4)] == n_closed.tolist()
+        assert [int(closed[fo[k] : fo[k + 1]].sum()) for k in range(4)] == n_closed.tolist()
         pore = f["faces/pore_area"][()]
-        np.testing.assert_allclose([pore[fo[k]:fo[k + 1]].sum() for k in range(4)],
-                                   f["series/pore_area"][()])
+        np.testing.assert_allclose(
+            [pore[fo[k] : fo[k + 1]].sum() for k in range(4)], f["series/pore_area"][()]
+        )
         poly = f["series/polygons"][()]
         assert poly.sum(axis=1).tolist() == n_closed.tolist()
     faces = read_faces(out, 2)

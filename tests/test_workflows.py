@@ -78,7 +78,9 @@ def test_work_precision_rule_mass_and_overdamped_orders(wp):
 
 def test_work_precision_fixed_heavy_mass_is_inertia_dominated(out):
     rows = _rows(out / "work_precision" / "two_particles.csv")
-    heavy = [q for q in rows if q["series"] == "explicit, fixed m = 2e+10 kg" and q["status"] == "ok"]
+    heavy = [
+        q for q in rows if q["series"] == "explicit, fixed m = 2e+10 kg" and q["status"] == "ok"
+    ]
     assert heavy and min(q["error"] for q in heavy) > 0.1
     od = [q for q in rows if q["series"] == "overdamped, fixed dt" and q["status"] == "ok"]
     assert max(q["error"] for q in od if q["dt"] <= 1.0) < 1e-5
@@ -109,10 +111,15 @@ def test_stability_map_bound(stab, out):
     case = stab["cases"][0]
     assert case["n_below"] > 0 and case["n_above"] > 0
     assert case["well_below_all_stable"] and case["well_above_all_unstable"]
-    rows = [q for q in _rows(out / "stability" / "stability.csv")
-            if q["series"] == "explicit, scaled mass"]
-    assert {q["class"] for q in rows} >= {"unstable", "stable"} or \
-        {q["class"] for q in rows} >= {"unstable", "inertia"}
+    rows = [
+        q
+        for q in _rows(out / "stability" / "stability.csv")
+        if q["series"] == "explicit, scaled mass"
+    ]
+    assert {q["class"] for q in rows} >= {"unstable", "stable"} or {q["class"] for q in rows} >= {
+        "unstable",
+        "inertia",
+    }
     # the late bound falls as t^(-2/3) (c ∝ a^4 ∝ h^2, h ∝ t^(1/3))
     assert case["slope_bound_late"] == pytest.approx(-2.0 / 3.0, abs=0.05)
     assert (out / "stability" / "random50_stability_map.png").exists()
@@ -132,9 +139,12 @@ def test_stability_overdamped_on_the_same_dt(stab, out):
     # that names the safe step (below the refused dt, above the accepted ones) and 'adaptive'
     # (measured: dt 0.1 and 1 s run, 10 s is refused with "a timestep below 1.62")
     refused = [dt for dt in grid if fixed[dt]["class"] == "refused"]
-    assert all(fixed[dt]["class"] in ("stable", "inertia") and fixed[dt]["status"] == "ok"
-               for dt in grid if dt not in refused)
-    assert refused and refused[0] > grid[0] and refused == grid[grid.index(refused[0]):]
+    assert all(
+        fixed[dt]["class"] in ("stable", "inertia") and fixed[dt]["status"] == "ok"
+        for dt in grid
+        if dt not in refused
+    )
+    assert refused and refused[0] > grid[0] and refused == grid[grid.index(refused[0]) :]
     for dt in refused:
         msg = fixed[dt]["message"]
         safe = float(re.search(r"timestep below ([0-9.eE+-]+)", msg).group(1))
@@ -161,8 +171,10 @@ def test_stability_largest_dt_table(stab, out):
     assert set(by_method) == set(limits)
     for name, qs in by_method.items():
         qs = sorted(qs, key=lambda q: q["dt"])
-        for key, ok in (("largest_stable", lambda c: c not in ("unstable", "refused")),
-                        ("largest_accurate", lambda c: c == "stable")):
+        for key, ok in (
+            ("largest_stable", lambda c: c not in ("unstable", "refused")),
+            ("largest_accurate", lambda c: c == "stable"),
+        ):
             expect = float("nan")
             for q in qs:
                 if not ok(q["class"]):
@@ -241,7 +253,8 @@ def test_performance_pair_ratio_is_recomputed_from_raw_timings(tmp_path):
         assert _close(cells[key][col], ratio), (key, cells[key][col], ratio)
         assert by_key[key]["ratio"] == pytest.approx(ratio, rel=1e-12)
         assert by_key[key]["sinter_ns"] == pytest.approx(
-            s["loop_s"] / (s["atoms"] * s["steps"]) * 1e9, rel=1e-12)
+            s["loop_s"] / (s["atoms"] * s["steps"]) * 1e9, rel=1e-12
+        )
     # the growth table has one row per size, the figure exists
     _, growth = _table_with(text, "sinter/coble, 1 rank (ns)")
     assert sorted(int(r[0]) for r in growth) == sorted({q["atoms"] for q in raw})
@@ -278,7 +291,8 @@ def test_performance_run_packing_analysis_overdamped_tables(tmp_path):
     od = {(q["tend_s"], q["case"]): q for q in summ["overdamped"]}
     assert od[(run["tend_s"], "overdamped")]["goal"] == (
         run["overdamped"]["error"]["rms_dx_over_rms_displacement"] <= 0.01
-        and run["overdamped"]["loop_seconds"] <= 0.1 * run["explicit"]["loop_seconds"])
+        and run["overdamped"]["loop_seconds"] <= 0.1 * run["explicit"]["loop_seconds"]
+    )
 
 
 def test_performance_names_the_missing_benchmarks(tmp_path):
@@ -299,8 +313,7 @@ def test_performance_bad_layout_and_unknown_files(tmp_path):
     res.mkdir()
     (res / "bench_pair.json").write_text(json.dumps({"results": [{"atoms": 5, "ranks": 1}]}))
     (res / "bench_x.json").write_text(json.dumps({"results": [{"atoms": 5, "speed": {"x": 2.5}}]}))
-    (res / "bench_run.json").write_text(
-        (RESULTS / "bench_run.json").read_text())
+    (res / "bench_run.json").write_text((RESULTS / "bench_run.json").read_text())
     summ = report.study_performance(tmp_path / "rep", results=res, log=lambda m: None)
     assert "bench_pair.json" in summ["unreadable"] and "bench_pair" not in summ["missing"]
     assert summ["other_files"] == ["bench_x.json"] and len(summ["run"]) == 2
@@ -332,12 +345,22 @@ def test_paper_figures_from_a_run(out, tmp_path):
     _, z = report.initial_necks(x, r)
     h_end = physics.two_particle_overlap(1000.0, 1e-3 * R, R)
     mass = report.rule_mass(1.0, physics.normal_viscosity(h_end, R), z)
-    res = report.simulate(x, r, mass=mass, dt=1.0, times=list(np.arange(0, 1001, 100.0)[1:]),
-                          amin=report.AMIN, checks=1)
+    res = report.simulate(
+        x,
+        r,
+        mass=mass,
+        dt=1.0,
+        times=list(np.arange(0, 1001, 100.0)[1:]),
+        amin=report.AMIN,
+        checks=1,
+    )
     assert res.ok
     c0 = contact_pairs(x, r)
-    frames = [dumpfactory.frame(0, x, r, list(zip(c0.i, c0.j)),
-                                -physics.sintering_force(float(r[0])) * np.ones(len(c0)))]
+    frames = [
+        dumpfactory.frame(
+            0, x, r, list(zip(c0.i, c0.j)), -physics.sintering_force(float(r[0])) * np.ones(len(c0))
+        )
+    ]
     for s in res.snapshots:
         frames.append(dumpfactory.frame(s.step, s.pos, r, list(zip(s.id1, s.id2)), s.N_s))
     run = tmp_path / "run"
@@ -346,8 +369,12 @@ def test_paper_figures_from_a_run(out, tmp_path):
     summ = report.study_paper(out, fast=True, run=run, log=lambda m: None)
     r500 = summ["runs"]["explicit"]
     d = out / "paper" / "run_explicit"
-    for name in ("fig3_contact_network.png", "fig4_force_networks.png", "fig9_new_contacts.png",
-                 "force_network.gif"):
+    for name in (
+        "fig3_contact_network.png",
+        "fig4_force_networks.png",
+        "fig9_new_contacts.png",
+        "force_network.gif",
+    ):
         assert (d / name).stat().st_size > 2000
     assert len(r500["polygons"]) == 8
     assert r500["frac_attractive_first"] == 1.0  # at rest every neck only pulls
@@ -400,11 +427,13 @@ def test_work_precision_500_chart_ratios_are_recomputed_from_the_json(wp, out):
                 assert sel[c]["rms"] == e["rms_dx_over_rms_displacement"]
                 assert sel[c]["p90"] == e["p90_dx_over_R"]
                 assert sel[c]["rms_ratio"] == pytest.approx(
-                    e["rms_dx_over_rms_displacement"]
-                    / ex["error"]["rms_dx_over_rms_displacement"], rel=1e-12)
+                    e["rms_dx_over_rms_displacement"] / ex["error"]["rms_dx_over_rms_displacement"],
+                    rel=1e-12,
+                )
         # the table printed in the section: one row per case, ratios to 3 digits
-        hdr, body = next(t for t in _md_tables(text) if "settings" in t[0]
-                         and len(t[1]) == len(cases))
+        hdr, body = next(
+            t for t in _md_tables(text) if "settings" in t[0] and len(t[1]) == len(cases)
+        )
         col = next(i for i, h in enumerate(hdr) if h.startswith("wall : explicit"))
         cells = {r[0]: r for r in body}
         for c, v in cases.items():

@@ -66,16 +66,23 @@ def synthesise(run_dir: Path, n_particles: int, n_frames: int, seed: int = 0) ->
         for k in range(n_frames):
             pos += rng.normal(scale=2e-3 * R, size=pos.shape)
             pairs = df.touching_pairs(pos, radius)
-            contacts = df.geometry_contacts(pos, radius, pairs,
-                                            rng.normal(scale=1e-4, size=len(pairs)), ids, rng)
+            contacts = df.geometry_contacts(
+                pos, radius, pairs, rng.normal(scale=1e-4, size=len(pairs)), ids, rng
+            )
             n_contacts += len(pairs)
-            fa.write(df.atoms_frame_text(1000 * k, ids, pos, radius,
-                                         vel=rng.normal(scale=1e-9, size=pos.shape)))
-            fc.write(df.contacts_frame_text(1000 * k, contacts, time=1000.0 * k,
-                                            shuffle=rng))
+            fa.write(
+                df.atoms_frame_text(
+                    1000 * k, ids, pos, radius, vel=rng.normal(scale=1e-9, size=pos.shape)
+                )
+            )
+            fc.write(df.contacts_frame_text(1000 * k, contacts, time=1000.0 * k, shuffle=rng))
     size = sum(p.stat().st_size for p in run_dir.iterdir())
-    return {"frames": n_frames, "particles": len(pos0),
-            "mean_contacts": n_contacts / max(n_frames, 1), "dump_bytes": size}
+    return {
+        "frames": n_frames,
+        "particles": len(pos0),
+        "mean_contacts": n_contacts / max(n_frames, 1),
+        "dump_bytes": size,
+    }
 
 
 def run_case(name: str, n_particles: int, n_frames: int, workdir: Path) -> dict:
@@ -86,8 +93,7 @@ def run_case(name: str, n_particles: int, n_frames: int, workdir: Path) -> dict:
     info["synthesis_seconds"] = time.perf_counter() - t0
     out = workdir / f"{name}.h5"
     code = CHILD.format(python=str(ROOT / "python"), run=str(run_dir), out=str(out))
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=False)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise RuntimeError(f"analysis of {name} failed:\n{res.stderr}")
     child = json.loads(res.stdout.strip().splitlines()[-1])
@@ -110,21 +116,32 @@ def main(argv: list[str] | None = None) -> dict:
     if args.fast:
         cases = [("frames_20x100", 100, 20), ("frames_5x100", 100, 5), ("one_2000", 2000, 1)]
     else:
-        cases = [("frames_1000x500", 500, 1000), ("frames_100x500", 500, 100),
-                 ("one_20000", 20000, 1)]
+        cases = [
+            ("frames_1000x500", 500, 1000),
+            ("frames_100x500", 500, 100),
+            ("one_20000", 20000, 1),
+        ]
     results = []
     with tempfile.TemporaryDirectory(prefix="bench_analysis_") as tmp:
         for name, n, f in cases:
             results.append(run_case(name, n, f, Path(tmp)))
-    print(f"{'case':<18}{'particles':>10}{'frames':>8}{'contacts':>10}{'wall s':>9}"
-          f"{'cpu s':>8}{'frames/s':>10}{'peak MB':>9}{'import MB':>10}")
+    print(
+        f"{'case':<18}{'particles':>10}{'frames':>8}{'contacts':>10}{'wall s':>9}"
+        f"{'cpu s':>8}{'frames/s':>10}{'peak MB':>9}{'import MB':>10}"
+    )
     for r in results:
-        print(f"{r['case']:<18}{r['particles']:>10d}{r['frames']:>8d}{r['mean_contacts']:>10.0f}"
-              f"{r['seconds']:>9.2f}{r['cpu_seconds']:>8.2f}{r['frames_per_second']:>10.2f}"
-              f"{r['peak_rss_mb']:>9.0f}{r['import_rss_mb']:>10.0f}")
+        print(
+            f"{r['case']:<18}{r['particles']:>10d}{r['frames']:>8d}{r['mean_contacts']:>10.0f}"
+            f"{r['seconds']:>9.2f}{r['cpu_seconds']:>8.2f}{r['frames_per_second']:>10.2f}"
+            f"{r['peak_rss_mb']:>9.0f}{r['import_rss_mb']:>10.0f}"
+        )
     print("frames/s is wall clock; cpu s is the analysis process's CPU time (one core)")
-    doc = {"fast": args.fast, "python": sys.version.split()[0], "cpu_count": os.cpu_count(),
-           "results": results}
+    doc = {
+        "fast": args.fast,
+        "python": sys.version.split()[0],
+        "cpu_count": os.cpu_count(),
+        "results": results,
+    }
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(doc, indent=2))

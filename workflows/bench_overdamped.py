@@ -50,10 +50,10 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
-R = 127e-6                  # m, the paper's particle radius
-EXPLICIT_MASS = 2e10        # kg per particle: stable at dt = 1 s up to ~5e6 s
-EXPLICIT_DT = 1.0           # s
-DENSITY = 8960.0            # kg/m^3 (the data file's; only the explicit path sees masses)
+R = 127e-6  # m, the paper's particle radius
+EXPLICIT_MASS = 2e10  # kg per particle: stable at dt = 1 s up to ~5e6 s
+EXPLICIT_DT = 1.0  # s
+DENSITY = 8960.0  # kg/m^3 (the data file's; only the explicit path sees masses)
 
 
 def make_packing(seed: int = 0):
@@ -82,12 +82,24 @@ def write_data(path: Path, x: np.ndarray, radii: np.ndarray) -> None:
     """A LAMMPS data file (atom_style sphere, 2D, SI), box +- 3 layer radii."""
     half = 3.0 * float(np.hypot(*x.T).max() + radii.max())
     zh = 4.0 * float(radii.max())
-    lines = ["sinternet bench_overdamped", "", f"{len(x)} atoms", "1 atom types", "",
-             f"{-half!r} {half!r} xlo xhi", f"{-half!r} {half!r} ylo yhi",
-             f"{-zh!r} {zh!r} zlo zhi", "", "Atoms # sphere", ""]
+    lines = [
+        "sinternet bench_overdamped",
+        "",
+        f"{len(x)} atoms",
+        "1 atom types",
+        "",
+        f"{-half!r} {half!r} xlo xhi",
+        f"{-half!r} {half!r} ylo yhi",
+        f"{-zh!r} {zh!r} zlo zhi",
+        "",
+        "Atoms # sphere",
+        "",
+    ]
     for k in range(len(x)):
-        lines.append(f"{k + 1} 1 {float(2 * radii[k])!r} {DENSITY!r} {float(x[k, 0])!r} "
-                     f"{float(x[k, 1])!r} 0.0")
+        lines.append(
+            f"{k + 1} 1 {float(2 * radii[k])!r} {DENSITY!r} {float(x[k, 0])!r} "
+            f"{float(x[k, 1])!r} 0.0"
+        )
     path.write_text("\n".join(lines) + "\n")
 
 
@@ -106,27 +118,30 @@ def script(integrator: str, tend: float) -> str:
         words = integrator.split()
         opts = dict(zip(words[1::2], map(float, words[2::2])))
         mass, dt = opts.get("mass", EXPLICIT_MASS), opts.get("dt", EXPLICIT_DT)
-        integ = (f"set group all mass {mass!r}\nfix integ all nve/sphere\n"
-                 f"timestep {dt!r}\n")
+        integ = f"set group all mass {mass!r}\nfix integ all nve/sphere\ntimestep {dt!r}\n"
         run = f"run {int(round(tend / dt))}\n"
         thermo = "thermo_style custom step time dt\n"
         final = 'print "FINAL $(step) $(time:%.17g) 0"\n'
     else:
         integ = f"fix integ all sinter/overdamped {integrator} stoptime {tend!r}\ntimestep 1e-2\n"
-        run = (f"variable t equal time\nfix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} "
-               "error continue\nrun 1000000000\n")
+        run = (
+            f"variable t equal time\nfix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} "
+            "error continue\nrun 1000000000\n"
+        )
         thermo = "thermo_style custom step time dt f_integ[1] f_integ[2] f_integ[5]\n"
         final = 'print "FINAL $(step) $(time:%.17g) $(f_integ[5])"\n'
-    return (f"units si\ndimension 2\natom_style sphere\nnewton {newton}\ncomm_modify vel yes\n"
-            "boundary f f p\n"
-            "read_data layer.data\n"
-            f"pair_style sinter/coble amin 0.01\npair_coeff * * {COPPER.pair_coeff_args()}\n"
-            f"neighbor {0.1 * R!r} bin\nneigh_modify delay 0 every 1 check yes\n"
-            f"{integ}fix e2d all enforce2d\n{thermo}thermo 1000000\n"
-            "compute ids all property/local patom1 patom2\ncompute pc all pair/local p1\n"
-            f"{run}{final}"
-            "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g\n"
-            "write_dump all local final.contacts c_ids[1] c_ids[2] c_pc modify format float %.17g\n")
+    return (
+        f"units si\ndimension 2\natom_style sphere\nnewton {newton}\ncomm_modify vel yes\n"
+        "boundary f f p\n"
+        "read_data layer.data\n"
+        f"pair_style sinter/coble amin 0.01\npair_coeff * * {COPPER.pair_coeff_args()}\n"
+        f"neighbor {0.1 * R!r} bin\nneigh_modify delay 0 every 1 check yes\n"
+        f"{integ}fix e2d all enforce2d\n{thermo}thermo 1000000\n"
+        "compute ids all property/local patom1 patom2\ncompute pc all pair/local p1\n"
+        f"{run}{final}"
+        "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g\n"
+        "write_dump all local final.contacts c_ids[1] c_ids[2] c_pc modify format float %.17g\n"
+    )
 
 
 def run_case(workdir: Path, name: str, integrator: str, tend: float, nranks: int) -> dict:
@@ -147,8 +162,13 @@ def run_case(workdir: Path, name: str, integrator: str, tend: float, nranks: int
         raise RuntimeError(f"{name} failed:\n{log[-3000:]}\n{proc.stderr[-2000:]}")
     loop = float(re.findall(r"Loop time of ([0-9.eE+-]+) on", log)[-1])
     final = re.findall(r"^FINAL (\S+) (\S+) (\S+)", log, flags=re.M)[-1]
-    out = {"integrator": integrator, "loop_seconds": loop, "process_seconds": wall,
-           "steps": int(final[0]), "time": float(final[1])}
+    out = {
+        "integrator": integrator,
+        "loop_seconds": loop,
+        "process_seconds": wall,
+        "steps": int(final[0]),
+        "time": float(final[1]),
+    }
     if not integrator.startswith("explicit"):
         out["cg_iterations"] = int(float(final[2]))
     data = np.loadtxt(d / "final.dump", skiprows=9)
@@ -178,36 +198,45 @@ def contact_errors(test: dict, ref: dict) -> dict:
     n_t = np.array([test[k] for k in common])
     n_r = np.array([ref[k] for k in common])
     l2 = float(np.linalg.norm(n_t - n_r) / np.linalg.norm(n_r)) if len(common) else float("nan")
-    return {"contacts_differ": float(1.0 - len(common) / len(union)) if union else 0.0,
-            "ns_rel_l2": l2,
-            "ns_rms_over_mean_abs": float(np.sqrt(np.mean((n_t - n_r) ** 2)) / np.mean(np.abs(n_r)))
-            if len(common) else float("nan")}
+    return {
+        "contacts_differ": float(1.0 - len(common) / len(union)) if union else 0.0,
+        "ns_rel_l2": l2,
+        "ns_rms_over_mean_abs": float(np.sqrt(np.mean((n_t - n_r) ** 2)) / np.mean(np.abs(n_r)))
+        if len(common)
+        else float("nan"),
+    }
 
 
 def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
     dx = np.hypot(*(xy - ref).T)
     disp = np.hypot(*(ref - x0).T)
     e = dx / R
-    return {"median_dx_over_R": float(np.median(e)), "p90_dx_over_R": float(np.percentile(e, 90)),
-            "max_dx_over_R": float(e.max()),
-            "rms_dx_over_rms_displacement": float(np.sqrt(np.mean(dx**2)) / np.sqrt(np.mean(disp**2)))}
+    return {
+        "median_dx_over_R": float(np.median(e)),
+        "p90_dx_over_R": float(np.percentile(e, 90)),
+        "max_dx_over_R": float(e.max()),
+        "rms_dx_over_rms_displacement": float(np.sqrt(np.mean(dx**2)) / np.sqrt(np.mean(disp**2))),
+    }
 
 
-def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool,
-          repeats: int = 5) -> dict:
+def bench(
+    tend: float, nranks: int, workdir: Path, x: np.ndarray, check_reference: bool, repeats: int = 5
+) -> dict:
     base = "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3"
-    cases = {"reference": "tol 1e-10 hfloor 3e-4 adaptive " + ("0.002" if check_reference else "0.005"),
-             # for positions (the goal's error measure) on this layer: tol 5e-4, with the step
-             # rule at adaptive 0.3 and growth 1.3 (AB2 is stable on the Coble growth up to a
-             # relative change 1 / (1 + 1.3) = 0.43 per step).  Measured on the amorphous
-             # paper500 layer to 1e4 s: 0.65 % RMS, 149 steps; the old setting (tol 1e-3,
-             # growth 1.5: 108 steps) is 1.36 %, half of it the tolerance's and half the
-             # growth's (tol 3e-4 growth 1.5: 1.12 %; tol 1e-3 growth 1.2: 1.09 %)
-             "overdamped": base,
-             # the driver's default (sinternet run, in.sinter; the fix's defaults otherwise):
-             # tol 1e-4 also gives the N_s of the contacts to < 1 %
-             "overdamped_default": "tol 1e-4 adaptive 0.1 hfloor 3e-4",
-             "explicit": "explicit"}
+    cases = {
+        "reference": "tol 1e-10 hfloor 3e-4 adaptive " + ("0.002" if check_reference else "0.005"),
+        # for positions (the goal's error measure) on this layer: tol 5e-4, with the step
+        # rule at adaptive 0.3 and growth 1.3 (AB2 is stable on the Coble growth up to a
+        # relative change 1 / (1 + 1.3) = 0.43 per step).  Measured on the amorphous
+        # paper500 layer to 1e4 s: 0.65 % RMS, 149 steps; the old setting (tol 1e-3,
+        # growth 1.5: 108 steps) is 1.36 %, half of it the tolerance's and half the
+        # growth's (tol 3e-4 growth 1.5: 1.12 %; tol 1e-3 growth 1.2: 1.09 %)
+        "overdamped": base,
+        # the driver's default (sinternet run, in.sinter; the fix's defaults otherwise):
+        # tol 1e-4 also gives the N_s of the contacts to < 1 %
+        "overdamped_default": "tol 1e-4 adaptive 0.1 hfloor 3e-4",
+        "explicit": "explicit",
+    }
     if check_reference:
         cases["reference_check"] = "tol 1e-10 hfloor 3e-4 adaptive 0.004"
         # the work-precision series: explicit with the mass divided by 4 and 16 and dt with it
@@ -216,8 +245,9 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
         # ``base`` over its tolerance, step control and preconditioner
         if tend <= 1e5:
             for k in (4, 16):
-                cases[f"explicit_mass_div{k}"] = (f"explicit mass {EXPLICIT_MASS / k:g} "
-                                            f"dt {EXPLICIT_DT / k:g}")
+                cases[f"explicit_mass_div{k}"] = (
+                    f"explicit mass {EXPLICIT_MASS / k:g} dt {EXPLICIT_DT / k:g}"
+                )
         for tol in ("1e-3", "2e-3", "1e-6"):
             cases[f"overdamped_tol{tol}"] = base.replace("tol 5e-4", f"tol {tol}")
         # the driver's step rule (adaptive 0.1, growth 1.2: the fix's default) at tol 5e-4
@@ -250,8 +280,11 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
         res[name] = best
     ref = res["reference"]["_xy"]
     disp = np.hypot(*(ref - x).T)
-    out = {"tend_s": tend, "ranks": nranks,
-           "rms_displacement_over_R": float(np.sqrt(np.mean(disp**2)) / R)}
+    out = {
+        "tend_s": tend,
+        "ranks": nranks,
+        "rms_displacement_over_R": float(np.sqrt(np.mean(disp**2)) / R),
+    }
     ref_contacts = res["reference"]["_contacts"]
     for name, r in res.items():
         xy = r.pop("_xy")
@@ -262,23 +295,31 @@ def bench(tend: float, nranks: int, workdir: Path, x: np.ndarray, check_referenc
         out[name] = r
     if check_reference:
         # AB2: the reference's own error is about 1/3 of its difference from the 2x coarser run
-        out["reference"]["estimated_error_rms"] = \
+        out["reference"]["estimated_error_rms"] = (
             out["reference_check"]["error"]["rms_dx_over_rms_displacement"] / 3.0
+        )
     od, ex = out["overdamped"], out["explicit"]
     out["wall_ratio_overdamped_over_explicit"] = od["loop_seconds"] / ex["loop_seconds"]
-    out["wall_ratio_default_over_explicit"] = (out["overdamped_default"]["loop_seconds"]
-                                               / ex["loop_seconds"])
+    out["wall_ratio_default_over_explicit"] = (
+        out["overdamped_default"]["loop_seconds"] / ex["loop_seconds"]
+    )
+
     # the goal: <= 1 % error (RMS over the RMS displacement, and max |dx| <= 0.01 R) in <= 1/10
     # of the explicit wall time; which overdamped settings of this run meet it
     def meets(c: dict) -> bool:
         e = c["error"]
-        return bool(e["rms_dx_over_rms_displacement"] <= 0.01 and e["max_dx_over_R"] <= 0.01
-                    and c["loop_seconds"] / ex["loop_seconds"] <= 0.1)
+        return bool(
+            e["rms_dx_over_rms_displacement"] <= 0.01
+            and e["max_dx_over_R"] <= 0.01
+            and c["loop_seconds"] / ex["loop_seconds"] <= 0.1
+        )
 
     out["goal_met"] = meets(od)
-    out["goal_met_by"] = sorted(name for name, c in out.items()
-                                if isinstance(c, dict) and name.startswith("overdamped")
-                                and "error" in c and meets(c))
+    out["goal_met_by"] = sorted(
+        name
+        for name, c in out.items()
+        if isinstance(c, dict) and name.startswith("overdamped") and "error" in c and meets(c)
+    )
     return out
 
 
@@ -291,25 +332,41 @@ def work_precision_figure(run: dict, path: Path) -> Path:
 
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for family, marker, colour in (("explicit", "s", "black"), ("overdamped", "o", "tab:red")):
-        pts = sorted((c["loop_seconds"], c["error"]["rms_dx_over_rms_displacement"], name)
-                     for name, c in run.items() if isinstance(c, dict) and "error" in c
-                     and name.startswith(family))
+        pts = sorted(
+            (c["loop_seconds"], c["error"]["rms_dx_over_rms_displacement"], name)
+            for name, c in run.items()
+            if isinstance(c, dict) and "error" in c and name.startswith(family)
+        )
         if not pts:
             continue
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=marker, color=colour,
-                ls="-" if family == "explicit" else "none", label=family)
+        ax.plot(
+            [p[0] for p in pts],
+            [p[1] for p in pts],
+            marker=marker,
+            color=colour,
+            ls="-" if family == "explicit" else "none",
+            label=family,
+        )
         for k, (w, e, name) in enumerate(pts):
             # the case's name (its settings are in the JSON), offsets alternating up and down
             # so that the labels of the cluster at the same error stay apart
             label = name.removeprefix(family).strip("_") or family
-            ax.annotate(label, (w, e), fontsize=6, xytext=(4, 6 if k % 2 else -9),
-                        textcoords="offset points")
+            ax.annotate(
+                label,
+                (w, e),
+                fontsize=6,
+                xytext=(4, 6 if k % 2 else -9),
+                textcoords="offset points",
+            )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("wall time (s, LAMMPS loop)")
     ax.set_ylabel("RMS position error / RMS displacement")
-    ax.set_title(f"paper's layer, t = {run['tend_s']:g} s, {run['ranks']} ranks; 'overdamped': "
-                 f"{run['overdamped']['integrator']}", fontsize=7)
+    ax.set_title(
+        f"paper's layer, t = {run['tend_s']:g} s, {run['ranks']} ranks; 'overdamped': "
+        f"{run['overdamped']['integrator']}",
+        fontsize=7,
+    )
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
@@ -321,15 +378,27 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fast", action="store_true", help="to 1e4 s only (the test suite)")
     ap.add_argument("--long", action="store_true", help="also to 5e6 s")
-    ap.add_argument("--tends", type=float, nargs="+", default=None,
-                    help="the end times to measure (instead of 1e5 [5e6])")
-    ap.add_argument("--append", action="store_true",
-                    help="keep the runs of other end times already in --output")
+    ap.add_argument(
+        "--tends",
+        type=float,
+        nargs="+",
+        default=None,
+        help="the end times to measure (instead of 1e5 [5e6])",
+    )
+    ap.add_argument(
+        "--append", action="store_true", help="keep the runs of other end times already in --output"
+    )
     ap.add_argument("--np", type=int, default=2, help="MPI ranks (default 2)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--repeat", type=int, default=5,
-                    help="timings per case, the fastest kept (explicit runs over 1e5 steps: once)")
-    ap.add_argument("--output", type=Path, default=ROOT / "workflows" / "results" / "bench_overdamped.json")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=5,
+        help="timings per case, the fastest kept (explicit runs over 1e5 steps: once)",
+    )
+    ap.add_argument(
+        "--output", type=Path, default=ROOT / "workflows" / "results" / "bench_overdamped.json"
+    )
     args = ap.parse_args(argv)
 
     x, radii, note = make_packing(args.seed)
@@ -339,12 +408,24 @@ def main(argv=None) -> dict:
     with tempfile.TemporaryDirectory(prefix="bench_overdamped_") as tmp:
         work = Path(tmp)
         write_data(work / "layer.data", x, radii)
-        results = {"packing": {"n": int(len(x)), "radius_m": R, "method": note, "seed": args.seed},
-                   "explicit_mass_kg": EXPLICIT_MASS, "explicit_dt_s": EXPLICIT_DT,
-                   "fast": args.fast, "runs": []}
+        results = {
+            "packing": {"n": int(len(x)), "radius_m": R, "method": note, "seed": args.seed},
+            "explicit_mass_kg": EXPLICIT_MASS,
+            "explicit_dt_s": EXPLICIT_DT,
+            "fast": args.fast,
+            "runs": [],
+        }
         for tend in tends:
-            results["runs"].append(bench(tend, args.np, work, x, check_reference=not args.fast,
-                                         repeats=1 if args.fast else args.repeat))
+            results["runs"].append(
+                bench(
+                    tend,
+                    args.np,
+                    work,
+                    x,
+                    check_reference=not args.fast,
+                    repeats=1 if args.fast else args.repeat,
+                )
+            )
     args.output.parent.mkdir(parents=True, exist_ok=True)
     if args.append and args.output.exists():
         old = json.loads(args.output.read_text())
@@ -354,18 +435,21 @@ def main(argv=None) -> dict:
     for r in results["runs"]:
         if r["tend_s"] not in tends:
             continue
-        work_precision_figure(r, args.output.with_name(
-            f"{args.output.stem}_work_precision_{r['tend_s']:g}s.png"))
+        work_precision_figure(
+            r, args.output.with_name(f"{args.output.stem}_work_precision_{r['tend_s']:g}s.png")
+        )
     for r in results["runs"]:
         if r["tend_s"] not in tends:
             continue
         od, ex = r["overdamped"], r["explicit"]
-        print(f"t = {r['tend_s']:g} s, {r['ranks']} ranks: overdamped {od['loop_seconds']:.2f} s "
-              f"({od['steps']} steps, {od['cg_iterations']} CG it.), RMS error "
-              f"{od['error']['rms_dx_over_rms_displacement']:.2e}; explicit {ex['loop_seconds']:.2f} s, "
-              f"RMS error {ex['error']['rms_dx_over_rms_displacement']:.2e}; ratio "
-              f"{r['wall_ratio_overdamped_over_explicit']:.3f}; goal met: {r['goal_met']} "
-              f"(met by: {', '.join(r['goal_met_by']) or 'none'})")
+        print(
+            f"t = {r['tend_s']:g} s, {r['ranks']} ranks: overdamped {od['loop_seconds']:.2f} s "
+            f"({od['steps']} steps, {od['cg_iterations']} CG it.), RMS error "
+            f"{od['error']['rms_dx_over_rms_displacement']:.2e}; explicit {ex['loop_seconds']:.2f} s, "
+            f"RMS error {ex['error']['rms_dx_over_rms_displacement']:.2e}; ratio "
+            f"{r['wall_ratio_overdamped_over_explicit']:.3f}; goal met: {r['goal_met']} "
+            f"(met by: {', '.join(r['goal_met_by']) or 'none'})"
+        )
     return results
 
 

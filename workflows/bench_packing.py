@@ -46,8 +46,15 @@ def bench(n: int, seed: int = 0) -> dict[str, Any]:
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     load1 = os.getloadavg()[0]
     s = packing.stats()
-    keys = ("quench_steps", "decompression_steps", "neck_steps", "neck_rounds", "released",
-            "jam_seconds", "neck_seconds")
+    keys = (
+        "quench_steps",
+        "decompression_steps",
+        "neck_steps",
+        "neck_rounds",
+        "released",
+        "jam_seconds",
+        "neck_seconds",
+    )
     return {
         "n": n,
         "seed": seed,
@@ -62,8 +69,7 @@ def bench(n: int, seed: int = 0) -> dict[str, Any]:
         "rattler_fraction": s["rattler_fraction"],
         "crystalline_fraction": s["order"]["crystalline_fraction"],
         "fabric_anisotropy": s["fabric_anisotropy"],
-        "overlap_over_h0": {k: s["overlap_over_Rp"][k] / packing.h0_over_R
-                            for k in ("min", "max")},
+        "overlap_over_h0": {k: s["overlap_over_Rp"][k] / packing.h0_over_R for k in ("min", "max")},
         **{k: packing.params[k] for k in keys},
     }
 
@@ -81,11 +87,20 @@ def fit_exponent(ns: Sequence[int], times: Sequence[float]) -> float | None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT,
-                        help=f"JSON file to write (default: {DEFAULT_OUTPUT})")
+    parser.add_argument(
+        "--output",
+        type=Path,
+        default=DEFAULT_OUTPUT,
+        help=f"JSON file to write (default: {DEFAULT_OUTPUT})",
+    )
     parser.add_argument("--fast", action="store_true", help="tiny mode: 50, 200 and 500 discs")
-    parser.add_argument("--sizes", type=int, nargs="+", default=None,
-                        help=f"disc counts (default {' '.join(map(str, FULL_SIZES))})")
+    parser.add_argument(
+        "--sizes",
+        type=int,
+        nargs="+",
+        default=None,
+        help=f"disc counts (default {' '.join(map(str, FULL_SIZES))})",
+    )
     args = parser.parse_args(argv)
     sizes = args.sizes or (FAST_SIZES if args.fast else FULL_SIZES)
     if any(n < 2 for n in sizes):
@@ -95,13 +110,15 @@ def main(argv: list[str] | None = None) -> int:
         r = bench(n)
         results.append(r)
         _write(args.output, args.fast, results, complete=False)
-        print(f"{n:7d} discs: wall {r['wall_seconds']:7.2f} s, cpu {r['cpu_seconds']:7.2f} s "
-              f"(load {r['load_average_1min'][0]:.1f}), coordination "
-              f"{r['mean_coordination']:.2f}, largest cluster "
-              f"{100 * r['largest_cluster_fraction']:.1f} %, crystalline "
-              f"{100 * r['crystalline_fraction']:.1f} %, overlap "
-              f"{r['overlap_over_h0']['min']:.3f}..{r['overlap_over_h0']['max']:.3f} h0",
-              flush=True)
+        print(
+            f"{n:7d} discs: wall {r['wall_seconds']:7.2f} s, cpu {r['cpu_seconds']:7.2f} s "
+            f"(load {r['load_average_1min'][0]:.1f}), coordination "
+            f"{r['mean_coordination']:.2f}, largest cluster "
+            f"{100 * r['largest_cluster_fraction']:.1f} %, crystalline "
+            f"{100 * r['crystalline_fraction']:.1f} %, overlap "
+            f"{r['overlap_over_h0']['min']:.3f}..{r['overlap_over_h0']['max']:.3f} h0",
+            flush=True,
+        )
     fit = _write(args.output, args.fast, results, complete=True)
     if fit["p_cpu"] is not None:
         print(f"exponent p of time ~ (N ln N)^p: wall {fit['p_wall']:.2f}, cpu {fit['p_cpu']:.2f}")
@@ -109,16 +126,24 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _write(path: Path, fast: bool, results: list[dict[str, Any]], complete: bool
-           ) -> dict[str, Any]:
+def _write(path: Path, fast: bool, results: list[dict[str, Any]], complete: bool) -> dict[str, Any]:
     """Write the JSON (after every case, so that a long run keeps what it measured)."""
     ns = [r["n"] for r in results]
-    fit = {"model": "time = a (N ln N)^p",
-           "p_wall": fit_exponent(ns, [r["wall_seconds"] for r in results]),
-           "p_cpu": fit_exponent(ns, [r["cpu_seconds"] for r in results])}
-    out = {"benchmark": "packing", "fast": fast, "complete": complete,
-           "python": platform.python_version(), "machine": platform.machine(),
-           "cpus": os.cpu_count(), "fit": fit, "cases": results}
+    fit = {
+        "model": "time = a (N ln N)^p",
+        "p_wall": fit_exponent(ns, [r["wall_seconds"] for r in results]),
+        "p_cpu": fit_exponent(ns, [r["cpu_seconds"] for r in results]),
+    }
+    out = {
+        "benchmark": "packing",
+        "fast": fast,
+        "complete": complete,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+        "fit": fit,
+        "cases": results,
+    }
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
     return fit

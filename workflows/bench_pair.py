@@ -34,9 +34,11 @@ R = 127e-6
 STYLES = {
     "sinter/coble": f"pair_style sinter/coble\npair_coeff * * {COPPER.pair_coeff_args()}\n",
     # lean granular model: hooke (k_n, damping), viscoelastic damping, friction without history
-    "granular": ("pair_style granular\n"
-                 "pair_coeff * * hooke 1.0e-3 0.5 damping viscoelastic "
-                 "tangential linear_nohistory 1.0 0.5\n"),
+    "granular": (
+        "pair_style granular\n"
+        "pair_coeff * * hooke 1.0e-3 0.5 damping viscoelastic "
+        "tangential linear_nohistory 1.0 0.5\n"
+    ),
 }
 
 
@@ -54,7 +56,9 @@ def write_data(path: Path, n: int, seed: int = 1) -> None:
     half = float(1.5 * np.abs(pts).max() + 4 * R)
     with open(path, "w") as f:
         f.write(f"benchmark patch N={n}\n\n{n} atoms\n1 atom types\n\n")
-        f.write(f"{-half!r} {half!r} xlo xhi\n{-half!r} {half!r} ylo yhi\n{-2 * R!r} {2 * R!r} zlo zhi\n\n")
+        f.write(
+            f"{-half!r} {half!r} xlo xhi\n{-half!r} {half!r} ylo yhi\n{-2 * R!r} {2 * R!r} zlo zhi\n\n"
+        )
         f.write("Atoms # sphere\n\n")
         for k, (px, py) in enumerate(pts, start=1):
             f.write(f"{k} 1 {2 * R!r} 8960.0 {float(px)!r} {float(py)!r} 0.0\n")
@@ -84,15 +88,22 @@ def run_case(workdir: Path, style: str, steps: int, ranks: int) -> dict:
     cmd = [executable("lmp"), "-in", "in.bench", "-log", "none", "-echo", "none"]
     if ranks > 1:
         cmd = mpiexec_command(ranks) + cmd
-    out = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, env=subprocess_env(),
-                         check=True).stdout
-    loop = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", out)
+    out = subprocess.run(
+        cmd, cwd=workdir, capture_output=True, text=True, env=subprocess_env(), check=True
+    ).stdout
+    loop = re.search(
+        r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", out
+    )
     pair = re.search(r"^Pair\s+\|\s*[0-9.eE+-]+\s*\|\s*([0-9.eE+-]+)", out, re.M)
     wall, _, nsteps, natoms = float(loop[1]), int(loop[2]), int(loop[3]), int(loop[4])
     pair_time = float(pair[1])
     return {
-        "style": style, "ranks": ranks, "atoms": natoms, "steps": nsteps,
-        "loop_s": wall, "pair_s": pair_time,
+        "style": style,
+        "ranks": ranks,
+        "atoms": natoms,
+        "steps": nsteps,
+        "loop_s": wall,
+        "pair_s": pair_time,
         "Matom_step_per_s": natoms * nsteps / wall / 1e6,
         "pair_Matom_step_per_s": natoms * nsteps / pair_time / 1e6,
     }
@@ -101,11 +112,17 @@ def run_case(workdir: Path, style: str, steps: int, ranks: int) -> dict:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", type=int, nargs="+", default=[500, 20000, 100000])
-    p.add_argument("--steps", type=int, default=None, help="steps per run (default: ~2e7 atom-steps)")
+    p.add_argument(
+        "--steps", type=int, default=None, help="steps per run (default: ~2e7 atom-steps)"
+    )
     p.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--repeat", type=int, default=3, help="alternating repetitions; the best is kept")
+    p.add_argument(
+        "--repeat", type=int, default=3, help="alternating repetitions; the best is kept"
+    )
     p.add_argument("--fast", action="store_true", help="tiny sizes, for the test suite")
-    p.add_argument("--output", type=Path, default=Path(__file__).parent / "results" / "bench_pair.json")
+    p.add_argument(
+        "--output", type=Path, default=Path(__file__).parent / "results" / "bench_pair.json"
+    )
     args = p.parse_args(argv)
     if args.fast:
         args.sizes, args.ranks, args.repeat = [200], [1], 1
@@ -126,15 +143,26 @@ def main(argv: list[str] | None = None) -> int:
                         if style not in best or r["loop_s"] < best[style]["loop_s"]:
                             best[style] = r
                 s, g = best["sinter/coble"], best["granular"]
-                row = {"atoms": n, "ranks": ranks, "steps": steps, "sinter": s, "granular": g,
-                       "ratio_total": s["Matom_step_per_s"] / g["Matom_step_per_s"],
-                       "ratio_pair": s["pair_Matom_step_per_s"] / g["pair_Matom_step_per_s"]}
+                row = {
+                    "atoms": n,
+                    "ranks": ranks,
+                    "steps": steps,
+                    "sinter": s,
+                    "granular": g,
+                    "ratio_total": s["Matom_step_per_s"] / g["Matom_step_per_s"],
+                    "ratio_pair": s["pair_Matom_step_per_s"] / g["pair_Matom_step_per_s"],
+                }
                 results.append(row)
-                print(f"N={n:6d} ranks={ranks}  sinter/coble {s['Matom_step_per_s']:7.3f}  granular "
-                      f"{g['Matom_step_per_s']:7.3f} Matom-step/s  ratio {row['ratio_total']:.2f} "
-                      f"(pair section only: {row['ratio_pair']:.2f})", flush=True)
+                print(
+                    f"N={n:6d} ranks={ranks}  sinter/coble {s['Matom_step_per_s']:7.3f}  granular "
+                    f"{g['Matom_step_per_s']:7.3f} Matom-step/s  ratio {row['ratio_total']:.2f} "
+                    f"(pair section only: {row['ratio_pair']:.2f})",
+                    flush=True,
+                )
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps({"benchmark": "pair throughput", "results": results}, indent=2))
+    args.output.write_text(
+        json.dumps({"benchmark": "pair throughput", "results": results}, indent=2)
+    )
     print(f"wrote {args.output}")
     return 0
 

@@ -27,8 +27,15 @@ from sinternet.lammps_env import executable, mpiexec_command, subprocess_env
 HERE = Path(__file__).resolve().parent
 
 
-def bench(preset: str, steps: int, mass_tend: float, ranks: list[int], workdir: Path,
-          frames: int, data: Path | None = None) -> dict:
+def bench(
+    preset: str,
+    steps: int,
+    mass_tend: float,
+    ranks: list[int],
+    workdir: Path,
+    frames: int,
+    data: Path | None = None,
+) -> dict:
     if data is None:
         data = workdir / f"{preset}.data"
         packing.write_data(packing.make_preset(preset, seed=0), data)
@@ -38,19 +45,36 @@ def bench(preset: str, steps: int, mass_tend: float, ranks: list[int], workdir: 
     for np_ in ranks:
         # the mass of the default job (stable up to mass_tend), run for `steps` steps
         cfg = workdir / f"np{np_}.toml"
-        cfg.write_text(f'[packing]\ndata = "{data}"\n[run]\ntend = {float(steps)!r}\n'
-                       f"mass = {_mass(data, mass_tend)!r}\nframes = {frames}\n")
+        cfg.write_text(
+            f'[packing]\ndata = "{data}"\n[run]\ntend = {float(steps)!r}\n'
+            f"mass = {_mass(data, mass_tend)!r}\nframes = {frames}\n"
+        )
         out = workdir / f"np{np_}"
         t0 = time.perf_counter()
-        subprocess.run(mpiexec_command(np_) + [exe, "run", str(cfg), "--output", str(out),
-                                               "--quiet"], check=True, env=subprocess_env())
+        subprocess.run(
+            mpiexec_command(np_) + [exe, "run", str(cfg), "--output", str(out), "--quiet"],
+            check=True,
+            env=subprocess_env(),
+        )
         wall = time.perf_counter() - t0
         s = json.loads((out / "summary.json").read_text())
-        rows.append({"ranks": np_, "steps": s["steps"], "wall_time_command": wall,
-                     "wall_time_loop": s["wall_time"], "steps_per_second": s["steps_per_second"],
-                     "atoms": s["atoms"], "mass": s["mass"], "frames": s["frames"]})
-        print(f"{preset}: {np_} rank(s): {s['steps']} steps in {s['wall_time']:.1f} s "
-              f"({s['steps_per_second']:,.0f} steps/s), command {wall:.1f} s", flush=True)
+        rows.append(
+            {
+                "ranks": np_,
+                "steps": s["steps"],
+                "wall_time_command": wall,
+                "wall_time_loop": s["wall_time"],
+                "steps_per_second": s["steps_per_second"],
+                "atoms": s["atoms"],
+                "mass": s["mass"],
+                "frames": s["frames"],
+            }
+        )
+        print(
+            f"{preset}: {np_} rank(s): {s['steps']} steps in {s['wall_time']:.1f} s "
+            f"({s['steps_per_second']:,.0f} steps/s), command {wall:.1f} s",
+            flush=True,
+        )
     base = rows[0]["steps_per_second"]
     for r in rows:
         r["speedup"] = r["steps_per_second"] / base
@@ -64,8 +88,14 @@ def _mass(data: Path, tend: float) -> float:
     from sinternet import driver, physics
 
     p = packing.read_data(data)
-    st = driver.stiffness(p.positions, p.radii, np.ones(len(p.radii)),
-                          np.arange(1, len(p.radii) + 1), physics.COPPER, grow_for=tend)
+    st = driver.stiffness(
+        p.positions,
+        p.radii,
+        np.ones(len(p.radii)),
+        np.arange(1, len(p.radii) + 1),
+        physics.COPPER,
+        grow_for=tend,
+    )
     return driver.auto_mass(st, 1.0, 0.5)
 
 
@@ -79,13 +109,21 @@ def main(argv=None) -> int:
     preset, steps, tend = ("random50", 20000, 2e4) if args.fast else ("paper500", 200000, 2e6)
     steps = args.steps or steps
     with tempfile.TemporaryDirectory(prefix="bench_run_") as tmp:
-        result = bench(preset, steps, tend, [1, 2], Path(tmp), frames=max(1, steps // 5000),
-                       data=args.data)
+        result = bench(
+            preset, steps, tend, [1, 2], Path(tmp), frames=max(1, steps // 5000), data=args.data
+        )
     result["data"] = args.data or f"preset {preset}"
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
-    result.update({"fast": args.fast, "machine": platform.machine(), "cpus": os.cpu_count(),
-                   "load_average_after": load, "python": platform.python_version(),
-                   "date": time.strftime("%Y-%m-%d %H:%M:%S")})
+    result.update(
+        {
+            "fast": args.fast,
+            "machine": platform.machine(),
+            "cpus": os.cpu_count(),
+            "load_average_after": load,
+            "python": platform.python_version(),
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        }
+    )
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")

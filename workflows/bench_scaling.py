@@ -81,8 +81,12 @@ def packing(n: int, seed: int = 1, cache: Path = CACHE) -> tuple[np.ndarray, np.
 
     p = random_packing(n=n, area_fraction=AREA_FRACTION, seed=seed)
     cache.mkdir(parents=True, exist_ok=True)
-    np.savez(path, positions=np.asarray(p.positions), radii=np.asarray(p.radii),
-             circle_diameter=p.circle_diameter)
+    np.savez(
+        path,
+        positions=np.asarray(p.positions),
+        radii=np.asarray(p.radii),
+        circle_diameter=p.circle_diameter,
+    )
     return np.asarray(p.positions, dtype=float)[:, :2], np.asarray(p.radii, dtype=float)
 
 
@@ -94,10 +98,13 @@ def case_script(integrator: str, tend: float) -> str:
         return text
     old = "thermo_style custom step time dt f_integ[1] f_integ[2] f_integ[5]\nthermo 1000000\n"
     if old not in text:
-        raise RuntimeError("bench_overdamped.script() changed its thermo lines: update "
-                           "bench_scaling.case_script")
-    return text.replace(old, "thermo_style custom step time dt f_integ[7] f_integ[5]\n"
-                             "thermo_modify norm no\nthermo 1\n")
+        raise RuntimeError(
+            "bench_overdamped.script() changed its thermo lines: update bench_scaling.case_script"
+        )
+    return text.replace(
+        old,
+        "thermo_style custom step time dt f_integ[7] f_integ[5]\nthermo_modify norm no\nthermo 1\n",
+    )
 
 
 def parse_steps(log: str) -> np.ndarray:
@@ -134,8 +141,13 @@ def run_case(work: Path, name: str, integrator: str, tend: float, ranks: int) ->
         raise RuntimeError(f"{name} failed:\n{log[-3000:]}\n{proc.stderr[-2000:]}")
     loop = float(re.findall(r"Loop time of ([0-9.eE+-]+) on", log)[-1])
     final = re.findall(r"^FINAL (\S+) (\S+) (\S+)", log, flags=re.M)[-1]
-    out = {"integrator": integrator, "loop_seconds": loop, "process_seconds": wall,
-           "steps": int(final[0]), "time": float(final[1])}
+    out = {
+        "integrator": integrator,
+        "loop_seconds": loop,
+        "process_seconds": wall,
+        "steps": int(final[0]),
+        "time": float(final[1]),
+    }
     if not integrator.startswith("explicit"):
         rows = parse_steps(log)
         out["cg_iterations"] = int(float(final[2]))
@@ -150,8 +162,16 @@ def run_case(work: Path, name: str, integrator: str, tend: float, ranks: int) ->
     return out
 
 
-def bench_size(n: int, tends: list[float], ranks_list: list[int], cases: dict, seed: int,
-               reference: bool, work: Path, say) -> list[dict]:
+def bench_size(
+    n: int,
+    tends: list[float],
+    ranks_list: list[int],
+    cases: dict,
+    seed: int,
+    reference: bool,
+    work: Path,
+    say,
+) -> list[dict]:
     """Every case of one layer size at every end time and rank count."""
     x, radii = packing(n, seed)
     rows = []
@@ -201,19 +221,39 @@ def derived(rows: list[dict]) -> dict:
             continue
         ex = key.get((n, tend, ranks, "explicit"))
         if ex:
-            out["wall_over_explicit"].append({"n": n, "tend_s": tend, "ranks": ranks, "case": case,
-                                              "ratio": r["loop_seconds"] / ex["loop_seconds"]})
+            out["wall_over_explicit"].append(
+                {
+                    "n": n,
+                    "tend_s": tend,
+                    "ranks": ranks,
+                    "case": case,
+                    "ratio": r["loop_seconds"] / ex["loop_seconds"],
+                }
+            )
         small = key.get((sizes[0], tend, ranks, case))
         if small and n != sizes[0]:
             out["steps_over_smallest"].append(
-                {"n": n, "n_smallest": sizes[0], "tend_s": tend, "ranks": ranks, "case": case,
-                 "ratio": r["steps"] / small["steps"],
-                 "wall_per_disc_ratio": r["wall_per_disc_per_simulated_s"]
-                 / small["wall_per_disc_per_simulated_s"]})
+                {
+                    "n": n,
+                    "n_smallest": sizes[0],
+                    "tend_s": tend,
+                    "ranks": ranks,
+                    "case": case,
+                    "ratio": r["steps"] / small["steps"],
+                    "wall_per_disc_ratio": r["wall_per_disc_per_simulated_s"]
+                    / small["wall_per_disc_per_simulated_s"],
+                }
+            )
         one = key.get((n, tend, 1, case))
         if ranks == 2 and one:
-            out["speedup_2_ranks"].append({"n": n, "tend_s": tend, "case": case,
-                                           "speedup": one["loop_seconds"] / r["loop_seconds"]})
+            out["speedup_2_ranks"].append(
+                {
+                    "n": n,
+                    "tend_s": tend,
+                    "case": case,
+                    "speedup": one["loop_seconds"] / r["loop_seconds"],
+                }
+            )
     return out
 
 
@@ -225,12 +265,20 @@ def cost_figure(rows: list[dict], path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    series = sorted({(r["case"], r["tend_s"], r["ranks"]) for r in rows if r["case"] != "reference"})
+    series = sorted(
+        {(r["case"], r["tend_s"], r["ranks"]) for r in rows if r["case"] != "reference"}
+    )
     for case, tend, ranks in series:
-        pts = sorted((r["n"], r["wall_per_disc_per_simulated_s"], r["steps"]) for r in rows
-                     if (r["case"], r["tend_s"], r["ranks"]) == (case, tend, ranks))
-        style = dict(marker="s" if case == "explicit" else "o",
-                     ls="-" if ranks == 1 else "--", label=f"{case}, {tend:g} s, {ranks} rk")
+        pts = sorted(
+            (r["n"], r["wall_per_disc_per_simulated_s"], r["steps"])
+            for r in rows
+            if (r["case"], r["tend_s"], r["ranks"]) == (case, tend, ranks)
+        )
+        style = dict(
+            marker="s" if case == "explicit" else "o",
+            ls="-" if ranks == 1 else "--",
+            label=f"{case}, {tend:g} s, {ranks} rk",
+        )
         axes[0].plot([p[0] for p in pts], [p[1] for p in pts], **style)
         axes[1].plot([p[0] for p in pts], [p[2] / tend for p in pts], **style)
     axes[0].set_ylabel("wall time / (disc x simulated s)")
@@ -249,40 +297,55 @@ def cost_figure(rows: list[dict], path: Path) -> Path:
 
 def table(results: dict) -> str:
     """The markdown table of the results (one row per layer, end time, ranks and case)."""
-    lines = ["# bench_scaling results", "",
-             f"Written by `python workflows/bench_scaling.py {results.get('argv', '')}`; "
-             "machine shared, wall times noisy. Error: against the reference of the same layer "
-             "(RMS |dx| over the RMS displacement; max |dx| / R). Limits: the share of steps "
-             "limited by growth / a growing overlap / a shrinking overlap / a closing gap / "
-             "the skin.", "",
-             "| N | t_end (s) | ranks | case | steps | CG it/step | loop (s) | wall/(N t) (s) | "
-             "RMS err | max err / R | limits g/grow/shrink/gap/skin (%) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# bench_scaling results",
+        "",
+        f"Written by `python workflows/bench_scaling.py {results.get('argv', '')}`; "
+        "machine shared, wall times noisy. Error: against the reference of the same layer "
+        "(RMS |dx| over the RMS displacement; max |dx| / R). Limits: the share of steps "
+        "limited by growth / a growing overlap / a shrinking overlap / a closing gap / "
+        "the skin.",
+        "",
+        "| N | t_end (s) | ranks | case | steps | CG it/step | loop (s) | wall/(N t) (s) | "
+        "RMS err | max err / R | limits g/grow/shrink/gap/skin (%) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in sorted(results["rows"], key=lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])):
         e = r.get("error", {})
         lim = r.get("limit_counts")
-        lim_s = "/".join(f"{100 * lim[k] / max(sum(lim.values()), 1):.0f}" for k in LIMIT_NAMES) \
-            if lim else "-"
+        lim_s = (
+            "/".join(f"{100 * lim[k] / max(sum(lim.values()), 1):.0f}" for k in LIMIT_NAMES)
+            if lim
+            else "-"
+        )
         cg = f"{r['cg_per_step']:.1f}" if "cg_per_step" in r else "-"
         rms = f"{e['rms_dx_over_rms_displacement']:.2e}" if e else "-"
         mx = f"{e['max_dx_over_R']:.2e}" if e else "-"
-        lines.append(f"| {r['n']} | {r['tend_s']:g} | {r['ranks']} | {r['case']} | {r['steps']} | "
-                     f"{cg} | {r['loop_seconds']:.2f} | {r['wall_per_disc_per_simulated_s']:.2e} | "
-                     f"{rms} | {mx} | {lim_s} |")
+        lines.append(
+            f"| {r['n']} | {r['tend_s']:g} | {r['ranks']} | {r['case']} | {r['steps']} | "
+            f"{cg} | {r['loop_seconds']:.2f} | {r['wall_per_disc_per_simulated_s']:.2e} | "
+            f"{rms} | {mx} | {lim_s} |"
+        )
     d = results.get("derived", {})
     if d.get("wall_over_explicit"):
         lines += ["", "Wall time overdamped / explicit (same N, end time, ranks):", ""]
-        lines += [f"- N = {w['n']}, {w['tend_s']:g} s, {w['ranks']} rk, {w['case']}: "
-                  f"{w['ratio']:.3f}" for w in d["wall_over_explicit"]]
+        lines += [
+            f"- N = {w['n']}, {w['tend_s']:g} s, {w['ranks']} rk, {w['case']}: {w['ratio']:.3f}"
+            for w in d["wall_over_explicit"]
+        ]
     if d.get("steps_over_smallest"):
         lines += ["", "Steps and wall per disc per simulated s relative to the smallest layer:", ""]
-        lines += [f"- N = {w['n']} / {w['n_smallest']}, {w['tend_s']:g} s, {w['ranks']} rk, "
-                  f"{w['case']}: steps x{w['ratio']:.2f}, wall/(N t) x{w['wall_per_disc_ratio']:.2f}"
-                  for w in d["steps_over_smallest"]]
+        lines += [
+            f"- N = {w['n']} / {w['n_smallest']}, {w['tend_s']:g} s, {w['ranks']} rk, "
+            f"{w['case']}: steps x{w['ratio']:.2f}, wall/(N t) x{w['wall_per_disc_ratio']:.2f}"
+            for w in d["steps_over_smallest"]
+        ]
     if d.get("speedup_2_ranks"):
         lines += ["", "2 ranks over 1 rank (loop time):", ""]
-        lines += [f"- N = {w['n']}, {w['tend_s']:g} s, {w['case']}: {w['speedup']:.2f}x"
-                  for w in d["speedup_2_ranks"]]
+        lines += [
+            f"- N = {w['n']}, {w['tend_s']:g} s, {w['case']}: {w['speedup']:.2f}x"
+            for w in d["speedup_2_ranks"]
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -292,16 +355,26 @@ def main(argv=None) -> dict:
     ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000, 8000])
     ap.add_argument("--tends", type=float, nargs="+", default=[1e4])
     ap.add_argument("--ranks", type=int, nargs="+", default=[1])
-    ap.add_argument("--cases", default="driver,positions,driver_young,positions_young,explicit,"
-                                       "reference",
-                    help="comma-separated: driver, positions, explicit, reference (the reference "
-                         "is run only up to --reference-max-n), reference_check, and --extra names")
-    ap.add_argument("--extra", action="append", default=[], metavar="NAME=KEYWORDS",
-                    help="an extra overdamped case: its fix keywords")
+    ap.add_argument(
+        "--cases",
+        default="driver,positions,driver_young,positions_young,explicit,reference",
+        help="comma-separated: driver, positions, explicit, reference (the reference "
+        "is run only up to --reference-max-n), reference_check, and --extra names",
+    )
+    ap.add_argument(
+        "--extra",
+        action="append",
+        default=[],
+        metavar="NAME=KEYWORDS",
+        help="an extra overdamped case: its fix keywords",
+    )
     ap.add_argument("--reference-max-n", type=int, default=8000)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--append", action="store_true",
-                    help="keep the rows of --output that this run does not redo")
+    ap.add_argument(
+        "--append",
+        action="store_true",
+        help="keep the rows of --output that this run does not redo",
+    )
     ap.add_argument("--output", type=Path, default=RESULTS / "bench_scaling.json")
     args = ap.parse_args(argv)
     if args.fast:
@@ -318,21 +391,36 @@ def main(argv=None) -> dict:
         ap.error(f"unknown case(s) {', '.join(unknown)}; choose from {', '.join(known)}")
     cases = {c: known[c] for c in names}
     rows: list[dict] = []
-    say = lambda r: print(f"N={r['n']} t={r['tend_s']:g} p={r['ranks']} {r['case']}: {r['steps']} "
-                          f"steps, {r['loop_seconds']:.2f} s"
-                          + (f", RMS err {r['error']['rms_dx_over_rms_displacement']:.2e}"
-                             if "error" in r else ""), flush=True)
+    say = lambda r: print(
+        f"N={r['n']} t={r['tend_s']:g} p={r['ranks']} {r['case']}: {r['steps']} "
+        f"steps, {r['loop_seconds']:.2f} s"
+        + (f", RMS err {r['error']['rms_dx_over_rms_displacement']:.2e}" if "error" in r else ""),
+        flush=True,
+    )
     with tempfile.TemporaryDirectory(prefix="bench_scaling_") as tmp:
         for n in args.sizes:
-            rows += bench_size(n, args.tends, args.ranks, cases, args.seed,
-                               "reference" in cases and n <= args.reference_max_n, Path(tmp), say)
+            rows += bench_size(
+                n,
+                args.tends,
+                args.ranks,
+                cases,
+                args.seed,
+                "reference" in cases and n <= args.reference_max_n,
+                Path(tmp),
+                say,
+            )
     key = lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])
     if args.append and args.output.exists():
         done = {key(r) for r in rows}
         rows = [r for r in json.loads(args.output.read_text())["rows"] if key(r) not in done] + rows
-    results = {"argv": " ".join(sys.argv[1:] if argv is None else argv), "area_fraction":
-               AREA_FRACTION, "seed": args.seed, "radius_m": R, "cases": known,
-               "rows": sorted(rows, key=key)}
+    results = {
+        "argv": " ".join(sys.argv[1:] if argv is None else argv),
+        "area_fraction": AREA_FRACTION,
+        "seed": args.seed,
+        "radius_m": R,
+        "cases": known,
+        "rows": sorted(rows, key=key),
+    }
     results["derived"] = derived(results["rows"])
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(results, indent=2) + "\n")

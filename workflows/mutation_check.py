@@ -51,14 +51,25 @@ ANALYZE = "python/sinternet/analyze.py"
 # few (2 ranks on a shared, oversubscribed machine are slow); '--tests all' runs everything
 OD = "tests/test_overdamped.py"
 PS = "tests/test_pair_style.py"
-T_CLOSED = [f"{OD}::test_two_particles_closed_form", f"{PS}::test_two_particles_follow_closed_form",
-            "tests/test_overdamped_3d.py"]
-T_DIRECT = [f"{OD}::test_cg_equals_direct_sparse_solve", "tests/test_overdamped_groups.py",
-            "tests/test_overdamped_3d.py"]
-T_GHOST = ["tests/test_overdamped_periodic.py",
-           "tests/test_overdamped_mpi.py::test_structures_split_over_two_ranks"]
-T_POLY = ["tests/test_network_polygons.py", "tests/test_analyze.py::test_square_patch_series",
-          "tests/test_analyze.py::test_hexagon_new_contacts_ring_and_split"]
+T_CLOSED = [
+    f"{OD}::test_two_particles_closed_form",
+    f"{PS}::test_two_particles_follow_closed_form",
+    "tests/test_overdamped_3d.py",
+]
+T_DIRECT = [
+    f"{OD}::test_cg_equals_direct_sparse_solve",
+    "tests/test_overdamped_groups.py",
+    "tests/test_overdamped_3d.py",
+]
+T_GHOST = [
+    "tests/test_overdamped_periodic.py",
+    "tests/test_overdamped_mpi.py::test_structures_split_over_two_ranks",
+]
+T_POLY = [
+    "tests/test_network_polygons.py",
+    "tests/test_analyze.py::test_square_patch_series",
+    "tests/test_analyze.py::test_hexagon_new_contacts_ring_and_split",
+]
 
 
 @dataclass
@@ -82,70 +93,149 @@ class Defect:
         """The text with the defect; SystemExit unless the target occurs exactly once."""
         hits = self.hits(text)
         if hits != 1:
-            raise SystemExit(f"mutation_check: error: defect '{self.name}': its target occurs "
-                             f"{hits} times in {self.path} (expected exactly once); re-target "
-                             f"its snippet in workflows/mutation_check.py")
+            raise SystemExit(
+                f"mutation_check: error: defect '{self.name}': its target occurs "
+                f"{hits} times in {self.path} (expected exactly once); re-target "
+                f"its snippet in workflows/mutation_check.py"
+            )
         if self.regex:
             return re.sub(self.old, self.new, text, count=1, flags=re.M)
         return text.replace(self.old, self.new, 1)
 
 
 DEFECTS = [
-    Defect("ts_sign", "sign of T_s reversed (the law: pair style, 3D operator)", LAW,
-           "Ts[0] = -c.ct * udot[0];\n  Ts[1] = -c.ct * udot[1];\n  Ts[2] = -c.ct * udot[2];",
-           "Ts[0] = c.ct * udot[0];\n  Ts[1] = c.ct * udot[1];\n  Ts[2] = c.ct * udot[2];",
-           [f"{PS}::test_tangential_force_by_hand",
-            f"{PS}::test_forces_match_independent_sum_over_contacts"] + T_DIRECT),
-    Defect("ts_sign_2d", "sign of T_s reversed in the fix's 2D operator", LAW,
-           "const double ft = q.c[1] * gt;", "const double ft = -q.c[1] * gt;", T_DIRECT),
-    Defect("lever_arms_R", "lever arms l_i, l_j set to R_i, R_j", LAW,
-           "c.li = 0.5 * (r + (ri - rj) * (ri + rj) * rinv);\n  c.lj = r - c.li;",
-           "c.li = ri;\n  c.lj = rj;",
-           [f"{PS}::test_forces_obey_newton_and_conserve_angular_momentum"] + T_DIRECT),
-    Defect("cn_a2", "a^4 -> a^2 in c_n", LAW, "c.cn = k.kn * a2 * a2;", "c.cn = k.kn * a2;",
-           T_CLOSED),
-    Defect("fs_one", "9/8 -> 1 in F_s", LAW, "c.ks = 9.0 / 8.0 * PI * m.gamma;",
-           "c.ks = PI * m.gamma;", T_CLOSED),
-    Defect("amin_in_fs", "amin used in the sintering force (F_s scaled by a / max(a, amin R_p))",
-           LAW, "c.Fs = k.ks * c.Rp;", "c.Fs = k.ks * c.Rp * std::sqrt(2.0 * c.h * c.Rp / a2);",
-           [f"{OD}::test_new_contact_regularisation_bias", "tests/test_overdamped_3d.py"]),
-    Defect("tol_ignored", "the tol keyword ignored by the solve (its default 1e-6 used)", FIX,
-           "const double target = tol * bnorm;\n  const bool chronopoulos_gear = tol >= 1.0e-9;",
-           "const double target = 1.0e-6 * bnorm;\n  const bool chronopoulos_gear = true;",
-           [T_DIRECT[0], f"{OD}::test_errors", "tests/test_overdamped_3d.py"]),
-    Defect("ab2_to_euler", "AB2 -> explicit Euler", FIX,
-           "if (ab2 && vprev[i][NPREV - 1] != 0.0) {",
-           "if (false && ab2 && vprev[i][NPREV - 1] != 0.0) {",
-           [f"{OD}::test_two_particles_closed_form", "tests/test_overdamped_3d.py"]),
-    Defect("mechanisms_off", "mass-orthogonal treatment of mechanisms off (globalmass acts "
-           "as jacobi)", UNKNOWNS, "diag[i][d] = 1.0 / mi[d / 3];",
-           "diag[i][d] = 1.0 / diag[i][d];",
-           [f"{OD}::test_hinge_takes_the_explicit_limit", "tests/test_overdamped_3d.py",
-            "tests/test_overdamped_groups.py"]),
-    Defect("ghost_forward_dropped", "forward comm of the CG vector to ghosts dropped (apply)",
-           FIX, "comm_vec = in;\n  comm->forward_comm(this, ndof);", "comm_vec = in;", T_GHOST),
-    Defect("ghost_reverse_dropped", "reverse comm of ghost contributions dropped (apply)", FIX,
-           "comm_vec = out;\n    comm->reverse_comm(this, ndof);", "comm_vec = out;", T_GHOST),
-    Defect("label_reverse_dropped", "reverse comm of the cluster labels dropped", FIX,
-           "if (reverse)\n        comm->reverse_comm(this, 1);\n      else\n"
-           "        comm->forward_comm(this, 1);",
-           "if (!reverse) comm->forward_comm(this, 1);", [T_GHOST[1]]),
-    Defect("polygon_orientation", "face walk orientation reversed (the next half-edge "
-           "counter-clockwise instead of clockwise)", POLY,
-           "nxt = order[first[v] + (local - 1) % np.maximum(deg[v], 1)]",
-           "nxt = order[first[v] + (local + 1) % np.maximum(deg[v], 1)]", T_POLY),
-    Defect("lens_dropped", "lens term dropped from the pore area", POLY,
-           "half_lens = 0.5 * lens_area(dist, radius[o], radius[d])",
-           "half_lens = 0.0 * lens_area(dist, radius[o], radius[d])", T_POLY),
-    Defect("high_threshold_prev_frame", "high-force threshold off by one frame (the previous "
-           "analysed frame's mean |N_s|)", ANALYZE,
-           "    high = high_force_mask(N_s, state.high_factor)\n",
-           "    high = (absN > state.high_factor * getattr(state, '_prev_mean', mean)\n"
-           "            * (1 + 1e-9)) if m else np.zeros(0, dtype=bool)\n"
-           "    state._prev_mean = mean\n",
-           ["tests/test_analyze.py::test_hexagon_new_contacts_ring_and_split",
+    Defect(
+        "ts_sign",
+        "sign of T_s reversed (the law: pair style, 3D operator)",
+        LAW,
+        "Ts[0] = -c.ct * udot[0];\n  Ts[1] = -c.ct * udot[1];\n  Ts[2] = -c.ct * udot[2];",
+        "Ts[0] = c.ct * udot[0];\n  Ts[1] = c.ct * udot[1];\n  Ts[2] = c.ct * udot[2];",
+        [
+            f"{PS}::test_tangential_force_by_hand",
+            f"{PS}::test_forces_match_independent_sum_over_contacts",
+        ]
+        + T_DIRECT,
+    ),
+    Defect(
+        "ts_sign_2d",
+        "sign of T_s reversed in the fix's 2D operator",
+        LAW,
+        "const double ft = q.c[1] * gt;",
+        "const double ft = -q.c[1] * gt;",
+        T_DIRECT,
+    ),
+    Defect(
+        "lever_arms_R",
+        "lever arms l_i, l_j set to R_i, R_j",
+        LAW,
+        "c.li = 0.5 * (r + (ri - rj) * (ri + rj) * rinv);\n  c.lj = r - c.li;",
+        "c.li = ri;\n  c.lj = rj;",
+        [f"{PS}::test_forces_obey_newton_and_conserve_angular_momentum"] + T_DIRECT,
+    ),
+    Defect(
+        "cn_a2", "a^4 -> a^2 in c_n", LAW, "c.cn = k.kn * a2 * a2;", "c.cn = k.kn * a2;", T_CLOSED
+    ),
+    Defect(
+        "fs_one",
+        "9/8 -> 1 in F_s",
+        LAW,
+        "c.ks = 9.0 / 8.0 * PI * m.gamma;",
+        "c.ks = PI * m.gamma;",
+        T_CLOSED,
+    ),
+    Defect(
+        "amin_in_fs",
+        "amin used in the sintering force (F_s scaled by a / max(a, amin R_p))",
+        LAW,
+        "c.Fs = k.ks * c.Rp;",
+        "c.Fs = k.ks * c.Rp * std::sqrt(2.0 * c.h * c.Rp / a2);",
+        [f"{OD}::test_new_contact_regularisation_bias", "tests/test_overdamped_3d.py"],
+    ),
+    Defect(
+        "tol_ignored",
+        "the tol keyword ignored by the solve (its default 1e-6 used)",
+        FIX,
+        "const double target = tol * bnorm;\n  const bool chronopoulos_gear = tol >= 1.0e-9;",
+        "const double target = 1.0e-6 * bnorm;\n  const bool chronopoulos_gear = true;",
+        [T_DIRECT[0], f"{OD}::test_errors", "tests/test_overdamped_3d.py"],
+    ),
+    Defect(
+        "ab2_to_euler",
+        "AB2 -> explicit Euler",
+        FIX,
+        "if (ab2 && vprev[i][NPREV - 1] != 0.0) {",
+        "if (false && ab2 && vprev[i][NPREV - 1] != 0.0) {",
+        [f"{OD}::test_two_particles_closed_form", "tests/test_overdamped_3d.py"],
+    ),
+    Defect(
+        "mechanisms_off",
+        "mass-orthogonal treatment of mechanisms off (globalmass acts as jacobi)",
+        UNKNOWNS,
+        "diag[i][d] = 1.0 / mi[d / 3];",
+        "diag[i][d] = 1.0 / diag[i][d];",
+        [
+            f"{OD}::test_hinge_takes_the_explicit_limit",
+            "tests/test_overdamped_3d.py",
+            "tests/test_overdamped_groups.py",
+        ],
+    ),
+    Defect(
+        "ghost_forward_dropped",
+        "forward comm of the CG vector to ghosts dropped (apply)",
+        FIX,
+        "comm_vec = in;\n  comm->forward_comm(this, ndof);",
+        "comm_vec = in;",
+        T_GHOST,
+    ),
+    Defect(
+        "ghost_reverse_dropped",
+        "reverse comm of ghost contributions dropped (apply)",
+        FIX,
+        "comm_vec = out;\n    comm->reverse_comm(this, ndof);",
+        "comm_vec = out;",
+        T_GHOST,
+    ),
+    Defect(
+        "label_reverse_dropped",
+        "reverse comm of the cluster labels dropped",
+        FIX,
+        "if (reverse)\n        comm->reverse_comm(this, 1);\n      else\n"
+        "        comm->forward_comm(this, 1);",
+        "if (!reverse) comm->forward_comm(this, 1);",
+        [T_GHOST[1]],
+    ),
+    Defect(
+        "polygon_orientation",
+        "face walk orientation reversed (the next half-edge "
+        "counter-clockwise instead of clockwise)",
+        POLY,
+        "nxt = order[first[v] + (local - 1) % np.maximum(deg[v], 1)]",
+        "nxt = order[first[v] + (local + 1) % np.maximum(deg[v], 1)]",
+        T_POLY,
+    ),
+    Defect(
+        "lens_dropped",
+        "lens term dropped from the pore area",
+        POLY,
+        "half_lens = 0.5 * lens_area(dist, radius[o], radius[d])",
+        "half_lens = 0.0 * lens_area(dist, radius[o], radius[d])",
+        T_POLY,
+    ),
+    Defect(
+        "high_threshold_prev_frame",
+        "high-force threshold off by one frame (the previous analysed frame's mean |N_s|)",
+        ANALYZE,
+        "    high = high_force_mask(N_s, state.high_factor)\n",
+        "    high = (absN > state.high_factor * getattr(state, '_prev_mean', mean)\n"
+        "            * (1 + 1e-9)) if m else np.zeros(0, dtype=bool)\n"
+        "    state._prev_mean = mean\n",
+        [
+            "tests/test_analyze.py::test_hexagon_new_contacts_ring_and_split",
             "tests/test_analyze.py::test_high_factor_changes_high_contacts",
-            "tests/test_network_events.py", "tests/test_analyze_high_force.py"]),
+            "tests/test_network_events.py",
+            "tests/test_analyze_high_force.py",
+        ],
+    ),
 ]
 
 
@@ -154,8 +244,13 @@ DEFECTS = [
 
 def tracked_files(repo: Path) -> list[str]:
     # (tracked files and new ones not yet committed, as in the working tree)
-    out = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-                         cwd=repo, capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=repo,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     return [p for p in out.split("\0") if p]
 
 
@@ -169,12 +264,19 @@ def copy_repo(repo: Path, dest: Path) -> None:
         shutil.copy2(src, dest / rel)
 
 
-def sh(cmd: list[str], cwd: Path, env: dict | None = None, timeout: float | None = None,
-       check: bool = True) -> subprocess.CompletedProcess:
+def sh(
+    cmd: list[str],
+    cwd: Path,
+    env: dict | None = None,
+    timeout: float | None = None,
+    check: bool = True,
+) -> subprocess.CompletedProcess:
     proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     if check and proc.returncode != 0:
-        raise SystemExit(f"mutation_check: error: {' '.join(map(str, cmd))} failed "
-                         f"({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+        raise SystemExit(
+            f"mutation_check: error: {' '.join(map(str, cmd))} failed "
+            f"({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+        )
     return proc
 
 
@@ -192,8 +294,20 @@ class Workspace:
         self.env.setdefault("OMP_NUM_THREADS", "1")
 
     def configure(self) -> None:
-        sh(["cmake", "-S", str(self.root), "-B", str(self.build), "-G", "Ninja",
-            "-DCMAKE_BUILD_TYPE=Release", f"-DPython3_EXECUTABLE={self.python}"], self.root)
+        sh(
+            [
+                "cmake",
+                "-S",
+                str(self.root),
+                "-B",
+                str(self.build),
+                "-G",
+                "Ninja",
+                "-DCMAKE_BUILD_TYPE=Release",
+                f"-DPython3_EXECUTABLE={self.python}",
+            ],
+            self.root,
+        )
 
     def compile(self) -> bool:
         proc = sh(["cmake", "--build", str(self.build), "--parallel", "2"], self.root, check=False)
@@ -217,17 +331,32 @@ class Workspace:
         code = "import sinternet; print(sinternet.plugin_path())"
         out = sh([str(self.python), "-c", code], self.root, env=self.env).stdout.strip()
         if not Path(out).resolve().is_relative_to(self.root.resolve()):
-            raise SystemExit(f"mutation_check: error: the tests would load the plugin {out}, "
-                             f"not the copy's (is sinternet installed in editable mode?)")
+            raise SystemExit(
+                f"mutation_check: error: the tests would load the plugin {out}, "
+                f"not the copy's (is sinternet installed in editable mode?)"
+            )
 
     def pytest(self, tests: list[str], timeout: float) -> tuple[set[str], set[str], float, str]:
         """Run ``tests``: (failed node ids, passed node ids, seconds, tail of the output)."""
-        cmd = [str(self.python), "-m", "pytest", "-q", "-rfE", "-p", "no:cacheprovider",
-               "-o", "addopts=", "--junitxml", str(self.root / "junit.xml"), *tests]
+        cmd = [
+            str(self.python),
+            "-m",
+            "pytest",
+            "-q",
+            "-rfE",
+            "-p",
+            "no:cacheprovider",
+            "-o",
+            "addopts=",
+            "--junitxml",
+            str(self.root / "junit.xml"),
+            *tests,
+        ]
         t0 = time.perf_counter()
         try:
-            proc = subprocess.run(cmd, cwd=self.root, env=self.env, capture_output=True,
-                                  text=True, timeout=timeout)
+            proc = subprocess.run(
+                cmd, cwd=self.root, env=self.env, capture_output=True, text=True, timeout=timeout
+            )
             out = proc.stdout + proc.stderr
         except subprocess.TimeoutExpired as exc:
             out = f"TIMEOUT after {timeout} s\n{exc.stdout or ''}"
@@ -259,8 +388,9 @@ def parse_junit(path: Path) -> tuple[set[str], set[str]]:
 # ----------------------------------------------------------------------------- the check
 
 
-def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float,
-              override: list[str] | None = None) -> dict:
+def run_check(
+    defects: list[Defect], mode: str, keep: bool, timeout: float, override: list[str] | None = None
+) -> dict:
     python = REPO / ".venv" / "bin" / "python"
     if not python.exists():
         raise SystemExit("mutation_check: error: no .venv in the repository: run 'make setup'")
@@ -271,7 +401,7 @@ def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float,
     try:
         copy_repo(REPO, tmp)
         originals = {d.path: (tmp / d.path).read_text() for d in defects}
-        for d in defects:     # every target must be found before anything is run
+        for d in defects:  # every target must be found before anything is run
             d.apply(originals[d.path])
         t0 = time.perf_counter()
         ws.configure()
@@ -290,8 +420,10 @@ def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float,
         print(f"baseline: {len(union)} test targets (build {build_base:.0f} s)", flush=True)
         failed, passed, secs, tail = ws.pytest(union, timeout)
         if failed:
-            raise SystemExit(f"mutation_check: error: the baseline fails {sorted(failed)}; fix "
-                             f"the tests first\n{tail}")
+            raise SystemExit(
+                f"mutation_check: error: the baseline fails {sorted(failed)}; fix "
+                f"the tests first\n{tail}"
+            )
         baseline = {"tests_passed": len(passed), "seconds": secs, "build_seconds": build_base}
         print(f"baseline: {len(passed)} tests pass ({secs:.0f} s)", flush=True)
         for d in defects:
@@ -312,14 +444,29 @@ def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float,
                 os.utime(target, ns=(stat.st_atime_ns, stat.st_mtime_ns))
                 if cxx:
                     ws.restore_baseline_build()
-                    shutil.copy2(ws.snapshot / "sinternetplugin.so",
-                                 ws.libdir / "sinternetplugin.so")
+                    shutil.copy2(
+                        ws.snapshot / "sinternetplugin.so", ws.libdir / "sinternetplugin.so"
+                    )
             caught = bool(failed) and built
-            results.append({"name": d.name, "what": d.what, "file": d.path, "tests": tests_of(d),
-                            "failed": sorted(failed), "passed": len(passed), "caught": caught,
-                            "built": built, "build_seconds": build_s, "test_seconds": secs})
-            print(f"{d.name}: {'CAUGHT' if caught else 'NOT CAUGHT'} by {len(failed)} "
-                  f"({secs:.0f} s tests, {build_s:.0f} s build)", flush=True)
+            results.append(
+                {
+                    "name": d.name,
+                    "what": d.what,
+                    "file": d.path,
+                    "tests": tests_of(d),
+                    "failed": sorted(failed),
+                    "passed": len(passed),
+                    "caught": caught,
+                    "built": built,
+                    "build_seconds": build_s,
+                    "test_seconds": secs,
+                }
+            )
+            print(
+                f"{d.name}: {'CAUGHT' if caught else 'NOT CAUGHT'} by {len(failed)} "
+                f"({secs:.0f} s tests, {build_s:.0f} s build)",
+                flush=True,
+            )
             if not caught:
                 print(tail, flush=True)
     finally:
@@ -327,8 +474,12 @@ def run_check(defects: list[Defect], mode: str, keep: bool, timeout: float,
             print(f"(kept {tmp})")
         else:
             shutil.rmtree(tmp, ignore_errors=True)
-    return {"mode": "given" if override else mode, "baseline": baseline, "defects": results,
-            "total_seconds": time.perf_counter() - t_start}
+    return {
+        "mode": "given" if override else mode,
+        "baseline": baseline,
+        "defects": results,
+        "total_seconds": time.perf_counter() - t_start,
+    }
 
 
 def short(node: str) -> str:
@@ -341,29 +492,47 @@ def markdown(report: dict) -> str:
     for r in report["defects"]:
         fails = ", ".join(f"`{short(t)}`" for t in r["failed"]) or "none"
         what = r["what"].replace("|", "\\|")
-        rows.append(f"| `{r['name']}`: {what} | `{r['file'].split('/')[-1]}` | {fails} "
-                    f"| {'yes' if r['caught'] else '**no**'} |")
+        rows.append(
+            f"| `{r['name']}`: {what} | `{r['file'].split('/')[-1]}` | {fails} "
+            f"| {'yes' if r['caught'] else '**no**'} |"
+        )
     n = sum(r["caught"] for r in report["defects"])
     rows.append("")
-    rows.append(f"{n} of {len(report['defects'])} defects caught ({report['mode']} tests); "
-                f"the check took {report['total_seconds'] / 60:.1f} min.")
+    rows.append(
+        f"{n} of {len(report['defects'])} defects caught ({report['mode']} tests); "
+        f"the check took {report['total_seconds'] / 60:.1f} min."
+    )
     return "\n".join(rows)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--list", action="store_true", help="list the defects and exit")
-    ap.add_argument("--only", action="append", metavar="NAME",
-                    help="run only this defect (repeatable)")
-    ap.add_argument("--tests", choices=["targeted", "all"], default="targeted",
-                    help="each defect's targeted tests (default) or the whole suite")
-    ap.add_argument("--test", action="append", metavar="NODEID", dest="override",
-                    help="run these tests (pytest node ids, repeatable) for every defect instead "
-                         "(e.g. to see whether older tests catch a defect too)")
+    ap.add_argument(
+        "--only", action="append", metavar="NAME", help="run only this defect (repeatable)"
+    )
+    ap.add_argument(
+        "--tests",
+        choices=["targeted", "all"],
+        default="targeted",
+        help="each defect's targeted tests (default) or the whole suite",
+    )
+    ap.add_argument(
+        "--test",
+        action="append",
+        metavar="NODEID",
+        dest="override",
+        help="run these tests (pytest node ids, repeatable) for every defect instead "
+        "(e.g. to see whether older tests catch a defect too)",
+    )
     ap.add_argument("--output", type=Path, help="write the results as JSON here")
     ap.add_argument("--keep", action="store_true", help="keep the temporary copy")
-    ap.add_argument("--timeout", type=float, default=1800.0,
-                    help="seconds allowed per pytest run (default 1800)")
+    ap.add_argument(
+        "--timeout",
+        type=float,
+        default=1800.0,
+        help="seconds allowed per pytest run (default 1800)",
+    )
     args = ap.parse_args(argv)
     if args.list:
         bad = 0
@@ -372,8 +541,7 @@ def main(argv: list[str] | None = None) -> int:
             n = d.hits(path.read_text()) if path.exists() else 0
             bad += n != 1
             state = "target ok" if n == 1 else f"TARGET FOUND {n} TIMES: re-target it"
-            print(f"{d.name:26s} {d.path}: {d.what}\n{'':26s} {state}; tests: "
-                  f"{' '.join(d.tests)}")
+            print(f"{d.name:26s} {d.path}: {d.what}\n{'':26s} {state}; tests: {' '.join(d.tests)}")
         return 1 if bad else 0
     defects = DEFECTS
     if args.only:

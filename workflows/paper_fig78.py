@@ -35,9 +35,10 @@ def fast_run(folder: Path) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     data = folder / "random50.data"
     packing.write_data(packing.make_preset("random50", seed=0), data)
-    cfg = config.config_from_dict({"packing": {"data": str(data)},
-                                   "run": {"tend": 2.0e4, "mass": "auto", "frames": 20}},
-                                  source=None)
+    cfg = config.config_from_dict(
+        {"packing": {"data": str(data)}, "run": {"tend": 2.0e4, "mass": "auto", "frames": 20}},
+        source=None,
+    )
     run_dir = folder / "run"
     driver.run(cfg, run_dir, quiet=True, force=True)
     return run_dir
@@ -50,22 +51,28 @@ def lines(res: dict) -> list[str]:
     for ev in res["events"]:
         num = figs.get(ev["name"], {})
         b = num.get("bracket") or [float("nan")] * 2
-        head = (f"{ev['name']:14s} coarse t = {ev['time']:.6g} s, window "
-                f"{ev['window_times'][0]:.6g}..{ev['window_times'][1]:.6g} s, "
-                f"{ev['dense_frames']} frames (every {num.get('dense_interval', float('nan')):.4g}"
-                f" s, coarse {num.get('coarse_interval', float('nan')):.4g} s); event between "
-                f"{b[0]:.6g} and {b[1]:.6g} s")
+        head = (
+            f"{ev['name']:14s} coarse t = {ev['time']:.6g} s, window "
+            f"{ev['window_times'][0]:.6g}..{ev['window_times'][1]:.6g} s, "
+            f"{ev['dense_frames']} frames (every {num.get('dense_interval', float('nan')):.4g}"
+            f" s, coarse {num.get('coarse_interval', float('nan')):.4g} s); event between "
+            f"{b[0]:.6g} and {b[1]:.6g} s"
+        )
         if ev["kind"] == "new_high":
-            tail = (f"; |N_s| {num.get('abs_N_after', float('nan')):.3g} N after it (threshold "
-                    f"{num.get('threshold_after', float('nan')):.3g} N), peak "
-                    f"{num.get('abs_N_max', float('nan')):.3g} N"
-                    f"{', a new contact' if num.get('new_contact') else ''}")
+            tail = (
+                f"; |N_s| {num.get('abs_N_after', float('nan')):.3g} N after it (threshold "
+                f"{num.get('threshold_after', float('nan')):.3g} N), peak "
+                f"{num.get('abs_N_max', float('nan')):.3g} N"
+                f"{', a new contact' if num.get('new_contact') else ''}"
+            )
         else:
-            tail = (f"; chain of {num.get('size')} particles, mean |N_s| "
-                    f"{num.get('mean_abs_N_event', float('nan')):.3g} -> "
-                    f"{num.get('mean_abs_N_end', float('nan')):.3g} N, "
-                    f"{100 * (num.get('still_high_end') or 0):.0f} % still high at the end, "
-                    f"{100 * (num.get('sign_flipped_end') or 0):.0f} % changed sign")
+            tail = (
+                f"; chain of {num.get('size')} particles, mean |N_s| "
+                f"{num.get('mean_abs_N_event', float('nan')):.3g} -> "
+                f"{num.get('mean_abs_N_end', float('nan')):.3g} N, "
+                f"{100 * (num.get('still_high_end') or 0):.0f} % still high at the end, "
+                f"{100 * (num.get('sign_flipped_end') or 0):.0f} % changed sign"
+            )
         a = ev["agreement"]
         out.append(head + tail + f"; vs coarse: {a['dx_R']:.2g} R, {a['dN']:.2g} <|N_s|>")
     return out
@@ -75,11 +82,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir", nargs="?", default="runs/paper500", help="run directory")
     p.add_argument("--top", type=int, default=refine.DEFAULT_TOP, help="events of each kind")
-    p.add_argument("--frames", type=int, default=refine.DEFAULT_FRAMES,
-                   help="dense frame intervals per window")
+    p.add_argument(
+        "--frames", type=int, default=refine.DEFAULT_FRAMES, help="dense frame intervals per window"
+    )
     p.add_argument("--np", type=int, default=1, help="MPI ranks of each re-run")
-    p.add_argument("--fast", action="store_true",
-                   help=f"make a 50-disc run in {FAST_DIR} and refine it (top 1)")
+    p.add_argument(
+        "--fast",
+        action="store_true",
+        help=f"make a 50-disc run in {FAST_DIR} and refine it (top 1)",
+    )
     args = p.parse_args(argv)
     try:
         run_dir = fast_run(FAST_DIR) if args.fast else Path(args.run_dir)
@@ -88,8 +99,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             print(f"analysing {run_dir} first")
             analyze_run(run_dir, run_dir / "network.h5", progress=False)
-        res = refine.refine_events(run_dir, top=1 if args.fast else args.top,
-                                   frames=args.frames, np=args.np, quiet=False)
+        res = refine.refine_events(
+            run_dir, top=1 if args.fast else args.top, frames=args.frames, np=args.np, quiet=False
+        )
     except UserError as exc:
         print(f"paper_fig78: error: {exc}", file=sys.stderr)
         return 2

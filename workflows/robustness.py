@@ -28,37 +28,73 @@ HERE = Path(__file__).resolve().parent
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description="Robustness of the paper's claims over packings.",
-                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--fast", action="store_true", help="60 discs to 3e4 s, 2 seeds each "
-                   "(what the tests run; other options override it)")
+    p = argparse.ArgumentParser(
+        description="Robustness of the paper's claims over packings.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "--fast",
+        action="store_true",
+        help="60 discs to 3e4 s, 2 seeds each (what the tests run; other options override it)",
+    )
     p.add_argument("--output", default="report", help="report folder")
-    p.add_argument("--runs", default=None, help="cache folder of the runs "
-                   "(default OUTPUT/robustness/runs)")
-    p.add_argument("--results", default=str(HERE / "results"),
-                   help="folder of robustness.json/.md/.png")
-    p.add_argument("--seeds-overdamped", type=int, default=None, help="overdamped seeds "
-                   "(default 10, fast 2)")
-    p.add_argument("--seeds-explicit", type=int, default=None, help="explicit DEM seeds "
-                   "(default 3, fast 2)")
+    p.add_argument(
+        "--runs", default=None, help="cache folder of the runs (default OUTPUT/robustness/runs)"
+    )
+    p.add_argument(
+        "--results", default=str(HERE / "results"), help="folder of robustness.json/.md/.png"
+    )
+    p.add_argument(
+        "--seeds-overdamped", type=int, default=None, help="overdamped seeds (default 10, fast 2)"
+    )
+    p.add_argument(
+        "--seeds-explicit", type=int, default=None, help="explicit DEM seeds (default 3, fast 2)"
+    )
     p.add_argument("--first-seed", type=int, default=0, help="seeds are first-seed, +1, ...")
-    p.add_argument("--necks", default="default,spread",
-                   help="neck states to run: default (equal necks), spread, or both")
-    p.add_argument("--h0", type=float, default=rb.SPREAD_NECKS.h0_over_R,
-                   help="h0/R of the spread neck state (the geometric middle)")
-    p.add_argument("--h0-spread", type=float, default=rb.SPREAD_NECKS.h0_spread,
-                   help="ratio of the largest to the smallest initial overlap (>= 1)")
-    p.add_argument("--tend", type=float, default=None, help="simulated time of every run, s "
-                   "(default 2e5, fast 3e4)")
-    p.add_argument("--frame-dt", type=float, default=None, help="time between analysed frames,"
-                   " s (default 2500)")
+    p.add_argument(
+        "--necks",
+        default="default,spread",
+        help="neck states to run: default (equal necks), spread, or both",
+    )
+    p.add_argument(
+        "--h0",
+        type=float,
+        default=rb.SPREAD_NECKS.h0_over_R,
+        help="h0/R of the spread neck state (the geometric middle)",
+    )
+    p.add_argument(
+        "--h0-spread",
+        type=float,
+        default=rb.SPREAD_NECKS.h0_spread,
+        help="ratio of the largest to the smallest initial overlap (>= 1)",
+    )
+    p.add_argument(
+        "--tend",
+        type=float,
+        default=None,
+        help="simulated time of every run, s (default 2e5, fast 3e4)",
+    )
+    p.add_argument(
+        "--frame-dt",
+        type=float,
+        default=None,
+        help="time between analysed frames, s (default 2500)",
+    )
     p.add_argument("--n", type=int, default=None, help="discs per layer (default 500, fast 60)")
     p.add_argument("--np", type=int, default=1, help="MPI ranks per run")
-    p.add_argument("--runs-only", action="store_true", help="only run and analyse the cases "
-                   "into the cache (no claims, no result files): several such calls can run "
-                   "side by side, a last call without it gathers them")
-    p.add_argument("--ready-only", action="store_true", help="run nothing: state the claims "
-                   "over the finished runs (the others are listed as pending)")
+    p.add_argument(
+        "--runs-only",
+        action="store_true",
+        help="only run and analyse the cases "
+        "into the cache (no claims, no result files): several such calls can run "
+        "side by side, a last call without it gathers them",
+    )
+    p.add_argument(
+        "--ready-only",
+        action="store_true",
+        help="run nothing: state the claims "
+        "over the finished runs (the others are listed as pending)",
+    )
     return p.parse_args(argv)
 
 
@@ -74,20 +110,23 @@ def settings_from(args: argparse.Namespace) -> rb.Settings:
         elif args.first_seed:
             seeds[integ] = tuple(args.first_seed + s for s in seeds[integ])
     seeds = {k: v for k, v in seeds.items() if v}
-    states = {"default": rb.DEFAULT_NECKS,
-              "spread": rb.NeckState("spread", args.h0, args.h0_spread)}
+    states = {
+        "default": rb.DEFAULT_NECKS,
+        "spread": rb.NeckState("spread", args.h0, args.h0_spread),
+    }
     names = [s.strip() for s in args.necks.split(",") if s.strip()]
     bad = [s for s in names if s not in states]
     if bad or not names:
-        raise UserError(f"--necks: unknown neck state {', '.join(bad) or '(none)'}; "
-                        "choose default, spread or default,spread")
+        raise UserError(
+            f"--necks: unknown neck state {', '.join(bad) or '(none)'}; "
+            "choose default, spread or default,spread"
+        )
     st = replace(st, seeds=seeds, necks=tuple(states[s] for s in names), np=args.np)
     for name in ("tend", "frame_dt", "n"):
         if getattr(args, name) is not None:
             st = replace(st, **{name: getattr(args, name)})
     if args.tend is not None and not args.fast:
-        st = replace(st, force_times=tuple(t for t in st.force_times if t <= st.tend)
-                     or (st.tend,))
+        st = replace(st, force_times=tuple(t for t in st.force_times if t <= st.tend) or (st.tend,))
     return st.check()
 
 
@@ -95,20 +134,30 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parse(argv)
         st = settings_from(args)
-        out = rb.study_robustness(args.output, fast=args.fast, settings=st,
-                                  results=args.results, runs=args.runs,
-                                  runs_only=args.runs_only, ready_only=args.ready_only)
+        out = rb.study_robustness(
+            args.output,
+            fast=args.fast,
+            settings=st,
+            results=args.results,
+            runs=args.runs,
+            runs_only=args.runs_only,
+            ready_only=args.ready_only,
+        )
     except UserError as exc:
         print(f"sinternet: error: {exc}", file=sys.stderr)
         return 2
     if args.runs_only:
         failed = [r for r in out["records"] if r["status"] == "failed"]
-        print(f"robustness: {len(out['records'])} runs ready in {out['seconds']:.0f} s, "
-              f"{len(failed)} failed")
+        print(
+            f"robustness: {len(out['records'])} runs ready in {out['seconds']:.0f} s, "
+            f"{len(failed)} failed"
+        )
         return 1 if failed else 0
     print(Path(out["paths"]["md"]).read_text())
-    print(f"robustness: {len(out['records'])} runs in {out['seconds']:.0f} s; "
-          f"results in {args.results}")
+    print(
+        f"robustness: {len(out['records'])} runs in {out['seconds']:.0f} s; "
+        f"results in {args.results}"
+    )
     return 0
 
 

@@ -62,13 +62,7 @@ from sinternet.errors import UserError
 from sinternet.network.events import OverlapTracker, contact_keys, new_contacts
 from sinternet.network.forces import force_chains, force_rings, high_force_mask
 from sinternet.network.graphs import contact_rows
-from sinternet.network.polygons import (
-    lens_area,
-    open_polygons,
-    planar_faces,
-    planarize,
-    pore_areas,
-)
+from sinternet.network.polygons import lens_area, open_polygons, planar_faces, planarize, pore_areas
 from sinternet.network.tracking import PolygonTracker
 from sinternet.store import RunWriter
 
@@ -119,8 +113,7 @@ def _split_lengths(values: np.ndarray, lengths: np.ndarray) -> list[np.ndarray]:
     return np.split(values, np.cumsum(lengths)[:-1]) if len(lengths) else []
 
 
-def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
-                  ) -> dict[str, Any]:
+def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState) -> dict[str, Any]:
     """Every measure of one frame, as a record for :meth:`sinternet.store.RunWriter.append`.
 
     Parameters
@@ -171,8 +164,13 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
     if state.polygons is None:
         state.polygons = PolygonTracker(faces, ids, pore, close_fraction=CLOSE_FRACTION)
         tr = state.polygons
-        tracking_init = {"face": tr.face_index, "sides": tr.sides, "vertex_offsets": tr.start,
-                         "vertices": tr.vertex_ids, "initial_pore_area": tr.initial_pore}
+        tracking_init = {
+            "face": tr.face_index,
+            "sides": tr.sides,
+            "vertex_offsets": tr.start,
+            "vertices": tr.vertex_ids,
+            "initial_pore_area": tr.initial_pore,
+        }
     tracked = state.polygons.update(ids, pos, faces, pore)
 
     chains, chain_members, chain_of_contact = _chains(ids, i, j, N_s, high, contacts, state)
@@ -181,24 +179,30 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
 
     new_high = new & high
     series = {
-        "step": int(contacts.step), "time": float(contacts.time), "contacts": int(m),
+        "step": int(contacts.step),
+        "time": float(contacts.time),
+        "contacts": int(m),
         "coordination": 2.0 * m / n if n else math.nan,
         "coordination_nonrattler": 2.0 * m / max(int((degree > 0).sum()), 1),
         "rattlers": int((degree == 0).sum()),
         "components": int(len(np.unique(faces.component))) + int((deg_emb == 0).sum()),
         "frac_attractive": float((N_s < 0).mean()) if m else math.nan,
         "frac_repulsive": float((N_s > 0).mean()) if m else math.nan,
-        "mean_abs_N": mean, "high_contacts": int(high.sum()),
-        "new_contacts": int(new.sum()), "new_contacts_high": int(new_high.sum()),
+        "mean_abs_N": mean,
+        "high_contacts": int(high.sum()),
+        "new_contacts": int(new.sum()),
+        "new_contacts_high": int(new_high.sum()),
         "new_contacts_high_attractive": int((new_high & (N_s < 0)).sum()),
         "new_contacts_high_repulsive": int((new_high & (N_s > 0)).sum()),
         "lost_contacts": int(lost),
         "high_force_chains": int(len(chains["n_particles"])),
-        "max_chain_particles": int(chains["n_particles"].max()) if len(chains["n_particles"])
+        "max_chain_particles": int(chains["n_particles"].max())
+        if len(chains["n_particles"])
         else 0,
         "rings": int(len(rings["sign"])),
         "ring_ratio_mean": float(np.nanmean(ring_ratio))
-        if len(ring_ratio) and np.any(np.isfinite(ring_ratio)) else math.nan,
+        if len(ring_ratio) and np.any(np.isfinite(ring_ratio))
+        else math.nan,
         "pore_area": float(pore[faces.closed].sum()),
         "faces_closed": int(faces.closed.sum()),
         "open_polygons": int(pockets.n),
@@ -210,33 +214,53 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
     }
     closed_sides = faces.sides[faces.closed]
     hist = {
-        "polygons": np.bincount(closed_sides) if len(closed_sides)
-        else np.zeros(1, dtype=np.int64),
+        "polygons": np.bincount(closed_sides) if len(closed_sides) else np.zeros(1, dtype=np.int64),
         "coordination_hist": np.bincount(degree) if n else np.zeros(1, dtype=np.int64),
-        "open_polygon_sides": np.bincount(pockets.sides) if pockets.n
+        "open_polygon_sides": np.bincount(pockets.sides)
+        if pockets.n
         else np.zeros(1, dtype=np.int64),
         "force_hist": np.histogram(N_norm[np.isfinite(N_norm)], FORCE_EDGES)[0],
     }
     rec_atoms = {"position": pos, "radius": radius, "degree": degree}
-    for name, value in (("velocity", atoms.vel), ("force", atoms.force),
-                        ("omegaz", atoms.omegaz)):
+    for name, value in (("velocity", atoms.vel), ("force", atoms.force), ("omegaz", atoms.omegaz)):
         if value is not None:
             rec_atoms[name] = value
     return {
-        "series": series, "hist": hist, "atoms": rec_atoms,
-        "contacts": {"id1": contacts.id1, "id2": contacts.id2, "r": contacts.r, "N_s": N_s,
-                     "T_s": contacts.T_s, "a": contacts.a, "h": contacts.h,
-                     "hdot": contacts.hdot, "N_norm": N_norm, "high": high, "new": new,
-                     "embedded": keep, "chain": chain_of_contact},
-        "faces": {"sides": faces.sides, "area": faces.area, "pore_area": pore,
-                  "centroid": faces.centroid, "closed": faces.closed,
-                  "component": faces.component},
+        "series": series,
+        "hist": hist,
+        "atoms": rec_atoms,
+        "contacts": {
+            "id1": contacts.id1,
+            "id2": contacts.id2,
+            "r": contacts.r,
+            "N_s": N_s,
+            "T_s": contacts.T_s,
+            "a": contacts.a,
+            "h": contacts.h,
+            "hdot": contacts.hdot,
+            "N_norm": N_norm,
+            "high": high,
+            "new": new,
+            "embedded": keep,
+            "chain": chain_of_contact,
+        },
+        "faces": {
+            "sides": faces.sides,
+            "area": faces.area,
+            "pore_area": pore,
+            "centroid": faces.centroid,
+            "closed": faces.closed,
+            "component": faces.component,
+        },
         "face_vertices": (ids[faces.he_origin], faces.sides),
         "open": {"sides": pockets.sides, "area": pockets.area, "pore_area": pockets.pore_area},
         "open_vertices": [ids[p] for p in pockets.vertices],
-        "chains": chains, "chain_members": chain_members,
-        "rings": rings, "ring_members": ring_members,
-        "tracking": tracked, "tracking_init": tracking_init,
+        "chains": chains,
+        "chain_members": chain_members,
+        "rings": rings,
+        "ring_members": ring_members,
+        "tracking": tracked,
+        "tracking_init": tracking_init,
     }
 
 
@@ -248,13 +272,15 @@ def _chains(ids, i, j, N_s, high, contacts: ContactFrame, state: AnalysisState):
     c_mean = np.array([absN[c].mean() for c in ch.contacts])
     members = [ids[mb] for mb in ch.members]
     track = state.chains.update(state.frame, contacts.step, contacts.time, members, values=c_mean)
-    rows = {"track": track, "n_particles": ch.sizes,
-            "n_contacts": np.array([len(c) for c in ch.contacts], dtype=np.int64),
-            "mean_abs_N": c_mean, "max_abs_N": np.array([absN[c].max() for c in ch.contacts]),
-            "n_repulsive": np.array([int((N_s[c] > 0).sum()) for c in ch.contacts],
-                                    dtype=np.int64),
-            "n_attractive": np.array([int((N_s[c] < 0).sum()) for c in ch.contacts],
-                                     dtype=np.int64)}
+    rows = {
+        "track": track,
+        "n_particles": ch.sizes,
+        "n_contacts": np.array([len(c) for c in ch.contacts], dtype=np.int64),
+        "mean_abs_N": c_mean,
+        "max_abs_N": np.array([absN[c].max() for c in ch.contacts]),
+        "n_repulsive": np.array([int((N_s[c] > 0).sum()) for c in ch.contacts], dtype=np.int64),
+        "n_attractive": np.array([int((N_s[c] < 0).sum()) for c in ch.contacts], dtype=np.int64),
+    }
     return rows, members, chain_of_contact
 
 
@@ -264,15 +290,25 @@ def _rings(ids, faces, keep, N_s, contacts: ContactFrame, state: AnalysisState):
     members = [ids[r.members] for r in rings]
     sign = np.array([r.sign for r in rings], dtype=np.int64)
     ring_keys = [mb * 2 + (s > 0) for mb, s in zip(members, sign)]
-    track = state.rings.update(state.frame, contacts.step, contacts.time, ring_keys,
-                               sizes=np.array([len(x) for x in members]),
-                               values=np.array([r.F_on for r in rings]), signs=sign)
+    track = state.rings.update(
+        state.frame,
+        contacts.step,
+        contacts.time,
+        ring_keys,
+        sizes=np.array([len(x) for x in members]),
+        values=np.array([r.F_on for r in rings]),
+        signs=sign,
+    )
     ratio = np.array([r.ratio for r in rings])
-    rows = {"track": track, "sign": sign,
-            "n_boundary": np.array([len(r.boundary) for r in rings], dtype=np.int64),
-            "n_inside": np.array([len(r.inside) for r in rings], dtype=np.int64),
-            "F_on": np.array([r.F_on for r in rings]),
-            "F_in": np.array([r.F_in for r in rings]), "ratio": ratio}
+    rows = {
+        "track": track,
+        "sign": sign,
+        "n_boundary": np.array([len(r.boundary) for r in rings], dtype=np.int64),
+        "n_inside": np.array([len(r.inside) for r in rings], dtype=np.int64),
+        "F_on": np.array([r.F_on for r in rings]),
+        "F_in": np.array([r.F_in for r in rings]),
+        "ratio": ratio,
+    }
     return rows, members, ratio
 
 
@@ -280,26 +316,35 @@ def _layer_geometry(pos, radius, i, j, m: int, k: int, state: AnalysisState) -> 
     """Hull area, relative density, shrinkage and radius of gyration of the layer."""
     n = len(radius)
     hull = disc_hull_area(pos, radius)
-    solid = float(np.sum(np.pi * radius ** 2))
+    solid = float(np.sum(np.pi * radius**2))
     if m:
-        solid -= float(lens_area(np.linalg.norm(pos[i] - pos[j], axis=1), radius[i],
-                                 radius[j]).sum())
+        solid -= float(
+            lens_area(np.linalg.norm(pos[i] - pos[j], axis=1), radius[i], radius[j]).sum()
+        )
     rg = float(np.sqrt(np.mean(np.sum((pos - pos.mean(axis=0)) ** 2, axis=1)))) if n else 0.0
     if k == 0:
         state.hull0, state.rg0 = hull, rg
-    return {"hull_area": hull, "relative_density": solid / hull if hull > 0 else math.nan,
-            "shrinkage": 1.0 - math.sqrt(hull / state.hull0) if state.hull0 > 0 else math.nan,
-            "gyration_radius": rg,
-            "gyration_ratio": rg / state.rg0 if state.rg0 > 0 else math.nan}
+    return {
+        "hull_area": hull,
+        "relative_density": solid / hull if hull > 0 else math.nan,
+        "shrinkage": 1.0 - math.sqrt(hull / state.hull0) if state.hull0 > 0 else math.nan,
+        "gyration_radius": rg,
+        "gyration_ratio": rg / state.rg0 if state.rg0 > 0 else math.nan,
+    }
 
 
-def _provenance(run_dir: Path, apath: Path, cpath: Path, high_factor: float, every: int,
-                dt: float | None) -> dict[str, Any]:
+def _provenance(
+    run_dir: Path, apath: Path, cpath: Path, high_factor: float, every: int, dt: float | None
+) -> dict[str, Any]:
     attrs: dict[str, Any] = {
-        "sinternet_version": sinternet.__version__, "run_dir": str(run_dir.resolve()),
-        "atoms_dump": str(apath.resolve()), "contacts_dump": str(cpath.resolve()),
-        "high_factor": float(high_factor), "every": int(every),
-        "min_chain_particles": MIN_CHAIN_PARTICLES, "close_fraction": CLOSE_FRACTION,
+        "sinternet_version": sinternet.__version__,
+        "run_dir": str(run_dir.resolve()),
+        "atoms_dump": str(apath.resolve()),
+        "contacts_dump": str(cpath.resolve()),
+        "high_factor": float(high_factor),
+        "every": int(every),
+        "min_chain_particles": MIN_CHAIN_PARTICLES,
+        "close_fraction": CLOSE_FRACTION,
         "dt": math.nan if dt is None else float(dt),
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
     }
@@ -313,9 +358,15 @@ def _provenance(run_dir: Path, apath: Path, cpath: Path, high_factor: float, eve
     return attrs
 
 
-def analyze_run(run_dir: str | os.PathLike, output: str | os.PathLike, *,
-                high_factor: float = 1.0, every: int = 1, progress: bool = True,
-                dt: float | None = None) -> dict[str, Any]:
+def analyze_run(
+    run_dir: str | os.PathLike,
+    output: str | os.PathLike,
+    *,
+    high_factor: float = 1.0,
+    every: int = 1,
+    progress: bool = True,
+    dt: float | None = None,
+) -> dict[str, Any]:
     """Analyse the dumps of a run folder into one HDF5 file.
 
     Parameters
@@ -378,11 +429,14 @@ def analyze_run(run_dir: str | os.PathLike, output: str | os.PathLike, *,
                 continue
             rec = analyze_frame(fa, fc, state)
             if writer is None:
-                writer = RunWriter(output, fa.ids, _provenance(run_dir, apath, cpath,
-                                                               high_factor, every, dt),
-                                   has_velocity=fa.vel is not None,
-                                   has_force=fa.force is not None,
-                                   has_omegaz=fa.omegaz is not None)
+                writer = RunWriter(
+                    output,
+                    fa.ids,
+                    _provenance(run_dir, apath, cpath, high_factor, every, dt),
+                    has_velocity=fa.vel is not None,
+                    has_force=fa.force is not None,
+                    has_omegaz=fa.omegaz is not None,
+                )
                 ti = rec["tracking_init"]
                 writer.set_tracking(**ti)
                 writer.h5.create_dataset("series/force_hist_edges", data=FORCE_EDGES)
@@ -397,8 +451,10 @@ def analyze_run(run_dir: str | os.PathLike, output: str | os.PathLike, *,
         writer.series["force_hist"].ds.attrs["edges"] = FORCE_EDGES
         tr = state.polygons
         writer.finish(
-            {"chain_tracks": state.chains.table(state.frame),
-             "ring_tracks": state.rings.table(state.frame)},
+            {
+                "chain_tracks": state.chains.table(state.frame),
+                "ring_tracks": state.rings.table(state.frame),
+            },
             extra={"tracking": {"closed_frame": tr.closed_frame}},
         )
     except BaseException:
@@ -413,13 +469,21 @@ def analyze_run(run_dir: str | os.PathLike, output: str | os.PathLike, *,
     seconds = _time.perf_counter() - t0
     n_frames = state.frame + 1
     return {
-        "output": str(output), "frames": n_frames, "atoms": writer.n_atoms,
-        "first_step": first["step"], "last_step": last["step"],
+        "output": str(output),
+        "frames": n_frames,
+        "atoms": writer.n_atoms,
+        "first_step": first["step"],
+        "last_step": last["step"],
         "coordination": (first["coordination"], last["coordination"]),
         "relative_density": (first["relative_density"], last["relative_density"]),
-        "new_contacts": totals["new_contacts"], "new_contacts_high": totals["new_contacts_high"],
-        "chain_tracks": len(state.chains.tracks), "ring_tracks": len(state.rings.tracks),
-        "max_rings": totals["max_rings"], "tracked_polygons": tr.n,
-        "tracked_split": last["tracked_split"], "tracked_closed": last["tracked_closed"],
-        "seconds": seconds, "frames_per_second": n_frames / seconds if seconds > 0 else math.inf,
+        "new_contacts": totals["new_contacts"],
+        "new_contacts_high": totals["new_contacts_high"],
+        "chain_tracks": len(state.chains.tracks),
+        "ring_tracks": len(state.rings.tracks),
+        "max_rings": totals["max_rings"],
+        "tracked_polygons": tr.n,
+        "tracked_split": last["tracked_split"],
+        "tracked_closed": last["tracked_closed"],
+        "seconds": seconds,
+        "frames_per_second": n_frames / seconds if seconds > 0 else math.inf,
     }

@@ -87,109 +87,189 @@ def _positive_int(text: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``sinternet`` (exposed for the docs and the tests)."""
-    p = _Parser(prog="sinternet", formatter_class=_Formatter,
-                description="DEM of solid-state sintering of copper discs (LAMMPS pair style "
-                "sinter/coble), read as contact and force networks (Wang & Chen).")
+    p = _Parser(
+        prog="sinternet",
+        formatter_class=_Formatter,
+        description="DEM of solid-state sintering of copper discs (LAMMPS pair style "
+        "sinter/coble), read as contact and force networks (Wang & Chen).",
+    )
     p.add_argument("--version", action="version", version=f"sinternet {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    pk = sub.add_parser("pack", formatter_class=_Formatter, help="make a packing (data file)",
-                        description="Make a packing of discs and write it as a LAMMPS data file "
-                        "(atom_style sphere, SI) plus FILE.json metadata. Unset options take the "
-                        "preset's values (paper500: 500 discs, R = 127 um, circle 6.35 mm; "
-                        "random50/regular50: 50 discs, R = 40 um, circle 640 um).")
-    pk.add_argument("--preset", choices=("paper500", "random50", "regular50"),
-                    default="paper500", help="packing preset")
+    pk = sub.add_parser(
+        "pack",
+        formatter_class=_Formatter,
+        help="make a packing (data file)",
+        description="Make a packing of discs and write it as a LAMMPS data file "
+        "(atom_style sphere, SI) plus FILE.json metadata. Unset options take the "
+        "preset's values (paper500: 500 discs, R = 127 um, circle 6.35 mm; "
+        "random50/regular50: 50 discs, R = 40 um, circle 640 um).",
+    )
+    pk.add_argument(
+        "--preset",
+        choices=("paper500", "random50", "regular50"),
+        default="paper500",
+        help="packing preset",
+    )
     pk.add_argument("--n", type=_positive_int, default=None, help="number of discs")
     pk.add_argument("--radius", type=_positive_float, default=None, help="disc radius, m")
     g = pk.add_mutually_exclusive_group()
-    g.add_argument("--diameter", type=_positive_float, default=None,
-                   help="diameter of the circle that bounds the discs, m")
-    g.add_argument("--area-fraction", type=_positive_float, default=None,
-                   help="area fraction (replaces the circle diameter)")
+    g.add_argument(
+        "--diameter",
+        type=_positive_float,
+        default=None,
+        help="diameter of the circle that bounds the discs, m",
+    )
+    g.add_argument(
+        "--area-fraction",
+        type=_positive_float,
+        default=None,
+        help="area fraction (replaces the circle diameter)",
+    )
     pk.add_argument("--seed", type=int, default=0, help="seed of the random packing")
-    pk.add_argument("--h0", type=_positive_float, default=None,
-                    help="initial overlap h0/R of a contact (preset default 1e-3)")
-    pk.add_argument("--polydispersity", type=float, default=None,
-                    help="relative standard deviation of the radii (0 = equal discs)")
-    pk.add_argument("--h0-spread", type=float, default=None, metavar="S",
-                    help="spread of the initial necks (random presets): S >= 1 is the ratio of "
-                    "the largest to the smallest initial overlap, drawn log-uniformly in "
-                    "[h0/sqrt(S), h0 sqrt(S)] (default: every neck h0)")
+    pk.add_argument(
+        "--h0",
+        type=_positive_float,
+        default=None,
+        help="initial overlap h0/R of a contact (preset default 1e-3)",
+    )
+    pk.add_argument(
+        "--polydispersity",
+        type=float,
+        default=None,
+        help="relative standard deviation of the radii (0 = equal discs)",
+    )
+    pk.add_argument(
+        "--h0-spread",
+        type=float,
+        default=None,
+        metavar="S",
+        help="spread of the initial necks (random presets): S >= 1 is the ratio of "
+        "the largest to the smallest initial overlap, drawn log-uniformly in "
+        "[h0/sqrt(S), h0 sqrt(S)] (default: every neck h0)",
+    )
     pk.add_argument("--output", "-o", required=True, help="data file to write (FILE.data)")
 
-    rn = sub.add_parser("run", formatter_class=_Formatter, help="run a config (or resume)",
-                        description="Run a TOML config (see sinternet.config; inputs/paper500.toml "
-                        "is a commented example) into a run directory, through LAMMPS. Under "
-                        "'mpiexec -n N sinternet run ...' the work is split over N ranks. "
-                        "'--resume DIR' continues a killed run from its last restart file.")
+    rn = sub.add_parser(
+        "run",
+        formatter_class=_Formatter,
+        help="run a config (or resume)",
+        description="Run a TOML config (see sinternet.config; inputs/paper500.toml "
+        "is a commented example) into a run directory, through LAMMPS. Under "
+        "'mpiexec -n N sinternet run ...' the work is split over N ranks. "
+        "'--resume DIR' continues a killed run from its last restart file.",
+    )
     rn.add_argument("config", nargs="?", help="TOML run config")
     rn.add_argument("--output", "-o", help="run directory to write")
-    rn.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last "
-                    "restart")
-    rn.add_argument("--tend", type=_positive_float, default=None,
-                    help="with --resume: a later end time, s (extends the run)")
+    rn.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last restart")
+    rn.add_argument(
+        "--tend",
+        type=_positive_float,
+        default=None,
+        help="with --resume: a later end time, s (extends the run)",
+    )
     rn.add_argument("--force", action="store_true", help="replace a run already in --output")
     rn.add_argument("--quiet", "-q", action="store_true", help="no progress lines")
 
-    an = sub.add_parser("analyze", formatter_class=_Formatter,
-                        help="contact and force networks of a run -> HDF5",
-                        description="Read a run directory's dumps and write the contact/force "
-                        "networks (polygons, pores, force chains, events) to HDF5.")
+    an = sub.add_parser(
+        "analyze",
+        formatter_class=_Formatter,
+        help="contact and force networks of a run -> HDF5",
+        description="Read a run directory's dumps and write the contact/force "
+        "networks (polygons, pores, force chains, events) to HDF5.",
+    )
     an.add_argument("run_dir", help="run directory (atoms.dump, contacts.dump)")
     an.add_argument("--output", "-o", required=True, help="HDF5 file to write")
-    an.add_argument("--high-factor", type=_positive_float, default=1.0,
-                    help="a high force is above this factor times the mean |N_s| of the frame")
+    an.add_argument(
+        "--high-factor",
+        type=_positive_float,
+        default=1.0,
+        help="a high force is above this factor times the mean |N_s| of the frame",
+    )
     an.add_argument("--every", type=_positive_int, default=1, help="analyse every N-th frame")
     an.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
 
-    pl = sub.add_parser("pipeline", formatter_class=_Formatter,
-                        help="pack, run and analyse the paper's 500-disc layer (make run)",
-                        description="The main job: pack the paper's 500-particle layer, sinter "
-                        "it on --np MPI ranks (explicit DEM, dt = 1 s, automatic mass scaling), "
-                        "analyse it to DIR/network.h5 and draw the figures if sinternet_studies "
-                        "can. Everything goes to DIR.")
+    pl = sub.add_parser(
+        "pipeline",
+        formatter_class=_Formatter,
+        help="pack, run and analyse the paper's 500-disc layer (make run)",
+        description="The main job: pack the paper's 500-particle layer, sinter "
+        "it on --np MPI ranks (explicit DEM, dt = 1 s, automatic mass scaling), "
+        "analyse it to DIR/network.h5 and draw the figures if sinternet_studies "
+        "can. Everything goes to DIR.",
+    )
     pl.add_argument("--output", "-o", required=True, help="output folder")
     pl.add_argument("--np", type=_positive_int, default=2, help="MPI ranks of the run")
-    pl.add_argument("--tend", type=_positive_float, default=PIPELINE_TEND,
-                    help="simulated time, s (dt = 1 s)")
-    pl.add_argument("--frames", type=_positive_int, default=PIPELINE_FRAMES,
-                    help="dump frames")
-    pl.add_argument("--preset", choices=("paper500", "random50", "regular50"),
-                    default="paper500", help="packing preset")
+    pl.add_argument(
+        "--tend", type=_positive_float, default=PIPELINE_TEND, help="simulated time, s (dt = 1 s)"
+    )
+    pl.add_argument("--frames", type=_positive_int, default=PIPELINE_FRAMES, help="dump frames")
+    pl.add_argument(
+        "--preset",
+        choices=("paper500", "random50", "regular50"),
+        default="paper500",
+        help="packing preset",
+    )
     pl.add_argument("--seed", type=int, default=0, help="seed of the packing")
-    pl.add_argument("--n", type=_positive_int, default=None,
-                    help="number of discs: a layer of N discs at the preset's area fraction "
-                    "(paper500: 0.80; the circle grows with sqrt(N)); default the preset's")
-    pl.add_argument("--integrator", choices=("explicit", "overdamped"), default="explicit",
-                    help="explicit DEM with mass scaling (the paper's method) or the "
-                    "inertia-free fix sinter/overdamped (adaptive steps)")
-    pl.add_argument("--fresh", action="store_true",
-                    help="start over even if DIR holds this very run, finished or resumable")
-    pl.add_argument("--no-refine", action="store_true",
-                    help="skip the dense re-runs around force-network events (Fig. 7/8)")
+    pl.add_argument(
+        "--n",
+        type=_positive_int,
+        default=None,
+        help="number of discs: a layer of N discs at the preset's area fraction "
+        "(paper500: 0.80; the circle grows with sqrt(N)); default the preset's",
+    )
+    pl.add_argument(
+        "--integrator",
+        choices=("explicit", "overdamped"),
+        default="explicit",
+        help="explicit DEM with mass scaling (the paper's method) or the "
+        "inertia-free fix sinter/overdamped (adaptive steps)",
+    )
+    pl.add_argument(
+        "--fresh",
+        action="store_true",
+        help="start over even if DIR holds this very run, finished or resumable",
+    )
+    pl.add_argument(
+        "--no-refine",
+        action="store_true",
+        help="skip the dense re-runs around force-network events (Fig. 7/8)",
+    )
     pl.add_argument("--quiet", "-q", action="store_true", help="less output")
 
-    rf = sub.add_parser("refine", formatter_class=_Formatter,
-                        help="dense re-runs around force-network events (Fig. 7/8)",
-                        description="Find the new high forces (Fig. 7) and the decaying "
-                        "high-force chains (Fig. 8) of a finished, analysed run, re-run a window "
-                        "of two coarse frame intervals around each from the last restart file "
-                        "before it with dense dumps (the run's own in.sinter and settings), "
-                        "analyse each window and draw the figures, all into RUN_DIR/events/ "
-                        "(see sinternet.refine).")
-    rf.add_argument("run_dir", help="run directory of sinternet run (config.toml, dumps, "
-                    "restart files, network.h5)")
+    rf = sub.add_parser(
+        "refine",
+        formatter_class=_Formatter,
+        help="dense re-runs around force-network events (Fig. 7/8)",
+        description="Find the new high forces (Fig. 7) and the decaying "
+        "high-force chains (Fig. 8) of a finished, analysed run, re-run a window "
+        "of two coarse frame intervals around each from the last restart file "
+        "before it with dense dumps (the run's own in.sinter and settings), "
+        "analyse each window and draw the figures, all into RUN_DIR/events/ "
+        "(see sinternet.refine).",
+    )
+    rf.add_argument(
+        "run_dir",
+        help="run directory of sinternet run (config.toml, dumps, restart files, network.h5)",
+    )
     rf.add_argument("--top", type=_positive_int, default=3, help="events of each kind")
-    rf.add_argument("--frames", type=_positive_int, default=30,
-                    help="dense frame intervals per window")
+    rf.add_argument(
+        "--frames", type=_positive_int, default=30, help="dense frame intervals per window"
+    )
     rf.add_argument("--np", type=_positive_int, default=1, help="MPI ranks of each re-run")
-    rf.add_argument("--kinds", default="new_high,chain_decay",
-                    help="event kinds, comma-separated (new_high, chain_decay)")
-    rf.add_argument("--analysis", default=None,
-                    help="analysis HDF5 of the run (default RUN_DIR/network.h5)")
-    rf.add_argument("--from-start", action="store_true",
-                    help="re-run from packing.data when the run has no restart file")
+    rf.add_argument(
+        "--kinds",
+        default="new_high,chain_decay",
+        help="event kinds, comma-separated (new_high, chain_decay)",
+    )
+    rf.add_argument(
+        "--analysis", default=None, help="analysis HDF5 of the run (default RUN_DIR/network.h5)"
+    )
+    rf.add_argument(
+        "--from-start",
+        action="store_true",
+        help="re-run from packing.data when the run has no restart file",
+    )
     rf.add_argument("--no-figures", action="store_true", help="no figures")
     rf.add_argument("--quiet", "-q", action="store_true", help="only the final lines")
 
@@ -204,9 +284,16 @@ def cmd_pack(args) -> int:
 
     t0 = time.perf_counter()
     pk = packing.pack_from_options(
-        args.preset, n=args.n, radius=args.radius, diameter=args.diameter,
-        area_fraction=args.area_fraction, seed=args.seed, h0=args.h0,
-        polydispersity=args.polydispersity, h0_spread=args.h0_spread)
+        args.preset,
+        n=args.n,
+        radius=args.radius,
+        diameter=args.diameter,
+        area_fraction=args.area_fraction,
+        seed=args.seed,
+        h0=args.h0,
+        polydispersity=args.polydispersity,
+        h0_spread=args.h0_spread,
+    )
     out = Path(args.output)
     if out.parent and not out.parent.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -242,8 +329,13 @@ def cmd_analyze(args) -> int:
         raise UserError(f"the post-processor is not available: {exc}") from None
     if not Path(args.run_dir).is_dir():
         raise UserError(f"run directory not found: {args.run_dir}")
-    analyze_run(args.run_dir, args.output, high_factor=args.high_factor, every=args.every,
-                progress=not args.quiet)
+    analyze_run(
+        args.run_dir,
+        args.output,
+        high_factor=args.high_factor,
+        every=args.every,
+        progress=not args.quiet,
+    )
     return 0
 
 
@@ -259,13 +351,22 @@ def pipeline_packing(preset: str = "paper500", n: int | None = None) -> dict:
     return {"n": int(n), "area_fraction": fraction}
 
 
-def pipeline_config(tend: float, frames: int, preset: str = "paper500", seed: int = 0,
-                    integrator: str = "explicit", n: int | None = None) -> str:
+def pipeline_config(
+    tend: float,
+    frames: int,
+    preset: str = "paper500",
+    seed: int = 0,
+    integrator: str = "explicit",
+    n: int | None = None,
+) -> str:
     """The TOML config that ``sinternet pipeline`` runs (the paper's case otherwise; ``n``: a
     layer of n discs at the preset's area fraction)."""
     layer = "the paper's layer" if n is None else f"a layer of {int(n)} discs"
-    size = ("" if n is None else f", n {int(n)} (area fraction "
-            f"{pipeline_packing(preset, n)['area_fraction']:.4g})")
+    size = (
+        ""
+        if n is None
+        else f", n {int(n)} (area fraction {pipeline_packing(preset, n)['area_fraction']:.4g})"
+    )
     return (
         f"# sinternet pipeline: {layer} (Wang & Chen), {integrator}, dt = 1 s\n"
         "[packing]\n"
@@ -279,8 +380,11 @@ def pipeline_config(tend: float, frames: int, preset: str = "paper500", seed: in
         f"tend = {float(tend)!r}\n"
         'mass = "auto"\n'
         f"frames = {int(frames)}\n"
-        + (f"restart_every = {max(int(tend) // PIPELINE_RESTARTS, 1)}\n"
-           if integrator == "explicit" else "")
+        + (
+            f"restart_every = {max(int(tend) // PIPELINE_RESTARTS, 1)}\n"
+            if integrator == "explicit"
+            else ""
+        )
         + f"# packing: preset {preset}, seed {seed}{size} (written by the pipeline's pack step)\n"
     )
 
@@ -299,8 +403,12 @@ def cmd_pipeline(args) -> int:
     if args.n is not None:
         pack_key["n"] = args.n
     summary_path = out / "summary.json"
-    same = (input_path.exists() and input_path.read_text() == text
-            and (out / "packing.data").exists() and _pack_key(out) == pack_key)
+    same = (
+        input_path.exists()
+        and input_path.read_text() == text
+        and (out / "packing.data").exists()
+        and _pack_key(out) == pack_key
+    )
     status = None
     if same and summary_path.exists():
         status = json.loads(summary_path.read_text()).get("status")
@@ -309,14 +417,16 @@ def cmd_pipeline(args) -> int:
         if status == "complete":
             action = "reuse"
         elif (out / "progress.json").exists() and any(
-                p.name.startswith("restart.") for p in out.iterdir()):
+            p.name.startswith("restart.") for p in out.iterdir()
+        ):
             action = "resume"
 
     # 1. pack
     if action == "fresh":
         say(f"[1/4] pack: preset {args.preset}, seed {args.seed}")
-        pk = packing.make_preset(args.preset, seed=args.seed,
-                                 **pipeline_packing(args.preset, args.n))
+        pk = packing.make_preset(
+            args.preset, seed=args.seed, **pipeline_packing(args.preset, args.n)
+        )
         packing.write_data(pk, out / "packing.data")
         meta = packing.write_metadata(pk, out / "packing.json")
         (out / "pack.json").write_text(json.dumps(pack_key) + "\n")
@@ -336,8 +446,14 @@ def cmd_pipeline(args) -> int:
             cmd = mpiexec_command(args.np) + [sinternet, "run", "--resume", str(out)]
             say(f"[2/4] run: resuming the interrupted run in {out}")
         else:
-            cmd = mpiexec_command(args.np) + [sinternet, "run", str(input_path), "--output",
-                                              str(out), "--force"]
+            cmd = mpiexec_command(args.np) + [
+                sinternet,
+                "run",
+                str(input_path),
+                "--output",
+                str(out),
+                "--force",
+            ]
             say(f"[2/4] run: {' '.join(cmd)}")
         if args.quiet:
             cmd.append("--quiet")
@@ -377,8 +493,11 @@ def cmd_pipeline(args) -> int:
     # then the claim measures and figures (they read the refined windows too)
     t5 = time.perf_counter()
     done = out / "figures" / "run_summary.json"
-    if (_newer(done, h5) and (events is None or _newer(done, index))
-            and '"measures"' in done.read_text()):
+    if (
+        _newer(done, h5)
+        and (events is None or _newer(done, index))
+        and '"measures"' in done.read_text()
+    ):
         figures = done.parent
         say(f"  figures: reusing {figures}")
     else:
@@ -387,11 +506,14 @@ def cmd_pipeline(args) -> int:
         say(f"  done in {time.perf_counter() - t5:.0f} s")
 
     summary = json.loads(summary_path.read_text())
-    print(f"pipeline done in {time.perf_counter() - t_start:.0f} s: {summary['steps']} steps "
-          f"(t = {summary['simulated_time']:.3g} s, mass {summary['mass']:.3g} kg) on "
-          f"{summary['ranks']} ranks at {summary['steps_per_second'] or 0:,.0f} steps/s")
-    print(f"  run directory  {out}  (atoms.dump, contacts.dump, thermo.dat, log.lammps, "
-          "summary.json)")
+    print(
+        f"pipeline done in {time.perf_counter() - t_start:.0f} s: {summary['steps']} steps "
+        f"(t = {summary['simulated_time']:.3g} s, mass {summary['mass']:.3g} kg) on "
+        f"{summary['ranks']} ranks at {summary['steps_per_second'] or 0:,.0f} steps/s"
+    )
+    print(
+        f"  run directory  {out}  (atoms.dump, contacts.dump, thermo.dat, log.lammps, summary.json)"
+    )
     print(f"  networks       {h5}")
     if figures:
         print(f"  figures        {figures}")
@@ -414,8 +536,10 @@ def _pack_key(out: Path):
 
 #: The studies (paper figures, claims, benchmarks tables) are a package of their own, installed
 #: beside the core package by ``make setup`` (``pip install ./workflows``).
-STUDIES_MISSING = ("the studies package (sinternet_studies) is not installed: run "
-                   "'pip install --no-build-isolation ./workflows' in the repository (make setup does)")
+STUDIES_MISSING = (
+    "the studies package (sinternet_studies) is not installed: run "
+    "'pip install --no-build-isolation ./workflows' in the repository (make setup does)"
+)
 
 
 def _studies():
@@ -438,25 +562,39 @@ def _pipeline_figures(out: Path, h5: Path, say) -> Path | None:
 
 
 def cmd_refine(args) -> int:
-    size = next((os.environ[k] for k in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE") if k in os.environ),
-                "1")
+    size = next(
+        (os.environ[k] for k in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE") if k in os.environ), "1"
+    )
     if size.isdigit() and int(size) > 1:
-        raise UserError("run 'sinternet refine' without mpiexec; --np N runs each window on N "
-                        "ranks")
+        raise UserError(
+            "run 'sinternet refine' without mpiexec; --np N runs each window on N ranks"
+        )
     from .refine import refine_events
 
-    res = refine_events(args.run_dir, kinds=args.kinds, top=args.top, frames=args.frames,
-                        np=args.np, analysis=args.analysis, from_start=args.from_start,
-                        figures=not args.no_figures, quiet=args.quiet)
+    res = refine_events(
+        args.run_dir,
+        kinds=args.kinds,
+        top=args.top,
+        frames=args.frames,
+        np=args.np,
+        analysis=args.analysis,
+        from_start=args.from_start,
+        figures=not args.no_figures,
+        quiet=args.quiet,
+    )
     n = len(res["events"])
     print(f"refine done in {res['wall_time']:.0f} s: {n} event window(s) in {res['events_dir']}")
     for ev in res["events"]:
-        print(f"  {ev['name']:14s} t = {ev['window_times'][0]:.6g}..{ev['window_times'][1]:.6g} s"
-              f", {ev['dense_frames']} frames  {ev['dir']}")
+        print(
+            f"  {ev['name']:14s} t = {ev['window_times'][0]:.6g}..{ev['window_times'][1]:.6g} s"
+            f", {ev['dense_frames']} frames  {ev['dir']}"
+        )
     if n:
         a = res["agreement"]
-        print(f"  coarse frames reproduced to {a['dx_R']:.2g} R in positions and "
-              f"{a['dN']:.2g} <|N_s|> in N_s ({res['integrator']} run)")
+        print(
+            f"  coarse frames reproduced to {a['dx_R']:.2g} R in positions and "
+            f"{a['dN']:.2g} <|N_s|> in N_s ({res['integrator']} run)"
+        )
     for path in res.get("figures", {}).get("figures", {}).values():
         print(f"  figure  {path}")
     print(f"  index   {res['index']}")
@@ -480,21 +618,31 @@ def _warning_printer(fallback):
 
     def show(message, category, filename, lineno, file=None, line=None) -> None:
         try:
-            ours = (category.__module__.startswith("sinternet")
-                    or Path(filename).resolve().is_relative_to(_PACKAGE_DIR))
+            ours = category.__module__.startswith("sinternet") or Path(
+                filename
+            ).resolve().is_relative_to(_PACKAGE_DIR)
         except (OSError, ValueError, TypeError):
             ours = False
         if not ours:
             fallback(message, category, filename, lineno, file, line)
         elif _rank() == 0:
-            print(f"sinternet: warning: {message}", file=sys.stderr if file is None else file,
-                  flush=True)
+            print(
+                f"sinternet: warning: {message}",
+                file=sys.stderr if file is None else file,
+                flush=True,
+            )
 
     return show
 
 
-COMMANDS = {"pack": cmd_pack, "run": cmd_run, "analyze": cmd_analyze, "pipeline": cmd_pipeline,
-            "refine": cmd_refine, "report": cmd_report}
+COMMANDS = {
+    "pack": cmd_pack,
+    "run": cmd_run,
+    "analyze": cmd_analyze,
+    "pipeline": cmd_pipeline,
+    "refine": cmd_refine,
+    "report": cmd_report,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

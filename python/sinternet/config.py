@@ -66,8 +66,15 @@ class PackingConfig:
 
     def overrides(self) -> dict[str, Any]:
         """The preset overrides that are set, as keyword arguments of ``make_preset``."""
-        keys = ("n", "radius", "circle_diameter", "area_fraction", "h0_over_R", "polydispersity",
-                "h0_spread")
+        keys = (
+            "n",
+            "radius",
+            "circle_diameter",
+            "area_fraction",
+            "h0_over_R",
+            "polydispersity",
+            "h0_spread",
+        )
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
 
 
@@ -238,8 +245,14 @@ def _nearest(word: str, choices) -> str:
 
 
 def _type_name(value: Any) -> str:
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
-            dict: "a table", list: "an array"}.get(type(value), type(value).__name__)
+    return {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        dict: "a table",
+        list: "an array",
+    }.get(type(value), type(value).__name__)
 
 
 def _check_value(where: str, key: str, value: Any, default: Any, annotation: str) -> Any:
@@ -250,7 +263,7 @@ def _check_value(where: str, key: str, value: Any, default: Any, annotation: str
     if key == "mass":
         if isinstance(value, str):
             if value != "auto":
-                raise UserError(f"config: {name} must be a number (kg) or \"auto\", not {value!r}")
+                raise UserError(f'config: {name} must be a number (kg) or "auto", not {value!r}')
             return value
         kind = "float"
     elif "int" in annotation and "float" not in annotation:
@@ -268,7 +281,9 @@ def _check_value(where: str, key: str, value: Any, default: Any, annotation: str
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         if not isinstance(value, int):
-            raise UserError(f"config: {name} must be an integer, not {_type_name(value)} ({value!r})")
+            raise UserError(
+                f"config: {name} must be an integer, not {_type_name(value)} ({value!r})"
+            )
     elif kind == "float":
         if isinstance(value, int):
             value = float(value)
@@ -314,8 +329,10 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
     if p.polydispersity is not None:
         _non_negative("packing.polydispersity", p.polydispersity)
     if p.h0_spread is not None and not p.h0_spread >= 1.0:
-        raise UserError(f"config: packing.h0_spread must be >= 1 (the ratio of the largest to the "
-                        f"smallest initial overlap), not {p.h0_spread!r}")
+        raise UserError(
+            f"config: packing.h0_spread must be >= 1 (the ratio of the largest to the "
+            f"smallest initial overlap), not {p.h0_spread!r}"
+        )
     if check_files and p.data:
         path = cfg.data_path()
         if path is None or not path.is_file():
@@ -336,7 +353,9 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
     _positive("run.dt", r.dt)
     _positive("run.tend", r.tend)
     if r.tend < r.dt:
-        raise UserError(f"config: run.tend ({r.tend:g} s) is shorter than one time step ({r.dt:g} s)")
+        raise UserError(
+            f"config: run.tend ({r.tend:g} s) is shorter than one time step ({r.dt:g} s)"
+        )
     if r.mass != "auto":
         _positive("run.mass", r.mass)
     if not 0 < r.safety <= 1:
@@ -351,15 +370,18 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
     _non_negative("run.od_adaptive", r.od_adaptive)
     _positive("run.od_hfloor", r.od_hfloor)
     if r.od_adaptive >= OD_ADAPTIVE_LIMIT:
-        raise UserError(f"config: run.od_adaptive must be below 1/(1 + growth) = "
-                        f"{OD_ADAPTIVE_LIMIT:.4g} (the fix's rule: Adams-Bashforth 2 is stable on "
-                        f"the Coble growth below it, with in.sinter's growth {OD_GROWTH:g}), not "
-                        f"{r.od_adaptive!r}")
+        raise UserError(
+            f"config: run.od_adaptive must be below 1/(1 + growth) = "
+            f"{OD_ADAPTIVE_LIMIT:.4g} (the fix's rule: Adams-Bashforth 2 is stable on "
+            f"the Coble growth below it, with in.sinter's growth {OD_GROWTH:g}), not "
+            f"{r.od_adaptive!r}"
+        )
     return cfg
 
 
-def config_from_dict(raw: dict[str, Any], source: Path | None = None,
-                     check_files: bool = True) -> Config:
+def config_from_dict(
+    raw: dict[str, Any], source: Path | None = None, check_files: bool = True
+) -> Config:
     """Build and validate a :class:`Config` from the nested dict of a TOML file.
 
     Raises
@@ -373,12 +395,19 @@ def config_from_dict(raw: dict[str, Any], source: Path | None = None,
     for tname, tvalue in raw.items():
         if tname not in _TABLES:
             flat = {f.name: t for t, cls in _TABLES.items() for f in fields(cls)}
-            hint = (f" (did you mean [{flat[tname]}] {tname} = ...?)" if tname in flat
-                    else _nearest(tname, _TABLES))
-            raise UserError(f"config: unknown table or key '{tname}'{hint}; "
-                            f"the tables are {', '.join(f'[{t}]' for t in _TABLES)}")
+            hint = (
+                f" (did you mean [{flat[tname]}] {tname} = ...?)"
+                if tname in flat
+                else _nearest(tname, _TABLES)
+            )
+            raise UserError(
+                f"config: unknown table or key '{tname}'{hint}; "
+                f"the tables are {', '.join(f'[{t}]' for t in _TABLES)}"
+            )
         if not isinstance(tvalue, dict):
-            raise UserError(f"config: '{tname}' must be a table ([{tname}]), not {_type_name(tvalue)}")
+            raise UserError(
+                f"config: '{tname}' must be a table ([{tname}]), not {_type_name(tvalue)}"
+            )
         cls = _TABLES[tname]
         known = {f.name: f for f in fields(cls)}
         kwargs = {}
@@ -418,7 +447,9 @@ def _toml_value(value: Any) -> str:
         return str(value)
     if isinstance(value, float):
         text = repr(value)
-        return text if ("." in text or "e" in text or "inf" in text or "nan" in text) else text + ".0"
+        return (
+            text if ("." in text or "e" in text or "inf" in text or "nan" in text) else text + ".0"
+        )
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     raise TypeError(f"cannot write {value!r} to TOML")

@@ -24,8 +24,7 @@ CONFIG_NAME = "config.toml"
 METADATA_NAME = "packing.json"
 SUMMARY_NAME = "summary.json"
 PROGRESS_NAME = "progress.json"
-RUN_FILES = ("atoms.dump", "contacts.dump", "thermo.dat", "log.lammps", SUMMARY_NAME,
-             PROGRESS_NAME)
+RUN_FILES = ("atoms.dump", "contacts.dump", "thermo.dat", "log.lammps", SUMMARY_NAME, PROGRESS_NAME)
 RESTART_RE = re.compile(r"^restart\.(\d+)$")
 
 
@@ -67,15 +66,16 @@ def write_json_atomic(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
-
-def prepare_directory(cfg: Config, out: Path, force: bool, quiet: bool,
-                       input_text: str | None) -> dict[str, Any]:
+def prepare_directory(
+    cfg: Config, out: Path, force: bool, quiet: bool, input_text: str | None
+) -> dict[str, Any]:
     """Rank 0: make the run directory, write the data file and the input config copy."""
     from . import packing as packing_mod
 
     out.mkdir(parents=True, exist_ok=True)
-    existing = [n for n in RUN_FILES if (out / n).exists()] + [p.name for _, p in
-                                                               restart_files(out)]
+    existing = [n for n in RUN_FILES if (out / n).exists()] + [
+        p.name for _, p in restart_files(out)
+    ]
     if existing:
         if not force:
             raise UserError(
@@ -106,6 +106,3 @@ def prepare_directory(cfg: Config, out: Path, force: bool, quiet: bool,
         lines.append(f"packing {p.preset} (seed {p.seed}):")
         lines += ["  " + s for s in packing_mod.summary_lines(packing)]
     return {"lines": lines}
-
-
-

@@ -59,7 +59,6 @@ def root_call(comm, fn: Callable[[], Any]) -> Any:
     return result
 
 
-
 # ---------------------------------------------------------------------------------------------
 # The run
 # ---------------------------------------------------------------------------------------------
@@ -82,8 +81,10 @@ class Simulation:
             self.lmp.file(str(script_path()))
         except Exception as exc:
             self.close()
-            raise UserError(f"LAMMPS stopped while setting up in.sinter: {lammps_message(exc)}"
-                            f" (see {variables.get('out')}/log.lammps)") from None
+            raise UserError(
+                f"LAMMPS stopped while setting up in.sinter: {lammps_message(exc)}"
+                f" (see {variables.get('out')}/log.lammps)"
+            ) from None
         self.first = True
 
     def close(self) -> None:
@@ -133,18 +134,30 @@ def lammps_message(exc: Exception) -> str:
     return " ".join(text.split())
 
 
-
 def lammps_variables(cfg: Config, out: Path, mass: float, restart: Path | None) -> dict[str, Any]:
     r, m = cfg.run, cfg.material
     v: dict[str, Any] = {
-        "dt": repr(r.dt), "tend": repr(r.tend), "mass": repr(float(mass)),
-        "dump_every": r.resolved_dump_every(), "thermo_every": r.resolved_dump_every(),
-        "restart_every": r.resolved_restart_every(), "out": str(out),
-        "integrator": r.integrator, "temperature": repr(m.temperature), "eta": repr(m.eta),
-        "dDb0": repr(m.dDb0), "Qb": repr(m.Qb), "gamma": repr(m.gamma), "omega": repr(m.omega),
-        "amin": repr(r.resolved_amin()), "skin": repr(r.skin), "run": "no",
-        "od_tol": repr(r.od_tol), "od_adaptive": repr(r.od_adaptive),
-        "od_hfloor": repr(r.od_hfloor), "frames": r.frames,
+        "dt": repr(r.dt),
+        "tend": repr(r.tend),
+        "mass": repr(float(mass)),
+        "dump_every": r.resolved_dump_every(),
+        "thermo_every": r.resolved_dump_every(),
+        "restart_every": r.resolved_restart_every(),
+        "out": str(out),
+        "integrator": r.integrator,
+        "temperature": repr(m.temperature),
+        "eta": repr(m.eta),
+        "dDb0": repr(m.dDb0),
+        "Qb": repr(m.Qb),
+        "gamma": repr(m.gamma),
+        "omega": repr(m.omega),
+        "amin": repr(r.resolved_amin()),
+        "skin": repr(r.skin),
+        "run": "no",
+        "od_tol": repr(r.od_tol),
+        "od_adaptive": repr(r.od_adaptive),
+        "od_hfloor": repr(r.od_hfloor),
+        "frames": r.frames,
     }
     if restart is None:
         v["data"] = str(out / DATA_NAME)
@@ -156,4 +169,3 @@ def lammps_variables(cfg: Config, out: Path, mass: float, restart: Path | None) 
 def check_no_spaces(out: Path) -> None:
     if any(ch.isspace() for ch in str(out)):
         raise UserError(f"the output path may not contain spaces (LAMMPS splits words): {out}")
-

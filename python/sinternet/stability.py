@@ -60,21 +60,36 @@ class Stiffness:
         if self.stiffness <= 0:
             return 0.0
         z = max(self.coordination, 1)
-        return physics.mass_for_dt(dt, self.stiffness / z, z, safety) if z >= 2 else \
-            self.stiffness * dt / safety
+        return (
+            physics.mass_for_dt(dt, self.stiffness / z, z, safety)
+            if z >= 2
+            else self.stiffness * dt / safety
+        )
 
     def as_dict(self) -> dict[str, Any]:
-        return {"dt_bound": _finite(self.dt_bound), "particle": self.particle,
-                "coordination": self.coordination, "c_max": self.c_max,
-                "stiffness": self.stiffness, "contacts": self.contacts}
+        return {
+            "dt_bound": _finite(self.dt_bound),
+            "particle": self.particle,
+            "coordination": self.coordination,
+            "c_max": self.c_max,
+            "stiffness": self.stiffness,
+            "contacts": self.contacts,
+        }
 
 
 def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def stiffness(positions: np.ndarray, radii: np.ndarray, masses: np.ndarray, ids: np.ndarray,
-              material: physics.Material, amin: float = 0.0, grow_for: float = 0.0) -> Stiffness:
+def stiffness(
+    positions: np.ndarray,
+    radii: np.ndarray,
+    masses: np.ndarray,
+    ids: np.ndarray,
+    material: physics.Material,
+    amin: float = 0.0,
+    grow_for: float = 0.0,
+) -> Stiffness:
     """The explicit stability bound of a state (optionally after ``grow_for`` more seconds).
 
     Parameters
@@ -111,15 +126,16 @@ def stiffness(positions: np.ndarray, radii: np.ndarray, masses: np.ndarray, ids:
     with np.errstate(divide="ignore"):
         bound = np.where(s > 0, np.where(z >= 2, 2.0, 1.0) * masses / s, np.inf)
     k = int(np.argmin(bound))
-    return Stiffness(float(bound[k]), int(ids[k]), int(z[k]), float(c.max()), float(s[k]),
-                     int(len(c)), s)
+    return Stiffness(
+        float(bound[k]), int(ids[k]), int(z[k]), float(c.max()), float(s[k]), int(len(c)), s
+    )
 
 
 def auto_mass(stiff: Stiffness, dt: float, safety: float) -> float:
     """The mass scaling of ``mass = "auto"``: ``dt`` at ``safety`` x the bound, 2 digits up."""
     zs = np.where(stiff.per_particle > 0, 1.0, 0.0)
     if not zs.any():
-        raise UserError("mass = \"auto\" needs contacts to size the mass; give run.mass in kg")
+        raise UserError('mass = "auto" needs contacts to size the mass; give run.mass in kg')
     m = stiff.mass_for(dt, safety)
     exponent = math.floor(math.log10(m)) - 1
     return math.ceil(m / 10**exponent) * 10**exponent
@@ -127,9 +143,15 @@ def auto_mass(stiff: Stiffness, dt: float, safety: float) -> float:
 
 def end_of_stability(st0_positions, radii, masses, ids, material, amin, dt, t_now, t_end):
     """Largest end time (s) up to which the predicted bound stays above ``dt`` (bisection)."""
+
     def ok(t):
-        return stiffness(st0_positions, radii, masses, ids, material, amin,
-                         grow_for=t - t_now).dt_bound >= dt
+        return (
+            stiffness(
+                st0_positions, radii, masses, ids, material, amin, grow_for=t - t_now
+            ).dt_bound
+            >= dt
+        )
+
     if not ok(t_now):
         return t_now
     lo, hi = t_now, t_end
@@ -137,4 +159,3 @@ def end_of_stability(st0_positions, radii, masses, ids, material, amin, dt, t_no
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if ok(mid) else (lo, mid)
     return lo
-

@@ -81,33 +81,77 @@ from sinternet.errors import UserError
 FORMAT = "sinternet-analysis"
 #: The ``/series`` names other tools rely on (one value per analysed frame).
 FIXED_SERIES: tuple[str, ...] = (
-    "step", "time", "contacts", "coordination", "frac_attractive", "mean_abs_N", "new_contacts",
-    "new_contacts_high", "high_force_chains", "rings", "pore_area", "polygons",
+    "step",
+    "time",
+    "contacts",
+    "coordination",
+    "frac_attractive",
+    "mean_abs_N",
+    "new_contacts",
+    "new_contacts_high",
+    "high_force_chains",
+    "rings",
+    "pore_area",
+    "polygons",
 )
 LAYOUT_VERSION = 1
 
 #: SI units of the datasets (by base name); anything not listed is a pure number ("1").
 UNITS: dict[str, str] = {
-    "time": "s", "mean_abs_N": "N", "pore_area": "m^2", "hull_area": "m^2", "area": "m^2",
-    "gyration_radius": "m", "position": "m", "radius": "m", "velocity": "m/s", "force": "N",
-    "omegaz": "rad/s", "r": "m", "N_s": "N", "T_s": "N", "a": "m", "h": "m", "hdot": "m/s",
-    "centroid": "m", "max_abs_N": "N", "F_on": "N", "F_in": "N", "initial_pore_area": "m^2",
-    "first_time": "s", "last_time": "s", "lifetime": "s",
+    "time": "s",
+    "mean_abs_N": "N",
+    "pore_area": "m^2",
+    "hull_area": "m^2",
+    "area": "m^2",
+    "gyration_radius": "m",
+    "position": "m",
+    "radius": "m",
+    "velocity": "m/s",
+    "force": "N",
+    "omegaz": "rad/s",
+    "r": "m",
+    "N_s": "N",
+    "T_s": "N",
+    "a": "m",
+    "h": "m",
+    "hdot": "m/s",
+    "centroid": "m",
+    "max_abs_N": "N",
+    "F_on": "N",
+    "F_in": "N",
+    "initial_pore_area": "m^2",
+    "first_time": "s",
+    "last_time": "s",
+    "lifetime": "s",
 }
-RUN_UNITS = {"length": "m", "time": "s", "force": "N", "velocity": "m/s", "area": "m^2",
-             "angular_velocity": "rad/s"}
+RUN_UNITS = {
+    "length": "m",
+    "time": "s",
+    "force": "N",
+    "velocity": "m/s",
+    "area": "m^2",
+    "angular_velocity": "rad/s",
+}
 
 
 class _Column:
     """An extendible dataset filled by appending rows, flushed in blocks."""
 
-    def __init__(self, h5: h5py.File, path: str, dtype: Any, tail: tuple[int, ...] = (),
-                 block: int = 65536) -> None:
+    def __init__(
+        self, h5: h5py.File, path: str, dtype: Any, tail: tuple[int, ...] = (), block: int = 65536
+    ) -> None:
         row = int(np.prod(tail)) if tail else 1
         chunk = max(1, min(block, (1 << 16) // row))
-        self.ds = h5.create_dataset(path, shape=(0, *tail), maxshape=(None, *tail), dtype=dtype,
-                                    chunks=(chunk, *tail), compression="gzip",
-                                    compression_opts=1, shuffle=True)
+        self.ds = h5.create_dataset(
+            path,
+            shape=(0, *tail),
+            maxshape=(None, *tail),
+            dtype=dtype,
+            chunks=(chunk, *tail),
+            compression="gzip",
+            compression_opts=1,
+            shuffle=True,
+        )
         self.ds.attrs["units"] = UNITS.get(path.rsplit("/", 1)[-1], "1")
         self.dtype = np.dtype(dtype)
         self.tail = tail
@@ -138,8 +182,15 @@ class _Hist:
     """A (rows, K) integer table whose width K grows as needed (histogram per frame)."""
 
     def __init__(self, h5: h5py.File, path: str, block: int = 256) -> None:
-        self.ds = h5.create_dataset(path, shape=(0, 1), maxshape=(None, None), dtype=np.int64,
-                                    chunks=(block, 16), compression="gzip", compression_opts=1)
+        self.ds = h5.create_dataset(
+            path,
+            shape=(0, 1),
+            maxshape=(None, None),
+            dtype=np.int64,
+            chunks=(block, 16),
+            compression="gzip",
+            compression_opts=1,
+        )
         self.ds.attrs["units"] = "1"
         self.block = block
         self.pending: list[np.ndarray] = []
@@ -155,7 +206,7 @@ class _Hist:
         width = max(self.ds.shape[1], max(len(r) for r in self.pending))
         data = np.zeros((len(self.pending), width), dtype=np.int64)
         for k, r in enumerate(self.pending):
-            data[k, :len(r)] = r
+            data[k, : len(r)] = r
         n0 = self.ds.shape[0]
         self.ds.resize((n0 + len(data), width))
         self.ds[n0:] = data
@@ -165,24 +216,35 @@ class _Hist:
 class _Ragged:
     """A group of columns ragged by frame (``offsets``), optionally with member lists."""
 
-    def __init__(self, h5: h5py.File, group: str, columns: Mapping[str, tuple],
-                 members: tuple[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        h5: h5py.File,
+        group: str,
+        columns: Mapping[str, tuple],
+        members: tuple[str, str] | None = None,
+    ) -> None:
         self.group = group
-        self.cols = {name: _Column(h5, f"{group}/{name}", dt, tail)
-                     for name, (dt, tail) in columns.items()}
+        self.cols = {
+            name: _Column(h5, f"{group}/{name}", dt, tail) for name, (dt, tail) in columns.items()
+        }
         self.offsets = _Column(h5, f"{group}/offsets", np.int64)
         self.offsets.append([0])
         self.n_rows = 0
         self.members = None
         if members is not None:
             off_name, val_name = members
-            self.members = (_Column(h5, f"{group}/{off_name}", np.int64),
-                            _Column(h5, f"{group}/{val_name}", np.int64))
+            self.members = (
+                _Column(h5, f"{group}/{off_name}", np.int64),
+                _Column(h5, f"{group}/{val_name}", np.int64),
+            )
             self.members[0].append([0])
             self.n_members = 0
 
-    def append(self, columns: Mapping[str, np.ndarray],
-               members: list[np.ndarray] | tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    def append(
+        self,
+        columns: Mapping[str, np.ndarray],
+        members: list[np.ndarray] | tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         n = None
         for name, col in self.cols.items():
             arr = np.asarray(columns[name])
@@ -215,20 +277,49 @@ class _Ragged:
 
 
 F8, I8, B1 = np.float64, np.int64, np.bool_
-CONTACT_COLS = {"id1": (I8, ()), "id2": (I8, ()), "r": (F8, ()), "N_s": (F8, ()),
-                "T_s": (F8, ()), "a": (F8, ()), "h": (F8, ()), "hdot": (F8, ()),
-                "N_norm": (F8, ()), "high": (B1, ()), "new": (B1, ()), "embedded": (B1, ()),
-                "chain": (np.int32, ())}
-FACE_COLS = {"sides": (I8, ()), "area": (F8, ()), "pore_area": (F8, ()),
-             "centroid": (F8, (2,)), "closed": (B1, ()), "component": (I8, ())}
+CONTACT_COLS = {
+    "id1": (I8, ()),
+    "id2": (I8, ()),
+    "r": (F8, ()),
+    "N_s": (F8, ()),
+    "T_s": (F8, ()),
+    "a": (F8, ()),
+    "h": (F8, ()),
+    "hdot": (F8, ()),
+    "N_norm": (F8, ()),
+    "high": (B1, ()),
+    "new": (B1, ()),
+    "embedded": (B1, ()),
+    "chain": (np.int32, ()),
+}
+FACE_COLS = {
+    "sides": (I8, ()),
+    "area": (F8, ()),
+    "pore_area": (F8, ()),
+    "centroid": (F8, (2,)),
+    "closed": (B1, ()),
+    "component": (I8, ()),
+}
 OPEN_COLS = {"sides": (I8, ()), "area": (F8, ()), "pore_area": (F8, ())}
-CHAIN_COLS = {"track": (I8, ()), "n_particles": (I8, ()), "n_contacts": (I8, ()),
-              "mean_abs_N": (F8, ()), "max_abs_N": (F8, ()), "n_repulsive": (I8, ()),
-              "n_attractive": (I8, ())}
-RING_COLS = {"track": (I8, ()), "sign": (I8, ()), "n_boundary": (I8, ()), "n_inside": (I8, ()),
-             "F_on": (F8, ()), "F_in": (F8, ()), "ratio": (F8, ())}
-TRACK_PER_FRAME = {"n_inside": I8, "n_triangles": I8, "max_sides": I8, "pore_area": F8,
-                   "area": F8}
+CHAIN_COLS = {
+    "track": (I8, ()),
+    "n_particles": (I8, ()),
+    "n_contacts": (I8, ()),
+    "mean_abs_N": (F8, ()),
+    "max_abs_N": (F8, ()),
+    "n_repulsive": (I8, ()),
+    "n_attractive": (I8, ()),
+}
+RING_COLS = {
+    "track": (I8, ()),
+    "sign": (I8, ()),
+    "n_boundary": (I8, ()),
+    "n_inside": (I8, ()),
+    "F_on": (F8, ()),
+    "F_in": (F8, ()),
+    "ratio": (F8, ()),
+}
+TRACK_PER_FRAME = {"n_inside": I8, "n_triangles": I8, "max_sides": I8, "pore_area": F8, "area": F8}
 
 
 class RunWriter:
@@ -246,9 +337,16 @@ class RunWriter:
         Which optional per-atom arrays are stored.
     """
 
-    def __init__(self, path: str | Path, atom_ids: np.ndarray, attrs: Mapping[str, Any], *,
-                 has_velocity: bool = False, has_force: bool = False,
-                 has_omegaz: bool = False) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        atom_ids: np.ndarray,
+        attrs: Mapping[str, Any],
+        *,
+        has_velocity: bool = False,
+        has_force: bool = False,
+        has_omegaz: bool = False,
+    ) -> None:
         self.path = Path(path)
         try:
             # a small chunk cache: rows are appended once, so caching chunks only costs memory
@@ -265,9 +363,11 @@ class RunWriter:
         self.n_atoms = n
         h5.create_dataset("atoms/id", data=np.asarray(atom_ids, dtype=np.int64))
         blk = max(1, 4096 // max(n, 1)) * max(n, 1)
-        self.atoms = {"position": _Column(h5, "atoms/position", F8, (n, 2), blk),
-                      "radius": _Column(h5, "atoms/radius", F8, (n,), blk),
-                      "degree": _Column(h5, "atoms/degree", np.int32, (n,), blk)}
+        self.atoms = {
+            "position": _Column(h5, "atoms/position", F8, (n, 2), blk),
+            "radius": _Column(h5, "atoms/radius", F8, (n,), blk),
+            "degree": _Column(h5, "atoms/degree", np.int32, (n,), blk),
+        }
         if has_velocity:
             self.atoms["velocity"] = _Column(h5, "atoms/velocity", np.float32, (n, 2), blk)
         if has_force:
@@ -283,18 +383,35 @@ class RunWriter:
         self.tracking: dict[str, _Column] | None = None
         self.n_frames = 0
 
-    def set_tracking(self, face: np.ndarray, sides: np.ndarray, vertex_offsets: np.ndarray,
-                     vertices: np.ndarray, initial_pore_area: np.ndarray) -> None:
+    def set_tracking(
+        self,
+        face: np.ndarray,
+        sides: np.ndarray,
+        vertex_offsets: np.ndarray,
+        vertices: np.ndarray,
+        initial_pore_area: np.ndarray,
+    ) -> None:
         """Describe the polygons followed from the first frame (``/tracking``)."""
         g = self.h5.require_group("tracking")
-        for name, arr in (("face", face), ("sides", sides), ("vertex_offsets", vertex_offsets),
-                          ("vertices", vertices), ("initial_pore_area", initial_pore_area)):
+        for name, arr in (
+            ("face", face),
+            ("sides", sides),
+            ("vertex_offsets", vertex_offsets),
+            ("vertices", vertices),
+            ("initial_pore_area", initial_pore_area),
+        ):
             ds = g.create_dataset(name, data=np.asarray(arr))
             ds.attrs["units"] = UNITS.get(name, "1")
         p = len(face)
         # HDF5 cannot chunk a zero-width axis: without polygons the (F, 0) tables are made last
-        self.tracking = {name: _Column(self.h5, f"tracking/{name}", dt, (p,), 4096)
-                         for name, dt in TRACK_PER_FRAME.items()} if p else None
+        self.tracking = (
+            {
+                name: _Column(self.h5, f"tracking/{name}", dt, (p,), 4096)
+                for name, dt in TRACK_PER_FRAME.items()
+            }
+            if p
+            else None
+        )
         self._empty_tracking = p == 0
 
     def append(self, rec: Mapping[str, Any]) -> None:
@@ -323,9 +440,12 @@ class RunWriter:
                 col.append(rec["tracking"][name])
         self.n_frames += 1
 
-    def finish(self, tables: Mapping[str, Mapping[str, np.ndarray]],
-               extra: Mapping[str, Mapping[str, np.ndarray]] | None = None,
-               attrs: Mapping[str, Any] | None = None) -> None:
+    def finish(
+        self,
+        tables: Mapping[str, Mapping[str, np.ndarray]],
+        extra: Mapping[str, Mapping[str, np.ndarray]] | None = None,
+        attrs: Mapping[str, Any] | None = None,
+    ) -> None:
         """Flush everything, write the whole-run tables (tracks) and close the file."""
         for col in list(self.series.values()) + list(self.atoms.values()):
             col.flush()
@@ -378,7 +498,7 @@ def _frame_slice(f: h5py.File, group: str, frame: int) -> slice:
     if not -n <= frame < n:
         raise UserError(f"frame {frame} out of range (the file has {n} frames)")
     frame %= n
-    lo, hi = off[frame:frame + 2]
+    lo, hi = off[frame : frame + 2]
     return slice(int(lo), int(hi))
 
 
@@ -401,12 +521,15 @@ def read_frame(h5path: str | Path, frame: int) -> dict[str, Any]:
         sl = _frame_slice(f, "contacts", frame)
         n = f["series/step"].shape[0]
         k = frame % n
-        out = {"step": int(f["series/step"][k]), "time": float(f["series/time"][k]),
-               "ids": f["atoms/id"][()], "pos": f["atoms/position"][k],
-               "radius": f["atoms/radius"][k],
-               "high_factor": float(f.attrs.get("high_factor", 1.0))}
-        out["contacts"] = {name: ds[sl] for name, ds in f["contacts"].items()
-                           if name != "offsets"}
+        out = {
+            "step": int(f["series/step"][k]),
+            "time": float(f["series/time"][k]),
+            "ids": f["atoms/id"][()],
+            "pos": f["atoms/position"][k],
+            "radius": f["atoms/radius"][k],
+            "high_factor": float(f.attrs.get("high_factor", 1.0)),
+        }
+        out["contacts"] = {name: ds[sl] for name, ds in f["contacts"].items() if name != "offsets"}
     return out
 
 
@@ -414,10 +537,13 @@ def read_faces(h5path: str | Path, frame: int) -> dict[str, Any]:
     """The faces of one analysed frame: their columns and ``vertices`` (list of id arrays)."""
     with _open(h5path) as f:
         sl = _frame_slice(f, "faces", frame)
-        out = {name: ds[sl] for name, ds in f["faces"].items()
-               if name not in ("offsets", "vertex_offsets", "vertices")}
-        voff = f["faces/vertex_offsets"][sl.start:sl.stop + 1]
-        verts = f["faces/vertices"][int(voff[0]):int(voff[-1])] if len(voff) else np.zeros(0)
+        out = {
+            name: ds[sl]
+            for name, ds in f["faces"].items()
+            if name not in ("offsets", "vertex_offsets", "vertices")
+        }
+        voff = f["faces/vertex_offsets"][sl.start : sl.stop + 1]
+        verts = f["faces/vertices"][int(voff[0]) : int(voff[-1])] if len(voff) else np.zeros(0)
         out["vertices"] = np.split(verts, voff[1:-1] - voff[0]) if len(voff) > 1 else []
     return out
 
@@ -432,8 +558,10 @@ def load_frame_graph(h5path: str | Path, frame: int) -> nx.Graph:
     """
     fr = read_frame(h5path, frame)
     g = nx.Graph(step=fr["step"], time=fr["time"], high_factor=fr["high_factor"])
-    g.add_nodes_from((int(k), {"pos": (float(p[0]), float(p[1])), "radius": float(r)})
-                     for k, p, r in zip(fr["ids"], fr["pos"], fr["radius"]))
+    g.add_nodes_from(
+        (int(k), {"pos": (float(p[0]), float(p[1])), "radius": float(r)})
+        for k, p, r in zip(fr["ids"], fr["pos"], fr["radius"])
+    )
     c = fr["contacts"]
     names = [n for n in c if n not in ("id1", "id2")]
     cols = {n: c[n].tolist() for n in names}

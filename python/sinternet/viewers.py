@@ -20,8 +20,16 @@ from pathlib import Path
 from .errors import UserError
 
 #: OVITO bond properties of the columns of contacts.dump (id1 id2 r N_s T_s a h hdot).
-CONTACT_COLUMNS = ["Particle Identifiers.1", "Particle Identifiers.2", "Length", "N_s", "T_s",
-                   "Neck Radius", "Overlap", "Overlap Rate"]
+CONTACT_COLUMNS = [
+    "Particle Identifiers.1",
+    "Particle Identifiers.2",
+    "Length",
+    "N_s",
+    "T_s",
+    "Neck Radius",
+    "Overlap",
+    "Overlap Rate",
+]
 
 
 def ovito_pipeline(run_dir: str | Path):

@@ -144,45 +144,126 @@ from sinternet_studies.work_precision import (
 )
 
 __all__ = [
-    "AMIN", "CLAIMS", "claims_markdown", "claims_table", "depends_on_inertia", "verdict_class",
-    "DENSITY", "DTS", "FIXED_MASSES", "INERTIA_TOL", "KE_BLOWUP", "SAFETY",
-    "SECTION_TITLES", "STUDIES", "TIMES_FAST", "TIMES_FULL", "TWO_H0_OVER_R", "TWO_RADIUS",
-    "SimResult", "Snapshot", "benchmark_packing", "build_parser", "chain_stats", "classify",
-    "contact_keys", "fit_slope", "fmt", "frame_errors", "initial_necks", "main", "md_table",
-    "neck_scale", "analysis_rows", "overdamped_rows", "packing_rows", "pair_rows",
-    "pair_speedups", "run_rows", "paper_run_figures", "pipeline_figures", "read_csv", "reference_run",
-    "rewrite_work_precision_section", "rule_mass", "shrinkage", "simulate", "study_features",
-    "study_paper", "study_performance", "study_stability", "study_work_precision",
-    "two_particle_lag", "two_particles", "write_csv", "write_index", "write_json",
-    "largest_dts", "real_mass", "stability_method",
-    "LAYER500_COMMAND", "LAYER500_FILE", "layer500_part", "layer500_rows",
-    "Trace", "closing_mode_mass", "inertial_scales", "run_three_discs", "study_transient",
-    "three_discs", "transient_metrics", "universal_transient", "study_robustness",
+    "AMIN",
+    "CLAIMS",
+    "claims_markdown",
+    "claims_table",
+    "depends_on_inertia",
+    "verdict_class",
+    "DENSITY",
+    "DTS",
+    "FIXED_MASSES",
+    "INERTIA_TOL",
+    "KE_BLOWUP",
+    "SAFETY",
+    "SECTION_TITLES",
+    "STUDIES",
+    "TIMES_FAST",
+    "TIMES_FULL",
+    "TWO_H0_OVER_R",
+    "TWO_RADIUS",
+    "SimResult",
+    "Snapshot",
+    "benchmark_packing",
+    "build_parser",
+    "chain_stats",
+    "classify",
+    "contact_keys",
+    "fit_slope",
+    "fmt",
+    "frame_errors",
+    "initial_necks",
+    "main",
+    "md_table",
+    "neck_scale",
+    "analysis_rows",
+    "overdamped_rows",
+    "packing_rows",
+    "pair_rows",
+    "pair_speedups",
+    "run_rows",
+    "paper_run_figures",
+    "pipeline_figures",
+    "read_csv",
+    "reference_run",
+    "rewrite_work_precision_section",
+    "rule_mass",
+    "shrinkage",
+    "simulate",
+    "study_features",
+    "study_paper",
+    "study_performance",
+    "study_stability",
+    "study_work_precision",
+    "two_particle_lag",
+    "two_particles",
+    "write_csv",
+    "write_index",
+    "write_json",
+    "largest_dts",
+    "real_mass",
+    "stability_method",
+    "LAYER500_COMMAND",
+    "LAYER500_FILE",
+    "layer500_part",
+    "layer500_rows",
+    "Trace",
+    "closing_mode_mass",
+    "inertial_scales",
+    "run_three_discs",
+    "study_transient",
+    "three_discs",
+    "transient_metrics",
+    "universal_transient",
+    "study_robustness",
 ]
 
 
-ALIASES = {"work-precision": "work_precision", "wp": "work_precision",
-           "new-contact-transient": "transient", "new_contact_transient": "transient",
-           "stability-map": "stability", "stability_map": "stability",
-           "paper-figures": "paper", "paper_figures": "paper", "model-features": "features",
-           "model_features": "features", "perf": "performance"}
+ALIASES = {
+    "work-precision": "work_precision",
+    "wp": "work_precision",
+    "new-contact-transient": "transient",
+    "new_contact_transient": "transient",
+    "stability-map": "stability",
+    "stability_map": "stability",
+    "paper-figures": "paper",
+    "paper_figures": "paper",
+    "model-features": "features",
+    "model_features": "features",
+    "perf": "performance",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The options of ``sinternet report``."""
-    p = argparse.ArgumentParser(prog="sinternet report", description=(
-        "Run a study and (re)write report/index.md. Studies: work_precision, stability, "
-        "transient, paper, robustness, features, performance, all (all but robustness), "
-        "index (only rewrite index.md)."))
+    p = argparse.ArgumentParser(
+        prog="sinternet report",
+        description=(
+            "Run a study and (re)write report/index.md. Studies: work_precision, stability, "
+            "transient, paper, robustness, features, performance, all (all but robustness), "
+            "index (only rewrite index.md)."
+        ),
+    )
     p.add_argument("study", help="study name (or all / index)")
     p.add_argument("--fast", action="store_true", help="tiny sizes (seconds; what the tests run)")
     p.add_argument("--output", "-o", default="report", help="report folder (default report/)")
-    p.add_argument("--run", default=None, help="paper: run folder of the 500-particle layer "
-                   "with its network.h5 (make run writes runs/paper500)")
-    p.add_argument("--run-overdamped", default=None,
-                   help="paper: the same layer run with the overdamped integrator")
-    p.add_argument("--results", default=None, help="performance, work_precision: folder of "
-                   "benchmark JSON files (default workflows/results)")
+    p.add_argument(
+        "--run",
+        default=None,
+        help="paper: run folder of the 500-particle layer "
+        "with its network.h5 (make run writes runs/paper500)",
+    )
+    p.add_argument(
+        "--run-overdamped",
+        default=None,
+        help="paper: the same layer run with the overdamped integrator",
+    )
+    p.add_argument(
+        "--results",
+        default=None,
+        help="performance, work_precision: folder of "
+        "benchmark JSON files (default workflows/results)",
+    )
     return p
 
 
@@ -199,8 +280,9 @@ def main(args: Sequence[str] | argparse.Namespace | None = None) -> int:
         if s not in STUDIES:
             from sinternet.errors import UserError
 
-            raise UserError(f"unknown study {args.study!r}; choose one of "
-                            f"{', '.join(STUDIES)}, all, index")
+            raise UserError(
+                f"unknown study {args.study!r}; choose one of {', '.join(STUDIES)}, all, index"
+            )
         if s == "work_precision":
             study_work_precision(args.output, args.fast, results=getattr(args, "results", None))
         elif s == "stability":
@@ -208,8 +290,12 @@ def main(args: Sequence[str] | argparse.Namespace | None = None) -> int:
         elif s == "transient":
             study_transient(args.output, args.fast)
         elif s == "paper":
-            study_paper(args.output, args.fast, run=getattr(args, "run", None),
-                        run_overdamped=getattr(args, "run_overdamped", None))
+            study_paper(
+                args.output,
+                args.fast,
+                run=getattr(args, "run", None),
+                run_overdamped=getattr(args, "run_overdamped", None),
+            )
         elif s == "features":
             study_features(args.output, args.fast)
         elif s == "performance":

@@ -95,8 +95,11 @@ class _Run:
             c = f["contacts"]
             self.off = c["offsets"][()]
             self.id1, self.id2, self.N_s = c["id1"][()], c["id2"][()], c["N_s"][()]
-            self.groups = {g: {k: f[f"{g}/{k}"][()] for k in f[g]}
-                           for g in ("tracking", "rings", "ring_tracks") if g in f}
+            self.groups = {
+                g: {k: f[f"{g}/{k}"][()] for k in f[g]}
+                for g in ("tracking", "rings", "ring_tracks")
+                if g in f
+            }
             self.attrs = dict(f.attrs)
         self.n = len(self.time)
         self.base = int(self.ids.max()) + 1
@@ -122,13 +125,18 @@ def _fig3(run: _Run) -> dict[str, Any]:
     tr = run.groups.get("tracking", {})
     if not len(tr.get("sides", [])):
         return {"polygons": 0}
-    fates = pore_fates(tr["n_inside"][-1], tr["max_sides"][-1], tr["pore_area"][-1],
-                       tr["initial_pore_area"])
-    area = np.asarray(tr["initial_pore_area"]) / run.R ** 2
+    fates = pore_fates(
+        tr["n_inside"][-1], tr["max_sides"][-1], tr["pore_area"][-1], tr["initial_pore_area"]
+    )
+    area = np.asarray(tr["initial_pore_area"]) / run.R**2
     test = fate_rank_test(area, fates)
-    return {"polygons": int(len(fates)), "fates": fates.tolist(),
-            "initial_pore_area_R2": area.tolist(),
-            "sides": np.asarray(tr["sides"]).tolist(), **test}
+    return {
+        "polygons": int(len(fates)),
+        "fates": fates.tolist(),
+        "initial_pore_area_R2": area.tolist(),
+        "sides": np.asarray(tr["sides"]).tolist(),
+        **test,
+    }
 
 
 def _fig4(run: _Run, cv: np.ndarray) -> dict[str, Any]:
@@ -139,13 +147,20 @@ def _fig4(run: _Run, cv: np.ndarray) -> dict[str, Any]:
     early = cv[(t >= EARLY_WINDOW[0]) & (t <= EARLY_WINDOW[1]) & np.isfinite(cv)]
     n_late = max(int(round(LATE_FRACTION * run.n)), 1)
     late = cv[-n_late:][np.isfinite(cv[-n_late:])]
-    out = {"frac_attractive_5000": float(fa[k5]), "frac_attractive_25000": float(fa[k25]),
-           "t_frac_5000": float(t[k5]), "t_frac_25000": float(t[k25]),
-           "frac_attractive_first": float(fa[0]), "frac_attractive_last": float(fa[-1]),
-           "cv_early": float(np.median(early)) if len(early) else math.nan,
-           "cv_late": float(np.median(late)) if len(late) else math.nan,
-           "cv_early_frames": int(len(early)), "cv_late_frames": int(len(late)),
-           "t_late_from": float(t[-n_late]), "cv_p": math.nan}
+    out = {
+        "frac_attractive_5000": float(fa[k5]),
+        "frac_attractive_25000": float(fa[k25]),
+        "t_frac_5000": float(t[k5]),
+        "t_frac_25000": float(t[k25]),
+        "frac_attractive_first": float(fa[0]),
+        "frac_attractive_last": float(fa[-1]),
+        "cv_early": float(np.median(early)) if len(early) else math.nan,
+        "cv_late": float(np.median(late)) if len(late) else math.nan,
+        "cv_early_frames": int(len(early)),
+        "cv_late_frames": int(len(late)),
+        "t_late_from": float(t[-n_late]),
+        "cv_p": math.nan,
+    }
     if len(early) and len(late):
         out["cv_p"] = float(mannwhitneyu(late, early, alternative="greater").pvalue)
     return out
@@ -155,13 +170,16 @@ def _rings(run: _Run) -> dict[str, Any]:
     from scipy.stats import mannwhitneyu
 
     rg = run.groups.get("rings", {})
-    size = np.asarray(rg.get("n_boundary", []), dtype=int) + np.asarray(rg.get("n_inside", []),
-                                                                          dtype=int)
+    size = np.asarray(rg.get("n_boundary", []), dtype=int) + np.asarray(
+        rg.get("n_inside", []), dtype=int
+    )
     ratio = np.asarray(rg.get("ratio", []), dtype=float)
-    out: dict[str, Any] = {"rings": int(len(size)), "ring_size_min": int(size.min())
-                           if len(size) else 0, "ring_size_max": int(size.max())
-                           if len(size) else 0, "ring_size_median": float(np.median(size))
-                           if len(size) else math.nan}
+    out: dict[str, Any] = {
+        "rings": int(len(size)),
+        "ring_size_min": int(size.min()) if len(size) else 0,
+        "ring_size_max": int(size.max()) if len(size) else 0,
+        "ring_size_median": float(np.median(size)) if len(size) else math.nan,
+    }
     off = np.asarray(rg.get("offsets", np.zeros(1)), dtype=int)
     per = [int(size[a:b].max()) for a, b in zip(off[:-1], off[1:]) if b > a]
     out["frames_with_rings"] = len(per)
@@ -179,8 +197,11 @@ def _rings(run: _Run) -> dict[str, Any]:
     out["n_small"], out["n_large"] = int(small.sum()), int(large.sum())
     out["dev_small"] = float(np.median(dev[small])) if small.any() else math.nan
     out["dev_large"] = float(np.median(dev[large])) if large.any() else math.nan
-    out["dev_p"] = (float(mannwhitneyu(dev[small], dev[large], alternative="less").pvalue)
-                    if small.any() and large.any() else math.nan)
+    out["dev_p"] = (
+        float(mannwhitneyu(dev[small], dev[large], alternative="less").pvalue)
+        if small.any() and large.any()
+        else math.nan
+    )
     rt = run.groups.get("ring_tracks", {})
     out["ring_track_frames"] = np.asarray(rt.get("lifetime_frames", []), dtype=int).tolist()
     out["ring_track_censored"] = np.asarray(rt.get("censored", []), dtype=bool).tolist()
@@ -255,8 +276,17 @@ def _step_factor(fc: _Factor, run: _Run, k: int, i, j, keys, N, new) -> None:
     for q, c in enumerate(ch.members):
         cont = ch.contacts[q]
         s = int(np.sign(np.sum(sign[cont]))) or int(np.sign(np.sum(N[cont])))
-        fc.pending.append({"frame": k, "rows": c, "sign": s, "track": int(tid[q]),
-                           "opposite": False, "same": False, "keys": keys[cont]})
+        fc.pending.append(
+            {
+                "frame": k,
+                "rows": c,
+                "sign": s,
+                "track": int(tid[q]),
+                "opposite": False,
+                "same": False,
+                "keys": keys[cont],
+            }
+        )
     fc.prev = {"high_keys": keys[high]}
 
 
@@ -273,25 +303,34 @@ def _finish_factor(fc: _Factor, run: _Run, rings: dict[str, Any]) -> dict[str, A
     opp = [o for o, _ in fc.done]
     same = [x for _, x in fc.done]
     return {
-        "factor": fc.factor, "chain_frame_fraction": fc.chain_frames / run.n,
-        "chain_tracks": int(len(lc)), "lifetimes": life,
-        "new_contacts": fc.new, "new_high": fc.new_high, "new_high_repulsive": fc.rep0,
-        "new_high_attractive": fc.att0, "next_frame_repulsive": fc.rep1,
+        "factor": fc.factor,
+        "chain_frame_fraction": fc.chain_frames / run.n,
+        "chain_tracks": int(len(lc)),
+        "lifetimes": life,
+        "new_contacts": fc.new,
+        "new_high": fc.new_high,
+        "new_high_repulsive": fc.rep0,
+        "new_high_attractive": fc.att0,
+        "next_frame_repulsive": fc.rep1,
         "next_frame_attractive": fc.att1,
-        "n_new_high_distances": int(len(d_new)), "n_control_distances": int(len(d_ctrl)),
+        "n_new_high_distances": int(len(d_new)),
+        "n_control_distances": int(len(d_ctrl)),
         "distance_new_median_R": float(np.median(d_new)) if len(d_new) else math.nan,
         "distance_control_median_R": float(np.median(d_ctrl)) if len(d_ctrl) else math.nan,
         "distance_p": float(mannwhitneyu(d_new, d_ctrl, alternative="greater").pvalue)
-        if len(d_new) and len(d_ctrl) else math.nan,
+        if len(d_new) and len(d_ctrl)
+        else math.nan,
         "chain_durations": lc.tolist(),
         "chain_censored": np.asarray(tab["censored"], dtype=bool).tolist(),
-        "decayed_chains": len(opp), "decayed_opposite": int(sum(opp)),
+        "decayed_chains": len(opp),
+        "decayed_opposite": int(sum(opp)),
         "decayed_same": int(sum(same)),
     }
 
 
-def run_measures(h5: str | Path, run_dir: str | Path | None = None,
-                 factors: Sequence[float] = HIGH_FACTORS) -> dict[str, Any]:
+def run_measures(
+    h5: str | Path, run_dir: str | Path | None = None, factors: Sequence[float] = HIGH_FACTORS
+) -> dict[str, Any]:
     """Every number the Fig. 3-9 claims need, from an analysed (and possibly refined) run.
 
     Parameters
@@ -319,26 +358,39 @@ def run_measures(h5: str | Path, run_dir: str | Path | None = None,
     for k in range(run.n):
         i, j, keys, N = run.frame(k)
         cv[k] = coefficient_of_variation(N)
-        new = (~_lookup(keys, prev_keys)[1] if prev_keys is not None
-               else np.zeros(len(keys), dtype=bool))
+        new = (
+            ~_lookup(keys, prev_keys)[1]
+            if prev_keys is not None
+            else np.zeros(len(keys), dtype=bool)
+        )
         for fc in fcs:
             _step_factor(fc, run, k, i, j, keys, N, new)
         prev_keys = keys
     rings = _rings(run)
-    out = {"version": MEASURES_VERSION, "h5": str(h5), "frames": run.n, "t_end": float(run.time[-1]),
-           "interval": run.interval, "R": run.R, "integrator": summ.get("integrator", ""),
-           "mass": summ.get("mass"), "fig3": _fig3(run), "fig4": _fig4(run, cv),
-           "cv_series": cv.tolist(),
-           "rings": {k: v for k, v in rings.items() if not k.startswith("ring_track")},
-           "ring_durations": track_durations(rings["ring_track_frames"], run.interval).tolist(),
-           "ring_censored": rings["ring_track_censored"],
-           "thresholds": {f"{fc.factor:g}": _finish_factor(fc, run, rings) for fc in fcs}}
+    out = {
+        "version": MEASURES_VERSION,
+        "h5": str(h5),
+        "frames": run.n,
+        "t_end": float(run.time[-1]),
+        "interval": run.interval,
+        "R": run.R,
+        "integrator": summ.get("integrator", ""),
+        "mass": summ.get("mass"),
+        "fig3": _fig3(run),
+        "fig4": _fig4(run, cv),
+        "cv_series": cv.tolist(),
+        "rings": {k: v for k, v in rings.items() if not k.startswith("ring_track")},
+        "ring_durations": track_durations(rings["ring_track_frames"], run.interval).tolist(),
+        "ring_censored": rings["ring_track_censored"],
+        "thresholds": {f"{fc.factor:g}": _finish_factor(fc, run, rings) for fc in fcs},
+    }
     out["refined"] = refined_measures(run_dir) if run_dir is not None else None
     return out
 
 
-def _window_series(h5: Path, contacts: Sequence[Sequence[int]]
-                   ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+def _window_series(
+    h5: Path, contacts: Sequence[Sequence[int]]
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Mean ``|N_s|`` of the given contacts (0 where absent) per dense frame of a window."""
     import h5py
 
@@ -346,8 +398,11 @@ def _window_series(h5: Path, contacts: Sequence[Sequence[int]]
         t = f["series/time"][()]
         off = f["contacts/offsets"][()]
         id1, id2, N = f["contacts/id1"][()], f["contacts/id2"][()], f["contacts/N_s"][()]
-        tracks = {g: {k: f[f"{g}/{k}"][()] for k in f[g]}
-                  for g in ("chain_tracks", "ring_tracks") if g in f}
+        tracks = {
+            g: {k: f[f"{g}/{k}"][()] for k in f[g]}
+            for g in ("chain_tracks", "ring_tracks")
+            if g in f
+        }
     base = int(max(id2.max() if len(id2) else 0, max(max(c) for c in contacts))) + 1
     want = np.array([min(c) * base + max(c) for c in contacts], dtype=np.int64)
     y, mean = np.zeros(len(t)), np.zeros(len(t))
@@ -409,8 +464,14 @@ def refined_measures(run_dir: str | Path) -> dict[str, Any] | None:
             out["new_high"].append({"name": ev["name"], "interval": dt, **r})
         else:
             fall = decay_time(t, y)
-            out["chain_decay"].append({"name": ev["name"], "interval": dt, "fall": fall,
-                                       "fall_intervals": fall / dt if dt > 0 else math.nan})
+            out["chain_decay"].append(
+                {
+                    "name": ev["name"],
+                    "interval": dt,
+                    "fall": fall,
+                    "fall_intervals": fall / dt if dt > 0 else math.nan,
+                }
+            )
         for kind, g in (("ring", "ring_tracks"), ("chain", "chain_tracks")):
             tab = tracks.get(g) or {}
             if not len(tab.get("first_frame", [])):
@@ -418,7 +479,10 @@ def refined_measures(run_dir: str | Path) -> dict[str, Any] | None:
             born = np.asarray(tab["first_frame"]) > 0  # born inside the window
             life[kind][0].extend(track_durations(tab["lifetime_frames"][born], dt).tolist())
             life[kind][1].extend(np.asarray(tab["censored"][born], dtype=bool).tolist())
-    out["lifetimes"] = compare_lifetimes(np.array(life["ring"][0]), np.array(life["ring"][1]),
-                                         np.array(life["chain"][0]),
-                                         np.array(life["chain"][1]))
+    out["lifetimes"] = compare_lifetimes(
+        np.array(life["ring"][0]),
+        np.array(life["ring"][1]),
+        np.array(life["chain"][0]),
+        np.array(life["chain"][1]),
+    )
     return out

@@ -129,19 +129,25 @@ def fig1(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         value = f"<|N_s|>/F_s = {od_force:.2g} at 98 s (the overdamped reference)"
         if od_force < FORCE_FLOOR:
             return Verdict(value, f"{HOLDS}: trivially, no force network to depend on dt")
-        return Verdict(value, f"{NOT_TESTED}: the benchmarks ran the overdamped integrator "
-                              "with one step control only")
+        return Verdict(
+            value,
+            f"{NOT_TESTED}: the benchmarks ran the overdamped integrator "
+            "with one step control only",
+        )
     rows = [q for q in f1["rows"] if q["dt"] == 1.0]
     n_l2 = max(q["N_l2_vs_dt0.01"] for q in rows)
     jac = min(q["high_jaccard_vs_dt0.01"] for q in rows)
     vs_od = max(q["pos_rms_rel_vs_overdamped"] for q in rows)
-    value = (f"dt = 1 vs 0.01 s: relative L2 of N_s <= {n_l2:.2g}, Jaccard >= {jac:.2f}; "
-             f"positions {vs_od:.2g} of the displacement away from the inertia-free answer")
+    value = (
+        f"dt = 1 vs 0.01 s: relative L2 of N_s <= {n_l2:.2g}, Jaccard >= {jac:.2f}; "
+        f"positions {vs_od:.2g} of the displacement away from the inertia-free answer"
+    )
     return Verdict(value, HOLDS if (n_l2 < 0.1 and jac > 0.8) else FAILS)
 
 
 def fig2(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
     """Fig. 2 at one threshold: random packings have chains at every moment, regular not."""
+
     def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         f2 = ctx.get("f2")
         if not f2:
@@ -155,9 +161,12 @@ def fig2(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
         if integ == "overdamped":
             force = max(f2[f"{n}_overdamped_force_max"] for n in PACKINGS)
             if force < FORCE_FLOOR:
-                return Verdict(f"<|N_s|>/F_s <= {force:.2g} in every frame",
-                               f"{FAILS}: no force network, so no high-force chains")
+                return Verdict(
+                    f"<|N_s|>/F_s <= {force:.2g} in every frame",
+                    f"{FAILS}: no force network, so no high-force chains",
+                )
         return Verdict(value, HOLDS if (fr > RANDOM_CHAINS and fg < REGULAR_CHAINS) else FAILS)
+
     return ev
 
 
@@ -171,12 +180,15 @@ def fig3(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         return None
     f = m["fig3"]
     if not f.get("polygons"):
-        return Verdict("no closed polygon of >= 4 sides in the first frame",
-                       f"{NOT_TESTED}: nothing to track")
-    value = (f"{f['polygons']} polygons: {f['n_pore']} keep a pore (median initial pore "
-             f"{fmt(f['median_pore'])} R^2), {f['n_annihilated']} annihilated (median "
-             f"{fmt(f['median_annihilated'])} R^2), {f['n_merged']} merged; Mann-Whitney "
-             f"p = {_p(f['p'])} by t = {m['t_end']:.3g} s")
+        return Verdict(
+            "no closed polygon of >= 4 sides in the first frame", f"{NOT_TESTED}: nothing to track"
+        )
+    value = (
+        f"{f['polygons']} polygons: {f['n_pore']} keep a pore (median initial pore "
+        f"{fmt(f['median_pore'])} R^2), {f['n_annihilated']} annihilated (median "
+        f"{fmt(f['median_annihilated'])} R^2), {f['n_merged']} merged; Mann-Whitney "
+        f"p = {_p(f['p'])} by t = {m['t_end']:.3g} s"
+    )
     if f["n_pore"] < MIN_GROUP or f["n_annihilated"] < MIN_GROUP:
         return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} polygons of a fate")
     return Verdict(value, HOLDS if f["p"] < ALPHA else FAILS)
@@ -188,13 +200,18 @@ def fig4_shift(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     if m is None:
         return None
     f = m["fig4"]
-    value = (f"attractive fraction {f['frac_attractive_5000']:.2f} at t = "
-             f"{f['t_frac_5000']:.3g} s, {f['frac_attractive_25000']:.2f} at "
-             f"{f['t_frac_25000']:.3g} s (first {f['frac_attractive_first']:.2f}, last "
-             f"{f['frac_attractive_last']:.2f})")
+    value = (
+        f"attractive fraction {f['frac_attractive_5000']:.2f} at t = "
+        f"{f['t_frac_5000']:.3g} s, {f['frac_attractive_25000']:.2f} at "
+        f"{f['t_frac_25000']:.3g} s (first {f['frac_attractive_first']:.2f}, last "
+        f"{f['frac_attractive_last']:.2f})"
+    )
     if f["t_frac_25000"] <= f["t_frac_5000"]:
-        return Verdict(value, f"{NOT_TESTED}: no frames at both times (run to "
-                              f"{m['t_end']:.3g} s, frames every {fmt(m['interval'])} s)")
+        return Verdict(
+            value,
+            f"{NOT_TESTED}: no frames at both times (run to "
+            f"{m['t_end']:.3g} s, frames every {fmt(m['interval'])} s)",
+        )
     drop = f["frac_attractive_5000"] - f["frac_attractive_25000"]
     return Verdict(value, HOLDS if drop >= SHIFT_DROP else FAILS)
 
@@ -205,9 +222,11 @@ def fig4_uniformity(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     if m is None:
         return None
     f = m["fig4"]
-    value = (f"CV of |N_s|: median {fmt(f['cv_early'])} over {f['cv_early_frames']} frames in "
-             f"5000-25000 s, {fmt(f['cv_late'])} over the last {f['cv_late_frames']} (from "
-             f"{f['t_late_from']:.3g} s); Mann-Whitney p = {_p(f['cv_p'])}")
+    value = (
+        f"CV of |N_s|: median {fmt(f['cv_early'])} over {f['cv_early_frames']} frames in "
+        f"5000-25000 s, {fmt(f['cv_late'])} over the last {f['cv_late_frames']} (from "
+        f"{f['t_late_from']:.3g} s); Mann-Whitney p = {_p(f['cv_p'])}"
+    )
     if f["cv_early_frames"] < 2 or f["cv_late_frames"] < 2:
         return Verdict(value, f"{NOT_TESTED}: fewer than 2 frames in a window")
     ok = f["cv_late"] >= CV_RATIO * f["cv_early"] and f["cv_p"] < ALPHA
@@ -226,11 +245,12 @@ def fig5_sizes(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     if not r["rings"]:
         return Verdict("no force ring in any frame", f"{FAILS}: no force rings")
     big = r["largest_per_frame_median"]
-    value = (f"{r['rings']} rings over {r['frames_with_rings']} frames, {r['ring_size_min']} "
-             f"to {r['ring_size_max']} particles (median {fmt(r['ring_size_median'])}); a "
-             f"frame's largest ring: median {fmt(big)}")
-    ok = (r["ring_size_min"] == SMALLEST_RING
-          and LARGEST_RING[0] <= big <= LARGEST_RING[1])
+    value = (
+        f"{r['rings']} rings over {r['frames_with_rings']} frames, {r['ring_size_min']} "
+        f"to {r['ring_size_max']} particles (median {fmt(r['ring_size_median'])}); a "
+        f"frame's largest ring: median {fmt(big)}"
+    )
+    ok = r["ring_size_min"] == SMALLEST_RING and LARGEST_RING[0] <= big <= LARGEST_RING[1]
     return Verdict(value, HOLDS if ok else FAILS)
 
 
@@ -253,9 +273,11 @@ def fig6_small(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     if m is None:
         return None
     r = m["rings"]
-    value = (f"median |ln F_in/F_on| {fmt(r['dev_small'])} for {r['n_small']} "
-             f"{r.get('small_size', 7)}-particle rings (the smallest), {fmt(r['dev_large'])} for "
-             f"{r['n_large']} larger; Mann-Whitney p = {_p(r['dev_p'])}")
+    value = (
+        f"median |ln F_in/F_on| {fmt(r['dev_small'])} for {r['n_small']} "
+        f"{r.get('small_size', 7)}-particle rings (the smallest), {fmt(r['dev_large'])} for "
+        f"{r['n_large']} larger; Mann-Whitney p = {_p(r['dev_p'])}"
+    )
     if r["n_small"] < MIN_GROUP or r["n_large"] < MIN_GROUP:
         return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} rings of a kind")
     closer = r["dev_small"] < r["dev_large"]  # the medians agree with the rank test
@@ -263,10 +285,12 @@ def fig6_small(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
 
 
 def _lifetime_verdict(life: Mapping[str, Any], what: str) -> Verdict:
-    value = (f"{what}: {life['n_a']} ring tracks (Kaplan-Meier median "
-             f"{fmt(life['median_a'])} s, mean {fmt(life['mean_a'])} s) vs {life['n_b']} chain "
-             f"tracks (median {fmt(life['median_b'])} s, mean {fmt(life['mean_b'])} s); "
-             f"log-rank p = {_p(life['p'])}")
+    value = (
+        f"{what}: {life['n_a']} ring tracks (Kaplan-Meier median "
+        f"{fmt(life['median_a'])} s, mean {fmt(life['mean_a'])} s) vs {life['n_b']} chain "
+        f"tracks (median {fmt(life['median_b'])} s, mean {fmt(life['mean_b'])} s); "
+        f"log-rank p = {_p(life['p'])}"
+    )
     if life["n_a"] < MIN_GROUP or life["n_b"] < MIN_GROUP:
         return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} tracks of a kind")
     return Verdict(value, HOLDS if life["p"] < ALPHA else FAILS)
@@ -274,6 +298,7 @@ def _lifetime_verdict(life: Mapping[str, Any], what: str) -> Verdict:
 
 def fig6_lifetimes(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
     """Fig. 6 at one threshold: rings outlive chains (survival curves, log-rank test)."""
+
     def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         m = _run(ctx, integ)
         if m is None:
@@ -281,8 +306,10 @@ def fig6_lifetimes(factor: float) -> Callable[[Mapping[str, Any], str], Verdict 
         t = _thr(m, factor)
         if t is None:
             return Verdict("-", f"{NOT_TESTED}: not measured at {factor:g} <|N_s|>")
-        return _lifetime_verdict(t["lifetimes"], f"{m['frames']} frames every "
-                                                  f"{fmt(m['interval'])} s")
+        return _lifetime_verdict(
+            t["lifetimes"], f"{m['frames']} frames every {fmt(m['interval'])} s"
+        )
+
     return ev
 
 
@@ -312,8 +339,10 @@ def fig7_sudden(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     small = [e for e in evs if not e.get("amplitude_rel", math.inf) >= MIN_RISE]
     evs = [e for e in evs if e not in small]
     if not evs:
-        return Verdict(f"{len(small)} refined windows, none with a rise of >= {MIN_RISE} "
-                       "<|N_s|>", f"{NOT_TESTED}: no high force appears in the windows")
+        return Verdict(
+            f"{len(small)} refined windows, none with a rise of >= {MIN_RISE} <|N_s|>",
+            f"{NOT_TESTED}: no high force appears in the windows",
+        )
     sudden = slow = 0
     parts = []
     for e in evs:
@@ -323,9 +352,12 @@ def fig7_sudden(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         elif math.isfinite(rise) and math.isfinite(decay) and not cens:
             slow += 1
         parts.append(f"{fmt(rise, 2)}/{'>' if cens else ''}{fmt(decay, 2)} s")
-    value = (f"rise/decay of |N_s| in {len(evs)} dense windows (interval "
-             f"{fmt(evs[0]['interval'], 2)} s): " + ", ".join(parts)
-             + (f" ({len(small)} more with a rise below {MIN_RISE} <|N_s|>)" if small else ""))
+    value = (
+        f"rise/decay of |N_s| in {len(evs)} dense windows (interval "
+        f"{fmt(evs[0]['interval'], 2)} s): "
+        + ", ".join(parts)
+        + (f" ({len(small)} more with a rise below {MIN_RISE} <|N_s|>)" if small else "")
+    )
     if 2 * sudden > len(evs):
         return Verdict(value, HOLDS)
     if 2 * slow >= len(evs):
@@ -335,6 +367,7 @@ def fig7_sudden(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
 
 def fig7_far(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
     """Fig. 7 at one threshold: a new high force appears far from the existing ones."""
+
     def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         m = _run(ctx, integ)
         if m is None:
@@ -342,16 +375,18 @@ def fig7_far(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None
         t = _thr(m, factor)
         if t is None:
             return Verdict("-", f"{NOT_TESTED}: not measured at {factor:g} <|N_s|>")
-        value = (f"distance to the nearest existing high force: median "
-                 f"{fmt(t['distance_new_median_R'])} R for {t['n_new_high_distances']} new "
-                 f"high forces vs {fmt(t['distance_control_median_R'])} R for "
-                 f"{t['n_control_distances']} other contacts; Mann-Whitney p = "
-                 f"{_p(t['distance_p'])}")
+        value = (
+            f"distance to the nearest existing high force: median "
+            f"{fmt(t['distance_new_median_R'])} R for {t['n_new_high_distances']} new "
+            f"high forces vs {fmt(t['distance_control_median_R'])} R for "
+            f"{t['n_control_distances']} other contacts; Mann-Whitney p = "
+            f"{_p(t['distance_p'])}"
+        )
         if t["n_new_high_distances"] < MIN_GROUP or t["n_control_distances"] < MIN_GROUP:
             return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} distances")
-        ok = (t["distance_p"] < ALPHA
-              and t["distance_new_median_R"] > t["distance_control_median_R"])
+        ok = t["distance_p"] < ALPHA and t["distance_new_median_R"] > t["distance_control_median_R"]
         return Verdict(value, HOLDS if ok else FAILS)
+
     return ev
 
 
@@ -365,13 +400,17 @@ def fig8_gradual(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     if not evs:
         return Verdict("no refined chain decays", f"{NOT_TESTED}: run sinternet refine first")
     n_grad = sum(e["fall_intervals"] >= GRADUAL_INTERVALS for e in evs)
-    value = (f"90->10 % fall of the chain's mean |N_s| in {len(evs)} dense windows: "
-             + ", ".join(f"{e['fall_intervals']:.1f}" for e in evs) + " dense intervals")
+    value = (
+        f"90->10 % fall of the chain's mean |N_s| in {len(evs)} dense windows: "
+        + ", ".join(f"{e['fall_intervals']:.1f}" for e in evs)
+        + " dense intervals"
+    )
     return Verdict(value, HOLDS if 2 * n_grad > len(evs) else FAILS)
 
 
 def fig8_opposite(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
     """Fig. 8 at one threshold: in most cases a force of the opposite sign then arises."""
+
     def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         m = _run(ctx, integ)
         if m is None:
@@ -382,13 +421,16 @@ def fig8_opposite(factor: float) -> Callable[[Mapping[str, Any], str], Verdict |
         nd = t["decayed_chains"]
         fd = t["decayed_opposite"] / nd if nd else math.nan
         fs = t["decayed_same"] / nd if nd else math.nan
-        value = (f"of {nd} decayed chains, {t['decayed_opposite']} ({fmt(fd, 2)}) get a high "
-                 f"force of the opposite sign between two of their particles within "
-                 f"{OPPOSITE_FRAMES} frames, {t['decayed_same']} ({fmt(fs, 2)}) one of their "
-                 "own sign")
+        value = (
+            f"of {nd} decayed chains, {t['decayed_opposite']} ({fmt(fd, 2)}) get a high "
+            f"force of the opposite sign between two of their particles within "
+            f"{OPPOSITE_FRAMES} frames, {t['decayed_same']} ({fmt(fs, 2)}) one of their "
+            "own sign"
+        )
         if nd < MIN_GROUP:
             return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} decayed chains")
         return Verdict(value, HOLDS if (fd > MOST and fd > fs) else FAILS)
+
     return ev
 
 
@@ -397,6 +439,7 @@ def fig8_opposite(factor: float) -> Callable[[Mapping[str, Any], str], Verdict |
 
 def fig9_high(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
     """Fig. 9 at one threshold: a new contact carries a high force (172 of 175)."""
+
     def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         m = _run(ctx, integ)
         if m is None:
@@ -409,11 +452,13 @@ def fig9_high(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | Non
         if not tot:
             return Verdict(value, f"{NOT_TESTED}: no new contacts")
         return Verdict(value, HOLDS if hi >= NEW_HIGH * tot else FAILS)
+
     return ev
 
 
 def fig9_split(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
     """Fig. 9 at one threshold: of the new high forces 100 are repulsive and 72 attractive."""
+
     def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         m = _run(ctx, integ)
         if m is None:
@@ -426,6 +471,7 @@ def fig9_split(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | No
         if not rep + att:
             return Verdict(value, f"{NOT_TESTED}: no new high-force contacts")
         return Verdict(value, HOLDS if _share(rep, att) > REPULSIVE_MAJORITY else FAILS)
+
     return ev
 
 
@@ -439,8 +485,10 @@ def fig9_age(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
         return Verdict("-", f"{NOT_TESTED}: not measured at 1 <|N_s|>")
     s0 = _share(t["new_high_repulsive"], t["new_high_attractive"])
     s1 = _share(t["next_frame_repulsive"], t["next_frame_attractive"])
-    value = (f"repulsive share of the new high forces {fmt(s0, 2)} when first seen, "
-             f"{fmt(s1, 2)} for the same contacts one frame ({fmt(m['interval'])} s) later")
+    value = (
+        f"repulsive share of the new high forces {fmt(s0, 2)} when first seen, "
+        f"{fmt(s1, 2)} for the same contacts one frame ({fmt(m['interval'])} s) later"
+    )
     if not (math.isfinite(s0) and math.isfinite(s1)):
         return Verdict(value, f"{NOT_TESTED}: no new high-force contacts seen twice")
     return Verdict(value, HOLDS if abs(s1 - s0) >= AGE_SHIFT else FAILS)
@@ -457,8 +505,9 @@ def threshold_match(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     for f in HIGH_FACTORS:
         a, b = fig2(f)(ctx, integ), fig9_high(f)(ctx, integ)
         good = [v is not None and v.verdict == HOLDS for v in (a, b)]
-        parts.append(f"{f:g}x: Fig. 2 {'yes' if good[0] else 'no'}, Fig. 9 "
-                     f"{'yes' if good[1] else 'no'}")
+        parts.append(
+            f"{f:g}x: Fig. 2 {'yes' if good[0] else 'no'}, Fig. 9 {'yes' if good[1] else 'no'}"
+        )
         if all(good):
             ok.append(f"{f:g}")
     value = "; ".join(parts)
@@ -473,34 +522,66 @@ def _per_factor() -> list[Claim]:
         hf = f"{f:g} <|N_s|>" + (" (strong network)" if f == STRONG_NETWORK_FACTOR else "")
         sfx = "" if f == 1.0 else f", {f:g}x"
         rows += [
-            Claim(f"fig2@{f:g}", f"Fig. 2{sfx}", "Random: high-force chains at every moment; "
-                  "regular: only at an intermediate time",
-                  "50-particle benchmarks to 1e4 s at dt = 1 s: fraction of the frames with a "
-                  "high-force chain of >= 3 particles",
-                  f"random > {RANDOM_CHAINS:.0%} and regular < {REGULAR_CHAINS:.0%}", hf,
-                  fig2(f)),
-            Claim(f"fig6life@{f:g}", f"Fig. 6 lifetimes{sfx}", "Force rings live longer than "
-                  "linear chains", "ring and chain tracks of the run's frames: lifetime = frames "
-                  "seen x frame interval (censored at the end), Kaplan-Meier survival",
-                  f"one-sided log-rank p < {ALPHA} (>= {MIN_GROUP} tracks each)", hf,
-                  fig6_lifetimes(f)),
-            Claim(f"fig7far@{f:g}", f"Fig. 7 distance{sfx}", "A new high force often appears "
-                  "far from the existing ones", "distance from a new high-force contact to the "
-                  "nearest contact high in the previous frame, vs the same for every other "
-                  "contact", f"new ones farther: median larger and one-sided Mann-Whitney "
-                  f"p < {ALPHA}", hf, fig7_far(f)),
-            Claim(f"fig8opp@{f:g}", f"Fig. 8 opposite sign{sfx}", "After a high-force chain "
-                  "decays, in most cases a force of the opposite sign arises at the same place",
-                  "decayed chains (track ends, <= half its contacts still high) with a high "
-                  "force of the opposite sign between two of their particles within 5 frames",
-                  f"fraction > {MOST}, and more often than one of the chain's own sign", hf,
-                  fig8_opposite(f)),
-            Claim(f"fig9@{f:g}", f"Fig. 9{sfx}", "A new contact carries a high force (172 of "
-                  "175)", "new contacts (absent in the previous frame) with a high force",
-                  f">= {NEW_HIGH:.0%} of the new contacts", hf, fig9_high(f)),
-            Claim(f"fig9split@{f:g}", f"Fig. 9 split{sfx}", "Of those, 100 are repulsive and "
-                  "72 attractive", "sign of the new high-force contacts when first seen",
-                  f"repulsive share > {REPULSIVE_MAJORITY}", hf, fig9_split(f)),
+            Claim(
+                f"fig2@{f:g}",
+                f"Fig. 2{sfx}",
+                "Random: high-force chains at every moment; regular: only at an intermediate time",
+                "50-particle benchmarks to 1e4 s at dt = 1 s: fraction of the frames with a "
+                "high-force chain of >= 3 particles",
+                f"random > {RANDOM_CHAINS:.0%} and regular < {REGULAR_CHAINS:.0%}",
+                hf,
+                fig2(f),
+            ),
+            Claim(
+                f"fig6life@{f:g}",
+                f"Fig. 6 lifetimes{sfx}",
+                "Force rings live longer than linear chains",
+                "ring and chain tracks of the run's frames: lifetime = frames "
+                "seen x frame interval (censored at the end), Kaplan-Meier survival",
+                f"one-sided log-rank p < {ALPHA} (>= {MIN_GROUP} tracks each)",
+                hf,
+                fig6_lifetimes(f),
+            ),
+            Claim(
+                f"fig7far@{f:g}",
+                f"Fig. 7 distance{sfx}",
+                "A new high force often appears far from the existing ones",
+                "distance from a new high-force contact to the "
+                "nearest contact high in the previous frame, vs the same for every other "
+                "contact",
+                f"new ones farther: median larger and one-sided Mann-Whitney p < {ALPHA}",
+                hf,
+                fig7_far(f),
+            ),
+            Claim(
+                f"fig8opp@{f:g}",
+                f"Fig. 8 opposite sign{sfx}",
+                "After a high-force chain "
+                "decays, in most cases a force of the opposite sign arises at the same place",
+                "decayed chains (track ends, <= half its contacts still high) with a high "
+                "force of the opposite sign between two of their particles within 5 frames",
+                f"fraction > {MOST}, and more often than one of the chain's own sign",
+                hf,
+                fig8_opposite(f),
+            ),
+            Claim(
+                f"fig9@{f:g}",
+                f"Fig. 9{sfx}",
+                "A new contact carries a high force (172 of 175)",
+                "new contacts (absent in the previous frame) with a high force",
+                f">= {NEW_HIGH:.0%} of the new contacts",
+                hf,
+                fig9_high(f),
+            ),
+            Claim(
+                f"fig9split@{f:g}",
+                f"Fig. 9 split{sfx}",
+                "Of those, 100 are repulsive and 72 attractive",
+                "sign of the new high-force contacts when first seen",
+                f"repulsive share > {REPULSIVE_MAJORITY}",
+                hf,
+                fig9_split(f),
+            ),
         ]
     return rows
 
@@ -512,64 +593,139 @@ def all_claims() -> tuple[Claim, ...]:
     def fam(prefix: str) -> list[Claim]:
         return [per[f"{prefix}@{f:g}"] for f in HIGH_FACTORS]
 
-    rows = [Claim("fig1", "Fig. 1", "Force networks at t = 98 s do not depend on dt (1, 0.1, "
-                  "0.01 s)", "50-particle benchmarks at one mass: relative L2 of N_s and "
-                  "Jaccard overlap of the high-force contacts, dt = 1 vs 0.01 s",
-                  "L2 < 0.1 and Jaccard > 0.8", "1 <|N_s|>", fig1)]
+    rows = [
+        Claim(
+            "fig1",
+            "Fig. 1",
+            "Force networks at t = 98 s do not depend on dt (1, 0.1, 0.01 s)",
+            "50-particle benchmarks at one mass: relative L2 of N_s and "
+            "Jaccard overlap of the high-force contacts, dt = 1 vs 0.01 s",
+            "L2 < 0.1 and Jaccard > 0.8",
+            "1 <|N_s|>",
+            fig1,
+        )
+    ]
     rows += fam("fig2")
     rows += [
-        Claim("threshold", "Fig. 2/9 threshold", "The paper's pictures match one high-force "
-              "threshold", "Fig. 2 and Fig. 9 rows at each threshold",
-              "some threshold satisfies both", "each", threshold_match),
-        Claim("fig3", "Fig. 3", "Pores form in large contact polygons; small ones shrink and "
-              "disappear", "every closed polygon of >= 4 sides of the first frame: keeps a pore "
-              "(a face of >= 4 sides inside at the end) or annihilated (cut into triangles, or "
-              "collapsed); initial pore area by fate",
-              f"one-sided Mann-Whitney p < {ALPHA} (kept larger; >= {MIN_GROUP} of each fate)",
-              "-", fig3),
-        Claim("fig4", "Fig. 4", "Attractive ('compressive') contacts turn repulsive "
-              "('tensile') between 5000 and 25000 steps", "fraction of attractive contacts "
-              "(N_s < 0) at the frames nearest 5000 s and 25000 s",
-              f"falls by >= {SHIFT_DROP}", "-", fig4_shift),
-        Claim("fig4cv", "Fig. 4 uniformity", "The forces distribute much more non-uniformly "
-              "with increasing time", "coefficient of variation of |N_s| per frame, "
-              "5000-25000 s vs the last 10 % of the frames",
-              f"late median >= {CV_RATIO} x early and one-sided Mann-Whitney p < {ALPHA}", "-",
-              fig4_uniformity),
-        Claim("fig5", "Fig. 5/6", "Force rings from 7 particles (1 inside, 6 on the boundary) "
-              "up to about 17", "particles of every force ring of every frame; each frame's "
-              "largest ring", f"smallest {SMALLEST_RING}; the median of a frame's largest "
-              f"{LARGEST_RING[0]}-{LARGEST_RING[1]}", "-",
-              fig5_sizes),
-        Claim("fig6", "Fig. 6 F_in/F_on", "F_in/F_on ~ 1", "F_in/F_on of every ring",
-              f"median in {RATIO_RANGE[0]:.2f}-{RATIO_RANGE[1]:.2f}", "-", fig6_ratio),
-        Claim("fig6small", "Fig. 6 smallest rings", "F_in/F_on closest to 1 for the smallest "
-              "rings", "|ln F_in/F_on| of the smallest rings (the smallest size with >= 3; the "
-              "paper's 7) vs the larger ones",
-              f"median smaller and one-sided Mann-Whitney p < {ALPHA} (>= {MIN_GROUP} each)",
-              "-", fig6_small),
+        Claim(
+            "threshold",
+            "Fig. 2/9 threshold",
+            "The paper's pictures match one high-force threshold",
+            "Fig. 2 and Fig. 9 rows at each threshold",
+            "some threshold satisfies both",
+            "each",
+            threshold_match,
+        ),
+        Claim(
+            "fig3",
+            "Fig. 3",
+            "Pores form in large contact polygons; small ones shrink and disappear",
+            "every closed polygon of >= 4 sides of the first frame: keeps a pore "
+            "(a face of >= 4 sides inside at the end) or annihilated (cut into triangles, or "
+            "collapsed); initial pore area by fate",
+            f"one-sided Mann-Whitney p < {ALPHA} (kept larger; >= {MIN_GROUP} of each fate)",
+            "-",
+            fig3,
+        ),
+        Claim(
+            "fig4",
+            "Fig. 4",
+            "Attractive ('compressive') contacts turn repulsive "
+            "('tensile') between 5000 and 25000 steps",
+            "fraction of attractive contacts (N_s < 0) at the frames nearest 5000 s and 25000 s",
+            f"falls by >= {SHIFT_DROP}",
+            "-",
+            fig4_shift,
+        ),
+        Claim(
+            "fig4cv",
+            "Fig. 4 uniformity",
+            "The forces distribute much more non-uniformly with increasing time",
+            "coefficient of variation of |N_s| per frame, "
+            "5000-25000 s vs the last 10 % of the frames",
+            f"late median >= {CV_RATIO} x early and one-sided Mann-Whitney p < {ALPHA}",
+            "-",
+            fig4_uniformity,
+        ),
+        Claim(
+            "fig5",
+            "Fig. 5/6",
+            "Force rings from 7 particles (1 inside, 6 on the boundary) up to about 17",
+            "particles of every force ring of every frame; each frame's largest ring",
+            f"smallest {SMALLEST_RING}; the median of a frame's largest "
+            f"{LARGEST_RING[0]}-{LARGEST_RING[1]}",
+            "-",
+            fig5_sizes,
+        ),
+        Claim(
+            "fig6",
+            "Fig. 6 F_in/F_on",
+            "F_in/F_on ~ 1",
+            "F_in/F_on of every ring",
+            f"median in {RATIO_RANGE[0]:.2f}-{RATIO_RANGE[1]:.2f}",
+            "-",
+            fig6_ratio,
+        ),
+        Claim(
+            "fig6small",
+            "Fig. 6 smallest rings",
+            "F_in/F_on closest to 1 for the smallest rings",
+            "|ln F_in/F_on| of the smallest rings (the smallest size with >= 3; the "
+            "paper's 7) vs the larger ones",
+            f"median smaller and one-sided Mann-Whitney p < {ALPHA} (>= {MIN_GROUP} each)",
+            "-",
+            fig6_small,
+        ),
     ]
     rows += fam("fig6life")
-    rows += [Claim("fig6dense", "Fig. 6 lifetimes, dense", "Force rings live longer than "
-                   "linear chains", "ring and chain tracks born inside the refined windows "
-                   "(dense frames), Kaplan-Meier survival",
-                   f"one-sided log-rank p < {ALPHA}", "the run's (1 <|N_s|>)", fig6_dense),
-             Claim("fig7", "Fig. 7", "A high-force chain appears suddenly",
-                   "rise (10->90 %) and decay (90->10 %) times of |N_s| of the new high force "
-                   "in the refined windows (rises of >= 0.5 <|N_s|>)",
-                   f"rise < {SUDDEN} x decay in most windows",
-                   "the run's (1 <|N_s|>)", fig7_sudden)]
+    rows += [
+        Claim(
+            "fig6dense",
+            "Fig. 6 lifetimes, dense",
+            "Force rings live longer than linear chains",
+            "ring and chain tracks born inside the refined windows "
+            "(dense frames), Kaplan-Meier survival",
+            f"one-sided log-rank p < {ALPHA}",
+            "the run's (1 <|N_s|>)",
+            fig6_dense,
+        ),
+        Claim(
+            "fig7",
+            "Fig. 7",
+            "A high-force chain appears suddenly",
+            "rise (10->90 %) and decay (90->10 %) times of |N_s| of the new high force "
+            "in the refined windows (rises of >= 0.5 <|N_s|>)",
+            f"rise < {SUDDEN} x decay in most windows",
+            "the run's (1 <|N_s|>)",
+            fig7_sudden,
+        ),
+    ]
     rows += fam("fig7far")
-    rows += [Claim("fig8", "Fig. 8", "A high-force chain decays gradually",
-                   "90->10 % fall time of the chain's mean |N_s| in the refined windows",
-                   f">= {GRADUAL_INTERVALS:g} dense frame intervals in most windows",
-                   "the run's (1 <|N_s|>)", fig8_gradual)]
+    rows += [
+        Claim(
+            "fig8",
+            "Fig. 8",
+            "A high-force chain decays gradually",
+            "90->10 % fall time of the chain's mean |N_s| in the refined windows",
+            f">= {GRADUAL_INTERVALS:g} dense frame intervals in most windows",
+            "the run's (1 <|N_s|>)",
+            fig8_gradual,
+        )
+    ]
     rows += fam("fig8opp") + fam("fig9") + fam("fig9split")
-    rows += [Claim("fig9age", "Fig. 9 split explained", "The repulsive/attractive split of the "
-                   "new high forces depends on when a new contact is counted",
-                   "repulsive share of the new high forces when first seen and of the same "
-                   "contacts one frame later", f"they differ by >= {AGE_SHIFT}", "1 <|N_s|>",
-                   fig9_age)]
+    rows += [
+        Claim(
+            "fig9age",
+            "Fig. 9 split explained",
+            "The repulsive/attractive split of the "
+            "new high forces depends on when a new contact is counted",
+            "repulsive share of the new high forces when first seen and of the same "
+            "contacts one frame later",
+            f"they differ by >= {AGE_SHIFT}",
+            "1 <|N_s|>",
+            fig9_age,
+        )
+    ]
     return tuple(rows)
 
 

@@ -37,14 +37,32 @@ from sinternet_studies.verdicts import (
     verdict_class,
 )
 
-__all__ = ["CLAIMS", "Claim", "FAILS", "FORCE_FLOOR", "HOLDS", "INTEGRATORS", "NOT_RUN",
-           "NOT_TESTED", "PACKINGS", "Verdict", "claims_markdown", "claims_table",
-           "claims_text", "depends_on_inertia", "dump_json", "evaluate_claims", "measures_of",
-           "verdict_class", "write_claims"]
+__all__ = [
+    "CLAIMS",
+    "Claim",
+    "FAILS",
+    "FORCE_FLOOR",
+    "HOLDS",
+    "INTEGRATORS",
+    "NOT_RUN",
+    "NOT_TESTED",
+    "PACKINGS",
+    "Verdict",
+    "claims_markdown",
+    "claims_table",
+    "claims_text",
+    "depends_on_inertia",
+    "dump_json",
+    "evaluate_claims",
+    "measures_of",
+    "verdict_class",
+    "write_claims",
+]
 
 
-def claims_table(f1: Mapping[str, Any] | None, f2: Mapping[str, Any] | None,
-                 runs: Mapping[str, Mapping]) -> list[dict[str, Any]]:
+def claims_table(
+    f1: Mapping[str, Any] | None, f2: Mapping[str, Any] | None, runs: Mapping[str, Mapping]
+) -> list[dict[str, Any]]:
     """The claims table from measures already made: one row per claim, both integrators.
 
     Parameters
@@ -75,14 +93,20 @@ def claims_table(f1: Mapping[str, Any] | None, f2: Mapping[str, Any] | None,
         fifty_only = c.key == "fig1" or c.key.startswith("fig2@")
         if not fifty_only and not runs:
             continue
-        row: dict[str, Any] = {"key": c.key, "claim": c.claim, "figure": c.figure,
-                               "measured": c.measured, "criterion": c.criterion,
-                               "high_force": c.high_force}
+        row: dict[str, Any] = {
+            "key": c.key,
+            "claim": c.claim,
+            "figure": c.figure,
+            "measured": c.measured,
+            "criterion": c.criterion,
+            "high_force": c.high_force,
+        }
         for integ in INTEGRATORS:
             v = c.evaluate(ctx, integ) or Verdict("-", NOT_RUN)
             row[f"{integ}_value"], row[f"{integ}_verdict"] = v.value, v.verdict
-        row["depends_on_inertia"] = depends_on_inertia(row["explicit_verdict"],
-                                                       row["overdamped_verdict"])
+        row["depends_on_inertia"] = depends_on_inertia(
+            row["explicit_verdict"], row["overdamped_verdict"]
+        )
         out.append(row)
     return out
 
@@ -136,10 +160,11 @@ def dump_json(path: str | Path, data: Any) -> Path:
     return path
 
 
-def evaluate_claims(explicit: str | Path | Mapping[str, Any] | None = None,
-                    overdamped: str | Path | Mapping[str, Any] | None = None,
-                    fifty: str | Path | Mapping[str, Any] | None = None
-                    ) -> list[dict[str, Any]]:
+def evaluate_claims(
+    explicit: str | Path | Mapping[str, Any] | None = None,
+    overdamped: str | Path | Mapping[str, Any] | None = None,
+    fifty: str | Path | Mapping[str, Any] | None = None,
+) -> list[dict[str, Any]]:
     """The claims table of one explicit and one overdamped run (the public entry point).
 
     ``evaluate_claims(explicit=None, overdamped=None, fifty=None) -> list[dict]``
@@ -167,8 +192,11 @@ def evaluate_claims(explicit: str | Path | Mapping[str, Any] | None = None,
     if fifty is not None and not isinstance(fifty, Mapping):
         fifty = json.loads(Path(fifty).read_text())
     fifty = fifty or {}
-    runs = {k: measures_of(v) for k, v in (("explicit", explicit), ("overdamped", overdamped))
-            if v is not None}
+    runs = {
+        k: measures_of(v)
+        for k, v in (("explicit", explicit), ("overdamped", overdamped))
+        if v is not None
+    }
     return claims_table(fifty.get("fig1"), fifty.get("fig2"), runs)
 
 
@@ -199,37 +227,72 @@ def claims_markdown(claims: Sequence[Mapping[str, Any]]) -> str:
     """
     from sinternet_studies.common import md_table
 
-    return md_table(["claim", "paper figure", "measure", "holds if", "high force",
-                     "explicit DEM", "overdamped", "depends on inertia / mass scaling?"],
-                    [[_cell(c["claim"]), c["figure"], _cell(c["measured"]),
-                      _cell(c["criterion"]), _cell(c["high_force"]), _result(c, "explicit"),
-                      _result(c, "overdamped"), _cell(c["depends_on_inertia"])]
-                     for c in claims])
+    return md_table(
+        [
+            "claim",
+            "paper figure",
+            "measure",
+            "holds if",
+            "high force",
+            "explicit DEM",
+            "overdamped",
+            "depends on inertia / mass scaling?",
+        ],
+        [
+            [
+                _cell(c["claim"]),
+                c["figure"],
+                _cell(c["measured"]),
+                _cell(c["criterion"]),
+                _cell(c["high_force"]),
+                _result(c, "explicit"),
+                _result(c, "overdamped"),
+                _cell(c["depends_on_inertia"]),
+            ]
+            for c in claims
+        ],
+    )
 
 
 def claims_text(claims: Sequence[Mapping[str, Any]]) -> str:
     """The claims table for a terminal: figure, verdict per integrator, inertia (no values)."""
+
     def short(v: str) -> str:
         return verdict_class(v) if verdict_class(v) != HOLDS else v.split(":")[0]
 
     head = ("claim", "explicit DEM", "overdamped", "depends on inertia?")
-    rows = [(c["figure"], short(c["explicit_verdict"]), short(c["overdamped_verdict"]),
-             c["depends_on_inertia"].split(":")[0]) for c in claims]
+    rows = [
+        (
+            c["figure"],
+            short(c["explicit_verdict"]),
+            short(c["overdamped_verdict"]),
+            c["depends_on_inertia"].split(":")[0],
+        )
+        for c in claims
+    ]
     w = [max(len(r[k]) for r in rows + [head]) for k in range(4)]
-    lines = ["  ".join(x.ljust(w[k]) for k, x in enumerate(r)).rstrip()
-             for r in [head, tuple("-" * n for n in w)] + rows]
+    lines = [
+        "  ".join(x.ljust(w[k]) for k, x in enumerate(r)).rstrip()
+        for r in [head, tuple("-" * n for n in w)] + rows
+    ]
     return "\n".join(lines)
 
 
-def write_claims(claims: Sequence[Mapping[str, Any]], folder: str | Path,
-                 sources: Mapping[str, Any] | None = None) -> tuple[Path, Path]:
+def write_claims(
+    claims: Sequence[Mapping[str, Any]],
+    folder: str | Path,
+    sources: Mapping[str, Any] | None = None,
+) -> tuple[Path, Path]:
     """Write ``claims.md`` (the Markdown table) and ``claims.json`` (the rows) into ``folder``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     md = folder / "claims.md"
-    md.write_text("# Claims of the paper: explicit DEM and overdamped\n\n"
-                  + claims_markdown(claims) + "\n")
+    md.write_text(
+        "# Claims of the paper: explicit DEM and overdamped\n\n" + claims_markdown(claims) + "\n"
+    )
     js = folder / "claims.json"
-    js.write_text(json.dumps({"sources": dict(sources or {}), "claims": list(claims)},
-                             indent=1, default=str) + "\n")
+    js.write_text(
+        json.dumps({"sources": dict(sources or {}), "claims": list(claims)}, indent=1, default=str)
+        + "\n"
+    )
     return md, js

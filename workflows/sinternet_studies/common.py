@@ -136,12 +136,23 @@ def _integrator_lines(integrator: str, rotations: bool, od: Mapping[str, Any] | 
     raise ValueError(f"integrator must be explicit or overdamped, not {integrator!r}")
 
 
-def simulate(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float,
-             times: Sequence[float], integrator: str = "explicit",
-             od: Mapping[str, Any] | None = None, eta: float = COPPER.eta,
-             rotations: bool = True, dim: int = 2, amin: float = 0.0,
-             material: Material = COPPER, checks: int = 20,
-             box_factor: float = 3.0) -> SimResult:
+def simulate(
+    x: np.ndarray,
+    radii: np.ndarray,
+    *,
+    mass: float,
+    dt: float,
+    times: Sequence[float],
+    integrator: str = "explicit",
+    od: Mapping[str, Any] | None = None,
+    eta: float = COPPER.eta,
+    rotations: bool = True,
+    dim: int = 2,
+    amin: float = 0.0,
+    material: Material = COPPER,
+    checks: int = 20,
+    box_factor: float = 3.0,
+) -> SimResult:
     """Run free sintering of discs (or spheres) from rest and record snapshots.
 
     Parameters
@@ -185,9 +196,20 @@ def simulate(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float,
     x = np.asarray(x, dtype=float)
     radii = np.asarray(radii, dtype=float)
     n = len(radii)
-    lines = _setup_lines(x, radii, mass=mass, dt=dt, integrator=integrator, od=od, eta=eta,
-                         rotations=rotations, dim=dim, amin=amin, material=material,
-                         box_factor=box_factor)
+    lines = _setup_lines(
+        x,
+        radii,
+        mass=mass,
+        dt=dt,
+        integrator=integrator,
+        od=od,
+        eta=eta,
+        rotations=rotations,
+        dim=dim,
+        amin=amin,
+        material=material,
+        box_factor=box_factor,
+    )
     # quasi-static speed scale of the initial necks: a run far above it has blown up
     v_qs = _quasi_static_speed(x, radii, amin, material)
     ke_limit = KE_BLOWUP * 0.5 * mass * n * v_qs**2
@@ -211,8 +233,9 @@ def simulate(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float,
                 else:
                     _run_fixed_until(lmp, t_target, dt, land=c == checks)
                 res.wall += time.perf_counter() - w0
-                failure = _check_run(lmp, integrator, rmin=rmin, ke_limit=ke_limit, rg0=rg0,
-                                     n_contacts0=n_contacts0)
+                failure = _check_run(
+                    lmp, integrator, rmin=rmin, ke_limit=ke_limit, rg0=rg0, n_contacts0=n_contacts0
+                )
                 if failure is not None:
                     res.status, res.message = failure
                     break
@@ -232,9 +255,21 @@ def simulate(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float,
     return res
 
 
-def _setup_lines(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float, integrator: str,
-                 od: Mapping[str, Any] | None, eta: float, rotations: bool, dim: int,
-                 amin: float, material: Material, box_factor: float) -> list[str]:
+def _setup_lines(
+    x: np.ndarray,
+    radii: np.ndarray,
+    *,
+    mass: float,
+    dt: float,
+    integrator: str,
+    od: Mapping[str, Any] | None,
+    eta: float,
+    rotations: bool,
+    dim: int,
+    amin: float,
+    material: Material,
+    box_factor: float,
+) -> list[str]:
     """The LAMMPS input of :func:`simulate` up to the first ``run`` (same parameters)."""
     n = len(radii)
     extent = float(np.max(np.abs(x)) + radii.max())
@@ -242,8 +277,12 @@ def _setup_lines(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float, in
     zhalf = half if dim == 3 else radii.max() * 2
     m = material
     lines = [
-        "units si", f"dimension {dim}", "atom_style sphere", "comm_modify vel yes",
-        "boundary f f p" if dim == 2 else "boundary f f f", "atom_modify map array",
+        "units si",
+        f"dimension {dim}",
+        "atom_style sphere",
+        "comm_modify vel yes",
+        "boundary f f p" if dim == 2 else "boundary f f f",
+        "atom_modify map array",
         f"region box block {_f(-half)} {_f(half)} {_f(-half)} {_f(half)} {_f(-zhalf)} {_f(zhalf)}",
         "create_box 1 box",
     ]
@@ -256,7 +295,8 @@ def _setup_lines(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float, in
         f"pair_style sinter/coble amin {_f(amin)}",
         f"pair_coeff * * temperature {_f(m.temperature)} dDb0 {_f(m.dDb0)} Qb {_f(m.Qb)} "
         f"gamma {_f(m.gamma)} omega {_f(m.omega)} eta {_f(eta)}",
-        f"neighbor {_f(0.25 * radii.min())} bin", "neigh_modify delay 0 every 1 check yes",
+        f"neighbor {_f(0.25 * radii.min())} bin",
+        "neigh_modify delay 0 every 1 check yes",
         f"timestep {_f(dt)}",
         _integrator_lines(integrator, rotations, od),
     ]
@@ -275,8 +315,9 @@ def _setup_lines(x: np.ndarray, radii: np.ndarray, *, mass: float, dt: float, in
     return lines
 
 
-def _check_run(lmp: Any, integrator: str, *, rmin: float, ke_limit: float, rg0: float,
-               n_contacts0: int) -> tuple[str, str] | None:
+def _check_run(
+    lmp: Any, integrator: str, *, rmin: float, ke_limit: float, rg0: float, n_contacts0: int
+) -> tuple[str, str] | None:
     """``(status, message)`` of :class:`SimResult` if the run has failed, else ``None``.
 
     NaN, a particle moving more than 0.1 R in a step or a kinetic energy far above the
@@ -292,8 +333,9 @@ def _check_run(lmp: Any, integrator: str, *, rmin: float, ke_limit: float, rg0: 
     if integrator == "explicit" and vmax * cur_dt > 0.1 * rmin:
         return "blowup", f"a particle moves {vmax * cur_dt / rmin:.3g} R per step"
     if integrator == "explicit" and ke > ke_limit:
-        return "blowup", (f"kinetic energy {ke / (ke_limit / KE_BLOWUP):.3g}x the "
-                          "quasi-static scale")
+        return "blowup", (
+            f"kinetic energy {ke / (ke_limit / KE_BLOWUP):.3g}x the quasi-static scale"
+        )
     if rg > 2.0 * rg0:
         return "apart", f"radius of gyration {rg / rg0:.3g}x initial"
     if n_contacts0 > 0 and _n_contacts(lmp) < 0.5 * n_contacts0:
@@ -383,9 +425,18 @@ def _snapshot(lmp, n: int, wall: float, style_local: int, type_array: int) -> Sn
     else:
         id1 = id2 = np.zeros(0, dtype=int)
         N_s = h = np.zeros(0)
-    return Snapshot(time=float(lmp.get_thermo("time")), step=int(lmp.get_thermo("step")),
-                    wall=wall, pos=xs, vel=vs, id1=id1, id2=id2, N_s=N_s, h=h,
-                    ke=float(lmp.get_thermo("ke")))
+    return Snapshot(
+        time=float(lmp.get_thermo("time")),
+        step=int(lmp.get_thermo("step")),
+        wall=wall,
+        pos=xs,
+        vel=vs,
+        id1=id1,
+        id2=id2,
+        N_s=N_s,
+        h=h,
+        ke=float(lmp.get_thermo("ke")),
+    )
 
 
 def frame_errors(test: Snapshot, ref: Snapshot, x0: np.ndarray, radius: float) -> dict[str, float]:
@@ -425,14 +476,21 @@ def frame_errors(test: Snapshot, ref: Snapshot, x0: np.ndarray, radius: float) -
     fs = physics.sintering_force(radius)
     n_rms = float(np.sqrt(np.mean(dN**2)) / fs) if len(dN) else float("nan")
     s_t, s_r = shrinkage(test.pos, x0), shrinkage(ref.pos, x0)
-    return {"pos_median": float(np.median(d)), "pos_p90": float(np.percentile(d, 90)),
-            "pos_max": float(d.max()), "pos_rms_rel": rms_err / rms_disp if rms_disp > 0 else
-            float("nan"), "contacts_differ": float(differ), "N_l2": n_l2, "N_rms_Fs": n_rms,
-            "shrinkage_err": abs(s_t - s_r) / abs(s_r) if s_r != 0 else float("nan")}
+    return {
+        "pos_median": float(np.median(d)),
+        "pos_p90": float(np.percentile(d, 90)),
+        "pos_max": float(d.max()),
+        "pos_rms_rel": rms_err / rms_disp if rms_disp > 0 else float("nan"),
+        "contacts_differ": float(differ),
+        "N_l2": n_l2,
+        "N_rms_Fs": n_rms,
+        "shrinkage_err": abs(s_t - s_r) / abs(s_r) if s_r != 0 else float("nan"),
+    }
 
 
 def shrinkage(pos: np.ndarray, x0: np.ndarray) -> float:
     """Linear shrinkage ``1 - Rg/Rg0`` of the layer (radius of gyration about the centroid)."""
+
     def rg(p: np.ndarray) -> float:
         return float(np.sqrt(np.mean(np.sum((p - p.mean(axis=0)) ** 2, axis=1))))
 
@@ -480,6 +538,7 @@ def _plain(v: Any) -> Any:
 
 def write_json(path: Path, data: Any) -> Path:
     """JSON with numpy values converted (NaN/inf as strings)."""
+
     def conv(o: Any) -> Any:
         if isinstance(o, Mapping):
             return {str(k): conv(v) for k, v in o.items()}
@@ -555,11 +614,27 @@ def benchmark_packing(name: str, seed: int = 0):
     return make_preset(name, seed=seed)
 
 
-def reference_run(x: np.ndarray, radii: np.ndarray, times: Sequence[float], adaptive: float,
-                  amin: float = AMIN, eta: float = COPPER.eta) -> SimResult:
+def reference_run(
+    x: np.ndarray,
+    radii: np.ndarray,
+    times: Sequence[float],
+    adaptive: float,
+    amin: float = AMIN,
+    eta: float = COPPER.eta,
+) -> SimResult:
     """The overdamped reference: adaptive steps of relative overlap change ``adaptive``."""
-    return simulate(x, radii, mass=1.0, dt=1e-3, times=list(times), integrator="overdamped",
-                    od={"tol": 1e-10, "adaptive": adaptive}, amin=amin, eta=eta, checks=1)
+    return simulate(
+        x,
+        radii,
+        mass=1.0,
+        dt=1e-3,
+        times=list(times),
+        integrator="overdamped",
+        od={"tol": 1e-10, "adaptive": adaptive},
+        amin=amin,
+        eta=eta,
+        checks=1,
+    )
 
 
 def neck_scale(snap: Snapshot, radius: float) -> tuple[float, float]:

@@ -23,8 +23,9 @@ from sinternet_studies.common import (
 from sinternet_studies.index import write_index
 
 
-def study_features(output: str | Path = "report", fast: bool = False,
-                   log: Callable[[str], None] = print) -> dict[str, Any]:
+def study_features(
+    output: str | Path = "report", fast: bool = False, log: Callable[[str], None] = print
+) -> dict[str, Any]:
     """Study 4: cost and effect of the tangential term, of rotations and of 3D.
 
     The random 50-particle benchmark, explicit DEM at dt = 0.1 s with the stability-rule mass,
@@ -47,10 +48,12 @@ def study_features(output: str | Path = "report", fast: bool = False,
     ref = reference_run(x, r, [T], 2e-3)
     c, z = neck_scale(ref.at(T), R)
     mass = rule_mass(dt, c, z)
-    variants = [("baseline: eta 0.001, rotations, 2D", {}),
-                ("eta = 0", {"eta": 0.0}),
-                ("no rotations (fix nve)", {"rotations": False}),
-                ("3D (same spheres, no enforce2d)", {"dim": 3})]
+    variants = [
+        ("baseline: eta 0.001, rotations, 2D", {}),
+        ("eta = 0", {"eta": 0.0}),
+        ("no rotations (fix nve)", {"rotations": False}),
+        ("3D (same spheres, no enforce2d)", {"dim": 3}),
+    ]
     rows = []
     base = None
     for name, kw in variants:
@@ -59,46 +62,113 @@ def study_features(output: str | Path = "report", fast: bool = False,
             reps.append(simulate(x, r, mass=mass, dt=dt, times=[T], amin=AMIN, checks=2, **kw))
         res = min(reps, key=lambda q: q.wall)
         if not res.ok:
-            rows.append({"variant": name, "integrator": "explicit", "status": res.status,
-                         "message": res.message})
+            rows.append(
+                {
+                    "variant": name,
+                    "integrator": "explicit",
+                    "status": res.status,
+                    "message": res.message,
+                }
+            )
             continue
         s = res.at(T)
         base = base or s
         e = frame_errors(s, base, x, R)
-        rows.append({"variant": name, "integrator": "explicit", "status": "ok", "wall": res.wall,
-                     "wall_rel": res.wall / rows[0]["wall"] if rows else 1.0,
-                     "pos_max_vs_base": e["pos_max"], "pos_rms_rel_vs_base": e["pos_rms_rel"],
-                     "N_l2_vs_base": e["N_l2"], "contacts_differ": e["contacts_differ"]})
+        rows.append(
+            {
+                "variant": name,
+                "integrator": "explicit",
+                "status": "ok",
+                "wall": res.wall,
+                "wall_rel": res.wall / rows[0]["wall"] if rows else 1.0,
+                "pos_max_vs_base": e["pos_max"],
+                "pos_rms_rel_vs_base": e["pos_rms_rel"],
+                "N_l2_vs_base": e["N_l2"],
+                "contacts_differ": e["contacts_differ"],
+            }
+        )
     od_base = None
     for name, eta in (("overdamped, eta 0.001", COPPER.eta), ("overdamped, eta = 0", 0.0)):
-        res = simulate(x, r, mass=1.0, dt=dt, times=[T], integrator="overdamped",
-                       od={"tol": 1e-8}, amin=AMIN, eta=eta, checks=1)
+        res = simulate(
+            x,
+            r,
+            mass=1.0,
+            dt=dt,
+            times=[T],
+            integrator="overdamped",
+            od={"tol": 1e-8},
+            amin=AMIN,
+            eta=eta,
+            checks=1,
+        )
         if not res.ok:
-            rows.append({"variant": name, "integrator": "overdamped", "status": res.status,
-                         "message": res.message})
+            rows.append(
+                {
+                    "variant": name,
+                    "integrator": "overdamped",
+                    "status": res.status,
+                    "message": res.message,
+                }
+            )
             continue
         s = res.at(T)
         od_base = od_base or (s, res.wall)
         e = frame_errors(s, od_base[0], x, R)
-        rows.append({"variant": name, "integrator": "overdamped", "status": "ok", "wall": res.wall,
-                     "wall_rel": res.wall / od_base[1], "pos_max_vs_base": e["pos_max"],
-                     "pos_rms_rel_vs_base": e["pos_rms_rel"], "N_rms_Fs_vs_base": e["N_rms_Fs"],
-                     "contacts_differ": e["contacts_differ"]})
+        rows.append(
+            {
+                "variant": name,
+                "integrator": "overdamped",
+                "status": "ok",
+                "wall": res.wall,
+                "wall_rel": res.wall / od_base[1],
+                "pos_max_vs_base": e["pos_max"],
+                "pos_rms_rel_vs_base": e["pos_rms_rel"],
+                "N_rms_Fs_vs_base": e["N_rms_Fs"],
+                "contacts_differ": e["contacts_differ"],
+            }
+        )
     write_csv(out / "features.csv", rows)
     summary = {"T": T, "mass": mass, "rows": rows, "fast": fast}
     write_json(out / "summary.json", summary)
-    L = ["## Model features: what the scene needs", "",
-         f"random50, explicit DEM and overdamped, dt = {dt:g} s, m = {fmt(mass, 2)} kg (stability rule, necks at T), "
-         f"to T = {T:g} s; wall time of the `run` commands ({'1 repeat' if fast else 'best of 3'}"
-         "); differences from the baseline run of the same integrator.", "",
-         md_table(["variant", "integrator", "wall (s)", "cost vs baseline", "max |dx|/R",
-                   "RMS |dx| rel.", "N_s rel. L2", "contacts differ", "status"],
-                  [[q["variant"], q["integrator"], fmt(q.get("wall")), fmt(q.get("wall_rel")),
-                    fmt(q.get("pos_max_vs_base")), fmt(q.get("pos_rms_rel_vs_base")),
-                    fmt(q.get("N_l2_vs_base")), fmt(q.get("contacts_differ")), q["status"]]
-                   for q in rows]), "",
-         "A feature whose removal changes positions by much less than the explicit-vs-"
-         "overdamped difference (work-precision section) is not needed by this scene.", ""]
+    L = [
+        "## Model features: what the scene needs",
+        "",
+        f"random50, explicit DEM and overdamped, dt = {dt:g} s, m = {fmt(mass, 2)} kg (stability rule, necks at T), "
+        f"to T = {T:g} s; wall time of the `run` commands ({'1 repeat' if fast else 'best of 3'}"
+        "); differences from the baseline run of the same integrator.",
+        "",
+        md_table(
+            [
+                "variant",
+                "integrator",
+                "wall (s)",
+                "cost vs baseline",
+                "max |dx|/R",
+                "RMS |dx| rel.",
+                "N_s rel. L2",
+                "contacts differ",
+                "status",
+            ],
+            [
+                [
+                    q["variant"],
+                    q["integrator"],
+                    fmt(q.get("wall")),
+                    fmt(q.get("wall_rel")),
+                    fmt(q.get("pos_max_vs_base")),
+                    fmt(q.get("pos_rms_rel_vs_base")),
+                    fmt(q.get("N_l2_vs_base")),
+                    fmt(q.get("contacts_differ")),
+                    q["status"],
+                ]
+                for q in rows
+            ],
+        ),
+        "",
+        "A feature whose removal changes positions by much less than the explicit-vs-"
+        "overdamped difference (work-precision section) is not needed by this scene.",
+        "",
+    ]
     (out / "section.md").write_text("\n".join(L) + "\n")
     write_index(output)
     log("features done")

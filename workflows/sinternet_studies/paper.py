@@ -45,8 +45,14 @@ from sinternet_studies.common import (
 from sinternet_studies.index import write_index
 from sinternet_studies.paper_run import paper_run_figures
 
-__all__ = ["chain_stats", "find_h5", "paper_run_figures", "pipeline_figures", "resolve_runs",
-           "study_paper"]
+__all__ = [
+    "chain_stats",
+    "find_h5",
+    "paper_run_figures",
+    "pipeline_figures",
+    "resolve_runs",
+    "study_paper",
+]
 
 
 def chain_stats(snap: Snapshot, radius: float, high_factor: float = 1.0) -> dict[str, float]:
@@ -55,15 +61,25 @@ def chain_stats(snap: Snapshot, radius: float, high_factor: float = 1.0) -> dict
 
     n = len(snap.pos)
     if len(snap.N_s) == 0:
-        return {"chains": 0, "max_chain": 0, "high": 0, "cv_absN": float("nan"),
-                "frac_attractive": float("nan"), "mean_absN_Fs": float("nan")}
+        return {
+            "chains": 0,
+            "max_chain": 0,
+            "high": 0,
+            "cv_absN": float("nan"),
+            "frac_attractive": float("nan"),
+            "mean_absN_Fs": float("nan"),
+        }
     high = high_force_mask(snap.N_s, high_factor)
     ch = force_chains(n, snap.id1, snap.id2, high)
     absn = np.abs(snap.N_s)
-    return {"chains": ch.n, "max_chain": int(ch.sizes.max()) if ch.n else 0,
-            "high": int(high.sum()), "cv_absN": float(absn.std() / absn.mean()) if absn.mean() > 0
-            else float("nan"), "frac_attractive": float(np.mean(snap.N_s < 0)),
-            "mean_absN_Fs": float(absn.mean() / physics.sintering_force(radius))}
+    return {
+        "chains": ch.n,
+        "max_chain": int(ch.sizes.max()) if ch.n else 0,
+        "high": int(high.sum()),
+        "cv_absN": float(absn.std() / absn.mean()) if absn.mean() > 0 else float("nan"),
+        "frac_attractive": float(np.mean(snap.N_s < 0)),
+        "mean_absN_Fs": float(absn.mean() / physics.sintering_force(radius)),
+    }
 
 
 def _draw_snapshot(ax, snap: Snapshot, radii: np.ndarray, title: str) -> None:
@@ -71,8 +87,15 @@ def _draw_snapshot(ax, snap: Snapshot, radii: np.ndarray, title: str) -> None:
 
     fs = physics.sintering_force(float(np.mean(radii)))
     mean = float(np.mean(np.abs(snap.N_s))) / fs if len(snap.N_s) else float("nan")
-    plots.force_network(snap.pos, radii, snap.id1, snap.id2, snap.N_s, ax=ax,
-                        title=f"{title}\n<|N_s|>/F_s = {fmt(mean, 2)}")
+    plots.force_network(
+        snap.pos,
+        radii,
+        snap.id1,
+        snap.id2,
+        snap.N_s,
+        ax=ax,
+        title=f"{title}\n<|N_s|>/F_s = {fmt(mean, 2)}",
+    )
 
 
 def _high_jaccard(a: Snapshot, b: Snapshot) -> float:
@@ -98,33 +121,45 @@ def _paper_fig1(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
         ref = reference_run(x, r, [T], 2e-3)
         c, z = neck_scale(ref.at(T), R)
         mass = rule_mass(1.0, c, z)
-        runs = {dt: simulate(x, r, mass=mass, dt=dt, times=[T], amin=AMIN, checks=4)
-                for dt in (1.0, 0.1, 0.01)}
+        runs = {
+            dt: simulate(x, r, mass=mass, dt=dt, times=[T], amin=AMIN, checks=4)
+            for dt in (1.0, 0.1, 0.01)
+        }
         bad = [dt for dt, res in runs.items() if not res.ok]
         if bad:
             raise RuntimeError(f"Fig. 1 {name}: explicit runs failed at dt = {bad}")
         c0 = initial_necks(x, r)
         pairs0 = contact_pairs(x, r)
         i0, j0 = pairs0.i, pairs0.j
-        plots.contact_network(x, r, i0, j0, ax=axes[row, 0],
-                              title=f"{name}: initial state ({len(i0)} contacts)")
+        plots.contact_network(
+            x, r, i0, j0, ax=axes[row, 0], title=f"{name}: initial state ({len(i0)} contacts)"
+        )
         for k, dt in enumerate((1.0, 0.1, 0.01)):
             s = runs[dt].at(T)
-            _draw_snapshot(axes[row, k + 1], s, r,
-                           f"dt = {dt:g} s: {s.step} steps, t = {s.time:g} s")
+            _draw_snapshot(
+                axes[row, k + 1], s, r, f"dt = {dt:g} s: {s.step} steps, t = {s.time:g} s"
+            )
         _draw_snapshot(axes[row, 4], ref.at(T), r, f"overdamped (no inertia), t = {T:g} s")
         fine = runs[0.01].at(T)
         for dt in (1.0, 0.1, 0.01):
             s = runs[dt].at(T)
             e_fine = frame_errors(s, fine, x, R)
             e_ref = frame_errors(s, ref.at(T), x, R)
-            result["rows"].append({
-                "benchmark": name, "dt": dt, "steps": s.step, "mass": mass,
-                "pos_median_vs_dt0.01": e_fine["pos_median"], "pos_max_vs_dt0.01": e_fine["pos_max"],
-                "N_l2_vs_dt0.01": e_fine["N_l2"], "high_jaccard_vs_dt0.01": _high_jaccard(s, fine),
-                "pos_rms_rel_vs_overdamped": e_ref["pos_rms_rel"],
-                "N_rms_Fs_vs_overdamped": e_ref["N_rms_Fs"],
-                **chain_stats(s, R)})
+            result["rows"].append(
+                {
+                    "benchmark": name,
+                    "dt": dt,
+                    "steps": s.step,
+                    "mass": mass,
+                    "pos_median_vs_dt0.01": e_fine["pos_median"],
+                    "pos_max_vs_dt0.01": e_fine["pos_max"],
+                    "N_l2_vs_dt0.01": e_fine["N_l2"],
+                    "high_jaccard_vs_dt0.01": _high_jaccard(s, fine),
+                    "pos_rms_rel_vs_overdamped": e_ref["pos_rms_rel"],
+                    "N_rms_Fs_vs_overdamped": e_ref["N_rms_Fs"],
+                    **chain_stats(s, R),
+                }
+            )
         result[f"{name}_overdamped"] = chain_stats(ref.at(T), R)
         result[f"{name}_mass"] = mass
         result[f"{name}_initial_c_z"] = c0
@@ -156,14 +191,20 @@ def _paper_fig2(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
         # t = 0: the state at rest (first step of 1 s shows the same forces within 1e-3)
         for k, t in enumerate(shots):
             s = res.at(max(t, 1.0))
-            _draw_snapshot(axes[row, k], s, r, f"{name}, t = {t:g} s"
-                           + (" (first step)" if t == 0 else ""))
+            _draw_snapshot(
+                axes[row, k], s, r, f"{name}, t = {t:g} s" + (" (first step)" if t == 0 else "")
+            )
         for method, rr in (("explicit", res), ("overdamped", ref)):
             for s in rr.snapshots:
-                result["series"].append({"benchmark": name, "method": method, "time": s.time,
-                                         **chain_stats(s, R), **{
-                                             f"chains_{f:g}": chain_stats(s, R, f)["chains"]
-                                             for f in HIGH_FACTORS}})
+                result["series"].append(
+                    {
+                        "benchmark": name,
+                        "method": method,
+                        "time": s.time,
+                        **chain_stats(s, R),
+                        **{f"chains_{f:g}": chain_stats(s, R, f)["chains"] for f in HIGH_FACTORS},
+                    }
+                )
         result[f"{name}_mass"] = mass
     fig2 = plots.save(fig, out / "fig2_random_vs_regular.png")
     write_csv(out / "fig2_chains.csv", result["series"])
@@ -174,8 +215,9 @@ def _paper_fig2(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
             t = [q["time"] for q in sel]
             axes[0].plot(t, [q["chains"] for q in sel], ls, color=col, label=f"{name} {method}")
             axes[1].plot(t, [q["max_chain"] for q in sel], ls, color=col, label=f"{name} {method}")
-            axes[2].semilogy(t, [q["mean_absN_Fs"] for q in sel], ls, color=col,
-                             label=f"{name} {method}")
+            axes[2].semilogy(
+                t, [q["mean_absN_Fs"] for q in sel], ls, color=col, label=f"{name} {method}"
+            )
     axes[0].set_ylabel("high-force chains (>= 3 particles)")
     axes[1].set_ylabel("particles in the largest chain")
     axes[2].set_ylabel("<|N_s|> / F_s")
@@ -193,13 +235,16 @@ def _paper_fig2(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, 
         result[f"{name}_cv_late"] = float(np.nanmean([q["cv_absN"] for q in ex[-5:]]))
         od = [q for q in result["series"] if q["benchmark"] == name and q["method"] == "overdamped"]
         result[f"{name}_overdamped_chain_fraction"] = (
-            sum(q["chains"] > 0 for q in od) / len(od) if od else float("nan"))
-        result[f"{name}_overdamped_force_max"] = float(np.nanmax(
-            [q["mean_absN_Fs"] for q in od])) if od else float("nan")
+            sum(q["chains"] > 0 for q in od) / len(od) if od else float("nan")
+        )
+        result[f"{name}_overdamped_force_max"] = (
+            float(np.nanmax([q["mean_absN_Fs"] for q in od])) if od else float("nan")
+        )
         for f in HIGH_FACTORS:
             for pre, sel in (("", ex), ("overdamped_", od)):
                 result[f"{name}_{pre}chain_fraction_{f:g}"] = (
-                    sum(q[f"chains_{f:g}"] > 0 for q in sel) / len(sel) if sel else float("nan"))
+                    sum(q[f"chains_{f:g}"] > 0 for q in sel) / len(sel) if sel else float("nan")
+                )
     log("paper: Fig. 2 done")
     result["figures"] = [fig2.name, fig2b.name]
     return result
@@ -225,16 +270,19 @@ def find_h5(run_dir: Path) -> Path:
         from sinternet.errors import UserError
 
         hint = " (make run writes runs/paper500/explicit and runs/paper500/overdamped)"
-        raise UserError(f"no analysis HDF5 in {run_dir}: run 'sinternet analyze {run_dir} "
-                        f"--output {run_dir}/network.h5' (or make run) first{hint}")
+        raise UserError(
+            f"no analysis HDF5 in {run_dir}: run 'sinternet analyze {run_dir} "
+            f"--output {run_dir}/network.h5' (or make run) first{hint}"
+        )
     return found[0]
 
 
 _find_h5 = find_h5
 
 
-def resolve_runs(run: str | Path | None, run_overdamped: str | Path | None
-                 ) -> tuple[Path | None, Path | None]:
+def resolve_runs(
+    run: str | Path | None, run_overdamped: str | Path | None
+) -> tuple[Path | None, Path | None]:
     """The explicit and overdamped run folders of ``--run`` / ``--run-overdamped``.
 
     A ``--run`` folder without an analysis of its own but with ``explicit/`` (and
@@ -264,8 +312,9 @@ def _fingerprint(fast: bool) -> str:
     return h.hexdigest()[:16]
 
 
-def fifty_results(out: Path, fast: bool, log: Callable[[str], None], reuse: bool = True
-                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+def fifty_results(
+    out: Path, fast: bool, log: Callable[[str], None], reuse: bool = True
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Fig. 1 and 2 (the 50-particle benchmarks), reused from ``out/fifty.json`` when the code
     and the mode are unchanged (``reuse``) and their figures are there."""
     cache = out / "fifty.json"
@@ -288,8 +337,9 @@ def fifty_results(out: Path, fast: bool, log: Callable[[str], None], reuse: bool
 
 
 def _up_to_date(path: Path, *deps: Path) -> bool:
-    return path.is_file() and all(path.stat().st_mtime >= d.stat().st_mtime
-                                  for d in deps if d.is_file())
+    return path.is_file() and all(
+        path.stat().st_mtime >= d.stat().st_mtime for d in deps if d.is_file()
+    )
 
 
 def _run_part(key: str, rd: Path, out: Path, log: Callable[[str], None]) -> dict[str, Any]:
@@ -327,8 +377,11 @@ def _event_figures(run_dir: Path, folder: Path) -> dict[str, Any]:
 
     index = run_dir / refine.EVENTS_DIR / refine.INDEX_NAME
     if not index.is_file():
-        return {"figures": {}, "events": {},
-                "note": f"no refined events: run `sinternet refine {run_dir}` first"}
+        return {
+            "figures": {},
+            "events": {},
+            "note": f"no refined events: run `sinternet refine {run_dir}` first",
+        }
     folder.mkdir(parents=True, exist_ok=True)
     done = folder / "event_figures.json"
     if _up_to_date(done, index):
@@ -336,15 +389,23 @@ def _event_figures(run_dir: Path, folder: Path) -> dict[str, Any]:
         if all((folder / v).is_file() for v in got["figures"].values()):
             return got
     res = refine.event_figures(run_dir, folder=folder)
-    got = {"figures": {k: Path(v).name for k, v in res["figures"].items()},
-           "events": res["events"], "note": ""}
+    got = {
+        "figures": {k: Path(v).name for k, v in res["figures"].items()},
+        "events": res["events"],
+        "note": "",
+    }
     dump_json(done, got)
     return got
 
 
-def study_paper(output: str | Path = "report", fast: bool = False,
-                run: str | Path | None = None, run_overdamped: str | Path | None = None,
-                log: Callable[[str], None] = print, reuse: bool = True) -> dict[str, Any]:
+def study_paper(
+    output: str | Path = "report",
+    fast: bool = False,
+    run: str | Path | None = None,
+    run_overdamped: str | Path | None = None,
+    log: Callable[[str], None] = print,
+    reuse: bool = True,
+) -> dict[str, Any]:
     """Study 3: the paper's figures and the claims table.
 
     Parameters
@@ -380,81 +441,165 @@ def study_paper(output: str | Path = "report", fast: bool = False,
     claims = claims_table(f1, f2, runs)
     write_csv(out / "claims.csv", claims)
     md, js = write_claims(claims, output, {k: r["run_dir"] for k, r in runs.items()})
-    summary = {"fig1": {k: v for k, v in f1.items() if k != "rows"}, "fig1_rows": f1["rows"],
-               "fig2": {k: v for k, v in f2.items() if k != "series"},
-               "runs": runs, "claims": claims, "fast": fast,
-               "seconds": time.perf_counter() - t0}
+    summary = {
+        "fig1": {k: v for k, v in f1.items() if k != "rows"},
+        "fig1_rows": f1["rows"],
+        "fig2": {k: v for k, v in f2.items() if k != "series"},
+        "runs": runs,
+        "claims": claims,
+        "fast": fast,
+        "seconds": time.perf_counter() - t0,
+    }
     write_json(out / "summary.json", summary)
     (out / "section.md").write_text(_section_paper(f1, f2, runs, claims, fast))
     write_index(output)
-    log("claims of the paper (explicit DEM | overdamped | depends on inertia):\n"
-        + claims_text(claims) + f"\n  table with the measured values: {md} and {js}")
+    log(
+        "claims of the paper (explicit DEM | overdamped | depends on inertia):\n"
+        + claims_text(claims)
+        + f"\n  table with the measured values: {md} and {js}"
+    )
     return summary
 
 
-def _section_paper(f1: Mapping, f2: Mapping, runs: Mapping, claims: Sequence[Mapping],
-                   fast: bool) -> str:
+def _section_paper(
+    f1: Mapping, f2: Mapping, runs: Mapping, claims: Sequence[Mapping], fast: bool
+) -> str:
     L = ["## The paper reproduced", ""]
     if fast:
         L += ["*Fast mode: coarse Fig. 2 series.*", ""]
-    L += ["Force networks in the paper's convention: red = attractive (N_s < 0, the paper's "
-          "'compressive'), black = repulsive (N_s > 0, 'tensile'), line width ∝ |N_s| / <|N_s|>.",
-          "", "### Fig. 1: the 50-particle benchmarks at t = 98 s", "",
-          f"One mass for all three steps: the stability rule for dt = 1 s with the necks at 98 s "
-          f"(random50 {fmt(f1['random50_mass'], 2)} kg, regular50 {fmt(f1['regular50_mass'], 2)} "
-          "kg), as the paper changes only dt. Last column: the inertia-free (overdamped) answer.",
-          "", f"![Fig. 1](paper/{f1['figure']})", ""]
-    hdr = ["benchmark", "dt (s)", "steps", "median |dx|/R vs dt=0.01", "max |dx|/R",
-           "N_s rel. L2 vs dt=0.01", "high-force Jaccard", "RMS |dx| rel. vs overdamped",
-           "<|N_s|>/F_s", "attractive fraction", "chains"]
-    L += [md_table(hdr, [[q["benchmark"], fmt(q["dt"]), q["steps"], fmt(q["pos_median_vs_dt0.01"]),
-                          fmt(q["pos_max_vs_dt0.01"]), fmt(q["N_l2_vs_dt0.01"]),
-                          fmt(q["high_jaccard_vs_dt0.01"]), fmt(q["pos_rms_rel_vs_overdamped"]),
-                          fmt(q["mean_absN_Fs"]), fmt(q["frac_attractive"]), q["chains"]]
-                         for q in f1["rows"]]), "",
-          "Overdamped at 98 s: <|N_s|>/F_s = " + ", ".join(
-              f"{n} {fmt(f1[f'{n}_overdamped']['mean_absN_Fs'])}" for n in ("random50", "regular50"))
-          + " - with equal initial necks the inertia-free layer contracts uniformly and every "
-          "neck is balanced, so the force network of explicit DEM at this time is inertia.", "",
-          "### Fig. 2: random vs regular, dt = 1 s", "",
-          f"Mass by the stability rule for dt = 1 s with the necks at 1e4 s (random50 "
-          f"{fmt(f2['random50_mass'], 2)} kg, regular50 {fmt(f2['regular50_mass'], 2)} kg).", "",
-          f"![Fig. 2](paper/{f2['figures'][0]})", f"![chains](paper/{f2['figures'][1]})", "",
-          f"- random50: high-force chains in {f2['random50_chain_fraction']:.0%} of the frames; "
-          f"regular50: {f2['regular50_chain_fraction']:.0%} (first {fmt(f2['regular50_first_chain'])}"
-          f" s, last {fmt(f2['regular50_last_chain'])} s). Late coefficient of variation of |N_s|: "
-          f"random {fmt(f2['random50_cv_late'])}, regular {fmt(f2['regular50_cv_late'])}.", ""]
+    L += [
+        "Force networks in the paper's convention: red = attractive (N_s < 0, the paper's "
+        "'compressive'), black = repulsive (N_s > 0, 'tensile'), line width ∝ |N_s| / <|N_s|>.",
+        "",
+        "### Fig. 1: the 50-particle benchmarks at t = 98 s",
+        "",
+        f"One mass for all three steps: the stability rule for dt = 1 s with the necks at 98 s "
+        f"(random50 {fmt(f1['random50_mass'], 2)} kg, regular50 {fmt(f1['regular50_mass'], 2)} "
+        "kg), as the paper changes only dt. Last column: the inertia-free (overdamped) answer.",
+        "",
+        f"![Fig. 1](paper/{f1['figure']})",
+        "",
+    ]
+    hdr = [
+        "benchmark",
+        "dt (s)",
+        "steps",
+        "median |dx|/R vs dt=0.01",
+        "max |dx|/R",
+        "N_s rel. L2 vs dt=0.01",
+        "high-force Jaccard",
+        "RMS |dx| rel. vs overdamped",
+        "<|N_s|>/F_s",
+        "attractive fraction",
+        "chains",
+    ]
+    L += [
+        md_table(
+            hdr,
+            [
+                [
+                    q["benchmark"],
+                    fmt(q["dt"]),
+                    q["steps"],
+                    fmt(q["pos_median_vs_dt0.01"]),
+                    fmt(q["pos_max_vs_dt0.01"]),
+                    fmt(q["N_l2_vs_dt0.01"]),
+                    fmt(q["high_jaccard_vs_dt0.01"]),
+                    fmt(q["pos_rms_rel_vs_overdamped"]),
+                    fmt(q["mean_absN_Fs"]),
+                    fmt(q["frac_attractive"]),
+                    q["chains"],
+                ]
+                for q in f1["rows"]
+            ],
+        ),
+        "",
+        "Overdamped at 98 s: <|N_s|>/F_s = "
+        + ", ".join(
+            f"{n} {fmt(f1[f'{n}_overdamped']['mean_absN_Fs'])}" for n in ("random50", "regular50")
+        )
+        + " - with equal initial necks the inertia-free layer contracts uniformly and every "
+        "neck is balanced, so the force network of explicit DEM at this time is inertia.",
+        "",
+        "### Fig. 2: random vs regular, dt = 1 s",
+        "",
+        f"Mass by the stability rule for dt = 1 s with the necks at 1e4 s (random50 "
+        f"{fmt(f2['random50_mass'], 2)} kg, regular50 {fmt(f2['regular50_mass'], 2)} kg).",
+        "",
+        f"![Fig. 2](paper/{f2['figures'][0]})",
+        f"![chains](paper/{f2['figures'][1]})",
+        "",
+        f"- random50: high-force chains in {f2['random50_chain_fraction']:.0%} of the frames; "
+        f"regular50: {f2['regular50_chain_fraction']:.0%} (first {fmt(f2['regular50_first_chain'])}"
+        f" s, last {fmt(f2['regular50_last_chain'])} s). Late coefficient of variation of |N_s|: "
+        f"random {fmt(f2['random50_cv_late'])}, regular {fmt(f2['regular50_cv_late'])}.",
+        "",
+    ]
     for key, r in runs.items():
         d = f"paper/run_{key}"
-        L += [f"### The 500-particle layer ({key}: `{r['run_dir']}`)", "",
-              f"{r['frames']} analysed frames up to t = {r['t_end']:.4g} s; run: " +
-              ", ".join(f"{k} {fmt(v) if not isinstance(v, str) else v}"
-                        for k, v in r["run"].items()) + ".", "",
-              f"![Fig. 3]({d}/fig3_contact_network.png)", ""]
+        L += [
+            f"### The 500-particle layer ({key}: `{r['run_dir']}`)",
+            "",
+            f"{r['frames']} analysed frames up to t = {r['t_end']:.4g} s; run: "
+            + ", ".join(
+                f"{k} {fmt(v) if not isinstance(v, str) else v}" for k, v in r["run"].items()
+            )
+            + ".",
+            "",
+            f"![Fig. 3]({d}/fig3_contact_network.png)",
+            "",
+        ]
         if r.get("polygons"):
             f3 = r["measures"]["fig3"]
-            L += [f"All {f3['polygons']} closed polygons of >= 4 sides of the first frame were "
-                  f"tracked: {f3['n_pore']} keep a pore (median initial pore "
-                  f"{fmt(f3['median_pore'])} R^2), {f3['n_annihilated']} were annihilated "
-                  f"(cut into triangles; median {fmt(f3['median_annihilated'])} R^2), "
-                  f"{f3['n_merged']} merged into a larger face; one-sided Mann-Whitney U test "
-                  f"of the initial pore area, kept > annihilated: p = {fmt(f3['p'], 2)}. The "
-                  "figure highlights the four largest and the four smallest:", "",
-                  md_table(["polygon", "sides", "initial pore / R^2", "final pore / R^2",
-                            "final/initial", "faces inside", "triangles inside",
-                            "largest face inside", "fate"],
-                           [[q["polygon"], q["sides"], fmt(q["initial_pore_area_R2"]),
-                             fmt(q["final_pore_area_R2"]), fmt(q["final_over_initial"]),
-                             q["inside_final"], q["triangles_final"], q["max_sides_final"],
-                             q["fate"]] for q in r["polygons"]]), ""]
+            L += [
+                f"All {f3['polygons']} closed polygons of >= 4 sides of the first frame were "
+                f"tracked: {f3['n_pore']} keep a pore (median initial pore "
+                f"{fmt(f3['median_pore'])} R^2), {f3['n_annihilated']} were annihilated "
+                f"(cut into triangles; median {fmt(f3['median_annihilated'])} R^2), "
+                f"{f3['n_merged']} merged into a larger face; one-sided Mann-Whitney U test "
+                f"of the initial pore area, kept > annihilated: p = {fmt(f3['p'], 2)}. The "
+                "figure highlights the four largest and the four smallest:",
+                "",
+                md_table(
+                    [
+                        "polygon",
+                        "sides",
+                        "initial pore / R^2",
+                        "final pore / R^2",
+                        "final/initial",
+                        "faces inside",
+                        "triangles inside",
+                        "largest face inside",
+                        "fate",
+                    ],
+                    [
+                        [
+                            q["polygon"],
+                            q["sides"],
+                            fmt(q["initial_pore_area_R2"]),
+                            fmt(q["final_pore_area_R2"]),
+                            fmt(q["final_over_initial"]),
+                            q["inside_final"],
+                            q["triangles_final"],
+                            q["max_sides_final"],
+                            q["fate"],
+                        ]
+                        for q in r["polygons"]
+                    ],
+                ),
+                "",
+            ]
         else:
             L += ["No closed polygon of >= 4 sides in the first frame (nothing to track).", ""]
-        for fig, cap in (("fig4_force_networks.png", "Fig. 4: force networks"),
-                         ("fig4_attractive_fraction.png", "attractive/repulsive fractions"),
-                         ("fig5_force_rings.png", "Fig. 5: force rings"),
-                         ("fig6_rings_lifetimes.png", "Fig. 6: F_in/F_on and lifetimes"),
-                         ("fig9_new_contacts.png", "Fig. 9: new contacts"),
-                         ("run_series.png", "series"), ("force_network.gif", "animation")):
+        for fig, cap in (
+            ("fig4_force_networks.png", "Fig. 4: force networks"),
+            ("fig4_attractive_fraction.png", "attractive/repulsive fractions"),
+            ("fig5_force_rings.png", "Fig. 5: force rings"),
+            ("fig6_rings_lifetimes.png", "Fig. 6: F_in/F_on and lifetimes"),
+            ("fig9_new_contacts.png", "Fig. 9: new contacts"),
+            ("run_series.png", "series"),
+            ("force_network.gif", "animation"),
+        ):
             if fig in r["figures"]:
                 L += [f"![{cap}]({d}/{fig})", ""]
         ev = r.get("events") or {}
@@ -462,27 +607,55 @@ def _section_paper(f1: Mapping, f2: Mapping, runs: Mapping, claims: Sequence[Map
         if not ev.get("figures"):
             L += [f"({ev.get('note') or 'no refined events'}.)", ""]
         else:
-            L += ["Each event was re-run from the run's last restart file before it with dense "
-                  "output over its window (`sinternet refine`): the event is bracketed by the "
-                  "dense frames instead of the coarse ones.", "",
-                  md_table(["event", "kind", "window (s)", "coarse interval (s)",
-                            "dense interval (s)", "event between (s)"],
-                           [[name, e.get("kind", ""),
-                             f"{fmt(e['window'][0])} - {fmt(e['window'][1])}"
-                             if e.get("window") else "",
-                             fmt(e.get("coarse_interval")), fmt(e.get("dense_interval")),
-                             f"{fmt(e['bracket'][0])} - {fmt(e['bracket'][1])}"
-                             if e.get("bracket") else ""]
-                            for name, e in ev["events"].items()]), ""]
+            L += [
+                "Each event was re-run from the run's last restart file before it with dense "
+                "output over its window (`sinternet refine`): the event is bracketed by the "
+                "dense frames instead of the coarse ones.",
+                "",
+                md_table(
+                    [
+                        "event",
+                        "kind",
+                        "window (s)",
+                        "coarse interval (s)",
+                        "dense interval (s)",
+                        "event between (s)",
+                    ],
+                    [
+                        [
+                            name,
+                            e.get("kind", ""),
+                            f"{fmt(e['window'][0])} - {fmt(e['window'][1])}"
+                            if e.get("window")
+                            else "",
+                            fmt(e.get("coarse_interval")),
+                            fmt(e.get("dense_interval")),
+                            f"{fmt(e['bracket'][0])} - {fmt(e['bracket'][1])}"
+                            if e.get("bracket")
+                            else "",
+                        ]
+                        for name, e in ev["events"].items()
+                    ],
+                ),
+                "",
+            ]
             for name, fig in ev["figures"].items():
                 L += [f"![{name}]({d}/events/{fig})", ""]
-    L += ["### Claims of the paper", "",
-          "One row per claim. Explicit DEM: the 50-particle runs above and `--run`; overdamped: "
-          "the overdamped reference of the same packings and `--run-overdamped`. The last column "
-          "is computed from the two verdicts: yes when one holds and the other does not, no when "
-          "they agree, cannot tell when a run is missing or cannot decide the claim.", "",
-          claims_markdown(claims), ""]
+    L += [
+        "### Claims of the paper",
+        "",
+        "One row per claim. Explicit DEM: the 50-particle runs above and `--run`; overdamped: "
+        "the overdamped reference of the same packings and `--run-overdamped`. The last column "
+        "is computed from the two verdicts: yes when one holds and the other does not, no when "
+        "they agree, cannot tell when a run is missing or cannot decide the claim.",
+        "",
+        claims_markdown(claims),
+        "",
+    ]
     if not runs:
-        L += ["(The 500-particle rows need a run: `make run`, then `sinternet report paper --run "
-              "runs/paper500`.)", ""]
+        L += [
+            "(The 500-particle rows need a run: `make run`, then `sinternet report paper --run "
+            "runs/paper500`.)",
+            "",
+        ]
     return "\n".join(L) + "\n"

@@ -29,10 +29,19 @@ def h5_frame(h5: Path, k: int) -> dict[str, Any]:
     c = fr["contacts"]
     i = np.array([row[int(v)] for v in c["id1"]], dtype=int)
     j = np.array([row[int(v)] for v in c["id2"]], dtype=int)
-    return {"time": fr["time"], "step": fr["step"], "pos": np.asarray(fr["pos"]),
-            "radius": np.asarray(fr["radius"]), "ids": ids, "row": row, "i": i, "j": j,
-            "N_s": np.asarray(c["N_s"]), "new": np.asarray(c.get("new", np.zeros(len(i), bool))),
-            "high": np.asarray(c.get("high", np.zeros(len(i), bool)))}
+    return {
+        "time": fr["time"],
+        "step": fr["step"],
+        "pos": np.asarray(fr["pos"]),
+        "radius": np.asarray(fr["radius"]),
+        "ids": ids,
+        "row": row,
+        "i": i,
+        "j": j,
+        "N_s": np.asarray(c["N_s"]),
+        "new": np.asarray(c.get("new", np.zeros(len(i), bool))),
+        "high": np.asarray(c.get("high", np.zeros(len(i), bool))),
+    }
 
 
 def nearest_frame(times: np.ndarray, t: float) -> int:
@@ -44,14 +53,14 @@ def _read_groups(h5: Path) -> dict[str, dict[str, np.ndarray]]:
     import h5py
 
     with h5py.File(h5, "r") as f:
-        out = {g: {k: f[f"{g}/{k}"][()] for k in f[g]} for g in ("tracking", "rings")
-               if g in f}
+        out = {g: {k: f[f"{g}/{k}"][()] for k in f[g]} for g in ("tracking", "rings") if g in f}
         out["attrs"] = dict(f.attrs)
     return out
 
 
-def _fig3(h5: Path, out: Path, m: Mapping[str, Any], tr: Mapping[str, np.ndarray],
-          res: dict[str, Any]) -> None:
+def _fig3(
+    h5: Path, out: Path, m: Mapping[str, Any], tr: Mapping[str, np.ndarray], res: dict[str, Any]
+) -> None:
     """Fig. 3: contact networks with large and small tracked polygons; fate against size."""
     from sinternet import plots
 
@@ -63,42 +72,75 @@ def _fig3(h5: Path, out: Path, m: Mapping[str, Any], tr: Mapping[str, np.ndarray
     polys, table = [], []
     if P:
         order = np.argsort(-np.asarray(tr["initial_pore_area"]))
-        pick = (list(order[:HIGHLIGHT_EACH]) + list(order[-HIGHLIGHT_EACH:][::-1])
-                if P > 2 * HIGHLIGHT_EACH else list(order))
+        pick = (
+            list(order[:HIGHLIGHT_EACH]) + list(order[-HIGHLIGHT_EACH:][::-1])
+            if P > 2 * HIGHLIGHT_EACH
+            else list(order)
+        )
         voff = tr["vertex_offsets"]
         for lab, p in enumerate(pick):
-            verts = tr["vertices"][voff[p]:voff[p + 1]]
+            verts = tr["vertices"][voff[p] : voff[p + 1]]
             polys.append(np.array([first["row"][int(v)] for v in verts], dtype=int))
             a0 = float(tr["initial_pore_area"][p])
             a1 = float(tr["pore_area"][-1, p])
-            table.append({"polygon": f"P{lab + 1}", "sides": int(tr["sides"][p]),
-                          "initial_pore_area_R2": a0 / R**2, "final_pore_area_R2": a1 / R**2,
-                          "final_over_initial": a1 / a0 if a0 > 0 else float("nan"),
-                          "inside_final": int(tr["n_inside"][-1, p]),
-                          "triangles_final": int(tr["n_triangles"][-1, p]),
-                          "max_sides_final": int(tr["max_sides"][-1, p]),
-                          "fate": f3["fates"][p]})
+            table.append(
+                {
+                    "polygon": f"P{lab + 1}",
+                    "sides": int(tr["sides"][p]),
+                    "initial_pore_area_R2": a0 / R**2,
+                    "final_pore_area_R2": a1 / R**2,
+                    "final_over_initial": a1 / a0 if a0 > 0 else float("nan"),
+                    "inside_final": int(tr["n_inside"][-1, p]),
+                    "triangles_final": int(tr["n_triangles"][-1, p]),
+                    "max_sides_final": int(tr["max_sides"][-1, p]),
+                    "fate": f3["fates"][p],
+                }
+            )
     fig, axes = plots.plt.subplots(1, 3, figsize=(16, 5.5))
-    plots.contact_network(first["pos"], first["radius"], first["i"], first["j"], ax=axes[0],
-                          polygons=polys, title=f"contact network, t = {first['time']:g} s "
-                          f"(P1-P{min(HIGHLIGHT_EACH, len(polys))} largest, the rest smallest)")
-    plots.contact_network(last["pos"], last["radius"], last["i"], last["j"], ax=axes[1],
-                          polygons=polys, title=f"t = {last['time']:.3g} s")
+    plots.contact_network(
+        first["pos"],
+        first["radius"],
+        first["i"],
+        first["j"],
+        ax=axes[0],
+        polygons=polys,
+        title=f"contact network, t = {first['time']:g} s "
+        f"(P1-P{min(HIGHLIGHT_EACH, len(polys))} largest, the rest smallest)",
+    )
+    plots.contact_network(
+        last["pos"],
+        last["radius"],
+        last["i"],
+        last["j"],
+        ax=axes[1],
+        polygons=polys,
+        title=f"t = {last['time']:.3g} s",
+    )
     if P:
-        plots.pore_fates(axes[2], f3["initial_pore_area_R2"], f3["fates"], f3["sides"],
-                         title=f"fate of all {P} polygons (>= 4 sides); Mann-Whitney p = "
-                               f"{f3['p']:.2g}")
+        plots.pore_fates(
+            axes[2],
+            f3["initial_pore_area_R2"],
+            f3["fates"],
+            f3["sides"],
+            title=f"fate of all {P} polygons (>= 4 sides); Mann-Whitney p = {f3['p']:.2g}",
+        )
     res["figures"].append(plots.save(fig, out / "fig3_contact_network.png").name)
     write_csv(out / "fig3_polygons.csv", table)
-    write_csv(out / "fig3_fates.csv", [{"sides": s, "initial_pore_area_R2": a, "fate": f}
-                                       for s, a, f in zip(f3.get("sides", []),
-                                                          f3.get("initial_pore_area_R2", []),
-                                                          f3.get("fates", []))])
+    write_csv(
+        out / "fig3_fates.csv",
+        [
+            {"sides": s, "initial_pore_area_R2": a, "fate": f}
+            for s, a, f in zip(
+                f3.get("sides", []), f3.get("initial_pore_area_R2", []), f3.get("fates", [])
+            )
+        ],
+    )
     res["polygons"] = table
 
 
-def _fig4(h5: Path, out: Path, ser: Mapping[str, np.ndarray], m: Mapping[str, Any],
-          res: dict[str, Any]) -> None:
+def _fig4(
+    h5: Path, out: Path, ser: Mapping[str, np.ndarray], m: Mapping[str, Any], res: dict[str, Any]
+) -> None:
     """Fig. 4: force networks at 5000, 25000 s, mid and end; fractions and CV over time."""
     from sinternet import plots
 
@@ -108,8 +150,16 @@ def _fig4(h5: Path, out: Path, ser: Mapping[str, np.ndarray], m: Mapping[str, An
     fig, axes = plots.plt.subplots(1, len(picks), figsize=(4.2 * len(picks), 4.4), squeeze=False)
     for ax, k in zip(axes[0], picks):
         fr = h5_frame(h5, k)
-        plots.force_network(fr["pos"], fr["radius"], fr["i"], fr["j"], fr["N_s"], ax=ax,
-                            title=f"t = {fr['time']:.4g} s (step {fr['step']})", discs=False)
+        plots.force_network(
+            fr["pos"],
+            fr["radius"],
+            fr["i"],
+            fr["j"],
+            fr["N_s"],
+            ax=ax,
+            title=f"t = {fr['time']:.4g} s (step {fr['step']})",
+            discs=False,
+        )
     res["figures"].append(plots.save(fig, out / "fig4_force_networks.png").name)
     fig, axes = plots.plt.subplots(1, 2, figsize=(11, 3.8))
     fa = np.asarray(ser["frac_attractive"])
@@ -125,13 +175,25 @@ def _fig4(h5: Path, out: Path, ser: Mapping[str, np.ndarray], m: Mapping[str, An
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)
     res["figures"].append(plots.save(fig, out / "fig4_attractive_fraction.png").name)
-    for k in ("frac_attractive_first", "frac_attractive_last", "frac_attractive_5000",
-              "frac_attractive_25000", "t_frac_5000", "t_frac_25000"):
+    for k in (
+        "frac_attractive_first",
+        "frac_attractive_last",
+        "frac_attractive_5000",
+        "frac_attractive_25000",
+        "t_frac_5000",
+        "t_frac_25000",
+    ):
         res[k] = m["fig4"][k]
 
 
-def _fig56(h5: Path, out: Path, ser: Mapping[str, np.ndarray], m: Mapping[str, Any],
-           rings: Mapping[str, np.ndarray], res: dict[str, Any]) -> None:
+def _fig56(
+    h5: Path,
+    out: Path,
+    ser: Mapping[str, np.ndarray],
+    m: Mapping[str, Any],
+    rings: Mapping[str, np.ndarray],
+    res: dict[str, Any],
+) -> None:
     """Fig. 5: the frame with the most rings; Fig. 6: F_in/F_on and survival curves."""
     from sinternet import plots
     from sinternet.network.events import survival_curve
@@ -144,13 +206,20 @@ def _fig56(h5: Path, out: Path, ser: Mapping[str, np.ndarray], m: Mapping[str, A
         k = int(np.argmax(nr))
         fr = h5_frame(h5, k)
         fig, ax = plots.plt.subplots(figsize=(6, 6))
-        plots.force_network(fr["pos"], fr["radius"], fr["i"], fr["j"], fr["N_s"], ax=ax,
-                            title=f"force rings at t = {fr['time']:.4g} s ({int(nr[k])} rings)",
-                            discs=False)
+        plots.force_network(
+            fr["pos"],
+            fr["radius"],
+            fr["i"],
+            fr["j"],
+            fr["N_s"],
+            ax=ax,
+            title=f"force rings at t = {fr['time']:.4g} s ({int(nr[k])} rings)",
+            discs=False,
+        )
         roff, moff = rings["offsets"], rings["member_offsets"]
         for q in range(int(roff[k]), int(roff[k + 1])):
-            mem = rings["members"][moff[q]:moff[q + 1]]
-            b = np.array([fr["row"][int(v)] for v in mem[:int(rings["n_boundary"][q])]])
+            mem = rings["members"][moff[q] : moff[q + 1]]
+            b = np.array([fr["row"][int(v)] for v in mem[: int(rings["n_boundary"][q])]])
             ax.fill(fr["pos"][b, 0], fr["pos"][b, 1], alpha=0.2, color="#1f77b4")
             c = fr["pos"][b].mean(axis=0)
             ax.text(c[0], c[1], f"R{q - int(roff[k]) + 1}", fontsize=7, ha="center")
@@ -158,8 +227,13 @@ def _fig56(h5: Path, out: Path, ser: Mapping[str, np.ndarray], m: Mapping[str, A
     fig, axes = plots.plt.subplots(1, 2, figsize=(11, 3.8))
     if len(rings.get("ratio", [])):
         size = np.asarray(rings["n_boundary"]) + np.asarray(rings["n_inside"])
-        axes[0].plot(size + np.random.default_rng(0).uniform(-0.2, 0.2, len(size)),
-                     rings["ratio"], ".", ms=3, alpha=0.5)
+        axes[0].plot(
+            size + np.random.default_rng(0).uniform(-0.2, 0.2, len(size)),
+            rings["ratio"],
+            ".",
+            ms=3,
+            alpha=0.5,
+        )
         axes[0].axhline(1.0, color="k", lw=0.5)
         axes[0].set_yscale("log")
     axes[0].set_xlabel("particles in the ring")
@@ -167,8 +241,7 @@ def _fig56(h5: Path, out: Path, ser: Mapping[str, np.ndarray], m: Mapping[str, A
     axes[0].set_title("Fig. 6: force rings", fontsize=9)
     curves = {"rings": survival_curve(m["ring_durations"], m["ring_censored"])}
     for f, t in m["thresholds"].items():
-        curves[f"chains > {f} <|N_s|>"] = survival_curve(t["chain_durations"],
-                                                         t["chain_censored"])
+        curves[f"chains > {f} <|N_s|>"] = survival_curve(t["chain_durations"], t["chain_censored"])
     plots.survival(axes[1], curves, title="lifetimes (Kaplan-Meier, censored at the end)")
     res["figures"].append(plots.save(fig, out / "fig6_rings_lifetimes.png").name)
     res["ring_tracks"] = len(m["ring_durations"])
@@ -187,8 +260,12 @@ def _fig9(out: Path, ser: Mapping[str, np.ndarray], res: dict[str, Any]) -> None
     res["new_high_attractive"] = int(np.sum(ser.get("new_contacts_high_attractive", [0])))
     fig, ax = plots.plt.subplots(figsize=(6.5, 3.8))
     ax.plot(times, np.cumsum(nc), "-", label=f"new contacts (total {res['new_contacts_total']})")
-    ax.plot(times, np.cumsum(nh), "--", label=f"new contacts with high force "
-            f"(total {res['new_contacts_high_total']})")
+    ax.plot(
+        times,
+        np.cumsum(nh),
+        "--",
+        label=f"new contacts with high force (total {res['new_contacts_high_total']})",
+    )
     ax.set_xlabel("time (s)")
     ax.set_ylabel("cumulative count")
     ax.grid(True, alpha=0.3)
@@ -196,8 +273,14 @@ def _fig9(out: Path, ser: Mapping[str, np.ndarray], res: dict[str, Any]) -> None
     res["figures"].append(plots.save(fig, out / "fig9_new_contacts.png").name)
 
 
-def _series_and_gif(h5: Path, out: Path, ser: Mapping[str, np.ndarray], R: float,
-                    gif_frames: int, res: dict[str, Any]) -> None:
+def _series_and_gif(
+    h5: Path,
+    out: Path,
+    ser: Mapping[str, np.ndarray],
+    R: float,
+    gif_frames: int,
+    res: dict[str, Any],
+) -> None:
     from sinternet import plots
 
     times = np.asarray(ser["time"])
@@ -214,24 +297,38 @@ def _series_and_gif(h5: Path, out: Path, ser: Mapping[str, np.ndarray], R: float
         ax.set_xlabel("time (s)")
         ax.grid(True, alpha=0.3)
     res["figures"].append(plots.save(fig, out / "run_series.png").name)
-    write_csv(out / "run_series.csv", [{k: float(np.asarray(v)[q]) for k, v in ser.items()
-                                        if np.ndim(v) == 1 and len(v) == nf}
-                                       for q in range(nf)])
+    write_csv(
+        out / "run_series.csv",
+        [
+            {k: float(np.asarray(v)[q]) for k, v in ser.items() if np.ndim(v) == 1 and len(v) == nf}
+            for q in range(nf)
+        ],
+    )
     ks = np.unique(np.linspace(0, nf - 1, min(gif_frames, nf)).round().astype(int))
 
     def frames():
         for k in ks:
             fr = h5_frame(h5, int(k))
-            yield {"pos": fr["pos"], "radius": fr["radius"], "i": fr["i"], "j": fr["j"],
-                   "N_s": fr["N_s"], "title": f"t = {fr['time']:.4g} s"}
+            yield {
+                "pos": fr["pos"],
+                "radius": fr["radius"],
+                "i": fr["i"],
+                "j": fr["j"],
+                "N_s": fr["N_s"],
+                "title": f"t = {fr['time']:.4g} s",
+            }
 
     res["figures"].append(plots.animate_force_network(frames(), out / "force_network.gif").name)
     res["gif_frames"] = int(len(ks))
 
 
-def paper_run_figures(h5: str | Path, folder: str | Path, gif_frames: int = 60,
-                      measures: Mapping[str, Any] | None = None,
-                      run_dir: str | Path | None = None) -> dict[str, Any]:
+def paper_run_figures(
+    h5: str | Path,
+    folder: str | Path,
+    gif_frames: int = 60,
+    measures: Mapping[str, Any] | None = None,
+    run_dir: str | Path | None = None,
+) -> dict[str, Any]:
     """Fig. 3, 4, 5/6, 9 and the animation from an analysed run (``analysis HDF5``).
 
     Parameters
@@ -264,10 +361,16 @@ def paper_run_figures(h5: str | Path, folder: str | Path, gif_frames: int = 60,
     g = _read_groups(h5)
     attrs = g.pop("attrs")
     run = json.loads(attrs["summary_json"]) if "summary_json" in attrs else {}
-    res: dict[str, Any] = {"h5": str(h5), "frames": m["frames"], "t_end": m["t_end"],
-                           "figures": [], "measures": m}
-    res["run"] = {k: run.get(k) for k in ("mass", "dt", "integrator", "steps", "simulated_time")
-                  if k in run}
+    res: dict[str, Any] = {
+        "h5": str(h5),
+        "frames": m["frames"],
+        "t_end": m["t_end"],
+        "figures": [],
+        "measures": m,
+    }
+    res["run"] = {
+        k: run.get(k) for k in ("mass", "dt", "integrator", "steps", "simulated_time") if k in run
+    }
     _fig3(h5, out, m, g.get("tracking", {}), res)
     _fig4(h5, out, ser, m, res)
     _fig56(h5, out, ser, m, g.get("rings", {}), res)

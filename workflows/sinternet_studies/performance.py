@@ -54,8 +54,17 @@ from sinternet_studies.performance_runs import (
 from sinternet_studies.results import BenchmarkLayoutError, results_dir
 
 __all__ = [
-    "BENCHMARKS", "GOAL_ERROR", "GOAL_WALL", "PAIR_STYLES", "analysis_rows", "overdamped_rows",
-    "packing_rows", "pair_cost_figure", "pair_rows", "pair_speedups", "run_rows",
+    "BENCHMARKS",
+    "GOAL_ERROR",
+    "GOAL_WALL",
+    "PAIR_STYLES",
+    "analysis_rows",
+    "overdamped_rows",
+    "packing_rows",
+    "pair_cost_figure",
+    "pair_rows",
+    "pair_speedups",
+    "run_rows",
     "study_performance",
 ]
 
@@ -71,6 +80,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
 
 def _flatten_records(data: Any) -> list[dict[str, Any]]:
     """Rows of a benchmark JSON: its list of results, nested dicts flattened with dots."""
+
     def flat(d: Mapping, prefix: str = "") -> dict[str, Any]:
         o: dict[str, Any] = {}
         for k, v in d.items():
@@ -102,20 +112,35 @@ def _appendix(name: str, data: Any) -> list[str]:
     top = {c for c in cols if "." not in c}
     cols = [c for c in cols if c.rsplit(".", 1)[-1] not in top or "." not in c]
     cols = [c for c in cols if not c.endswith(".style")][:16]
-    return L + [md_table(cols, [[rec.get(c, "-") if isinstance(rec.get(c), str)
-                                 else fmt(rec.get(c)) for c in cols] for rec in recs]), ""]
+    return L + [
+        md_table(
+            cols,
+            [
+                [rec.get(c, "-") if isinstance(rec.get(c), str) else fmt(rec.get(c)) for c in cols]
+                for rec in recs
+            ],
+        ),
+        "",
+    ]
 
 
 def _fast_note(data: Any) -> list[str]:
     """A warning line when a result file was written with ``--fast``."""
     if isinstance(data, Mapping) and data.get("fast"):
-        return ["*These results were written with `--fast` (tiny sizes): rerun the benchmark "
-                "without it for representative numbers.*", ""]
+        return [
+            "*These results were written with `--fast` (tiny sizes): rerun the benchmark "
+            "without it for representative numbers.*",
+            "",
+        ]
     return []
 
 
-def study_performance(output: str | Path = "report", results: str | Path | None = None,
-                      fast: bool = False, log: Callable[[str], None] = print) -> dict[str, Any]:
+def study_performance(
+    output: str | Path = "report",
+    results: str | Path | None = None,
+    fast: bool = False,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
     """Curated tables (and a figure) from the benchmark results ``workflows/results/*.json``.
 
     Parameters
@@ -146,26 +171,41 @@ def study_performance(output: str | Path = "report", results: str | Path | None 
     study = _Sections(out, files)
     summary = study.summary
     summary["folder"] = str(folder) if folder else None
-    L = ["## Performance", "",
-         f"Tables computed from the benchmark results in `{folder}` ({len(files)} JSON files; "
-         "`make bench` runs every benchmark). Ratios and rates are recomputed from the raw "
-         "timings each benchmark recorded.", ""]
-    study.section("Pair style: sinter/coble against pair_style granular", "bench_pair",
-                  study.build_pair)
+    L = [
+        "## Performance",
+        "",
+        f"Tables computed from the benchmark results in `{folder}` ({len(files)} JSON files; "
+        "`make bench` runs every benchmark). Ratios and rates are recomputed from the raw "
+        "timings each benchmark recorded.",
+        "",
+    ]
+    study.section(
+        "Pair style: sinter/coble against pair_style granular", "bench_pair", study.build_pair
+    )
     study.section("Runs: steps/s on 1 and 2 ranks", "bench_run", study.build_run)
     study.section("Packing", "bench_packing", study.build_packing)
     study.section("Analysis: frames/s and peak memory", "bench_analysis", study.build_analysis)
-    study.section("Overdamped against explicit DEM: time to solution and error",
-                  "bench_overdamped", study.build_overdamped)
+    study.section(
+        "Overdamped against explicit DEM: time to solution and error",
+        "bench_overdamped",
+        study.build_overdamped,
+    )
     L += study.lines
     others = [n for n in summary["files"] if n not in study.used]
     summary["other_files"] = others
     if others:
-        L += ["### Appendix: other result files", "",
-              "JSON files of no benchmark tabulated above, flattened as recorded.", ""]
+        L += [
+            "### Appendix: other result files",
+            "",
+            "JSON files of no benchmark tabulated above, flattened as recorded.",
+            "",
+        ]
         for n in others:
-            L += (_appendix(n, study.loaded[n]) if n in study.loaded else
-                  [f"#### {n}", "", f"Could not be read: {study.unreadable[n]}.", ""])
+            L += (
+                _appendix(n, study.loaded[n])
+                if n in study.loaded
+                else [f"#### {n}", "", f"Could not be read: {study.unreadable[n]}.", ""]
+            )
     write_json(out / "summary.json", summary)
     (out / "section.md").write_text("\n".join(L) + "\n")
     write_index(output)
@@ -207,9 +247,13 @@ class _Sections:
             except ValueError as exc:
                 self.unreadable[p.name] = f"not valid JSON ({exc})"
         # "folder" first, as the summary has always listed it
-        self.summary: dict[str, Any] = {"folder": None, "files": [p.name for p in files],
-                                        "missing": [], "unreadable": self.unreadable,
-                                        "figures": []}
+        self.summary: dict[str, Any] = {
+            "folder": None,
+            "files": [p.name for p in files],
+            "missing": [],
+            "unreadable": self.unreadable,
+            "figures": [],
+        }
         self.lines: list[str] = []
         self.used: set[str] = set()
 

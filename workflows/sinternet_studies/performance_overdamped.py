@@ -28,8 +28,9 @@ def _kind(case: str) -> int:
     return 1
 
 
-def overdamped_rows(data: Mapping[str, Any], where: str = "bench_overdamped.json"
-                    ) -> list[dict[str, Any]]:
+def overdamped_rows(
+    data: Mapping[str, Any], where: str = "bench_overdamped.json"
+) -> list[dict[str, Any]]:
     """Time-to-solution and error of every case of each run, as ratios to its explicit case.
 
     Parameters
@@ -73,53 +74,100 @@ def overdamped_rows(data: Mapping[str, Any], where: str = "bench_overdamped.json
             err = v.get("error") or {}
             rms = err.get("rms_dx_over_rms_displacement", v.get("estimated_error_rms"))
             ratio = wall / ex_wall
-            rows.append({
-                "tend_s": run.get("tend_s"), "ranks": run.get("ranks"), "case": c,
-                "integrator": str(v.get("integrator", c)), "wall_s": wall, "wall_ratio": ratio,
-                "timings": len(v.get("loop_seconds_all") or [wall]), "steps": v.get("steps"),
-                "cg_iterations": v.get("cg_iterations"), "err_rms": rms,
-                "err_is_estimate": "error" not in v and rms is not None,
-                "err_median": err.get("median_dx_over_R"), "err_max": err.get("max_dx_over_R"),
-                "err_ratio": rms / ex_err if rms is not None and ex_err else None,
-                "goal": (rms is not None and rms <= GOAL_ERROR and ratio <= GOAL_WALL)
-                if _kind(c) == 1 else None})
+            rows.append(
+                {
+                    "tend_s": run.get("tend_s"),
+                    "ranks": run.get("ranks"),
+                    "case": c,
+                    "integrator": str(v.get("integrator", c)),
+                    "wall_s": wall,
+                    "wall_ratio": ratio,
+                    "timings": len(v.get("loop_seconds_all") or [wall]),
+                    "steps": v.get("steps"),
+                    "cg_iterations": v.get("cg_iterations"),
+                    "err_rms": rms,
+                    "err_is_estimate": "error" not in v and rms is not None,
+                    "err_median": err.get("median_dx_over_R"),
+                    "err_max": err.get("max_dx_over_R"),
+                    "err_ratio": rms / ex_err if rms is not None and ex_err else None,
+                    "goal": (rms is not None and rms <= GOAL_ERROR and ratio <= GOAL_WALL)
+                    if _kind(c) == 1
+                    else None,
+                }
+            )
     return rows
 
 
-def section_overdamped(name: str, data: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]
-                        ) -> list[str]:
+def section_overdamped(
+    name: str, data: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]
+) -> list[str]:
     """The Markdown of section (e) for one result file from :func:`overdamped_rows`."""
     pk = data.get("packing") or {}
-    L = [f"From `{name}`" + (f" ({pk['n']} discs, {pk.get('method', '')})" if pk.get("n") else "")
-         + (f"; explicit DEM at dt = {fmt(data['explicit_dt_s'])} s with m = "
-            f"{fmt(data['explicit_mass_kg'], 2)} kg per disc" if data.get("explicit_dt_s") else "")
-         + ". Every case is a fresh LAMMPS process of the same benchmark run; wall time: LAMMPS "
-           "loop time (the fastest of the timings recorded); ratios to the explicit case of the "
-           "same run. Error: RMS |dx| over the RMS displacement against the converged "
-           "overdamped reference (for the reference itself, its estimated own error), and "
-           f"median / max |dx|/R. Goal of the integrator: <= {GOAL_ERROR:.0%} error in <= "
-           f"{GOAL_WALL:g} of the explicit wall time.", ""]
+    L = [
+        f"From `{name}`"
+        + (f" ({pk['n']} discs, {pk.get('method', '')})" if pk.get("n") else "")
+        + (
+            f"; explicit DEM at dt = {fmt(data['explicit_dt_s'])} s with m = "
+            f"{fmt(data['explicit_mass_kg'], 2)} kg per disc"
+            if data.get("explicit_dt_s")
+            else ""
+        )
+        + ". Every case is a fresh LAMMPS process of the same benchmark run; wall time: LAMMPS "
+        "loop time (the fastest of the timings recorded); ratios to the explicit case of the "
+        "same run. Error: RMS |dx| over the RMS displacement against the converged "
+        "overdamped reference (for the reference itself, its estimated own error), and "
+        f"median / max |dx|/R. Goal of the integrator: <= {GOAL_ERROR:.0%} error in <= "
+        f"{GOAL_WALL:g} of the explicit wall time.",
+        "",
+    ]
     for tend, ranks in dict.fromkeys((r["tend_s"], r["ranks"]) for r in rows):
         sel = [r for r in rows if r["tend_s"] == tend and r["ranks"] == ranks]
-        L += [f"t = {fmt(tend)} s on {ranks} rank(s):", "",
-              md_table(["case", "integrator", "wall (s)", "wall : explicit", "steps",
-                        "CG iterations", "RMS error", "RMS error : explicit",
-                        "median / max \\|dx\\|/R", "goal met"],
-                       [[r["case"], r["integrator"], fmt(r["wall_s"]), fmt(r["wall_ratio"]),
-                         count_cell(r["steps"]), count_cell(r["cg_iterations"]),
-                         fmt(r["err_rms"]) + (" (own, estimated)" if r["err_is_estimate"] else ""),
-                         fmt(r["err_ratio"]), f"{fmt(r['err_median'])} / {fmt(r['err_max'])}",
-                         "-" if r["goal"] is None else fmt(bool(r["goal"]))] for r in sel]), ""]
+        L += [
+            f"t = {fmt(tend)} s on {ranks} rank(s):",
+            "",
+            md_table(
+                [
+                    "case",
+                    "integrator",
+                    "wall (s)",
+                    "wall : explicit",
+                    "steps",
+                    "CG iterations",
+                    "RMS error",
+                    "RMS error : explicit",
+                    "median / max \\|dx\\|/R",
+                    "goal met",
+                ],
+                [
+                    [
+                        r["case"],
+                        r["integrator"],
+                        fmt(r["wall_s"]),
+                        fmt(r["wall_ratio"]),
+                        count_cell(r["steps"]),
+                        count_cell(r["cg_iterations"]),
+                        fmt(r["err_rms"]) + (" (own, estimated)" if r["err_is_estimate"] else ""),
+                        fmt(r["err_ratio"]),
+                        f"{fmt(r['err_median'])} / {fmt(r['err_max'])}",
+                        "-" if r["goal"] is None else fmt(bool(r["goal"])),
+                    ]
+                    for r in sel
+                ],
+            ),
+            "",
+        ]
         ex = next(r for r in sel if r["case"] == "explicit")
         od = [r for r in sel if _kind(r["case"]) == 1 and r["err_rms"] is not None]
         ok = [r for r in od if r["err_rms"] <= GOAL_ERROR]
         if ok:
             best = min(ok, key=lambda r: r["wall_s"])
-            L.append(f"- Fastest overdamped case within {GOAL_ERROR:.0%} error: `{best['case']}` "
-                     f"in {fmt(best['wall_ratio'])} of the explicit wall time with "
-                     f"{fmt(best['err_rms'])} RMS error, against {fmt(ex['err_rms'])} for "
-                     f"explicit DEM ({fmt(1 / best['err_ratio']) if best['err_ratio'] else '-'}x "
-                     "smaller).")
+            L.append(
+                f"- Fastest overdamped case within {GOAL_ERROR:.0%} error: `{best['case']}` "
+                f"in {fmt(best['wall_ratio'])} of the explicit wall time with "
+                f"{fmt(best['err_rms'])} RMS error, against {fmt(ex['err_rms'])} for "
+                f"explicit DEM ({fmt(1 / best['err_ratio']) if best['err_ratio'] else '-'}x "
+                "smaller)."
+            )
         met = [r["case"] for r in od if r["goal"]]
         L += [f"- Goal met by: {', '.join(met) if met else 'no case'}.", ""]
     return L

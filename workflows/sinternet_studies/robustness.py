@@ -37,8 +37,8 @@ import tomllib
 
 from sinternet.errors import UserError
 from sinternet_studies import claims as claims_mod
-from sinternet_studies.robustness_claims import (  # noqa: F401  (EXCLUDED: re-exported)
-    EXCLUDED,
+from sinternet_studies.robustness_claims import (
+    EXCLUDED,  # noqa: F401  (re-exported)
     claim_rows,
     force_measures,
     force_row,
@@ -118,8 +118,9 @@ class Settings:
     n: int | None = None
     tend: float = 2.0e5
     frame_dt: float = 2.5e3
-    seeds: Mapping[str, tuple[int, ...]] = field(default_factory=lambda: {
-        "explicit": (0, 1, 2), "overdamped": tuple(range(10))})
+    seeds: Mapping[str, tuple[int, ...]] = field(
+        default_factory=lambda: {"explicit": (0, 1, 2), "overdamped": tuple(range(10))}
+    )
     necks: tuple[NeckState, ...] = (DEFAULT_NECKS, SPREAD_NECKS)
     force_times: tuple[float, ...] = (1.0e4, 1.0e5)
     np: int = 1
@@ -127,8 +128,10 @@ class Settings:
     def check(self) -> Settings:
         """Validate; raises :class:`UserError` naming the setting to change."""
         if not self.tend > 0 or not self.frame_dt > 0 or self.frame_dt > self.tend:
-            raise UserError(f"robustness: need 0 < frame interval ({self.frame_dt:g} s) <= "
-                            f"tend ({self.tend:g} s)")
+            raise UserError(
+                f"robustness: need 0 < frame interval ({self.frame_dt:g} s) <= "
+                f"tend ({self.tend:g} s)"
+            )
         if self.np < 1:
             raise UserError(f"robustness: --np must be >= 1 (got {self.np})")
         if self.n is not None and self.n < 3:
@@ -154,9 +157,13 @@ class Settings:
 
 def fast_settings() -> Settings:
     """The settings of ``--fast``: a 60-disc layer to 3e4 s, two seeds per integrator."""
-    return Settings(n=60, tend=3.0e4, frame_dt=2.5e3,
-                    seeds={"explicit": (0, 1), "overdamped": (0, 1)},
-                    force_times=(1.0e4, 3.0e4))
+    return Settings(
+        n=60,
+        tend=3.0e4,
+        frame_dt=2.5e3,
+        seeds={"explicit": (0, 1), "overdamped": (0, 1)},
+        force_times=(1.0e4, 3.0e4),
+    )
 
 
 @dataclass(frozen=True)
@@ -173,16 +180,27 @@ class Case:
 
     def key(self, st: Settings) -> dict[str, Any]:
         """Everything the run's result depends on (the cache key)."""
-        return {"preset": st.preset, "n": st.n, "tend": st.tend, "frames": st.frames,
-                "seed": self.seed, "integrator": self.integrator,
-                "h0_over_R": self.necks.h0_over_R, "h0_spread": self.necks.h0_spread}
+        return {
+            "preset": st.preset,
+            "n": st.n,
+            "tend": st.tend,
+            "frames": st.frames,
+            "seed": self.seed,
+            "integrator": self.integrator,
+            "h0_over_R": self.necks.h0_over_R,
+            "h0_spread": self.necks.h0_spread,
+        }
 
 
 def cases(st: Settings) -> list[Case]:
     """Every case of the study, cheapest first (overdamped before explicit)."""
     order = sorted(st.seeds, key=lambda i: INTEGRATORS.index(i), reverse=True)
-    return [Case(seed, necks, integ) for integ in order for necks in st.necks
-            for seed in st.seeds[integ]]
+    return [
+        Case(seed, necks, integ)
+        for integ in order
+        for necks in st.necks
+        for seed in st.seeds[integ]
+    ]
 
 
 # ----------------------------------------------------------------------------- one run
@@ -220,8 +238,12 @@ def _prepare(case: Case, st: Settings) -> tuple[dict[str, Any], str]:
     text = cli.pipeline_config(st.tend, st.frames, st.preset, case.seed, case.integrator)
     src = Path(packing.__file__)
     files = sorted(src.parent.glob("*.py")) if src.name == "__init__.py" else [src]
-    key = {**case.key(st), "packing_code": _sha(b"".join(f.read_bytes() for f in files)),
-           "config_sha": _config_sha(text), "np": st.np}
+    key = {
+        **case.key(st),
+        "packing_code": _sha(b"".join(f.read_bytes() for f in files)),
+        "config_sha": _config_sha(text),
+        "np": st.np,
+    }
     return key, text
 
 
@@ -245,12 +267,12 @@ def _reusable(run: Mapping[str, Any], key: Mapping[str, Any], folder: Path) -> b
     if not (folder / "network.h5").is_file() or not (folder / "input.toml").is_file():
         return False
     same = {k: v for k, v in old.items() if k != "config_sha"} == {
-        k: v for k, v in key.items() if k != "config_sha"}
+        k: v for k, v in key.items() if k != "config_sha"
+    }
     return same and _config_sha((folder / "input.toml").read_text()) == key["config_sha"]
 
 
-def _simulate(case: Case, st: Settings, folder: Path, text: str
-              ) -> tuple[dict[str, Any], float]:
+def _simulate(case: Case, st: Settings, folder: Path, text: str) -> tuple[dict[str, Any], float]:
     """Pack, run and analyse a case in ``folder``: the run's summary, the analysis time."""
     from sinternet import config, driver, packing
     from sinternet.analyze import analyze_run
@@ -267,9 +289,15 @@ def _simulate(case: Case, st: Settings, folder: Path, text: str
         from sinternet.lammps_env import mpiexec_command, subprocess_env
 
         exe = Path(sys.executable).parent / "sinternet"
-        cmd = mpiexec_command(st.np) + [str(exe) if exe.exists() else "sinternet", "run",
-                                        str(folder / "input.toml"), "--output", str(folder),
-                                        "--force", "--quiet"]
+        cmd = mpiexec_command(st.np) + [
+            str(exe) if exe.exists() else "sinternet",
+            "run",
+            str(folder / "input.toml"),
+            "--output",
+            str(folder),
+            "--force",
+            "--quiet",
+        ]
         proc = subprocess.run(cmd, env=subprocess_env(), capture_output=True, text=True)
         if proc.returncode != 0:
             tail = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
@@ -328,9 +356,14 @@ def _run_measures(folder: Path, key: Mapping[str, Any]) -> tuple[dict[str, Any],
     return json.loads(path.read_text())["measures"], time.perf_counter() - t0
 
 
-def run_case(case: Case, st: Settings, root: str | Path,
-             log: Callable[[str], None] = print, measure: bool = True,
-             ready_only: bool = False) -> dict[str, Any]:
+def run_case(
+    case: Case,
+    st: Settings,
+    root: str | Path,
+    log: Callable[[str], None] = print,
+    measure: bool = True,
+    ready_only: bool = False,
+) -> dict[str, Any]:
     """Run (or reuse) one case and measure its claims; the per-seed record of the study.
 
     The run and its analysis are reused when the packing and the physics config are the same
@@ -367,8 +400,13 @@ def run_case(case: Case, st: Settings, root: str | Path,
     key, text = _prepare(case, st)
     path, run_path = folder / MEASURES_NAME, folder / "run.json"
     run = json.loads(run_path.read_text()) if run_path.is_file() else {}
-    rec: dict[str, Any] = {"seed": case.seed, "necks": case.necks.name,
-                           "integrator": case.integrator, "key": key, "error": None}
+    rec: dict[str, Any] = {
+        "seed": case.seed,
+        "necks": case.necks.name,
+        "integrator": case.integrator,
+        "key": key,
+        "error": None,
+    }
     if not _reusable(run, key, folder):
         if ready_only:
             return {**rec, "status": "pending", "claims": []}
@@ -386,8 +424,12 @@ def run_case(case: Case, st: Settings, root: str | Path,
             return rec
         finally:
             (folder / LOCK_NAME).unlink(missing_ok=True)
-        run = {"key": key, "wall_run": summary.get("wall_time_total"), "wall_analysis": t_an,
-               **{k: summary.get(k) for k in ("steps", "mass", "contacts", "shrinkage")}}
+        run = {
+            "key": key,
+            "wall_run": summary.get("wall_time_total"),
+            "wall_analysis": t_an,
+            **{k: summary.get(k) for k in ("steps", "mass", "contacts", "shrinkage")},
+        }
         claims_mod.dump_json(run_path, run)
     rec.update({k: v for k, v in run.items() if k != "key"})
     if not measure:
@@ -395,15 +437,22 @@ def run_case(case: Case, st: Settings, root: str | Path,
     gamma = config.load_config(folder / "input.toml").material.gamma
     rec["force"] = force_measures(folder / "network.h5", st.force_times, gamma)
     m, rec["wall_measures"] = _run_measures(folder, key)
-    rec["claims"] = claim_rows(m, case.integrator) + [force_row(rec["force"], t)
-                                                      for t in st.force_times]
+    rec["claims"] = claim_rows(m, case.integrator) + [
+        force_row(rec["force"], t) for t in st.force_times
+    ]
     meta = json.loads((folder / "packing.json").read_text())
-    rec.update(status="complete", packing={k: meta.get(k) for k in (
-        "N", "seed", "area_fraction", "contacts", "overlap_over_Rp")})
+    rec.update(
+        status="complete",
+        packing={
+            k: meta.get(k) for k in ("N", "seed", "area_fraction", "contacts", "overlap_over_Rp")
+        },
+    )
     claims_mod.dump_json(path, rec)
     if rec["wall_measures"]:
-        log(f"  {case.necks.name}/{case.integrator}/seed {case.seed}: run {rec['wall_run']:.1f} "
-            f"s, analysis {rec['wall_analysis']:.1f} s, measures {rec['wall_measures']:.1f} s")
+        log(
+            f"  {case.necks.name}/{case.integrator}/seed {case.seed}: run {rec['wall_run']:.1f} "
+            f"s, analysis {rec['wall_analysis']:.1f} s, measures {rec['wall_measures']:.1f} s"
+        )
     return rec
 
 
@@ -422,8 +471,14 @@ def spread(values: Sequence[float]) -> dict[str, float]:
     if not len(v):
         return {"n_finite": 0, **{k: math.nan for k in ("median", "q25", "q75", "min", "max")}}
     q25, med, q75 = np.percentile(v, [25, 50, 75])
-    return {"n_finite": int(len(v)), "median": float(med), "q25": float(q25),
-            "q75": float(q75), "min": float(v.min()), "max": float(v.max())}
+    return {
+        "n_finite": int(len(v)),
+        "median": float(med),
+        "q25": float(q25),
+        "q75": float(q75),
+        "min": float(v.min()),
+        "max": float(v.max()),
+    }
 
 
 def aggregate(records: Sequence[Mapping[str, Any]], st: Settings) -> list[dict[str, Any]]:
@@ -452,22 +507,39 @@ def aggregate(records: Sequence[Mapping[str, Any]], st: Settings) -> list[dict[s
     for key, proto in keys.items():
         for necks in st.necks:
             for integ in INTEGRATORS:
-                sel = [r for r in records if r["necks"] == necks.name
-                       and r["integrator"] == integ and r["seed"] in st.seeds.get(integ, ())]
+                sel = [
+                    r
+                    for r in records
+                    if r["necks"] == necks.name
+                    and r["integrator"] == integ
+                    and r["seed"] in st.seeds.get(integ, ())
+                ]
                 if not sel:
                     continue
-                got = [(r["seed"], next((c for c in r.get("claims", []) if c["key"] == key),
-                                        None)) for r in sel]
+                got = [
+                    (r["seed"], next((c for c in r.get("claims", []) if c["key"] == key), None))
+                    for r in sel
+                ]
                 cls = [c["class"] if c else NOT_TESTED for _, c in got]
                 k = cls.count(HOLDS)
-                rows.append({
-                    "key": key, "claim": proto["claim"], "figure": proto["figure"],
-                    "measure_name": proto["measure_name"], "threshold": proto["threshold"],
-                    "necks": necks.name, "integrator": integ, "n": len(sel), "holds": k,
-                    "fails": cls.count(FAILS), "not_tested": cls.count(NOT_TESTED),
-                    "seeds_holding": [s for (s, _), q in zip(got, cls) if q == HOLDS],
-                    "verdict": f"holds in {k} of {len(sel)} seeds",
-                    **spread([c["measure"] for _, c in got if c])})
+                rows.append(
+                    {
+                        "key": key,
+                        "claim": proto["claim"],
+                        "figure": proto["figure"],
+                        "measure_name": proto["measure_name"],
+                        "threshold": proto["threshold"],
+                        "necks": necks.name,
+                        "integrator": integ,
+                        "n": len(sel),
+                        "holds": k,
+                        "fails": cls.count(FAILS),
+                        "not_tested": cls.count(NOT_TESTED),
+                        "seeds_holding": [s for (s, _), q in zip(got, cls) if q == HOLDS],
+                        "verdict": f"holds in {k} of {len(sel)} seeds",
+                        **spread([c["measure"] for _, c in got if c]),
+                    }
+                )
     return rows
 
 
@@ -494,17 +566,26 @@ def across_necks(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str], str
         elif all(r["holds"] == 0 for r in rs):
             out[g] = "holds in no seed"
         elif all(r["holds"] in (0, r["n"]) for r in rs):
-            out[g] = "depends on the necks: holds with " + ", ".join(
-                r["necks"] for r in rs if r["holds"] == r["n"]) + " only"
+            out[g] = (
+                "depends on the necks: holds with "
+                + ", ".join(r["necks"] for r in rs if r["holds"] == r["n"])
+                + " only"
+            )
         else:
             out[g] = "depends on the seed"
     return out
 
 
-def study_robustness(output: str | Path = "report", fast: bool = False,
-                     settings: Settings | None = None, results: str | Path | None = None,
-                     runs: str | Path | None = None, log: Callable[[str], None] = print,
-                     runs_only: bool = False, ready_only: bool = False) -> dict[str, Any]:
+def study_robustness(
+    output: str | Path = "report",
+    fast: bool = False,
+    settings: Settings | None = None,
+    results: str | Path | None = None,
+    runs: str | Path | None = None,
+    log: Callable[[str], None] = print,
+    runs_only: bool = False,
+    ready_only: bool = False,
+) -> dict[str, Any]:
     """The robustness study: every claim's verdict over seeds and neck states.
 
     Parameters
@@ -545,8 +626,9 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
     root = Path(runs) if runs is not None else folder / "runs"
     res_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    records = [run_case(c, st, root, log, measure=not runs_only, ready_only=ready_only)
-               for c in cases(st)]
+    records = [
+        run_case(c, st, root, log, measure=not runs_only, ready_only=ready_only) for c in cases(st)
+    ]
     if runs_only:
         return {"settings": st, "records": records, "seconds": time.perf_counter() - t0}
     pending = [r for r in records if r["status"] == "pending"]
@@ -555,20 +637,29 @@ def study_robustness(output: str | Path = "report", fast: bool = False,
     dep = across_necks(table)
     md = robustness_markdown(table, st)
     png = robustness_figure(records, st, res_dir / "robustness.png")
-    out = {"settings": {**asdict(st), "necks": [asdict(s) for s in st.necks],
-                        "seeds": {k: list(v) for k, v in st.seeds.items()}},
-           "records": records, "table": table,
-           "pending": [{k: r[k] for k in ("necks", "integrator", "seed")} for r in pending],
-           "across_necks": [{"key": k, "integrator": i, "verdict": v}
-                            for (k, i), v in dep.items()],
-           "seconds": time.perf_counter() - t0, "fast": fast,
-           "run_wall_total": float(sum(r.get("wall_run") or 0 for r in records)),
-           "analysis_wall_total": float(sum(r.get("wall_analysis") or 0 for r in records))}
+    out = {
+        "settings": {
+            **asdict(st),
+            "necks": [asdict(s) for s in st.necks],
+            "seeds": {k: list(v) for k, v in st.seeds.items()},
+        },
+        "records": records,
+        "table": table,
+        "pending": [{k: r[k] for k in ("necks", "integrator", "seed")} for r in pending],
+        "across_necks": [{"key": k, "integrator": i, "verdict": v} for (k, i), v in dep.items()],
+        "seconds": time.perf_counter() - t0,
+        "fast": fast,
+        "run_wall_total": float(sum(r.get("wall_run") or 0 for r in records)),
+        "analysis_wall_total": float(sum(r.get("wall_analysis") or 0 for r in records)),
+    }
     claims_mod.dump_json(res_dir / "robustness.json", out)
     (res_dir / "robustness.md").write_text(section(md, st, out, png, folder) + "\n")
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "section.md").write_text(section(md, st, out, png, folder) + "\n")
     write_index(output)
-    out["paths"] = {"json": str(res_dir / "robustness.json"), "md": str(res_dir / "robustness.md"),
-                    "png": str(png)}
+    out["paths"] = {
+        "json": str(res_dir / "robustness.json"),
+        "md": str(res_dir / "robustness.md"),
+        "png": str(png),
+    }
     return out

@@ -20,8 +20,7 @@ from sinternet_studies.common import fmt
 HOLDS, FAILS, NOT_TESTED = claims_mod.HOLDS, claims_mod.FAILS, claims_mod.NOT_TESTED
 
 
-def force_measures(h5: str | Path, times: Sequence[float], gamma: float
-                   ) -> dict[str, float]:
+def force_measures(h5: str | Path, times: Sequence[float], gamma: float) -> dict[str, float]:
     """The size of the force network at given times, in units of the sintering force.
 
     Parameters
@@ -57,8 +56,11 @@ def force_measures(h5: str | Path, times: Sequence[float], gamma: float
             f_s = 9.0 / 8.0 * math.pi * gamma * 2 * ri * rj / (ri + rj)
             n = np.asarray(c["N_s"], dtype=float)
             if len(n):
-                vals = (float(np.mean(np.abs(n) / f_s)), float(np.max(np.abs(n) / f_s)),
-                        float(np.mean(n < 0)))
+                vals = (
+                    float(np.mean(np.abs(n) / f_s)),
+                    float(np.max(np.abs(n) / f_s)),
+                    float(np.mean(n < 0)),
+                )
         for name, v in zip(("mean_absN_Fs", "max_absN_Fs", "frac_attractive"), vals):
             out[f"{name}@{T:g}"] = v
     return out
@@ -107,31 +109,76 @@ def _measure(key: str, m: Mapping[str, Any]) -> tuple[str, float, float, bool]:
     f4, rg = m.get("fig4") or {}, m.get("rings") or {}
     t1 = (m.get("thresholds") or {}).get("1", {})
     table: dict[str, tuple[str, float, Callable[[], float], bool]] = {
-        "fig3": ("Mann-Whitney p (kept pores larger)", cr.ALPHA,
-                 lambda: _get(m, "fig3", "p"), True),
-        "fig4": ("attractive fraction near 5000 s minus near 25000 s", cr.SHIFT_DROP,
-                 lambda: _get(f4, "frac_attractive_5000") - _get(f4, "frac_attractive_25000"),
-                 False),
-        "fig4cv": ("CV of |N_s| late / early", cr.CV_RATIO,
-                   lambda: _div(f4.get("cv_late"), f4.get("cv_early")), False),
-        "fig5": ("median of a frame's largest ring (particles)", cr.LARGEST_RING[0],
-                 lambda: _get(rg, "largest_per_frame_median"), False),
+        "fig3": (
+            "Mann-Whitney p (kept pores larger)",
+            cr.ALPHA,
+            lambda: _get(m, "fig3", "p"),
+            True,
+        ),
+        "fig4": (
+            "attractive fraction near 5000 s minus near 25000 s",
+            cr.SHIFT_DROP,
+            lambda: _get(f4, "frac_attractive_5000") - _get(f4, "frac_attractive_25000"),
+            False,
+        ),
+        "fig4cv": (
+            "CV of |N_s| late / early",
+            cr.CV_RATIO,
+            lambda: _div(f4.get("cv_late"), f4.get("cv_early")),
+            False,
+        ),
+        "fig5": (
+            "median of a frame's largest ring (particles)",
+            cr.LARGEST_RING[0],
+            lambda: _get(rg, "largest_per_frame_median"),
+            False,
+        ),
         "fig6": ("median F_in/F_on", 1.0, lambda: _get(rg, "ratio_median"), False),
-        "fig6small": ("Mann-Whitney p (smallest rings closer to 1)", cr.ALPHA,
-                      lambda: _get(rg, "dev_p"), True),
-        "fig6life": ("log-rank p (rings outlive chains)", cr.ALPHA,
-                     lambda: _get(t, "lifetimes", "p"), True),
-        "fig7far": ("Mann-Whitney p (new high forces farther)", cr.ALPHA,
-                    lambda: _get(t, "distance_p"), True),
-        "fig8opp": ("fraction of decayed chains with an opposite-sign high force", cr.MOST,
-                    lambda: _div(t.get("decayed_opposite"), t.get("decayed_chains")), False),
-        "fig9": ("fraction of the new contacts with a high force", cr.NEW_HIGH,
-                 lambda: _div(t.get("new_high"), t.get("new_contacts")), False),
-        "fig9split": ("repulsive share of the new high forces", cr.REPULSIVE_MAJORITY,
-                      lambda: _share(t, "new_high_repulsive", "new_high_attractive"), False),
-        "fig9age": ("change of the repulsive share one frame later", cr.AGE_SHIFT,
-                    lambda: abs(_share(t1, "next_frame_repulsive", "next_frame_attractive")
-                                - _share(t1, "new_high_repulsive", "new_high_attractive")), False),
+        "fig6small": (
+            "Mann-Whitney p (smallest rings closer to 1)",
+            cr.ALPHA,
+            lambda: _get(rg, "dev_p"),
+            True,
+        ),
+        "fig6life": (
+            "log-rank p (rings outlive chains)",
+            cr.ALPHA,
+            lambda: _get(t, "lifetimes", "p"),
+            True,
+        ),
+        "fig7far": (
+            "Mann-Whitney p (new high forces farther)",
+            cr.ALPHA,
+            lambda: _get(t, "distance_p"),
+            True,
+        ),
+        "fig8opp": (
+            "fraction of decayed chains with an opposite-sign high force",
+            cr.MOST,
+            lambda: _div(t.get("decayed_opposite"), t.get("decayed_chains")),
+            False,
+        ),
+        "fig9": (
+            "fraction of the new contacts with a high force",
+            cr.NEW_HIGH,
+            lambda: _div(t.get("new_high"), t.get("new_contacts")),
+            False,
+        ),
+        "fig9split": (
+            "repulsive share of the new high forces",
+            cr.REPULSIVE_MAJORITY,
+            lambda: _share(t, "new_high_repulsive", "new_high_attractive"),
+            False,
+        ),
+        "fig9age": (
+            "change of the repulsive share one frame later",
+            cr.AGE_SHIFT,
+            lambda: abs(
+                _share(t1, "next_frame_repulsive", "next_frame_attractive")
+                - _share(t1, "new_high_repulsive", "new_high_attractive")
+            ),
+            False,
+        ),
     }
     if base not in table:
         return "-", math.nan, math.nan, False
@@ -167,11 +214,21 @@ def claim_rows(measures: Mapping[str, Any], integrator: str) -> list[dict[str, A
             continue
         verdict = row[f"{integrator}_verdict"]
         name, thr, value, log = _measure(row["key"], measures)
-        out.append({"key": row["key"], "claim": row["claim"], "figure": row["figure"],
-                    "measured": f"{row['measured']} (holds: {row['criterion']})",
-                    "measure_name": name, "threshold": thr, "measure": value, "log": log,
-                    "value": row[f"{integrator}_value"], "verdict": verdict,
-                    "class": claims_mod.verdict_class(verdict)})
+        out.append(
+            {
+                "key": row["key"],
+                "claim": row["claim"],
+                "figure": row["figure"],
+                "measured": f"{row['measured']} (holds: {row['criterion']})",
+                "measure_name": name,
+                "threshold": thr,
+                "measure": value,
+                "log": log,
+                "value": row[f"{integrator}_value"],
+                "verdict": verdict,
+                "class": claims_mod.verdict_class(verdict),
+            }
+        )
     return out
 
 
@@ -188,10 +245,19 @@ def force_row(force: Mapping[str, float], t: float) -> dict[str, Any]:
     else:
         cls = HOLDS if m >= floor else FAILS
         verdict = cls
-    return {"key": f"force@{t:g}", "claim": f"A force network exists at t = {t:g} s",
-            "figure": "Fig. 2, 4-9", "measured": f"<|N_s|>/F_s over the contacts at the frame "
-            f"nearest {t:g} s (holds: >= {floor:g})", "measure_name": f"<|N_s|>/F_s at {t:g} s",
-            "threshold": floor, "measure": m, "log": True,
-            "value": f"<|N_s|>/F_s = {fmt(m)}, max "
-            f"{fmt(force.get(f'max_absN_Fs@{t:g}'))}, attractive "
-            f"{fmt(force.get(f'frac_attractive@{t:g}'))}", "verdict": verdict, "class": cls}
+    return {
+        "key": f"force@{t:g}",
+        "claim": f"A force network exists at t = {t:g} s",
+        "figure": "Fig. 2, 4-9",
+        "measured": f"<|N_s|>/F_s over the contacts at the frame "
+        f"nearest {t:g} s (holds: >= {floor:g})",
+        "measure_name": f"<|N_s|>/F_s at {t:g} s",
+        "threshold": floor,
+        "measure": m,
+        "log": True,
+        "value": f"<|N_s|>/F_s = {fmt(m)}, max "
+        f"{fmt(force.get(f'max_absN_Fs@{t:g}'))}, attractive "
+        f"{fmt(force.get(f'frac_attractive@{t:g}'))}",
+        "verdict": verdict,
+        "class": cls,
+    }

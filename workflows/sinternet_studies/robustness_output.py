@@ -25,8 +25,10 @@ def _cell(r: Mapping[str, Any] | None) -> str:
     if r["not_tested"]:
         text += f" ({r['not_tested']} not tested)"
     if r["n_finite"]:
-        text += (f"; median {fmt(r['median'])}, IQR [{fmt(r['q25'])}, {fmt(r['q75'])}], "
-                 f"range [{fmt(r['min'])}, {fmt(r['max'])}]")
+        text += (
+            f"; median {fmt(r['median'])}, IQR [{fmt(r['q25'])}, {fmt(r['q75'])}], "
+            f"range [{fmt(r['min'])}, {fmt(r['max'])}]"
+        )
     return text
 
 
@@ -41,20 +43,30 @@ def robustness_markdown(rows: Sequence[Mapping[str, Any]], st: Settings) -> str:
             if not rs:
                 continue
             proto = next(iter(rs.values()))
-            body.append([proto["claim"].replace("|", "\\|"), proto["figure"],
-                         f"{proto['measure_name']} (threshold {fmt(proto['threshold'])})".replace(
-                             "|", "\\|"), integ] +
-                        [_cell(rs.get(s.name)).replace("|", "\\|") for s in st.necks] +
-                        [dep[(key, integ)]])
-    return md_table(["claim", "paper figure", "measure", "integrator"] +
-                    [f"necks {s.label()}" for s in st.necks] + ["across neck states"], body)
+            body.append(
+                [
+                    proto["claim"].replace("|", "\\|"),
+                    proto["figure"],
+                    f"{proto['measure_name']} (threshold {fmt(proto['threshold'])})".replace(
+                        "|", "\\|"
+                    ),
+                    integ,
+                ]
+                + [_cell(rs.get(s.name)).replace("|", "\\|") for s in st.necks]
+                + [dep[(key, integ)]]
+            )
+    return md_table(
+        ["claim", "paper figure", "measure", "integrator"]
+        + [f"necks {s.label()}" for s in st.necks]
+        + ["across neck states"],
+        body,
+    )
 
 
 _COLOURS = {HOLDS: "#2ca02c", FAILS: "#d62728", NOT_TESTED: "#7f7f7f"}
 
 
-def robustness_figure(records: Sequence[Mapping[str, Any]], st: Settings,
-                      path: str | Path) -> Path:
+def robustness_figure(records: Sequence[Mapping[str, Any]], st: Settings, path: str | Path) -> Path:
     """One panel per claim (at the high-force threshold 1 <|N_s|>): its measure in every seed,
     per neck state and integrator.
 
@@ -95,10 +107,9 @@ def robustness_figure(records: Sequence[Mapping[str, Any]], st: Settings,
     for cls, colour in _COLOURS.items():
         axes.flat[0].plot([], [], "o", color=colour, label=cls)
     axes.flat[0].legend(fontsize=7, title="verdict of the seed", title_fontsize=7)
-    for ax in list(axes.flat)[len(keys):]:
+    for ax in list(axes.flat)[len(keys) :]:
         ax.axis("off")
     return plots.save(fig, path)
-
 
 
 def section(md: str, st: Settings, out: Mapping[str, Any], png: Path, folder: Path) -> str:
@@ -110,30 +121,51 @@ def section(md: str, st: Settings, out: Mapping[str, Any], png: Path, folder: Pa
         rel = png.resolve().relative_to(folder.parent.resolve())
     except ValueError:
         rel = png.resolve()
-    L = ["## Robustness over packings", "",
-         f"The claims of Fig. 3-9 evaluated on many layers: {layer}, {seeds}, to "
-         f"t = {st.tend:g} s with a frame every {st.frame_dt:g} s, for the neck states " +
-         "; ".join(s.label() for s in st.necks) + ". A verdict is \"holds in k of n seeds\"; "
-         "the spread is that of the measure the verdict compares with its threshold "
-         "(median, interquartile range, range over the seeds where it is defined). Not tested: "
-         "the run could not decide the claim (or failed). Rows that need the 50-particle "
-         "benchmarks (Fig. 1, 2) or refined windows (`sinternet refine`: Fig. 6 dense, 7, 8) "
-         "are not stated here (the paper study has them for one layer).", ""]
+    L = [
+        "## Robustness over packings",
+        "",
+        f"The claims of Fig. 3-9 evaluated on many layers: {layer}, {seeds}, to "
+        f"t = {st.tend:g} s with a frame every {st.frame_dt:g} s, for the neck states "
+        + "; ".join(s.label() for s in st.necks)
+        + '. A verdict is "holds in k of n seeds"; '
+        "the spread is that of the measure the verdict compares with its threshold "
+        "(median, interquartile range, range over the seeds where it is defined). Not tested: "
+        "the run could not decide the claim (or failed). Rows that need the 50-particle "
+        "benchmarks (Fig. 1, 2) or refined windows (`sinternet refine`: Fig. 6 dense, 7, 8) "
+        "are not stated here (the paper study has them for one layer).",
+        "",
+    ]
     for s in st.necks:
         recs = [r for r in out["records"] if r["necks"] == s.name and r.get("packing")]
         if recs:
             c = [r["packing"]["contacts"] for r in recs]
             lo = min(r["packing"]["overlap_over_Rp"]["min"] for r in recs)
             hi = max(r["packing"]["overlap_over_Rp"]["max"] for r in recs)
-            L.append(f"- necks {s.name}: {min(c)}-{max(c)} initial contacts, overlaps "
-                     f"{fmt(lo)}-{fmt(hi)} R_p over the seeds")
-    L += ["", md, "", f"![robustness]({rel})", "",
-         f"Wall time: runs {out['run_wall_total']:.0f} s, analysis {out['analysis_wall_total']:.0f}"
-         f" s, the study {out['seconds']:.0f} s (cached runs cost nothing)."]
+            L.append(
+                f"- necks {s.name}: {min(c)}-{max(c)} initial contacts, overlaps "
+                f"{fmt(lo)}-{fmt(hi)} R_p over the seeds"
+            )
+    L += [
+        "",
+        md,
+        "",
+        f"![robustness]({rel})",
+        "",
+        f"Wall time: runs {out['run_wall_total']:.0f} s, analysis {out['analysis_wall_total']:.0f}"
+        f" s, the study {out['seconds']:.0f} s (cached runs cost nothing).",
+    ]
     if out.get("pending"):
-        L += ["", "Pending (no finished run yet, left out of the counts): " + "; ".join(
-            f"{r['necks']}/{r['integrator']}/seed {r['seed']}" for r in out["pending"])]
+        L += [
+            "",
+            "Pending (no finished run yet, left out of the counts): "
+            + "; ".join(f"{r['necks']}/{r['integrator']}/seed {r['seed']}" for r in out["pending"]),
+        ]
     if failed:
-        L += ["", "Failed runs: " + "; ".join(
-            f"{r['necks']}/{r['integrator']}/seed {r['seed']}: {r['error']}" for r in failed)]
+        L += [
+            "",
+            "Failed runs: "
+            + "; ".join(
+                f"{r['necks']}/{r['integrator']}/seed {r['seed']}: {r['error']}" for r in failed
+            ),
+        ]
     return "\n".join(L)

@@ -75,9 +75,21 @@ from sinternet_studies.transient_scales import (
 )
 
 __all__ = [
-    "AMIN", "INERTIA", "MASS_DIVISORS", "OD_FIXED_DTS", "REFERENCE_OD", "TRANSIENT_GAP_OVER_R",
-    "TRANSIENT_H0_OVER_R", "TRANSIENT_RADIUS", "Trace", "closing_mode_mass", "inertial_scales",
-    "run_three_discs", "study_transient", "three_discs", "transient_metrics",
+    "AMIN",
+    "INERTIA",
+    "MASS_DIVISORS",
+    "OD_FIXED_DTS",
+    "REFERENCE_OD",
+    "TRANSIENT_GAP_OVER_R",
+    "TRANSIENT_H0_OVER_R",
+    "TRANSIENT_RADIUS",
+    "Trace",
+    "closing_mode_mass",
+    "inertial_scales",
+    "run_three_discs",
+    "study_transient",
+    "three_discs",
+    "transient_metrics",
     "universal_transient",
 ]
 
@@ -85,16 +97,19 @@ __all__ = [
 #: check halves adaptive.  hfloor is small because 'gaps land' puts a new contact down with the
 #: overlap 0.1 x adaptive x hfloor x R_p, reached at the closing speed: the new neck starts that much
 #: late (measured in this study for coarser settings).
-REFERENCE_OD = {False: {"tol": 1e-12, "adaptive": 1e-3, "hfloor": 1e-7},
-                True: {"tol": 1e-12, "adaptive": 3e-3, "hfloor": 1e-7}}
+REFERENCE_OD = {
+    False: {"tol": 1e-12, "adaptive": 1e-3, "hfloor": 1e-7},
+    True: {"tol": 1e-12, "adaptive": 3e-3, "hfloor": 1e-7},
+}
 #: Fixed steps (s) of the overdamped integrator compared.
 OD_FIXED_DTS = (0.1, 1.0)
 #: Mass divisors of the explicit series: m = rule mass (dt = 1 s) / k, run at dt = 1 s / k.
 MASS_DIVISORS = {False: (1, 4, 16, 64, 256), True: (1, 16, 256)}
 
 
-def study_transient(output: str | Path = "report", fast: bool = False,
-                    log: Callable[[str], None] = print) -> dict[str, Any]:
+def study_transient(
+    output: str | Path = "report", fast: bool = False, log: Callable[[str], None] = print
+) -> dict[str, Any]:
     """Study: the new-contact transient of explicit DEM with mass scaling (three discs).
 
     Explicit DEM (``fix nve/sphere``) with masses m = m_1 / k (m_1: the stability-rule mass of
@@ -141,8 +156,10 @@ def study_transient(output: str | Path = "report", fast: bool = False,
     summary["free_chain"] = _free_chain(fast, log)
     write_csv(out / "transient_runs.csv", runs)
     write_traces(out / "transient_traces.csv", traces)
-    figs = [figure_curves(traces, ref, runs, window, out / "transient_curves.png").name,
-            figure_scaled(traces, ref, runs, uni, window, x, out / "transient_scaled.png").name]
+    figs = [
+        figure_curves(traces, ref, runs, window, out / "transient_curves.png").name,
+        figure_scaled(traces, ref, runs, uni, window, x, out / "transient_scaled.png").name,
+    ]
     summary["figures"] = figs
     summary["seconds"] = time.perf_counter() - t0
     write_json(out / "summary.json", summary)
@@ -157,8 +174,15 @@ def _probe(x: np.ndarray, r: np.ndarray) -> dict[str, float]:
     The window is many T of the heaviest explicit run (T from the necks' scales at contact).
     """
     R = TRANSIENT_RADIUS
-    probe = run_three_discs(x, r, integrator="overdamped", dt=1e-3, window=1.0,
-                            od={"tol": 1e-8, "adaptive": 0.03, "hfloor": 1e-3}, label="probe")
+    probe = run_three_discs(
+        x,
+        r,
+        integrator="overdamped",
+        dt=1e-3,
+        window=1.0,
+        od={"tol": 1e-8, "adaptive": 0.03, "hfloor": 1e-3},
+        label="probe",
+    )
     if not probe.ok:
         raise RuntimeError(f"transient: the three discs did not touch: {probe.message}")
     tc = probe.contact_time()
@@ -166,8 +190,7 @@ def _probe(x: np.ndarray, r: np.ndarray) -> dict[str, float]:
     c12 = physics.normal_viscosity(h12_c, R)
     m1 = rule_mass(1.0, c12, 2.0)
     mu1 = closing_mode_mass(x, m1)
-    return {"h12_c": h12_c, "c12": c12, "m1": m1,
-            "window": 15.0 * inertial_scales(mu1, R)["T"]}
+    return {"h12_c": h12_c, "c12": c12, "m1": m1, "window": 15.0 * inertial_scales(mu1, R)["T"]}
 
 
 def _od_label(od: Mapping[str, Any]) -> str:
@@ -175,28 +198,59 @@ def _od_label(od: Mapping[str, Any]) -> str:
     return "overdamped " + ", ".join(f"{k} {v:g}" for k, v in od.items())
 
 
-def _reference_runs(x: np.ndarray, r: np.ndarray, od_ref: Mapping[str, Any],
-                    od_tight: Mapping[str, Any], window: float, log: Callable[[str], None]
-                    ) -> tuple[Trace, Trace, list[dict[str, Any]]]:
+def _reference_runs(
+    x: np.ndarray,
+    r: np.ndarray,
+    od_ref: Mapping[str, Any],
+    od_tight: Mapping[str, Any],
+    window: float,
+    log: Callable[[str], None],
+) -> tuple[Trace, Trace, list[dict[str, Any]]]:
     """The overdamped reference, its tighter check, and their rows (each against the other)."""
-    ref = run_three_discs(x, r, integrator="overdamped", dt=1e-3, window=window, od=od_ref,
-                          label=_od_label(od_ref) + " (reference)")
-    tight = run_three_discs(x, r, integrator="overdamped", dt=1e-3, window=window, od=od_tight,
-                            label=_od_label(od_tight) + " (check)")
+    ref = run_three_discs(
+        x,
+        r,
+        integrator="overdamped",
+        dt=1e-3,
+        window=window,
+        od=od_ref,
+        label=_od_label(od_ref) + " (reference)",
+    )
+    tight = run_three_discs(
+        x,
+        r,
+        integrator="overdamped",
+        dt=1e-3,
+        window=window,
+        od=od_tight,
+        label=_od_label(od_tight) + " (check)",
+    )
     if not (ref.ok and tight.ok):
-        raise RuntimeError("transient: overdamped reference failed: "
-                           f"{ref.message or tight.message}")
+        raise RuntimeError(
+            f"transient: overdamped reference failed: {ref.message or tight.message}"
+        )
     log(f"transient: reference done (contact at {ref.contact_time():.4g} s)")
     runs: list[dict[str, Any]] = []
     for od_tr, od, other in ((ref, od_ref, tight), (tight, od_tight, ref)):
-        runs.append({"label": od_tr.label, "integrator": "overdamped", "series": "reference",
-                     **od, "dt": float("nan"), "status": od_tr.status, "steps": od_tr.steps,
-                     "wall": od_tr.wall, **transient_metrics(od_tr, other, window, None)})
+        runs.append(
+            {
+                "label": od_tr.label,
+                "integrator": "overdamped",
+                "series": "reference",
+                **od,
+                "dt": float("nan"),
+                "status": od_tr.status,
+                "steps": od_tr.steps,
+                "wall": od_tr.wall,
+                **transient_metrics(od_tr, other, window, None),
+            }
+        )
     return ref, tight, runs
 
 
-def _overdamped_series(x: np.ndarray, r: np.ndarray, window: float, ref: Trace,
-                       log: Callable[[str], None]) -> list[tuple[Trace, dict[str, Any]]]:
+def _overdamped_series(
+    x: np.ndarray, r: np.ndarray, window: float, ref: Trace, log: Callable[[str], None]
+) -> list[tuple[Trace, dict[str, Any]]]:
     """The overdamped integrator as it is used, against the reference.
 
     The driver's defaults (sinternet run, in.sinter), adaptive 0.03 with the fix's own defaults
@@ -206,31 +260,58 @@ def _overdamped_series(x: np.ndarray, r: np.ndarray, window: float, ref: Trace,
 
     R = TRANSIENT_RADIUS
     rc = RunConfig()
-    others = [("driver default", {"tol": rc.od_tol, "adaptive": rc.od_adaptive,
-                                  "hfloor": rc.od_hfloor}, 1e-3),
-              ("adaptive 0.03, the fix's defaults otherwise", {"adaptive": 0.03}, 1e-3)]
+    others = [
+        (
+            "driver default",
+            {"tol": rc.od_tol, "adaptive": rc.od_adaptive, "hfloor": rc.od_hfloor},
+            1e-3,
+        ),
+        ("adaptive 0.03, the fix's defaults otherwise", {"adaptive": 0.03}, 1e-3),
+    ]
     others += [(f"fixed dt {dt:g} s", {"tol": 1e-8}, dt) for dt in OD_FIXED_DTS]
     done = []
     for series, od, dt in others:
-        tr = run_three_discs(x, r, integrator="overdamped", dt=dt, window=window, od=od,
-                             label=f"{_od_label(od)} ({series})")
-        row = {"label": tr.label, "integrator": "overdamped", "series": series, **od,
-               "dt": dt if "adaptive" not in od else float("nan"), "status": tr.status,
-               "message": tr.message, "steps": tr.steps, "wall": tr.wall}
+        tr = run_three_discs(
+            x,
+            r,
+            integrator="overdamped",
+            dt=dt,
+            window=window,
+            od=od,
+            label=f"{_od_label(od)} ({series})",
+        )
+        row = {
+            "label": tr.label,
+            "integrator": "overdamped",
+            "series": series,
+            **od,
+            "dt": dt if "adaptive" not in od else float("nan"),
+            "status": tr.status,
+            "message": tr.message,
+            "steps": tr.steps,
+            "wall": tr.wall,
+        }
         if tr.ok:
             row.update(transient_metrics(tr, ref, window, None))
             k = np.flatnonzero(tr.h13 > 0)
             row["landing_overlap_over_R"] = float(tr.h13[k[0]] / R) if len(k) else float("nan")
-            row["landing_delay"] = float(tr.t[k[0]] - ref.contact_time()) if len(k) else \
-                float("nan")
+            row["landing_delay"] = (
+                float(tr.t[k[0]] - ref.contact_time()) if len(k) else float("nan")
+            )
         done.append((tr, row))
         log(f"transient: {tr.label}: {tr.status}")
     return done
 
 
-def _explicit_series(x: np.ndarray, r: np.ndarray, probe: Mapping[str, float], window: float,
-                     ref: Trace, fast: bool, log: Callable[[str], None]
-                     ) -> list[tuple[Trace, dict[str, Any]]]:
+def _explicit_series(
+    x: np.ndarray,
+    r: np.ndarray,
+    probe: Mapping[str, float],
+    window: float,
+    ref: Trace,
+    fast: bool,
+    log: Callable[[str], None],
+) -> list[tuple[Trace, dict[str, Any]]]:
     """Explicit DEM at m1 / k with dt = 1/k s, and at m1 with dt = 1/16 s, against the reference."""
     R = TRANSIENT_RADIUS
     m1, c12 = probe["m1"], probe["c12"]
@@ -238,15 +319,27 @@ def _explicit_series(x: np.ndarray, r: np.ndarray, probe: Mapping[str, float], w
     plan.append(("explicit m1, dt 1/16 s", m1, 1.0 / 16))
     done = []
     for label, mass, dt in plan:
-        tr = run_three_discs(x, r, integrator="explicit", mass=mass, dt=dt, window=window,
-                             label=label)
+        tr = run_three_discs(
+            x, r, integrator="explicit", mass=mass, dt=dt, window=window, label=label
+        )
         sc = inertial_scales(closing_mode_mass(x, mass), R)
-        row = {"label": label, "integrator": "explicit",
-               "series": "rule mass" if "m1/" in label else "fixed mass", "mass": mass, "dt": dt,
-               "status": tr.status, "message": tr.message, "steps": tr.steps, "wall": tr.wall,
-               "T": sc["T"], "H": sc["H"], "mu": sc["mu"], "tau_floor": sc["tau_floor"],
-               "dt_over_T": dt / sc["T"],
-               "dt_over_bound_contact": dt / physics.explicit_stable_dt(mass, c12, 2.0)}
+        row = {
+            "label": label,
+            "integrator": "explicit",
+            "series": "rule mass" if "m1/" in label else "fixed mass",
+            "mass": mass,
+            "dt": dt,
+            "status": tr.status,
+            "message": tr.message,
+            "steps": tr.steps,
+            "wall": tr.wall,
+            "T": sc["T"],
+            "H": sc["H"],
+            "mu": sc["mu"],
+            "tau_floor": sc["tau_floor"],
+            "dt_over_T": dt / sc["T"],
+            "dt_over_bound_contact": dt / physics.explicit_stable_dt(mass, c12, 2.0),
+        }
         if tr.ok:
             row.update(transient_metrics(tr, ref, window, sc))
         done.append((tr, row))
@@ -254,32 +347,54 @@ def _explicit_series(x: np.ndarray, r: np.ndarray, probe: Mapping[str, float], w
     return done
 
 
-def _summary(fast: bool, probe: Mapping[str, float], od_ref: Mapping[str, Any],
-             od_tight: Mapping[str, Any], ref: Trace, uni: Mapping[str, Any],
-             runs: list[dict[str, Any]]) -> dict[str, Any]:
+def _summary(
+    fast: bool,
+    probe: Mapping[str, float],
+    od_ref: Mapping[str, Any],
+    od_tight: Mapping[str, Any],
+    ref: Trace,
+    uni: Mapping[str, Any],
+    runs: list[dict[str, Any]],
+) -> dict[str, Any]:
     """The study's summary (without ``free_chain``, ``figures`` and ``seconds``)."""
     R = TRANSIENT_RADIUS
-    rule = sorted([q for q in runs if q.get("series") == "rule mass" and q["status"] == "ok"],
-                  key=lambda q: q["mass"])
-    slopes = {key: fit_slope([q["mass"] for q in rule], [q[key] for q in rule])
-              for key in ("dev_max", "s_release", "s_peak", "decay")}
+    rule = sorted(
+        [q for q in runs if q.get("series") == "rule mass" and q["status"] == "ok"],
+        key=lambda q: q["mass"],
+    )
+    slopes = {
+        key: fit_slope([q["mass"] for q in rule], [q[key] for q in rule])
+        for key in ("dev_max", "s_release", "s_peak", "decay")
+    }
     chk = runs[0]
-    return {"fast": fast, "geometry": {"R": R, "h0_over_R": TRANSIENT_H0_OVER_R,
-                                       "gap_over_R": TRANSIENT_GAP_OVER_R,
-                                       "anchor_middle": True, "amin": AMIN},
-            "m1": probe["m1"], "c12_contact": probe["c12"],
-            "h12_contact_over_R": probe["h12_c"] / R,
-            "window": probe["window"], "reference": od_ref, "check": od_tight,
-            "t_contact_reference": ref.contact_time(),
-            "reference_check": {k: chk.get(k) for k in ("dev_max", "lead_max", "N_abs_max",
-                                                        "t_contact_shift")},
-            "universal": {k: v for k, v in uni.items() if not isinstance(v, np.ndarray)},
-            "slopes": slopes, "runs": runs,
-            # the derived scales' own exponents, H ∝ m^(1/5) and T ∝ m^(3/5)
-            "predicted_slopes": {"dev_max": fit_slope([q["mass"] for q in rule],
-                                                      [q["H"] for q in rule]),
-                                 "time": fit_slope([q["mass"] for q in rule],
-                                                   [q["T"] for q in rule])}}
+    return {
+        "fast": fast,
+        "geometry": {
+            "R": R,
+            "h0_over_R": TRANSIENT_H0_OVER_R,
+            "gap_over_R": TRANSIENT_GAP_OVER_R,
+            "anchor_middle": True,
+            "amin": AMIN,
+        },
+        "m1": probe["m1"],
+        "c12_contact": probe["c12"],
+        "h12_contact_over_R": probe["h12_c"] / R,
+        "window": probe["window"],
+        "reference": od_ref,
+        "check": od_tight,
+        "t_contact_reference": ref.contact_time(),
+        "reference_check": {
+            k: chk.get(k) for k in ("dev_max", "lead_max", "N_abs_max", "t_contact_shift")
+        },
+        "universal": {k: v for k, v in uni.items() if not isinstance(v, np.ndarray)},
+        "slopes": slopes,
+        "runs": runs,
+        # the derived scales' own exponents, H ∝ m^(1/5) and T ∝ m^(3/5)
+        "predicted_slopes": {
+            "dev_max": fit_slope([q["mass"] for q in rule], [q["H"] for q in rule]),
+            "time": fit_slope([q["mass"] for q in rule], [q["T"] for q in rule]),
+        },
+    }
 
 
 def _free_chain(fast: bool, log: Callable[[str], None]) -> dict[str, Any]:
@@ -298,21 +413,52 @@ def _free_chain(fast: bool, log: Callable[[str], None]) -> dict[str, Any]:
         return gap, ang
 
     rows = []
-    for k in ((1, 16, 256) if fast else (1, 4, 16, 64, 256, 1024)):
+    for k in (1, 16, 256) if fast else (1, 4, 16, 64, 256, 1024):
         res = simulate(x, r, mass=m1 / k, dt=0.5 / k, times=[T], amin=AMIN, checks=2)
         if res.ok:
             g, a = geometry(res.snapshots[-1].pos)
-            rows.append({"integrator": "explicit", "mass": m1 / k, "dt": 0.5 / k, "gap13_over_R": g,
-                         "angle_deg": a, "status": res.status})
+            rows.append(
+                {
+                    "integrator": "explicit",
+                    "mass": m1 / k,
+                    "dt": 0.5 / k,
+                    "gap13_over_R": g,
+                    "angle_deg": a,
+                    "status": res.status,
+                }
+            )
         else:
-            rows.append({"integrator": "explicit", "mass": m1 / k, "dt": 0.5 / k,
-                         "status": res.status, "message": res.message})
+            rows.append(
+                {
+                    "integrator": "explicit",
+                    "mass": m1 / k,
+                    "dt": 0.5 / k,
+                    "status": res.status,
+                    "message": res.message,
+                }
+            )
     for A in (1e-2, 3e-3):
-        res = simulate(x, r, mass=1.0, dt=1e-3, times=[T], integrator="overdamped",
-                       od={"tol": 1e-12, "adaptive": A, "hfloor": 1e-3}, amin=AMIN, checks=1)
+        res = simulate(
+            x,
+            r,
+            mass=1.0,
+            dt=1e-3,
+            times=[T],
+            integrator="overdamped",
+            od={"tol": 1e-12, "adaptive": A, "hfloor": 1e-3},
+            amin=AMIN,
+            checks=1,
+        )
         g, a = geometry(res.snapshots[-1].pos) if res.ok else (float("nan"), float("nan"))
-        rows.append({"integrator": "overdamped", "adaptive": A, "gap13_over_R": g,
-                     "angle_deg": a, "status": res.status})
+        rows.append(
+            {
+                "integrator": "overdamped",
+                "adaptive": A,
+                "gap13_over_R": g,
+                "angle_deg": a,
+                "status": res.status,
+            }
+        )
     ex = [q for q in rows if q["integrator"] == "explicit" and q["status"] == "ok"]
     od = [q for q in rows if q["integrator"] == "overdamped" and q["status"] == "ok"]
     # Richardson-style estimate of the m -> 0 limit from the two lightest runs (error ~ m^p,
@@ -323,7 +469,12 @@ def _free_chain(fast: bool, log: Callable[[str], None]) -> dict[str, Any]:
         d1, d2 = g[1] - g[0], g[2] - g[1]
         lim = g[2] + d2 * (d2 / d1) / (1 - d2 / d1) if d1 != 0 and 0 < d2 / d1 < 1 else g[2]
     log("transient: free chain done")
-    return {"T": T, "rows": rows, "explicit_limit_gap13_over_R": lim,
-            "overdamped_gap13_over_R": od[-1]["gap13_over_R"] if od else float("nan"),
-            "overdamped_change_with_A": abs(od[0]["gap13_over_R"] - od[-1]["gap13_over_R"])
-            if len(od) == 2 else float("nan")}
+    return {
+        "T": T,
+        "rows": rows,
+        "explicit_limit_gap13_over_R": lim,
+        "overdamped_gap13_over_R": od[-1]["gap13_over_R"] if od else float("nan"),
+        "overdamped_change_with_A": abs(od[0]["gap13_over_R"] - od[-1]["gap13_over_R"])
+        if len(od) == 2
+        else float("nan"),
+    }

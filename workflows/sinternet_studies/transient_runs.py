@@ -78,41 +78,76 @@ class Trace:
         return self.t[sel] - tc, self.h13[sel], self.N13[sel]
 
 
-def _script(x: np.ndarray, radii: np.ndarray, integrator: str, mass: float, dt: float,
-            od: Mapping[str, Any] | None, amin: float, anchor_middle: bool,
-            m: Material) -> str:
+def _script(
+    x: np.ndarray,
+    radii: np.ndarray,
+    integrator: str,
+    mass: float,
+    dt: float,
+    od: Mapping[str, Any] | None,
+    amin: float,
+    anchor_middle: bool,
+    m: Material,
+) -> str:
     """The LAMMPS input of :func:`run_three_discs` up to the first ``run`` (same parameters)."""
     R = float(radii.max())
     half = 6.0 * R
-    lines = ["units si", "dimension 2", "atom_style sphere", "comm_modify vel yes",
-             "boundary f f p", "atom_modify map array",
-             f"region box block {_f(-half)} {_f(half)} {_f(-half)} {_f(half)} {_f(-2 * R)} "
-             f"{_f(2 * R)}", "create_box 1 box"]
+    lines = [
+        "units si",
+        "dimension 2",
+        "atom_style sphere",
+        "comm_modify vel yes",
+        "boundary f f p",
+        "atom_modify map array",
+        f"region box block {_f(-half)} {_f(half)} {_f(-half)} {_f(half)} {_f(-2 * R)} {_f(2 * R)}",
+        "create_box 1 box",
+    ]
     lines += [f"create_atoms 1 single {_f(p[0])} {_f(p[1])} 0.0 units box" for p in x]
     lines += [f"set atom {k + 1} diameter {_f(2 * radii[k])}" for k in range(len(radii))]
-    lines += [f"set group all mass {_f(mass)}",
-              f"pair_style sinter/coble amin {_f(amin)}", f"pair_coeff * * {m.pair_coeff_args()}",
-              f"neighbor {_f(0.1 * R)} bin", "neigh_modify delay 0 every 1 check yes",
-              "group mobile id 1 3" if anchor_middle else "group mobile id 1 2 3",
-              f"timestep {_f(dt)}"]
+    lines += [
+        f"set group all mass {_f(mass)}",
+        f"pair_style sinter/coble amin {_f(amin)}",
+        f"pair_coeff * * {m.pair_coeff_args()}",
+        f"neighbor {_f(0.1 * R)} bin",
+        "neigh_modify delay 0 every 1 check yes",
+        "group mobile id 1 3" if anchor_middle else "group mobile id 1 2 3",
+        f"timestep {_f(dt)}",
+    ]
     if integrator == "explicit":
         lines.append("fix integrate mobile nve/sphere")
     else:
         kw = " ".join(f"{k} {v}" for k, v in {**STUDY_OD_DEFAULTS, **(od or {})}.items())
         lines.append(f"fix integrate mobile sinter/overdamped {kw}")
-    lines += ["fix twod all enforce2d",
-              "compute ids all property/local patom1 patom2 cutoff radius",
-              "compute pc all pair/local p1 p4 cutoff radius",
-              "variable speed atom sqrt(vx*vx+vy*vy)", "compute vmax all reduce max v_speed",
-              "thermo_style custom step time dt c_vmax", "thermo_modify norm no", "thermo 0"]
+    lines += [
+        "fix twod all enforce2d",
+        "compute ids all property/local patom1 patom2 cutoff radius",
+        "compute pc all pair/local p1 p4 cutoff radius",
+        "variable speed atom sqrt(vx*vx+vy*vy)",
+        "compute vmax all reduce max v_speed",
+        "thermo_style custom step time dt c_vmax",
+        "thermo_modify norm no",
+        "thermo 0",
+    ]
     return "\n".join(lines)
 
 
-def run_three_discs(x: np.ndarray, radii: np.ndarray, *, integrator: str, mass: float = 1.0,
-                    dt: float, window: float, od: Mapping[str, Any] | None = None,
-                    amin: float = AMIN, anchor_middle: bool = True, label: str = "",
-                    t_max: float = 5e3, s_first: float = 1e-3, growth: float = 1.04,
-                    m: Material = COPPER) -> Trace:
+def run_three_discs(
+    x: np.ndarray,
+    radii: np.ndarray,
+    *,
+    integrator: str,
+    mass: float = 1.0,
+    dt: float,
+    window: float,
+    od: Mapping[str, Any] | None = None,
+    amin: float = AMIN,
+    anchor_middle: bool = True,
+    label: str = "",
+    t_max: float = 5e3,
+    s_first: float = 1e-3,
+    growth: float = 1.04,
+    m: Material = COPPER,
+) -> Trace:
     """Run the three discs until ``window`` s after 1-3 touch, sampling densely around it.
 
     Sampling: every ``t_max / 2000`` s while the gap is wider than 2 % of the initial one, then
@@ -152,8 +187,12 @@ def run_three_discs(x: np.ndarray, radii: np.ndarray, *, integrator: str, mass: 
     from lammps import LMP_SIZE_ROWS, LMP_STYLE_LOCAL, LMP_TYPE_ARRAY
 
     R = float(radii.max())
-    tr = Trace(label=label, integrator=integrator,
-               mass=mass if integrator == "explicit" else float("nan"), dt=dt)
+    tr = Trace(
+        label=label,
+        integrator=integrator,
+        mass=mass if integrator == "explicit" else float("nan"),
+        dt=dt,
+    )
     gap0 = -(2 * R - float(np.linalg.norm(x[0] - x[2])))
     lmp = open_lammps()
     run = _Sampler(lmp, tr, R, (LMP_SIZE_ROWS, LMP_STYLE_LOCAL, LMP_TYPE_ARRAY))
@@ -228,10 +267,16 @@ class _Sampler:
         h12 = 2 * R - float(np.linalg.norm(xs[0] - xs[1]))
         n13 = float("nan")
         if lmp.extract_compute("pc", LMP_STYLE_LOCAL, LMP_SIZE_ROWS):
-            pairs = np.array(lmp.numpy.extract_compute("ids", LMP_STYLE_LOCAL, LMP_TYPE_ARRAY),
-                             dtype=float).reshape(-1, 2).astype(int)
-            vals = np.array(lmp.numpy.extract_compute("pc", LMP_STYLE_LOCAL, LMP_TYPE_ARRAY),
-                            dtype=float).reshape(-1, 2)
+            pairs = (
+                np.array(
+                    lmp.numpy.extract_compute("ids", LMP_STYLE_LOCAL, LMP_TYPE_ARRAY), dtype=float
+                )
+                .reshape(-1, 2)
+                .astype(int)
+            )
+            vals = np.array(
+                lmp.numpy.extract_compute("pc", LMP_STYLE_LOCAL, LMP_TYPE_ARRAY), dtype=float
+            ).reshape(-1, 2)
             hit = [k for k in range(len(pairs)) if sorted(pairs[k]) == [1, 3]]
             if hit:
                 n13 = float(vals[hit[0], 0])
@@ -275,9 +320,14 @@ class _Sampler:
         return None
 
 
-def transient_metrics(tr: Trace, ref: Trace, window: float, scales: Mapping[str, float] | None,
-                      radius: float = TRANSIENT_RADIUS, m: Material = COPPER
-                      ) -> dict[str, float]:
+def transient_metrics(
+    tr: Trace,
+    ref: Trace,
+    window: float,
+    scales: Mapping[str, float] | None,
+    radius: float = TRANSIENT_RADIUS,
+    m: Material = COPPER,
+) -> dict[str, float]:
     """Measures of a run's new-contact transient against a reference run.
 
     Both runs are aligned on their own contact times (s = t - t_c), so that the transient of
@@ -311,8 +361,10 @@ def transient_metrics(tr: Trace, ref: Trace, window: float, scales: Mapping[str,
     sr, hr, _ = ref.after_contact()
     keep = s <= window
     s, h, N = s[keep], h[keep], N[keep]
-    out: dict[str, float] = {"t_contact": tr.contact_time(),
-                             "t_contact_shift": tr.contact_time() - ref.contact_time()}
+    out: dict[str, float] = {
+        "t_contact": tr.contact_time(),
+        "t_contact_shift": tr.contact_time() - ref.contact_time(),
+    }
     if len(s) < 3 or len(sr) < 3:
         return {**out, "dev_max": float("nan"), "lead_max": float("nan")}
     h_ref = np.interp(s, sr, hr)
@@ -325,16 +377,23 @@ def transient_metrics(tr: Trace, ref: Trace, window: float, scales: Mapping[str,
     kp = int(np.argmax(n)) if len(n) else 0
     release = sn[np.argmax(n >= 0.0)] if np.any(n >= 0.0) else float("nan")
     after = np.flatnonzero((sn > sn[kp]) & (n <= n[kp] / math.e)) if len(n) else []
-    out.update({"dev_max": float(np.abs(dev[k]) / h_end), "s_dev_max": float(s[k]),
-                "dev_sign": float(np.sign(dev[k])),
-                "lead_max": float(max(0.0, dev.max()) / h_end),
-                "h_ref_window": h_end, "h_window": float(np.interp(window, s, h)),
-                "N_min": float(n.min()) if len(n) else float("nan"),
-                "N_peak": float(n[kp]) if len(n) else float("nan"),
-                "N_abs_max": float(np.abs(n).max()) if len(n) else float("nan"),
-                "s_release": float(release), "s_peak": float(sn[kp]) if len(n) else float("nan"),
-                "decay": float(sn[after[0]] - sn[kp]) if len(after) else float("nan"),
-                "sign_changes": float(sign_changes(n, 1e-3)) if len(n) else float("nan")})
+    out.update(
+        {
+            "dev_max": float(np.abs(dev[k]) / h_end),
+            "s_dev_max": float(s[k]),
+            "dev_sign": float(np.sign(dev[k])),
+            "lead_max": float(max(0.0, dev.max()) / h_end),
+            "h_ref_window": h_end,
+            "h_window": float(np.interp(window, s, h)),
+            "N_min": float(n.min()) if len(n) else float("nan"),
+            "N_peak": float(n[kp]) if len(n) else float("nan"),
+            "N_abs_max": float(np.abs(n).max()) if len(n) else float("nan"),
+            "s_release": float(release),
+            "s_peak": float(sn[kp]) if len(n) else float("nan"),
+            "decay": float(sn[after[0]] - sn[kp]) if len(after) else float("nan"),
+            "sign_changes": float(sign_changes(n, 1e-3)) if len(n) else float("nan"),
+        }
+    )
     if scales:
         T = scales["T"]
         for key in ("s_release", "s_peak", "decay", "s_dev_max"):

@@ -36,8 +36,11 @@ TRANSIENT_GAP_OVER_R = 5e-3
 INERTIA = 0.4
 
 
-def three_discs(radius: float = TRANSIENT_RADIUS, h0_over_R: float = TRANSIENT_H0_OVER_R,
-                gap_over_R: float = TRANSIENT_GAP_OVER_R) -> tuple[np.ndarray, np.ndarray]:
+def three_discs(
+    radius: float = TRANSIENT_RADIUS,
+    h0_over_R: float = TRANSIENT_H0_OVER_R,
+    gap_over_R: float = TRANSIENT_GAP_OVER_R,
+) -> tuple[np.ndarray, np.ndarray]:
     """Discs 1-2-3 with two necks of overlap ``h0`` and a gap between discs 1 and 3.
 
     Parameters
@@ -56,8 +59,13 @@ def three_discs(radius: float = TRANSIENT_RADIUS, h0_over_R: float = TRANSIENT_H
     """
     d = 2 * radius - h0_over_R * radius
     half = math.asin((2 * radius + gap_over_R * radius) / (2 * d))
-    x = np.array([[-d * math.sin(half), -d * math.cos(half)], [0.0, 0.0],
-                  [d * math.sin(half), -d * math.cos(half)]])
+    x = np.array(
+        [
+            [-d * math.sin(half), -d * math.cos(half)],
+            [0.0, 0.0],
+            [d * math.sin(half), -d * math.cos(half)],
+        ]
+    )
     return x, np.full(3, radius)
 
 
@@ -90,8 +98,9 @@ def closing_mode_mass(x: np.ndarray, mass: float, inertia: float = INERTIA) -> f
     return (1.0 + inertia) * mass / (2.0 * cos**2)
 
 
-def inertial_scales(mu: float, radius: float = TRANSIENT_RADIUS, amin: float = AMIN,
-                    m: Material = COPPER) -> dict[str, float]:
+def inertial_scales(
+    mu: float, radius: float = TRANSIENT_RADIUS, amin: float = AMIN, m: Material = COPPER
+) -> dict[str, float]:
     """Time and length scales of a new contact of effective mass ``mu``.
 
     Parameters
@@ -116,8 +125,15 @@ def inertial_scales(mu: float, radius: float = TRANSIENT_RADIUS, amin: float = A
     kappa = math.pi * radius**2 / (2.0 * physics.delta_b(m))
     T = (mu**3 / (kappa * fs**2)) ** 0.2
     c_floor = physics.normal_viscosity(0.5 * amin**2 * radius, radius, m)
-    return {"mu": mu, "kappa": kappa, "F_s": fs, "T": T, "H": fs * T**2 / mu,
-            "tau_floor": mu / c_floor, "c_floor": c_floor}
+    return {
+        "mu": mu,
+        "kappa": kappa,
+        "F_s": fs,
+        "T": T,
+        "H": fs * T**2 / mu,
+        "tau_floor": mu / c_floor,
+        "c_floor": c_floor,
+    }
 
 
 def universal_transient(tau_max: float = 40.0) -> dict[str, Any]:
@@ -138,20 +154,35 @@ def universal_transient(tau_max: float = 40.0) -> dict[str, Any]:
     """
     from scipy.integrate import solve_ivp
 
-    sol = solve_ivp(lambda t, u: [u[1], 1.0 - u[0] ** 2 * u[1]], (0.0, tau_max), [0.0, 0.0],
-                    rtol=1e-10, atol=1e-12, dense_output=True)
-    tau = np.unique(np.concatenate([np.linspace(0.0, 10.0, 20001),
-                                    np.geomspace(10.0, tau_max, 2000)]))
+    sol = solve_ivp(
+        lambda t, u: [u[1], 1.0 - u[0] ** 2 * u[1]],
+        (0.0, tau_max),
+        [0.0, 0.0],
+        rtol=1e-10,
+        atol=1e-12,
+        dense_output=True,
+    )
+    tau = np.unique(
+        np.concatenate([np.linspace(0.0, 10.0, 20001), np.geomspace(10.0, tau_max, 2000)])
+    )
     y, yp = sol.sol(tau)
     N = y**2 * yp - 1.0
     y_qs = np.cbrt(3.0 * tau)
     k = int(np.argmax(N))
     release = tau[np.argmax(N >= 0.0)]
     after = np.flatnonzero((tau > tau[k]) & (N <= N[k] / math.e))
-    return {"tau": tau, "y": y, "N": N, "y_qs": y_qs, "tau_release": float(release),
-            "N_peak": float(N[k]), "tau_peak": float(tau[k]),
-            "tau_decay": float(tau[after[0]] - tau[k]) if len(after) else float("nan"),
-            "lag_max": float(np.max(y_qs - y)), "sign_changes": sign_changes(N)}
+    return {
+        "tau": tau,
+        "y": y,
+        "N": N,
+        "y_qs": y_qs,
+        "tau_release": float(release),
+        "N_peak": float(N[k]),
+        "tau_peak": float(tau[k]),
+        "tau_decay": float(tau[after[0]] - tau[k]) if len(after) else float("nan"),
+        "lag_max": float(np.max(y_qs - y)),
+        "sign_changes": sign_changes(N),
+    }
 
 
 def sign_changes(N: np.ndarray, floor: float = 1e-6) -> int:

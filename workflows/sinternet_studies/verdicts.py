@@ -86,5 +86,8 @@ def depends_on_inertia(explicit: str, overdamped: str) -> str:
             return f"cannot tell: {' and '.join(missing)} {cls}"
     if a == b:
         return "no: holds in both" if a == HOLDS else "no: fails in both"
-    return ("yes: holds with explicit DEM only" if a == HOLDS
-            else "yes: holds with the overdamped integrator only")
+    return (
+        "yes: holds with explicit DEM only"
+        if a == HOLDS
+        else "yes: holds with the overdamped integrator only"
+    )

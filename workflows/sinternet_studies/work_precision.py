@@ -44,16 +44,30 @@ from sinternet_studies.work_precision_two import (
 _section_layer500 = section_layer500
 
 __all__ = [
-    "DTS", "FIXED_MASSES", "LAYER500_COMMAND", "LAYER500_FILE", "TIMES_FAST", "TIMES_FULL",
-    "TWO_H0_OVER_R", "TWO_RADIUS", "layer500_figure", "layer500_part", "layer500_rows",
-    "rewrite_work_precision_section", "study_work_precision", "two_particle_lag",
+    "DTS",
+    "FIXED_MASSES",
+    "LAYER500_COMMAND",
+    "LAYER500_FILE",
+    "TIMES_FAST",
+    "TIMES_FULL",
+    "TWO_H0_OVER_R",
+    "TWO_RADIUS",
+    "layer500_figure",
+    "layer500_part",
+    "layer500_rows",
+    "rewrite_work_precision_section",
+    "study_work_precision",
+    "two_particle_lag",
     "two_particles",
 ]
 
 
-def study_work_precision(output: str | Path = "report", fast: bool = False,
-                         log: Callable[[str], None] = print,
-                         results: str | Path | None = None) -> dict[str, Any]:
+def study_work_precision(
+    output: str | Path = "report",
+    fast: bool = False,
+    log: Callable[[str], None] = print,
+    results: str | Path | None = None,
+) -> dict[str, Any]:
     """Study 1: error against wall time (two particles; 50-particle benchmarks).
 
     Parameters
@@ -102,14 +116,19 @@ def rewrite_work_precision_section(output: str | Path = "report") -> Path:
         two[key] = {float(k): v for k, v in summ[key].items()}
     bench = dict(summ["benchmarks"])
     bench["rows"] = read_csv(out / "benchmarks50.csv")
-    (out / "section.md").write_text(_section_work_precision(two, bench, bool(summ["fast"]),
-                                                            summ.get("layer500")))
+    (out / "section.md").write_text(
+        _section_work_precision(two, bench, bool(summ["fast"]), summ.get("layer500"))
+    )
     write_index(output)
     return out / "section.md"
 
 
-def _section_work_precision(two: Mapping[str, Any], bench: Mapping[str, Any], fast: bool,
-                            layer: Mapping[str, Any] | None = None) -> str:
+def _section_work_precision(
+    two: Mapping[str, Any],
+    bench: Mapping[str, Any],
+    fast: bool,
+    layer: Mapping[str, Any] | None = None,
+) -> str:
     """The study's Markdown section: the two-particle, 50-particle and 500-particle parts."""
     L = section_two(two, fast) + section_benchmarks(bench)
     if layer is not None:

@@ -43,8 +43,20 @@ from sinternet.dumps.pairing import find_dumps, paired_frames, run_timestep
 from sinternet.dumps.text import TextFrame, open_text, read_text_frames, truncate_dump
 
 __all__ = [
-    "AtomDumpReader", "AtomFrame", "CONTACT_COLUMNS", "ContactFrame", "LocalDumpReader",
-    "OPTIONAL_ATOM_COLUMNS", "RAW_CONTACT_COLUMNS", "REQUIRED_ATOM_COLUMNS", "TextFrame",
-    "TruncatedFrameWarning", "find_dumps", "open_text", "paired_frames", "read_text_frames",
-    "run_timestep", "truncate_dump",
+    "AtomDumpReader",
+    "AtomFrame",
+    "CONTACT_COLUMNS",
+    "ContactFrame",
+    "LocalDumpReader",
+    "OPTIONAL_ATOM_COLUMNS",
+    "RAW_CONTACT_COLUMNS",
+    "REQUIRED_ATOM_COLUMNS",
+    "TextFrame",
+    "TruncatedFrameWarning",
+    "find_dumps",
+    "open_text",
+    "paired_frames",
+    "read_text_frames",
+    "run_timestep",
+    "truncate_dump",
 ]

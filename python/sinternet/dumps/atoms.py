@@ -83,7 +83,7 @@ def _scan_lines(path: Path) -> tuple[int, bool, set[int]]:
                 end = buf.find(b"\n", k + len(key))
                 if end < 0:
                     break  # the count continues in the next chunk
-                counts.add(int(buf[k + len(key):end]))
+                counts.add(int(buf[k + len(key) : end]))
                 pos = end
             else:
                 k = max(pos, len(buf) - len(key))
@@ -130,7 +130,9 @@ class AtomDumpReader:
         self.columns = head[8].split()[2:]
         for col in REQUIRED_ATOM_COLUMNS:
             if col not in self.columns:
-                raise UserError(f"{self.path.name}: column '{col}' missing from '{head[8].strip()}'")
+                raise UserError(
+                    f"{self.path.name}: column '{col}' missing from '{head[8].strip()}'"
+                )
         nlines, ends_nl, counts = _scan_lines(self.path)
         if len(counts) > 1:
             raise UserError(
@@ -159,8 +161,9 @@ class AtomDumpReader:
             with warnings.catch_warnings():
                 # masses/types guessed by the topology parser: irrelevant here
                 warnings.simplefilter("ignore")
-                u = mda.Universe(str(self.path), format="LAMMPSDUMP", additional_columns=extra,
-                                 dt=1.0)
+                u = mda.Universe(
+                    str(self.path), format="LAMMPSDUMP", additional_columns=extra, dt=1.0
+                )
             ids = np.sort(np.asarray(u.atoms.ids, dtype=np.int64))
             if np.any(np.diff(ids) == 0):
                 raise UserError(f"{self.path.name}: duplicate atom ids")
@@ -172,7 +175,9 @@ class AtomDumpReader:
                 lo = self.box_lo
                 box = np.stack([lo, lo + np.asarray(ts.dimensions[:3], dtype=np.float64)], axis=1)
                 yield AtomFrame(
-                    step=int(ts.data["step"]), box=box, ids=ids,
+                    step=int(ts.data["step"]),
+                    box=box,
+                    ids=ids,
                     pos=ts.positions[:, :2].astype(np.float64) + lo[:2],
                     radius=np.array(ts.data["radius"], dtype=np.float64),
                     vel=ts.velocities[:, :2].astype(np.float64) if has_v else None,
@@ -184,6 +189,7 @@ class AtomDumpReader:
             raise UserError(f"{self.path.name}: cannot read per-atom frame: {exc}") from None
         if self.truncated:
             warnings.warn(
-                f"{self.path.name}: last frame is truncated; skipped", TruncatedFrameWarning,
+                f"{self.path.name}: last frame is truncated; skipped",
+                TruncatedFrameWarning,
                 stacklevel=2,
             )

@@ -24,7 +24,14 @@ from sinternet.errors import UserError
 CONTACT_COLUMNS: tuple[str, ...] = ("id1", "id2", "r", "N_s", "T_s", "a", "h", "hdot")
 #: The raw ``dump local`` names (without ``dump_modify colname``) for :data:`CONTACT_COLUMNS`.
 RAW_CONTACT_COLUMNS: tuple[str, ...] = (
-    "c_ids[1]", "c_ids[2]", "c_pc[1]", "c_pc[2]", "c_pc[3]", "c_pc[4]", "c_pc[5]", "c_pc[6]",
+    "c_ids[1]",
+    "c_ids[2]",
+    "c_pc[1]",
+    "c_pc[2]",
+    "c_pc[3]",
+    "c_pc[4]",
+    "c_pc[5]",
+    "c_pc[6]",
 )
 
 
@@ -112,7 +119,8 @@ class LocalDumpReader:
         self.truncated = True
         warnings.warn(
             f"{self.path.name}: last frame (step {step}) is truncated; skipped",
-            TruncatedFrameWarning, stacklevel=3,
+            TruncatedFrameWarning,
+            stacklevel=3,
         )
 
     def _frames(self) -> Iterator[ContactFrame]:
@@ -190,8 +198,9 @@ class LocalDumpReader:
             raise UserError(f"{self.path.name}: no frame found")
 
 
-def _contact_frame(step: int, time: float, box: np.ndarray, data: np.ndarray,
-                   index: dict[str, int]) -> ContactFrame:
+def _contact_frame(
+    step: int, time: float, box: np.ndarray, data: np.ndarray, index: dict[str, int]
+) -> ContactFrame:
     a = data[:, index["id1"]].astype(np.int64)
     b = data[:, index["id2"]].astype(np.int64)
     id1, id2 = np.minimum(a, b), np.maximum(a, b)

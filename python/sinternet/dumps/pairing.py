@@ -59,9 +59,12 @@ def run_timestep(run_dir: str | Path) -> float | None:
     return None
 
 
-def paired_frames(atoms_path: str | Path | AtomDumpReader,
-                  contacts_path: str | Path | LocalDumpReader, *,
-                  dt: float | None = None) -> Iterator[tuple[AtomFrame, ContactFrame]]:
+def paired_frames(
+    atoms_path: str | Path | AtomDumpReader,
+    contacts_path: str | Path | LocalDumpReader,
+    *,
+    dt: float | None = None,
+) -> Iterator[tuple[AtomFrame, ContactFrame]]:
     """Yield ``(AtomFrame, ContactFrame)`` pairs with the same timestep, in order.
 
     Parameters
@@ -80,23 +83,28 @@ def paired_frames(atoms_path: str | Path | AtomDumpReader,
         ends in a truncated frame, the other's frames beyond it are dropped with a warning.
     """
     atoms = atoms_path if isinstance(atoms_path, AtomDumpReader) else AtomDumpReader(atoms_path)
-    contacts = (contacts_path if isinstance(contacts_path, LocalDumpReader)
-                else LocalDumpReader(contacts_path, dt=dt))
+    contacts = (
+        contacts_path
+        if isinstance(contacts_path, LocalDumpReader)
+        else LocalDumpReader(contacts_path, dt=dt)
+    )
     ia, ic = iter(atoms), iter(contacts)
     warned_time = False
     while True:
         fa = next(ia, None)
         fc = next(ic, None)
         if fa is None or fc is None:
-            rest, other, name, rname = (fc, ic, atoms, contacts) if fa is None else \
-                (fa, ia, contacts, atoms)
+            rest, other, name, rname = (
+                (fc, ic, atoms, contacts) if fa is None else (fa, ia, contacts, atoms)
+            )
             if rest is None:
                 return
             if name.truncated:
                 n_extra = 1 + sum(1 for _ in other)
                 warnings.warn(
                     f"{name.path.name} ends early (truncated); {n_extra} trailing frame(s) of "
-                    f"{rname.path.name} from step {rest.step} skipped", TruncatedFrameWarning,
+                    f"{rname.path.name} from step {rest.step} skipped",
+                    TruncatedFrameWarning,
                     stacklevel=2,
                 )
                 return

@@ -40,8 +40,11 @@ class TextFrame:
         return self.data[:, self.columns.index(name)]
 
 
-def read_text_frames(path: str | os.PathLike, keep: Callable[[int, float | None], bool]
-                     = lambda s, t: True, stop_after: int | None = None) -> list[TextFrame]:
+def read_text_frames(
+    path: str | os.PathLike,
+    keep: Callable[[int, float | None], bool] = lambda s, t: True,
+    stop_after: int | None = None,
+) -> list[TextFrame]:
     """Frames of a per-atom or local dump (``.gz`` too) for which ``keep(step, time)`` holds.
 
     A frame repeated with the same step keeps the later copy; reading stops after the first
@@ -70,7 +73,7 @@ def read_text_frames(path: str | os.PathLike, keep: Callable[[int, float | None]
             if stop_after is not None and step > stop_after:
                 break
             if keep(step, t):
-                data = (np.loadtxt(rows, ndmin=2) if n else np.zeros((0, len(cols))))
+                data = np.loadtxt(rows, ndmin=2) if n else np.zeros((0, len(cols)))
                 frames[step] = TextFrame(step, t, cols, data.reshape(n, len(cols)))
     return [frames[s] for s in sorted(frames)]
 

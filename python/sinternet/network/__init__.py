@@ -30,7 +30,23 @@ from sinternet.network.polygons import (
 from sinternet.network.tracking import PolygonTracker
 
 __all__ = [
-    "Chains", "Faces", "OpenPolygons", "OverlapTracker", "Ring", "PolygonTracker", "contact_keys", "contact_rows", "force_chains",
-    "force_rings", "frame_graph", "high_force_mask", "lens_area", "mean_abs", "new_contacts",
-    "open_polygons", "planar_faces", "planarize", "pore_areas",
+    "Chains",
+    "Faces",
+    "OpenPolygons",
+    "OverlapTracker",
+    "Ring",
+    "PolygonTracker",
+    "contact_keys",
+    "contact_rows",
+    "force_chains",
+    "force_rings",
+    "frame_graph",
+    "high_force_mask",
+    "lens_area",
+    "mean_abs",
+    "new_contacts",
+    "open_polygons",
+    "planar_faces",
+    "planarize",
+    "pore_areas",
 ]

@@ -113,9 +113,16 @@ class OverlapTracker:
     _prev_members: list[np.ndarray] = field(default_factory=list)
     _prev_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
-    def update(self, frame: int, step: int, time: float, members: list[np.ndarray],
-               sizes: np.ndarray | None = None, values: np.ndarray | None = None,
-               signs: np.ndarray | None = None) -> np.ndarray:
+    def update(
+        self,
+        frame: int,
+        step: int,
+        time: float,
+        members: list[np.ndarray],
+        sizes: np.ndarray | None = None,
+        values: np.ndarray | None = None,
+        signs: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Match the structures of a new frame against the previous one.
 
         Parameters
@@ -149,9 +156,18 @@ class OverlapTracker:
         for ck in range(n):
             if ids[ck] < 0:
                 ids[ck] = len(self.tracks)
-                self.tracks.append(Track(id=int(ids[ck]), first_frame=frame, first_step=step,
-                                         first_time=time, last_frame=frame, last_step=step,
-                                         last_time=time, parent=best_parent.get(ck, -1)))
+                self.tracks.append(
+                    Track(
+                        id=int(ids[ck]),
+                        first_frame=frame,
+                        first_step=step,
+                        first_time=time,
+                        last_frame=frame,
+                        last_step=step,
+                        last_time=time,
+                        parent=best_parent.get(ck, -1),
+                    )
+                )
             t = self.tracks[ids[ck]]
             t.last_frame, t.last_step, t.last_time = frame, step, time
             size = len(members[ck]) if sizes is None else int(sizes[ck])
@@ -189,8 +205,7 @@ class OverlapTracker:
 # ----------------------------------------------------------------------------- lifetimes
 
 
-def survival_curve(durations: np.ndarray, censored: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def survival_curve(durations: np.ndarray, censored: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Kaplan-Meier survival curve of track lifetimes (:func:`scipy.stats.ecdf`).
 
     Parameters
@@ -232,8 +247,9 @@ def track_durations(lifetime_frames: np.ndarray, interval: float) -> np.ndarray:
     return np.asarray(lifetime_frames, dtype=float) * float(interval)
 
 
-def compare_lifetimes(a: np.ndarray, a_censored: np.ndarray, b: np.ndarray,
-                      b_censored: np.ndarray) -> dict[str, float]:
+def compare_lifetimes(
+    a: np.ndarray, a_censored: np.ndarray, b: np.ndarray, b_censored: np.ndarray
+) -> dict[str, float]:
     """Log-rank test that tracks ``a`` outlive tracks ``b`` (:func:`scipy.stats.logrank`).
 
     Parameters
@@ -254,15 +270,22 @@ def compare_lifetimes(a: np.ndarray, a_censored: np.ndarray, b: np.ndarray,
 
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     ac, bc = np.asarray(a_censored, dtype=bool), np.asarray(b_censored, dtype=bool)
-    out = {"n_a": int(len(a)), "n_b": int(len(b)),
-           "median_a": median_survival(a, ac) if len(a) else float("nan"),
-           "median_b": median_survival(b, bc) if len(b) else float("nan"),
-           "mean_a": float(a.mean()) if len(a) else float("nan"),
-           "mean_b": float(b.mean()) if len(b) else float("nan"),
-           "z": float("nan"), "p": float("nan")}
+    out = {
+        "n_a": int(len(a)),
+        "n_b": int(len(b)),
+        "median_a": median_survival(a, ac) if len(a) else float("nan"),
+        "median_b": median_survival(b, bc) if len(b) else float("nan"),
+        "mean_a": float(a.mean()) if len(a) else float("nan"),
+        "mean_b": float(b.mean()) if len(b) else float("nan"),
+        "z": float("nan"),
+        "p": float("nan"),
+    }
     if len(a) and len(b) and (np.any(~ac) or np.any(~bc)):
-        t = logrank(CensoredData.right_censored(a, ac), CensoredData.right_censored(b, bc),
-                    alternative="less")
+        t = logrank(
+            CensoredData.right_censored(a, ac),
+            CensoredData.right_censored(b, bc),
+            alternative="less",
+        )
         out["z"], out["p"] = float(t.statistic), float(t.pvalue)
     return out
 
@@ -281,8 +304,9 @@ def nearest_distances(points: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return cKDTree(ref).query(points)[0] if len(points) else np.zeros(0)
 
 
-def rise_decay_times(t: np.ndarray, y: np.ndarray, lo: float = 0.1, hi: float = 0.9
-                     ) -> dict[str, float]:
+def rise_decay_times(
+    t: np.ndarray, y: np.ndarray, lo: float = 0.1, hi: float = 0.9
+) -> dict[str, float]:
     """Rise and decay times of the peak of a series (a force against time).
 
     The amplitude is ``A = peak - base`` with ``base`` the smallest value before the peak.  The
@@ -300,10 +324,15 @@ def rise_decay_times(t: np.ndarray, y: np.ndarray, lo: float = 0.1, hi: float = 
     """
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     k = int(np.argmax(y))
-    base = float(np.min(y[:k + 1]))
+    base = float(np.min(y[: k + 1]))
     amp = float(y[k]) - base
-    out = {"t_peak": float(t[k]), "amplitude": amp, "rise": float("nan"),
-           "decay": float("nan"), "decay_censored": 1.0}
+    out = {
+        "t_peak": float(t[k]),
+        "amplitude": amp,
+        "rise": float("nan"),
+        "decay": float("nan"),
+        "decay_censored": 1.0,
+    }
     if not amp > 0:
         return out
     y_lo, y_hi = base + lo * amp, base + hi * amp
@@ -315,7 +344,7 @@ def rise_decay_times(t: np.ndarray, y: np.ndarray, lo: float = 0.1, hi: float = 
     if k > 0:
         below = np.flatnonzero(y[:k] <= y_lo)
         i = int(below[-1])  # exists: base <= y_lo
-        above = i + int(np.argmax(y[i:k + 1] >= y_hi))
+        above = i + int(np.argmax(y[i : k + 1] >= y_hi))
         out["rise"] = cross(above - 1, above, y_hi) - cross(i, i + 1, y_lo)
     fall = np.flatnonzero(y[k:] < y_hi)  # the first sample below base + hi A after the peak
     if not len(fall):

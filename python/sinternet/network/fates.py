@@ -39,8 +39,13 @@ ANNIHILATED = "annihilated"
 MERGED = "merged"
 
 
-def pore_fates(n_inside: np.ndarray, max_sides: np.ndarray, pore_area: np.ndarray,
-               initial_pore: np.ndarray, close_fraction: float = 0.01) -> np.ndarray:
+def pore_fates(
+    n_inside: np.ndarray,
+    max_sides: np.ndarray,
+    pore_area: np.ndarray,
+    initial_pore: np.ndarray,
+    close_fraction: float = 0.01,
+) -> np.ndarray:
     """The fate of each tracked polygon at the last frame.
 
     Parameters
@@ -95,11 +100,15 @@ def fate_rank_test(initial_area: np.ndarray, fates: np.ndarray) -> dict[str, Any
     a = np.asarray(initial_area, dtype=float)
     f = np.asarray(fates)
     keep, gone = a[f == KEEPS_PORE], a[f == ANNIHILATED]
-    res: dict[str, Any] = {"n_pore": int(len(keep)), "n_annihilated": int(len(gone)),
-                           "n_merged": int(np.sum(f == MERGED)),
-                           "median_pore": float(np.median(keep)) if len(keep) else math.nan,
-                           "median_annihilated": float(np.median(gone)) if len(gone)
-                           else math.nan, "U": math.nan, "p": math.nan}
+    res: dict[str, Any] = {
+        "n_pore": int(len(keep)),
+        "n_annihilated": int(len(gone)),
+        "n_merged": int(np.sum(f == MERGED)),
+        "median_pore": float(np.median(keep)) if len(keep) else math.nan,
+        "median_annihilated": float(np.median(gone)) if len(gone) else math.nan,
+        "U": math.nan,
+        "p": math.nan,
+    }
     if len(keep) and len(gone):
         t = mannwhitneyu(keep, gone, alternative="greater")
         res["U"], res["p"] = float(t.statistic), float(t.pvalue)

@@ -100,8 +100,9 @@ class Chains:
         return np.array([len(m) for m in self.members], dtype=np.int64)
 
 
-def force_chains(n_particles: int, i: np.ndarray, j: np.ndarray, high: np.ndarray,
-                 min_particles: int = 3) -> Chains:
+def force_chains(
+    n_particles: int, i: np.ndarray, j: np.ndarray, high: np.ndarray, min_particles: int = 3
+) -> Chains:
     """High-force chains: components of the high-force subgraph with >= ``min_particles``.
 
     Parameters
@@ -184,8 +185,9 @@ class Ring:
         return np.concatenate([self.boundary, self.inside])
 
 
-def force_rings(faces: Faces, n_particles: int, edge_sign: np.ndarray, edge_absN: np.ndarray
-                ) -> list[Ring]:
+def force_rings(
+    faces: Faces, n_particles: int, edge_sign: np.ndarray, edge_absN: np.ndarray
+) -> list[Ring]:
     """Force rings of one frame (definition in the module docstring).
 
     Parameters
@@ -210,13 +212,16 @@ def force_rings(faces: Faces, n_particles: int, edge_sign: np.ndarray, edge_absN
         return rings
     ef = faces.edge_faces
     # each half-edge (in walk order) knows its edge; the twin's face is the other side
-    he_other = np.where(ef[faces.he_edge, 0] == faces.he_face, ef[faces.he_edge, 1],
-                        ef[faces.he_edge, 0])
+    he_other = np.where(
+        ef[faces.he_edge, 0] == faces.he_face, ef[faces.he_edge, 1], ef[faces.he_edge, 0]
+    )
     # a half-edge whose edge has the same face both sides: other == own face (fine)
     for s in (1, -1):
         merge = edge_sign == -s
-        g = coo_matrix((np.ones(int(merge.sum()), dtype=np.int8), (ef[merge, 0], ef[merge, 1])),
-                       shape=(n_faces, n_faces))
+        g = coo_matrix(
+            (np.ones(int(merge.sum()), dtype=np.int8), (ef[merge, 0], ef[merge, 1])),
+            shape=(n_faces, n_faces),
+        )
         n_reg, region = connected_components(g, directed=False)
         bad = np.zeros(n_reg, dtype=bool)
         bad[region[~faces.closed]] = True
@@ -266,11 +271,17 @@ def force_rings(faces: Faces, n_particles: int, edge_sign: np.ndarray, edge_absN
             if len(cycle) != len(org):  # two boundary loops: not a simple ring
                 continue
             inner_edges = np.flatnonzero(same & (r0 == r))
-            rings.append(Ring(
-                sign=s, boundary=np.array(cycle, dtype=np.int64),
-                inside=np.flatnonzero(interior & (vmin == r)),
-                boundary_edges=np.unique(edg), inside_edges=inner_edges,
-                F_on=float(np.mean(edge_absN[np.unique(edg)])),
-                F_in=float(np.mean(edge_absN[inner_edges])) if len(inner_edges) else float("nan"),
-            ))
+            rings.append(
+                Ring(
+                    sign=s,
+                    boundary=np.array(cycle, dtype=np.int64),
+                    inside=np.flatnonzero(interior & (vmin == r)),
+                    boundary_edges=np.unique(edg),
+                    inside_edges=inner_edges,
+                    F_on=float(np.mean(edge_absN[np.unique(edg)])),
+                    F_in=float(np.mean(edge_absN[inner_edges]))
+                    if len(inner_edges)
+                    else float("nan"),
+                )
+            )
     return rings

@@ -23,8 +23,9 @@ from sinternet.errors import UserError
 from sinternet.network.forces import high_force_mask
 
 
-def contact_rows(atom_ids: np.ndarray, id1: np.ndarray, id2: np.ndarray, step: int | None = None
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def contact_rows(
+    atom_ids: np.ndarray, id1: np.ndarray, id2: np.ndarray, step: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Rows (indices into the increasing ``atom_ids``) of the two ends of each contact.
 
     Raises
@@ -39,15 +40,24 @@ def contact_rows(atom_ids: np.ndarray, id1: np.ndarray, id2: np.ndarray, step: i
         bad = (r >= n) | (atom_ids[np.minimum(r, n - 1)] != ids) if n else np.ones(len(ids), bool)
         if np.any(bad):
             at = f" at step {step}" if step is not None else ""
-            raise UserError(f"contact dump names atom id {int(ids[bad][0])}{at} "
-                            "that the atom dump does not have")
+            raise UserError(
+                f"contact dump names atom id {int(ids[bad][0])}{at} "
+                "that the atom dump does not have"
+            )
         rows.append(r.astype(np.int64))
     return rows[0], rows[1]
 
 
-def frame_graph(ids: np.ndarray, pos: np.ndarray, radius: np.ndarray,
-                contacts: Mapping[str, np.ndarray], *, high_factor: float = 1.0,
-                step: int | None = None, time: float | None = None) -> nx.Graph:
+def frame_graph(
+    ids: np.ndarray,
+    pos: np.ndarray,
+    radius: np.ndarray,
+    contacts: Mapping[str, np.ndarray],
+    *,
+    high_factor: float = 1.0,
+    step: int | None = None,
+    time: float | None = None,
+) -> nx.Graph:
     """A networkx graph of one frame (layout in the module docstring).
 
     Parameters
@@ -77,8 +87,12 @@ def frame_graph(ids: np.ndarray, pos: np.ndarray, radius: np.ndarray,
         norm = N_s / mean
     high = high_force_mask(N_s, high_factor)
     for k in range(len(N_s)):
-        attrs = {"N_s": float(N_s[k]), "sign": int(np.sign(N_s[k])), "N_norm": float(norm[k]),
-                 "high": bool(high[k])}
+        attrs = {
+            "N_s": float(N_s[k]),
+            "sign": int(np.sign(N_s[k])),
+            "N_norm": float(norm[k]),
+            "high": bool(high[k]),
+        }
         for name in extra:
             attrs[name] = float(contacts[name][k])
         g.add_edge(int(contacts["id1"][k]), int(contacts["id2"][k]), **attrs)

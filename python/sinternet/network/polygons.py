@@ -81,7 +81,7 @@ def lens_area(d: np.ndarray, r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
         # half-angle: stable for tiny overlaps, where the usual form cancels catastrophically
         a1 = np.arccos(np.clip((dd * dd + a * a - b * b) / (2 * dd * a), -1.0, 1.0))
         a2 = np.arccos(np.clip((dd * dd + b * b - a * a) / (2 * dd * b), -1.0, 1.0))
-        out[part] = (a * a * (a1 - 0.5 * np.sin(2 * a1)) + b * b * (a2 - 0.5 * np.sin(2 * a2)))
+        out[part] = a * a * (a1 - 0.5 * np.sin(2 * a1)) + b * b * (a2 - 0.5 * np.sin(2 * a2))
     return out
 
 
@@ -118,8 +118,9 @@ def find_crossings(pos: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     return np.sort(out, axis=1)
 
 
-def segment_pairs_cross(pos: np.ndarray, i: np.ndarray, j: np.ndarray, e: np.ndarray,
-                        f: np.ndarray) -> np.ndarray:
+def segment_pairs_cross(
+    pos: np.ndarray, i: np.ndarray, j: np.ndarray, e: np.ndarray, f: np.ndarray
+) -> np.ndarray:
     """For candidate pairs of segments ``(e, f)``: do they cross properly?
 
     Segments sharing an end particle never cross; touching or collinear ones do not count.
@@ -133,8 +134,9 @@ def segment_pairs_cross(pos: np.ndarray, i: np.ndarray, j: np.ndarray, e: np.nda
     return ~share & (o1 * o2 < 0) & (o3 * o4 < 0)
 
 
-def _crossing_chords(pos: np.ndarray, i: np.ndarray, j: np.ndarray, ci: np.ndarray,
-                     cj: np.ndarray, chunk: int = 256) -> np.ndarray:
+def _crossing_chords(
+    pos: np.ndarray, i: np.ndarray, j: np.ndarray, ci: np.ndarray, cj: np.ndarray, chunk: int = 256
+) -> np.ndarray:
     """Mask of the chords ``(ci, cj)`` that cross an edge ``(i, j)`` or another chord.
 
     Chords are few and long, so: bounding-box test of every chord against every segment.
@@ -146,8 +148,9 @@ def _crossing_chords(pos: np.ndarray, i: np.ndarray, j: np.ndarray, ci: np.ndarr
     bad = np.zeros(len(ci), dtype=bool)
     for k in range(0, len(ci), chunk):
         c = np.arange(k, min(k + chunk, len(ci))) + n_e
-        hit = np.all((lo[c, None, :] <= hi[None, :, :]) & (hi[c, None, :] >= lo[None, :, :]),
-                     axis=2)
+        hit = np.all(
+            (lo[c, None, :] <= hi[None, :, :]) & (hi[c, None, :] >= lo[None, :, :]), axis=2
+        )
         a, b = np.nonzero(hit)
         a = c[a]
         x = segment_pairs_cross(pos, si, sj, a, b)
@@ -234,7 +237,7 @@ class Faces:
 
     def vertices(self, f: int) -> np.ndarray:
         """Particle indices along the boundary walk of face ``f``."""
-        return self.he_origin[self.start[f]:self.start[f + 1]]
+        return self.he_origin[self.start[f] : self.start[f + 1]]
 
 
 def components(n: int, i: np.ndarray, j: np.ndarray) -> tuple[int, np.ndarray]:
@@ -338,8 +341,12 @@ def planar_faces(pos: np.ndarray, i: np.ndarray, j: np.ndarray) -> Faces:
     scale = np.bincount(he_face, weights=np.abs(cross), minlength=n_faces)
     flat = np.abs(area) <= 1e-9 * np.maximum(scale, 1e-300)
     with np.errstate(divide="ignore", invalid="ignore"):
-        centroid = np.stack([np.where(flat, mx, cx / (6 * area)),
-                             np.where(flat, my, cy / (6 * area))], axis=1) + ref
+        centroid = (
+            np.stack(
+                [np.where(flat, mx, cx / (6 * area)), np.where(flat, my, cy / (6 * area))], axis=1
+            )
+            + ref
+        )
     closed = (area > 0) & ~flat
 
     _, comp = components(len(pos), i, j)
@@ -351,17 +358,27 @@ def planar_faces(pos: np.ndarray, i: np.ndarray, j: np.ndarray) -> Faces:
     edge_faces[:, 1] = face_by_he[n_edges:]
     he_edge = np.concatenate([np.arange(n_edges), np.arange(n_edges)])
     return Faces(
-        he_origin=origin[walk], he_dest=dest[walk], he_edge=he_edge[walk], he_face=he_face,
-        he_angle=corner[walk], start=start, sides=sides, area=area, centroid=centroid,
-        closed=closed, component=face_comp, edge_faces=edge_faces,
+        he_origin=origin[walk],
+        he_dest=dest[walk],
+        he_edge=he_edge[walk],
+        he_face=he_face,
+        he_angle=corner[walk],
+        start=start,
+        sides=sides,
+        area=area,
+        centroid=centroid,
+        closed=closed,
+        component=face_comp,
+        edge_faces=edge_faces,
     )
 
 
 # ----------------------------------------------------------------------------- point location
 
 
-def points_in_polygons(points: np.ndarray, vx: np.ndarray, vy: np.ndarray, start: np.ndarray,
-                       chunk: int = 512) -> tuple[np.ndarray, np.ndarray]:
+def points_in_polygons(
+    points: np.ndarray, vx: np.ndarray, vy: np.ndarray, start: np.ndarray, chunk: int = 512
+) -> tuple[np.ndarray, np.ndarray]:
     """All (point, polygon) pairs with the point inside the polygon (crossing-number rule).
 
     Parameters
@@ -396,8 +413,8 @@ def points_in_polygons(points: np.ndarray, vx: np.ndarray, vy: np.ndarray, start
     ymax[idx] = np.maximum.reduceat(vy, s)
     qs, ps = [], []
     for k in range(0, len(points), chunk):
-        px = points[k:k + chunk, 0:1]
-        py = points[k:k + chunk, 1:2]
+        px = points[k : k + chunk, 0:1]
+        py = points[k : k + chunk, 1:2]
         hit = (px >= xmin) & (px <= xmax) & (py >= ymin) & (py <= ymax)
         q, p = np.nonzero(hit)
         qs.append(q + k)
@@ -440,8 +457,9 @@ def face_pore_areas(faces: Faces, pos: np.ndarray, radius: np.ndarray) -> np.nda
     return faces.area + corr
 
 
-def pore_areas(faces: Faces, pos: np.ndarray, radius: np.ndarray,
-               degree: np.ndarray | None = None) -> np.ndarray:
+def pore_areas(
+    faces: Faces, pos: np.ndarray, radius: np.ndarray, degree: np.ndarray | None = None
+) -> np.ndarray:
     """Void area of each face (0 for outer faces), nested components and rattlers removed.
 
     Parameters
@@ -528,8 +546,9 @@ class OpenPolygons:
         return len(self.vertices)
 
 
-def open_polygons(faces: Faces, pos: np.ndarray, radius: np.ndarray, i: np.ndarray,
-                  j: np.ndarray) -> OpenPolygons:
+def open_polygons(
+    faces: Faces, pos: np.ndarray, radius: np.ndarray, i: np.ndarray, j: np.ndarray
+) -> OpenPolygons:
     """Open polygons: faces closed only by chords of each component's convex hull.
 
     The convex hull of every component (of >= 3 particles) is drawn with *chords* between
@@ -593,8 +612,13 @@ def open_polygons(faces: Faces, pos: np.ndarray, radius: np.ndarray, i: np.ndarr
     # the chord ends are not in contact: remove the lens term the formula adds for them
     o, d = f2.he_origin[chord_he], f2.he_dest[chord_he]
     dist = np.linalg.norm(pos[d] - pos[o], axis=1)
-    value -= np.bincount(f2.he_face[chord_he], weights=0.5 * lens_area(dist, radius[o], radius[d]),
-                         minlength=f2.n)
-    return OpenPolygons(vertices=[f2.vertices(f) for f in sel], sides=f2.sides[sel],
-                        area=f2.area[sel], pore_area=np.maximum(value[sel], 0.0),
-                        n_chords=n_chords)
+    value -= np.bincount(
+        f2.he_face[chord_he], weights=0.5 * lens_area(dist, radius[o], radius[d]), minlength=f2.n
+    )
+    return OpenPolygons(
+        vertices=[f2.vertices(f) for f in sel],
+        sides=f2.sides[sel],
+        area=f2.area[sel],
+        pore_area=np.maximum(value[sel], 0.0),
+        n_chords=n_chords,
+    )

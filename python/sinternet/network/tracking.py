@@ -34,15 +34,24 @@ class PolygonTracker:
         unknown (NaN), never taken for closed.
     """
 
-    def __init__(self, faces: Faces, ids: np.ndarray, pore: np.ndarray, min_sides: int = 4,
-                 close_fraction: float = 0.01) -> None:
+    def __init__(
+        self,
+        faces: Faces,
+        ids: np.ndarray,
+        pore: np.ndarray,
+        min_sides: int = 4,
+        close_fraction: float = 0.01,
+    ) -> None:
         sel = np.flatnonzero(faces.closed & (faces.sides >= min_sides))
         self.face_index = sel
         self.sides = faces.sides[sel]
         self.start = np.zeros(len(sel) + 1, dtype=np.int64)
         np.cumsum(self.sides, out=self.start[1:])
-        self.vertex_ids = (np.concatenate([ids[faces.vertices(f)] for f in sel])
-                           if len(sel) else np.zeros(0, dtype=np.int64))
+        self.vertex_ids = (
+            np.concatenate([ids[faces.vertices(f)] for f in sel])
+            if len(sel)
+            else np.zeros(0, dtype=np.int64)
+        )
         self.initial_pore = pore[sel]
         self.close_fraction = close_fraction
         self.closed_frame = np.full(len(sel), -1, dtype=np.int64)
@@ -53,8 +62,9 @@ class PolygonTracker:
         """Number of polygons followed."""
         return len(self.face_index)
 
-    def update(self, ids: np.ndarray, pos: np.ndarray, faces: Faces, pore: np.ndarray
-               ) -> dict[str, np.ndarray]:
+    def update(
+        self, ids: np.ndarray, pos: np.ndarray, faces: Faces, pore: np.ndarray
+    ) -> dict[str, np.ndarray]:
         """Locate the closed faces of a new frame in the moved initial polygons.
 
         Returns
@@ -66,9 +76,13 @@ class PolygonTracker:
         """
         self.frame += 1
         n = self.n
-        out = {"n_inside": np.zeros(n, dtype=np.int64), "n_triangles": np.zeros(n, dtype=np.int64),
-               "max_sides": np.zeros(n, dtype=np.int64), "pore_area": np.zeros(n),
-               "area": np.zeros(n)}
+        out = {
+            "n_inside": np.zeros(n, dtype=np.int64),
+            "n_triangles": np.zeros(n, dtype=np.int64),
+            "max_sides": np.zeros(n, dtype=np.int64),
+            "pore_area": np.zeros(n),
+            "area": np.zeros(n),
+        }
         if n == 0:
             return out
         row = np.searchsorted(ids, self.vertex_ids)
@@ -84,7 +98,9 @@ class PolygonTracker:
         q, p = points_in_polygons(faces.centroid[closed], x, y, self.start)
         f = closed[q]
         out["n_inside"] = np.bincount(p, minlength=n)
-        out["n_triangles"] = np.bincount(p, weights=faces.sides[f] == 3, minlength=n).astype(np.int64)
+        out["n_triangles"] = np.bincount(p, weights=faces.sides[f] == 3, minlength=n).astype(
+            np.int64
+        )
         np.maximum.at(out["max_sides"], p, faces.sides[f])
         out["pore_area"] = np.bincount(p, weights=pore[f], minlength=n).astype(float)
         # no closed face inside: the polygon is covered by a larger face, its pore is unknown

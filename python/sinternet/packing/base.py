@@ -319,8 +319,11 @@ def _pair_uniform(i: np.ndarray, j: np.ndarray, n: int, seed: int) -> np.ndarray
     pair became a contact, so the necks are reproducible from the seed.
     """
     with np.errstate(over="ignore"):
-        z = (np.asarray(i, np.uint64) * np.uint64(n) + np.asarray(j, np.uint64)
-             + np.uint64(seed + 1) * np.uint64(0x9E3779B97F4A7C15))
+        z = (
+            np.asarray(i, np.uint64) * np.uint64(n)
+            + np.asarray(j, np.uint64)
+            + np.uint64(seed + 1) * np.uint64(0x9E3779B97F4A7C15)
+        )
         z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
         z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
         z = z ^ (z >> np.uint64(31))
@@ -328,7 +331,7 @@ def _pair_uniform(i: np.ndarray, j: np.ndarray, n: int, seed: int) -> np.ndarray
 
 
 def neck_targets(
-    pairs: np.ndarray, n: int, h0_over_R: float, h0_spread: float | None, seed: int | None,
+    pairs: np.ndarray, n: int, h0_over_R: float, h0_spread: float | None, seed: int | None
 ) -> np.ndarray:
     """Initial overlap h0_k / R_p of each contact ``pairs`` (M, 2) of a random packing.
 
@@ -343,8 +346,14 @@ def neck_targets(
 
 
 def _circle(
-    n: int, radii_area: float, r_max: float, circle_diameter: float | None,
-    area_fraction: float | None, default_diameter: float, max_fraction: float, what: str,
+    n: int,
+    radii_area: float,
+    r_max: float,
+    circle_diameter: float | None,
+    area_fraction: float | None,
+    default_diameter: float,
+    max_fraction: float,
+    what: str,
 ) -> float:
     """Circle diameter from the request, with the checks shared by both generators."""
     if circle_diameter is not None and area_fraction is not None:
@@ -375,8 +384,7 @@ def _circle(
 
 
 def sample_radii(
-    n: int, radius: float, polydispersity: float, distribution: str,
-    rng: np.random.Generator,
+    n: int, radius: float, polydispersity: float, distribution: str, rng: np.random.Generator
 ) -> np.ndarray:
     """Radii with mean ``radius`` and relative standard deviation ``polydispersity``.
 
@@ -393,5 +401,3 @@ def sample_radii(
         half = math.sqrt(3.0) * polydispersity
         r = rng.uniform(1.0 - half, 1.0 + half, n)
     return radius * r / r.mean()
-
-

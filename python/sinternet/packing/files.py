@@ -20,7 +20,7 @@ _HEADER_TAG = "LAMMPS data file (atom_style sphere, SI units, 2D) written by sin
 
 
 def write_data(
-    packing: Packing, path: str | Path, density: float = COPPER_DENSITY, box_margin: float = 3.0,
+    packing: Packing, path: str | Path, density: float = COPPER_DENSITY, box_margin: float = 3.0
 ) -> Path:
     """Write a LAMMPS data file for ``atom_style sphere`` (SI units, ``dimension 2``).
 
@@ -37,9 +37,15 @@ def write_data(
         raise UserError(f"box margin {box_margin:g} circle radii does not hold the packing")
     half = float(half)
     zhalf = 4.0 * float(packing.radii.max()) if packing.n else 1.0
-    meta = {"method": packing.method, "seed": packing.seed, "N": packing.n,
-            "circle_diameter": packing.circle_diameter, "h0_over_R": packing.h0_over_R,
-            "density": density, "params": packing.params}
+    meta = {
+        "method": packing.method,
+        "seed": packing.seed,
+        "N": packing.n,
+        "circle_diameter": packing.circle_diameter,
+        "h0_over_R": packing.h0_over_R,
+        "density": density,
+        "params": packing.params,
+    }
     lines = [
         f"{_HEADER_TAG} {json.dumps(meta, sort_keys=True)}",
         "",
@@ -82,7 +88,7 @@ def read_data(path: str | Path) -> Packing:
         raise UserError(f"cannot read data file {path}: {exc.strerror}") from None
     meta: dict[str, Any] = {}
     if text and text[0].startswith(_HEADER_TAG):
-        meta = json.loads(text[0][len(_HEADER_TAG):])
+        meta = json.loads(text[0][len(_HEADER_TAG) :])
     n_atoms = None
     start = None
     for k, line in enumerate(text[1:], start=1):

@@ -113,8 +113,14 @@ def random_packing(
     rng = np.random.default_rng(seed)
     radii_si = sample_radii(n, radius, poly, distribution, rng)
     diameter = _circle(
-        n, float(np.sum(radii_si**2)), float(radii_si.max()), circle_diameter, area_fraction,
-        PAPER_CIRCLE_DIAMETER, MAX_RANDOM_AREA_FRACTION, "random",
+        n,
+        float(np.sum(radii_si**2)),
+        float(radii_si.max()),
+        circle_diameter,
+        area_fraction,
+        PAPER_CIRCLE_DIAMETER,
+        MAX_RANDOM_AREA_FRACTION,
+        "random",
     )
 
     # reduced units: lengths in the mean radius
@@ -126,7 +132,8 @@ def random_packing(
         wall = 0.0
     else:
         p, radii, radii_si, wall = _quench_and_necks(
-            rng, radii, radii_si, circle, h0, spread, capture, max_steps, seed, info)
+            rng, radii, radii_si, circle, h0, spread, capture, max_steps, seed, info
+        )
     reach = float(np.max(np.hypot(p[0], p[1])))
     if reach > circle:
         raise UserError(
@@ -143,7 +150,7 @@ def random_packing(
         h0_over_R=h0,
         params={
             "algorithm": "athermal quench at the area fraction (auxiliary polydispersity "
-                         f"{AUX_POLYDISPERSITY:g}, then the true radii), neck relaxation (FIRE)",
+            f"{AUX_POLYDISPERSITY:g}, then the true radii), neck relaxation (FIRE)",
             "polydispersity": poly,
             "distribution": distribution if poly > 0 else "monodisperse",
             "capture_gap_over_R": capture,
@@ -169,8 +176,9 @@ def _polydispersity(polydispersity: Any, distribution: str) -> float:
             f"got {polydispersity!r}"
         )
     if distribution not in DISTRIBUTIONS:
-        raise UserError(f"radius distribution must be one of {', '.join(DISTRIBUTIONS)}, "
-                        f"got {distribution!r}")
+        raise UserError(
+            f"radius distribution must be one of {', '.join(DISTRIBUTIONS)}, got {distribution!r}"
+        )
     return poly
 
 
@@ -217,8 +225,9 @@ _WALL_MARGIN = 0.02
 def _check_necks(packing: Packing) -> None:
     """Refuse to return a packing whose contacts do not all carry their chosen neck."""
     pairs, h, r_p = packing.contact_data()
-    target = neck_targets(pairs, packing.n, packing.h0_over_R,
-                          packing.params.get("h0_spread"), packing.seed)
+    target = neck_targets(
+        pairs, packing.n, packing.h0_over_R, packing.params.get("h0_spread"), packing.seed
+    )
     x = h / r_p / target
     if len(x) and (x.min() < 1 - OVERLAP_BOUND or x.max() > 1 + OVERLAP_BOUND):
         raise UserError(
@@ -269,8 +278,14 @@ def regular_packing(
     radius = _positive("the disc radius", radius)
     h0 = _h0(h0_over_R)
     diameter = _circle(
-        n, n * radius**2, radius, circle_diameter, area_fraction, BENCHMARK_CIRCLE_DIAMETER,
-        math.pi / math.sqrt(12.0), "triangular-lattice",
+        n,
+        n * radius**2,
+        radius,
+        circle_diameter,
+        area_fraction,
+        BENCHMARK_CIRCLE_DIAMETER,
+        math.pi / math.sqrt(12.0),
+        "triangular-lattice",
     )
     spacing = 2.0 * radius - h0 * radius
     # enough lattice shells to hold n sites
@@ -300,8 +315,10 @@ def regular_packing(
         seed=None,
         method="regular",
         h0_over_R=h0,
-        params={"algorithm": "triangular lattice, n sites closest to a site, centroid centred",
-                "spacing": spacing},
+        params={
+            "algorithm": "triangular lattice, n sites closest to a site, centroid centred",
+            "spacing": spacing,
+        },
     )
     reach = float(np.max(np.hypot(positions[:, 0], positions[:, 1])))
     if reach > packing.circle_radius:
@@ -310,5 +327,3 @@ def regular_packing(
             f"lattice (needs at least {2 * reach:.4g} m)"
         )
     return packing
-
-

@@ -23,20 +23,32 @@ from .generators import random_packing, regular_packing
 # ---------------------------------------------------------------------------------------------
 PRESETS: dict[str, dict[str, Any]] = {
     # the paper's layer (section 2, Fig. 3a): area fraction 0.80
-    "paper500": {"method": "random", "n": PAPER_N, "radius": PAPER_RADIUS,
-                 "circle_diameter": PAPER_CIRCLE_DIAMETER},
+    "paper500": {
+        "method": "random",
+        "n": PAPER_N,
+        "radius": PAPER_RADIUS,
+        "circle_diameter": PAPER_CIRCLE_DIAMETER,
+    },
     # the random benchmark of Fig. 1a: area fraction 0.78
-    "random50": {"method": "random", "n": BENCHMARK_N, "radius": BENCHMARK_RADIUS,
-                 "circle_diameter": BENCHMARK_CIRCLE_DIAMETER},
+    "random50": {
+        "method": "random",
+        "n": BENCHMARK_N,
+        "radius": BENCHMARK_RADIUS,
+        "circle_diameter": BENCHMARK_CIRCLE_DIAMETER,
+    },
     # the regular benchmark of Fig. 1e
-    "regular50": {"method": "regular", "n": BENCHMARK_N, "radius": BENCHMARK_RADIUS,
-                  "circle_diameter": BENCHMARK_CIRCLE_DIAMETER},
+    "regular50": {
+        "method": "regular",
+        "n": BENCHMARK_N,
+        "radius": BENCHMARK_RADIUS,
+        "circle_diameter": BENCHMARK_CIRCLE_DIAMETER,
+    },
 }
 DEFAULT_PRESET = "paper500"
 
 
 def make_preset(
-    name: str = DEFAULT_PRESET, seed: int = 0, h0_spread: float | None = None, **overrides: Any,
+    name: str = DEFAULT_PRESET, seed: int = 0, h0_spread: float | None = None, **overrides: Any
 ) -> Packing:
     """Build a preset packing, optionally overriding its parameters.
 
@@ -68,16 +80,28 @@ def make_preset(
         if p != 0:
             raise UserError("the regular (triangular-lattice) packing has equal discs only")
         if h0_spread is not None:
-            raise UserError("the regular (triangular-lattice) packing has equal necks only; "
-                            "h0 spread applies to the random presets")
+            raise UserError(
+                "the regular (triangular-lattice) packing has equal necks only; "
+                "h0 spread applies to the random presets"
+            )
         allowed = {"n", "radius", "circle_diameter", "h0_over_R", "area_fraction"}
         func: Callable[..., Packing] = regular_packing
     else:
         kwargs["seed"] = seed
         kwargs["h0_spread"] = h0_spread
-        allowed = {"n", "radius", "circle_diameter", "area_fraction", "seed", "h0_over_R",
-                   "polydispersity", "distribution", "capture_gap_over_R", "max_steps",
-                   "h0_spread"}
+        allowed = {
+            "n",
+            "radius",
+            "circle_diameter",
+            "area_fraction",
+            "seed",
+            "h0_over_R",
+            "polydispersity",
+            "distribution",
+            "capture_gap_over_R",
+            "max_steps",
+            "h0_spread",
+        }
         func = random_packing
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
@@ -86,10 +110,18 @@ def make_preset(
 
 
 #: Command-line option name -> generator keyword.
-_OPTION_NAMES = {"n": "n", "radius": "radius", "diameter": "circle_diameter",
-                 "circle_diameter": "circle_diameter", "area_fraction": "area_fraction",
-                 "h0": "h0_over_R", "h0_over_R": "h0_over_R", "polydispersity": "polydispersity",
-                 "distribution": "distribution", "h0_spread": "h0_spread"}
+_OPTION_NAMES = {
+    "n": "n",
+    "radius": "radius",
+    "diameter": "circle_diameter",
+    "circle_diameter": "circle_diameter",
+    "area_fraction": "area_fraction",
+    "h0": "h0_over_R",
+    "h0_over_R": "h0_over_R",
+    "polydispersity": "polydispersity",
+    "distribution": "distribution",
+    "h0_spread": "h0_spread",
+}
 
 
 def pack_from_options(preset: str | None = None, **options: Any) -> Packing:
@@ -118,8 +150,9 @@ def pack_from_options(preset: str | None = None, **options: Any) -> Packing:
         if key not in _OPTION_NAMES:
             raise UserError(f"unknown packing option {key!r}")
         overrides[_OPTION_NAMES[key]] = value
-    return make_preset(preset or DEFAULT_PRESET, seed=0 if seed is None else seed,
-                       h0_spread=spread, **overrides)
+    return make_preset(
+        preset or DEFAULT_PRESET, seed=0 if seed is None else seed, h0_spread=spread, **overrides
+    )
 
 
 def summary_lines(packing: Packing) -> list[str]:
@@ -131,8 +164,11 @@ def summary_lines(packing: Packing) -> list[str]:
     poly = packing.params.get("polydispersity", 0.0)
     lines = [
         f"method {packing.method}{seed}: {s['N']} discs, mean radius {r['mean'] * 1e6:.4g} um"
-        + (f" (relative std {r['relative_std']:.3f}, "
-           f"{packing.params.get('distribution')})" if poly else ""),
+        + (
+            f" (relative std {r['relative_std']:.3f}, {packing.params.get('distribution')})"
+            if poly
+            else ""
+        ),
         f"circle diameter {packing.circle_diameter * 1e3:.5g} mm, area fraction "
         f"{s['area_fraction']:.4f}, layer radius {s['layer_radius'] / packing.circle_radius:.3f}"
         f" of the circle",
@@ -144,9 +180,14 @@ def summary_lines(packing: Packing) -> list[str]:
         lines.append(
             f"overlap h/R_p: min {ov['min']:.4g}, max {ov['max']:.4g} (h0/R = "
             f"{packing.h0_over_R:g}, neck a0/R_p = {math.sqrt(2 * packing.h0_over_R):.4f}"
-            + (f", h0 spread {spread:g}: necks drawn log-uniform in "
-               f"{packing.h0_over_R / math.sqrt(spread):.3g}.."
-               f"{packing.h0_over_R * math.sqrt(spread):.3g}" if spread else "") + ")"
+            + (
+                f", h0 spread {spread:g}: necks drawn log-uniform in "
+                f"{packing.h0_over_R / math.sqrt(spread):.3g}.."
+                f"{packing.h0_over_R * math.sqrt(spread):.3g}"
+                if spread
+                else ""
+            )
+            + ")"
         )
     else:
         lines.append("no contacts")
@@ -166,5 +207,3 @@ def summary_lines(packing: Packing) -> list[str]:
     if "seconds" in packing.params:
         lines.append(f"packed in {packing.params['seconds']:.2f} s")
     return lines
-
-

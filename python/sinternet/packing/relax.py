@@ -28,6 +28,7 @@ _QUENCH_FTOL = 1e-5
 #: Force tolerance of the neck springs, relative to the smallest neck h0.
 NECK_FTOL = 1e-3
 
+
 # ---------------------------------------------------------------------------------------------
 # Minimisation (reduced units: lengths in the mean radius, stiffness 1, unit masses).
 # Positions are (2, N) arrays: gathering from contiguous 1D rows is ~10x faster than from (N, 2).
@@ -77,8 +78,12 @@ def _separation(p: np.ndarray, i: np.ndarray, j: np.ndarray):
 
 def _accumulate(n: int, i: np.ndarray, j: np.ndarray, fx: np.ndarray, fy: np.ndarray) -> np.ndarray:
     """Forces (2, N) on discs from pair forces (fx, fy) acting on j and opposite on i."""
-    return np.stack((np.bincount(j, fx, n) - np.bincount(i, fx, n),
-                     np.bincount(j, fy, n) - np.bincount(i, fy, n)))
+    return np.stack(
+        (
+            np.bincount(j, fx, n) - np.bincount(i, fx, n),
+            np.bincount(j, fy, n) - np.bincount(i, fy, n),
+        )
+    )
 
 
 def _fmax(f: np.ndarray) -> float:
@@ -91,8 +96,13 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _fire(
-    force: Callable[[np.ndarray], np.ndarray], p: np.ndarray, ftol: float, max_steps: int,
-    dt0: float = 0.1, dt_max: float = 0.5, max_move: float = 0.1,
+    force: Callable[[np.ndarray], np.ndarray],
+    p: np.ndarray,
+    ftol: float,
+    max_steps: int,
+    dt0: float = 0.1,
+    dt_max: float = 0.5,
+    max_move: float = 0.1,
 ) -> tuple[np.ndarray, int]:
     """Minimise with FIRE (Bitzek et al. 2006) until max |F| < ftol; returns (p, steps).
 
@@ -161,8 +171,7 @@ def mean_overlap(p: np.ndarray, radii: np.ndarray) -> float:
 
 
 def minimise_soft(
-    p: np.ndarray, radii: np.ndarray, wall: float, ftol: float, max_steps: int,
-    skin: float = 0.4,
+    p: np.ndarray, radii: np.ndarray, wall: float, ftol: float, max_steps: int, skin: float = 0.4
 ) -> tuple[np.ndarray, int]:
     """Minimise the harmonic overlap energy of the discs inside the wall."""
     plist = _Pairs(radii, skin=skin)
@@ -175,7 +184,11 @@ def minimise_soft(
 
 
 def quench(
-    p: np.ndarray, aux: np.ndarray | None, radii: np.ndarray, wall: float, target: float,
+    p: np.ndarray,
+    aux: np.ndarray | None,
+    radii: np.ndarray,
+    wall: float,
+    target: float,
     max_steps: int,
 ) -> tuple[np.ndarray, float, dict[str, Any]]:
     """Athermal quench of random centres inside the wall, then decompression if jammed.
@@ -187,8 +200,12 @@ def quench(
     ``target``), the wall is expanded step by step (see :func:`decompress`).  Returns the
     positions, the wall radius and counters.
     """
-    info: dict[str, Any] = {"quench_steps": 0, "decompressions": 0, "undone": 0,
-                            "decompression_steps": 0}
+    info: dict[str, Any] = {
+        "quench_steps": 0,
+        "decompressions": 0,
+        "undone": 0,
+        "decompression_steps": 0,
+    }
     if aux is not None:
         p, steps = minimise_soft(p, aux, wall, 1e-3, max_steps)
         info["quench_steps"] += steps
@@ -199,7 +216,11 @@ def quench(
 
 
 def decompress(
-    p: np.ndarray, radii: np.ndarray, wall: float, target: float, max_steps: int,
+    p: np.ndarray,
+    radii: np.ndarray,
+    wall: float,
+    target: float,
+    max_steps: int,
     info: dict[str, Any],
 ) -> tuple[np.ndarray, float]:
     """Expand the wall affinely until the mean overlap is below ``target``.
@@ -216,8 +237,14 @@ def decompress(
     while mean > target:
         goal = max(0.6 * target, 0.25 * mean)
         expand = shrink * (mean - goal) / (2.0 * response)
-        q, s = minimise_soft(p * (1.0 + expand), radii, wall * (1.0 + expand),
-                             _JAM_FTOL * goal, min(max_steps, _JAM_STEPS), skin=0.15)
+        q, s = minimise_soft(
+            p * (1.0 + expand),
+            radii,
+            wall * (1.0 + expand),
+            _JAM_FTOL * goal,
+            min(max_steps, _JAM_STEPS),
+            skin=0.15,
+        )
         info["decompression_steps"] += s
         new = mean_overlap(q, radii)
         if new < 0.05 * goal and shrink > 1e-3:
@@ -245,8 +272,14 @@ def _reduced(radii: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
 
 
 def _relax_bonds(
-    p: np.ndarray, radii: np.ndarray, bonds: np.ndarray, apart: np.ndarray,
-    h0: float | np.ndarray, capture: float, ftol: float, max_steps: int,
+    p: np.ndarray,
+    radii: np.ndarray,
+    bonds: np.ndarray,
+    apart: np.ndarray,
+    h0: float | np.ndarray,
+    capture: float,
+    ftol: float,
+    max_steps: int,
 ) -> tuple[np.ndarray, int]:
     """Relax the neck springs; pairs ``apart`` are kept a capture gap apart, others only repel.
 
@@ -282,7 +315,7 @@ def _relax_bonds(
 
 
 def _most_stretched_next_to(
-    bonds: np.ndarray, h: np.ndarray, squeezed: np.ndarray, n: int,
+    bonds: np.ndarray, h: np.ndarray, squeezed: np.ndarray, n: int
 ) -> np.ndarray:
     """For each squeezed bond, the most stretched (h < 1) bond at either of its discs.
 
@@ -318,7 +351,11 @@ def _remove(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
 
 
 def necks(
-    p: np.ndarray, radii: np.ndarray, h0: float, capture: float, max_steps: int,
+    p: np.ndarray,
+    radii: np.ndarray,
+    h0: float,
+    capture: float,
+    max_steps: int,
     target: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """Give every contact the overlap h0 R_p (see :mod:`sinternet.packing`, step 3).
@@ -336,8 +373,9 @@ def necks(
     info = {"neck_rounds": 0, "neck_steps": 0, "released": 0}
     for _ in range(40):
         h0_k = h0 if target is None or not len(bonds) else target(bonds)
-        p, s = _relax_bonds(p, radii, bonds, apart, h0_k, capture, NECK_FTOL * np.min(h0_k),
-                            max_steps)
+        p, s = _relax_bonds(
+            p, radii, bonds, apart, h0_k, capture, NECK_FTOL * np.min(h0_k), max_steps
+        )
         info["neck_rounds"] += 1
         info["neck_steps"] += s
         _, _, r = _separation(p, bonds[:, 0], bonds[:, 1])
@@ -356,5 +394,3 @@ def necks(
         bonds = _merge(_remove(bonds, loose, n), near)
     info["bonds"] = len(bonds)
     return p, info
-
-

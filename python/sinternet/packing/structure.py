@@ -42,7 +42,7 @@ def _shell_pairs(positions: np.ndarray, radii: np.ndarray, shell: float) -> np.n
 
 
 def bond_order(
-    positions: np.ndarray, radii: np.ndarray, shell: float = ORDER_SHELL,
+    positions: np.ndarray, radii: np.ndarray, shell: float = ORDER_SHELL
 ) -> dict[str, Any]:
     """Bond-orientational order psi6 of each disc and the crystalline fraction.
 
@@ -71,8 +71,11 @@ def bond_order(
     # exp(6 i theta) is the same seen from i or from j (theta + pi)
     w = np.exp(6j * np.arctan2(d[:, 1], d[:, 0]))
     count = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
-    total = (np.bincount(i, w.real, n) + np.bincount(j, w.real, n)
-             + 1j * (np.bincount(i, w.imag, n) + np.bincount(j, w.imag, n)))
+    total = (
+        np.bincount(i, w.real, n)
+        + np.bincount(j, w.real, n)
+        + 1j * (np.bincount(i, w.imag, n) + np.bincount(j, w.imag, n))
+    )
     psi = np.where(count > 0, total / np.maximum(count, 1), 0.0)
     crystalline = (count >= ORDER_MIN_NEIGHBOURS) & (np.abs(psi) > ORDER_PSI6)
     some = count >= 2
@@ -100,7 +103,7 @@ def fabric_anisotropy(positions: np.ndarray, pairs: np.ndarray) -> float:
 
 
 def radial_distribution(
-    positions: np.ndarray, r_max: float, bins: int, region_radius: float,
+    positions: np.ndarray, r_max: float, bins: int, region_radius: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """g(r) of the centres up to ``r_max`` in ``bins`` bins, for centres in a circle.
 
@@ -114,6 +117,7 @@ def radial_distribution(
     pairs = tree.query_pairs(r_max, output_type="ndarray")
     d = np.linalg.norm(positions[pairs[:, 1]] - positions[pairs[:, 0]], axis=1)
     hist = np.histogram(d, edges)[0].astype(float)
-    ideal = 0.5 * n * (n - 1) * np.pi * (edges[1:] ** 2 - edges[:-1] ** 2) / (
-        np.pi * region_radius**2)
+    ideal = (
+        0.5 * n * (n - 1) * np.pi * (edges[1:] ** 2 - edges[:-1] ** 2) / (np.pi * region_radius**2)
+    )
     return 0.5 * (edges[1:] + edges[:-1]), hist / ideal

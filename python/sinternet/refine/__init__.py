@@ -100,17 +100,17 @@ the coarse frames), :mod:`~sinternet.refine.figures` (Fig. 7/8, drawn by
 
 from sinternet.errors import UserError
 from sinternet.refine.common import (
-                                     DEFAULT_FRAMES,
-                                     DEFAULT_TOP,
-                                     EVENTS_DIR,
-                                     FIGURE_OF,
-                                     INDEX_NAME,
-                                     KINDS,
-                                     SCHEDULE_VARIABLE,
-                                     SPEC_NAME,
-                                     WINDOW_NAME,
-                                     find_analysis,
-                                     json_ready,
+    DEFAULT_FRAMES,
+    DEFAULT_TOP,
+    EVENTS_DIR,
+    FIGURE_OF,
+    INDEX_NAME,
+    KINDS,
+    SCHEDULE_VARIABLE,
+    SPEC_NAME,
+    WINDOW_NAME,
+    find_analysis,
+    json_ready,
 )
 from sinternet.refine.compare import compare_with_coarse
 from sinternet.refine.events import Event, find_events
@@ -119,8 +119,27 @@ from sinternet.refine.reruns import Schedule, choose_start, dense_schedule, reru
 from sinternet.refine.run import refine_events
 
 __all__ = [
-    "DEFAULT_FRAMES", "DEFAULT_TOP", "EVENTS_DIR", "FIGURE_OF", "INDEX_NAME", "KINDS",
-    "SCHEDULE_VARIABLE", "SPEC_NAME", "WINDOW_NAME", "Event", "EventView", "Schedule",
-    "UserError", "choose_start", "compare_with_coarse", "dense_schedule", "event_figures",
-    "event_view", "find_analysis", "find_events", "json_ready", "refine_events", "rerun_window",
+    "DEFAULT_FRAMES",
+    "DEFAULT_TOP",
+    "EVENTS_DIR",
+    "FIGURE_OF",
+    "INDEX_NAME",
+    "KINDS",
+    "SCHEDULE_VARIABLE",
+    "SPEC_NAME",
+    "WINDOW_NAME",
+    "Event",
+    "EventView",
+    "Schedule",
+    "UserError",
+    "choose_start",
+    "compare_with_coarse",
+    "dense_schedule",
+    "event_figures",
+    "event_view",
+    "find_analysis",
+    "find_events",
+    "json_ready",
+    "refine_events",
+    "rerun_window",
 ]

@@ -31,7 +31,6 @@ DEFAULT_TOP = 3
 SCHEDULE_VARIABLE = "refine_next"
 
 
-
 def find_analysis(run_dir: str | os.PathLike, analysis: str | os.PathLike | None = None) -> Path:
     """The analysis HDF5 of a run: ``analysis``, else ``network.h5`` / ``analysis.h5``.
 
@@ -49,8 +48,10 @@ def find_analysis(run_dir: str | os.PathLike, analysis: str | os.PathLike | None
     for name in ("network.h5", "analysis.h5"):
         if (run_dir / name).is_file():
             return run_dir / name
-    raise UserError(f"no analysis in {run_dir} (network.h5): run 'sinternet analyze {run_dir} "
-                    f"--output {run_dir / 'network.h5'}' first (or give --analysis FILE)")
+    raise UserError(
+        f"no analysis in {run_dir} (network.h5): run 'sinternet analyze {run_dir} "
+        f"--output {run_dir / 'network.h5'}' first (or give --analysis FILE)"
+    )
 
 
 def json_ready(x: Any) -> Any:
@@ -68,5 +69,3 @@ def json_ready(x: Any) -> Any:
     if isinstance(x, Path):
         return str(x)
     return x
-
-

@@ -22,9 +22,13 @@ def _contact_table(fr: TextFrame) -> tuple[np.ndarray, np.ndarray]:
     return key[order], fr.col("N_s")[order]
 
 
-def compare_with_coarse(run_dir: str | os.PathLike, window_dir: str | os.PathLike,
-                        window_steps: tuple[int, int], start_step: int | None = None,
-                        mode: str = "step") -> dict[str, Any]:
+def compare_with_coarse(
+    run_dir: str | os.PathLike,
+    window_dir: str | os.PathLike,
+    window_steps: tuple[int, int],
+    start_step: int | None = None,
+    mode: str = "step",
+) -> dict[str, Any]:
     """How well the dense frames of a window reproduce the coarse frames inside it.
 
     Both dumps are read as text in float64.  Every coarse frame of the run with
@@ -66,10 +70,18 @@ def compare_with_coarse(run_dir: str | os.PathLike, window_dir: str | os.PathLik
     da = read_text_frames(wa)
     dc = {f.step: f for f in read_text_frames(wc)}
     if not ca or not da:
-        return {"frames": [], "dx_R": math.nan, "dx_window": math.nan, "dN": math.nan,
-                "dN_start": math.nan,
-                "df": math.nan, "df_start": math.nan, "dt": math.nan, "same_contacts": False,
-                "mode": mode}
+        return {
+            "frames": [],
+            "dx_R": math.nan,
+            "dx_window": math.nan,
+            "dN": math.nan,
+            "dN_start": math.nan,
+            "df": math.nan,
+            "df_start": math.nan,
+            "dt": math.nan,
+            "same_contacts": False,
+            "mode": mode,
+        }
     dense = _DenseFrames(da, dc)
     rmean = float(np.mean(ca[0].col("radius")))
     x_first, x_last = _by_id(ca[0], ("x", "y")), _by_id(ca[-1], ("x", "y"))
@@ -80,8 +92,7 @@ def compare_with_coarse(run_dir: str | os.PathLike, window_dir: str | os.PathLik
         bracket = dense.bracket(f.step, t, mode)
         if bracket is None:
             continue
-        rows.append(_compare_frame(f, cc.get(f.step), t, dense, bracket, rmean, moved,
-                                   start_step))
+        rows.append(_compare_frame(f, cc.get(f.step), t, dense, bracket, rmean, moved, start_step))
     return _summary(rows, mode)
 
 
@@ -105,9 +116,14 @@ class _DenseFrames:
     def __init__(self, atoms: list[TextFrame], contacts: dict[int, TextFrame]) -> None:
         self.atoms = atoms
         self.contacts = contacts
-        self.time = np.array([contacts[f.step].time
-                              if f.step in contacts and contacts[f.step].time is not None
-                              else math.nan for f in atoms])
+        self.time = np.array(
+            [
+                contacts[f.step].time
+                if f.step in contacts and contacts[f.step].time is not None
+                else math.nan
+                for f in atoms
+            ]
+        )
         self.by_step = {f.step: q for q, f in enumerate(atoms)}
 
     def bracket(self, step: int, t: float | None, mode: str) -> tuple[int, int, float] | None:
@@ -141,9 +157,16 @@ class _DenseFrames:
         return np.zeros(0, np.int64), np.zeros(0)
 
 
-def _compare_frame(f: TextFrame, fc_local: TextFrame | None, t: float | None,
-                   dense: _DenseFrames, bracket: tuple[int, int, float], rmean: float,
-                   moved: float, start_step: int | None) -> dict[str, Any]:
+def _compare_frame(
+    f: TextFrame,
+    fc_local: TextFrame | None,
+    t: float | None,
+    dense: _DenseFrames,
+    bracket: tuple[int, int, float],
+    rmean: float,
+    moved: float,
+    start_step: int | None,
+) -> dict[str, Any]:
     """One row of :func:`compare_with_coarse`: a coarse frame against its dense bracket."""
     q0, q1, w = bracket
     da, dense_t = dense.atoms, dense.time
@@ -151,14 +174,20 @@ def _compare_frame(f: TextFrame, fc_local: TextFrame | None, t: float | None,
     x = (1 - w) * _by_id(da[q0], ("x", "y")) + w * _by_id(da[q1], ("x", "y"))
     dx = float(np.max(np.linalg.norm(x - _by_id(f, ("x", "y")), axis=1)))
     row: dict[str, Any] = {
-        "step": f.step, "time": t, "dense_step": da[near].step,
+        "step": f.step,
+        "time": t,
+        "dense_step": da[near].step,
         "dense_time": float(dense_t[near]) if np.isfinite(dense_t[near]) else None,
-        "dx_R": dx / rmean, "dx_window": dx / moved if moved > 0 else math.nan,
-        "at_start": start_step is not None and q0 == q1 and da[q0].step == start_step}
+        "dx_R": dx / rmean,
+        "dx_window": dx / moved if moved > 0 else math.nan,
+        "at_start": start_step is not None and q0 == q1 and da[q0].step == start_step,
+    }
     if q0 == q1:
         fc = _by_id(f, ("fx", "fy"))
-        row["df"] = float(np.max(np.abs(_by_id(da[q0], ("fx", "fy")) - fc))
-                          / max(float(np.mean(np.abs(fc))), 1e-300))
+        row["df"] = float(
+            np.max(np.abs(_by_id(da[q0], ("fx", "fy")) - fc))
+            / max(float(np.mean(np.abs(fc))), 1e-300)
+        )
     if fc_local is not None:
         k1, n1 = _contact_table(fc_local)
         ka, na = dense.contacts_at(q0)
@@ -174,21 +203,36 @@ def _compare_frame(f: TextFrame, fc_local: TextFrame | None, t: float | None,
 
 def _summary(rows: list[dict[str, Any]], mode: str) -> dict[str, Any]:
     """The maxima over the rows of :func:`compare_with_coarse` (its return value)."""
+
     def mx(name: str, skip_start: bool = False) -> float:
-        vals = [r[name] for r in rows if r.get(name) is not None and np.isfinite(r[name])
-                and not (skip_start and r["at_start"])]
+        vals = [
+            r[name]
+            for r in rows
+            if r.get(name) is not None
+            and np.isfinite(r[name])
+            and not (skip_start and r["at_start"])
+        ]
         return float(max(vals)) if vals else math.nan
 
-    dts = [abs(r["dense_time"] - r["time"]) for r in rows
-           if r["time"] is not None and r["dense_time"] is not None]
+    dts = [
+        abs(r["dense_time"] - r["time"])
+        for r in rows
+        if r["time"] is not None and r["dense_time"] is not None
+    ]
     starts = [r["df"] for r in rows if r["at_start"] and "df" in r]
     nstarts = [r["dN"] for r in rows if r["at_start"] and "dN" in r]
     # the frame at the restart step is skipped in df and dN: LAMMPS's setup after read_restart
     # computes the forces with the full-step velocities of the restart file, where the run
     # itself had used its half-step ones (the dumped N_s is the applied force)
-    return {"frames": rows, "dx_R": mx("dx_R"), "dx_window": mx("dx_window"),
-            "dN": mx("dN", skip_start=True), "dN_start": nstarts[0] if nstarts else math.nan,
-            "df": mx("df", skip_start=True), "df_start": starts[0] if starts else math.nan,
-            "dt": float(max(dts)) if dts else math.nan,
-            "same_contacts": bool(rows) and all(r.get("same_contacts", False) for r in rows),
-            "mode": mode}
+    return {
+        "frames": rows,
+        "dx_R": mx("dx_R"),
+        "dx_window": mx("dx_window"),
+        "dN": mx("dN", skip_start=True),
+        "dN_start": nstarts[0] if nstarts else math.nan,
+        "df": mx("df", skip_start=True),
+        "df_start": starts[0] if starts else math.nan,
+        "dt": float(max(dts)) if dts else math.nan,
+        "same_contacts": bool(rows) and all(r.get("same_contacts", False) for r in rows),
+        "mode": mode,
+    }

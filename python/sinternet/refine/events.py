@@ -81,14 +81,20 @@ class Event:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Event:
         """Inverse of :meth:`as_dict`."""
-        return cls(kind=d["kind"], rank=int(d["rank"]), frame=int(d["frame"]),
-                   step=int(d["step"]), time=float(d["time"]),
-                   window_frames=tuple(int(x) for x in d["window_frames"]),
-                   window_steps=tuple(int(x) for x in d["window_steps"]),
-                   window_times=tuple(float(x) for x in d["window_times"]),
-                   score=float(d["score"]),
-                   contacts=[(int(a), int(b)) for a, b in d["contacts"]],
-                   particles=[int(p) for p in d["particles"]], details=dict(d["details"]))
+        return cls(
+            kind=d["kind"],
+            rank=int(d["rank"]),
+            frame=int(d["frame"]),
+            step=int(d["step"]),
+            time=float(d["time"]),
+            window_frames=tuple(int(x) for x in d["window_frames"]),
+            window_steps=tuple(int(x) for x in d["window_steps"]),
+            window_times=tuple(float(x) for x in d["window_times"]),
+            score=float(d["score"]),
+            contacts=[(int(a), int(b)) for a, b in d["contacts"]],
+            particles=[int(p) for p in d["particles"]],
+            details=dict(d["details"]),
+        )
 
 
 class CoarseAnalysis:
@@ -127,8 +133,9 @@ class CoarseAnalysis:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def contacts(self, k: int, names: Sequence[str] = ("id1", "id2", "N_s", "N_norm", "high",
-                                                        "chain")) -> dict[str, np.ndarray]:
+    def contacts(
+        self, k: int, names: Sequence[str] = ("id1", "id2", "N_s", "N_norm", "high", "chain")
+    ) -> dict[str, np.ndarray]:
         lo, hi = int(self.c_off[k]), int(self.c_off[k + 1])
         out = {name: self.f[f"contacts/{name}"][lo:hi] for name in names}
         out["key"] = out["id1"].astype(np.int64) * self.base + out["id2"].astype(np.int64)
@@ -138,8 +145,8 @@ class CoarseAnalysis:
         lo, hi = int(self.ch_off[k]), int(self.ch_off[k + 1])
         track = self.f["chains/track"][lo:hi]
         sizes = self.f["chains/n_particles"][lo:hi]
-        mo = self.ch_moff[lo:hi + 1]
-        flat = self.f["chains/members"][int(mo[0]):int(mo[-1])] if hi > lo else np.zeros(0)
+        mo = self.ch_moff[lo : hi + 1]
+        flat = self.f["chains/members"][int(mo[0]) : int(mo[-1])] if hi > lo else np.zeros(0)
         members = np.split(flat, (mo[1:-1] - mo[0]).astype(np.int64)) if hi > lo else []
         return {"track": track, "sizes": sizes, "members": members}
 
@@ -165,10 +172,11 @@ def sorted_lookup(keys: np.ndarray, ref_keys: np.ndarray) -> tuple[np.ndarray, n
     return order[pos], found
 
 
-def _window(a: CoarseAnalysis, e: int) -> tuple[tuple[int, int], tuple[int, int], tuple[float, float]]:
+def _window(
+    a: CoarseAnalysis, e: int
+) -> tuple[tuple[int, int], tuple[int, int], tuple[float, float]]:
     lo, hi = max(e - 1, 0), min(e + 1, a.n - 1)
-    return ((lo, hi), (int(a.step[lo]), int(a.step[hi])),
-            (float(a.time[lo]), float(a.time[hi])))
+    return ((lo, hi), (int(a.step[lo]), int(a.step[hi])), (float(a.time[lo]), float(a.time[hi])))
 
 
 def _new_high_candidates(a: CoarseAnalysis) -> list[dict[str, Any]]:
@@ -186,29 +194,41 @@ def _new_high_candidates(a: CoarseAnalysis) -> list[dict[str, Any]]:
         if len(cand):
             pos = a.positions(k - 1)
             hp = np.flatnonzero(prev["high"])
-            mids_prev = 0.5 * (pos[[a.row[int(v)] for v in prev["id1"][hp]]]
-                               + pos[[a.row[int(v)] for v in prev["id2"][hp]]])
+            mids_prev = 0.5 * (
+                pos[[a.row[int(v)] for v in prev["id1"][hp]]]
+                + pos[[a.row[int(v)] for v in prev["id2"][hp]]]
+            )
             rmean = float(np.mean(a.radius(k)))
         for c in cand:
             id1, id2 = int(cur["id1"][c]), int(cur["id2"][c])
             mid = 0.5 * (pos[a.row[id1]] + pos[a.row[id2]])
             dist = float(np.min(np.linalg.norm(mids_prev - mid, axis=1))) / rmean
             before = float(prev["N_norm"][where[c]]) if present[c] else float("nan")
-            out.append({
-                "frame": k, "score": float(abs(cur["N_norm"][c])), "contacts": [(id1, id2)],
-                "particles": [id1, id2], "key": int(cur["key"][c]),
-                "details": {"new_contact": bool(not present[c]), "N_s": float(cur["N_s"][c]),
-                            "N_norm": float(cur["N_norm"][c]), "N_norm_before": before,
-                            "mean_abs_N": float(a.mean_abs[k]),
-                            "distance_to_earlier_high_R": dist,
-                            "high_factor": a.high_factor},
-            })
+            out.append(
+                {
+                    "frame": k,
+                    "score": float(abs(cur["N_norm"][c])),
+                    "contacts": [(id1, id2)],
+                    "particles": [id1, id2],
+                    "key": int(cur["key"][c]),
+                    "details": {
+                        "new_contact": bool(not present[c]),
+                        "N_s": float(cur["N_s"][c]),
+                        "N_norm": float(cur["N_norm"][c]),
+                        "N_norm_before": before,
+                        "mean_abs_N": float(a.mean_abs[k]),
+                        "distance_to_earlier_high_R": dist,
+                        "high_factor": a.high_factor,
+                    },
+                }
+            )
         prev = cur
     return out
 
 
-def _chain_decay_candidates(a: CoarseAnalysis, min_lifetime: int, decay_fraction: float
-                            ) -> list[dict[str, Any]]:
+def _chain_decay_candidates(
+    a: CoarseAnalysis, min_lifetime: int, decay_fraction: float
+) -> list[dict[str, Any]]:
     tr = a.tracks()
     out: list[dict[str, Any]] = []
     if not len(tr.get("id", [])):
@@ -243,30 +263,45 @@ def _chain_decay_candidates(a: CoarseAnalysis, min_lifetime: int, decay_fraction
         absn = np.abs(cur["N_norm"][mine])
         members = [int(v) for v in ch["members"][r]]
         size = int(ch["sizes"][r])
-        out.append({
-            "frame": L, "score": size * drop,
-            "order": (size * drop, int(tr["lifetime_frames"][q]), float(absn.mean())),
-            "contacts": [(int(cur["id1"][m]), int(cur["id2"][m])) for m in mine],
-            "particles": members, "key": int(tr["id"][q]),
-            "details": {"track": int(tr["id"][q]), "size": int(ch["sizes"][r]),
-                        "peak_size": int(tr["peak_size"][q]),
-                        "lifetime_frames": int(tr["lifetime_frames"][q]),
-                        "first_time": float(tr["first_time"][q]),
-                        "last_time": float(tr["last_time"][q]),
-                        "mean_N_norm": float(absn.mean()),
-                        "mean_abs_N": f_now, "mean_abs_N_after": float(after.mean()),
-                        "drop": drop, "still_high_after": frac,
-                        "attractive": int((cur["N_s"][mine] < 0).sum()),
-                        "repulsive": int((cur["N_s"][mine] > 0).sum()),
-                        "decay_fraction": float(decay_fraction),
-                        "high_factor": a.high_factor},
-        })
+        out.append(
+            {
+                "frame": L,
+                "score": size * drop,
+                "order": (size * drop, int(tr["lifetime_frames"][q]), float(absn.mean())),
+                "contacts": [(int(cur["id1"][m]), int(cur["id2"][m])) for m in mine],
+                "particles": members,
+                "key": int(tr["id"][q]),
+                "details": {
+                    "track": int(tr["id"][q]),
+                    "size": int(ch["sizes"][r]),
+                    "peak_size": int(tr["peak_size"][q]),
+                    "lifetime_frames": int(tr["lifetime_frames"][q]),
+                    "first_time": float(tr["first_time"][q]),
+                    "last_time": float(tr["last_time"][q]),
+                    "mean_N_norm": float(absn.mean()),
+                    "mean_abs_N": f_now,
+                    "mean_abs_N_after": float(after.mean()),
+                    "drop": drop,
+                    "still_high_after": frac,
+                    "attractive": int((cur["N_s"][mine] < 0).sum()),
+                    "repulsive": int((cur["N_s"][mine] > 0).sum()),
+                    "decay_fraction": float(decay_fraction),
+                    "high_factor": a.high_factor,
+                },
+            }
+        )
     return out
 
 
-def find_events(h5: str | os.PathLike, kinds: Sequence[str] = KINDS, top: int = DEFAULT_TOP,
-                *, min_lifetime: int = 2, decay_fraction: float = 0.5,
-                distinct_frames: bool = True) -> dict[str, list[Event]]:
+def find_events(
+    h5: str | os.PathLike,
+    kinds: Sequence[str] = KINDS,
+    top: int = DEFAULT_TOP,
+    *,
+    min_lifetime: int = 2,
+    decay_fraction: float = 0.5,
+    distinct_frames: bool = True,
+) -> dict[str, list[Event]]:
     """The ranked force-network events of an analysed run (definitions in the module docstring).
 
     Parameters
@@ -303,8 +338,10 @@ def find_events(h5: str | os.PathLike, kinds: Sequence[str] = KINDS, top: int = 
             if kind == "new_high":
                 cands = sorted(_new_high_candidates(a), key=lambda c: (-c["score"], c["frame"]))
             else:
-                cands = sorted(_chain_decay_candidates(a, min_lifetime, decay_fraction),
-                               key=lambda c: tuple(-x for x in c["order"]) + (c["frame"],))
+                cands = sorted(
+                    _chain_decay_candidates(a, min_lifetime, decay_fraction),
+                    key=lambda c: tuple(-x for x in c["order"]) + (c["frame"],),
+                )
             picked: list[Event] = []
             keys, frames_used = set(), set()
             for c in cands:
@@ -313,12 +350,22 @@ def find_events(h5: str | os.PathLike, kinds: Sequence[str] = KINDS, top: int = 
                 keys.add(c["key"])
                 frames_used.add(c["frame"])
                 wf, ws, wt = _window(a, c["frame"])
-                picked.append(Event(kind=kind, rank=len(picked) + 1, frame=c["frame"],
-                                    step=int(a.step[c["frame"]]),
-                                    time=float(a.time[c["frame"]]), window_frames=wf,
-                                    window_steps=ws, window_times=wt, score=c["score"],
-                                    contacts=c["contacts"], particles=c["particles"],
-                                    details=c["details"]))
+                picked.append(
+                    Event(
+                        kind=kind,
+                        rank=len(picked) + 1,
+                        frame=c["frame"],
+                        step=int(a.step[c["frame"]]),
+                        time=float(a.time[c["frame"]]),
+                        window_frames=wf,
+                        window_steps=ws,
+                        window_times=wt,
+                        score=c["score"],
+                        contacts=c["contacts"],
+                        particles=c["particles"],
+                        details=c["details"],
+                    )
+                )
                 if len(picked) == top:
                     break
             result[kind] = picked
@@ -331,8 +378,7 @@ def check_kinds(kinds: Sequence[str] | str) -> tuple[str, ...]:
     kinds = tuple(kinds)
     bad = [k for k in kinds if k not in KINDS]
     if bad or not kinds:
-        raise UserError(f"unknown event kind {bad[0] if bad else '(none)'!r}; the kinds are "
-                        f"{', '.join(KINDS)}")
+        raise UserError(
+            f"unknown event kind {bad[0] if bad else '(none)'!r}; the kinds are {', '.join(KINDS)}"
+        )
     return kinds
-
-

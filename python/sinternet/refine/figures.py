@@ -31,16 +31,27 @@ def _dense_series(h5: Path, ev: Event) -> dict[str, np.ndarray]:
             absn[k, present] = np.abs(c["N_s"][where[present]])
             sign[k, present] = np.sign(c["N_s"][where[present]])
             high[k, present] = c["high"][where[present]]
-        return {"time": a.time.copy(), "step": a.step.copy(), "mean_abs": a.mean_abs.copy(),
-                "high_factor": a.high_factor, "abs_N": absn, "sign": sign, "high": high}
+        return {
+            "time": a.time.copy(),
+            "step": a.step.copy(),
+            "mean_abs": a.mean_abs.copy(),
+            "high_factor": a.high_factor,
+            "abs_N": absn,
+            "sign": sign,
+            "high": high,
+        }
 
 
-def _bracket(times: np.ndarray, state: np.ndarray, lo: int, hi: int, frm: bool,
-             last: bool) -> tuple[float, float]:
+def _bracket(
+    times: np.ndarray, state: np.ndarray, lo: int, hi: int, frm: bool, last: bool
+) -> tuple[float, float]:
     """Dense times ``(t_k-1, t_k)`` of a change of ``state`` from ``frm`` to ``not frm`` with
     ``lo < k <= hi``: the last such change (``last``) or the first one; NaN without one."""
-    found = [k for k in range(max(lo, 0) + 1, min(hi, len(state) - 1) + 1)
-             if state[k - 1] == frm and state[k] != frm]
+    found = [
+        k
+        for k in range(max(lo, 0) + 1, min(hi, len(state) - 1) + 1)
+        if state[k - 1] == frm and state[k] != frm
+    ]
     if not found:
         return math.nan, math.nan
     k = found[-1] if last else found[0]
@@ -56,10 +67,14 @@ def _panel_frames(n: int, key: Sequence[int], panels: int) -> list[int]:
     return sorted(chosen)
 
 
-def event_figures(run_dir: str | os.PathLike, events: Sequence[dict[str, Any]] | None = None,
-                  folder: str | os.PathLike | None = None, panels: int = 5,
-                  zoom: float = 6.0, analysis: str | os.PathLike | None = None
-                  ) -> dict[str, Any]:
+def event_figures(
+    run_dir: str | os.PathLike,
+    events: Sequence[dict[str, Any]] | None = None,
+    folder: str | os.PathLike | None = None,
+    panels: int = 5,
+    zoom: float = 6.0,
+    analysis: str | os.PathLike | None = None,
+) -> dict[str, Any]:
     """Fig. 7 / Fig. 8 of every refined event: force networks over the window and |N_s| vs time.
 
     Each figure has a row of force-network panels of dense frames (the paper's convention,
@@ -107,8 +122,9 @@ def event_figures(run_dir: str | os.PathLike, events: Sequence[dict[str, Any]] |
     if events is None:
         index = run_dir / EVENTS_DIR / INDEX_NAME
         if not index.is_file():
-            raise UserError(f"no refined events in {run_dir} ({index}): run 'sinternet refine "
-                            f"{run_dir}' first")
+            raise UserError(
+                f"no refined events in {run_dir} ({index}): run 'sinternet refine {run_dir}' first"
+            )
         events = json.loads(index.read_text())["events"]
     out = Path(folder) if folder is not None else run_dir / EVENTS_DIR
     out.mkdir(parents=True, exist_ok=True)
@@ -118,8 +134,9 @@ def event_figures(run_dir: str | os.PathLike, events: Sequence[dict[str, Any]] |
     for rec in events:
         ev = Event.from_dict(rec)
         if coarse_h5 is None:
-            coarse_h5 = find_analysis(run_dir, analysis if analysis is not None
-                                      else rec.get("analysis"))
+            coarse_h5 = find_analysis(
+                run_dir, analysis if analysis is not None else rec.get("analysis")
+            )
         view = event_view(ev, Path(rec["h5"]), coarse_h5, panels)
         if "agreement" in rec:
             view.numbers["agreement"] = {k: rec["agreement"].get(k) for k in ("dx_R", "dN", "dt")}
@@ -180,12 +197,17 @@ def event_view(ev: Event, dense_h5: Path, coarse_h5: Path, panels: int = 5) -> E
     t = dense["time"]
     hf = dense["high_factor"]
     thr = hf * dense["mean_abs"]
-    num: dict[str, Any] = {"kind": ev.kind, "rank": ev.rank, "figure": FIGURE_OF[ev.kind],
-                           "window": [float(t[0]), float(t[-1])],
-                           "coarse_time": ev.time, "dense_frames": int(len(t)),
-                           "coarse_interval": float(np.median(np.diff(coarse["time"][cw]))),
-                           "dense_interval": float(np.median(np.diff(t))),
-                           "contacts": [list(c) for c in ev.contacts]}
+    num: dict[str, Any] = {
+        "kind": ev.kind,
+        "rank": ev.rank,
+        "figure": FIGURE_OF[ev.kind],
+        "window": [float(t[0]), float(t[-1])],
+        "coarse_time": ev.time,
+        "dense_frames": int(len(t)),
+        "coarse_interval": float(np.median(np.diff(coarse["time"][cw]))),
+        "dense_interval": float(np.median(np.diff(t))),
+        "contacts": [list(c) for c in ev.contacts],
+    }
     k_event = int(np.argmin(np.abs(t - ev.time)))
     if ev.kind == "new_high":
         y = dense["abs_N"][:, 0]
@@ -194,11 +216,16 @@ def event_view(ev: Event, dense_h5: Path, coarse_h5: Path, panels: int = 5) -> E
         # the crossing the coarse frames saw: between the frame before and the event frame
         b = _bracket(t, state, 0, k_event, False, last=True)
         kb = int(np.searchsorted(t, b[1])) if np.isfinite(b[1]) else int(np.argmax(state))
-        num.update({"bracket": list(b),
-                    "abs_N_before": float(y[kb - 1]) if kb >= 1 else math.nan,
-                    "abs_N_after": float(y[kb]), "abs_N_max": float(np.nanmax(y)),
-                    "threshold_after": float(thr[kb]),
-                    "new_contact": bool(ev.details.get("new_contact"))})
+        num.update(
+            {
+                "bracket": list(b),
+                "abs_N_before": float(y[kb - 1]) if kb >= 1 else math.nan,
+                "abs_N_after": float(y[kb]),
+                "abs_N_max": float(np.nanmax(y)),
+                "threshold_after": float(thr[kb]),
+                "new_contact": bool(ev.details.get("new_contact")),
+            }
+        )
         key_frames = [kb - 1, kb, kb + 2, len(t) - 1]
         ylabel = f"|N_s| of contact {ev.contacts[0][0]}-{ev.contacts[0][1]} (N)"
     else:
@@ -211,15 +238,33 @@ def event_view(ev: Event, dense_h5: Path, coarse_h5: Path, panels: int = 5) -> E
         kb = int(np.searchsorted(t, b[1])) if np.isfinite(b[1]) else len(t) - 1
         s_end, s_ev = dense["sign"][-1], dense["sign"][k_event]
         ok = (s_end != 0) & (s_ev != 0)
-        num.update({"bracket": list(b), "mean_abs_N_start": float(y[0]),
-                    "mean_abs_N_event": float(y[k_event]), "mean_abs_N_end": float(y[-1]),
-                    "still_high_end": float(frac[-1]),
-                    "sign_flipped_end": float(np.mean(s_end[ok] != s_ev[ok]))
-                    if ok.any() else math.nan,
-                    "size": int(ev.details.get("size", len(ev.particles)))})
+        num.update(
+            {
+                "bracket": list(b),
+                "mean_abs_N_start": float(y[0]),
+                "mean_abs_N_event": float(y[k_event]),
+                "mean_abs_N_end": float(y[-1]),
+                "still_high_end": float(frac[-1]),
+                "sign_flipped_end": float(np.mean(s_end[ok] != s_ev[ok])) if ok.any() else math.nan,
+                "size": int(ev.details.get("size", len(ev.particles))),
+            }
+        )
         key_frames = [0, k_event, kb - 1, kb, len(t) - 1]
         ylabel = f"mean |N_s| of the chain's {len(ev.contacts)} contacts (N)"
     picks = _panel_frames(len(t), key_frames, panels)
     num["panel_times"] = [float(t[k]) for k in picks]
-    return EventView(ev, dense_h5, picks, t, y, thr, coarse["time"][cw], yc,
-                     hf * coarse["mean_abs"][cw], hf, (float(b[0]), float(b[1])), ylabel, num)
+    return EventView(
+        ev,
+        dense_h5,
+        picks,
+        t,
+        y,
+        thr,
+        coarse["time"][cw],
+        yc,
+        hf * coarse["mean_abs"][cw],
+        hf,
+        (float(b[0]), float(b[1])),
+        ylabel,
+        num,
+    )

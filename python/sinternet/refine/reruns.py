@@ -79,8 +79,9 @@ class Schedule:
         return "+".join(terms)
 
 
-def dense_schedule(mode: str, start: float, end: float, frames: int,
-                   coarse: Sequence[float] = ()) -> Schedule:
+def dense_schedule(
+    mode: str, start: float, end: float, frames: int, coarse: Sequence[float] = ()
+) -> Schedule:
     """The dense dump points of a window (see "Dense schedule" in the module docstring).
 
     Parameters
@@ -126,18 +127,20 @@ def dense_schedule(mode: str, start: float, end: float, frames: int,
     return Schedule("time", pts, sorted(float(c) for c in inside))
 
 
-
-
 def run_config(run_dir: Path) -> Config:
     path = run_dir / driver.CONFIG_NAME
     if not path.is_file():
-        raise UserError(f"{run_dir} is not a sinternet run directory (no {driver.CONFIG_NAME}): "
-                        "refine re-runs windows with the run's own config; make the run with "
-                        "'sinternet run' (or 'sinternet pipeline')")
+        raise UserError(
+            f"{run_dir} is not a sinternet run directory (no {driver.CONFIG_NAME}): "
+            "refine re-runs windows with the run's own config; make the run with "
+            "'sinternet run' (or 'sinternet pipeline')"
+        )
     cfg = load_config(path, check_files=False)
     if isinstance(cfg.run.mass, str):
-        raise UserError(f"{path} has no resolved mass (mass = {cfg.run.mass!r}): it is not the "
-                        "config.toml written by sinternet run")
+        raise UserError(
+            f"{path} has no resolved mass (mass = {cfg.run.mass!r}): it is not the "
+            "config.toml written by sinternet run"
+        )
     return cfg
 
 
@@ -150,8 +153,7 @@ def _data_file(run_dir: Path, cfg: Config) -> Path:
     return p
 
 
-def choose_start(run_dir: Path, step: int, from_start: bool = False
-                 ) -> tuple[int, Path, bool]:
+def choose_start(run_dir: Path, step: int, from_start: bool = False) -> tuple[int, Path, bool]:
     """Where a re-run of a window starting at ``step`` begins.
 
     Returns
@@ -166,9 +168,11 @@ def choose_start(run_dir: Path, step: int, from_start: bool = False
     """
     restarts = driver.restart_files(run_dir)
     if not restarts and not from_start:
-        raise UserError(f"no restart files in {run_dir}: refine re-runs each window from the "
-                        "last restart before it; run with run.restart_every > 0 (sinternet run "
-                        "keeps ~10 by default), or give --from-start to re-run from step 0")
+        raise UserError(
+            f"no restart files in {run_dir}: refine re-runs each window from the "
+            "last restart before it; run with run.restart_every > 0 (sinternet run "
+            "keeps ~10 by default), or give --from-start to re-run from step 0"
+        )
     before = [(s, p) for s, p in restarts if s <= step]
     if before:
         s, p = before[-1]
@@ -176,8 +180,14 @@ def choose_start(run_dir: Path, step: int, from_start: bool = False
     return 0, _data_file(run_dir, run_config(run_dir)), False
 
 
-def _spec(out: Path, cfg: Config, sched: Schedule, start: tuple[int, Path, bool],
-          window_steps: tuple[int, int], window_times: tuple[float, float]) -> dict[str, Any]:
+def _spec(
+    out: Path,
+    cfg: Config,
+    sched: Schedule,
+    start: tuple[int, Path, bool],
+    window_steps: tuple[int, int],
+    window_times: tuple[float, float],
+) -> dict[str, Any]:
     """What a re-run worker needs: the driver's in.sinter variables, the dump schedule."""
     s_start, path, is_restart = start
     r = cfg.run
@@ -198,10 +208,18 @@ def _spec(out: Path, cfg: Config, sched: Schedule, start: tuple[int, Path, bool]
     # a window that starts at the start step: its first frame is written at setup (with
     # adaptive steps the start time is only known once the file is read, see _run_spec)
     first = sched.mode == "step" and sched.start == s_start
-    return {"variables": {k: str(x) for k, x in v.items()}, "mode": sched.mode,
-            "formula": sched.formula(), "points": sched.points, "start_step": s_start,
-            "first": bool(first), "end_step": window_steps[1], "end_time": window_times[1],
-            "chunk": r.resolved_progress_every(), "out": str(out)}
+    return {
+        "variables": {k: str(x) for k, x in v.items()},
+        "mode": sched.mode,
+        "formula": sched.formula(),
+        "points": sched.points,
+        "start_step": s_start,
+        "first": bool(first),
+        "end_step": window_steps[1],
+        "end_time": window_times[1],
+        "chunk": r.resolved_progress_every(),
+        "out": str(out),
+    }
 
 
 def _landing_frames(points: Sequence[float], tend: float, max_divisor: int = 1000) -> int:
@@ -224,9 +242,12 @@ def _landing_frames(points: Sequence[float], tend: float, max_divisor: int = 100
         k = pts / land
         if np.all(np.abs(k - np.round(k)) <= 1e-9 * np.maximum(1.0, np.abs(k))):
             return int(round(tend / land))
-    warnings.warn(f"the dense frames of the window (from t = {pts[0]:.6g} s) are no multiples "
-                  f"of one interval; the adaptive steps land on each frame's first step after "
-                  f"it, and close frames may merge", stacklevel=2)
+    warnings.warn(
+        f"the dense frames of the window (from t = {pts[0]:.6g} s) are no multiples "
+        f"of one interval; the adaptive steps land on each frame's first step after "
+        f"it, and close frames may merge",
+        stacklevel=2,
+    )
     return int(round(tend / d))
 
 
@@ -239,7 +260,8 @@ def _run_spec(spec: dict[str, Any], comm) -> dict[str, Any]:
             raise UserError(f"the start file holds step {sim.step}, not {spec['start_step']}")
         t_start = sim.time
         if spec["mode"] == "time" and abs(t_start - spec["points"][0]) <= 1e-12 * max(
-                abs(t_start), 1.0):
+            abs(t_start), 1.0
+        ):
             spec["first"] = True  # the window starts at the start file: write it at setup
         sim.lmp.command(f'variable {SCHEDULE_VARIABLE} equal "{spec["formula"]}"')
         every = "every" if spec["mode"] == "step" else "every/time"
@@ -254,28 +276,43 @@ def _run_spec(spec: dict[str, Any], comm) -> dict[str, Any]:
                 before = sim.step
                 sim.run_to(before + int(spec["chunk"]))
                 if sim.step == before:
-                    raise UserError(f"the re-run stopped at step {before} (t = {sim.time:.6g} s) "
-                                    f"before the window end {t_end:.6g} s")
+                    raise UserError(
+                        f"the re-run stopped at step {before} (t = {sim.time:.6g} s) "
+                        f"before the window end {t_end:.6g} s"
+                    )
         state = sim.state()
         if not np.isfinite(state["x"]).all():
             raise UserError(f"non-finite positions in the re-run at step {sim.step}")
-        return {"start_step": int(spec["start_step"]), "start_time": float(t_start),
-                "end_step": sim.step, "end_time": sim.time,
-                "wall_time": _time.perf_counter() - t_wall, "ranks": comm.size}
+        return {
+            "start_step": int(spec["start_step"]),
+            "start_time": float(t_start),
+            "end_step": sim.step,
+            "end_time": sim.time,
+            "wall_time": _time.perf_counter() - t_wall,
+            "ranks": comm.size,
+        }
     except UserError:
         raise
     except Exception as exc:  # a LAMMPS error: one line, like the driver
-        raise UserError(f"LAMMPS stopped in the re-run: {lammps_message(exc)} (see "
-                        f"{spec['out']}/log.lammps)") from None
+        raise UserError(
+            f"LAMMPS stopped in the re-run: {lammps_message(exc)} (see {spec['out']}/log.lammps)"
+        ) from None
     finally:
         sim.close()
 
 
-def rerun_window(run_dir: str | os.PathLike, out_dir: str | os.PathLike,
-                 window_steps: tuple[int, int], window_times: tuple[float, float],
-                 frames: int = DEFAULT_FRAMES, np: int = 1, *, from_start: bool = False,
-                 coarse_steps: Sequence[int] = (), coarse_times: Sequence[float] = ()
-                 ) -> dict[str, Any]:
+def rerun_window(
+    run_dir: str | os.PathLike,
+    out_dir: str | os.PathLike,
+    window_steps: tuple[int, int],
+    window_times: tuple[float, float],
+    frames: int = DEFAULT_FRAMES,
+    np: int = 1,
+    *,
+    from_start: bool = False,
+    coarse_steps: Sequence[int] = (),
+    coarse_times: Sequence[float] = (),
+) -> dict[str, Any]:
     """Re-run one window of a run with dense dumps (module docstring: schedule, start).
 
     Parameters
@@ -331,10 +368,18 @@ def rerun_window(run_dir: str | os.PathLike, out_dir: str | os.PathLike,
         spec_path.write_text(json.dumps(spec, indent=1) + "\n")
         info = _run_subprocess(spec_path, ranks)
         spec_path.unlink()
-    info.update({"dir": str(out), "start": start[1].name, "from_restart": start[2],
-                 "lead_in_steps": s0 - start[0], "mode": sched.mode,
-                 "scheduled": len(sched.points), "window_steps": [s0, s1],
-                 "window_times": [t0, t1]})
+    info.update(
+        {
+            "dir": str(out),
+            "start": start[1].name,
+            "from_restart": start[2],
+            "lead_in_steps": s0 - start[0],
+            "mode": sched.mode,
+            "scheduled": len(sched.points),
+            "window_steps": [s0, s1],
+            "window_times": [t0, t1],
+        }
+    )
     return info
 
 
@@ -369,5 +414,3 @@ def worker_main(argv: Sequence[str]) -> int:
     if comm.rank == 0:
         Path(argv[0]).with_suffix(".result.json").write_text(json.dumps(info) + "\n")
     return 0
-
-

@@ -38,20 +38,33 @@ def _event_line(ev: Event) -> str:
     if ev.kind == "new_high":
         a, b = ev.contacts[0]
         what = "new contact" if d.get("new_contact") else "crossing"
-        return (f"{ev.name:14s} frame {ev.frame} (t = {ev.time:.4g} s): contact {a}-{b} "
-                f"({what}), N_s/<|N_s|> = {d['N_norm']:.3g}, {d['distance_to_earlier_high_R']:.1f}"
-                f" R from the earlier high forces; {w}")
-    return (f"{ev.name:14s} frame {ev.frame} (t = {ev.time:.4g} s): chain track {d['track']}, "
-            f"{d['size']} particles (peak {d['peak_size']}), {d['lifetime_frames']} frames, "
-            f"forces -{100 * d['drop']:.0f} %, {100 * d['still_high_after']:.0f} % still high "
-            f"after; {w}")
+        return (
+            f"{ev.name:14s} frame {ev.frame} (t = {ev.time:.4g} s): contact {a}-{b} "
+            f"({what}), N_s/<|N_s|> = {d['N_norm']:.3g}, {d['distance_to_earlier_high_R']:.1f}"
+            f" R from the earlier high forces; {w}"
+        )
+    return (
+        f"{ev.name:14s} frame {ev.frame} (t = {ev.time:.4g} s): chain track {d['track']}, "
+        f"{d['size']} particles (peak {d['peak_size']}), {d['lifetime_frames']} frames, "
+        f"forces -{100 * d['drop']:.0f} %, {100 * d['still_high_after']:.0f} % still high "
+        f"after; {w}"
+    )
 
 
-def refine_events(run_dir: str | os.PathLike, kinds: Sequence[str] = KINDS,
-                  top: int = DEFAULT_TOP, frames: int = DEFAULT_FRAMES, np: int = 1, *,
-                  analysis: str | os.PathLike | None = None, from_start: bool = False,
-                  figures: bool = True, quiet: bool = True, min_lifetime: int = 2,
-                  decay_fraction: float = 0.5) -> dict[str, Any]:
+def refine_events(
+    run_dir: str | os.PathLike,
+    kinds: Sequence[str] = KINDS,
+    top: int = DEFAULT_TOP,
+    frames: int = DEFAULT_FRAMES,
+    np: int = 1,
+    *,
+    analysis: str | os.PathLike | None = None,
+    from_start: bool = False,
+    figures: bool = True,
+    quiet: bool = True,
+    min_lifetime: int = 2,
+    decay_fraction: float = 0.5,
+) -> dict[str, Any]:
     """Find the events of an analysed run, re-run a dense window around each, analyse and draw.
 
     Parameters
@@ -102,21 +115,24 @@ def refine_events(run_dir: str | os.PathLike, kinds: Sequence[str] = KINDS,
         raise UserError(f"run directory not found: {run_dir}")
     kinds = check_kinds(kinds)
     if int(frames) != frames or frames < 3:
-        raise UserError(f"--frames must be an integer >= 3 (denser than the 2 coarse intervals "
-                        f"of a window), not {frames}")
+        raise UserError(
+            f"--frames must be an integer >= 3 (denser than the 2 coarse intervals "
+            f"of a window), not {frames}"
+        )
     if ranks < 1:
         raise UserError(f"--np must be >= 1, not {ranks}")
     cfg = run_config(run_dir)
     h5 = find_analysis(run_dir, analysis)
     if not driver.restart_files(run_dir) and not from_start:
         choose_start(run_dir, 0, False)  # raises the one-line error naming the fix
-    events = find_events(h5, kinds, top, min_lifetime=min_lifetime,
-                         decay_fraction=decay_fraction)
+    events = find_events(h5, kinds, top, min_lifetime=min_lifetime, decay_fraction=decay_fraction)
     with CoarseAnalysis(h5) as a:
         coarse_steps, coarse_times = a.step.tolist(), a.time.tolist()
         n_frames, high_factor = a.n, a.high_factor
-    say(f"events in {h5} ({n_frames} frames, high force > {high_factor:g} <|N_s|>, "
-        f"{cfg.run.integrator} run):")
+    say(
+        f"events in {h5} ({n_frames} frames, high force > {high_factor:g} <|N_s|>, "
+        f"{cfg.run.integrator} run):"
+    )
     for kind in kinds:
         if not events[kind]:
             say(f"  {kind}: none found")
@@ -131,32 +147,57 @@ def refine_events(run_dir: str | os.PathLike, kinds: Sequence[str] = KINDS,
     for kind in kinds:
         for ev in events[kind]:
             wdir = edir / ev.name
-            info = rerun_window(run_dir, wdir, ev.window_steps, ev.window_times, frames,
-                                ranks, from_start=from_start, coarse_steps=coarse_steps,
-                                coarse_times=coarse_times)
-            summ = analyze_run(wdir, wdir / "network.h5", high_factor=high_factor,
-                               progress=False)
-            agree = compare_with_coarse(run_dir, wdir, ev.window_steps, info["start_step"],
-                                        info["mode"])
+            info = rerun_window(
+                run_dir,
+                wdir,
+                ev.window_steps,
+                ev.window_times,
+                frames,
+                ranks,
+                from_start=from_start,
+                coarse_steps=coarse_steps,
+                coarse_times=coarse_times,
+            )
+            summ = analyze_run(wdir, wdir / "network.h5", high_factor=high_factor, progress=False)
+            agree = compare_with_coarse(
+                run_dir, wdir, ev.window_steps, info["start_step"], info["mode"]
+            )
             rec = ev.as_dict()
-            rec.update({"dir": str(wdir), "h5": str(wdir / "network.h5"), "rerun": info,
-                        "analysis": str(h5),
-                        "dense_frames": int(summ["frames"]),
-                        "coarse_frames": int(ev.window_frames[1] - ev.window_frames[0] + 1),
-                        "agreement": agree})
+            rec.update(
+                {
+                    "dir": str(wdir),
+                    "h5": str(wdir / "network.h5"),
+                    "rerun": info,
+                    "analysis": str(h5),
+                    "dense_frames": int(summ["frames"]),
+                    "coarse_frames": int(ev.window_frames[1] - ev.window_frames[0] + 1),
+                    "agreement": agree,
+                }
+            )
             (wdir / WINDOW_NAME).write_text(json.dumps(json_ready(rec), indent=1) + "\n")
             out_events.append(rec)
-            say(f"  {ev.name}: {info['start']} (lead-in {info['lead_in_steps']} steps) -> "
+            say(
+                f"  {ev.name}: {info['start']} (lead-in {info['lead_in_steps']} steps) -> "
                 f"{summ['frames']} frames in t = {ev.window_times[0]:.4g}..{ev.window_times[1]:.4g}"
                 f" s ({info['wall_time']:.2f} s); vs the coarse frames: positions "
-                f"{agree['dx_R']:.2g} R, N_s {agree['dN']:.2g} <|N_s|>")
+                f"{agree['dx_R']:.2g} R, N_s {agree['dN']:.2g} <|N_s|>"
+            )
     result: dict[str, Any] = {
-        "run_dir": str(run_dir), "analysis": str(h5), "events_dir": str(edir),
-        "index": str(edir / INDEX_NAME), "integrator": cfg.run.integrator,
-        "high_factor": high_factor, "frames": int(frames), "ranks": ranks,
-        "kinds": list(kinds), "top": int(top), "events": out_events,
-        "agreement": {name: _nanmax([e["agreement"][name] for e in out_events])
-                      for name in ("dx_R", "dx_window", "dN", "df", "dt")},
+        "run_dir": str(run_dir),
+        "analysis": str(h5),
+        "events_dir": str(edir),
+        "index": str(edir / INDEX_NAME),
+        "integrator": cfg.run.integrator,
+        "high_factor": high_factor,
+        "frames": int(frames),
+        "ranks": ranks,
+        "kinds": list(kinds),
+        "top": int(top),
+        "events": out_events,
+        "agreement": {
+            name: _nanmax([e["agreement"][name] for e in out_events])
+            for name in ("dx_R", "dx_window", "dN", "df", "dt")
+        },
     }
     (edir / INDEX_NAME).write_text(json.dumps(json_ready(result), indent=1) + "\n")
     if figures and out_events:
@@ -172,5 +213,3 @@ def refine_events(run_dir: str | os.PathLike, kinds: Sequence[str] = KINDS,
 def _nanmax(values: Sequence[float]) -> float:
     vals = [float(v) for v in values if v is not None and math.isfinite(float(v))]
     return max(vals) if vals else math.nan
-
-
