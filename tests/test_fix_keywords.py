@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from odlaw import R50, packing50, setup_script, state
 from pairtools import hex_patch
-from test_overdamped import R50, packing50, setup_script, state
 
 from sinternet.lammps_env import new_lammps
 

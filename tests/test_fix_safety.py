@@ -17,8 +17,8 @@ import re
 
 import numpy as np
 import pytest
+from odlaw import INERTIA, R50, packing50, setup_script, state, three_discs_closing
 from pairtools import hex_patch, read_custom_dump, run_lmp
-from test_overdamped import INERTIA, R50, packing50, setup_script, state, three_discs_closing
 
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER

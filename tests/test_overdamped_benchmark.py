@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_overdamped import INERTIA, setup_script, state, viscous_system
+from odlaw import INERTIA, setup_script, state, viscous_system
 
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, Material

@@ -7,7 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from test_overdamped import INERTIA, R50, balance, fix_vector, setup_script, state, viscous_system
+from odlaw import INERTIA, R50, balance, fix_vector, setup_script, state, viscous_system
 
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER

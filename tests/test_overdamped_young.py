@@ -12,7 +12,7 @@ import re
 
 import numpy as np
 import pytest
-from test_overdamped import R50, R_BIG, fix_vector, packing50, setup_script, three_discs_closing
+from odlaw import R50, R_BIG, fix_vector, packing50, setup_script, three_discs_closing
 
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, delta_b

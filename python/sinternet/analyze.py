@@ -147,31 +147,12 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
     high = high_force_mask(N_s, state.high_factor)
     degree = np.bincount(np.concatenate([i, j]), minlength=n)
 
-    # new contacts since the previous analysed frame
-    keys = contact_keys(contacts.id1, contacts.id2, state.key_base)
-    new = new_contacts(state.prev_keys, keys)
-    lost = 0 if state.prev_keys is None else len(state.prev_keys) - int(m - new.sum())
-    state.prev_keys = np.sort(keys)
+    new, lost = _new_and_lost(contacts, state)  # since the previous analysed frame
 
     # planar embedding, faces, pores, polygon lineage
-    keep = planarize(pos, radius, i, j)
-    ei, ej = i[keep], j[keep]
-    faces = planar_faces(pos, ei, ej)
-    deg_emb = np.bincount(np.concatenate([ei, ej]), minlength=n)
-    pore = pore_areas(faces, pos, radius, deg_emb)
-    pockets = open_polygons(faces, pos, radius, ei, ej)
-    tracking_init = None
-    if state.polygons is None:
-        state.polygons = PolygonTracker(faces, ids, pore, close_fraction=CLOSE_FRACTION)
-        tr = state.polygons
-        tracking_init = {
-            "face": tr.face_index,
-            "sides": tr.sides,
-            "vertex_offsets": tr.start,
-            "vertices": tr.vertex_ids,
-            "initial_pore_area": tr.initial_pore,
-        }
-    tracked = state.polygons.update(ids, pos, faces, pore)
+    keep, faces, deg_emb, pore, pockets, tracking_init, tracked = _embedding(
+        ids, pos, radius, i, j, state
+    )
 
     chains, chain_members, chain_of_contact = _chains(ids, i, j, N_s, high, contacts, state)
     rings, ring_members, ring_ratio = _rings(ids, faces, keep, N_s, contacts, state)
@@ -212,23 +193,10 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
         "tracked_split": int((tracked["n_inside"] > 1).sum()),
         "tracked_closed": int((state.polygons.closed_frame >= 0).sum()),
     }
-    closed_sides = faces.sides[faces.closed]
-    hist = {
-        "polygons": np.bincount(closed_sides) if len(closed_sides) else np.zeros(1, dtype=np.int64),
-        "coordination_hist": np.bincount(degree) if n else np.zeros(1, dtype=np.int64),
-        "open_polygon_sides": np.bincount(pockets.sides)
-        if pockets.n
-        else np.zeros(1, dtype=np.int64),
-        "force_hist": np.histogram(N_norm[np.isfinite(N_norm)], FORCE_EDGES)[0],
-    }
-    rec_atoms = {"position": pos, "radius": radius, "degree": degree}
-    for name, value in (("velocity", atoms.vel), ("force", atoms.force), ("omegaz", atoms.omegaz)):
-        if value is not None:
-            rec_atoms[name] = value
     return {
         "series": series,
-        "hist": hist,
-        "atoms": rec_atoms,
+        "hist": _histograms(faces, degree, pockets, N_norm),
+        "atoms": _atoms_record(atoms, degree),
         "contacts": {
             "id1": contacts.id1,
             "id2": contacts.id2,
@@ -262,6 +230,62 @@ def analyze_frame(atoms: AtomFrame, contacts: ContactFrame, state: AnalysisState
         "tracking": tracked,
         "tracking_init": tracking_init,
     }
+
+
+def _new_and_lost(contacts: ContactFrame, state: AnalysisState) -> tuple[np.ndarray, int]:
+    """The frame's new contacts (mask) and the number lost since the previous analysed frame."""
+    keys = contact_keys(contacts.id1, contacts.id2, state.key_base)
+    new = new_contacts(state.prev_keys, keys)
+    lost = 0 if state.prev_keys is None else len(state.prev_keys) - int(contacts.n - new.sum())
+    state.prev_keys = np.sort(keys)
+    return new, lost
+
+
+def _embedding(ids, pos, radius, i, j, state: AnalysisState):
+    """The frame's planar embedding, its faces, pores and open polygons, and the lineage of the
+    first frame's polygons (``tracking_init`` on the first frame only, else None)."""
+    n = len(ids)
+    keep = planarize(pos, radius, i, j)
+    ei, ej = i[keep], j[keep]
+    faces = planar_faces(pos, ei, ej)
+    deg_emb = np.bincount(np.concatenate([ei, ej]), minlength=n)
+    pore = pore_areas(faces, pos, radius, deg_emb)
+    pockets = open_polygons(faces, pos, radius, ei, ej)
+    tracking_init = None
+    if state.polygons is None:
+        state.polygons = PolygonTracker(faces, ids, pore, close_fraction=CLOSE_FRACTION)
+        tr = state.polygons
+        tracking_init = {
+            "face": tr.face_index,
+            "sides": tr.sides,
+            "vertex_offsets": tr.start,
+            "vertices": tr.vertex_ids,
+            "initial_pore_area": tr.initial_pore,
+        }
+    tracked = state.polygons.update(ids, pos, faces, pore)
+    return keep, faces, deg_emb, pore, pockets, tracking_init, tracked
+
+
+def _histograms(faces, degree: np.ndarray, pockets, N_norm: np.ndarray) -> dict[str, np.ndarray]:
+    """The frame's histograms: polygon sides, coordination, open polygon sides, N_s/<|N_s|>."""
+    closed_sides = faces.sides[faces.closed]
+    return {
+        "polygons": np.bincount(closed_sides) if len(closed_sides) else np.zeros(1, dtype=np.int64),
+        "coordination_hist": np.bincount(degree) if len(degree) else np.zeros(1, dtype=np.int64),
+        "open_polygon_sides": np.bincount(pockets.sides)
+        if pockets.n
+        else np.zeros(1, dtype=np.int64),
+        "force_hist": np.histogram(N_norm[np.isfinite(N_norm)], FORCE_EDGES)[0],
+    }
+
+
+def _atoms_record(atoms: AtomFrame, degree: np.ndarray) -> dict[str, np.ndarray]:
+    """The frame's per-particle record (velocity, force and omegaz when the dump has them)."""
+    rec_atoms = {"position": atoms.pos, "radius": atoms.radius, "degree": degree}
+    for name, value in (("velocity", atoms.vel), ("force", atoms.force), ("omegaz", atoms.omegaz)):
+        if value is not None:
+            rec_atoms[name] = value
+    return rec_atoms
 
 
 def _chains(ids, i, j, N_s, high, contacts: ContactFrame, state: AnalysisState):
@@ -358,6 +382,22 @@ def _provenance(
     return attrs
 
 
+def _open_writer(output: Path, fa: AtomFrame, rec: dict, attrs: dict) -> RunWriter:
+    """The HDF5 writer of a run, opened at its first analysed frame ``fa`` (record ``rec``)."""
+    writer = RunWriter(
+        output,
+        fa.ids,
+        attrs,
+        has_velocity=fa.vel is not None,
+        has_force=fa.force is not None,
+        has_omegaz=fa.omegaz is not None,
+    )
+    ti = rec["tracking_init"]
+    writer.set_tracking(**ti)
+    writer.h5.create_dataset("series/force_hist_edges", data=FORCE_EDGES)
+    return writer
+
+
 def analyze_run(
     run_dir: str | os.PathLike,
     output: str | os.PathLike,
@@ -429,17 +469,8 @@ def analyze_run(
                 continue
             rec = analyze_frame(fa, fc, state)
             if writer is None:
-                writer = RunWriter(
-                    output,
-                    fa.ids,
-                    _provenance(run_dir, apath, cpath, high_factor, every, dt),
-                    has_velocity=fa.vel is not None,
-                    has_force=fa.force is not None,
-                    has_omegaz=fa.omegaz is not None,
-                )
-                ti = rec["tracking_init"]
-                writer.set_tracking(**ti)
-                writer.h5.create_dataset("series/force_hist_edges", data=FORCE_EDGES)
+                attrs = _provenance(run_dir, apath, cpath, high_factor, every, dt)
+                writer = _open_writer(output, fa, rec, attrs)
                 first = rec["series"]
             writer.append(rec)
             last = rec["series"]

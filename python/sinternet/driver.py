@@ -19,19 +19,15 @@ value, the mass used), ``packing.data`` (+ ``packing.json``), ``log.lammps``, ``
 from __future__ import annotations
 
 import json
-import math
-import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from . import __version__, physics
+from . import __version__
 from .config import Config, load_config, to_toml, validate
 from .dumps import truncate_dump
 from .errors import UserError
-from .geometry import contact_pairs
 from .rundir import (  # noqa: F401
     CONFIG_NAME,
     INPUT_NAME,
@@ -45,56 +41,17 @@ from .rundir import (  # noqa: F401
     truncate_thermo,
     write_json_atomic,
 )
-from .simulation import (
-    DATA_NAME,
-    Simulation,
-    check_no_spaces,
-    lammps_message,
-    lammps_variables,
-    root_call,
-    world,
+from .runloop import (  # noqa: F401  (re-exported)
+    INERTIA_WARN,
+    PROGRESS_SECONDS,
+    _loop,
+    _pairs_set,
+    _Printer,
+    _radius_of_gyration,
+    _s,
 )
+from .simulation import DATA_NAME, Simulation, check_no_spaces, lammps_variables, root_call, world
 from .stability import TANGENTIAL_WEIGHT, Stiffness, auto_mass, end_of_stability, stiffness  # noqa: F401
-
-#: Inertia indicator above which the summary warns.
-INERTIA_WARN = 0.1
-#: Wall seconds between progress lines (the checks run after every chunk).
-PROGRESS_SECONDS = 3.0
-
-
-class _Printer:
-    def __init__(self, rank: int, quiet: bool):
-        self.on = rank == 0 and not quiet
-        self.rank = rank
-
-    def __call__(self, msg: str = "") -> None:
-        if self.on:
-            print(msg, flush=True)
-
-    def warn(self, msg: str) -> None:
-        if self.rank == 0:
-            print(f"sinternet: warning: {msg}", file=sys.stderr, flush=True)
-
-
-def _fmt_time(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "?"
-    seconds = int(round(seconds))
-    if seconds < 60:
-        return f"{seconds} s"
-    if seconds < 3600:
-        return f"{seconds // 60} min {seconds % 60:02d} s"
-    return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
-
-
-def _radius_of_gyration(x: np.ndarray) -> float:
-    c = x[:, :2].mean(axis=0)
-    return float(np.sqrt(((x[:, :2] - c) ** 2).sum(axis=1).mean()))
-
-
-def _pairs_set(x: np.ndarray, radii: np.ndarray) -> set[tuple[int, int]]:
-    c = contact_pairs(x, radii)
-    return {(int(a) + 1, int(b) + 1) for a, b in zip(c.i, c.j)}
 
 
 def run(
@@ -281,318 +238,6 @@ def _guard_start(
         if r.stability == "refuse":
             raise UserError(problem + ' (or run.stability = "warn")')
         say.warn(problem)
-
-
-def _s(x: float) -> str:
-    return f"{x:.3g} s" if math.isfinite(x) else "none (no contacts)"
-
-
-def _loop(
-    sim: Simulation, cfg: Config, out: Path, info: dict, now: Stiffness, pred: Stiffness, say, comm
-) -> dict[str, Any]:
-    """Run the chunks from the current step to the end; write progress and the summary."""
-    r = cfg.run
-    nsteps = r.nsteps
-    chunk = r.resolved_progress_every()
-    material = cfg.material.material()
-    start_step = sim.step
-    start_wall = time.perf_counter()
-    wall_before = info.get("wall_time", 0.0)
-    stab_start = now
-    warned_unstable = False
-    warnings: list[str] = []
-    inertia_series: list[tuple[float, float]] = []
-    rmin = None
-    status = "running"
-    error: str | None = None
-    state = sim.state()
-    rmin = float(state["radius"].min())
-    fs = physics.sintering_force(float(np.mean(state["radius"])), material)
-    adaptive = r.adaptive
-    t_start = sim.time
-
-    def finished() -> bool:
-        # adaptive steps: the fix lands on tend and fix halt ends the run there
-        return sim.time >= r.tend * (1.0 - 1e-12) if adaptive else step >= nsteps
-
-    def fraction() -> float:
-        return sim.time / r.tend if adaptive else step / nsteps
-
-    if adaptive:
-        say(
-            f"running to t = {r.tend:g} s with adaptive overdamped steps (od_adaptive "
-            f"{r.od_adaptive:g}) on {comm.size} rank(s), {r.frames} frames evenly in time, "
-            f"restart every {r.resolved_restart_every()} steps"
-        )
-    else:
-        say(
-            f"running {nsteps - start_step} steps ({start_step} -> {nsteps}) on {comm.size} "
-            f"rank(s), dump every {r.dump_every} steps, restart every {r.restart_every}"
-        )
-    step = start_step
-    last = {}
-    last_print = -1.0
-    while not finished():
-        target = step + chunk if adaptive else min(nsteps, (step // chunk + 1) * chunk)
-        try:
-            sim.run_to(target)
-        except Exception as exc:
-            msg = lammps_message(exc)
-            if "Fix halt condition for fix-id guard" in msg:
-                msg = (
-                    "the blow-up guard of in.sinter fired (a particle moved more than 0.1 R "
-                    "in one step, the layer flew apart or particles were lost): explicit "
-                    "integration is unstable; use a larger run.mass or a smaller dt"
-                )
-            status, error = "blown up", f"LAMMPS stopped at step ~{sim.step}: {msg}"
-            break
-        step = sim.step
-        state = sim.state()
-        x, v, f = state["x"], state["v"], state["f"]
-        if not (np.isfinite(x).all() and np.isfinite(v).all()):
-            status, error = "blown up", f"non-finite positions or velocities at step {step}"
-            break
-        rg = _radius_of_gyration(x)
-        vmax = float(np.sqrt((v[:, :2] ** 2).sum(axis=1)).max())
-        # the step now (adaptive runs change it: a new contact snaps in fast over short steps)
-        dt_now = sim.dt
-        if vmax * dt_now > 0.1 * rmin or rg > 2.0 * info["rg0"]:
-            status, error = (
-                "blown up",
-                (
-                    f"the layer flies apart at step {step} (max |v| dt = "
-                    f"{vmax * dt_now / rmin:.3g} R, Rg/Rg0 = "
-                    f"{rg / info['rg0']:.3g})"
-                ),
-            )
-            break
-        st = stiffness(x, state["radius"], state["mass"], state["ids"], material, r.amin)
-        fmax = float(np.sqrt((f[:, :2] ** 2).sum(axis=1)).max())
-        inertia = fmax / fs
-        inertia_series.append((sim.time, inertia))
-        wall = time.perf_counter() - start_wall
-        speed = (step - start_step) / wall if wall > 0 else math.inf
-        if adaptive:
-            done_t = sim.time - t_start
-            eta_s = (r.tend - sim.time) * wall / done_t if done_t > 0 else math.inf
-        else:
-            eta_s = (nsteps - step) / speed if speed > 0 else math.inf
-        last = {
-            "step": step,
-            "time": sim.time,
-            "rg": rg,
-            "stiffness": st,
-            "inertia": inertia,
-            "ke": float(0.5 * (state["mass"] * (v[:, :2] ** 2).sum(axis=1)).sum()),
-            "state": state,
-        }
-        if finished() or wall - last_print >= PROGRESS_SECONDS or last_print < 0:
-            last_print = wall
-            of = "" if adaptive else f"/{nsteps}"
-            say(
-                f"step {step}{of} ({100.0 * fraction():5.1f} %)  t = {sim.time:.4g} s  "
-                f"{speed:,.0f} steps/s  ETA {_fmt_time(eta_s)}  contacts {st.contacts}  "
-                f"shrinkage {100.0 * (1.0 - rg / info['rg0']):.3f} %  dt bound "
-                f"{_s(st.dt_bound)}  inertia {inertia:.2g}"
-            )
-        if comm.rank == 0:
-            write_json_atomic(
-                out / PROGRESS_NAME,
-                {**info, "step": step, "time": sim.time, "wall_time": wall_before + wall},
-            )
-        if r.integrator == "explicit" and r.stability != "off" and r.dt > st.dt_bound:
-            msg = _unstable_message(cfg, step, sim.time, st)
-            if r.stability == "refuse":
-                status, error = "unstable", msg
-                break
-            if not warned_unstable:
-                say.warn(msg)
-                warnings.append(msg)
-                warned_unstable = True
-    wall = time.perf_counter() - start_wall
-    if status == "running":
-        status = "complete"
-    summary = _summary(
-        cfg,
-        out,
-        info,
-        sim,
-        status,
-        error,
-        stab_start,
-        pred,
-        last,
-        inertia_series,
-        warnings,
-        wall,
-        wall_before,
-        start_step,
-        comm,
-    )
-    if comm.rank == 0:
-        write_json_atomic(out / SUMMARY_NAME, summary)
-    if error is not None:
-        raise UserError(error + f" (files kept in {out}; summary.json has status '{status}')")
-    for w in summary["warnings"]:
-        if w not in warnings:
-            say.warn(w)
-    say(
-        f"done: {summary['steps']} steps, t = {summary['simulated_time']:.4g} s in "
-        f"{_fmt_time(summary['wall_time'])} ({summary['steps_per_second']:,.0f} steps/s on "
-        f"{comm.size} rank(s)); contacts {summary['contacts']['start']} -> "
-        f"{summary['contacts']['end']} ({summary['contacts']['new']} new, "
-        f"{summary['contacts']['lost']} lost), shrinkage {100 * summary['shrinkage']:.3f} %"
-    )
-    say(f"run directory: {out} (summary.json, atoms.dump, contacts.dump, thermo.dat, log.lammps)")
-    return summary
-
-
-def _unstable_message(cfg: Config, step: int, time_now: float, st: Stiffness) -> str:
-    r = cfg.run
-    return (
-        f"the run became unstable at step {step} (t = {time_now:.4g} s): dt = {r.dt:g} s is "
-        f"above the explicit bound {st.dt_bound:.3g} s of the current state (particle "
-        f"{st.particle}, {st.coordination} contacts: the necks grew faster than predicted); "
-        f"start again with run.mass >= {st.mass_for(r.dt, r.safety):.3g} kg or a smaller dt"
-    )
-
-
-def _summary(
-    cfg,
-    out,
-    info,
-    sim,
-    status,
-    error,
-    stab_start,
-    pred,
-    last,
-    inertia_series,
-    warnings,
-    wall,
-    wall_before,
-    start_step,
-    comm,
-) -> dict[str, Any]:
-    r = cfg.run
-    step = sim.step
-    state = last.get("state")
-    if state is None:
-        try:
-            state = sim.state()
-        except Exception:  # atoms lost in a blow-up: no end state to describe
-            state = None
-    pairs0 = {tuple(p) for p in info["initial_pairs"]}
-    if state is None or not np.isfinite(state["x"]).all():
-        return {
-            "status": status,
-            "error": error,
-            "steps": step,
-            "nsteps": r.nsteps,
-            "simulated_time": sim.time,
-            "tend": r.tend,
-            "dt": r.dt,
-            "integrator": r.integrator,
-            "wall_time": wall,
-            "wall_time_total": wall_before + wall,
-            "ranks": comm.size,
-            "atoms": info["n_atoms"],
-            "mass_mode": info.get("mass_mode", "given"),
-            "stability": {"start": stab_start.as_dict(), "predicted_end": pred.as_dict()},
-            "contacts": {"start": len(pairs0)},
-            "warnings": list(warnings),
-            "resumed_from": info.get("resumed_from", []),
-            "sinternet": __version__,
-        }
-    x, radii = state["x"], state["radius"]
-    pairs_end = _pairs_set(x, radii)
-    rg = _radius_of_gyration(x)
-    st_end = last.get("stiffness") or stiffness(
-        x, radii, state["mass"], state["ids"], cfg.material.material(), r.amin
-    )
-    inertia_end = last.get("inertia")
-    qs_after = None
-    for t, ind in reversed(inertia_series):
-        if ind > INERTIA_WARN:
-            qs_after = t
-            break
-    warnings = list(warnings)
-    if inertia_series and qs_after is not None:
-        if inertia_end is not None and inertia_end > INERTIA_WARN:
-            warnings.append(
-                f"inertia is not negligible at the end: max net force = "
-                f"{inertia_end:.2g} F_s (mass scaling too large?)"
-            )
-        elif qs_after > 0.1 * sim.time:
-            warnings.append(
-                f"inertia was not negligible until t = {qs_after:.3g} s "
-                f"({100 * qs_after / max(sim.time, 1e-300):.0f} % of the run): max "
-                "net force above 0.1 F_s; a smaller mass (or dt) shortens it"
-            )
-    if r.adaptive:  # the dumps go by simulated time: one every tend / frames, from t = 0
-        frames = min(r.frames, int(sim.time / r.tend * r.frames * (1 + 1e-9))) + 1
-    else:
-        frames = r.dump_every and (step // r.dump_every + 1)
-    return {
-        "status": status,
-        "error": error,
-        "steps": step,
-        "nsteps": r.nsteps,
-        "simulated_time": sim.time,
-        "tend": r.tend,
-        "dt": r.dt,
-        "integrator": r.integrator,
-        "wall_time": wall,
-        "wall_time_total": wall_before + wall,
-        "steps_per_second": (step - start_step) / wall if wall > 0 else None,
-        "ranks": comm.size,
-        "atoms": info["n_atoms"],
-        "mass": float(state["mass"][0]),
-        "mass_mode": info.get("mass_mode", "given"),
-        "real_mass": _real_mass(radii),
-        "stability": {
-            "start": stab_start.as_dict(),
-            "predicted_end": pred.as_dict(),
-            "end": st_end.as_dict(),
-        },
-        "contacts": {
-            "start": len(pairs0),
-            "end": len(pairs_end),
-            "new": len(pairs_end - pairs0),
-            "lost": len(pairs0 - pairs_end),
-        },
-        "shrinkage": 1.0 - rg / info["rg0"],
-        "radius_of_gyration": {"start": info["rg0"], "end": rg},
-        "inertia": {
-            "indicator": "max_i |F_net,i| / F_s, F_s = 9/8 pi R gamma",
-            "end": inertia_end,
-            "max": max((v for _, v in inertia_series), default=None),
-            "quasi_static_after": qs_after,
-            "series": [[t, v] for t, v in inertia_series],
-        },
-        "kinetic_energy": last.get("ke"),
-        "frames": frames,
-        "dump_every": r.dump_every,
-        "restart_every": r.restart_every,
-        "resumed_from": info.get("resumed_from", []),
-        "warnings": warnings,
-        "files": {
-            "config": CONFIG_NAME,
-            "data": DATA_NAME,
-            "atoms": "atoms.dump",
-            "contacts": "contacts.dump",
-            "thermo": "thermo.dat",
-            "log": "log.lammps",
-            "restarts": [p.name for _, p in restart_files(out)] if comm.rank == 0 else [],
-        },
-        "sinternet": __version__,
-    }
-
-
-def _real_mass(radii: np.ndarray) -> float:
-    """Mass of a real copper sphere of the mean radius (for comparison with the scaling)."""
-    r = float(np.mean(radii))
-    return 4.0 / 3.0 * math.pi * r**3 * physics.COPPER_DENSITY
 
 
 def resume(

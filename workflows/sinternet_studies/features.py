@@ -87,6 +87,19 @@ def study_features(
                 "contacts_differ": e["contacts_differ"],
             }
         )
+    rows += _overdamped_rows(x, r, R, T, dt)
+    write_csv(out / "features.csv", rows)
+    summary = {"T": T, "mass": mass, "rows": rows, "fast": fast}
+    write_json(out / "summary.json", summary)
+    (out / "section.md").write_text(_section_features(rows, dt, mass, T, fast))
+    write_index(output)
+    log("features done")
+    return summary
+
+
+def _overdamped_rows(x, r, R: float, T: float, dt: float) -> list[dict[str, Any]]:
+    """The overdamped integrator with eta = 0.001 (its baseline) and eta = 0."""
+    rows = []
     od_base = None
     for name, eta in (("overdamped, eta 0.001", COPPER.eta), ("overdamped, eta = 0", 0.0)):
         res = simulate(
@@ -127,9 +140,13 @@ def study_features(
                 "contacts_differ": e["contacts_differ"],
             }
         )
-    write_csv(out / "features.csv", rows)
-    summary = {"T": T, "mass": mass, "rows": rows, "fast": fast}
-    write_json(out / "summary.json", summary)
+    return rows
+
+
+def _section_features(
+    rows: list[dict[str, Any]], dt: float, mass: float, T: float, fast: bool
+) -> str:
+    """The report section of the study: the table of the variants."""
     L = [
         "## Model features: what the scene needs",
         "",
@@ -169,7 +186,4 @@ def study_features(
         "overdamped difference (work-precision section) is not needed by this scene.",
         "",
     ]
-    (out / "section.md").write_text("\n".join(L) + "\n")
-    write_index(output)
-    log("features done")
-    return summary
+    return "\n".join(L) + "\n"

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,13 +19,7 @@ import numpy as np
 from sinternet import physics
 from sinternet.geometry import contact_pairs
 from sinternet.network.forces import HIGH_FACTORS
-from sinternet_studies.claims import (
-    claims_markdown,
-    claims_table,
-    claims_text,
-    dump_json,
-    write_claims,
-)
+from sinternet_studies.claims import claims_table, claims_text, dump_json, write_claims
 from sinternet_studies.common import (
     AMIN,
     Snapshot,
@@ -34,7 +28,6 @@ from sinternet_studies.common import (
     fmt,
     frame_errors,
     initial_necks,
-    md_table,
     neck_scale,
     reference_run,
     rule_mass,
@@ -44,6 +37,7 @@ from sinternet_studies.common import (
 )
 from sinternet_studies.index import write_index
 from sinternet_studies.paper_run import paper_run_figures
+from sinternet_studies.paper_section import section_paper
 
 __all__ = [
     "chain_stats",
@@ -451,7 +445,7 @@ def study_paper(
         "seconds": time.perf_counter() - t0,
     }
     write_json(out / "summary.json", summary)
-    (out / "section.md").write_text(_section_paper(f1, f2, runs, claims, fast))
+    (out / "section.md").write_text(section_paper(f1, f2, runs, claims, fast))
     write_index(output)
     log(
         "claims of the paper (explicit DEM | overdamped | depends on inertia):\n"
@@ -459,203 +453,3 @@ def study_paper(
         + f"\n  table with the measured values: {md} and {js}"
     )
     return summary
-
-
-def _section_paper(
-    f1: Mapping, f2: Mapping, runs: Mapping, claims: Sequence[Mapping], fast: bool
-) -> str:
-    L = ["## The paper reproduced", ""]
-    if fast:
-        L += ["*Fast mode: coarse Fig. 2 series.*", ""]
-    L += [
-        "Force networks in the paper's convention: red = attractive (N_s < 0, the paper's "
-        "'compressive'), black = repulsive (N_s > 0, 'tensile'), line width ∝ |N_s| / <|N_s|>.",
-        "",
-        "### Fig. 1: the 50-particle benchmarks at t = 98 s",
-        "",
-        f"One mass for all three steps: the stability rule for dt = 1 s with the necks at 98 s "
-        f"(random50 {fmt(f1['random50_mass'], 2)} kg, regular50 {fmt(f1['regular50_mass'], 2)} "
-        "kg), as the paper changes only dt. Last column: the inertia-free (overdamped) answer.",
-        "",
-        f"![Fig. 1](paper/{f1['figure']})",
-        "",
-    ]
-    hdr = [
-        "benchmark",
-        "dt (s)",
-        "steps",
-        "median |dx|/R vs dt=0.01",
-        "max |dx|/R",
-        "N_s rel. L2 vs dt=0.01",
-        "high-force Jaccard",
-        "RMS |dx| rel. vs overdamped",
-        "<|N_s|>/F_s",
-        "attractive fraction",
-        "chains",
-    ]
-    L += [
-        md_table(
-            hdr,
-            [
-                [
-                    q["benchmark"],
-                    fmt(q["dt"]),
-                    q["steps"],
-                    fmt(q["pos_median_vs_dt0.01"]),
-                    fmt(q["pos_max_vs_dt0.01"]),
-                    fmt(q["N_l2_vs_dt0.01"]),
-                    fmt(q["high_jaccard_vs_dt0.01"]),
-                    fmt(q["pos_rms_rel_vs_overdamped"]),
-                    fmt(q["mean_absN_Fs"]),
-                    fmt(q["frac_attractive"]),
-                    q["chains"],
-                ]
-                for q in f1["rows"]
-            ],
-        ),
-        "",
-        "Overdamped at 98 s: <|N_s|>/F_s = "
-        + ", ".join(
-            f"{n} {fmt(f1[f'{n}_overdamped']['mean_absN_Fs'])}" for n in ("random50", "regular50")
-        )
-        + " - with equal initial necks the inertia-free layer contracts uniformly and every "
-        "neck is balanced, so the force network of explicit DEM at this time is inertia.",
-        "",
-        "### Fig. 2: random vs regular, dt = 1 s",
-        "",
-        f"Mass by the stability rule for dt = 1 s with the necks at 1e4 s (random50 "
-        f"{fmt(f2['random50_mass'], 2)} kg, regular50 {fmt(f2['regular50_mass'], 2)} kg).",
-        "",
-        f"![Fig. 2](paper/{f2['figures'][0]})",
-        f"![chains](paper/{f2['figures'][1]})",
-        "",
-        f"- random50: high-force chains in {f2['random50_chain_fraction']:.0%} of the frames; "
-        f"regular50: {f2['regular50_chain_fraction']:.0%} (first {fmt(f2['regular50_first_chain'])}"
-        f" s, last {fmt(f2['regular50_last_chain'])} s). Late coefficient of variation of |N_s|: "
-        f"random {fmt(f2['random50_cv_late'])}, regular {fmt(f2['regular50_cv_late'])}.",
-        "",
-    ]
-    for key, r in runs.items():
-        d = f"paper/run_{key}"
-        L += [
-            f"### The 500-particle layer ({key}: `{r['run_dir']}`)",
-            "",
-            f"{r['frames']} analysed frames up to t = {r['t_end']:.4g} s; run: "
-            + ", ".join(
-                f"{k} {fmt(v) if not isinstance(v, str) else v}" for k, v in r["run"].items()
-            )
-            + ".",
-            "",
-            f"![Fig. 3]({d}/fig3_contact_network.png)",
-            "",
-        ]
-        if r.get("polygons"):
-            f3 = r["measures"]["fig3"]
-            L += [
-                f"All {f3['polygons']} closed polygons of >= 4 sides of the first frame were "
-                f"tracked: {f3['n_pore']} keep a pore (median initial pore "
-                f"{fmt(f3['median_pore'])} R^2), {f3['n_annihilated']} were annihilated "
-                f"(cut into triangles; median {fmt(f3['median_annihilated'])} R^2), "
-                f"{f3['n_merged']} merged into a larger face; one-sided Mann-Whitney U test "
-                f"of the initial pore area, kept > annihilated: p = {fmt(f3['p'], 2)}. The "
-                "figure highlights the four largest and the four smallest:",
-                "",
-                md_table(
-                    [
-                        "polygon",
-                        "sides",
-                        "initial pore / R^2",
-                        "final pore / R^2",
-                        "final/initial",
-                        "faces inside",
-                        "triangles inside",
-                        "largest face inside",
-                        "fate",
-                    ],
-                    [
-                        [
-                            q["polygon"],
-                            q["sides"],
-                            fmt(q["initial_pore_area_R2"]),
-                            fmt(q["final_pore_area_R2"]),
-                            fmt(q["final_over_initial"]),
-                            q["inside_final"],
-                            q["triangles_final"],
-                            q["max_sides_final"],
-                            q["fate"],
-                        ]
-                        for q in r["polygons"]
-                    ],
-                ),
-                "",
-            ]
-        else:
-            L += ["No closed polygon of >= 4 sides in the first frame (nothing to track).", ""]
-        for fig, cap in (
-            ("fig4_force_networks.png", "Fig. 4: force networks"),
-            ("fig4_attractive_fraction.png", "attractive/repulsive fractions"),
-            ("fig5_force_rings.png", "Fig. 5: force rings"),
-            ("fig6_rings_lifetimes.png", "Fig. 6: F_in/F_on and lifetimes"),
-            ("fig9_new_contacts.png", "Fig. 9: new contacts"),
-            ("run_series.png", "series"),
-            ("force_network.gif", "animation"),
-        ):
-            if fig in r["figures"]:
-                L += [f"![{cap}]({d}/{fig})", ""]
-        ev = r.get("events") or {}
-        L += ["#### Fig. 7/8: a new high force, a decaying high-force chain (dense re-runs)", ""]
-        if not ev.get("figures"):
-            L += [f"({ev.get('note') or 'no refined events'}.)", ""]
-        else:
-            L += [
-                "Each event was re-run from the run's last restart file before it with dense "
-                "output over its window (`sinternet refine`): the event is bracketed by the "
-                "dense frames instead of the coarse ones.",
-                "",
-                md_table(
-                    [
-                        "event",
-                        "kind",
-                        "window (s)",
-                        "coarse interval (s)",
-                        "dense interval (s)",
-                        "event between (s)",
-                    ],
-                    [
-                        [
-                            name,
-                            e.get("kind", ""),
-                            f"{fmt(e['window'][0])} - {fmt(e['window'][1])}"
-                            if e.get("window")
-                            else "",
-                            fmt(e.get("coarse_interval")),
-                            fmt(e.get("dense_interval")),
-                            f"{fmt(e['bracket'][0])} - {fmt(e['bracket'][1])}"
-                            if e.get("bracket")
-                            else "",
-                        ]
-                        for name, e in ev["events"].items()
-                    ],
-                ),
-                "",
-            ]
-            for name, fig in ev["figures"].items():
-                L += [f"![{name}]({d}/events/{fig})", ""]
-    L += [
-        "### Claims of the paper",
-        "",
-        "One row per claim. Explicit DEM: the 50-particle runs above and `--run`; overdamped: "
-        "the overdamped reference of the same packings and `--run-overdamped`. The last column "
-        "is computed from the two verdicts: yes when one holds and the other does not, no when "
-        "they agree, cannot tell when a run is missing or cannot decide the claim.",
-        "",
-        claims_markdown(claims),
-        "",
-    ]
-    if not runs:
-        L += [
-            "(The 500-particle rows need a run: `make run`, then `sinternet report paper --run "
-            "runs/paper500`.)",
-            "",
-        ]
-    return "\n".join(L) + "\n"

@@ -115,6 +115,27 @@ def _benchmark_runs(
             mass=m_fixed,
         )
     log(f"{name}: explicit runs done")
+    _overdamped_runs(record, x, r, times)
+    log(f"{name}: overdamped runs done")
+    info = {
+        "reference_dt": dt_ref,
+        "reference_adaptive": a_ref,
+        "reference_wall": half.wall,
+        "convergence": {str(T): conv[T] for T in times},
+        "fixed_mass": m_fixed,
+        "c_max_end": c_end,
+        "z_max_end": z_end,
+        "ref_meanN_Fs": {
+            str(T): float(np.mean(np.abs(half.at(T).N_s))) / physics.sintering_force(R)
+            for T in times
+        },
+    }
+    return rows, info
+
+
+def _overdamped_runs(record: Callable[..., None], x, r, times: Sequence[float]) -> None:
+    """The overdamped runs of a benchmark, each passed to ``record``: fixed steps, step
+    controls and CG tolerances."""
     for dt in DTS[1:]:
         record(
             "overdamped, fixed dt",
@@ -169,21 +190,6 @@ def _benchmark_runs(
             adaptive=0.0,
             tol=tol,
         )
-    log(f"{name}: overdamped runs done")
-    info = {
-        "reference_dt": dt_ref,
-        "reference_adaptive": a_ref,
-        "reference_wall": half.wall,
-        "convergence": {str(T): conv[T] for T in times},
-        "fixed_mass": m_fixed,
-        "c_max_end": c_end,
-        "z_max_end": z_end,
-        "ref_meanN_Fs": {
-            str(T): float(np.mean(np.abs(half.at(T).N_s))) / physics.sintering_force(R)
-            for T in times
-        },
-    }
-    return rows, info
 
 
 def work_precision_benchmarks(out: Path, fast: bool, log: Callable[[str], None]) -> dict[str, Any]:

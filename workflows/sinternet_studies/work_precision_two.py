@@ -151,6 +151,13 @@ def _two_particle_runs(
             mass=float(mass),
             lag_predicted=two_particle_lag(T, float(mass)),
         )
+    _overdamped_runs(record, x, r, times, fast)
+    log("two particles: overdamped done")
+    return rows
+
+
+def _overdamped_runs(record: Callable[..., None], x, r, times: Sequence[float], fast: bool) -> None:
+    """The overdamped two-particle runs, each passed to ``record``."""
     # overdamped: fixed steps, adaptive step controls, tolerances
     for dt in DTS:
         res = simulate(
@@ -188,8 +195,6 @@ def _two_particle_runs(
             checks=2,
         )
         record("overdamped", "overdamped, tolerance", res, dt=1.0, tol=tol, adaptive=0.0)
-    log("two particles: overdamped done")
-    return rows
 
 
 def point_label(row: Mapping[str, Any]) -> str:

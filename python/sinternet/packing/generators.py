@@ -134,13 +134,7 @@ def random_packing(
         p, radii, radii_si, wall = _quench_and_necks(
             rng, radii, radii_si, circle, h0, spread, capture, max_steps, seed, info
         )
-    reach = float(np.max(np.hypot(p[0], p[1])))
-    if reach > circle:
-        raise UserError(
-            f"{n} discs do not fit a circle of diameter {diameter:g} m as a random layer "
-            f"(area fraction {float(np.sum(radii**2)) / circle**2:.3f} is above the jamming "
-            f"density reached, {float(np.sum(radii**2)) / reach**2:.3f})"
-        )
+    _check_fits(p, radii, circle, diameter)
     packing = Packing(
         positions=p.T * radius,
         radii=radii_si,
@@ -162,6 +156,18 @@ def random_packing(
     _check_necks(packing)
     packing.params["seconds"] = time.perf_counter() - t_start
     return packing
+
+
+def _check_fits(p: np.ndarray, radii: np.ndarray, circle: float, diameter: float) -> None:
+    """UserError unless the quenched centres ``p`` (2, n; reduced units) fit the circle."""
+    n = len(radii)
+    reach = float(np.max(np.hypot(p[0], p[1])))
+    if reach > circle:
+        raise UserError(
+            f"{n} discs do not fit a circle of diameter {diameter:g} m as a random layer "
+            f"(area fraction {float(np.sum(radii**2)) / circle**2:.3f} is above the jamming "
+            f"density reached, {float(np.sum(radii**2)) / reach**2:.3f})"
+        )
 
 
 def _polydispersity(polydispersity: Any, distribution: str) -> float:

@@ -51,6 +51,26 @@ def _event_line(ev: Event) -> str:
     )
 
 
+def _say_events(say, kinds: Sequence[str], events: dict[str, list[Event]]) -> None:
+    """One line per event found, by kind ("none found" for a kind without one)."""
+    for kind in kinds:
+        if not events[kind]:
+            say(f"  {kind}: none found")
+        for ev in events[kind]:
+            say("  " + _event_line(ev))
+
+
+def _check_sizes(frames: int, ranks: int) -> None:
+    """UserError for a bad ``--frames`` (an integer >= 3) or ``--np`` (>= 1)."""
+    if int(frames) != frames or frames < 3:
+        raise UserError(
+            f"--frames must be an integer >= 3 (denser than the 2 coarse intervals "
+            f"of a window), not {frames}"
+        )
+    if ranks < 1:
+        raise UserError(f"--np must be >= 1, not {ranks}")
+
+
 def refine_events(
     run_dir: str | os.PathLike,
     kinds: Sequence[str] = KINDS,
@@ -105,8 +125,6 @@ def refine_events(
     UserError
         No config, analysis or restart files (naming the fix), bad arguments, a failed re-run.
     """
-    from sinternet.analyze import analyze_run
-
     ranks = int(np)  # ``np`` is the rank count here (numpy is not used in this function)
     t_wall = _time.perf_counter()
     say = _say(quiet)
@@ -114,13 +132,7 @@ def refine_events(
     if not run_dir.is_dir():
         raise UserError(f"run directory not found: {run_dir}")
     kinds = check_kinds(kinds)
-    if int(frames) != frames or frames < 3:
-        raise UserError(
-            f"--frames must be an integer >= 3 (denser than the 2 coarse intervals "
-            f"of a window), not {frames}"
-        )
-    if ranks < 1:
-        raise UserError(f"--np must be >= 1, not {ranks}")
+    _check_sizes(frames, ranks)
     cfg = run_config(run_dir)
     h5 = find_analysis(run_dir, analysis)
     if not driver.restart_files(run_dir) and not from_start:
@@ -133,11 +145,7 @@ def refine_events(
         f"events in {h5} ({n_frames} frames, high force > {high_factor:g} <|N_s|>, "
         f"{cfg.run.integrator} run):"
     )
-    for kind in kinds:
-        if not events[kind]:
-            say(f"  {kind}: none found")
-        for ev in events[kind]:
-            say("  " + _event_line(ev))
+    _say_events(say, kinds, events)
     edir = run_dir / EVENTS_DIR
     edir.mkdir(exist_ok=True)
     out_events: list[dict[str, Any]] = []
@@ -146,41 +154,20 @@ def refine_events(
         say(f"re-running {n_all} window(s), {frames} dense intervals each, on {ranks} rank(s):")
     for kind in kinds:
         for ev in events[kind]:
-            wdir = edir / ev.name
-            info = rerun_window(
-                run_dir,
-                wdir,
-                ev.window_steps,
-                ev.window_times,
-                frames,
-                ranks,
-                from_start=from_start,
-                coarse_steps=coarse_steps,
-                coarse_times=coarse_times,
-            )
-            summ = analyze_run(wdir, wdir / "network.h5", high_factor=high_factor, progress=False)
-            agree = compare_with_coarse(
-                run_dir, wdir, ev.window_steps, info["start_step"], info["mode"]
-            )
-            rec = ev.as_dict()
-            rec.update(
-                {
-                    "dir": str(wdir),
-                    "h5": str(wdir / "network.h5"),
-                    "rerun": info,
-                    "analysis": str(h5),
-                    "dense_frames": int(summ["frames"]),
-                    "coarse_frames": int(ev.window_frames[1] - ev.window_frames[0] + 1),
-                    "agreement": agree,
-                }
-            )
-            (wdir / WINDOW_NAME).write_text(json.dumps(json_ready(rec), indent=1) + "\n")
-            out_events.append(rec)
-            say(
-                f"  {ev.name}: {info['start']} (lead-in {info['lead_in_steps']} steps) -> "
-                f"{summ['frames']} frames in t = {ev.window_times[0]:.4g}..{ev.window_times[1]:.4g}"
-                f" s ({info['wall_time']:.2f} s); vs the coarse frames: positions "
-                f"{agree['dx_R']:.2g} R, N_s {agree['dN']:.2g} <|N_s|>"
+            out_events.append(
+                _refine_window(
+                    ev,
+                    run_dir,
+                    edir,
+                    h5,
+                    frames,
+                    ranks,
+                    from_start,
+                    coarse_steps,
+                    coarse_times,
+                    high_factor,
+                    say,
+                )
             )
     result: dict[str, Any] = {
         "run_dir": str(run_dir),
@@ -199,15 +186,79 @@ def refine_events(
             for name in ("dx_R", "dx_window", "dN", "df", "dt")
         },
     }
+    _write_index(result, run_dir, h5, edir, figures, t_wall, say)
+    return result
+
+
+def _write_index(
+    result: dict, run_dir: Path, h5: Path, edir: Path, figures: bool, t_wall: float, say
+) -> None:
+    """Write the events index, then draw the figures (if asked) and write it again with them
+    and the wall time."""
+    out_events = result["events"]
     (edir / INDEX_NAME).write_text(json.dumps(json_ready(result), indent=1) + "\n")
     if figures and out_events:
-        result["figures"] = event_figures(run_dir, out_events, analysis=h5)
+        result["figures"] = event_figures(
+            result["run_dir"], out_events, analysis=result["analysis"]
+        )
         for fig in result["figures"]["figures"].values():
             say(f"  figure {fig}")
     result["wall_time"] = _time.perf_counter() - t_wall
     (edir / INDEX_NAME).write_text(json.dumps(json_ready(result), indent=1) + "\n")
     say(f"index: {edir / INDEX_NAME}")
-    return result
+
+
+def _refine_window(
+    ev: Event,
+    run_dir: Path,
+    edir: Path,
+    h5: Path,
+    frames: int,
+    ranks: int,
+    from_start: bool,
+    coarse_steps: list,
+    coarse_times: list,
+    high_factor: float,
+    say,
+) -> dict[str, Any]:
+    """Re-run, analyse and compare the dense window of one event; its record (also written to
+    the window's folder)."""
+    from sinternet.analyze import analyze_run
+
+    wdir = edir / ev.name
+    info = rerun_window(
+        run_dir,
+        wdir,
+        ev.window_steps,
+        ev.window_times,
+        frames,
+        ranks,
+        from_start=from_start,
+        coarse_steps=coarse_steps,
+        coarse_times=coarse_times,
+    )
+    summ = analyze_run(wdir, wdir / "network.h5", high_factor=high_factor, progress=False)
+    agree = compare_with_coarse(run_dir, wdir, ev.window_steps, info["start_step"], info["mode"])
+    rec = ev.as_dict()
+    rec.update(
+        {
+            "dir": str(wdir),
+            "h5": str(wdir / "network.h5"),
+            "rerun": info,
+            "analysis": str(h5),
+            "dense_frames": int(summ["frames"]),
+            "coarse_frames": int(ev.window_frames[1] - ev.window_frames[0] + 1),
+            "agreement": agree,
+        }
+    )
+    (wdir / WINDOW_NAME).write_text(json.dumps(json_ready(rec), indent=1) + "\n")
+    say(
+        f"  {ev.name}: {info['start']} (lead-in {info['lead_in_steps']} steps) -> "
+        f"{summ['frames']} frames in t = {ev.window_times[0]:.4g}..{ev.window_times[1]:.4g}"
+        f" s ({info['wall_time']:.2f} s); vs the coarse frames: positions "
+        f"{agree['dx_R']:.2g} R, N_s {agree['dN']:.2g} <|N_s|>"
+    )
+    return rec
 
 
 def _nanmax(values: Sequence[float]) -> float:
