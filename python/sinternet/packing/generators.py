@@ -113,8 +113,14 @@ def random_packing(
     rng = np.random.default_rng(seed)
     radii_si = sample_radii(n, radius, poly, distribution, rng)
     diameter = _circle(
-        n, float(np.sum(radii_si**2)), float(radii_si.max()), circle_diameter, area_fraction,
-        PAPER_CIRCLE_DIAMETER, MAX_RANDOM_AREA_FRACTION, "random",
+        n,
+        float(np.sum(radii_si**2)),
+        float(radii_si.max()),
+        circle_diameter,
+        area_fraction,
+        PAPER_CIRCLE_DIAMETER,
+        MAX_RANDOM_AREA_FRACTION,
+        "random",
     )
 
     # reduced units: lengths in the mean radius
@@ -126,14 +132,9 @@ def random_packing(
         wall = 0.0
     else:
         p, radii, radii_si, wall = _quench_and_necks(
-            rng, radii, radii_si, circle, h0, spread, capture, max_steps, seed, info)
-    reach = float(np.max(np.hypot(p[0], p[1])))
-    if reach > circle:
-        raise UserError(
-            f"{n} discs do not fit a circle of diameter {diameter:g} m as a random layer "
-            f"(area fraction {float(np.sum(radii**2)) / circle**2:.3f} is above the jamming "
-            f"density reached, {float(np.sum(radii**2)) / reach**2:.3f})"
+            rng, radii, radii_si, circle, h0, spread, capture, max_steps, seed, info
         )
+    _check_fits(p, radii, circle, diameter)
     packing = Packing(
         positions=p.T * radius,
         radii=radii_si,
@@ -143,7 +144,7 @@ def random_packing(
         h0_over_R=h0,
         params={
             "algorithm": "athermal quench at the area fraction (auxiliary polydispersity "
-                         f"{AUX_POLYDISPERSITY:g}, then the true radii), neck relaxation (FIRE)",
+            f"{AUX_POLYDISPERSITY:g}, then the true radii), neck relaxation (FIRE)",
             "polydispersity": poly,
             "distribution": distribution if poly > 0 else "monodisperse",
             "capture_gap_over_R": capture,
@@ -155,6 +156,18 @@ def random_packing(
     _check_necks(packing)
     packing.params["seconds"] = time.perf_counter() - t_start
     return packing
+
+
+def _check_fits(p: np.ndarray, radii: np.ndarray, circle: float, diameter: float) -> None:
+    """UserError unless the quenched centres ``p`` (2, n; reduced units) fit the circle."""
+    n = len(radii)
+    reach = float(np.max(np.hypot(p[0], p[1])))
+    if reach > circle:
+        raise UserError(
+            f"{n} discs do not fit a circle of diameter {diameter:g} m as a random layer "
+            f"(area fraction {float(np.sum(radii**2)) / circle**2:.3f} is above the jamming "
+            f"density reached, {float(np.sum(radii**2)) / reach**2:.3f})"
+        )
 
 
 def _polydispersity(polydispersity: Any, distribution: str) -> float:
@@ -169,8 +182,9 @@ def _polydispersity(polydispersity: Any, distribution: str) -> float:
             f"got {polydispersity!r}"
         )
     if distribution not in DISTRIBUTIONS:
-        raise UserError(f"radius distribution must be one of {', '.join(DISTRIBUTIONS)}, "
-                        f"got {distribution!r}")
+        raise UserError(
+            f"radius distribution must be one of {', '.join(DISTRIBUTIONS)}, got {distribution!r}"
+        )
     return poly
 
 
@@ -217,8 +231,9 @@ _WALL_MARGIN = 0.02
 def _check_necks(packing: Packing) -> None:
     """Refuse to return a packing whose contacts do not all carry their chosen neck."""
     pairs, h, r_p = packing.contact_data()
-    target = neck_targets(pairs, packing.n, packing.h0_over_R,
-                          packing.params.get("h0_spread"), packing.seed)
+    target = neck_targets(
+        pairs, packing.n, packing.h0_over_R, packing.params.get("h0_spread"), packing.seed
+    )
     x = h / r_p / target
     if len(x) and (x.min() < 1 - OVERLAP_BOUND or x.max() > 1 + OVERLAP_BOUND):
         raise UserError(
@@ -269,8 +284,14 @@ def regular_packing(
     radius = _positive("the disc radius", radius)
     h0 = _h0(h0_over_R)
     diameter = _circle(
-        n, n * radius**2, radius, circle_diameter, area_fraction, BENCHMARK_CIRCLE_DIAMETER,
-        math.pi / math.sqrt(12.0), "triangular-lattice",
+        n,
+        n * radius**2,
+        radius,
+        circle_diameter,
+        area_fraction,
+        BENCHMARK_CIRCLE_DIAMETER,
+        math.pi / math.sqrt(12.0),
+        "triangular-lattice",
     )
     spacing = 2.0 * radius - h0 * radius
     # enough lattice shells to hold n sites
@@ -300,8 +321,10 @@ def regular_packing(
         seed=None,
         method="regular",
         h0_over_R=h0,
-        params={"algorithm": "triangular lattice, n sites closest to a site, centroid centred",
-                "spacing": spacing},
+        params={
+            "algorithm": "triangular lattice, n sites closest to a site, centroid centred",
+            "spacing": spacing,
+        },
     )
     reach = float(np.max(np.hypot(positions[:, 0], positions[:, 1])))
     if reach > packing.circle_radius:
@@ -310,5 +333,3 @@ def regular_packing(
             f"lattice (needs at least {2 * reach:.4g} m)"
         )
     return packing
-
-
