@@ -162,6 +162,9 @@ void FixSinterOverdamped::initial_integrate(int /*vflag*/)
   const double dt = update->dt;
   bool ab2 = order == 2 && dtprev > 0.0;
   const double r = ab2 ? dt / dtprev : 0.0;
+  // a step ratio above growth (resume yes, after an event; dtmin): outside the stability
+  // analysis of variable-step AB2, so explicit Euler
+  if (ab2 && r > steps.set.growth * (1.0 + 1.0e-12)) ab2 = false;
   if (ab2) {
     // AB2 extrapolates the velocity linearly over the step; where it changed by more than
     // itself since the last step (a new neck, whose motion stops within a few steps) the

@@ -91,6 +91,10 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
   } else if (key == "precond") {
     const int pc[] = {Unknowns::PC_GLOBALMASS, Unknowns::PC_MASS, Unknowns::PC_JACOBI};
     precond = pc[choice("globalmass, mass or jacobi", {"globalmass", "mass", "jacobi"})];
+  } else if (key == "resume") {
+    s.resume = choice("yes or no (after a step cut short by a closing gap or a landing time, "
+                      "the next step may return to the step before it)",
+                      {"no", "yes"}) == 1;
   } else if (key == "gaps") {
     const int gaps = choice("land, floor or pass", {"floor", "land", "pass"});
     s.gaps_land = gaps >= 1;
@@ -98,8 +102,8 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
   } else {
     error->all(FLERR,
                "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "
-               "hfloor, gaps, young, growth, dtmin, dtmax, stoptime, landevery, order, precond, "
-               "inertia, amin)",
+               "hfloor, gaps, young, resume, growth, dtmin, dtmax, stoptime, landevery, order, "
+               "precond, inertia, amin)",
                key);
   }
 }

@@ -167,7 +167,12 @@ double StepControl::bound(double old, bool limit_growth)
 {
   rule = GROWTH_OR_BOUND;
   rule_h = 0.0;
-  return limit(INF, nullptr, nullptr, old, limit_growth);
+  // (a guess: the cut it sees does not count for resume)
+  if (limit_growth) resume_step();
+  const double pending = resume_pending;
+  const double dt = limit(INF, nullptr, nullptr, old, limit_growth);
+  resume_pending = pending;
+  return dt;
 }
 
 /* ----------------------------------------------------------------------
@@ -195,11 +200,16 @@ double StepControl::limit(double dt, const ViscousOperator *op, double *const *v
                           bool limit_growth)
 {
   // no contact moves: keep (or grow) the step; the growth limit holds across runs too (a run
-  // split into chunks takes the same steps): only the very first solve may start anywhere
-  if (limit_growth && set.growth * old < dt) {
-    dt = set.growth * old;
+  // split into chunks takes the same steps): only the very first solve may start anywhere.
+  // resume: a step that a closing gap or a landing time cut short is an event, not a change
+  // of the dynamics; the next step may grow from the step before it (one-shot)
+  if (limit_growth) resume_step();
+  const double base = set.resume && limit_growth ? std::max(old, resume_base) : old;
+  if (limit_growth && set.growth * base < dt) {
+    dt = set.growth * base;
     rule = GROWTH_OR_BOUND;
   }
+  const bool gap_cut = rule == CLOSING_GAP;
   if (!std::isfinite(dt)) dt = old;
   const double chosen = dt;
   dt = std::max(std::min(dt, set.dtmax), set.dtmin);
@@ -216,13 +226,27 @@ double StepControl::limit(double dt, const ViscousOperator *op, double *const *v
     rule_h = saved_h;
   }
   const double now = update->atime + (update->ntimestep - update->atimestep) * old;
+  const double unlanded = dt;
   if (set.stoptime >= 0.0) land(dt, now, set.stoptime);
   if (set.landevery > 0.0)
     land(dt, now, (std::floor(now / set.landevery + 1.0e-9) + 1.0) * set.landevery);
+  if (set.resume && limit_growth) resume_pending = gap_cut || dt < unlanded ? base : 0.0;
   if (!(dt > 0.0))
     error->all(FLERR, "Fix sinter/overdamped: adaptive time step is {} at step {}", dt,
                update->ntimestep);
   return dt;
+}
+
+/* ----------------------------------------------------------------------
+   resume: the first call of a timestep takes the base the last step left
+------------------------------------------------------------------------- */
+
+void StepControl::resume_step()
+{
+  if (update->ntimestep == resume_at) return;
+  resume_base = resume_pending;
+  resume_pending = 0.0;
+  resume_at = update->ntimestep;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -4,8 +4,9 @@
    After a solve: no overlap changes by more than max_change of
    max(itself, hfloor R_p) per step, a closing gap lands on contact (gaps
    land) or shrinks geometrically (gaps floor), no particle moves more than
-   a quarter of the neighbor skin; then the growth limit, dtmin, dtmax and
-   the landing on stoptime and the multiples of landevery.
+   a quarter of the neighbor skin; then the growth limit (from the step
+   before an event with resume yes), dtmin, dtmax and the landing on
+   stoptime and the multiples of landevery.
    See doc/fix_sinter_overdamped.md.
 
    This file is part of sinternet, distributed under the GNU General Public
@@ -41,6 +42,7 @@ class StepControl : protected Pointers {
     int order = 2;             // of the integrator (1 Euler, 2 AB2), for the stability limits
     bool gaps_pass = false;    // ... and pass into a young contact (needs young)
     double young = 0.0;        // growing overlaps below young R_p are implicit: no limit
+    bool resume = false;       // after a step cut short by an event, return to the step before
   };
 
   StepControl(class LAMMPS *lmp) : Pointers(lmp), set(), rule(GROWTH_OR_BOUND), rule_h(0.0) {}
@@ -74,6 +76,12 @@ class StepControl : protected Pointers {
   int rule;                                       // what limited the last step
   double rule_h;                                  // h / R_p of that pair (negative: a gap)
   tagint rule_tags[2] = {0, 0};                   // its atoms (0: none)
+  // resume: the step before the last one that a closing gap or a landing time cut short (the
+  // next step may grow from it instead of from the cut step; 0: none); the calls of one
+  // timestep (the young passes may choose again) share the base of the step before, and the
+  // last call's cut counts
+  double resume_base = 0.0, resume_pending = 0.0;
+  bigint resume_at = -1;
 
  private:
   // the largest step by the rules: overlaps change by at most A max(h, hfloor R_p), gaps
@@ -93,6 +101,7 @@ class StepControl : protected Pointers {
   double hard_limit(const ViscousOperator &op, double *const *vel, int order);
   std::string explain(double dt, double safe, int order) const;
   void land(double &dt, double now, double target) const;
+  void resume_step();
 };
 
 }    // namespace LAMMPS_NS
