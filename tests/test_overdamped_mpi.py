@@ -164,3 +164,33 @@ def test_paper_layer_two_ranks_equal_one(tmp_path):
     assert disp > 1e-3 * 127e-6
     d = max(np.abs(a["x"] - b["x"]).max(), np.abs(a["y"] - b["y"]).max())
     assert d <= 1e-7 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
+
+
+def test_paper_layer_events_two_ranks_equal_one(tmp_path):
+    """The paper's layer with every growing contact implicit, closing gaps inside the implicit
+    solve and resume (young 0.5 gaps implicit resume yes, newton off) to 5000 s: 2 ranks take
+    the same steps and end at the same positions as 1, to the solver's tolerance (tol 1e-8;
+    the links of closing gaps across the subdomain boundary are on both ranks; measured
+    12 steps, 1.7e-8 of the displacement)."""
+    data = write_preset("paper500", tmp_path / "paper500.data")
+    script = (
+        header(2, newton="off")
+        + f"read_data {data}\nset group all mass 2e10\n"
+        + pair(amin=0.01, skin=0.25 * 127e-6)
+        + fix_line(1e-8, 0.1, "young 0.5 gaps implicit resume yes stoptime 5000")
+        + "\nfix e2d all enforce2d\n"
+        + "timestep 1e-3\nvariable t equal time\n"
+        + "fix halt all halt 1 v_t >= 5000 error continue\n"
+        + "thermo 100000\n"
+        + INITIAL
+        + "run 100000\n"
+        + FINAL
+    )
+    out = run_both(tmp_path, script, "e")
+    (a, a0, log1), (b, _, log2) = out[1], out[2]
+    t1, t2 = final_values(log1), final_values(log2)
+    assert t1[1] >= 5000 and t2[1] >= 5000
+    assert t1[0] == t2[0] and t1[2] == t2[2] and t1[3] == t2[3]  # steps, contacts, clusters
+    disp = np.hypot(a["x"] - a0["x"], a["y"] - a0["y"]).max()
+    d = max(np.abs(a["x"] - b["x"]).max(), np.abs(a["y"] - b["y"]).max())
+    assert d <= 1e-6 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"

@@ -1,10 +1,14 @@
-"""fix sinter/overdamped, keyword ``resume yes`` (issue #11): a step that a closing gap or a
-landing time cut short is an event, not a change of the dynamics, so the next step may grow
-from the step before it instead of from the cut step.
+"""fix sinter/overdamped, contact events inside the step (issue #11).
+
+``resume yes``: a step that a closing gap or a landing time cut short is an event, not a change
+of the dynamics, so the next step may grow from the step before it instead of from the cut
+step.  ``gaps implicit``: a gap that may close within the step is a link of the young contacts'
+implicit solve (its mean resistance over the step is Phi(h1) / dt), so it no longer cuts the
+step.
 
 Checked against independent answers: the dt sequence (every step after a cut obeys the growth
-limit from the step before the cut, and none other exceeds growth x the previous step), and fine
-runs of the 50-disc layer and of a three-disc hinge whose gap closes.
+limit from the step before the cut, and none other exceeds growth x the previous step), fine
+runs of the 50-disc layer and of a three-disc hinge whose gap closes, and 1 vs 2 ranks.
 """
 
 from __future__ import annotations
@@ -100,3 +104,33 @@ def test_resume_keyword_error():
             setup_script(x, radii, "fix od all sinter/overdamped resume maybe", newton="off")
         )
     lmp.close()
+
+
+def test_gaps_implicit_close_inside_the_step(tmp_path):
+    """The three-disc hinge: with 'gaps implicit' the gap 1-3 closes inside the implicit solve;
+    no more steps than with 'gaps pass', the new neck ends as in the fine run (within 5 %), and
+    the positions are as close to it."""
+    x_ref, h_ref, _ = three_disc_final(
+        "fix od all sinter/overdamped tol 1e-12 adaptive 0.02 hfloor 1e-6"
+    )
+    base = "fix od all sinter/overdamped adaptive 0.3 growth 1.5 tol 1e-9 young 9e-4"
+    x0, h0, n0 = three_disc_final(base + " gaps pass")
+    x1, h1, n1 = three_disc_final(base + " gaps implicit")
+    e0, e1 = (np.abs(x - x_ref).max() / R50 for x in (x0, x1))
+    assert n1 <= n0 and e1 <= max(1.5 * e0, 1e-4) and e1 <= 1e-3, (n0, n1, e0, e1)
+    assert abs(h1 / h_ref - 1.0) < 0.05
+
+
+def test_gaps_implicit_limit_rule_and_errors():
+    x, radii = packing50()
+    for bad, msg in [
+        ("gaps implicit", "'gaps implicit' lets a gap"),
+        ("gaps sometimes", "gaps must be land, floor, pass or implicit"),
+    ]:
+        lmp = new_lammps()
+        with pytest.raises(Exception, match=re.escape(msg)):
+            lmp.commands_string(
+                setup_script(x, radii, f"fix od all sinter/overdamped {bad}", newton="off")
+            )
+            lmp.command("run 0")
+        lmp.close()
