@@ -1,7 +1,8 @@
 # sinternet — the two commands of the README:
 #   make run    set everything up, then run the main job (the paper's layer, both integrators;
 #               N=32000: a random layer of N discs at the paper's area fraction, in runs/nN,
-#               with the inertia-free integrator, or INTEGRATOR=explicit)
+#               with the inertia-free integrator and its contact events solved inside the
+#               step (OD_EVENTS=step for the fix's step rule), or INTEGRATOR=explicit)
 #   make test   set everything up, then run the test suite
 PYTHON ?= python3
 VENV   := .venv
@@ -15,6 +16,8 @@ SOURCES := pyproject.toml CMakeLists.txt $(wildcard lammps_plugin/*) $(wildcard 
 PINS   := $(shell sed -n 's/^requires = \[\(.*\)\]$$/\1/p' pyproject.toml | tr ',' ' ')
 N      ?=
 INTEGRATOR ?= overdamped
+# make run N=...: contact events inside the step (far fewer steps on large layers)
+OD_EVENTS ?= implicit
 RUN    ?= $(if $(N),runs/n$(N),runs/paper500)
 NP     ?= 2
 
@@ -48,7 +51,8 @@ ifeq ($(N),)
 	@echo "== [3/3] Fig. 1/2 benchmarks, figures and the claims table -> $(RUN)/claims.md"
 	$(BIN)/sinternet report paper --run $(RUN) --output $(RUN)
 else
-	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP) --integrator $(INTEGRATOR) --n $(N)
+	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP) --integrator $(INTEGRATOR) --n $(N) \
+	    $(if $(filter overdamped,$(INTEGRATOR)),--od-events $(OD_EVENTS))
 endif
 
 test: $(STAMP)

@@ -117,3 +117,18 @@ def test_od_adaptive_limit_is_the_fix_rule():
         config_from_dict(
             {"run": {"integrator": "overdamped", "od_adaptive": 0.46}}, check_files=False
         )
+
+
+def test_od_events_values():
+    import pytest
+
+    from sinternet.config import OD_EVENTS, config_from_dict
+    from sinternet.errors import UserError
+
+    assert set(OD_EVENTS) == {"step", "implicit"}
+    cfg = config_from_dict({"run": {"integrator": "overdamped"}}, check_files=False)
+    assert cfg.run.od_events == "step"
+    with pytest.raises(UserError, match="run.od_events must be one of step, implicit"):
+        config_from_dict(
+            {"run": {"integrator": "overdamped", "od_events": "local"}}, check_files=False
+        )

@@ -223,6 +223,7 @@ SHARED = {
     "od_tol": ("run", "od_tol"),
     "od_adaptive": ("run", "od_adaptive"),
     "od_hfloor": ("run", "od_hfloor"),
+    "od_events": ("run", "od_events"),
     "temperature": ("material", "temperature"),
     "eta": ("material", "eta"),
     "dDb0": ("material", "dDb0"),

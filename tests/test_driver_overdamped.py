@@ -8,6 +8,7 @@ the way it is run (lmp vs sinternet run), and a killed run resumes to the same e
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -87,6 +88,13 @@ def reference(data, tmp_path_factory):
     )
     sinternet("run", cfg, "--output", d / "run", "--quiet")
     return last_positions(d / "run")
+
+
+def first_positions(run_dir) -> np.ndarray:
+    """Positions (x, y) sorted by id of the first frame of atoms.dump (the initial state)."""
+    _, rows, cols = frames(Path(run_dir) / "atoms.dump")[0]
+    order = np.argsort(rows[:, cols.index("id")])
+    return rows[order][:, [cols.index("x"), cols.index("y")]]
 
 
 def _error(run_dir, reference) -> float:
@@ -189,4 +197,43 @@ def test_resume_extends_to_the_same_end(serial, reference, data, tmp_path):
     d = np.abs(last_positions(serial) - last_positions(tmp_path / "run")).max() / R50
     assert d < e_unbroken, (
         f"resumed run differs by {d:.2e} R, the defaults' error {e_unbroken:.2e} R"
+    )
+
+
+def test_events_implicit_takes_fewer_steps_at_the_same_accuracy(serial, reference, data, tmp_path):
+    """run.od_events = "implicit" (young 0.5 gaps implicit resume yes): new necks and closing
+    gaps solved inside the step, in far fewer steps (measured 10 against 152 to 5000 s) but,
+    with first-order steps of up to a frame interval, less accurately on this loose 50-disc
+    cluster: 3.1 % of the RMS displacement and 2.8e-3 R max against the converged run (the
+    default: 0.32 %, 3.2e-4 R; on random layers of 500-2000 discs at area fraction 0.8 the
+    setting is 0.16-0.45 %, bench_scaling).  lmp with an unknown od_events stops at the fix,
+    naming it."""
+    cfg = write_config(
+        tmp_path / "od.toml",
+        data,
+        integrator="overdamped",
+        tend=TEND,
+        frames=FRAMES,
+        mass=2e10,
+        od_events="implicit",
+    )
+    sinternet("run", cfg, "--output", tmp_path / "run", "--quiet")
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    base = json.loads((serial / "summary.json").read_text())
+    assert s["status"] == "complete" and s["simulated_time"] == pytest.approx(TEND, rel=1e-12)
+    assert contact_times(tmp_path / "run") == pytest.approx(contact_times(serial), rel=1e-12)
+    e_default, e_events = _error(serial, reference), _error(tmp_path / "run", reference)
+    x0 = first_positions(serial)
+    disp = np.sqrt(np.mean(np.sum((reference - x0) ** 2, axis=1)))
+    rms = lambda run: np.sqrt(np.mean(np.sum((last_positions(run) - reference) ** 2, axis=1)))
+    assert rms(serial) / disp < 0.005 and e_default < 5e-4
+    assert rms(tmp_path / "run") / disp < 0.05 and e_events < 5e-3
+    assert s["steps"] < 0.1 * base["steps"]
+    proc = lmp(
+        "-in", IN_SINTER, "-var", "data", data, "-var", "integrator", "overdamped",
+        "-var", "tend", TEND, "-var", "od_events", "local", "-var", "out", tmp_path / "bad",
+        "-log", "none", cwd=tmp_path, check=False,
+    )  # fmt: skip
+    assert (
+        proc.returncode != 0 and "od_events_must_be_step_or_implicit" in proc.stdout + proc.stderr
     )

@@ -35,6 +35,12 @@ def test_pipeline_config_names_the_size():
     # without --n: the paper's case, as before
     assert "the paper's layer" in cli.pipeline_config(1e4, 10)
     assert cli.pipeline_config(1e4, 10) != cli.pipeline_config(1e4, 10, n=500)
+    # the fix's step rule unless told (make run N=... asks for implicit events)
+    assert 'od_events = "step"' in text
+    assert 'od_events = "implicit"' in cli.pipeline_config(
+        1e4, 10, integrator="overdamped", n=8000, od_events="implicit"
+    )
+    assert "od_events" not in cli.pipeline_config(1e4, 10, n=8000)  # (explicit DEM)
 
 
 def test_pipeline_n_end_to_end(tmp_path):

@@ -264,6 +264,14 @@ def _add_pipeline(sub) -> None:
         "inertia-free fix sinter/overdamped (adaptive steps)",
     )
     pl.add_argument(
+        "--od-events",
+        choices=("step", "implicit"),
+        default=None,
+        help="overdamped: contact events limit the global step (step, the default) or are "
+        "solved inside it (implicit: far fewer steps on large layers, 0.2-0.5 %% RMS there; "
+        "make run N=... uses it)",
+    )
+    pl.add_argument(
         "--fresh",
         action="store_true",
         help="start over even if DIR holds this very run, finished or resumable",

@@ -98,6 +98,10 @@ def pipeline_packing(preset: str = "paper500", n: int | None = None) -> dict:
     return {"n": int(n), "area_fraction": fraction}
 
 
+#: Layers above this many discs get the note on --od-events implicit.
+LARGE_LAYER = 2000
+
+
 def pipeline_config(
     tend: float,
     frames: int,
@@ -105,9 +109,13 @@ def pipeline_config(
     seed: int = 0,
     integrator: str = "explicit",
     n: int | None = None,
+    od_events: str | None = None,
 ) -> str:
     """The TOML config that ``sinternet pipeline`` runs (the paper's case otherwise; ``n``: a
-    layer of n discs at the preset's area fraction)."""
+    layer of n discs at the preset's area fraction; ``od_events``: run.od_events of the
+    overdamped integrator, "step" by default)."""
+    if od_events is None:
+        od_events = "step"
     layer = "the paper's layer" if n is None else f"a layer of {int(n)} discs"
     size = (
         ""
@@ -127,6 +135,7 @@ def pipeline_config(
         f"tend = {float(tend)!r}\n"
         'mass = "auto"\n'
         f"frames = {int(frames)}\n"
+        + (f'od_events = "{od_events}"\n' if integrator == "overdamped" else "")
         + (
             f"restart_every = {max(int(tend) // PIPELINE_RESTARTS, 1)}\n"
             if integrator == "explicit"
@@ -141,7 +150,20 @@ def cmd_pipeline(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     t_start = time.perf_counter()
-    text = pipeline_config(args.tend, args.frames, args.preset, args.seed, args.integrator, args.n)
+    text = pipeline_config(
+        args.tend, args.frames, args.preset, args.seed, args.integrator, args.n, args.od_events
+    )
+    if (
+        args.integrator == "overdamped"
+        and args.n is not None
+        and args.n > LARGE_LAYER
+        and args.od_events != "implicit"
+    ):
+        say(
+            f"sinternet: note: on {args.n} discs every new neck and closing gap limits the "
+            "global step; --od-events implicit solves them inside the step, in far fewer steps "
+            "(doc/fix_sinter_overdamped.md)"
+        )
     pack_key = {"preset": args.preset, "seed": args.seed}
     if args.n is not None:
         pack_key["n"] = args.n

@@ -34,6 +34,8 @@ STABILITY_MODES = ("refuse", "warn", "off")
 #: on ``adaptive`` that the fix enforces with it (order 2): adaptive < 1 / (1 + growth).
 OD_GROWTH = 1.2
 OD_ADAPTIVE_LIMIT = 1.0 / (1.0 + OD_GROWTH)
+#: run.od_events and the fix keywords each adds (in.sinter's od_events)
+OD_EVENTS = {"step": "", "implicit": "young 0.5 gaps implicit resume yes"}
 
 
 @dataclass
@@ -139,6 +141,13 @@ class RunConfig:
         the step rule.  1e-3 resolves contact events (measured on the paper's layer at 1e5 s:
         0.19 % RMS error against a converged reference); 1e-2 is about 4x faster but lets a few
         contact events go the other way (3 % RMS).
+    od_events : {"step", "implicit"}
+        Overdamped integrator: how contact events set the step.  "step": every growing new
+        neck and closing gap anywhere limits the global step (the fix's defaults).
+        "implicit": every growing contact and every closing gap is solved implicitly in the
+        step (``young 0.5 gaps implicit resume yes``): on random layers the steps grow far
+        less with the number of discs (10 / 18 / 45 steps to 1e4 s at 500 / 2000 / 8000 discs
+        against 131 / 1196 / ~2400) at 0.2-0.5 % RMS error; needs ``newton off`` (in.sinter's).
     skin : float
         Neighbor skin in m (0 = a quarter of the radius of particle 1).
     """
@@ -158,6 +167,7 @@ class RunConfig:
     od_tol: float = 1.0e-4
     od_adaptive: float = 0.1
     od_hfloor: float = 3.0e-4
+    od_events: str = "step"
 
     @property
     def adaptive(self) -> bool:
@@ -369,6 +379,11 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
     _positive("run.od_tol", r.od_tol)
     _non_negative("run.od_adaptive", r.od_adaptive)
     _positive("run.od_hfloor", r.od_hfloor)
+    if r.od_events not in OD_EVENTS:
+        raise UserError(
+            f"config: run.od_events must be one of {', '.join(OD_EVENTS)} (how contact events "
+            f"set the overdamped step), not {r.od_events!r}"
+        )
     if r.od_adaptive >= OD_ADAPTIVE_LIMIT:
         raise UserError(
             f"config: run.od_adaptive must be below 1/(1 + growth) = "

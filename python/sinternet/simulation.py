@@ -157,6 +157,7 @@ def lammps_variables(cfg: Config, out: Path, mass: float, restart: Path | None) 
         "od_tol": repr(r.od_tol),
         "od_adaptive": repr(r.od_adaptive),
         "od_hfloor": repr(r.od_hfloor),
+        "od_events": r.od_events,
         "frames": r.frames,
     }
     if restart is None:
