@@ -211,7 +211,7 @@ void FixSinterOverdamped::implicit_young(double dt, bool again)
     y.applied = corr_of(y, y.hdot);
     add_normal(y, y.applied);
   }
-  const int maxnewton = 30;
+  const int maxnewton = 200;
   for (int it = 0;; it++) {
     const double rn = young_residual_norm();
     if (rn <= tol * last_bnorm) break;
