@@ -136,33 +136,42 @@ def test_structures_split_over_two_ranks(tmp_path):
             assert s["x"][k] == x[k, 0] and s["y"][k] == x[k, 1]
 
 
-def test_paper_layer_two_ranks_equal_one(tmp_path):
-    """The paper's 500-disc layer, overdamped with adaptive steps to 500 s: 2 ranks give the
-    same positions as 1 (to 1e-7 of the displacement: the CG sums round differently, at the
-    solver tolerance), the same contacts, clusters and number of steps."""
+def paper_layer_both(tmp_path, fix: str, tend: float, newton: str, name: str):
+    """The paper's 500-disc layer, overdamped (``fix`` keywords) to ``tend`` on 1 and 2 ranks:
+    (final, initial) dumps and the FINAL values (step, time, contacts, clusters) of each, and
+    the largest displacement of the serial run."""
     data = write_preset("paper500", tmp_path / "paper500.data")
     script = (
-        header(2)
+        header(2, newton=newton)
         + f"read_data {data}\nset group all mass 2e10\n"
         + pair(amin=0.01, skin=0.25 * 127e-6)
-        + fix_line(1e-10, 0.3, "growth 1.5 stoptime 500")
+        + fix
         + "\nfix e2d all enforce2d\n"
         + "timestep 1e-3\nvariable t equal time\n"
-        + "fix halt all halt 1 v_t >= 500 error continue\n"
+        + f"fix halt all halt 1 v_t >= {tend:g} error continue\n"
         + "thermo 100000\n"
         + INITIAL
         + "run 100000\n"
         + FINAL
     )
-    out = run_both(tmp_path, script, "p")
+    out = run_both(tmp_path, script, name)
     (a, a0, log1), (b, _, log2) = out[1], out[2]
     t1, t2 = final_values(log1), final_values(log2)
-    assert t1[1] >= 500 and t2[1] >= 500
+    assert t1[1] >= tend and t2[1] >= tend
     assert t1[0] == t2[0] and t1[2] == t2[2] and t1[3] == t2[3]  # steps, contacts, clusters
-    assert len(a["id"]) == 500
     disp = np.hypot(a["x"] - a0["x"], a["y"] - a0["y"]).max()
-    assert disp > 1e-3 * 127e-6
     d = max(np.abs(a["x"] - b["x"]).max(), np.abs(a["y"] - b["y"]).max())
+    return a, d, disp
+
+
+def test_paper_layer_two_ranks_equal_one(tmp_path):
+    """The paper's 500-disc layer, overdamped with adaptive steps to 500 s: 2 ranks give the
+    same positions as 1 (to 1e-7 of the displacement: the CG sums round differently, at the
+    solver tolerance), the same contacts, clusters and number of steps."""
+    a, d, disp = paper_layer_both(
+        tmp_path, fix_line(1e-10, 0.3, "growth 1.5 stoptime 500"), 500.0, "on", "p"
+    )
+    assert len(a["id"]) == 500 and disp > 1e-3 * 127e-6
     assert d <= 1e-7 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
 
 
@@ -172,25 +181,6 @@ def test_paper_layer_events_two_ranks_equal_one(tmp_path):
     the same steps and end at the same positions as 1, to the solver's tolerance (tol 1e-8;
     the links of closing gaps across the subdomain boundary are on both ranks; measured
     12 steps, 1.7e-8 of the displacement)."""
-    data = write_preset("paper500", tmp_path / "paper500.data")
-    script = (
-        header(2, newton="off")
-        + f"read_data {data}\nset group all mass 2e10\n"
-        + pair(amin=0.01, skin=0.25 * 127e-6)
-        + fix_line(1e-8, 0.1, "young 0.5 gaps implicit resume yes stoptime 5000")
-        + "\nfix e2d all enforce2d\n"
-        + "timestep 1e-3\nvariable t equal time\n"
-        + "fix halt all halt 1 v_t >= 5000 error continue\n"
-        + "thermo 100000\n"
-        + INITIAL
-        + "run 100000\n"
-        + FINAL
-    )
-    out = run_both(tmp_path, script, "e")
-    (a, a0, log1), (b, _, log2) = out[1], out[2]
-    t1, t2 = final_values(log1), final_values(log2)
-    assert t1[1] >= 5000 and t2[1] >= 5000
-    assert t1[0] == t2[0] and t1[2] == t2[2] and t1[3] == t2[3]  # steps, contacts, clusters
-    disp = np.hypot(a["x"] - a0["x"], a["y"] - a0["y"]).max()
-    d = max(np.abs(a["x"] - b["x"]).max(), np.abs(a["y"] - b["y"]).max())
+    fix = fix_line(1e-8, 0.1, "young 0.5 gaps implicit resume yes stoptime 5000")
+    _, d, disp = paper_layer_both(tmp_path, fix, 5000.0, "off", "e")
     assert d <= 1e-6 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
