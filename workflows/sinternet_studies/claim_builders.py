@@ -36,6 +36,34 @@ from sinternet_studies.claim_criteria import (
 )
 from sinternet_studies.verdicts import FAILS, FORCE_FLOOR, HOLDS, NOT_TESTED, PACKINGS, Verdict
 
+Evaluator = Callable[[Mapping[str, Any], str], "Verdict | None"]
+
+
+def per_threshold(
+    body: Callable[[Mapping[str, Any], Mapping[str, Any]], Verdict],
+) -> Callable[[float], Evaluator]:
+    """A claim made at one high-force threshold: ``body(t, m)`` gives the verdict from the
+    measures ``t`` at that threshold and the run's measures ``m``; the result takes the factor
+    (of <|N_s|>) and returns the row's evaluator, which says "not tested" where the run was not
+    measured at that factor and None where the integrator was not run."""
+
+    def at(factor: float) -> Evaluator:
+        def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
+            m = _run(ctx, integ)
+            if m is None:
+                return None
+            t = _thr(m, factor)
+            if t is None:
+                return Verdict("-", f"{NOT_TESTED}: not measured at {factor:g} <|N_s|>")
+            return body(t, m)
+
+        return ev
+
+    at.__doc__ = body.__doc__
+    at.__name__ = body.__name__
+    return at
+
+
 # ---------------------------------------------------------------------------- Fig. 1 and 2
 
 
@@ -216,21 +244,10 @@ def _lifetime_verdict(life: Mapping[str, Any], what: str) -> Verdict:
     return Verdict(value, HOLDS if life["p"] < ALPHA else FAILS)
 
 
-def fig6_lifetimes(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
+@per_threshold
+def fig6_lifetimes(t: Mapping[str, Any], m: Mapping[str, Any]) -> Verdict:
     """Fig. 6 at one threshold: rings outlive chains (survival curves, log-rank test)."""
-
-    def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
-        m = _run(ctx, integ)
-        if m is None:
-            return None
-        t = _thr(m, factor)
-        if t is None:
-            return Verdict("-", f"{NOT_TESTED}: not measured at {factor:g} <|N_s|>")
-        return _lifetime_verdict(
-            t["lifetimes"], f"{m['frames']} frames every {fmt(m['interval'])} s"
-        )
-
-    return ev
+    return _lifetime_verdict(t["lifetimes"], f"{m['frames']} frames every {fmt(m['interval'])} s")
 
 
 def fig6_dense(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
@@ -285,29 +302,20 @@ def fig7_sudden(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     return Verdict(value, f"{NOT_TESTED}: decays not seen within the windows")
 
 
-def fig7_far(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
+@per_threshold
+def fig7_far(t: Mapping[str, Any], m: Mapping[str, Any]) -> Verdict:
     """Fig. 7 at one threshold: a new high force appears far from the existing ones."""
-
-    def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
-        m = _run(ctx, integ)
-        if m is None:
-            return None
-        t = _thr(m, factor)
-        if t is None:
-            return Verdict("-", f"{NOT_TESTED}: not measured at {factor:g} <|N_s|>")
-        value = (
-            f"distance to the nearest existing high force: median "
-            f"{fmt(t['distance_new_median_R'])} R for {t['n_new_high_distances']} new "
-            f"high forces vs {fmt(t['distance_control_median_R'])} R for "
-            f"{t['n_control_distances']} other contacts; Mann-Whitney p = "
-            f"{_p(t['distance_p'])}"
-        )
-        if t["n_new_high_distances"] < MIN_GROUP or t["n_control_distances"] < MIN_GROUP:
-            return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} distances")
-        ok = t["distance_p"] < ALPHA and t["distance_new_median_R"] > t["distance_control_median_R"]
-        return Verdict(value, HOLDS if ok else FAILS)
-
-    return ev
+    value = (
+        f"distance to the nearest existing high force: median "
+        f"{fmt(t['distance_new_median_R'])} R for {t['n_new_high_distances']} new "
+        f"high forces vs {fmt(t['distance_control_median_R'])} R for "
+        f"{t['n_control_distances']} other contacts; Mann-Whitney p = "
+        f"{_p(t['distance_p'])}"
+    )
+    if t["n_new_high_distances"] < MIN_GROUP or t["n_control_distances"] < MIN_GROUP:
+        return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} distances")
+    ok = t["distance_p"] < ALPHA and t["distance_new_median_R"] > t["distance_control_median_R"]
+    return Verdict(value, HOLDS if ok else FAILS)
 
 
 def fig8_gradual(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
@@ -328,71 +336,44 @@ def fig8_gradual(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
     return Verdict(value, HOLDS if 2 * n_grad > len(evs) else FAILS)
 
 
-def fig8_opposite(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
+@per_threshold
+def fig8_opposite(t: Mapping[str, Any], m: Mapping[str, Any]) -> Verdict:
     """Fig. 8 at one threshold: in most cases a force of the opposite sign then arises."""
-
-    def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
-        m = _run(ctx, integ)
-        if m is None:
-            return None
-        t = _thr(m, factor)
-        if t is None:
-            return Verdict("-", f"{NOT_TESTED}: not measured at {factor:g} <|N_s|>")
-        nd = t["decayed_chains"]
-        fd = t["decayed_opposite"] / nd if nd else math.nan
-        fs = t["decayed_same"] / nd if nd else math.nan
-        value = (
-            f"of {nd} decayed chains, {t['decayed_opposite']} ({fmt(fd, 2)}) get a high "
-            f"force of the opposite sign between two of their particles within "
-            f"{OPPOSITE_FRAMES} frames, {t['decayed_same']} ({fmt(fs, 2)}) one of their "
-            "own sign"
-        )
-        if nd < MIN_GROUP:
-            return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} decayed chains")
-        return Verdict(value, HOLDS if (fd > MOST and fd > fs) else FAILS)
-
-    return ev
+    nd = t["decayed_chains"]
+    fd = t["decayed_opposite"] / nd if nd else math.nan
+    fs = t["decayed_same"] / nd if nd else math.nan
+    value = (
+        f"of {nd} decayed chains, {t['decayed_opposite']} ({fmt(fd, 2)}) get a high "
+        f"force of the opposite sign between two of their particles within "
+        f"{OPPOSITE_FRAMES} frames, {t['decayed_same']} ({fmt(fs, 2)}) one of their "
+        "own sign"
+    )
+    if nd < MIN_GROUP:
+        return Verdict(value, f"{NOT_TESTED}: fewer than {MIN_GROUP} decayed chains")
+    return Verdict(value, HOLDS if (fd > MOST and fd > fs) else FAILS)
 
 
 # ---------------------------------------------------------------------------- Fig. 9
 
 
-def fig9_high(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
+@per_threshold
+def fig9_high(t: Mapping[str, Any], m: Mapping[str, Any]) -> Verdict:
     """Fig. 9 at one threshold: a new contact carries a high force (172 of 175)."""
-
-    def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
-        m = _run(ctx, integ)
-        if m is None:
-            return None
-        t = _thr(m, factor)
-        if t is None:
-            return Verdict("-", f"{NOT_TESTED}: not measured at {factor:g} <|N_s|>")
-        tot, hi = t["new_contacts"], t["new_high"]
-        value = f"{hi} of {tot} new contacts carry a high force"
-        if not tot:
-            return Verdict(value, f"{NOT_TESTED}: no new contacts")
-        return Verdict(value, HOLDS if hi >= NEW_HIGH * tot else FAILS)
-
-    return ev
+    tot, hi = t["new_contacts"], t["new_high"]
+    value = f"{hi} of {tot} new contacts carry a high force"
+    if not tot:
+        return Verdict(value, f"{NOT_TESTED}: no new contacts")
+    return Verdict(value, HOLDS if hi >= NEW_HIGH * tot else FAILS)
 
 
-def fig9_split(factor: float) -> Callable[[Mapping[str, Any], str], Verdict | None]:
+@per_threshold
+def fig9_split(t: Mapping[str, Any], m: Mapping[str, Any]) -> Verdict:
     """Fig. 9 at one threshold: of the new high forces 100 are repulsive and 72 attractive."""
-
-    def ev(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
-        m = _run(ctx, integ)
-        if m is None:
-            return None
-        t = _thr(m, factor)
-        if t is None:
-            return Verdict("-", f"{NOT_TESTED}: not measured at {factor:g} <|N_s|>")
-        rep, att = t["new_high_repulsive"], t["new_high_attractive"]
-        value = f"{rep} repulsive, {att} attractive ({fmt(_share(rep, att), 2)} repulsive)"
-        if not rep + att:
-            return Verdict(value, f"{NOT_TESTED}: no new high-force contacts")
-        return Verdict(value, HOLDS if _share(rep, att) > REPULSIVE_MAJORITY else FAILS)
-
-    return ev
+    rep, att = t["new_high_repulsive"], t["new_high_attractive"]
+    value = f"{rep} repulsive, {att} attractive ({fmt(_share(rep, att), 2)} repulsive)"
+    if not rep + att:
+        return Verdict(value, f"{NOT_TESTED}: no new high-force contacts")
+    return Verdict(value, HOLDS if _share(rep, att) > REPULSIVE_MAJORITY else FAILS)
 
 
 def fig9_age(ctx: Mapping[str, Any], integ: str) -> Verdict | None:
