@@ -116,9 +116,8 @@ void FixSinterOverdamped::init()
                "contact are applied by both of its owners)");
   if (steps.set.gaps_pass && steps.set.young == 0.0)
     error->all(FLERR,
-               "Fix sinter/overdamped: 'gaps {}' lets a gap pass into a young contact: set "
-               "young too (e.g. young 9e-4)",
-               steps.set.gaps_implicit ? "implicit" : "pass");
+               "Fix sinter/overdamped: 'gaps pass' lets a gap pass into a young contact: set "
+               "young too (e.g. young 9e-4)");
   steps.pair = pair;
 
   unknowns.init(domain->dimension);
@@ -321,7 +320,6 @@ void FixSinterOverdamped::solve()
   grow();
   if (!newton_pass) {
     build_links();
-    if (steps.set.young > 0.0 && steps.set.gaps_implicit) add_closing_gaps(young_dt);
     label_clusters();
     if (steps.set.young > 0.0) prepare_young(young_dt);
   }

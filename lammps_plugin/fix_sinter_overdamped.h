@@ -124,7 +124,6 @@ class FixSinterOverdamped : public Fix {
   void choose_dt();
   double young_step_guess();
   void prepare_young(double dt);
-  void add_closing_gaps(double dt);
   void step_and_young(double guess);
   void implicit_young(double dt, bool again);
   double young_residual_norm();

@@ -96,10 +96,9 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
                       "the next step may return to the step before it)",
                       {"no", "yes"}) == 1;
   } else if (key == "gaps") {
-    const int gaps = choice("land, floor, pass or implicit", {"floor", "land", "pass", "implicit"});
+    const int gaps = choice("land, floor or pass", {"floor", "land", "pass"});
     s.gaps_land = gaps >= 1;
-    s.gaps_pass = gaps >= 2;
-    s.gaps_implicit = gaps == 3;
+    s.gaps_pass = gaps == 2;
   } else {
     error->all(FLERR,
                "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "

@@ -67,7 +67,6 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
   double best = INF, best_h = 0.0;
   int best_rule = GROWTH_OR_BOUND, best_i = -1, best_j = -1;
   for (const auto &l : op.links()) {
-    if (l.gap) continue;    // a closing gap in the implicit solve (gaps implicit)
     const double *vi = vel[l.i], *vj = vel[l.j];
     const double *n = l.c.n;
     const double hdot = -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
@@ -85,7 +84,6 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
     }
   }
   for (const auto &g : op.gaps()) {
-    if (g.implicit) continue;    // it closes inside the implicit solve (gaps implicit)
     const double *vi = vel[g.i], *vj = vel[g.j];
     const double closing =
         -((vi[0] - vj[0]) * g.n[0] + (vi[1] - vj[1]) * g.n[1] + (vi[2] - vj[2]) * g.n[2]);

@@ -93,34 +93,6 @@ double ViscousOperator::build(NeighList *list, const Atoms &atoms, const PairSin
   return count;
 }
 
-/* ---------------------------------------------------------------------- */
-
-int ViscousOperator::add_gap_link(int g)
-{
-  Gap &gp = gaps_[g];
-  gp.implicit = true;
-  Link l;
-  l.i = gp.i;
-  l.j = gp.j;
-  l.jlocal = gp.j < nlocal_;
-  l.gap = true;
-  SinterLaw::Contact &c = l.c;
-  c.r = 0.0;
-  for (int k = 0; k < 3; k++) c.n[k] = gp.n[k];
-  c.h = -gp.gap;
-  c.Rp = gp.Rp;
-  c.a = 0.0;
-  c.cn = 0.0;
-  c.ct = 0.0;
-  c.Fs = 0.0;
-  c.li = c.lj = 0.0;
-  links_.push_back(l);
-  if (dimension_ == 2)
-    plane_.push_back(SinterLaw::plane_contact(l.c, ndof_ * l.i, ndof_ * l.j,
-                                              ndof_ * ((newton_ || l.jlocal) ? l.j : nall_)));
-  return (int) links_.size() - 1;
-}
-
 /* ----------------------------------------------------------------------
    out = C in.  Clears only what is summed into: the owned atoms, the ghosts
    with newton on, the scratch slot.  (Frozen components of out are not
@@ -210,7 +182,6 @@ ViscousOperator::Spread ViscousOperator::spread() const
   Spread s{std::numeric_limits<double>::infinity(), 0.0, -1};
   double amin = std::numeric_limits<double>::infinity();
   for (size_t k = 0; k < links_.size(); k++) {
-    if (links_[k].gap) continue;
     const SinterLaw::Contact &c = links_[k].c;
     s.cmin = std::min(s.cmin, c.cn);
     s.cmax = std::max(s.cmax, c.cn);

@@ -28,13 +28,11 @@ class ViscousOperator {
     int i, j;
     bool jlocal;    // j is owned (newton off: contributions to ghosts are dropped)
     SinterLaw::Contact c;
-    bool gap = false;    // a closing gap in the implicit solve (gaps implicit), not a contact
   };
   // a near pair without contact (for the step control)
   struct Gap {
     int i, j;
     double n[3], gap, Rp;
-    bool implicit = false;    // it has a link in the implicit solve (gaps implicit)
   };
   // where the atoms are and what the contact law needs of them
   struct Atoms {
@@ -78,9 +76,6 @@ class ViscousOperator {
     if (!plane_.empty()) plane_[k].c[0] = cn;
   }
   const std::vector<Gap> &gaps() const { return gaps_; }
-  // gaps implicit: gap g becomes a normal-only link (c_n = 0 until set: no force, no
-  // attraction before contact) of the implicit solve; returns its link index
-  int add_gap_link(int g);
   double memory_usage() const;
 
  private:

@@ -40,15 +40,14 @@ using namespace LAMMPS_NS;
 
 namespace {
 struct YoungLaw {
-  // c_n = kap max(h, hm)^2 (the regularised law: a >= amin R_p), Phi = int_0^h c_n; no
-  // contact (h <= 0, a closing gap): c_n = 0, Phi = 0
+  // c_n = kap max(h, hm)^2 (the regularised law: a >= amin R_p), Phi = int_0^h c_n
   static double cn(double cmin, double hm, double kap, double h)
   {
-    return h <= 0.0 ? 0.0 : h <= hm ? cmin : kap * h * h;
+    return h <= hm ? cmin : kap * h * h;
   }
   static double phi(double cmin, double hm, double kap, double h)
   {
-    return h <= 0.0 ? 0.0 : h <= hm ? cmin * h : cmin * hm + kap * (h * h * h - hm * hm * hm) / 3.0;
+    return h <= hm ? cmin * h : cmin * hm + kap * (h * h * h - hm * hm * hm) / 3.0;
   }
   static double phi_inv(double cmin, double hm, double kap, double value)
   {
@@ -57,11 +56,6 @@ struct YoungLaw {
   }
   static double mean(double cmin, double hm, double kap, double h0, double h1)
   {
-    if (h0 <= 0.0 || h1 <= 0.0) {    // a gap: the mean resistance over the step's path
-      if (h0 <= 0.0 && h1 <= 0.0) return 0.0;
-      if (std::fabs(h1 - h0) < 1.0e-9 * hm) return cn(cmin, hm, kap, 0.5 * (h0 + h1));
-      return (phi(cmin, hm, kap, h1) - phi(cmin, hm, kap, h0)) / (h1 - h0);
-    }
     if (h0 <= hm && h1 <= hm) return cmin;
     if (h0 > hm && h1 > hm) return kap * (h0 * h0 + h0 * h1 + h1 * h1) / 3.0;
     if (std::fabs(h1 - h0) < 1.0e-9 * hm) return cn(cmin, hm, kap, 0.5 * (h0 + h1));
@@ -117,33 +111,6 @@ void FixSinterOverdamped::prepare_young(double dt)
   int mine = (int) youngs.size(), count = 0;
   MPI_Allreduce(&mine, &count, 1, MPI_INT, MPI_SUM, world);
   last_young = count;
-}
-
-/* gaps implicit: a gap that the last velocities would close within twice the step takes part
-   in the implicit solve as a link from h0 = -gap, added before the clusters are labelled (a
-   rattler or a cluster it is about to touch joins the cluster for the momentum projection).
-   prepare_young makes it a young contact: its mean normal resistance over the step is Phi(h1)
-   / dt at the end overlap h1 = h0 + dt hdot (0 while it stays open), and it pulls with F_s from
-   the next step on (no attraction before contact).  Its link starts at c_n = 0; the Newton
-   passes give it c_n(h1). */
-
-void FixSinterOverdamped::add_closing_gaps(double dt)
-{
-  double **v = atom->v;
-  const auto &gaps = op.gaps();
-  int added = 0;
-  for (int g = 0; g < (int) gaps.size(); g++) {
-    const auto &gp = gaps[g];
-    const double *n = gp.n;
-    const double closing = -((v[gp.i][0] - v[gp.j][0]) * n[0] + (v[gp.i][1] - v[gp.j][1]) * n[1] +
-                             (v[gp.i][2] - v[gp.j][2]) * n[2]);
-    if (!(2.0 * closing * dt > gp.gap)) continue;
-    op.add_gap_link(g);
-    added++;
-  }
-  int any = 0;
-  MPI_Allreduce(&added, &any, 1, MPI_INT, MPI_MAX, world);
-  if (any) relabel = true;
 }
 
 void FixSinterOverdamped::step_and_young(double guess)

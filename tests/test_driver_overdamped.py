@@ -201,8 +201,8 @@ def test_resume_extends_to_the_same_end(serial, reference, data, tmp_path):
 
 
 def test_events_implicit_takes_fewer_steps_at_the_same_accuracy(serial, reference, data, tmp_path):
-    """run.od_events = "implicit" (young 0.5 gaps implicit resume yes): new necks and closing
-    gaps solved inside the step, in far fewer steps (measured 10 against 152 to 5000 s) but,
+    """run.od_events = "implicit" (young 0.5 gaps pass resume yes): new necks solved inside the
+    step, closing gaps passing into contact, in far fewer steps (measured 10 against 152 to 5000 s) but,
     with first-order steps of up to a frame interval, less accurately on this loose 50-disc
     cluster: 3.1 % of the RMS displacement and 2.8e-3 R max against the converged run (the
     default: 0.32 %, 3.2e-4 R; on random layers of 500-2000 discs at area fraction 0.8 the

@@ -2,13 +2,12 @@
 
 ``resume yes``: a step that a closing gap or a landing time cut short is an event, not a change
 of the dynamics, so the next step may grow from the step before it instead of from the cut
-step.  ``gaps implicit``: a gap that may close within the step is a link of the young contacts'
-implicit solve (its mean resistance over the step is Phi(h1) / dt), so it no longer cuts the
-step.
+step.  With every growing contact implicit (young 0.5) and gaps passing into contact, a gap
+closed fast must still form its contact as a fine run does.
 
 Checked against independent answers: the dt sequence (every step after a cut obeys the growth
 limit from the step before the cut, and none other exceeds growth x the previous step), fine
-runs of the 50-disc layer and of a three-disc hinge whose gap closes, and 1 vs 2 ranks.
+runs of the 50-disc layer, of a three-disc hinge whose gap closes and of a gap closed fast.
 """
 
 from __future__ import annotations
@@ -106,31 +105,48 @@ def test_resume_keyword_error():
     lmp.close()
 
 
-def test_gaps_implicit_close_inside_the_step(tmp_path):
-    """The three-disc hinge: with 'gaps implicit' the gap 1-3 closes inside the implicit solve;
-    no more steps than with 'gaps pass', the new neck ends as in the fine run (within 5 %), and
-    the positions are as close to it."""
-    x_ref, h_ref, _ = three_disc_final(
-        "fix od all sinter/overdamped tol 1e-12 adaptive 0.02 hfloor 1e-6"
+def fast_closing_discs(hab: float = 1e-6, had: float = 1e-3, gap: float = 2e-4) -> np.ndarray:
+    """Discs A, B with a new neck (overlap hab R: a fast start) and D sintered to A (had R),
+    a gap of gap R from B: as A runs at B, D closes on B fast."""
+    R = R50
+    a_, b_ = np.array([-(2 * R - hab * R), 0.0]), np.array([0.0, 0.0])
+    d_ad, d_db, d_ab = 2 * R - had * R, 2 * R + gap * R, 2 * R - hab * R
+    along = (d_ad**2 - d_db**2 + d_ab**2) / (2 * d_ab)
+    return np.array([a_, b_, a_ + np.array([along, np.sqrt(d_ad**2 - along**2)])])
+
+
+def fast_closing_overlap(fix: str, tend: float) -> tuple[float, int]:
+    """h_DB / R at tend, and the steps taken."""
+    R = R50
+    lmp = new_lammps()
+    lmp.commands_string(
+        setup_script(
+            fast_closing_discs(), np.full(3, R), fix + f" stoptime {tend}", half=1e-3, newton="off"
+        )
+        + f"timestep 1e-3\nvariable h equal {2 * R!r}-sqrt((x[2]-x[3])^2+(y[2]-y[3])^2)\n"
     )
-    base = "fix od all sinter/overdamped adaptive 0.3 growth 1.5 tol 1e-9 young 9e-4"
-    x0, h0, n0 = three_disc_final(base + " gaps pass")
-    x1, h1, n1 = three_disc_final(base + " gaps implicit")
-    e0, e1 = (np.abs(x - x_ref).max() / R50 for x in (x0, x1))
-    assert n1 <= n0 and e1 <= max(1.5 * e0, 1e-4) and e1 <= 1e-3, (n0, n1, e0, e1)
-    assert abs(h1 / h_ref - 1.0) < 0.05
+    lmp.command("run 0 post no")
+    steps = 0
+    while lmp.get_thermo("time") < tend and steps < 100000:
+        lmp.command("run 1 pre no post no")
+        steps += 1
+    h = lmp.extract_variable("h") / R
+    lmp.close()
+    return h, steps
 
 
-def test_gaps_implicit_limit_rule_and_errors():
-    x, radii = packing50()
-    for bad, msg in [
-        ("gaps implicit", "'gaps implicit' lets a gap"),
-        ("gaps sometimes", "gaps must be land, floor, pass or implicit"),
-    ]:
-        lmp = new_lammps()
-        with pytest.raises(Exception, match=re.escape(msg)):
-            lmp.commands_string(
-                setup_script(x, radii, f"fix od all sinter/overdamped {bad}", newton="off")
-            )
-            lmp.command("run 0")
-        lmp.close()
+@pytest.mark.parametrize("tend", [1.0, 10.0])
+def test_fast_closing_gap_forms_its_contact(tend):
+    """A gap closed fast by a new neck's start elsewhere (disc D carried on B by A's fast new
+    neck with B): with every growing contact implicit, gaps passing and resume, the contact D-B
+    forms and grows as in a fine run (measured: h 8.7e-4 against 8.9e-4 R at 1 s, 2.08e-3
+    against 2.08e-3 R at 10 s, in 6 and 16 steps against 840 and 883).  (A variant that solved
+    such gaps inside the implicit step without their pull, tried this round, left the gap open:
+    -2.5e-5 R at 1 s, -1.6e-3 R at 10 s.)"""
+    h_ref, _ = fast_closing_overlap(
+        "fix od all sinter/overdamped tol 1e-12 adaptive 0.02 hfloor 1e-7", tend
+    )
+    h, steps = fast_closing_overlap(
+        "fix od all sinter/overdamped adaptive 0.1 tol 1e-9 young 0.5 gaps pass resume yes", tend
+    )
+    assert h_ref > 5e-4 and abs(h / h_ref - 1.0) < 0.05 and steps <= 20, (h, h_ref, steps)

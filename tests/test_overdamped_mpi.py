@@ -176,11 +176,10 @@ def test_paper_layer_two_ranks_equal_one(tmp_path):
 
 
 def test_paper_layer_events_two_ranks_equal_one(tmp_path):
-    """The paper's layer with every growing contact implicit, closing gaps inside the implicit
-    solve and resume (young 0.5 gaps implicit resume yes, newton off) to 5000 s: 2 ranks take
+    """The paper's layer with every growing contact implicit, gaps passing and resume (young
+    0.5 gaps pass resume yes, newton off; run.od_events = "implicit") to 5000 s: 2 ranks take
     the same steps and end at the same positions as 1, to the solver's tolerance (tol 1e-8;
-    the links of closing gaps across the subdomain boundary are on both ranks; measured
-    12 steps, 1.7e-8 of the displacement)."""
-    fix = fix_line(1e-8, 0.1, "young 0.5 gaps implicit resume yes stoptime 5000")
+    the young contacts across the subdomain boundary are corrected by both owners)."""
+    fix = fix_line(1e-8, 0.1, "young 0.5 gaps pass resume yes stoptime 5000")
     _, d, disp = paper_layer_both(tmp_path, fix, 5000.0, "off", "e")
     assert d <= 1e-6 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"

@@ -134,7 +134,7 @@ def test_young_errors():
         ("young 1.5", "off", "young must be in [0, 1)"),
         ("gaps pass", "off", "'gaps pass' lets a gap"),
         ("young 1e-3", "on", "young needs 'newton off'"),
-        ("gaps sometimes", "off", "gaps must be land, floor, pass or implicit"),
+        ("gaps sometimes", "off", "gaps must be land, floor or pass"),
     ]:
         lmp = new_lammps()
         with pytest.raises(Exception, match=re.escape(msg)):

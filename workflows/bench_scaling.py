@@ -11,7 +11,7 @@ sinter/coble amin 0.01, newton off), run to each end time of ``--tends``:
   (bench_overdamped's; tol 1e-3 with growth 1.5 was 1.4 % RMS off on the amorphous layer);
 * ``driver_young``, ``positions_young``: the same with ``young 9e-4 gaps pass`` (new necks
   implicit per contact, gaps closing inside a step: the events no longer set the global step);
-* ``events``: the driver's setting with ``young 0.5 gaps implicit resume yes`` (run.od_events
+* ``events``: the driver's setting with ``young 0.5 gaps pass resume yes`` (run.od_events
   = "implicit": new necks and closing gaps solved inside the step, the step after a cut
   resumes);
 * ``explicit``: fix nve/sphere at dt = 0.5 s with m = 1e10 kg per particle (stable);
@@ -68,7 +68,7 @@ CASES = {
     "positions_young": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3 young 9e-4 gaps pass",
     # contact events inside the step (run.od_events = "implicit"): every growing contact and
     # closing gap implicit, and the step after a cut resumes
-    "events": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes maxiter 50000",
+    "events": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 0.5 gaps pass resume yes maxiter 50000",
     "explicit": EXPLICIT,
     "reference": "tol 1e-7 adaptive 0.03 hfloor 3e-4",
     "reference_check": "tol 1e-7 adaptive 0.06 hfloor 3e-4",

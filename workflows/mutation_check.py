@@ -46,6 +46,9 @@ FIX = "lammps_plugin/fix_sinter_overdamped.cpp"
 UNKNOWNS = "lammps_plugin/unknowns.cpp"
 POLY = "python/sinternet/network/polygons.py"
 ANALYZE = "python/sinternet/analyze.py"
+STEP = "lammps_plugin/step_control.cpp"
+RERUNS = "python/sinternet/refine/reruns.py"
+EV = "tests/test_overdamped_events.py"
 
 # test groups (pytest node ids, relative to the repository); the targeted runs keep MPI tests
 # few (2 ranks on a shared, oversubscribed machine are slow); '--tests all' runs everything
@@ -235,6 +238,22 @@ DEFECTS = [
             "tests/test_network_events.py",
             "tests/test_analyze_high_force.py",
         ],
+    ),
+    Defect(
+        "resume_ignored",
+        "resume yes ignored (the step after a cut grows from the cut step)",
+        STEP,
+        "set.resume && limit_growth ? std::max(old, resume_base) : old;",
+        "set.resume && limit_growth ? old : old;",
+        [f"{EV}::test_resume_returns_to_the_step_before_a_landing"],
+    ),
+    Defect(
+        "refine_landing_dropped",
+        "refine: an adaptive re-run does not land on its dense frames",
+        RERUNS,
+        '        v["frames"] = _landing_frames(sched.points, float(window_times[1]))\n',
+        "",
+        ["tests/test_refine.py::test_overdamped_window_frames_by_time"],
     ),
 ]
 

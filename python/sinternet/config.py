@@ -35,7 +35,7 @@ STABILITY_MODES = ("refuse", "warn", "off")
 OD_GROWTH = 1.2
 OD_ADAPTIVE_LIMIT = 1.0 / (1.0 + OD_GROWTH)
 #: run.od_events and the fix keywords each adds (in.sinter's od_events)
-OD_EVENTS = {"step": "", "implicit": "young 0.5 gaps implicit resume yes"}
+OD_EVENTS = {"step": "", "implicit": "young 0.5 gaps pass resume yes"}
 
 
 @dataclass
@@ -144,10 +144,11 @@ class RunConfig:
     od_events : {"step", "implicit"}
         Overdamped integrator: how contact events set the step.  "step": every growing new
         neck and closing gap anywhere limits the global step (the fix's defaults).
-        "implicit": every growing contact and every closing gap is solved implicitly in the
-        step (``young 0.5 gaps implicit resume yes``): on random layers the steps grow far
-        less with the number of discs (10 / 18 / 45 steps to 1e4 s at 500 / 2000 / 8000 discs
-        against 131 / 1196 / ~2400) at 0.2-0.5 % RMS error; needs ``newton off`` (in.sinter's).
+        "implicit": every growing contact is solved implicitly in the step, closing gaps pass
+        into contact and the step after a cut resumes (``young 0.5 gaps pass resume yes``): on
+        random layers the steps grow far less with the number of discs (12 / 22 / 87 steps to
+        1e4 s at 500 / 2000 / 8000 discs against 131 / 1196 / ~2400) at 0.2-0.5 % RMS error
+        (3 % on a loose 50-disc cluster); needs ``newton off`` (in.sinter's).
     skin : float
         Neighbor skin in m (0 = a quarter of the radius of particle 1).
     """
