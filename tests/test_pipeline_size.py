@@ -89,3 +89,22 @@ def _numbers(obj):
             yield from _numbers(v)
     elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
         yield float(obj)
+
+
+def test_pack_n_keeps_the_presets_area_fraction(tmp_path):
+    """sinternet pack --n N alone: N discs at the preset's area fraction (random50: 50 discs of
+    40 um in a circle of 0.64 mm, 0.78125), the circle grown with sqrt(N); --diameter keeps the
+    preset's circle (and so refuses 200 discs in it: above the densest random packing)."""
+    import json
+
+    from sinternet.packing import PRESETS
+
+    p = PRESETS["random50"]
+    expect = p["n"] * p["radius"] ** 2 / (0.5 * p["circle_diameter"]) ** 2
+    assert cli.main(["pack", "--preset", "random50", "--n", "200", "--output",
+                     str(tmp_path / "p.data")]) == 0  # fmt: skip
+    meta = json.loads((tmp_path / "p.json").read_text())
+    assert meta["area_fraction"] == pytest.approx(expect, rel=1e-12)
+    assert meta["circle_diameter"] == pytest.approx(p["circle_diameter"] * 2.0, rel=1e-12)
+    assert cli.main(["pack", "--preset", "random50", "--n", "200", "--diameter",
+                     str(p["circle_diameter"]), "--output", str(tmp_path / "q.data")]) == 2  # fmt: skip

@@ -140,7 +140,13 @@ def _add_pack(sub) -> None:
         default="paper500",
         help="packing preset",
     )
-    pk.add_argument("--n", type=_positive_int, default=None, help="number of discs")
+    pk.add_argument(
+        "--n",
+        type=_positive_int,
+        default=None,
+        help="number of discs (without --diameter or --area-fraction: at the preset's area "
+        "fraction, the circle growing with sqrt(N))",
+    )
     pk.add_argument("--radius", type=_positive_float, default=None, help="disc radius, m")
     g = pk.add_mutually_exclusive_group()
     g.add_argument(

@@ -30,12 +30,17 @@ def cmd_pack(args) -> int:
     from . import packing
 
     t0 = time.perf_counter()
+    area_fraction = args.area_fraction
+    if args.n is not None and args.diameter is None and area_fraction is None:
+        # N discs at the preset's own area fraction (its circle grows with sqrt(N)), as
+        # sinternet pipeline --n does; --diameter keeps the circle instead
+        area_fraction = pipeline_packing(args.preset, args.n)["area_fraction"]
     pk = packing.pack_from_options(
         args.preset,
         n=args.n,
         radius=args.radius,
         diameter=args.diameter,
-        area_fraction=args.area_fraction,
+        area_fraction=area_fraction,
         seed=args.seed,
         h0=args.h0,
         polydispersity=args.polydispersity,
