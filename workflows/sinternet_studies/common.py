@@ -1,8 +1,8 @@
 """The helpers shared by every study of :mod:`sinternet_studies`, and its simulation core.
 
-:func:`simulate` runs free sintering of a few discs in-process (``lammps.lammps`` with the
-plugin) and returns :class:`Snapshot` objects (all three are in :mod:`sinternet_studies.simcore`
-and re-exported here); :func:`frame_errors` compares two snapshots; the packings, the
+:func:`simulate` runs free sintering of a few discs in-process through ``in.sinter`` and
+returns :class:`Snapshot` objects (all three are in :mod:`sinternet_studies.simcore` and
+re-exported here); :func:`frame_errors` compares two snapshots; the packings, the
 overdamped reference and the stability-rule mass used by several studies live here, as do the
 CSV/JSON/Markdown writers (:func:`write_csv`, :func:`write_json`, :func:`fmt`,
 :func:`md_table`) and :func:`fit_slope`.

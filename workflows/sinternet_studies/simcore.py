@@ -1,14 +1,17 @@
 """The simulation core of the studies: :func:`simulate` runs free sintering of a few discs
-in-process (``lammps.lammps`` with the plugin) and returns :class:`Snapshot` objects in a
-:class:`SimResult` (re-exported by :mod:`sinternet_studies.common`).
+in-process through ``in.sinter`` (:class:`sinternet.simulation.Simulation`, the model's one
+set of LAMMPS commands) and returns :class:`Snapshot` objects in a :class:`SimResult`
+(re-exported by :mod:`sinternet_studies.common`).
 """
 
 from __future__ import annotations
 
 import math
+import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -93,12 +96,13 @@ def lammps_number(v: float) -> str:
     return repr(float(v))
 
 
-#: Short form of :func:`lammps_number` for the long LAMMPS input lines below.
+#: Short form of :func:`lammps_number`.
 _f = lammps_number
 
 
 def open_lammps() -> Any:
-    """A new in-process LAMMPS instance with the plugin loaded (:mod:`sinternet.lammps_env`)."""
+    """A new in-process LAMMPS instance with the plugin loaded (:mod:`sinternet.lammps_env`;
+    the three-disc runs of :mod:`sinternet_studies.transient_runs`)."""
     from sinternet.lammps_env import new_lammps
 
     return new_lammps()
@@ -108,16 +112,11 @@ def open_lammps() -> Any:
 STUDY_OD_DEFAULTS = {"tol": 1e-6, "adaptive": 0}
 
 
-def _integrator_lines(integrator: str, rotations: bool, od: Mapping[str, Any] | None) -> str:
-    if integrator == "explicit":
-        return "fix integrate all nve/sphere\n" if rotations else "fix integrate all nve\n"
-    if integrator == "overdamped":
-        # the studies' settings are explicit: a fixed step and tol 1e-6 unless given (the fix's
-        # own defaults became adaptive 0.1, tol 1e-4)
-        settings = {**STUDY_OD_DEFAULTS, **(od or {})}
-        kw = " ".join(f"{k} {v}" for k, v in settings.items())
-        return f"fix integrate all sinter/overdamped {kw}\n"
-    raise ValueError(f"integrator must be explicit or overdamped, not {integrator!r}")
+def _od_keywords(od: Mapping[str, Any] | None) -> str:
+    """The keywords of ``fix sinter/overdamped`` of a study (in.sinter's ``od_fix``)."""
+    # the studies' settings are explicit: a fixed step and tol 1e-6 unless given (the fix's own
+    # defaults became adaptive 0.1, tol 1e-4)
+    return " ".join(f"{k} {v}" for k, v in {**STUDY_OD_DEFAULTS, **(od or {})}.items())
 
 
 def simulate(
@@ -137,7 +136,11 @@ def simulate(
     checks: int = 20,
     box_factor: float = 3.0,
 ) -> SimResult:
-    """Run free sintering of discs (or spheres) from rest and record snapshots.
+    """Run free sintering of discs (or spheres) from rest through ``in.sinter``; snapshots.
+
+    The particles go to a data file; :class:`sinternet.simulation.Simulation` sets up
+    ``in.sinter`` with :func:`simulate_variables` (``run=no``, its blow-up guard off) and the
+    steps are run here, with the checks below, landing on every output time.
 
     Parameters
     ----------
@@ -175,33 +178,83 @@ def simulate(
     -------
     SimResult
     """
-    from lammps import LMP_STYLE_LOCAL, LMP_TYPE_ARRAY
+    from sinternet.errors import UserError
+    from sinternet.simulation import Simulation, world
 
+    if integrator not in ("explicit", "overdamped"):
+        raise ValueError(f"integrator must be explicit or overdamped, not {integrator!r}")
     x = np.asarray(x, dtype=float)
     radii = np.asarray(radii, dtype=float)
-    n = len(radii)
-    lines = _setup_lines(
-        x,
-        radii,
-        mass=mass,
-        dt=dt,
-        integrator=integrator,
-        od=od,
-        eta=eta,
-        rotations=rotations,
-        dim=dim,
-        amin=amin,
-        material=material,
-        box_factor=box_factor,
-    )
     # quasi-static speed scale of the initial necks: a run far above it has blown up
     v_qs = _quasi_static_speed(x, radii, amin, material)
-    ke_limit = KE_BLOWUP * 0.5 * mass * n * v_qs**2
-    lmp = open_lammps()
+    ke_limit = KE_BLOWUP * 0.5 * mass * len(radii) * v_qs**2
     res = SimResult(status="ok")
+    with tempfile.TemporaryDirectory(prefix="sinternet-simulate-") as tmp:
+        folder = Path(tmp)
+        data = write_particles(folder / "particles.data", x, radii, dim=dim, box_factor=box_factor)
+        variables = simulate_variables(
+            data,
+            folder,
+            radii,
+            mass=mass,
+            dt=dt,
+            tend=float(times[-1]) if len(times) else 0.0,
+            integrator=integrator,
+            od=od,
+            eta=eta,
+            rotations=rotations,
+            dim=dim,
+            amin=amin,
+            material=material,
+        )
+        try:
+            sim = Simulation(world(), variables)
+        except UserError as exc:  # in.sinter stopped while setting up (e.g. in its run 0)
+            # LAMMPS's own error text (the UserError names the temporary log.lammps)
+            res.status, res.message = lammps_failure(exc.__context__ or exc)
+            return res
+        try:
+            _drive(
+                sim.lmp,
+                res,
+                radii,
+                integrator=integrator,
+                od=od,
+                dt=dt,
+                times=times,
+                checks=checks,
+                ke_limit=ke_limit,
+            )
+        finally:
+            sim.close()
+    return res
+
+
+def _drive(
+    lmp: Any,
+    res: SimResult,
+    radii: np.ndarray,
+    *,
+    integrator: str,
+    od: Mapping[str, Any] | None,
+    dt: float,
+    times: Sequence[float],
+    checks: int,
+    ke_limit: float,
+) -> None:
+    """The runs of :func:`simulate` on in.sinter's instance ``lmp`` (set up, ``run=no``):
+    ``checks`` checks per output interval, a snapshot at every output time, into ``res``."""
+    from lammps import LMP_STYLE_LOCAL, LMP_TYPE_ARRAY
+
     adaptive = integrator == "overdamped" and bool(od) and float(od.get("adaptive", 0)) > 0
     try:
-        lmp.commands_string("\n".join(lines))
+        if integrator == "overdamped":
+            # in.sinter's run 0 has solved the velocities once: the runs start from rest, so
+            # that the first solve starts from zero at dt (one setup, as a fresh instance)
+            lmp.command("velocity all set 0.0 0.0 0.0")
+            lmp.command("set group all omega 0.0 0.0 0.0")
+            lmp.command(f"timestep {_f(dt)}")
+        # the setup of the output and fixes in.sinter defined after its run 0
         lmp.command("run 0 post no")
         rg0 = float(lmp.get_thermo("c_rg"))
         n_contacts0 = _n_contacts(lmp)
@@ -226,7 +279,8 @@ def simulate(
             if not res.ok:
                 break
             t_now = t_out
-            res.snapshots.append(_snapshot(lmp, n, res.wall, LMP_STYLE_LOCAL, LMP_TYPE_ARRAY))
+            snap = _snapshot(lmp, len(radii), res.wall, LMP_STYLE_LOCAL, LMP_TYPE_ARRAY)
+            res.snapshots.append(snap)
         res.steps = int(lmp.get_thermo("step"))
     except Exception as exc:  # LAMMPS errors (lost atoms, solver failure) arrive as exceptions
         res.status, res.message = lammps_failure(exc)
@@ -234,17 +288,53 @@ def simulate(
             res.steps = int(lmp.get_thermo("step"))
         except Exception:  # noqa: BLE001
             pass
-    finally:
-        lmp.close()
-    return res
 
 
-def _setup_lines(
-    x: np.ndarray,
+def write_particles(
+    path: Path, x: np.ndarray, radii: np.ndarray, *, dim: int = 2, box_factor: float = 3.0
+) -> Path:
+    """The data file of :func:`simulate`: the particles at z = 0 in a box of half-width
+    ``box_factor`` times the layer's extent (in z too in 3D; 2D: twice the largest radius)."""
+    x = np.asarray(x, dtype=float)
+    radii = np.asarray(radii, dtype=float)
+    extent = float(np.max(np.abs(x)) + radii.max())
+    half = box_factor * extent
+    zhalf = half if dim == 3 else radii.max() * 2
+    lines = [
+        "sinternet_studies.simulate: free sintering (atom_style sphere, SI)",
+        "",
+        f"{len(radii)} atoms",
+        "1 atom types",
+        "",
+        f"{_f(-half)} {_f(half)} xlo xhi",
+        f"{_f(-half)} {_f(half)} ylo yhi",
+        f"{_f(-zhalf)} {_f(zhalf)} zlo zhi",
+        "",
+        "Atoms # sphere",
+        "",
+    ]
+    # id type diameter density x y z (the density is replaced by in.sinter's mass)
+    lines += [
+        f"{k + 1} 1 {_f(2 * radii[k])} 1.0 {_f(x[k, 0])} {_f(x[k, 1])} 0.0"
+        for k in range(len(radii))
+    ]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+#: Steps between frames of in.sinter's dumps and thermo.dat in :func:`simulate` (only step 0:
+#: the snapshots are taken from the instance).
+NO_FRAMES = 1_000_000_000
+
+
+def simulate_variables(
+    data: Path,
+    out: Path,
     radii: np.ndarray,
     *,
     mass: float,
     dt: float,
+    tend: float,
     integrator: str,
     od: Mapping[str, Any] | None,
     eta: float,
@@ -252,51 +342,35 @@ def _setup_lines(
     dim: int,
     amin: float,
     material: Material,
-    box_factor: float,
-) -> list[str]:
-    """The LAMMPS input of :func:`simulate` up to the first ``run`` (same parameters)."""
-    n = len(radii)
-    extent = float(np.max(np.abs(x)) + radii.max())
-    half = box_factor * extent
-    zhalf = half if dim == 3 else radii.max() * 2
+) -> dict[str, Any]:
+    """The in.sinter variables of :func:`simulate` (same parameters)."""
     m = material
-    lines = [
-        "units si",
-        f"dimension {dim}",
-        "atom_style sphere",
-        "comm_modify vel yes",
-        "boundary f f p" if dim == 2 else "boundary f f f",
-        "atom_modify map array",
-        f"region box block {_f(-half)} {_f(half)} {_f(-half)} {_f(half)} {_f(-zhalf)} {_f(zhalf)}",
-        "create_box 1 box",
-    ]
-    for k in range(n):
-        lines.append(f"create_atoms 1 single {_f(x[k, 0])} {_f(x[k, 1])} 0.0 units box")
-    for k in range(n):
-        lines.append(f"set atom {k + 1} diameter {_f(2 * radii[k])}")
-    lines += [
-        f"set group all mass {_f(mass)}",
-        f"pair_style sinter/coble amin {_f(amin)}",
-        f"pair_coeff * * temperature {_f(m.temperature)} dDb0 {_f(m.dDb0)} Qb {_f(m.Qb)} "
-        f"gamma {_f(m.gamma)} omega {_f(m.omega)} eta {_f(eta)}",
-        f"neighbor {_f(0.25 * radii.min())} bin",
-        "neigh_modify delay 0 every 1 check yes",
-        f"timestep {_f(dt)}",
-        _integrator_lines(integrator, rotations, od),
-    ]
-    if dim == 2:
-        lines.append("fix twod all enforce2d")
-    lines += [
-        "compute ids all property/local patom1 patom2 cutoff radius",
-        "compute pc all pair/local p1 p4 cutoff radius",
-        "compute rg all gyration",
-        "variable speed atom sqrt(vx*vx+vy*vy+vz*vz)",
-        "compute vmax all reduce max v_speed",
-        "thermo_style custom step time ke c_rg c_vmax",
-        "thermo_modify lost error norm no",
-        "thermo 0",
-    ]
-    return lines
+    v: dict[str, Any] = {
+        "data": str(data),
+        "out": str(out),
+        "dt": _f(dt),
+        "tend": _f(tend),
+        "mass": _f(mass),
+        "integrator": integrator,
+        "rotations": "yes" if rotations else "no",
+        "dimension": int(dim),
+        "temperature": _f(m.temperature),
+        "dDb0": _f(m.dDb0),
+        "Qb": _f(m.Qb),
+        "gamma": _f(m.gamma),
+        "omega": _f(m.omega),
+        "eta": _f(eta),
+        "amin": _f(amin),
+        "skin": _f(0.25 * float(np.min(radii))),
+        "newton": "on",
+        "dump_every": NO_FRAMES,
+        "thermo_every": NO_FRAMES,
+        "halt_every": 0,
+        "run": "no",
+    }
+    if integrator == "overdamped":
+        v["od_fix"] = _od_keywords(od)
+    return v
 
 
 def _check_run(
@@ -402,10 +476,11 @@ def _snapshot(lmp, n: int, wall: float, style_local: int, type_array: int) -> Sn
         pairs = np.array(lmp.numpy.extract_compute("ids", style_local, type_array), dtype=float)
         vals = np.array(lmp.numpy.extract_compute("pc", style_local, type_array), dtype=float)
         pairs = pairs.reshape(-1, 2).astype(int) - 1
-        vals = vals.reshape(-1, 2)
+        # in.sinter's compute pc: dist N_s T_s a h hdot
+        vals = vals.reshape(-1, 6)
         a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
         o = np.lexsort((b, a))
-        id1, id2, N_s, h = a[o], b[o], vals[o, 0], vals[o, 1]
+        id1, id2, N_s, h = a[o], b[o], vals[o, 1], vals[o, 4]
     else:
         id1 = id2 = np.zeros(0, dtype=int)
         N_s = h = np.zeros(0)
