@@ -17,6 +17,10 @@ sinter/coble amin 0.01, newton off), run to each end time of ``--tends``:
   series); ``reference_check`` (adaptive 0.06) bounds its step-control error (AB2: error ~
   adaptive^2, so the reference carries about 1/3 of the difference between the two);
 * ``--extra NAME=KEYWORDS`` adds overdamped cases (e.g. a new step-control keyword).
+* every overdamped case carries ``maxiter 20000`` (at 8000 discs the fix's default 2000 CG
+  iterations stop the driver's setting and the reference); ``--reference-case NAME`` runs another
+  case's setting as the reference row (``reference_fast``, tol 1e-6 adaptive 0.06, or an
+  ``--extra``) where the reference does not fit the time.
 
 Per case: steps, CG iterations (``f_ID[5]``), LAMMPS loop time and process time, the histogram of
 what limited each step (``f_ID[7]``, logged every step: 0 growth/stoptime, 1 a growing overlap,
@@ -30,7 +34,7 @@ Usage::
 
     python workflows/bench_scaling.py [--fast] [--sizes N ...] [--tends T ...] [--ranks P ...]
         [--cases driver,positions,explicit,reference] [--extra NAME=KEYWORDS] [--append]
-        [--reference-max-n N] [--output PATH]
+        [--reference-max-n N] [--reference-case NAME] [--output PATH]
 
 ``--fast`` (the test suite): 150 and 400 discs to 1e3 s on 1 rank.
 """
@@ -57,15 +61,21 @@ RESULTS = ROOT / "workflows" / "results"
 CACHE = RESULTS / "cache"
 AREA_FRACTION = 0.8
 EXPLICIT = "explicit mass 1e10 dt 0.5"
+# maxiter 20000 on every overdamped case: at 8000 discs the default 2000 CG iterations stop the
+# driver's setting (tol 1e-4) at step 276 and the reference (tol 1e-7) at step 0
+MAXITER = " maxiter 20000"
 CASES = {
-    "driver": "tol 1e-4 adaptive 0.1 hfloor 3e-4",
-    "positions": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3",
+    "driver": "tol 1e-4 adaptive 0.1 hfloor 3e-4" + MAXITER,
+    "positions": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3" + MAXITER,
     # young contacts implicit, gaps passing into contact inside a step (issue #11)
-    "driver_young": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 9e-4 gaps pass",
-    "positions_young": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3 young 9e-4 gaps pass",
+    "driver_young": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 9e-4 gaps pass" + MAXITER,
+    "positions_young": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3 young 9e-4 gaps pass"
+    + MAXITER,
     "explicit": EXPLICIT,
-    "reference": "tol 1e-7 adaptive 0.03 hfloor 3e-4",
-    "reference_check": "tol 1e-7 adaptive 0.06 hfloor 3e-4",
+    "reference": "tol 1e-7 adaptive 0.03 hfloor 3e-4" + MAXITER,
+    "reference_check": "tol 1e-7 adaptive 0.06 hfloor 3e-4" + MAXITER,
+    # a cheaper reference for layers where the reference does not fit the time (--reference-case)
+    "reference_fast": "tol 1e-6 adaptive 0.06 hfloor 3e-4" + MAXITER,
 }
 LIMIT_NAMES = ("growth", "growing_overlap", "shrinking_overlap", "closing_gap", "skin")
 
@@ -151,7 +161,8 @@ def run_case(work: Path, name: str, integrator: str, tend: float, ranks: int) ->
 
 
 def bench_size(n: int, tends: list[float], ranks_list: list[int], cases: dict, seed: int,
-               reference: bool, work: Path, say) -> list[dict]:
+               reference: bool, work: Path, say, reference_setting: str = CASES["reference"]
+               ) -> list[dict]:
     """Every case of one layer size at every end time and rank count."""
     x, radii = packing(n, seed)
     rows = []
@@ -161,7 +172,7 @@ def bench_size(n: int, tends: list[float], ranks_list: list[int], cases: dict, s
         write_data(sub / "layer.data", x, radii)
         ref_xy = None
         if reference:
-            ref = run_case(sub, "reference", CASES["reference"], tend, max(ranks_list))
+            ref = run_case(sub, "reference", reference_setting, tend, max(ranks_list))
             ref_xy = ref.pop("_xy")
             disp = np.hypot(*(ref_xy - x).T)
             rms_disp = float(np.sqrt(np.mean(disp**2)) / R)
@@ -299,6 +310,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--extra", action="append", default=[], metavar="NAME=KEYWORDS",
                     help="an extra overdamped case: its fix keywords")
     ap.add_argument("--reference-max-n", type=int, default=8000)
+    ap.add_argument("--reference-case", default="reference",
+                    help="the case whose setting is run as the 'reference' row (e.g. "
+                         "reference_fast on layers where the reference is too long)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--append", action="store_true",
                     help="keep the rows of --output that this run does not redo")
@@ -317,6 +331,8 @@ def main(argv=None) -> dict:
     if unknown:
         ap.error(f"unknown case(s) {', '.join(unknown)}; choose from {', '.join(known)}")
     cases = {c: known[c] for c in names}
+    if args.reference_case not in known:
+        ap.error(f"--reference-case {args.reference_case!r}: not a case")
     rows: list[dict] = []
     say = lambda r: print(f"N={r['n']} t={r['tend_s']:g} p={r['ranks']} {r['case']}: {r['steps']} "
                           f"steps, {r['loop_seconds']:.2f} s"
@@ -325,13 +341,15 @@ def main(argv=None) -> dict:
     with tempfile.TemporaryDirectory(prefix="bench_scaling_") as tmp:
         for n in args.sizes:
             rows += bench_size(n, args.tends, args.ranks, cases, args.seed,
-                               "reference" in cases and n <= args.reference_max_n, Path(tmp), say)
+                               "reference" in cases and n <= args.reference_max_n, Path(tmp), say,
+                               known[args.reference_case])
     key = lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])
     if args.append and args.output.exists():
         done = {key(r) for r in rows}
         rows = [r for r in json.loads(args.output.read_text())["rows"] if key(r) not in done] + rows
     results = {"argv": " ".join(sys.argv[1:] if argv is None else argv), "area_fraction":
                AREA_FRACTION, "seed": args.seed, "radius_m": R, "cases": known,
+               "reference_case": args.reference_case,
                "rows": sorted(rows, key=key)}
     results["derived"] = derived(results["rows"])
     args.output.parent.mkdir(parents=True, exist_ok=True)
