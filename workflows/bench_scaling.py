@@ -20,6 +20,10 @@ sinter/coble amin 0.01, newton off), run to each end time of ``--tends``:
   series); ``reference_check`` (adaptive 0.06) bounds its step-control error (AB2: error ~
   adaptive^2, so the reference carries about 1/3 of the difference between the two);
 * ``--extra NAME=KEYWORDS`` adds overdamped cases (e.g. a new step-control keyword).
+* every overdamped case carries ``maxiter 20000`` (at 8000 discs the fix's default 2000 CG
+  iterations stop the driver's setting and the reference); ``--reference-case NAME`` runs another
+  case's setting as the reference row (``reference_fast``, tol 1e-6 adaptive 0.06, or an
+  ``--extra``) where the reference does not fit the time.
 
 Per case: steps, CG iterations (``f_ID[5]``), LAMMPS loop time and process time, the histogram of
 what limited each step (``f_ID[7]``, logged every step: 0 growth/stoptime, 1 a growing overlap,
@@ -33,7 +37,7 @@ Usage::
 
     python workflows/bench_scaling.py [--fast] [--sizes N ...] [--tends T ...] [--ranks P ...]
         [--cases driver,positions,explicit,reference] [--extra NAME=KEYWORDS] [--append]
-        [--reference-max-n N] [--output PATH]
+        [--reference-max-n N] [--reference-case NAME] [--output PATH]
 
 ``--fast`` (the test suite): 150 and 400 discs to 1e3 s on 1 rank.
 """
@@ -60,18 +64,24 @@ RESULTS = ROOT / "workflows" / "results"
 CACHE = RESULTS / "cache"
 AREA_FRACTION = 0.8
 EXPLICIT = "explicit mass 1e10 dt 0.5"
+# maxiter 20000 on every overdamped case: at 8000 discs the default 2000 CG iterations stop the
+# driver's setting (tol 1e-4) at step 276 and the reference (tol 1e-7) at step 0
+MAXITER = " maxiter 20000"
 CASES = {
-    "driver": "tol 1e-4 adaptive 0.1 hfloor 3e-4",
-    "positions": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3",
+    "driver": "tol 1e-4 adaptive 0.1 hfloor 3e-4" + MAXITER,
+    "positions": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3" + MAXITER,
     # young contacts implicit, gaps passing into contact inside a step (issue #11)
-    "driver_young": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 9e-4 gaps pass",
-    "positions_young": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3 young 9e-4 gaps pass",
-    # contact events inside the step (run.od_events = "implicit"): every growing contact and
-    # closing gap implicit, and the step after a cut resumes
-    "events": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 0.5 gaps pass resume yes maxiter 50000",
+    "driver_young": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 9e-4 gaps pass" + MAXITER,
+    "positions_young": "tol 5e-4 adaptive 0.3 hfloor 3e-4 growth 1.3 young 9e-4 gaps pass"
+    + MAXITER,
+    # contact events inside the step (run.od_events = "implicit"): every growing contact
+    # implicit, gaps passing into contact, and the step after a cut resumes
+    "events": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 0.5 gaps pass resume yes" + MAXITER,
     "explicit": EXPLICIT,
-    "reference": "tol 1e-7 adaptive 0.03 hfloor 3e-4",
-    "reference_check": "tol 1e-7 adaptive 0.06 hfloor 3e-4",
+    "reference": "tol 1e-7 adaptive 0.03 hfloor 3e-4" + MAXITER,
+    "reference_check": "tol 1e-7 adaptive 0.06 hfloor 3e-4" + MAXITER,
+    # a cheaper reference for layers where the reference does not fit the time (--reference-case)
+    "reference_fast": "tol 1e-6 adaptive 0.06 hfloor 3e-4" + MAXITER,
 }
 LIMIT_NAMES = ("growth", "growing_overlap", "shrinking_overlap", "closing_gap", "skin")
 
@@ -177,6 +187,7 @@ def bench_size(
     reference: bool,
     work: Path,
     say,
+    reference_setting: str = CASES["reference"],
 ) -> list[dict]:
     """Every case of one layer size at every end time and rank count."""
     x, radii = packing(n, seed)
@@ -187,7 +198,7 @@ def bench_size(
         write_data(sub / "layer.data", x, radii)
         ref_xy = None
         if reference:
-            ref = run_case(sub, "reference", CASES["reference"], tend, max(ranks_list))
+            ref = run_case(sub, "reference", reference_setting, tend, max(ranks_list))
             ref_xy = ref.pop("_xy")
             disp = np.hypot(*(ref_xy - x).T)
             rms_disp = float(np.sqrt(np.mean(disp**2)) / R)
@@ -375,6 +386,12 @@ def main(argv=None) -> dict:
         help="an extra overdamped case: its fix keywords",
     )
     ap.add_argument("--reference-max-n", type=int, default=8000)
+    ap.add_argument(
+        "--reference-case",
+        default="reference",
+        help="the case whose setting is run as the 'reference' row (e.g. "
+        "reference_fast on layers where the reference is too long)",
+    )
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument(
         "--append",
@@ -396,6 +413,8 @@ def main(argv=None) -> dict:
     if unknown:
         ap.error(f"unknown case(s) {', '.join(unknown)}; choose from {', '.join(known)}")
     cases = {c: known[c] for c in names}
+    if args.reference_case not in known:
+        ap.error(f"--reference-case {args.reference_case!r}: not a case")
     rows: list[dict] = []
     say = lambda r: print(
         f"N={r['n']} t={r['tend_s']:g} p={r['ranks']} {r['case']}: {r['steps']} "
@@ -414,6 +433,7 @@ def main(argv=None) -> dict:
                 "reference" in cases and n <= args.reference_max_n,
                 Path(tmp),
                 say,
+                known[args.reference_case],
             )
     key = lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])
     if args.append and args.output.exists():
@@ -425,6 +445,7 @@ def main(argv=None) -> dict:
         "seed": args.seed,
         "radius_m": R,
         "cases": known,
+        "reference_case": args.reference_case,
         "rows": sorted(rows, key=key),
     }
     results["derived"] = derived(results["rows"])
