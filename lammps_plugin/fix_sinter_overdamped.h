@@ -60,7 +60,7 @@ class FixSinterOverdamped : public Fix {
 
   // settings and their defaults (the step control's are in steps.set)
   double tol = 1.0e-4;     // relative residual (force norm) at which CG stops
-  int maxiter = 2000;      // CG iterations allowed per step
+  int maxiter = 20000;     // CG iterations allowed per step (2000 stopped 8000-disc layers)
   int adaptive = 1;        // 1 if the fix chooses the time step
   double neck = 0.01;      // amin: minimum neck radius / R_p of the viscous terms
   double inertia = 0.4;    // moment of inertia factor (0.4 sphere, 0.5 disc), momentum projection
