@@ -147,7 +147,7 @@ class RunConfig:
         "implicit": every growing contact is solved implicitly in the step, closing gaps pass
         into contact and the step after a cut resumes (``young 0.5 gaps pass resume yes``): on
         random layers the steps grow far less with the number of discs (12 / 22 / 87 steps to
-        1e4 s at 500 / 2000 / 8000 discs against 131 / 1196 / ~2400) at 0.2-0.5 % RMS error
+        1e4 s at 500 / 2000 / 8000 discs against 131 / 1196 / 7887) at 0.2-0.5 % RMS error
         (3 % on a loose 50-disc cluster); needs ``newton off`` (in.sinter's).
     skin : float
         Neighbor skin in m (0 = a quarter of the radius of particle 1).
