@@ -144,13 +144,19 @@ def script(integrator: str, tend: float) -> str:
     )
 
 
-def run_case(workdir: Path, name: str, integrator: str, tend: float, nranks: int) -> dict:
+def launch(
+    workdir: Path, name: str, integrator: str, text: str, nranks: int
+) -> tuple[Path, str, dict]:
+    """One fresh ``[mpiexec -n P] lmp`` process in ``workdir/name`` on a copy of
+    ``workdir/layer.data``, running the input ``text`` (which prints a ``FINAL step time value``
+    line): its folder, its log, and what every case reports (loop and process seconds, steps,
+    simulated time; CG iterations, the FINAL value, for the overdamped integrator)."""
     from sinternet.lammps_env import executable, mpiexec_command, subprocess_env
 
     d = workdir / name
     d.mkdir()
     (d / "layer.data").write_bytes((workdir / "layer.data").read_bytes())
-    (d / "in.bench").write_text(script(integrator, tend))
+    (d / "in.bench").write_text(text)
     cmd = [executable("lmp"), "-in", "in.bench", "-log", "log.lammps", "-screen", "none"]
     if nranks > 1:
         cmd = mpiexec_command(nranks) + cmd
@@ -171,6 +177,11 @@ def run_case(workdir: Path, name: str, integrator: str, tend: float, nranks: int
     }
     if not integrator.startswith("explicit"):
         out["cg_iterations"] = int(float(final[2]))
+    return d, log, out
+
+
+def run_case(workdir: Path, name: str, integrator: str, tend: float, nranks: int) -> dict:
+    d, _, out = launch(workdir, name, integrator, script(integrator, tend), nranks)
     data = np.loadtxt(d / "final.dump", skiprows=9)
     out["_xy"] = data[:, 1:3]
     out["_contacts"] = read_contacts(d / "final.contacts")

@@ -46,11 +46,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +55,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_overdamped import R, errors, script, write_data  # noqa: E402
+from bench_overdamped import R, errors, launch, script, write_data  # noqa: E402
 
 RESULTS = ROOT / "workflows" / "results"
 CACHE = RESULTS / "cache"
@@ -140,33 +137,9 @@ def parse_steps(log: str) -> np.ndarray:
 
 def run_case(work: Path, name: str, integrator: str, tend: float, ranks: int) -> dict:
     """One fresh LAMMPS process on ``work/layer.data``; its counts, timings and final state."""
-    from sinternet.lammps_env import executable, mpiexec_command, subprocess_env
-
-    d = work / name
-    d.mkdir()
-    (d / "layer.data").write_bytes((work / "layer.data").read_bytes())
-    (d / "in.bench").write_text(case_script(integrator, tend))
-    cmd = [executable("lmp"), "-in", "in.bench", "-log", "log.lammps", "-screen", "none"]
-    if ranks > 1:
-        cmd = mpiexec_command(ranks) + cmd
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=d, capture_output=True, text=True, env=subprocess_env())
-    wall = time.perf_counter() - t0
-    log = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
-    if proc.returncode != 0:
-        raise RuntimeError(f"{name} failed:\n{log[-3000:]}\n{proc.stderr[-2000:]}")
-    loop = float(re.findall(r"Loop time of ([0-9.eE+-]+) on", log)[-1])
-    final = re.findall(r"^FINAL (\S+) (\S+) (\S+)", log, flags=re.M)[-1]
-    out = {
-        "integrator": integrator,
-        "loop_seconds": loop,
-        "process_seconds": wall,
-        "steps": int(final[0]),
-        "time": float(final[1]),
-    }
+    d, log, out = launch(work, name, integrator, case_script(integrator, tend), ranks)
     if not integrator.startswith("explicit"):
         rows = parse_steps(log)
-        out["cg_iterations"] = int(float(final[2]))
         # the limit of each step taken: row k (k >= 1) is the state after step k, its dt the
         # next step's; the limit recorded on row k-1 chose step k's dt
         lim = rows[:-1, 3].astype(int) if len(rows) > 1 else np.zeros(0, dtype=int)
