@@ -136,3 +136,20 @@ def test_packing_cache_round_trip(tmp_path):
 
     p = random_packing(n=60, area_fraction=0.8, seed=3)
     np.testing.assert_allclose(x1, np.asarray(p.positions)[:, :2])
+
+
+def test_a_failing_case_is_recorded_and_the_rest_kept(tmp_path):
+    """A case that LAMMPS stops (here a CG allowed 1 iteration) is listed under "failed" with
+    the fix's error line, in the JSON and the table; the other cases' rows are all there."""
+    bench = load()
+    out = tmp_path / "s.json"
+    res = bench.main(
+        ["--sizes", "150", "--tends", "100", "--cases", "driver,starved",
+         "--extra", "starved=tol 1e-10 maxiter 1", "--output", str(out)]
+    )  # fmt: skip
+    assert [r["case"] for r in res["rows"]] == ["driver"]
+    (f,) = res["failed"]
+    assert f["case"] == "starved" and f["n"] == 150 and "CG did not converge" in f["error"]
+    saved = json.loads(out.read_text())
+    assert saved["failed"] == res["failed"] and len(saved["rows"]) == 1
+    assert "Cases that LAMMPS stopped" in out.with_suffix(".md").read_text()

@@ -161,17 +161,34 @@ def bench_size(
     work: Path,
     say,
     reference_setting: str = CASES["reference"],
+    failed: list | None = None,
 ) -> list[dict]:
-    """Every case of one layer size at every end time and rank count."""
+    """Every case of one layer size at every end time and rank count.  A case that LAMMPS stops
+    (e.g. a CG that does not converge) goes to ``failed`` with its error line, and the others
+    run on: no result is lost (without ``failed`` the error is raised)."""
     x, radii = packing(n, seed)
     rows = []
+
+    def attempt(sub: Path, name: str, integ: str, tend: float, ranks: int, case: str):
+        try:
+            return run_case(sub, name, integ, tend, ranks)
+        except RuntimeError as exc:
+            if failed is None:
+                raise
+            msg = next((ln for ln in str(exc).splitlines() if "ERROR" in ln), str(exc)[:300])
+            failed.append({"n": n, "tend_s": tend, "ranks": ranks, "case": case, "error": msg})
+            print(f"N={n} t={tend:g} p={ranks} {case}: failed: {msg}", flush=True)
+            return None
+
     for tend in tends:
         sub = work / f"n{n}_t{tend:g}"
         sub.mkdir()
         write_data(sub / "layer.data", x, radii)
         ref_xy = None
+        ref = None
         if reference:
-            ref = run_case(sub, "reference", reference_setting, tend, max(ranks_list))
+            ref = attempt(sub, "reference", reference_setting, tend, max(ranks_list), "reference")
+        if ref is not None:
             ref_xy = ref.pop("_xy")
             disp = np.hypot(*(ref_xy - x).T)
             rms_disp = float(np.sqrt(np.mean(disp**2)) / R)
@@ -181,11 +198,15 @@ def bench_size(
             for name, integ in cases.items():
                 if name == "reference":
                     continue
-                r = run_case(sub, f"{name}_p{ranks}", integ, tend, ranks)
+                r = attempt(sub, f"{name}_p{ranks}", integ, tend, ranks, name)
+                if r is None:
+                    continue
                 xy = r.pop("_xy")
                 if ref_xy is not None:
                     r["error"] = errors(xy, ref_xy, x)
-                rows.append(row_of(n, tend, ranks, name, r, rms_disp if reference else None))
+                rows.append(
+                    row_of(n, tend, ranks, name, r, rms_disp if ref_xy is not None else None)
+                )
                 say(rows[-1])
     return rows
 
@@ -316,6 +337,12 @@ def table(results: dict) -> str:
             f"{cg} | {r['loop_seconds']:.2f} | {r['wall_per_disc_per_simulated_s']:.2e} | "
             f"{rms} | {mx} | {lim_s} |"
         )
+    if results.get("failed"):
+        lines += ["", "Cases that LAMMPS stopped (not in the table):", ""]
+        lines += [
+            f"- N = {f['n']}, {f['tend_s']:g} s, {f['ranks']} rk, {f['case']}: {f['error']}"
+            for f in results["failed"]
+        ]
     d = results.get("derived", {})
     if d.get("wall_over_explicit"):
         lines += ["", "Wall time overdamped / explicit (same N, end time, ranks):", ""]
@@ -395,6 +422,7 @@ def main(argv=None) -> dict:
         + (f", RMS err {r['error']['rms_dx_over_rms_displacement']:.2e}" if "error" in r else ""),
         flush=True,
     )
+    failed: list[dict] = []
     with tempfile.TemporaryDirectory(prefix="bench_scaling_") as tmp:
         for n in args.sizes:
             rows += bench_size(
@@ -407,6 +435,7 @@ def main(argv=None) -> dict:
                 Path(tmp),
                 say,
                 known[args.reference_case],
+                failed,
             )
     key = lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])
     if args.append and args.output.exists():
@@ -420,6 +449,7 @@ def main(argv=None) -> dict:
         "cases": known,
         "reference_case": args.reference_case,
         "rows": sorted(rows, key=key),
+        "failed": failed,
     }
     results["derived"] = derived(results["rows"])
     args.output.parent.mkdir(parents=True, exist_ok=True)
