@@ -79,11 +79,16 @@ def frames(path: Path) -> list[tuple[int, np.ndarray, list[str]]]:
     return out
 
 
-def last_positions(run_dir: Path) -> np.ndarray:
-    """Positions (x, y) sorted by id of the last frame of atoms.dump."""
-    step, data, cols = frames(Path(run_dir) / "atoms.dump")[-1]
+def frame_positions(run_dir: Path, k: int) -> np.ndarray:
+    """Positions (x, y) sorted by id of frame k of atoms.dump."""
+    step, data, cols = frames(Path(run_dir) / "atoms.dump")[k]
     order = np.argsort(data[:, cols.index("id")])
     return data[order][:, [cols.index("x"), cols.index("y")]]
+
+
+def last_positions(run_dir: Path) -> np.ndarray:
+    """Positions (x, y) sorted by id of the last frame of atoms.dump."""
+    return frame_positions(run_dir, -1)
 
 
 def thermo(run_dir: Path) -> np.ndarray:
@@ -103,6 +108,7 @@ __all__ = [
     "sinternet",
     "lmp",
     "frames",
+    "frame_positions",
     "last_positions",
     "thermo",
     "no_traceback",

@@ -8,17 +8,32 @@ the way it is run (lmp vs sinternet run), and a killed run resumes to the same e
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
-from runtools import IN_SINTER, frames, last_positions, lmp, sinternet, write_config, write_preset
+from runtools import (
+    IN_SINTER,
+    frame_positions,
+    frames,
+    last_positions,
+    lmp,
+    sinternet,
+    write_config,
+    write_preset,
+)
 
 from sinternet.physics import sintering_force
 
 R50 = 40e-6
 TEND = 5000.0
 FRAMES = 10
+
+
+def od_config(path, data, **run):
+    """The overdamped run of this module (to TEND, FRAMES frames, in.sinter's mass) with ``run``
+    keys on top."""
+    keys = {"integrator": "overdamped", "tend": TEND, "frames": FRAMES, "mass": 2e10}
+    return write_config(path, data, **{**keys, **run})
 
 
 @pytest.fixture(scope="module")
@@ -31,9 +46,7 @@ def serial(data, tmp_path_factory):
     d = tmp_path_factory.mktemp("od1")
     # the mass plays no role in the balance, but it scales the preconditioner; in.sinter's
     # default (2e10 kg) is given so that lmp and sinternet run solve the very same systems
-    cfg = write_config(
-        d / "od.toml", data, integrator="overdamped", tend=TEND, frames=FRAMES, mass=2e10
-    )
+    cfg = od_config(d / "od.toml", data)
     sinternet("run", cfg, "--output", d / "run", "--quiet")
     return d / "run"
 
@@ -76,25 +89,9 @@ def test_forces_balance_in_every_frame(serial):
 def reference(data, tmp_path_factory):
     """The same run converged: od_tol 1e-10, od_adaptive 0.01 (1109 steps against ~150)."""
     d = tmp_path_factory.mktemp("odref")
-    cfg = write_config(
-        d / "od.toml",
-        data,
-        integrator="overdamped",
-        tend=TEND,
-        frames=FRAMES,
-        mass=2e10,
-        od_tol=1e-10,
-        od_adaptive=0.01,
-    )
+    cfg = od_config(d / "od.toml", data, od_tol=1e-10, od_adaptive=0.01)
     sinternet("run", cfg, "--output", d / "run", "--quiet")
     return last_positions(d / "run")
-
-
-def first_positions(run_dir) -> np.ndarray:
-    """Positions (x, y) sorted by id of the first frame of atoms.dump (the initial state)."""
-    _, rows, cols = frames(Path(run_dir) / "atoms.dump")[0]
-    order = np.argsort(rows[:, cols.index("id")])
-    return rows[order][:, [cols.index("x"), cols.index("y")]]
 
 
 def _error(run_dir, reference) -> float:
@@ -109,15 +106,7 @@ def test_two_ranks_equal_one_at_a_tight_tolerance(data, tmp_path):
     another order on 2 ranks)."""
     ends = []
     for np_ in (0, 2):
-        cfg = write_config(
-            tmp_path / f"od{np_}.toml",
-            data,
-            integrator="overdamped",
-            tend=TEND,
-            frames=FRAMES,
-            mass=2e10,
-            od_tol=1e-8,
-        )
+        cfg = od_config(tmp_path / f"od{np_}.toml", data, od_tol=1e-8)
         sinternet("run", cfg, "--output", tmp_path / f"run{np_}", "--quiet", np_=np_)
         s = json.loads((tmp_path / f"run{np_}" / "summary.json").read_text())
         ends.append((s["steps"], last_positions(tmp_path / f"run{np_}")))
@@ -132,9 +121,7 @@ def test_two_ranks_at_the_defaults_within_their_accuracy(serial, reference, data
     145 steps) and the two runs differ by 5.2e-5 R at 5000 s.  Both are as accurate as the
     defaults are: their error against the converged run is 3.2e-4 and 3.3e-4 R, and the two
     runs are closer to each other than either is to the converged answer."""
-    cfg = write_config(
-        tmp_path / "od.toml", data, integrator="overdamped", tend=TEND, frames=FRAMES, mass=2e10
-    )
+    cfg = od_config(tmp_path / "od.toml", data)
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet", np_=2)
     e1, e2 = _error(serial, reference), _error(tmp_path / "run", reference)
     assert e1 < 5e-4 and e2 < 5e-4, (e1, e2)
@@ -178,15 +165,7 @@ def test_resume_extends_to_the_same_end(serial, reference, data, tmp_path):
     is an Euler step and the step sequence differs from the unbroken run's: measured at 5000 s
     the resumed run is 9.2e-5 R from the unbroken one, whose own error against the converged
     run is 3.2e-4 R; the resumed run is as accurate."""
-    cfg = write_config(
-        tmp_path / "od.toml",
-        data,
-        integrator="overdamped",
-        tend=TEND / 2,
-        frames=FRAMES,
-        mass=2e10,
-        restart_every=50,
-    )
+    cfg = od_config(tmp_path / "od.toml", data, tend=TEND / 2, restart_every=50)
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet")
     sinternet("run", "--resume", tmp_path / "run", "--tend", TEND, "--quiet")
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
@@ -208,22 +187,14 @@ def test_events_implicit_takes_fewer_steps_at_the_same_accuracy(serial, referenc
     default: 0.32 %, 3.2e-4 R; on random layers of 500-2000 discs at area fraction 0.8 the
     setting is 0.16-0.45 %, bench_scaling).  lmp with an unknown od_events stops at the fix,
     naming it."""
-    cfg = write_config(
-        tmp_path / "od.toml",
-        data,
-        integrator="overdamped",
-        tend=TEND,
-        frames=FRAMES,
-        mass=2e10,
-        od_events="implicit",
-    )
+    cfg = od_config(tmp_path / "od.toml", data, od_events="implicit")
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet")
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     base = json.loads((serial / "summary.json").read_text())
     assert s["status"] == "complete" and s["simulated_time"] == pytest.approx(TEND, rel=1e-12)
     assert contact_times(tmp_path / "run") == pytest.approx(contact_times(serial), rel=1e-12)
     e_default, e_events = _error(serial, reference), _error(tmp_path / "run", reference)
-    x0 = first_positions(serial)
+    x0 = frame_positions(serial, 0)
     disp = np.sqrt(np.mean(np.sum((reference - x0) ** 2, axis=1)))
     rms = lambda run: np.sqrt(np.mean(np.sum((last_positions(run) - reference) ** 2, axis=1)))
     assert rms(serial) / disp < 0.005 and e_default < 5e-4

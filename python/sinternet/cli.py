@@ -272,7 +272,7 @@ def _add_pipeline(sub) -> None:
     pl.add_argument(
         "--od-events",
         choices=("step", "implicit"),
-        default=None,
+        default="step",
         help="overdamped: contact events limit the global step (step, the default) or are "
         "solved inside it (implicit: far fewer steps on large layers, 0.2-0.5 %% RMS there; "
         "make run N=... uses it)",

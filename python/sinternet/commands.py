@@ -114,13 +114,11 @@ def pipeline_config(
     seed: int = 0,
     integrator: str = "explicit",
     n: int | None = None,
-    od_events: str | None = None,
+    od_events: str = "step",
 ) -> str:
     """The TOML config that ``sinternet pipeline`` runs (the paper's case otherwise; ``n``: a
     layer of n discs at the preset's area fraction; ``od_events``: run.od_events of the
     overdamped integrator, "step" by default)."""
-    if od_events is None:
-        od_events = "step"
     layer = "the paper's layer" if n is None else f"a layer of {int(n)} discs"
     size = (
         ""

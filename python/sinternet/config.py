@@ -34,8 +34,18 @@ STABILITY_MODES = ("refuse", "warn", "off")
 #: on ``adaptive`` that the fix enforces with it (order 2): adaptive < 1 / (1 + growth).
 OD_GROWTH = 1.2
 OD_ADAPTIVE_LIMIT = 1.0 / (1.0 + OD_GROWTH)
-#: run.od_events and the fix keywords each adds (in.sinter's od_events)
-OD_EVENTS = {"step": "", "implicit": "young 0.5 gaps pass resume yes"}
+#: the values of run.od_events (the fix keywords each adds are in in.sinter's od_events)
+OD_EVENTS = ("step", "implicit")
+#: the [packing] keys that override a preset (make_preset's keyword arguments)
+PRESET_OVERRIDES = (
+    "n",
+    "radius",
+    "circle_diameter",
+    "area_fraction",
+    "h0_over_R",
+    "polydispersity",
+    "h0_spread",
+)
 
 
 @dataclass
@@ -68,16 +78,7 @@ class PackingConfig:
 
     def overrides(self) -> dict[str, Any]:
         """The preset overrides that are set, as keyword arguments of ``make_preset``."""
-        keys = (
-            "n",
-            "radius",
-            "circle_diameter",
-            "area_fraction",
-            "h0_over_R",
-            "polydispersity",
-            "h0_spread",
-        )
-        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+        return {k: getattr(self, k) for k in PRESET_OVERRIDES if getattr(self, k) is not None}
 
 
 @dataclass

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .config import Config, load_config, to_toml, validate
+from .config import PRESET_OVERRIDES, Config, load_config, to_toml, validate
 from .dumps import truncate_dump
 from .errors import UserError
 from .rundir import (  # noqa: F401
@@ -178,15 +178,7 @@ def _resolved(cfg: Config, out: Path, mass: float) -> Config:
 
     res = copy.deepcopy(cfg)
     res.packing.data = DATA_NAME
-    for key in (
-        "n",
-        "radius",
-        "circle_diameter",
-        "area_fraction",
-        "h0_over_R",
-        "polydispersity",
-        "h0_spread",
-    ):
+    for key in PRESET_OVERRIDES:
         setattr(res.packing, key, None)
     res.run.mass = mass
     res.run.dump_every = cfg.run.resolved_dump_every()
