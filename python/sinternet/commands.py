@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from .errors import UserError
+from .physics import COPPER
 
 #: Default simulated time of ``sinternet pipeline`` (and ``make run``), s: the paper's Fig. 3b
 #: is at 5e6 steps of dt = 1 s.
@@ -130,8 +131,8 @@ def pipeline_config(
         "[packing]\n"
         'data = "packing.data"\n'
         "\n[material]\n"
-        "temperature = 1300.0\n"
-        "eta = 0.001\n"
+        f"temperature = {COPPER.temperature!r}\n"
+        f"eta = {COPPER.eta!r}\n"
         "\n[run]\n"
         f'integrator = "{integrator}"\n'
         "dt = 1.0\n"

@@ -15,16 +15,62 @@ with overlap ``h = R_i + R_j - r``, neck radius ``a = sqrt(2 h R_p)`` and
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import asdict, dataclass
+from importlib import resources
 
 BOLTZMANN = 1.380649e-23  # J/K (exact, SI 2019)
 GAS_CONSTANT = 8.314462618  # J/(mol K) (N_A k, exact)
 COPPER_DENSITY = 8960.0  # kg/m^3
 
+#: the keys of Eq. (1)'s material data, as named in ``pair_coeff`` and in in.sinter
+MATERIAL_KEYS = ("temperature", "dDb0", "Qb", "gamma", "omega", "eta")
+
+
+def in_sinter_material(text: str | None = None) -> dict[str, float]:
+    """Table 1 copper as ``in.sinter`` states it: the one place its values are written.
+
+    ``lmp -in in.sinter`` must read them without Python, so the input script is their source
+    and :data:`COPPER` (and through it the config's defaults) is read from its
+    ``variable NAME index VALUE`` lines.
+
+    Parameters
+    ----------
+    text : str, optional
+        The text of an input script (default: the ``in.sinter`` of the package).
+
+    Returns
+    -------
+    dict
+        One float per name of :data:`MATERIAL_KEYS`.
+
+    Examples
+    --------
+    >>> in_sinter_material("variable gamma index 2.0\\nvariable eta index 0")["gamma"]
+    Traceback (most recent call last):
+    ...
+    ValueError: in.sinter sets no index variable temperature
+    >>> in_sinter_material()["temperature"]
+    1300.0
+    """
+    if text is None:
+        text = (resources.files("sinternet") / "in.sinter").read_text()
+    found = dict(re.findall(r"^variable\s+(\w+)\s+index\s+(\S+)", text, flags=re.MULTILINE))
+    out = {}
+    for key in MATERIAL_KEYS:
+        if key not in found:
+            raise ValueError(f"in.sinter sets no index variable {key}")
+        out[key] = float(found[key])
+    return out
+
+
+_TABLE1 = in_sinter_material()
+
 
 @dataclass(frozen=True)
 class Material:
-    """Sintering parameters of the contact law (defaults: Table 1, copper, T = 1300 K).
+    """Sintering parameters of the contact law (defaults: Table 1, copper, T = 1300 K, as
+    ``in.sinter`` states them: :func:`in_sinter_material`).
 
     Attributes
     ----------
@@ -42,12 +88,12 @@ class Material:
         Dimensionless tangential viscosity of Eq. (1b).
     """
 
-    temperature: float = 1300.0
-    dDb0: float = 5.12e-15
-    Qb: float = 1.05e5
-    gamma: float = 1.72
-    omega: float = 1.18e-29
-    eta: float = 0.001
+    temperature: float = _TABLE1["temperature"]
+    dDb0: float = _TABLE1["dDb0"]
+    Qb: float = _TABLE1["Qb"]
+    gamma: float = _TABLE1["gamma"]
+    omega: float = _TABLE1["omega"]
+    eta: float = _TABLE1["eta"]
 
     def pair_coeff_args(self) -> str:
         """The keyword/value list of ``pair_coeff * * ...`` for ``pair_style sinter/coble``."""
