@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from ..errors import UserError
+from ..geometry import contact_pairs
 from .structure import bond_order, fabric_anisotropy
 
 #: Default initial overlap of a contact, h0 / R_p (neck a0 = sqrt(2 h0 R_p) = 0.045 R_p).
@@ -113,18 +113,8 @@ class Packing:
         r_p : numpy.ndarray
             (M,) reduced radii ``2 R_i R_j / (R_i + R_j)`` in m.
         """
-        if self.n < 2:
-            return np.empty((0, 2), np.int64), np.empty(0), np.empty(0)
-        tree = cKDTree(self.positions)
-        pairs = tree.query_pairs(2.0 * float(self.radii.max()), output_type="ndarray")
-        pairs = pairs.astype(np.int64).reshape(-1, 2)
-        ri, rj = self.radii[pairs[:, 0]], self.radii[pairs[:, 1]]
-        dist = np.linalg.norm(self.positions[pairs[:, 1]] - self.positions[pairs[:, 0]], axis=1)
-        h = ri + rj - dist
-        keep = h > 0
-        pairs, h, ri, rj = pairs[keep], h[keep], ri[keep], rj[keep]
-        order = np.lexsort((pairs[:, 1], pairs[:, 0]))
-        return pairs[order], h[order], (2 * ri * rj / (ri + rj))[order]
+        c = contact_pairs(self.positions, self.radii)
+        return c.pairs, c.h, c.r_p
 
     def contacts(self) -> np.ndarray:
         """Index pairs (M, 2), i < j, of the discs that overlap (``h > 0``)."""
@@ -193,12 +183,8 @@ class Packing:
         """Smallest surface gap ``(r - R_i - R_j) / R_p`` among pairs that do not touch."""
         if self.n < 2:
             return math.nan
-        tree = cKDTree(self.positions)
-        pairs = tree.query_pairs(4.0 * float(self.radii.max()), output_type="ndarray")
-        ri, rj = self.radii[pairs[:, 0]], self.radii[pairs[:, 1]]
-        dist = np.linalg.norm(self.positions[pairs[:, 1]] - self.positions[pairs[:, 0]], axis=1)
-        gap = (dist - ri - rj) / (2 * ri * rj / (ri + rj))
-        gap = gap[gap >= 0]
+        near = contact_pairs(self.positions, self.radii, gap=2.0 * float(self.radii.max()))
+        gap = -near.h[near.h <= 0] / near.r_p[near.h <= 0]
         return float(gap.min()) if len(gap) else math.nan
 
     def order(self) -> dict[str, Any]:

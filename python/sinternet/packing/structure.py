@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..geometry import contact_pairs
+
 #: Neighbour shell of the bond-orientational order, in units of R_i + R_j.
 ORDER_SHELL = 1.05
 #: |psi6| above which a disc with at least ORDER_MIN_NEIGHBOURS neighbours is crystalline.
@@ -32,13 +34,9 @@ ORDER_MIN_NEIGHBOURS = 5
 
 def _shell_pairs(positions: np.ndarray, radii: np.ndarray, shell: float) -> np.ndarray:
     """Pairs (i < j) whose centres are closer than ``shell (R_i + R_j)``."""
-    if len(radii) < 2:
-        return np.empty((0, 2), np.int64)
-    tree = cKDTree(positions)
-    pairs = tree.query_pairs(2.0 * shell * float(radii.max()), output_type="ndarray")
-    pairs = pairs.astype(np.int64).reshape(-1, 2)
-    d = np.linalg.norm(positions[pairs[:, 1]] - positions[pairs[:, 0]], axis=1)
-    return pairs[d < shell * (radii[pairs[:, 0]] + radii[pairs[:, 1]])]
+    near = contact_pairs(positions, radii, gap=2.0 * (shell - 1.0) * float(radii.max()))
+    d = radii[near.i] + radii[near.j] - near.h
+    return near.pairs[d < shell * (radii[near.i] + radii[near.j])]
 
 
 def bond_order(
