@@ -162,6 +162,7 @@ def bench_size(
     say,
     reference_setting: str = CASES["reference"],
     failed: list | None = None,
+    keep: Path | None = None,
 ) -> list[dict]:
     """Every case of one layer size at every end time and rank count.  A case that LAMMPS stops
     (e.g. a CG that does not converge) goes to ``failed`` with its error line, and the others
@@ -171,7 +172,11 @@ def bench_size(
 
     def attempt(sub: Path, name: str, integ: str, tend: float, ranks: int, case: str):
         try:
-            return run_case(sub, name, integ, tend, ranks)
+            r = run_case(sub, name, integ, tend, ranks)
+            if keep is not None:  # the final positions, to compare runs of different processes
+                keep.mkdir(parents=True, exist_ok=True)
+                np.save(keep / f"n{n}_t{tend:g}_p{ranks}_{case}.npy", r["_xy"])
+            return r
         except RuntimeError as exc:
             if failed is None:
                 raise
@@ -399,6 +404,12 @@ def main(argv=None) -> dict:
         help="keep the rows of --output that this run does not redo",
     )
     ap.add_argument("--output", type=Path, default=RESULTS / "bench_scaling.json")
+    ap.add_argument(
+        "--keep-positions",
+        type=Path,
+        metavar="DIR",
+        help="save every case's final positions as DIR/n{N}_t{T}_p{P}_{case}.npy",
+    )
     args = ap.parse_args(argv)
     if args.fast:
         args.sizes, args.tends, args.ranks = [150, 400], [1e3], [1]
@@ -436,6 +447,7 @@ def main(argv=None) -> dict:
                 say,
                 known[args.reference_case],
                 failed,
+                args.keep_positions,
             )
     key = lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])
     if args.append and args.output.exists():
