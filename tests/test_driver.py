@@ -119,31 +119,36 @@ def test_resume_equals_unbroken(bench):
         progress_every=2000,
     )
     sinternet("run", cfg, "--output", d / "full", "--quiet")
-    # a real run, killed (SIGKILL) once its first restart file is there
-    proc = subprocess.Popen(
-        [sinternet_exe(), "run", str(cfg), "--output", str(d / "kill"), "--quiet"],
-        env=subprocess_env(),
-    )
-    deadline = time.time() + 120
-    while not glob.glob(str(d / "kill" / "restart.*")):
-        assert proc.poll() is None, "the run ended before its first restart"
-        assert time.time() < deadline
-        time.sleep(0.005)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert not (d / "kill" / "summary.json").exists()
-    sinternet("run", "--resume", d / "kill", "--quiet")
-    s = json.loads((d / "kill" / "summary.json").read_text())
+    # a real run, killed (SIGKILL) once its first restart file is there (on a loaded machine
+    # the poll may not run before the run ends: then again, in a fresh folder)
+    for attempt in range(3):
+        kill = d / f"kill{attempt}"
+        proc = subprocess.Popen(
+            [sinternet_exe(), "run", str(cfg), "--output", str(kill), "--quiet"],
+            env=subprocess_env(),
+        )
+        deadline = time.time() + 120
+        while not glob.glob(str(kill / "restart.*")) and proc.poll() is None:
+            assert time.time() < deadline
+            time.sleep(0.005)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        if not (kill / "summary.json").exists():
+            break
+    assert glob.glob(str(kill / "restart.*")), "the run ended before its first restart"
+    assert not (kill / "summary.json").exists(), "the run ended before it could be killed"
+    sinternet("run", "--resume", kill, "--quiet")
+    s = json.loads((kill / "summary.json").read_text())
     assert s["status"] == "complete" and s["steps"] == 150000 and s["resumed_from"]
     # the resumed run has the same frames and rows as the unbroken one ...
-    fa, fb = frames(d / "kill" / "atoms.dump"), frames(d / "full" / "atoms.dump")
+    fa, fb = frames(kill / "atoms.dump"), frames(d / "full" / "atoms.dump")
     assert [f[0] for f in fa] == [f[0] for f in fb]
-    ta, tb = thermo(d / "kill"), thermo(d / "full")
+    ta, tb = thermo(kill), thermo(d / "full")
     assert ta.shape == tb.shape and (ta[:, 0] == tb[:, 0]).all()
-    assert [f[0] for f in frames(d / "kill" / "contacts.dump")] == [f[0] for f in fa]
+    assert [f[0] for f in frames(kill / "contacts.dump")] == [f[0] for f in fa]
     # ... and the same end state: read_restart recomputes the forces of the restart step with
     # full-step velocities (the law is viscous), a round-off-sized difference that decays
-    xa, xb = last_positions(d / "kill"), last_positions(d / "full")
+    xa, xb = last_positions(kill), last_positions(d / "full")
     moved = np.abs(xb - fb[0][1][:, 2:4]).max()
     # LAMMPS re-evaluates the velocity-dependent forces with full-step velocities after
     # read_restart: ~1e-7 of the displacement (README), far below this bound

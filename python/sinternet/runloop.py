@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -169,23 +170,9 @@ def _loop(
     wall = time.perf_counter() - start_wall
     if status == "running":
         status = "complete"
-    summary = _summary(
-        cfg,
-        out,
-        info,
-        sim,
-        status,
-        error,
-        stab_start,
-        pred,
-        last,
-        inertia_series,
-        warnings,
-        wall,
-        wall_before,
-        start_step,
-        comm,
-    )
+    ctx = _RunContext(cfg, out, info, sim, comm, stab_start, pred)
+    outcome = _Outcome(status, error, last, inertia_series, warnings, wall, wall_before, start_step)
+    summary = _summary(ctx, outcome)
     _finish(summary, out, status, error, warnings, say, comm)
     return summary
 
@@ -261,26 +248,56 @@ def _unstable_message(cfg: Config, step: int, time_now: float, st: Stiffness) ->
     )
 
 
-def _summary(
-    cfg,
-    out,
-    info,
-    sim,
-    status,
-    error,
-    stab_start,
-    pred,
-    last,
-    inertia_series,
-    warnings,
-    wall,
-    wall_before,
-    start_step,
-    comm,
-) -> dict[str, Any]:
+@dataclass(frozen=True)
+class _RunContext:
+    """What a run's summary describes: the run, its directory and its start."""
+
+    cfg: Config
+    out: Path
+    info: dict
+    sim: Simulation
+    comm: Any
+    stab_start: Stiffness
+    pred: Stiffness
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    """How the chunk loop ended: status, error, the last checks and the wall time."""
+
+    status: str
+    error: str | None
+    last: dict
+    inertia_series: list
+    warnings: list
+    wall: float
+    wall_before: float
+    start_step: int
+
+
+def _summary_head(ctx: _RunContext, res: _Outcome) -> dict[str, Any]:
+    """The fields of every summary, also of a run whose end state is lost."""
+    r = ctx.cfg.run
+    return {
+        "status": res.status,
+        "error": res.error,
+        "steps": ctx.sim.step,
+        "nsteps": r.nsteps,
+        "simulated_time": ctx.sim.time,
+        "tend": r.tend,
+        "dt": r.dt,
+        "integrator": r.integrator,
+        "wall_time": res.wall,
+        "wall_time_total": res.wall_before + res.wall,
+    }
+
+
+def _summary(ctx: _RunContext, res: _Outcome) -> dict[str, Any]:
+    """The summary of a run (``summary.json``)."""
+    cfg, sim, info, comm = ctx.cfg, ctx.sim, ctx.info, ctx.comm
     r = cfg.run
     step = sim.step
-    state = last.get("state")
+    state = res.last.get("state")
     if state is None:
         try:
             state = sim.state()
@@ -288,41 +305,31 @@ def _summary(
             state = None
     pairs0 = {tuple(p) for p in info["initial_pairs"]}
     if state is None or not np.isfinite(state["x"]).all():
-        return _summary_lost(
-            cfg, info, sim, status, error, stab_start, pred, warnings, wall, wall_before, comm
-        )
+        return _summary_lost(ctx, res)
     x, radii = state["x"], state["radius"]
     pairs_end = _pairs_set(x, radii)
     rg = _radius_of_gyration(x)
-    st_end = last.get("stiffness") or stiffness(
+    st_end = res.last.get("stiffness") or stiffness(
         x, radii, state["mass"], state["ids"], cfg.material.material(), r.amin
     )
-    inertia_end = last.get("inertia")
-    qs_after, warnings = _inertia_warnings(inertia_series, inertia_end, sim.time, warnings)
+    inertia_end = res.last.get("inertia")
+    series = res.inertia_series
+    qs_after, warnings = _inertia_warnings(series, inertia_end, sim.time, res.warnings)
     if r.adaptive:  # the dumps go by simulated time: one every tend / frames, from t = 0
         frames = min(r.frames, int(sim.time / r.tend * r.frames * (1 + 1e-9))) + 1
     else:
         frames = r.dump_every and (step // r.dump_every + 1)
     return {
-        "status": status,
-        "error": error,
-        "steps": step,
-        "nsteps": r.nsteps,
-        "simulated_time": sim.time,
-        "tend": r.tend,
-        "dt": r.dt,
-        "integrator": r.integrator,
-        "wall_time": wall,
-        "wall_time_total": wall_before + wall,
-        "steps_per_second": (step - start_step) / wall if wall > 0 else None,
+        **_summary_head(ctx, res),
+        "steps_per_second": (step - res.start_step) / res.wall if res.wall > 0 else None,
         "ranks": comm.size,
         "atoms": info["n_atoms"],
         "mass": float(state["mass"][0]),
         "mass_mode": info.get("mass_mode", "given"),
         "real_mass": _real_mass(radii),
         "stability": {
-            "start": stab_start.as_dict(),
-            "predicted_end": pred.as_dict(),
+            "start": ctx.stab_start.as_dict(),
+            "predicted_end": ctx.pred.as_dict(),
             "end": st_end.as_dict(),
         },
         "contacts": {
@@ -336,11 +343,11 @@ def _summary(
         "inertia": {
             "indicator": "max_i |F_net,i| / F_s, F_s = 9/8 pi R gamma",
             "end": inertia_end,
-            "max": max((v for _, v in inertia_series), default=None),
+            "max": max((v for _, v in series), default=None),
             "quasi_static_after": qs_after,
-            "series": [[t, v] for t, v in inertia_series],
+            "series": [[t, v] for t, v in series],
         },
-        "kinetic_energy": last.get("ke"),
+        "kinetic_energy": res.last.get("ke"),
         "frames": frames,
         "dump_every": r.dump_every,
         "restart_every": r.restart_every,
@@ -353,36 +360,23 @@ def _summary(
             "contacts": "contacts.dump",
             "thermo": "thermo.dat",
             "log": "log.lammps",
-            "restarts": [p.name for _, p in restart_files(out)] if comm.rank == 0 else [],
+            "restarts": [p.name for _, p in restart_files(ctx.out)] if comm.rank == 0 else [],
         },
         "sinternet": __version__,
     }
 
 
-def _summary_lost(
-    cfg, info, sim, status, error, stab_start, pred, warnings, wall, wall_before, comm
-) -> dict[str, Any]:
+def _summary_lost(ctx: _RunContext, res: _Outcome) -> dict[str, Any]:
     """The summary of a run whose end state is lost (atoms lost or non-finite in a blow-up)."""
-    r = cfg.run
-    step = sim.step
-    pairs0 = {tuple(p) for p in info["initial_pairs"]}
+    info = ctx.info
     return {
-        "status": status,
-        "error": error,
-        "steps": step,
-        "nsteps": r.nsteps,
-        "simulated_time": sim.time,
-        "tend": r.tend,
-        "dt": r.dt,
-        "integrator": r.integrator,
-        "wall_time": wall,
-        "wall_time_total": wall_before + wall,
-        "ranks": comm.size,
+        **_summary_head(ctx, res),
+        "ranks": ctx.comm.size,
         "atoms": info["n_atoms"],
         "mass_mode": info.get("mass_mode", "given"),
-        "stability": {"start": stab_start.as_dict(), "predicted_end": pred.as_dict()},
-        "contacts": {"start": len(pairs0)},
-        "warnings": list(warnings),
+        "stability": {"start": ctx.stab_start.as_dict(), "predicted_end": ctx.pred.as_dict()},
+        "contacts": {"start": len({tuple(p) for p in info["initial_pairs"]})},
+        "warnings": list(res.warnings),
         "resumed_from": info.get("resumed_from", []),
         "sinternet": __version__,
     }
