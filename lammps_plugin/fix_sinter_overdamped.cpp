@@ -388,7 +388,11 @@ void FixSinterOverdamped::run_cg(double bnorm)
   allsum(&sum, &rn2, 1);
   if (!std::isfinite(rn2) || !std::isfinite(bnorm))
     error->all(FLERR, "Fix sinter/overdamped: NaN or infinite force at step {}", update->ntimestep);
-  const double target = tol * bnorm;
+  // a Newton pass of the young contacts (inexact Newton): its linear solve reduces the
+  // nonlinear residual by NEWTON_FORCING only (never below tol); the passes end when the
+  // nonlinear residual is at tol, so the accuracy is that of exact passes
+  const double target = newton_pass ? std::max(tol * bnorm, NEWTON_FORCING * std::sqrt(rn2))
+                                    : tol * bnorm;
   const bool chronopoulos_gear = tol >= 1.0e-9;
   const SinterCG::Result res =
       SinterCG::solve(product, allsum, vec, target, maxiter, chronopoulos_gear, rn2);

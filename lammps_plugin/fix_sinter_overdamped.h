@@ -101,6 +101,9 @@ class FixSinterOverdamped : public Fix {
   std::vector<Young> youngs;
   double young_dt = 0.0;       // the step the young contacts are solved for
   bool newton_pass = false;    // solve() on the contacts as they are (no rebuild)
+  // the reduction of the residual that a Newton pass's linear solve aims at (inexact Newton;
+  // the step's first solve goes to tol: measured, an inexact first solve is less accurate)
+  static constexpr double NEWTON_FORCING = 0.1;
   int last_young = 0, last_newton = 0;
   bigint total_newton = 0;
 

@@ -29,7 +29,8 @@ using namespace LAMMPS_NS;
    free pair's h^3 grows linearly).  cbar hdot grows monotonically with hdot,
    so the balance is the gradient of a convex function of the velocities and
    Newton converges: each pass is the CG solve with c_n(h0 + dt hdot) (the
-   derivative of cbar hdot) on those contacts.  The first solve of the step
+   derivative of cbar hdot) on those contacts, inexact: its CG stops when it has
+   reduced the residual tenfold (or at tol).  The first solve of the step
    already has them at the c_n of the end-of-step overlap that the contact's
    own F_s would give a free pair, so that the passes start close by (from
    the explicit c_n at h0 they would start at a far too fast closing).  The step dt is the largest the
@@ -181,6 +182,7 @@ void FixSinterOverdamped::implicit_young(double dt, bool again)
   const int maxnewton = 200;
   for (int it = 0;; it++) {
     const double rn = young_residual_norm();
+    last_residual = last_bnorm > 0.0 ? rn / last_bnorm : 0.0;    // f_ID[2]: the nonlinear one
     if (rn <= tol * last_bnorm) break;
     if (it >= maxnewton)
       error->all(FLERR,
