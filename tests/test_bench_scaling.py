@@ -153,3 +153,20 @@ def test_a_failing_case_is_recorded_and_the_rest_kept(tmp_path):
     saved = json.loads(out.read_text())
     assert saved["failed"] == res["failed"] and len(saved["rows"]) == 1
     assert "Cases that LAMMPS stopped" in out.with_suffix(".md").read_text()
+
+
+def test_perturbed_reference_is_the_noise_floor(tmp_path):
+    """--perturb EPS runs the reference once more on the layer moved by EPS R: on a small layer
+    the model is continuous, so a 1e-12 R move changes the end state by a tiny, non-zero
+    amount (the floor below which differences between settings mean nothing)."""
+    bench = load()
+    res = bench.main(
+        ["--sizes", "150", "--tends", "100", "--cases", "reference", "--perturb", "1e-12",
+         "--output", str(tmp_path / "p.json")]
+    )  # fmt: skip
+    (row,) = [r for r in res["rows"] if r["case"] == "reference_perturbed"]
+    e = row["error"]
+    assert 0.0 < e["max_dx_over_R"] < 1e-6
+    assert e["median_dx_over_R"] <= e["p90_dx_over_R"] <= e["p99_dx_over_R"] <= e["max_dx_over_R"]
+    assert e["discs_over_0.01R"] == 0
+    assert "| reference_perturbed |" in (tmp_path / "p.md").read_text()

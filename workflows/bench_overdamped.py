@@ -225,7 +225,9 @@ def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
     return {
         "median_dx_over_R": float(np.median(e)),
         "p90_dx_over_R": float(np.percentile(e, 90)),
+        "p99_dx_over_R": float(np.percentile(e, 99)),
         "max_dx_over_R": float(e.max()),
+        "discs_over_0.01R": int(np.sum(e > 0.01)),
         "rms_dx_over_rms_displacement": float(np.sqrt(np.mean(dx**2)) / np.sqrt(np.mean(disp**2))),
     }
 

@@ -163,6 +163,7 @@ def bench_size(
     reference_setting: str = CASES["reference"],
     failed: list | None = None,
     keep: Path | None = None,
+    perturb: float = 0.0,
 ) -> list[dict]:
     """Every case of one layer size at every end time and rank count.  A case that LAMMPS stops
     (e.g. a CG that does not converge) goes to ``failed`` with its error line, and the others
@@ -199,6 +200,22 @@ def bench_size(
             rms_disp = float(np.sqrt(np.mean(disp**2)) / R)
             rows.append(row_of(n, tend, max(ranks_list), "reference", ref, rms_disp))
             say(rows[-1])
+            if perturb > 0.0:  # the noise floor: the reference on a layer moved by ~perturb R
+                pert = sub / "perturbed"
+                pert.mkdir()
+                rng = np.random.default_rng(seed)
+                write_data(
+                    pert / "layer.data", x + perturb * R * rng.standard_normal(x.shape), radii
+                )
+                rp = attempt(
+                    pert, "reference", reference_setting, tend, max(ranks_list), "ref_perturbed"
+                )
+                if rp is not None:
+                    rp["error"] = errors(rp.pop("_xy"), ref_xy, x)
+                    rows.append(
+                        row_of(n, tend, max(ranks_list), "reference_perturbed", rp, rms_disp)
+                    )
+                    say(rows[-1])
         for ranks in ranks_list:
             for name, integ in cases.items():
                 if name == "reference":
@@ -233,7 +250,7 @@ def derived(rows: list[dict]) -> dict:
     out = {"wall_over_explicit": [], "steps_over_smallest": [], "speedup_2_ranks": []}
     sizes = sorted({r["n"] for r in rows})
     for (n, tend, ranks, case), r in sorted(key.items()):
-        if case in ("explicit", "reference"):
+        if case in ("explicit", "reference", "reference_perturbed"):
             continue
         ex = key.get((n, tend, ranks, "explicit"))
         if ex:
@@ -323,8 +340,9 @@ def table(results: dict) -> str:
         "the skin.",
         "",
         "| N | t_end (s) | ranks | case | steps | CG it/step | loop (s) | wall/(N t) (s) | "
-        "RMS err | max err / R | limits g/grow/shrink/gap/skin (%) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "RMS err | p99 err / R | max err / R | discs > 0.01 R | limits "
+        "g/grow/shrink/gap/skin (%) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in sorted(results["rows"], key=lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])):
         e = r.get("error", {})
@@ -337,10 +355,12 @@ def table(results: dict) -> str:
         cg = f"{r['cg_per_step']:.1f}" if "cg_per_step" in r else "-"
         rms = f"{e['rms_dx_over_rms_displacement']:.2e}" if e else "-"
         mx = f"{e['max_dx_over_R']:.2e}" if e else "-"
+        p99 = f"{e['p99_dx_over_R']:.2e}" if "p99_dx_over_R" in e else "-"
+        over = str(e["discs_over_0.01R"]) if "discs_over_0.01R" in e else "-"
         lines.append(
             f"| {r['n']} | {r['tend_s']:g} | {r['ranks']} | {r['case']} | {r['steps']} | "
             f"{cg} | {r['loop_seconds']:.2f} | {r['wall_per_disc_per_simulated_s']:.2e} | "
-            f"{rms} | {mx} | {lim_s} |"
+            f"{rms} | {p99} | {mx} | {over} | {lim_s} |"
         )
     if results.get("failed"):
         lines += ["", "Cases that LAMMPS stopped (not in the table):", ""]
@@ -405,6 +425,14 @@ def main(argv=None) -> dict:
     )
     ap.add_argument("--output", type=Path, default=RESULTS / "bench_scaling.json")
     ap.add_argument(
+        "--perturb",
+        type=float,
+        default=0.0,
+        metavar="EPS",
+        help="also run the reference on the layer moved by EPS R (normal, seeded): the row "
+        "reference_perturbed is the comparison's noise floor (e.g. 1e-9)",
+    )
+    ap.add_argument(
         "--keep-positions",
         type=Path,
         metavar="DIR",
@@ -448,6 +476,7 @@ def main(argv=None) -> dict:
                 known[args.reference_case],
                 failed,
                 args.keep_positions,
+                args.perturb,
             )
     key = lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])
     if args.append and args.output.exists():
