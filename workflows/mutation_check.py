@@ -48,6 +48,7 @@ POLY = "python/sinternet/network/polygons.py"
 ANALYZE = "python/sinternet/analyze.py"
 STEP = "lammps_plugin/step_control.cpp"
 RERUNS = "python/sinternet/refine/reruns.py"
+YOUNG = "lammps_plugin/young_contacts.cpp"
 EV = "tests/test_overdamped_events.py"
 
 # test groups (pytest node ids, relative to the repository); the targeted runs keep MPI tests
@@ -158,8 +159,10 @@ DEFECTS = [
         "tol_ignored",
         "the tol keyword ignored by the solve (its default 1e-6 used)",
         FIX,
-        "const double target = tol * bnorm;\n  const bool chronopoulos_gear = tol >= 1.0e-9;",
-        "const double target = 1.0e-6 * bnorm;\n  const bool chronopoulos_gear = true;",
+        "                                    : tol * bnorm;\n"
+        "  const bool chronopoulos_gear = tol >= 1.0e-9;",
+        "                                    : 1.0e-6 * bnorm;\n"
+        "  const bool chronopoulos_gear = true;",
         [T_DIRECT[0], f"{OD}::test_errors", "tests/test_overdamped_3d.py"],
     ),
     Defect(
@@ -246,6 +249,18 @@ DEFECTS = [
         "set.resume && limit_growth ? std::max(old, resume_base) : old;",
         "set.resume && limit_growth ? old : old;",
         [f"{EV}::test_resume_returns_to_the_step_before_a_landing"],
+    ),
+    Defect(
+        "young_one_pass",
+        "the young contacts' Newton passes stop after one (inexact) pass, converged or not",
+        YOUNG,
+        "if (rn <= tol * last_bnorm) break;",
+        "if (rn <= tol * last_bnorm || it >= 1) break;",
+        [
+            "tests/test_overdamped_young.py::test_young_free_pair_is_exact_at_any_step",
+            "tests/test_overdamped_young.py::test_young_contact_in_a_hinge",
+            f"{EV}::test_fast_closing_gap_forms_its_contact",
+        ],
     ),
     Defect(
         "refine_landing_dropped",
