@@ -59,6 +59,12 @@ def lmp(*args: str, np_: int = 0, **kw) -> subprocess.CompletedProcess:
     return run(cmd, **kw)
 
 
+def lmp_in_sinter(variables: dict, *args: str, np_: int = 0, **kw) -> subprocess.CompletedProcess:
+    """``lmp -in inputs/in.sinter -var NAME VALUE ... ARGS`` (``variables``: NAME -> VALUE)."""
+    pairs = [str(x) for name, value in variables.items() for x in ("-var", name, value)]
+    return lmp("-in", IN_SINTER, *pairs, *args, np_=np_, **kw)
+
+
 def frames(path: Path) -> list[tuple[int, np.ndarray, list[str]]]:
     """All frames of a dump (per-atom or local): (timestep, rows as floats, column names)."""
     out = []

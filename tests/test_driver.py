@@ -12,10 +12,9 @@ import time
 import numpy as np
 import pytest
 from runtools import (
-    IN_SINTER,
     frames,
     last_positions,
-    lmp,
+    lmp_in_sinter,
     no_traceback,
     sinternet,
     sinternet_exe,
@@ -42,27 +41,15 @@ def test_python_run_equals_lmp(bench):
         d / "same.toml", data, tend=800.0, mass=MASS, dump_every=200, restart_every=400
     )
     sinternet("run", cfg, "--output", d / "py", "--quiet")
-    lmp(
-        "-in",
-        IN_SINTER,
-        "-var",
-        "data",
-        data,
-        "-var",
-        "tend",
-        "800.0",
-        "-var",
-        "mass",
-        repr(MASS),
-        "-var",
-        "dump_every",
-        "200",
-        "-var",
-        "restart_every",
-        "400",
-        "-var",
-        "out",
-        d / "lmp",
+    lmp_in_sinter(
+        {
+            "data": data,
+            "tend": "800.0",
+            "mass": repr(MASS),
+            "dump_every": "200",
+            "restart_every": "400",
+            "out": d / "lmp",
+        },
         "-log",
         "none",
         "-screen",

@@ -12,11 +12,10 @@ import json
 import numpy as np
 import pytest
 from runtools import (
-    IN_SINTER,
     frame_positions,
     frames,
     last_positions,
-    lmp,
+    lmp_in_sinter,
     sinternet,
     write_config,
     write_preset,
@@ -130,24 +129,14 @@ def test_two_ranks_at_the_defaults_within_their_accuracy(serial, reference, data
 
 
 def test_lmp_equals_sinternet_run(serial, data, tmp_path):
-    lmp(
-        "-in",
-        IN_SINTER,
-        "-var",
-        "data",
-        data,
-        "-var",
-        "integrator",
-        "overdamped",
-        "-var",
-        "tend",
-        TEND,
-        "-var",
-        "frames",
-        FRAMES,
-        "-var",
-        "out",
-        tmp_path / "lmp",
+    lmp_in_sinter(
+        {
+            "data": data,
+            "integrator": "overdamped",
+            "tend": TEND,
+            "frames": FRAMES,
+            "out": tmp_path / "lmp",
+        },
         "-log",
         "none",
         cwd=tmp_path,
@@ -200,11 +189,19 @@ def test_events_implicit_takes_fewer_steps_at_the_same_accuracy(serial, referenc
     assert rms(serial) / disp < 0.005 and e_default < 5e-4
     assert rms(tmp_path / "run") / disp < 0.05 and e_events < 5e-3
     assert s["steps"] < 0.1 * base["steps"]
-    proc = lmp(
-        "-in", IN_SINTER, "-var", "data", data, "-var", "integrator", "overdamped",
-        "-var", "tend", TEND, "-var", "od_events", "local", "-var", "out", tmp_path / "bad",
-        "-log", "none", cwd=tmp_path, check=False,
-    )  # fmt: skip
+    proc = lmp_in_sinter(
+        {
+            "data": data,
+            "integrator": "overdamped",
+            "tend": TEND,
+            "od_events": "local",
+            "out": tmp_path / "bad",
+        },
+        "-log",
+        "none",
+        cwd=tmp_path,
+        check=False,
+    )
     assert (
         proc.returncode != 0 and "od_events_must_be_step_or_implicit" in proc.stdout + proc.stderr
     )

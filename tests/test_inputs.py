@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 import pytest
-from runtools import IN_SINTER, REPO, frames, lmp, thermo, write_preset
+from runtools import IN_SINTER, REPO, frames, lmp, lmp_in_sinter, thermo, write_preset
 
 COLUMNS_ATOMS = [
     "id",
@@ -33,27 +33,15 @@ def lmp_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("lmp")
     data = write_preset("random50", d / "random50.data")
     out = d / "out"
-    lmp(
-        "-in",
-        IN_SINTER,
-        "-var",
-        "data",
-        data,
-        "-var",
-        "tend",
-        "600",
-        "-var",
-        "mass",
-        "6e7",
-        "-var",
-        "dump_every",
-        "200",
-        "-var",
-        "restart_every",
-        "300",
-        "-var",
-        "out",
-        out,
+    lmp_in_sinter(
+        {
+            "data": data,
+            "tend": "600",
+            "mass": "6e7",
+            "dump_every": "200",
+            "restart_every": "300",
+            "out": out,
+        },
         "-log",
         "none",
         "-screen",
@@ -141,17 +129,8 @@ def test_contacts_dump_columns_and_row_alignment(lmp_run):
 
 
 def test_missing_data_is_a_clear_error(tmp_path):
-    proc = lmp(
-        "-in",
-        IN_SINTER,
-        "-var",
-        "out",
-        tmp_path / "o",
-        "-log",
-        "none",
-        "-nocite",
-        cwd=tmp_path,
-        check=False,
+    proc = lmp_in_sinter(
+        {"out": tmp_path / "o"}, "-log", "none", "-nocite", cwd=tmp_path, check=False
     )
     assert proc.returncode != 0
     assert "give -var data FILE" in proc.stdout + proc.stderr
@@ -159,18 +138,8 @@ def test_missing_data_is_a_clear_error(tmp_path):
 
 def test_bad_integrator_is_a_clear_error(tmp_path):
     data = write_preset("regular50", tmp_path / "r.data")
-    proc = lmp(
-        "-in",
-        IN_SINTER,
-        "-var",
-        "data",
-        data,
-        "-var",
-        "integrator",
-        "leapfrog",
-        "-var",
-        "out",
-        tmp_path / "o",
+    proc = lmp_in_sinter(
+        {"data": data, "integrator": "leapfrog", "out": tmp_path / "o"},
         "-log",
         "none",
         "-nocite",
