@@ -51,7 +51,14 @@ from .runloop import (  # noqa: F401  (re-exported)
     _s,
 )
 from .simulation import DATA_NAME, Simulation, check_no_spaces, lammps_variables, root_call, world
-from .stability import TANGENTIAL_WEIGHT, Stiffness, auto_mass, end_of_stability, stiffness  # noqa: F401
+from .stability import (  # noqa: F401
+    TANGENTIAL_WEIGHT,
+    Stiffness,
+    auto_mass,
+    end_of_stability,
+    state_stiffness,
+    stiffness,
+)
 
 
 def run(
@@ -101,25 +108,15 @@ def run(
     try:
         state = sim.state()
         material = cfg.material.material()
-        now = stiffness(
-            state["x"], state["radius"], state["mass"], state["ids"], material, cfg.run.amin
-        )
+        now = state_stiffness(state, material, cfg.run.amin)
         if mass == "auto":
-            pred_unit = stiffness(
-                state["x"],
-                state["radius"],
-                np.ones_like(state["mass"]),
-                state["ids"],
-                material,
-                cfg.run.amin,
-                grow_for=cfg.run.tend,
+            pred_unit = state_stiffness(
+                state, material, cfg.run.amin, cfg.run.tend, np.ones_like(state["mass"])
             )
             mass = auto_mass(pred_unit, cfg.run.dt, cfg.run.safety)
             sim.lmp.command(f"set group all mass {mass!r}")
             state = sim.state()
-            now = stiffness(
-                state["x"], state["radius"], state["mass"], state["ids"], material, cfg.run.amin
-            )
+            now = state_stiffness(state, material, cfg.run.amin)
             say(
                 f"mass scaling (auto): {mass:.3g} kg per particle, dt = {cfg.run.dt:g} s at "
                 f"{cfg.run.safety:g} x the stability bound predicted at t = {cfg.run.tend:g} s"
@@ -143,15 +140,7 @@ def run(
             "n_atoms": int(len(state["ids"])),
             "mass_mode": "auto" if cfg.run.mass == "auto" else "given",
         }
-        pred = stiffness(
-            state["x"],
-            state["radius"],
-            state["mass"],
-            state["ids"],
-            material,
-            cfg.run.amin,
-            grow_for=cfg.run.tend,
-        )
+        pred = state_stiffness(state, material, cfg.run.amin, cfg.run.tend)
         _guard_start(resolved, state, material, now, pred, say)
         return _loop(sim, resolved, out, info, now, pred, say, comm)
     finally:
@@ -309,18 +298,8 @@ def resume(
             raise UserError(f"restart.{step} holds step {sim.step}")
         state = sim.state()
         material = cfg.material.material()
-        now = stiffness(
-            state["x"], state["radius"], state["mass"], state["ids"], material, cfg.run.amin
-        )
-        pred = stiffness(
-            state["x"],
-            state["radius"],
-            state["mass"],
-            state["ids"],
-            material,
-            cfg.run.amin,
-            grow_for=max(0.0, cfg.run.tend - sim.time),
-        )
+        now = state_stiffness(state, material, cfg.run.amin)
+        pred = state_stiffness(state, material, cfg.run.amin, max(0.0, cfg.run.tend - sim.time))
         _guard_start(cfg, state, material, now, pred, say, t_now=sim.time)
         summary = _loop(sim, cfg, out, info, now, pred, say, comm)
     finally:

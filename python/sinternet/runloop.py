@@ -23,7 +23,7 @@ from .errors import UserError
 from .geometry import contact_pairs
 from .rundir import CONFIG_NAME, PROGRESS_NAME, SUMMARY_NAME, restart_files, write_json_atomic
 from .simulation import DATA_NAME, Simulation, lammps_message
-from .stability import Stiffness, stiffness
+from .stability import Stiffness, state_stiffness
 
 #: Inertia indicator above which the summary warns.
 INERTIA_WARN = 0.1
@@ -124,7 +124,7 @@ def _loop(
         if flies:
             status, error = "blown up", flies
             break
-        st = stiffness(x, state["radius"], state["mass"], state["ids"], material, r.amin)
+        st = state_stiffness(state, material, r.amin)
         fmax = float(np.sqrt((f[:, :2] ** 2).sum(axis=1)).max())
         inertia = fmax / fs
         inertia_series.append((sim.time, inertia))
@@ -309,9 +309,7 @@ def _summary(ctx: _RunContext, res: _Outcome) -> dict[str, Any]:
     x, radii = state["x"], state["radius"]
     pairs_end = _pairs_set(x, radii)
     rg = _radius_of_gyration(x)
-    st_end = res.last.get("stiffness") or stiffness(
-        x, radii, state["mass"], state["ids"], cfg.material.material(), r.amin
-    )
+    st_end = res.last.get("stiffness") or state_stiffness(state, cfg.material.material(), r.amin)
     inertia_end = res.last.get("inertia")
     series = res.inertia_series
     qs_after, warnings = _inertia_warnings(series, inertia_end, sim.time, res.warnings)

@@ -131,6 +131,15 @@ def stiffness(
     )
 
 
+def state_stiffness(
+    state: dict, material: physics.Material, amin: float, grow_for: float = 0.0, masses=None
+) -> Stiffness:
+    """:func:`stiffness` of a state as ``Simulation.state()`` gives it (``x``, ``radius``,
+    ``mass``, ``ids``); ``masses`` replaces its masses (e.g. unit masses)."""
+    m = state["mass"] if masses is None else masses
+    return stiffness(state["x"], state["radius"], m, state["ids"], material, amin, grow_for)
+
+
 def auto_mass(stiff: Stiffness, dt: float, safety: float) -> float:
     """The mass scaling of ``mass = "auto"``: ``dt`` at ``safety`` x the bound, 2 digits up."""
     zs = np.where(stiff.per_particle > 0, 1.0, 0.0)
