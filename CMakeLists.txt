@@ -64,7 +64,8 @@ add_library(sinternetplugin MODULE
   lammps_plugin/solve_checks.cpp
   lammps_plugin/free_clusters.cpp
   lammps_plugin/step_control.cpp
-  lammps_plugin/young_contacts.cpp)
+  lammps_plugin/young_contacts.cpp
+  lammps_plugin/closing_gaps.cpp)
 # LAMMPS in the wheel was built with -DLAMMPS_SMALLBIG (the default integer sizes).
 target_compile_definitions(sinternetplugin PRIVATE LAMMPS_SMALLBIG
                            "LAMMPS_VERSION=\"${LAMMPS_VERSION_STRING}\"")

@@ -47,6 +47,9 @@ using namespace FixConst;
 namespace {
 constexpr double INF = std::numeric_limits<double>::infinity();
 constexpr int NVEC = 6;
+// the reduction of the residual that a Newton pass's linear solve aims at (inexact Newton;
+// the step's first solve goes to tol: measured, an inexact first solve is less accurate)
+constexpr double NEWTON_FORCING = 0.1;
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
@@ -65,7 +68,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   time_integrate = 1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 10;
+  size_vector = 11;
   global_freq = 1;
   extscalar = 0;
   extvector = 0;
@@ -114,10 +117,11 @@ void FixSinterOverdamped::init()
     error->all(FLERR,
                "Fix sinter/overdamped: young needs 'newton off' (the corrections of a young "
                "contact are applied by both of its owners)");
-  if (steps.set.gaps_pass && steps.set.young == 0.0)
+  if ((steps.set.gaps_pass || steps.set.gaps_implicit) && steps.set.young == 0.0)
     error->all(FLERR,
-               "Fix sinter/overdamped: 'gaps pass' lets a gap pass into a young contact: set "
-               "young too (e.g. young 9e-4)");
+               "Fix sinter/overdamped: 'gaps {}' lets a gap pass into a young contact: set "
+               "young too (e.g. young 9e-4)",
+               steps.set.gaps_implicit ? "implicit" : "pass");
   steps.pair = pair;
 
   unknowns.init(domain->dimension);
@@ -126,6 +130,11 @@ void FixSinterOverdamped::init()
   // new necks: the viscous terms of the pair use a >= amin R_p (the pair's amin if larger),
   // so that a contact with a -> 0 still resists (its sintering force is exact)
   pair->set_neck_floor(neck);
+  if (steps.set.gaps_implicit && !(pair->neck_min() > 0.0))
+    error->all(FLERR,
+               "Fix sinter/overdamped: 'gaps implicit' needs a minimum neck (a gap closing "
+               "within a step resists with the law at a = amin R_p): set amin > 0 (e.g. the "
+               "default 0.01)");
   if (comm->me == 0 && neck > 0.0 && pair->neck_min() == neck)
     utils::logmesg(lmp,
                    "fix sinter/overdamped: viscous terms of necks below a = {:g} R_p use "
@@ -138,6 +147,7 @@ void FixSinterOverdamped::init()
 void FixSinterOverdamped::setup(int /*vflag*/)
 {
   insetup = true;
+  steps.first = steps.set.gaps_implicit && dtprev == 0.0;
   young_dt = steps.set.young > 0.0 ? young_step_guess() : update->dt;
   solve();
   if (steps.set.young > 0.0)
@@ -146,6 +156,7 @@ void FixSinterOverdamped::setup(int /*vflag*/)
     choose_dt();
   else
     steps.check_fixed(op, vsolved, update->dt, order);
+  steps.first = false;
   insetup = false;
 }
 
@@ -494,6 +505,8 @@ double FixSinterOverdamped::compute_vector(int n)
       return last_young;
     case 9:
       return (double) total_newton;
+    case 10:
+      return closing_gaps;
     default:
       return 0.0;
   }

@@ -22,6 +22,7 @@
 #include "step_control.h"
 #include "unknowns.h"
 #include "viscous_operator.h"
+#include "young_contact.h"
 
 #include <vector>
 
@@ -91,20 +92,14 @@ class FixSinterOverdamped : public Fix {
   double *comm_vec = nullptr;       // the CG vector they move (COMM_VEC: ndof entries per atom)
   bool insetup = false;             // solving in setup(): the first step is not growth-limited
 
-  // young contacts (young_contacts.cpp): index in op.links(), overlap and c_n at the start of
-  // the step, the law's constants, c_n of the linear model, of the Newton pass, hdot, the
-  // correction in f
-  struct Young {
-    int k;
-    double h0, c0, clin, cmin, hm, kap, fs, cj, hdot, applied;
-  };
+  // young contacts and closing gaps of the step (young_contact.h)
+  using Young = YoungContact;
   std::vector<Young> youngs;
   double young_dt = 0.0;       // the step the young contacts are solved for
   bool newton_pass = false;    // solve() on the contacts as they are (no rebuild)
-  // the reduction of the residual that a Newton pass's linear solve aims at (inexact Newton;
-  // the step's first solve goes to tol: measured, an inexact first solve is less accurate)
-  static constexpr double NEWTON_FORCING = 0.1;
   int last_young = 0, last_newton = 0;
+  std::vector<double> pass_start;    // v, omega, f, torque of the owned atoms before a pass
+  int closing_gaps = 0;              // gaps implicit: the gaps that close within the step (global)
   bigint total_newton = 0;
 
   // diagnostics
@@ -126,9 +121,21 @@ class FixSinterOverdamped : public Fix {
   void share_velocities();
   void choose_dt();
   double young_step_guess();
+  Young young_entry(int k) const;
+  // gaps implicit (closing_gaps.cpp)
+  void link_closing_gaps(double dt);
+  bool activate_gaps(double dt);
+  void deactivate_gaps();
+  void relabel_now();
   void prepare_young(double dt);
   void step_and_young(double guess);
   void implicit_young(double dt, bool again);
+  void newton_passes(double dt);
+  void young_add_normal(const Young &y, double amount);
+  double young_hdot(const Young &y) const;
+  double young_correction(const Young &y, double dt, double hdot) const;
+  void keep_pass_start();
+  double newton_step_length(double dt);
   double young_residual_norm();
   int comm_stride() const;
   double *comm_base();

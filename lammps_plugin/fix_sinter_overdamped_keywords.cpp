@@ -96,9 +96,10 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
                       "the next step may return to the step before it)",
                       {"no", "yes"}) == 1;
   } else if (key == "gaps") {
-    const int gaps = choice("land, floor or pass", {"floor", "land", "pass"});
+    const int gaps = choice("land, floor, pass or implicit", {"floor", "land", "pass", "implicit"});
     s.gaps_land = gaps >= 1;
-    s.gaps_pass = gaps == 2;
+    s.gaps_pass = gaps == 2;    // (implicit: a gap that closes unforeseen lands)
+    s.gaps_implicit = gaps == 3;
   } else {
     error->all(FLERR,
                "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "

@@ -64,6 +64,8 @@ void FreeClusters::relabel(const std::vector<ViscousOperator::Link> &links, int 
     while (changed) {
       changed = false;
       for (const auto &l : links) {
+        // (a link without viscosity couples nothing: a gap that does not close in the step)
+        if (l.c.cn == 0.0 && l.c.ct == 0.0) continue;
         const double m = std::min(label[l.i], label[l.j]);
         if (label[l.i] != m) {
           label[l.i] = m;

@@ -70,8 +70,11 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
     const double *vi = vel[l.i], *vj = vel[l.j];
     const double *n = l.c.n;
     const double hdot = -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
-    // a young contact (growing, below young R_p) is implicit: it does not limit the step
-    if (hdot > 0.0 && l.c.h < set.young * l.c.Rp) continue;
+    // a young contact (growing, below young R_p) is implicit: it does not limit the step (a
+    // gap closing within the step is limited below, as a gap), but for the very first step
+    // with gaps implicit, when those above hfloor R_p set its scale (first)
+    if (!(l.c.h > 0.0)) continue;
+    if (hdot > 0.0 && l.c.h < set.young * l.c.Rp && !(first && l.c.h >= hfloor * l.c.Rp)) continue;
     const double h = std::max(l.c.h, hfloor * l.c.Rp);
     if (hdot == 0.0) continue;
     const double dt = A * h / std::fabs(hdot);
@@ -84,6 +87,7 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
     }
   }
   for (const auto &g : op.gaps()) {
+    if (gaps_free) break;
     const double *vi = vel[g.i], *vj = vel[g.j];
     const double closing =
         -((vi[0] - vj[0]) * g.n[0] + (vi[1] - vj[1]) * g.n[1] + (vi[2] - vj[2]) * g.n[2]);
@@ -91,9 +95,11 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
     // land: the step may carry the gap to contact and a small overlap, no further (pass:
     // to the overlap of pass_overlap); floor: the gap shrinks by at most A max(gap,
     // hfloor R_p) per step
-    const double dt = set.gaps_pass ? (g.gap + pass_overlap(g, closing)) / closing
-        : lim.gaps_land             ? (g.gap + lim.land * g.Rp) / closing
-                                    : A * std::max(g.gap, hfloor * g.Rp) / closing;
+    // (a gap closing within the step, gaps implicit: to at most the young overlap)
+    const double dt = g.closes ? (g.gap + set.young * g.Rp) / closing
+        : set.gaps_pass        ? (g.gap + pass_overlap(g, closing)) / closing
+        : lim.gaps_land        ? (g.gap + lim.land * g.Rp) / closing
+                               : A * std::max(g.gap, hfloor * g.Rp) / closing;
     if (dt < best) {
       best = dt;
       best_rule = CLOSING_GAP;

@@ -36,13 +36,14 @@ class StepControl : protected Pointers {
     double growth = 1.2;        // max factor between consecutive steps
     double dtmin = 0.0;
     double dtmax = std::numeric_limits<double>::infinity();
-    double stoptime = -1.0;    // land on this time (< 0: none)
-    double landevery = 0.0;    // ... and on its multiples (0: none)
-    bool gaps_land = true;     // a closing gap may close within one step
-    int order = 2;             // of the integrator (1 Euler, 2 AB2), for the stability limits
-    bool gaps_pass = false;    // ... and pass into a young contact (needs young)
-    double young = 0.0;        // growing overlaps below young R_p are implicit: no limit
-    bool resume = false;       // after a step cut short by an event, return to the step before
+    double stoptime = -1.0;        // land on this time (< 0: none)
+    double landevery = 0.0;        // ... and on its multiples (0: none)
+    bool gaps_land = true;         // a closing gap may close within one step
+    int order = 2;                 // of the integrator (1 Euler, 2 AB2), for the stability limits
+    bool gaps_pass = false;        // ... and pass into a young contact (needs young)
+    bool gaps_implicit = false;    // ... or close within the step, implicit (needs young)
+    double young = 0.0;            // growing overlaps below young R_p are implicit: no limit
+    bool resume = false;           // after a step cut short by an event, return to the step before
   };
 
   StepControl(class LAMMPS *lmp) : Pointers(lmp), set(), rule(GROWTH_OR_BOUND), rule_h(0.0) {}
@@ -72,6 +73,12 @@ class StepControl : protected Pointers {
   void check_fixed(const ViscousOperator &op, double *const *vel, double dt, int order);
 
   Settings set;
+  // the very first step of a fresh run with gaps implicit: young growing contacts above
+  // hfloor R_p limit it by the overlap rule too (nothing else sets its scale: the rates of the
+  // established necks at t = 0 do; a new neck's fast start is the implicit law's)
+  bool first = false;
+  // ... and the step it would take without the closing gaps (gaps_free: they set no limit)
+  bool gaps_free = false;
   const class PairSinterCoble *pair = nullptr;    // the law's coefficients (gaps pass)
   int rule;                                       // what limited the last step
   double rule_h;                                  // h / R_p of that pair (negative: a gap)

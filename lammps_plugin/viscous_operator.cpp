@@ -93,6 +93,25 @@ double ViscousOperator::build(NeighList *list, const Atoms &atoms, const PairSin
   return count;
 }
 
+/* ---------------------------------------------------------------------- */
+
+int ViscousOperator::link_gap(int g, const SinterLaw::Contact &c)
+{
+  Gap &gap = gaps_[g];
+  Link l;
+  l.i = gap.i;
+  l.j = gap.j;
+  l.jlocal = gap.j < nlocal_;
+  l.c = c;
+  l.gap = g;
+  links_.push_back(l);
+  if (dimension_ == 2)
+    plane_.push_back(SinterLaw::plane_contact(l.c, ndof_ * l.i, ndof_ * l.j,
+                                              ndof_ * ((newton_ || l.jlocal) ? l.j : nall_)));
+  gap.link = (int) links_.size() - 1;
+  return gap.link;
+}
+
 /* ----------------------------------------------------------------------
    out = C in.  Clears only what is summed into: the owned atoms, the ghosts
    with newton on, the scratch slot.  (Frozen components of out are not
@@ -183,6 +202,7 @@ ViscousOperator::Spread ViscousOperator::spread() const
   double amin = std::numeric_limits<double>::infinity();
   for (size_t k = 0; k < links_.size(); k++) {
     const SinterLaw::Contact &c = links_[k].c;
+    if (!(c.h > 0.0)) continue;    // (a gap closing within the step: no neck yet)
     s.cmin = std::min(s.cmin, c.cn);
     s.cmax = std::max(s.cmax, c.cn);
     if (c.a / c.Rp < amin) {

@@ -28,11 +28,14 @@ class ViscousOperator {
     int i, j;
     bool jlocal;    // j is owned (newton off: contributions to ghosts are dropped)
     SinterLaw::Contact c;
+    int gap = -1;    // gaps implicit: the gap this link was made for (-1: a contact)
   };
   // a near pair without contact (for the step control)
   struct Gap {
     int i, j;
     double n[3], gap, Rp;
+    int link = -1;          // gaps implicit: its link for this step (-1: none)
+    bool closes = false;    // ... found to close within the step (the step control's rule)
   };
   // where the atoms are and what the contact law needs of them
   struct Atoms {
@@ -76,6 +79,10 @@ class ViscousOperator {
     if (!plane_.empty()) plane_[k].c[0] = cn;
   }
   const std::vector<Gap> &gaps() const { return gaps_; }
+  // gaps implicit: gap g closes within the step, as a link with the contact law c (its h < 0,
+  // no tangential term) that the product then includes; returns the link's index
+  int link_gap(int g, const SinterLaw::Contact &c);
+  void set_gap_closes(int g, bool closes) { gaps_[g].closes = closes; }
   double memory_usage() const;
 
  private:

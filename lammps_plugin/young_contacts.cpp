@@ -63,7 +63,48 @@ struct YoungLaw {
     return (phi(cmin, hm, kap, h1) - phi(cmin, hm, kap, h0)) / (h1 - h0);
   }
 };
+// the rounds of gap activation and passes per step (a gap that closes moves its neighbours)
+constexpr int MAX_GAP_ROUNDS = 8;
 }    // namespace
+
+/* a young contact: the law's mean and slope; a closing gap (g >= 0) resists only from
+   contact on (Phi = 0 before it: no resistance along a hinge that closes it), at least
+   c_min in the passes' operator (so that a disc it is the only link of stays an unknown), and
+   not at all until it is found to close within the step (pull 0: inert) */
+
+double YoungContact::mean(double h1) const
+{
+  if (g < 0) return YoungLaw::mean(cmin, hm, kap, h0, h1);
+  if (!(pull > 0.0) || !(h1 > 0.0)) return 0.0;
+  return YoungLaw::phi(cmin, hm, kap, h1) / (h1 - h0);
+}
+
+double YoungContact::slope(double h1) const
+{
+  if (g < 0) return YoungLaw::cn(cmin, hm, kap, h1);
+  if (!(pull > 0.0)) return 0.0;
+  return std::max(YoungLaw::cn(cmin, hm, kap, h1), cmin);
+}
+
+/* the young contact of link k as the pair has it (a closing gap's link: inert, no force) */
+
+FixSinterOverdamped::Young FixSinterOverdamped::young_entry(int k) const
+{
+  const auto &l = op.links()[k];
+  const double amin = pair->neck_min();
+  Young y;
+  y.k = k;
+  y.g = l.gap;
+  y.h0 = l.c.h;
+  y.c0 = l.c.cn;
+  y.kap = 4.0 * pair->coeffs(atom->type[l.i], atom->type[l.j]).kn * l.c.Rp * l.c.Rp;
+  y.hm = 0.5 * amin * amin * l.c.Rp;
+  y.cmin = y.kap * y.hm * y.hm;
+  y.fs = l.c.Fs;
+  y.clin = y.cj = y.hdot = y.applied = y.pull = 0.0;
+  y.tc = -1.0;
+  return y;
+}
 
 double FixSinterOverdamped::young_step_guess()
 {
@@ -72,35 +113,25 @@ double FixSinterOverdamped::young_step_guess()
   return steps.bound(old, true);
 }
 
+/* ---------------------------------------------------------------------- */
+
 void FixSinterOverdamped::prepare_young(double dt)
 {
   youngs.clear();
   double **v = atom->v;
   double **f = atom->f;
-  const int *type = atom->type;
-  const double amin = pair->neck_min();
   const auto &links = op.links();
   for (int k = 0; k < (int) links.size(); k++) {
     const auto &l = links[k];
     if (!(l.c.h < steps.set.young * l.c.Rp)) continue;
-    Young y;
-    y.k = k;
-    y.h0 = l.c.h;
-    y.c0 = l.c.cn;
-    y.kap = 4.0 * pair->coeffs(type[l.i], type[l.j]).kn * l.c.Rp * l.c.Rp;
-    y.hm = 0.5 * amin * amin * l.c.Rp;
-    y.cmin = y.kap * y.hm * y.hm;
-    y.fs = l.c.Fs;
+    Young y = young_entry(k);
     const double *n = l.c.n;
     const double hdot0 = -((v[l.i][0] - v[l.j][0]) * n[0] + (v[l.i][1] - v[l.j][1]) * n[1] +
                            (v[l.i][2] - v[l.j][2]) * n[2]);
     const double hfree = YoungLaw::phi_inv(y.cmin, y.hm, y.kap,
                                            YoungLaw::phi(y.cmin, y.hm, y.kap, y.h0) + y.fs * dt);
-    const double h1 = hfree;
-    y.clin = YoungLaw::cn(y.cmin, y.hm, y.kap, h1);
+    y.clin = YoungLaw::cn(y.cmin, y.hm, y.kap, hfree);
     y.cj = y.clin;
-    y.hdot = 0.0;
-    y.applied = 0.0;
     // the solve's operator has clin here, so its right-hand side is f - (C* - C0) V0
     const double add = (y.clin - y.c0) * hdot0;
     for (int d = 0; d < 3; d++) f[l.i][d] += add * n[d];
@@ -117,6 +148,7 @@ void FixSinterOverdamped::prepare_young(double dt)
 void FixSinterOverdamped::step_and_young(double guess)
 {
   last_newton = 0;
+  closing_gaps = 0;
   const double old = update->dt;
   if (steps.set.young <= 0.0) {
     if (adaptive) {
@@ -125,10 +157,19 @@ void FixSinterOverdamped::step_and_young(double guess)
     }
     return;
   }
-  double dt = guess;
+  double dt = guess, uncut = 0.0;
+  const bool implicit = last_young > 0 || steps.set.gaps_implicit;
   for (int round = 0; round < 3; round++) {
     implicit_young(dt, round > 0);
-    if (!adaptive || last_young == 0) break;
+    if (!adaptive || !implicit) break;
+    // (the very first step with gaps implicit: a gap that closes within it lands, there are
+    // no velocities yet to tell when; with resume the next step may return to the step the
+    // contacts' rates would have taken, uncut)
+    if (steps.first && round == 0) {
+      steps.gaps_free = true;
+      uncut = steps.choose(op, vsolved, old, false);
+      steps.gaps_free = false;
+    }
     const double next = steps.choose(op, vsolved, old, !insetup || dtprev > 0.0);
     // the very first step may start from the critical step: passes again with it
     const bool first = insetup && dtprev == 0.0 && next > 1.01 * dt;
@@ -139,7 +180,8 @@ void FixSinterOverdamped::step_and_young(double guess)
     }
     dt = next;
   }
-  if (adaptive && last_young == 0) dt = steps.choose(op, vsolved, old, !insetup || dtprev > 0.0);
+  if (adaptive && !implicit) dt = steps.choose(op, vsolved, old, !insetup || dtprev > 0.0);
+  if (steps.set.resume && uncut > dt) steps.resume_pending = uncut / steps.set.growth;
   // the links as the pair has them again; the young atoms move by Euler
   for (const Young &y : youngs) {
     const auto &l = op.links()[y.k];
@@ -152,33 +194,50 @@ void FixSinterOverdamped::step_and_young(double guess)
 
 /* Newton passes for the young contacts at the step dt.  f, torque hold the residual of the
    linear model (the operator with c_n = clin on young contacts, linear in V) plus each young
-   contact's correction (cbar - clin) hdot along n ("applied"). */
+   contact's correction (cbar - clin) hdot along n ("applied").  With gaps implicit the gaps
+   that may close start inert; those that the converged velocities close within the step
+   become young contacts from their closing time on, and the passes go on (closing_gaps.cpp). */
 
 void FixSinterOverdamped::implicit_young(double dt, bool again)
 {
-  if (last_young == 0) return;
-  double **f = atom->f;
-  auto add_normal = [&](const Young &y, double amount) {
-    const auto &l = op.links()[y.k];
-    for (int d = 0; d < 3; d++) f[l.i][d] += amount * l.c.n[d];
-    if (l.jlocal)
-      for (int d = 0; d < 3; d++) f[l.j][d] -= amount * l.c.n[d];
-  };
-  auto hdot_of = [&](const Young &y) {
-    const auto &l = op.links()[y.k];
-    const double *vi = vsolved[l.i], *vj = vsolved[l.j];
-    const double *n = l.c.n;
-    return -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
-  };
-  auto corr_of = [&](const Young &y, double hdot) {
-    return (YoungLaw::mean(y.cmin, y.hm, y.kap, y.h0, y.h0 + dt * hdot) - y.clin) * hdot;
-  };
+  if (last_young == 0 && !steps.set.gaps_implicit) return;
+  if (again) deactivate_gaps();
   for (Young &y : youngs) {
-    if (again) add_normal(y, -y.applied);
-    y.hdot = hdot_of(y);
-    y.applied = corr_of(y, y.hdot);
-    add_normal(y, y.applied);
+    if (again) young_add_normal(y, -y.applied);
+    y.hdot = young_hdot(y);
+    y.applied = young_correction(y, dt, y.hdot);
+    young_add_normal(y, y.applied);
   }
+  newton_passes(dt);
+  // (a closing gap moves its neighbours: others may close then too)
+  if (steps.set.gaps_implicit)
+    for (int round = 0; round < MAX_GAP_ROUNDS && activate_gaps(dt); round++) newton_passes(dt);
+}
+
+void FixSinterOverdamped::young_add_normal(const Young &y, double amount)
+{
+  double **f = atom->f;
+  const auto &l = op.links()[y.k];
+  for (int d = 0; d < 3; d++) f[l.i][d] += amount * l.c.n[d];
+  if (l.jlocal)
+    for (int d = 0; d < 3; d++) f[l.j][d] -= amount * l.c.n[d];
+}
+
+double FixSinterOverdamped::young_hdot(const Young &y) const
+{
+  const auto &l = op.links()[y.k];
+  const double *vi = vsolved[l.i], *vj = vsolved[l.j];
+  const double *n = l.c.n;
+  return -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
+}
+
+double FixSinterOverdamped::young_correction(const Young &y, double dt, double hdot) const
+{
+  return (y.mean(y.h0 + dt * hdot) - y.clin) * hdot;
+}
+
+void FixSinterOverdamped::newton_passes(double dt)
+{
   const int maxnewton = 200;
   for (int it = 0;; it++) {
     const double rn = young_residual_norm();
@@ -191,23 +250,133 @@ void FixSinterOverdamped::implicit_young(double dt, bool again)
                  "lower young or the step (adaptive, dtmax)",
                  update->ntimestep, last_bnorm > 0.0 ? rn / last_bnorm : rn, tol, it);
     for (Young &y : youngs) {
-      y.cj = YoungLaw::cn(y.cmin, y.hm, y.kap, y.h0 + dt * y.hdot);
+      y.cj = y.slope(y.h0 + dt * y.hdot);
       op.set_normal_viscosity(y.k, y.cj);
     }
+    keep_pass_start();
     newton_pass = true;
     solve();
     newton_pass = false;
     last_newton++;
     total_newton++;
+    newton_step_length(dt);
     // f = r - J dV: back to the linear model, plus the corrections at the new velocities
     for (Young &y : youngs) {
-      const double hnew = hdot_of(y);
-      const double corr = corr_of(y, hnew);
-      add_normal(y, -(y.cj - y.clin) * (hnew - y.hdot) + corr - y.applied);
+      const double hnew = young_hdot(y);
+      const double corr = young_correction(y, dt, hnew);
+      young_add_normal(y, -(y.cj - y.clin) * (hnew - y.hdot) + corr - y.applied);
       y.applied = corr;
       y.hdot = hnew;
     }
   }
+}
+
+/* ----------------------------------------------------------------------
+   the line search of a Newton pass.  The balance is the gradient of a convex
+   function Psi of the velocities (the young contacts' c_n grows with h), so
+   along the pass's direction d = V - V_start its slope
+     phi'(a) = -F(a).d,  F(a) = (1 - a) R0 + a F1 + sum_k X_k(a) G_k
+   grows monotonically (R0, F1: the residual before and after the linear solve,
+   X_k: the young contact's change against the linear model, G_k its normal
+   on i and j).  A full step that passes the minimum (c_n ~ h^2 makes Newton
+   overshoot from below, far: a closing gap, a hinge) is cut back to where the
+   slope is again small and negative, so that Psi decreases at every pass and
+   the passes converge from any start.  Only sums over the young contacts and
+   one global sum per trial: no product with C.
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::keep_pass_start()
+{
+  const int nlocal = atom->nlocal;
+  pass_start.resize((size_t) 12 * nlocal);
+  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  for (int i = 0; i < nlocal; i++) {
+    double *s = &pass_start[(size_t) 12 * i];
+    for (int d = 0; d < 3; d++) {
+      s[d] = v[i][d];
+      s[3 + d] = omega[i][d];
+      s[6 + d] = f[i][d];
+      s[9 + d] = torque[i][d];
+    }
+  }
+}
+
+double FixSinterOverdamped::newton_step_length(double dt)
+{
+  const int nlocal = atom->nlocal;
+  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  // s0 = R0.d, s1 = F1.d over the owned atoms (velocities against forces, omega against torques)
+  double loc[2] = {0.0, 0.0}, glob[2];
+  for (int i = 0; i < nlocal; i++) {
+    const double *s = &pass_start[(size_t) 12 * i];
+    for (int d = 0; d < 3; d++) {
+      const double dv = v[i][d] - s[d], dw = omega[i][d] - s[3 + d];
+      loc[0] += s[6 + d] * dv + s[9 + d] * dw;
+      loc[1] += f[i][d] * dv + torque[i][d] * dw;
+    }
+  }
+  MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, world);
+  const double g0 = -glob[0];
+  // per young contact: the change delta of hdot along d, and the owned share w of G_k.d
+  std::vector<double> delta(youngs.size()), share(youngs.size());
+  for (size_t q = 0; q < youngs.size(); q++) {
+    const Young &y = youngs[q];
+    const auto &l = op.links()[y.k];
+    const double *vi = vsolved[l.i], *vj = vsolved[l.j], *n = l.c.n;
+    delta[q] = -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]) - y.hdot;
+    const double *si = &pass_start[(size_t) 12 * l.i];
+    double w = 0.0;
+    for (int d = 0; d < 3; d++) w += n[d] * (vi[d] - si[d]);
+    if (l.jlocal) {
+      const double *sj = &pass_start[(size_t) 12 * l.j];
+      for (int d = 0; d < 3; d++) w -= n[d] * (vj[d] - sj[d]);
+    }
+    share[q] = w;
+  }
+  auto slope = [&](double a) {
+    double sum = 0.0, global = 0.0;
+    for (size_t q = 0; q < youngs.size(); q++) {
+      const Young &y = youngs[q];
+      const double hd = y.hdot + a * delta[q];
+      const double corr = young_correction(y, dt, hd);
+      sum += (-a * (y.cj - y.clin) * delta[q] + corr - y.applied) * share[q];
+    }
+    MPI_Allreduce(&sum, &global, 1, MPI_DOUBLE, MPI_SUM, world);
+    return -(1.0 - a) * glob[0] - a * glob[1] - global;
+  };
+  // (not a descent direction: round-off at convergence, keep the pass)
+  if (!(g0 < 0.0)) return 1.0;
+  double hi = 1.0, ghi = slope(1.0);
+  if (ghi <= 1.0e-2 * std::fabs(g0)) return 1.0;
+  double lo = 0.0, glo = g0, a = 1.0;
+  for (int it = 0; it < 60; it++) {
+    // regula falsi on the monotone slope, kept off the ends of the bracket
+    const double w = hi - lo;
+    a = lo + w * std::min(0.99, std::max(0.01, glo / (glo - ghi)));
+    const double g = slope(a);
+    if (g <= 0.0 && g >= 0.5 * g0) break;
+    if (g < 0.0) {
+      lo = a;
+      glo = g;
+    } else {
+      hi = a;
+      ghi = g;
+    }
+    a = lo;    // (if the search ends here: the last point where Psi still decreases)
+  }
+  if (!(a > 0.0)) a = 0.5 * hi;
+  // V = V_start + a d, F = (1 - a) R0 + a F1 (the young contacts' terms follow in the caller)
+  for (int i = 0; i < nlocal; i++) {
+    const double *s = &pass_start[(size_t) 12 * i];
+    for (int d = 0; d < 3; d++) {
+      v[i][d] = s[d] + a * (v[i][d] - s[d]);
+      omega[i][d] = s[3 + d] + a * (omega[i][d] - s[3 + d]);
+      f[i][d] = (1.0 - a) * s[6 + d] + a * f[i][d];
+      torque[i][d] = (1.0 - a) * s[9 + d] + a * torque[i][d];
+    }
+  }
+  share_velocities();
+  return a;
 }
 
 /* the weighted norm of the residual f, torque / R_i over the live components (as the solve) */

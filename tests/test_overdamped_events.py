@@ -150,3 +150,12 @@ def test_fast_closing_gap_forms_its_contact(tend):
         "fix od all sinter/overdamped adaptive 0.1 tol 1e-9 young 0.5 gaps pass resume yes", tend
     )
     assert h_ref > 5e-4 and abs(h / h_ref - 1.0) < 0.05 and steps <= 20, (h, h_ref, steps)
+    # gaps implicit: the gap closes inside a step, its pull from the closing time on (measured:
+    # h 8.74e-4 and 2.078e-3 R, 1.6 % and 0.07 % off, in 4 and 12 steps: the first step lands
+    # on the gap, the next returns to the scale of the established neck A-D, and the new neck
+    # D-B's fast start falls inside it)
+    h, steps = fast_closing_overlap(
+        "fix od all sinter/overdamped adaptive 0.1 tol 1e-9 young 0.5 gaps implicit resume yes",
+        tend,
+    )
+    assert abs(h / h_ref - 1.0) < 0.03 and steps <= 15, (h, h_ref, steps)

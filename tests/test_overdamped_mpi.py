@@ -14,6 +14,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import pytest
 from odtools import INERTIA, atoms, box, cluster_momenta, contacts, fix_line, header, pair
 from pairtools import read_custom_dump, run_lmp
 from runtools import write_preset
@@ -175,11 +176,13 @@ def test_paper_layer_two_ranks_equal_one(tmp_path):
     assert d <= 1e-7 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
 
 
-def test_paper_layer_events_two_ranks_equal_one(tmp_path):
-    """The paper's layer with every growing contact implicit, gaps passing and resume (young
-    0.5 gaps pass resume yes, newton off; run.od_events = "implicit") to 5000 s: 2 ranks take
-    the same steps and end at the same positions as 1, to the solver's tolerance (tol 1e-8;
-    the young contacts across the subdomain boundary are corrected by both owners)."""
-    fix = fix_line(1e-8, 0.1, "young 0.5 gaps pass resume yes stoptime 5000")
-    _, d, disp = paper_layer_both(tmp_path, fix, 5000.0, "off", "e")
+@pytest.mark.parametrize("gaps", ["pass", "implicit"])
+def test_paper_layer_events_two_ranks_equal_one(tmp_path, gaps):
+    """The paper's layer with every growing contact implicit, gaps passing (or closing inside
+    the step: gaps implicit, run.od_events = "implicit") and resume (young 0.5, newton off) to
+    5000 s: 2 ranks take the same steps and end at the same positions as 1, to the solver's
+    tolerance (tol 1e-8; the young contacts and closing gaps across the subdomain boundary are
+    corrected by both owners, and a closing gap joins its clusters on both)."""
+    fix = fix_line(1e-8, 0.1, f"young 0.5 gaps {gaps} resume yes stoptime 5000")
+    _, d, disp = paper_layer_both(tmp_path, fix, 5000.0, "off", "e" + gaps)
     assert d <= 1e-6 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"

@@ -79,6 +79,66 @@ def test_young_free_pair_is_exact_at_any_step():
     assert np.abs(ref_out[-1, 1] / free_pair_overlap(ref_out[-1, 0], h0, R_BIG, 0.01) - 1) > 1e-4
 
 
+def wall_closing_run(fix: str, gap: float, speed: float, tend: float) -> np.ndarray:
+    """Disc 1 at rest, disc 2 a wall outside the fix group (fix nve, m = 1e30 kg) moving
+    towards it at ``speed`` from ``gap``: rows (time, overlap, step, gaps closed within the
+    step f_od[11]) after every step."""
+    R = R_BIG
+    x = np.array([[0.0, 0.0], [2 * R + gap, 0.0]])
+    fixes = (
+        "group disc id 1\ngroup wall id 2\nset atom 2 mass 1e30\n"
+        f"velocity wall set {-speed!r} 0 0\nfix od disc sinter/overdamped {fix}\nfix mv wall nve"
+    )
+    lmp = new_lammps()
+    lmp.commands_string(
+        setup_script(x, np.full(2, R), fixes, half=6 * R, newton="off")
+        + f"timestep 1e-1\nvariable h equal {2 * R!r}-(x[2]-x[1])\n"
+    )
+    out = []
+    while not out or out[-1][0] < tend:
+        lmp.command("run 1 pre no post no")
+        out.append(
+            (
+                lmp.get_thermo("time"),
+                lmp.extract_variable("h"),
+                lmp.get_thermo("step"),
+                fix_vector(lmp, "od", 10),
+            )
+        )
+    lmp.close()
+    return np.array(out)
+
+
+def test_gap_closing_inside_a_step_is_exact():
+    """'gaps implicit': a wall closes a gap on a disc at rest at tc = 1100 s, inside a step of
+    200 s (dtmax).  Before contact the disc does not move; from tc on the free new neck follows
+    Phi(h) = F_s (t - tc).  The gap becomes a young contact for the rest of its step, its
+    sintering force acting from tc: the overlap is that closed form at every step, the step
+    of the contact included (measured 1e-12); 'gaps pass' cuts the step at the contact and is
+    off by 3e-4, 'gaps land' by 0.9 at the first instants."""
+    speed = 2e-5 * R_BIG  # (R per 50 000 s)
+    gap = 1100.0 * speed
+    tc = gap / speed
+    base = "tol 1e-10 adaptive 0.3 growth 1.5 young 0.01 dtmax 200"
+    errors, steps = {}, {}
+    for gaps in ("implicit", "pass", "land"):
+        t, h, step, closed = wall_closing_run(f"{base} gaps {gaps}", gap, speed, 2000.0).T
+        before = t < tc
+        # (f_od[11] at the end of a step: the gaps the next step closes, solved with it; here
+        # one, at the last step before tc)
+        assert closed.sum() == (1 if gaps == "implicit" else 0)
+        assert gaps != "implicit" or closed[np.argmax(~before) - 1] == 1
+        assert (
+            before.sum() >= 4 and np.abs(h[before] + gap - speed * t[before]).max() < 1e-9 * R_BIG
+        )
+        ref = free_pair_overlap(t[~before] - tc, 0.0, R_BIG, 0.01)
+        errors[gaps] = np.abs(h[~before] / ref - 1.0).max()
+        steps[gaps] = step[-1]
+    assert errors["implicit"] < 1e-7 and errors["pass"] > 1e3 * errors["implicit"]
+    assert errors["land"] > 0.1
+    assert steps["implicit"] <= steps["pass"] <= steps["land"]
+
+
 def three_disc_final(fix: str, tend: float = 2000.0):
     R = R50
     lmp = new_lammps()
@@ -115,17 +175,20 @@ def test_young_contact_in_a_hinge(three_disc_reference):
     """Three discs, 1 and 3 closing a gap as 1-2 and 2-3 sinter, to 2000 s (the new neck 1-3
     then grows to ~1e-2 R): at the positions setting (adaptive 0.3, growth 1.5) young contacts
     take half the steps at the same error against a fine run (adaptive 0.02, hfloor 1e-6);
-    'gaps pass' fewer still, at a larger but bounded error (measured: 51, 27, 19 steps;
-    2.4e-4, 2.2e-4, 6.3e-4 R)."""
+    'gaps pass' fewer still, at a larger but bounded error; 'gaps implicit' (the gap closing
+    inside a step, its pull from the closing time on) as accurate as the fine steps (measured:
+    51, 27, 19, 27 steps; 2.4e-4, 2.2e-4, 6.3e-4, 1.5e-4 R)."""
     x_ref, h_ref, _ = three_disc_reference
     base = "fix od all sinter/overdamped adaptive 0.3 growth 1.5"
     x0, h0, n0 = three_disc_final(f"{base} tol 1e-12")
     x1, h1, n1 = three_disc_final(f"{base} tol 1e-9 young 9e-4")
     x2, h2, n2 = three_disc_final(f"{base} tol 1e-9 young 9e-4 gaps pass")
-    e0, e1, e2 = (np.abs(x - x_ref).max() / R50 for x in (x0, x1, x2))
-    assert h_ref > 0.005 * R50 and min(h0, h1, h2) > 0.005 * R50
+    x3, h3, n3 = three_disc_final(f"{base} tol 1e-9 young 9e-4 gaps implicit")
+    e0, e1, e2, e3 = (np.abs(x - x_ref).max() / R50 for x in (x0, x1, x2, x3))
+    assert h_ref > 0.005 * R50 and min(h0, h1, h2, h3) > 0.005 * R50
     assert e1 <= 1.2 * e0 and n1 <= 0.7 * n0
     assert e2 <= 1e-3 and n2 < n1
+    assert e3 <= e0 and n3 <= 0.6 * n0
 
 
 def test_young_errors():
@@ -134,7 +197,8 @@ def test_young_errors():
         ("young 1.5", "off", "young must be in [0, 1)"),
         ("gaps pass", "off", "'gaps pass' lets a gap"),
         ("young 1e-3", "on", "young needs 'newton off'"),
-        ("gaps sometimes", "off", "gaps must be land, floor or pass"),
+        ("gaps sometimes", "off", "gaps must be land, floor, pass or implicit"),
+        ("gaps implicit", "off", "'gaps implicit' lets a gap"),
     ]:
         lmp = new_lammps()
         with pytest.raises(Exception, match=re.escape(msg)):
@@ -143,3 +207,17 @@ def test_young_errors():
             )
             lmp.command("run 0")
         lmp.close()
+    # a gap closing inside a step resists with the law at a = amin R_p: amin 0 cannot
+    lmp = new_lammps()
+    with pytest.raises(Exception, match=re.escape("'gaps implicit' needs a minimum neck")):
+        lmp.commands_string(
+            setup_script(
+                x,
+                radii,
+                "fix od all sinter/overdamped young 0.5 gaps implicit amin 0",
+                amin=0.0,
+                newton="off",
+            )
+        )
+        lmp.command("run 0")
+    lmp.close()

@@ -1,0 +1,120 @@
+/* ----------------------------------------------------------------------
+   sinternet: fix sinter/overdamped, 'gaps implicit' (issue #11): a gap that
+   closes within a step becomes a young contact from its closing time on,
+   inside the step, instead of cutting the global step to land on it.
+   Member functions of FixSinterOverdamped; the Newton passes are in
+   young_contacts.cpp, the step control's side in step_control.cpp.  See
+   doc/fix_sinter_overdamped.md (gaps implicit).
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#include "fix_sinter_overdamped.h"
+
+#include "atom.h"
+#include "pair_sinter_coble.h"
+
+#include <cmath>
+
+using namespace LAMMPS_NS;
+
+/* ----------------------------------------------------------------------
+   after the passes have converged: a gap of the neighbor list that the
+   solved velocities close within the step, at tc = gap / closing rate (the
+   rate of the step without the contact: the best estimate of the approach
+   before it), becomes a young contact from tc on, inside the step.  It gets
+   a link of the operator (link_gap), its sintering force acts for the share
+   1 - tc / dt of the step (pull), and its mean c_n is that of the overlap
+   [0, h1] over the step (YoungContact::mean: no resistance before contact).
+   The clusters are relabelled with it (the momentum projection sees the two
+   sides as one).  Returns whether any gap closes (the passes then go on: a
+   closing gap moves its neighbours, and others may close too).
+------------------------------------------------------------------------- */
+
+bool FixSinterOverdamped::activate_gaps(double dt)
+{
+  link_closing_gaps(dt);
+  int mine = 0;
+  for (Young &y : youngs) {
+    if (y.g < 0 || y.pull > 0.0) continue;
+    if (!(y.hdot > 0.0) || !(-y.h0 < dt * y.hdot)) continue;
+    y.tc = -y.h0 / y.hdot;
+    y.pull = y.fs * (1.0 - y.tc / dt);
+    young_add_normal(y, -y.pull);
+    const double corr = young_correction(y, dt, y.hdot);
+    young_add_normal(y, corr - y.applied);
+    y.applied = corr;
+    op.set_normal_viscosity(y.k, y.slope(y.h0 + dt * y.hdot));
+    op.set_gap_closes(y.g, true);
+    mine++;
+  }
+  int count = 0;
+  MPI_Allreduce(&mine, &count, 1, MPI_INT, MPI_SUM, world);
+  if (count == 0) return false;
+  closing_gaps += count;
+  relabel_now();
+  return true;
+}
+
+/* ----------------------------------------------------------------------
+   back to inert gaps (a new round of passes at another step dt): the pulls
+   leave f; the caller recomputes the corrections
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::deactivate_gaps()
+{
+  if (closing_gaps == 0) return;
+  for (Young &y : youngs) {
+    if (y.g < 0 || !(y.pull > 0.0)) continue;
+    young_add_normal(y, y.pull);
+    y.pull = 0.0;
+    y.tc = -1.0;
+    op.set_normal_viscosity(y.k, 0.0);
+    op.set_gap_closes(y.g, false);
+  }
+  closing_gaps = 0;
+  relabel_now();
+}
+
+/* the clusters over the links as they are now, and again at the next step's first solve
+   (whose links are the pair's contacts only); the unknowns too (a disc whose only link is a
+   closing gap is one only while the gap closes: the residual norm of the passes counts it) */
+
+void FixSinterOverdamped::relabel_now()
+{
+  relabel = true;
+  label_clusters();
+  relabel = true;
+  assemble_preconditioner();
+}
+
+/* the gaps not linked yet that the solved velocities close within the step dt: links of the
+   operator, inert (c_n = c_t = 0: only their activation makes them act), and young entries */
+
+void FixSinterOverdamped::link_closing_gaps(double dt)
+{
+  const double *radius = atom->radius;
+  const int *type = atom->type;
+  const double amin = pair->neck_min();
+  const int ngaps = (int) op.gaps().size();
+  for (int g = 0; g < ngaps; g++) {
+    const ViscousOperator::Gap gap = op.gaps()[g];
+    if (gap.link >= 0) continue;
+    const double *vi = vsolved[gap.i], *vj = vsolved[gap.j], *n = gap.n;
+    const double closing =
+        -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
+    if (!(closing > 0.0) || !(gap.gap < closing * dt)) continue;
+    const double ri = radius[gap.i], rj = radius[gap.j];
+    const double r = ri + rj + gap.gap;
+    const double del[3] = {n[0] * r, n[1] * r, n[2] * r};
+    SinterLaw::Contact c;
+    SinterLaw::contact(pair->coeffs(type[gap.i], type[gap.j]), del, r, ri, rj, amin, c);
+    c.cn = 0.0;
+    c.ct = 0.0;    // (no neck, no tangential resistance within the closing step)
+    Young y = young_entry(op.link_gap(g, c));
+    y.c0 = 0.0;    // (the pair gave it no force)
+    y.hdot = closing;
+    youngs.push_back(y);
+  }
+}
