@@ -170,3 +170,17 @@ def test_perturbed_reference_is_the_noise_floor(tmp_path):
     assert e["median_dx_over_R"] <= e["p90_dx_over_R"] <= e["p99_dx_over_R"] <= e["max_dx_over_R"]
     assert e["discs_over_0.01R"] == 0
     assert "| reference_perturbed |" in (tmp_path / "p.md").read_text()
+
+
+def test_skin_reaches_the_input_and_must_be_positive(capsys):
+    """--skin S: the cases' neighbor skin is S R (in.sinter's 0.25; the default 0.1), and a
+    skin that is not positive is a one-line error."""
+    bench = load()
+    for skin in (0.1, 0.25):
+        text = bench.case_script(bench.CASES["implicit"], 1e3, skin)
+        assert f"neighbor {skin * bench.R!r} bin" in text
+        assert "gaps implicit" in text
+    with pytest.raises(SystemExit) as exc:
+        bench.main(["--skin", "0"])
+    assert exc.value.code != 0
+    assert "--skin 0.0: the neighbor skin must be > 0" in capsys.readouterr().err

@@ -169,13 +169,13 @@ def test_resume_extends_to_the_same_end(serial, reference, data, tmp_path):
 
 
 def test_events_implicit_takes_fewer_steps_at_the_same_accuracy(serial, reference, data, tmp_path):
-    """run.od_events = "implicit" (young 0.5 gaps pass resume yes): new necks solved inside the
-    step, closing gaps passing into contact, in far fewer steps (measured 10 against 152 to 5000 s) but,
-    with first-order steps of up to a frame interval, less accurately on this loose 50-disc
-    cluster: 3.1 % of the RMS displacement and 2.8e-3 R max against the converged run (the
-    default: 0.32 %, 3.2e-4 R; on random layers of 500-2000 discs at area fraction 0.8 the
-    setting is 0.16-0.45 %, bench_scaling).  lmp with an unknown od_events stops at the fix,
-    naming it."""
+    """run.od_events = "implicit" (young 0.5 gaps implicit resume yes): new necks and gaps
+    closing within a step solved inside it, in fewer steps (measured 54 against 152 to 5000 s)
+    and on this loose 50-disc cluster as accurately as the default: 0.17 % of the RMS
+    displacement and 1.4e-4 R max against the converged run (the default: 0.32 %, 3.2e-4 R;
+    with gaps pass instead, 10 steps but 3.1 %, 2.8e-3 R; on random layers of 500-2000 discs
+    at area fraction 0.8 the setting is 0.1-0.8 %, bench_scaling).  lmp with an unknown
+    od_events stops at the fix, naming it."""
     cfg = od_config(tmp_path / "od.toml", data, od_events="implicit")
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet")
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
@@ -187,8 +187,8 @@ def test_events_implicit_takes_fewer_steps_at_the_same_accuracy(serial, referenc
     disp = np.sqrt(np.mean(np.sum((reference - x0) ** 2, axis=1)))
     rms = lambda run: np.sqrt(np.mean(np.sum((last_positions(run) - reference) ** 2, axis=1)))
     assert rms(serial) / disp < 0.005 and e_default < 5e-4
-    assert rms(tmp_path / "run") / disp < 0.05 and e_events < 5e-3
-    assert s["steps"] < 0.1 * base["steps"]
+    assert rms(tmp_path / "run") / disp < 0.005 and e_events < 5e-4
+    assert s["steps"] < 0.5 * base["steps"]
     proc = lmp_in_sinter(
         {
             "data": data,

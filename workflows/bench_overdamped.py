@@ -103,10 +103,10 @@ def write_data(path: Path, x: np.ndarray, radii: np.ndarray) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def script(integrator: str, tend: float) -> str:
+def script(integrator: str, tend: float, skin: float = 0.1) -> str:
     """The input of one case.  ``integrator``: "explicit" (or "explicit mass M dt D") or the
     keywords of fix sinter/overdamped; either may end with "newton on" (default: newton off, as
-    in.sinter)."""
+    in.sinter).  ``skin``: the neighbor skin in R (in.sinter's default is 0.25)."""
     from sinternet.physics import COPPER
 
     newton = "off"
@@ -135,7 +135,7 @@ def script(integrator: str, tend: float) -> str:
         "boundary f f p\n"
         "read_data layer.data\n"
         f"pair_style sinter/coble amin 0.01\npair_coeff * * {COPPER.pair_coeff_args()}\n"
-        f"neighbor {0.1 * R!r} bin\nneigh_modify delay 0 every 1 check yes\n"
+        f"neighbor {skin * R!r} bin\nneigh_modify delay 0 every 1 check yes\n"
         f"{integ}fix e2d all enforce2d\n{thermo}thermo 1000000\n"
         "compute ids all property/local patom1 patom2\ncompute pc all pair/local p1\n"
         f"{run}{final}"

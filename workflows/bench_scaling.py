@@ -11,9 +11,10 @@ sinter/coble amin 0.01, newton off), run to each end time of ``--tends``:
   (bench_overdamped's; tol 1e-3 with growth 1.5 was 1.4 % RMS off on the amorphous layer);
 * ``driver_young``, ``positions_young``: the same with ``young 9e-4 gaps pass`` (new necks
   implicit per contact, gaps closing inside a step: the events no longer set the global step);
-* ``events``: the driver's setting with ``young 0.5 gaps pass resume yes`` (run.od_events
-  = "implicit": new necks and closing gaps solved inside the step, the step after a cut
-  resumes);
+* ``events``: the driver's setting with ``young 0.5 gaps pass resume yes`` (new necks solved
+  inside the step, gaps passing into contact, the step after a cut resumes);
+* ``implicit``: the same with ``gaps implicit`` (run.od_events = "implicit"): a gap that closes
+  within a step is solved inside it, its sintering force acting from its closing time on;
 * ``explicit``: fix nve/sphere at dt = 0.5 s with m = 1e10 kg per particle (stable);
 * ``reference``: overdamped tol 1e-7, adaptive 0.03 (AB2), the converged reference of the same
   layer (the error of the settings above is mostly their tolerance's: bench_overdamped's tol
@@ -37,7 +38,7 @@ Usage::
 
     python workflows/bench_scaling.py [--fast] [--sizes N ...] [--tends T ...] [--ranks P ...]
         [--cases driver,positions,explicit,reference] [--extra NAME=KEYWORDS] [--append]
-        [--reference-max-n N] [--reference-case NAME] [--output PATH]
+        [--reference-max-n N] [--reference-case NAME] [--skin S] [--output PATH]
 
 ``--fast`` (the test suite): 150 and 400 discs to 1e3 s on 1 rank.
 """
@@ -74,6 +75,9 @@ CASES = {
     # contact events inside the step (run.od_events = "implicit"): every growing contact
     # implicit, gaps passing into contact, and the step after a cut resumes
     "events": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 0.5 gaps pass resume yes" + MAXITER,
+    # ... and closing gaps solved inside the step from their closing time on (gaps implicit):
+    # run.od_events = "implicit" since issue #11's last round
+    "implicit": "tol 1e-4 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes" + MAXITER,
     "explicit": EXPLICIT,
     "reference": "tol 1e-7 adaptive 0.03 hfloor 3e-4" + MAXITER,
     "reference_check": "tol 1e-7 adaptive 0.06 hfloor 3e-4" + MAXITER,
@@ -103,10 +107,10 @@ def packing(n: int, seed: int = 1, cache: Path = CACHE) -> tuple[np.ndarray, np.
     return np.asarray(p.positions, dtype=float)[:, :2], np.asarray(p.radii, dtype=float)
 
 
-def case_script(integrator: str, tend: float) -> str:
-    """bench_overdamped's input, with the overdamped runs' thermo every step (dt, the step's
-    limit f_ID[7] and the cumulative CG iterations f_ID[5])."""
-    text = script(integrator, tend)
+def case_script(integrator: str, tend: float, skin: float = 0.1) -> str:
+    """bench_overdamped's input (neighbor skin ``skin`` R), with the overdamped runs' thermo
+    every step (dt, the step's limit f_ID[7] and the cumulative CG iterations f_ID[5])."""
+    text = script(integrator, tend, skin)
     if integrator.startswith("explicit"):
         return text
     old = "thermo_style custom step time dt f_integ[1] f_integ[2] f_integ[5]\nthermo 1000000\n"
@@ -135,9 +139,11 @@ def parse_steps(log: str) -> np.ndarray:
     return np.array(rows).reshape(-1, 5)
 
 
-def run_case(work: Path, name: str, integrator: str, tend: float, ranks: int) -> dict:
+def run_case(
+    work: Path, name: str, integrator: str, tend: float, ranks: int, skin: float = 0.1
+) -> dict:
     """One fresh LAMMPS process on ``work/layer.data``; its counts, timings and final state."""
-    d, log, out = launch(work, name, integrator, case_script(integrator, tend), ranks)
+    d, log, out = launch(work, name, integrator, case_script(integrator, tend, skin), ranks)
     if not integrator.startswith("explicit"):
         rows = parse_steps(log)
         # the limit of each step taken: row k (k >= 1) is the state after step k, its dt the
@@ -164,6 +170,7 @@ def bench_size(
     failed: list | None = None,
     keep: Path | None = None,
     perturb: float = 0.0,
+    skin: float = 0.1,
 ) -> list[dict]:
     """Every case of one layer size at every end time and rank count.  A case that LAMMPS stops
     (e.g. a CG that does not converge) goes to ``failed`` with its error line, and the others
@@ -173,7 +180,7 @@ def bench_size(
 
     def attempt(sub: Path, name: str, integ: str, tend: float, ranks: int, case: str):
         try:
-            r = run_case(sub, name, integ, tend, ranks)
+            r = run_case(sub, name, integ, tend, ranks, skin)
             if keep is not None:  # the final positions, to compare runs of different processes
                 keep.mkdir(parents=True, exist_ok=True)
                 np.save(keep / f"n{n}_t{tend:g}_p{ranks}_{case}.npy", r["_xy"])
@@ -433,12 +440,21 @@ def main(argv=None) -> dict:
         "reference_perturbed is the comparison's noise floor (e.g. 1e-9)",
     )
     ap.add_argument(
+        "--skin",
+        type=float,
+        default=0.1,
+        metavar="S",
+        help="the neighbor skin in R (default 0.1; in.sinter's is 0.25)",
+    )
+    ap.add_argument(
         "--keep-positions",
         type=Path,
         metavar="DIR",
         help="save every case's final positions as DIR/n{N}_t{T}_p{P}_{case}.npy",
     )
     args = ap.parse_args(argv)
+    if not args.skin > 0.0:
+        ap.error(f"--skin {args.skin}: the neighbor skin must be > 0 (in R)")
     if args.fast:
         args.sizes, args.tends, args.ranks = [150, 400], [1e3], [1]
     known = dict(CASES)
@@ -477,6 +493,7 @@ def main(argv=None) -> dict:
                 failed,
                 args.keep_positions,
                 args.perturb,
+                args.skin,
             )
     key = lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])
     if args.append and args.output.exists():
@@ -487,6 +504,7 @@ def main(argv=None) -> dict:
         "area_fraction": AREA_FRACTION,
         "seed": args.seed,
         "radius_m": R,
+        "skin_over_R": args.skin,
         "cases": known,
         "reference_case": args.reference_case,
         "rows": sorted(rows, key=key),

@@ -145,11 +145,11 @@ class RunConfig:
     od_events : {"step", "implicit"}
         Overdamped integrator: how contact events set the step.  "step": every growing new
         neck and closing gap anywhere limits the global step (the fix's defaults).
-        "implicit": every growing contact is solved implicitly in the step, closing gaps pass
-        into contact and the step after a cut resumes (``young 0.5 gaps pass resume yes``): on
-        random layers the steps grow far less with the number of discs (12 / 22 / 87 steps to
-        1e4 s at 500 / 2000 / 8000 discs against 131 / 1196 / 7887) at 0.2-0.5 % RMS error
-        (3 % on a loose 50-disc cluster); needs ``newton off`` (in.sinter's).
+        "implicit": every growing contact is solved implicitly in the step, and a gap that
+        closes within a step inside it, from its closing time on (``young 0.5 gaps implicit
+        resume yes``): on random layers the steps no longer grow with the number of discs (23
+        / 23 / 23 / 25 steps to 1e4 s at 500 / 2000 / 8000 / 32000 discs, against 131 / 1196 /
+        7887 for "step") at 0.1-0.8 % RMS error; needs ``newton off`` (in.sinter's).
     skin : float
         Neighbor skin in m (0 = a quarter of the radius of particle 1).
     """
