@@ -147,7 +147,7 @@ void FixSinterOverdamped::init()
 void FixSinterOverdamped::setup(int /*vflag*/)
 {
   insetup = true;
-  steps.first = steps.set.gaps_implicit && dtprev == 0.0;
+  steps.first = adaptive && steps.set.gaps_implicit && dtprev == 0.0;
   young_dt = steps.set.young > 0.0 ? young_step_guess() : update->dt;
   solve();
   if (steps.set.young > 0.0)

@@ -181,6 +181,9 @@ void FixSinterOverdamped::step_and_young(double guess)
     dt = next;
   }
   if (adaptive && !implicit) dt = steps.choose(op, vsolved, old, !insetup || dtprev > 0.0);
+  // a fixed step: the parts the young contacts do not make implicit (shrinking overlaps, gaps
+  // that do not close inside it, the skin) must be accurate at it, or the run stops
+  if (!adaptive) steps.check_fixed(op, vsolved, dt, order);
   if (steps.set.resume && uncut > dt) steps.resume_pending = uncut / steps.set.growth;
   // the links as the pair has them again; the young atoms move by Euler
   for (const Young &y : youngs) {

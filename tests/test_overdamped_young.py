@@ -221,3 +221,25 @@ def test_young_errors():
         )
         lmp.command("run 0")
     lmp.close()
+
+
+def test_fixed_step_with_young_contacts_is_checked():
+    """adaptive 0 with young contacts: what the young contacts do not make implicit is checked
+    at the fixed step.  The three-disc hinge at 400 s: with gaps land the gap 1-3 would close
+    into a large overlap within a step, an error naming 'adaptive' (before, the run went on
+    silently); with gaps implicit the gap closes inside the step and its neck forms."""
+    R = R50
+    script = lambda fix: (
+        setup_script(three_discs_closing(R), np.full(3, R), fix, half=1e-3, newton="off")
+        + (f"timestep 400\nvariable h13 equal {2 * R!r}-sqrt((x[1]-x[3])^2+(y[1]-y[3])^2)\n")
+    )
+    lmp = new_lammps()
+    with pytest.raises(Exception, match=r"gap between atoms 1 and 3 .* use the keyword 'adaptive'"):
+        lmp.commands_string(script("fix od all sinter/overdamped adaptive 0 young 0.5"))
+        lmp.command("run 10")
+    lmp.close()
+    lmp = new_lammps()
+    lmp.commands_string(script("fix od all sinter/overdamped adaptive 0 young 0.5 gaps implicit"))
+    lmp.command("run 10")
+    assert lmp.extract_variable("h13") > 1e-3 * R
+    lmp.close()
