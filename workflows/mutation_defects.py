@@ -1,0 +1,262 @@
+"""The defects of the mutation check (workflows/mutation_check.py): one deliberate defect per
+entry, a textual replacement in one file, with the tests that should catch it."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+LAW = "lammps_plugin/sinter_law.h"
+FIX = "lammps_plugin/fix_sinter_overdamped.cpp"
+UNKNOWNS = "lammps_plugin/unknowns.cpp"
+POLY = "python/sinternet/network/polygons.py"
+ANALYZE = "python/sinternet/analyze.py"
+STEP = "lammps_plugin/step_control.cpp"
+RERUNS = "python/sinternet/refine/reruns.py"
+YOUNG = "lammps_plugin/young_contacts.cpp"
+GAPS = "lammps_plugin/closing_gaps.cpp"
+EV = "tests/test_overdamped_events.py"
+
+# test groups (pytest node ids, relative to the repository); the targeted runs keep MPI tests
+# few (2 ranks on a shared, oversubscribed machine are slow); '--tests all' runs everything
+OD = "tests/test_overdamped.py"
+PS = "tests/test_pair_style.py"
+T_CLOSED = [
+    f"{OD}::test_two_particles_closed_form",
+    f"{PS}::test_two_particles_follow_closed_form",
+    "tests/test_overdamped_3d.py",
+]
+T_DIRECT = [
+    f"{OD}::test_cg_equals_direct_sparse_solve",
+    "tests/test_overdamped_groups.py",
+    "tests/test_overdamped_3d.py",
+]
+T_GHOST = [
+    "tests/test_overdamped_periodic.py",
+    "tests/test_overdamped_mpi.py::test_structures_split_over_two_ranks",
+]
+T_POLY = [
+    "tests/test_network_polygons.py",
+    "tests/test_analyze.py::test_square_patch_series",
+    "tests/test_analyze.py::test_hexagon_new_contacts_ring_and_split",
+]
+
+
+@dataclass
+class Defect:
+    """One deliberate defect: in ``path`` replace ``old`` (exact text, or a regular expression
+    if ``regex``) by ``new``; ``tests`` are the pytest node ids that should catch it."""
+
+    name: str
+    what: str
+    path: str
+    old: str
+    new: str
+    tests: list[str] = field(default_factory=list)
+    regex: bool = False
+
+    def hits(self, text: str) -> int:
+        """How often the target occurs in ``text``."""
+        return len(re.findall(self.old, text, flags=re.M)) if self.regex else text.count(self.old)
+
+    def apply(self, text: str) -> str:
+        """The text with the defect; SystemExit unless the target occurs exactly once."""
+        hits = self.hits(text)
+        if hits != 1:
+            raise SystemExit(
+                f"mutation_check: error: defect '{self.name}': its target occurs "
+                f"{hits} times in {self.path} (expected exactly once); re-target "
+                f"its snippet in workflows/mutation_defects.py"
+            )
+        if self.regex:
+            return re.sub(self.old, self.new, text, count=1, flags=re.M)
+        return text.replace(self.old, self.new, 1)
+
+
+DEFECTS = [
+    Defect(
+        "ts_sign",
+        "sign of T_s reversed (the law: pair style, 3D operator)",
+        LAW,
+        "Ts[0] = -c.ct * udot[0];\n  Ts[1] = -c.ct * udot[1];\n  Ts[2] = -c.ct * udot[2];",
+        "Ts[0] = c.ct * udot[0];\n  Ts[1] = c.ct * udot[1];\n  Ts[2] = c.ct * udot[2];",
+        [
+            f"{PS}::test_tangential_force_by_hand",
+            f"{PS}::test_forces_match_independent_sum_over_contacts",
+        ]
+        + T_DIRECT,
+    ),
+    Defect(
+        "ts_sign_2d",
+        "sign of T_s reversed in the fix's 2D operator",
+        LAW,
+        "const double ft = q.c[1] * gt;",
+        "const double ft = -q.c[1] * gt;",
+        T_DIRECT,
+    ),
+    Defect(
+        "lever_arms_R",
+        "lever arms l_i, l_j set to R_i, R_j",
+        LAW,
+        "c.li = 0.5 * (r + (ri - rj) * (ri + rj) * rinv);\n  c.lj = r - c.li;",
+        "c.li = ri;\n  c.lj = rj;",
+        [f"{PS}::test_forces_obey_newton_and_conserve_angular_momentum"] + T_DIRECT,
+    ),
+    Defect(
+        "cn_a2", "a^4 -> a^2 in c_n", LAW, "c.cn = k.kn * a2 * a2;", "c.cn = k.kn * a2;", T_CLOSED
+    ),
+    Defect(
+        "fs_one",
+        "9/8 -> 1 in F_s",
+        LAW,
+        "c.ks = 9.0 / 8.0 * PI * m.gamma;",
+        "c.ks = PI * m.gamma;",
+        T_CLOSED,
+    ),
+    Defect(
+        "amin_in_fs",
+        "amin used in the sintering force (F_s scaled by a / max(a, amin R_p))",
+        LAW,
+        "c.Fs = k.ks * c.Rp;",
+        "c.Fs = k.ks * c.Rp * std::sqrt(2.0 * c.h * c.Rp / a2);",
+        [f"{OD}::test_new_contact_regularisation_bias", "tests/test_overdamped_3d.py"],
+    ),
+    Defect(
+        "tol_ignored",
+        "the tol keyword ignored by the solve (its default 1e-6 used)",
+        FIX,
+        "                                    : tol * bnorm;\n"
+        "  const bool chronopoulos_gear = tol >= 1.0e-9;",
+        "                                    : 1.0e-6 * bnorm;\n"
+        "  const bool chronopoulos_gear = true;",
+        [T_DIRECT[0], f"{OD}::test_errors", "tests/test_overdamped_3d.py"],
+    ),
+    Defect(
+        "ab2_to_euler",
+        "AB2 -> explicit Euler",
+        FIX,
+        "if (ab2 && vprev[i][NPREV - 1] != 0.0) {",
+        "if (false && ab2 && vprev[i][NPREV - 1] != 0.0) {",
+        [f"{OD}::test_two_particles_closed_form", "tests/test_overdamped_3d.py"],
+    ),
+    Defect(
+        "mechanisms_off",
+        "mass-orthogonal treatment of mechanisms off (globalmass acts as jacobi)",
+        UNKNOWNS,
+        "diag[i][d] = 1.0 / mi[d / 3];",
+        "diag[i][d] = 1.0 / diag[i][d];",
+        [
+            f"{OD}::test_hinge_takes_the_explicit_limit",
+            "tests/test_overdamped_3d.py",
+            "tests/test_overdamped_groups.py",
+        ],
+    ),
+    Defect(
+        "ghost_forward_dropped",
+        "forward comm of the CG vector to ghosts dropped (apply)",
+        FIX,
+        "comm_vec = in;\n  comm->forward_comm(this, ndof);",
+        "comm_vec = in;",
+        T_GHOST,
+    ),
+    Defect(
+        "ghost_reverse_dropped",
+        "reverse comm of ghost contributions dropped (apply)",
+        FIX,
+        "comm_vec = out;\n    comm->reverse_comm(this, ndof);",
+        "comm_vec = out;",
+        T_GHOST,
+    ),
+    Defect(
+        "label_reverse_dropped",
+        "reverse comm of the cluster labels dropped",
+        FIX,
+        "if (reverse)\n        comm->reverse_comm(this, 1);\n      else\n"
+        "        comm->forward_comm(this, 1);",
+        "if (!reverse) comm->forward_comm(this, 1);",
+        [T_GHOST[1]],
+    ),
+    Defect(
+        "polygon_orientation",
+        "face walk orientation reversed (the next half-edge "
+        "counter-clockwise instead of clockwise)",
+        POLY,
+        "nxt = order[first[v] + (local - 1) % np.maximum(deg[v], 1)]",
+        "nxt = order[first[v] + (local + 1) % np.maximum(deg[v], 1)]",
+        T_POLY,
+    ),
+    Defect(
+        "lens_dropped",
+        "lens term dropped from the pore area",
+        POLY,
+        "half_lens = 0.5 * lens_area(dist, radius[o], radius[d])",
+        "half_lens = 0.0 * lens_area(dist, radius[o], radius[d])",
+        T_POLY,
+    ),
+    Defect(
+        "high_threshold_prev_frame",
+        "high-force threshold off by one frame (the previous analysed frame's mean |N_s|)",
+        ANALYZE,
+        "    high = high_force_mask(N_s, state.high_factor)\n",
+        "    high = (absN > state.high_factor * getattr(state, '_prev_mean', mean)\n"
+        "            * (1 + 1e-9)) if m else np.zeros(0, dtype=bool)\n"
+        "    state._prev_mean = mean\n",
+        [
+            "tests/test_analyze.py::test_hexagon_new_contacts_ring_and_split",
+            "tests/test_analyze.py::test_high_factor_changes_high_contacts",
+            "tests/test_network_events.py",
+            "tests/test_analyze_high_force.py",
+        ],
+    ),
+    Defect(
+        "resume_ignored",
+        "resume yes ignored (the step after a cut grows from the cut step)",
+        STEP,
+        "set.resume && limit_growth ? std::max(old, resume_base) : old;",
+        "set.resume && limit_growth ? old : old;",
+        [f"{EV}::test_resume_returns_to_the_step_before_a_landing"],
+    ),
+    Defect(
+        "young_one_pass",
+        "the young contacts' Newton passes stop after one (inexact) pass, converged or not",
+        YOUNG,
+        "if (rn <= tol * last_bnorm) break;",
+        "if (rn <= tol * last_bnorm || it >= 1) break;",
+        [
+            "tests/test_overdamped_young.py::test_young_free_pair_is_exact_at_any_step",
+            "tests/test_overdamped_young.py::test_young_contact_in_a_hinge",
+            f"{EV}::test_fast_closing_gap_forms_its_contact",
+        ],
+    ),
+    Defect(
+        "gap_pull_whole_step",
+        "gaps implicit: a gap closing inside a step pulls from the step's start, not from tc",
+        GAPS,
+        "y.pull = y.fs * (1.0 - y.tc / dt);",
+        "y.pull = y.fs;",
+        [
+            "tests/test_overdamped_young.py::test_gap_closing_inside_a_step_is_exact",
+            f"{EV}::test_fast_closing_gap_forms_its_contact",
+        ],
+    ),
+    Defect(
+        "newton_line_search_dropped",
+        "the young contacts' Newton passes take every full step (no line search)",
+        YOUNG,
+        "  if (!(g0 < 0.0)) return 1.0;",
+        "  return 1.0;",
+        [
+            "tests/test_overdamped_young.py::test_young_contact_in_a_hinge",
+            "tests/test_overdamped_young.py::test_gap_closing_inside_a_step_is_exact",
+            f"{EV}::test_fast_closing_gap_forms_its_contact",
+        ],
+    ),
+    Defect(
+        "refine_landing_dropped",
+        "refine: an adaptive re-run does not land on its dense frames",
+        RERUNS,
+        '        v["frames"] = _landing_frames(sched.points, float(window_times[1]))\n',
+        "",
+        ["tests/test_refine.py::test_overdamped_window_frames_by_time"],
+    ),
+]
