@@ -577,5 +577,6 @@ double *FixSinterOverdamped::comm_base()
 double FixSinterOverdamped::memory_usage()
 {
   return (double) nmax * (2 * NVEC + 1) * sizeof(double) +
-      (double) atom->nmax * NPREV * sizeof(double) + unknowns.memory_usage() + op.memory_usage();
+      (double) atom->nmax * NPREV * sizeof(double) + unknowns.memory_usage() + op.memory_usage() +
+      (double) youngs.capacity() * sizeof(Young) + (double) pass_start.capacity() * sizeof(double);
 }
