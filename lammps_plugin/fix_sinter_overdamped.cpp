@@ -66,6 +66,10 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   steps.check(order);
 
   time_integrate = 1;
+  // the neighbor lists are rebuilt every step (after the move): the skin rule of the step
+  // control then has the whole half skin for the next step (step_control.cpp)
+  force_reneighbor = 1;
+  next_reneighbor = -1;
   scalar_flag = 1;
   vector_flag = 1;
   size_vector = 11;
@@ -158,6 +162,7 @@ void FixSinterOverdamped::setup(int /*vflag*/)
     steps.check_fixed(op, vsolved, update->dt, order);
   steps.first = false;
   insetup = false;
+  next_reneighbor = update->ntimestep + 1;
 }
 
 /* ----------------------------------------------------------------------
@@ -257,6 +262,7 @@ void FixSinterOverdamped::final_integrate()
     choose_dt();
   else
     steps.check_fixed(op, vsolved, update->dt, order);
+  next_reneighbor = update->ntimestep + 1;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -108,19 +108,32 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
       best_j = g.j;
     }
   }
-  // no particle moves more than a quarter of the skin per step: a pair outside the list
-  // (and so outside the gaps above) cannot reach contact within one step
-  double vmax2 = 0.0;
+  // the skin: a pair outside the neighbor list (and so outside the gaps above) must not
+  // reach contact within the step.  With the positions of the list's build (neigh_modify
+  // check yes) the rule is exact: no particle may be more than half the skin from where it
+  // was at the build by the end of the step (the fix rebuilds the lists every step, so that
+  // is the whole half skin); without them, at most skin_fraction of the skin per step
+  double **xhold = neighbor->dist_check ? neighbor->get_xhold() : nullptr;
+  double **x = atom->x;
+  double skin_dt = INF;
   int imax = -1;
   for (int i = 0; i < nlocal; i++) {
     const double v2 = vel[i][0] * vel[i][0] + vel[i][1] * vel[i][1] + vel[i][2] * vel[i][2];
-    if (v2 > vmax2) {
-      vmax2 = v2;
+    if (!(v2 > 0.0)) continue;
+    double room = lim.skin_fraction * neighbor->skin;
+    if (xhold) {
+      const double d[3] = {x[i][0] - xhold[i][0], x[i][1] - xhold[i][1], x[i][2] - xhold[i][2]};
+      room =
+          std::max(0.5 * neighbor->skin - std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]), 0.0);
+    }
+    const double dt_i = room / std::sqrt(v2);
+    if (dt_i < skin_dt) {
+      skin_dt = dt_i;
       imax = i;
     }
   }
-  if (vmax2 > 0.0) {
-    const double dt = lim.skin_fraction * neighbor->skin / std::sqrt(vmax2);
+  if (imax >= 0) {
+    const double dt = skin_dt;
     if (dt < best) {
       best = dt;
       best_rule = SKIN;
