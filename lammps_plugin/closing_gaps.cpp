@@ -41,9 +41,8 @@ bool FixSinterOverdamped::activate_gaps(double dt)
     if (!(y.hdot > 0.0) || !(-y.h0 < dt * y.hdot)) continue;
     y.tc = -y.h0 / y.hdot;
     y.pull = y.fs * (1.0 - y.tc / dt);
-    young_add_normal(y, -y.pull);
     const double corr = young_correction(y, dt, y.hdot);
-    young_add_normal(y, corr - y.applied);
+    young_add_normal(y, corr - y.applied - y.pull);
     y.applied = corr;
     op.set_normal_viscosity(y.k, y.slope(y.h0 + dt * y.hdot));
     op.set_gap_closes(y.g, true);
@@ -101,9 +100,8 @@ void FixSinterOverdamped::link_closing_gaps(double dt)
   for (int g = 0; g < ngaps; g++) {
     const ViscousOperator::Gap gap = op.gaps()[g];
     if (gap.link >= 0) continue;
-    const double *vi = vsolved[gap.i], *vj = vsolved[gap.j], *n = gap.n;
-    const double closing =
-        -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
+    const double *n = gap.n;
+    const double closing = SinterLaw::closing_rate(vsolved[gap.i], vsolved[gap.j], n);
     if (!(closing > 0.0) || !(gap.gap < closing * dt)) continue;
     const double ri = radius[gap.i], rj = radius[gap.j];
     const double r = ri + rj + gap.gap;

@@ -136,6 +136,13 @@ inline void relative_velocity(const Contact &c, const double vi[3], const double
   udot[2] = vr[2] - vn * n[2] - sxn[2];
 }
 
+/* The closing rate hdot = -(v_i - v_j).n of a pair (a contact or a gap) along its normal n,
+   j -> i: the normal part of relative_velocity without the tangential one. */
+inline double closing_rate(const double vi[3], const double vj[3], const double n[3])
+{
+  return -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
+}
+
 /* Forces of Eq. (1a,b) on particle i (j receives the opposite force) and the
    torques on i and j.  Returns N_s (signed, > 0 repulsive). */
 inline double forces(const Contact &c, double hdot, const double udot[3], double fi[3],

@@ -67,9 +67,7 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
   double best = INF, best_h = 0.0;
   int best_rule = GROWTH_OR_BOUND, best_i = -1, best_j = -1;
   for (const auto &l : op.links()) {
-    const double *vi = vel[l.i], *vj = vel[l.j];
-    const double *n = l.c.n;
-    const double hdot = -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
+    const double hdot = SinterLaw::closing_rate(vel[l.i], vel[l.j], l.c.n);
     // a young contact (growing, below young R_p) is implicit: it does not limit the step (a
     // gap closing within the step is limited below, as a gap), but for the very first step
     // with gaps implicit, when those above hfloor R_p set its scale (first)
@@ -88,9 +86,7 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
   }
   for (const auto &g : op.gaps()) {
     if (gaps_free) break;
-    const double *vi = vel[g.i], *vj = vel[g.j];
-    const double closing =
-        -((vi[0] - vj[0]) * g.n[0] + (vi[1] - vj[1]) * g.n[1] + (vi[2] - vj[2]) * g.n[2]);
+    const double closing = SinterLaw::closing_rate(vel[g.i], vel[g.j], g.n);
     if (closing <= 0.0) continue;
     // land: the step may carry the gap to contact and a small overlap, no further (pass:
     // to the overlap of pass_overlap); floor: the gap shrinks by at most A max(gap,

@@ -126,8 +126,7 @@ void FixSinterOverdamped::prepare_young(double dt)
     if (!(l.c.h < steps.set.young * l.c.Rp)) continue;
     Young y = young_entry(k);
     const double *n = l.c.n;
-    const double hdot0 = -((v[l.i][0] - v[l.j][0]) * n[0] + (v[l.i][1] - v[l.j][1]) * n[1] +
-                           (v[l.i][2] - v[l.j][2]) * n[2]);
+    const double hdot0 = SinterLaw::closing_rate(v[l.i], v[l.j], n);
     const double hfree = YoungLaw::phi_inv(y.cmin, y.hm, y.kap,
                                            YoungLaw::phi(y.cmin, y.hm, y.kap, y.h0) + y.fs * dt);
     y.clin = YoungLaw::cn(y.cmin, y.hm, y.kap, hfree);
@@ -229,9 +228,7 @@ void FixSinterOverdamped::young_add_normal(const Young &y, double amount)
 double FixSinterOverdamped::young_hdot(const Young &y) const
 {
   const auto &l = op.links()[y.k];
-  const double *vi = vsolved[l.i], *vj = vsolved[l.j];
-  const double *n = l.c.n;
-  return -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]);
+  return SinterLaw::closing_rate(vsolved[l.i], vsolved[l.j], l.c.n);
 }
 
 double FixSinterOverdamped::young_correction(const Young &y, double dt, double hdot) const
@@ -326,7 +323,7 @@ double FixSinterOverdamped::newton_step_length(double dt)
     const Young &y = youngs[q];
     const auto &l = op.links()[y.k];
     const double *vi = vsolved[l.i], *vj = vsolved[l.j], *n = l.c.n;
-    delta[q] = -((vi[0] - vj[0]) * n[0] + (vi[1] - vj[1]) * n[1] + (vi[2] - vj[2]) * n[2]) - y.hdot;
+    delta[q] = young_hdot(y) - y.hdot;
     const double *si = &pass_start[(size_t) 12 * l.i];
     double w = 0.0;
     for (int d = 0; d < 3; d++) w += n[d] * (vi[d] - si[d]);
@@ -351,23 +348,24 @@ double FixSinterOverdamped::newton_step_length(double dt)
   if (!(g0 < 0.0)) return 1.0;
   double hi = 1.0, ghi = slope(1.0);
   if (ghi <= 1.0e-2 * std::fabs(g0)) return 1.0;
-  double lo = 0.0, glo = g0, a = 1.0;
-  for (int it = 0; it < 60; it++) {
-    // regula falsi on the monotone slope, kept off the ends of the bracket
-    const double w = hi - lo;
-    a = lo + w * std::min(0.99, std::max(0.01, glo / (glo - ghi)));
-    const double g = slope(a);
-    if (g <= 0.0 && g >= 0.5 * g0) break;
-    if (g < 0.0) {
-      lo = a;
+  // regula falsi on the monotone slope, kept off the ends of the bracket, to a point where
+  // the slope is small and negative; if none is found, the last point where Psi still
+  // decreases (lo), or half the bracket if that is the start
+  double lo = 0.0, glo = g0, a = 0.0;
+  for (int it = 0; it < 60 && a == 0.0; it++) {
+    const double trial = lo + (hi - lo) * std::min(0.99, std::max(0.01, glo / (glo - ghi)));
+    const double g = slope(trial);
+    if (g <= 0.0 && g >= 0.5 * g0)
+      a = trial;
+    else if (g < 0.0) {
+      lo = trial;
       glo = g;
     } else {
-      hi = a;
+      hi = trial;
       ghi = g;
     }
-    a = lo;    // (if the search ends here: the last point where Psi still decreases)
   }
-  if (!(a > 0.0)) a = 0.5 * hi;
+  if (a == 0.0) a = lo > 0.0 ? lo : 0.5 * hi;
   // V = V_start + a d, F = (1 - a) R0 + a F1 (the young contacts' terms follow in the caller)
   for (int i = 0; i < nlocal; i++) {
     const double *s = &pass_start[(size_t) 12 * i];
