@@ -584,5 +584,6 @@ double FixSinterOverdamped::memory_usage()
 {
   return (double) nmax * (2 * NVEC + 1) * sizeof(double) +
       (double) atom->nmax * NPREV * sizeof(double) + unknowns.memory_usage() + op.memory_usage() +
-      (double) youngs.capacity() * sizeof(Young) + (double) pass_start.capacity() * sizeof(double);
+      (double) youngs.capacity() * sizeof(Young) + (double) pass_start.capacity() * sizeof(double) +
+      clusters.memory_usage();
 }

@@ -44,13 +44,18 @@ void FreeClusters::grow(int nmax)
 }
 
 /* ----------------------------------------------------------------------
-   label propagation over the contacts and across ranks
+   label propagation over the contacts and across ranks: per round, the
+   components of this rank's links (union-find over owned and ghost atoms,
+   one pass over the links) take the smallest label of their atoms; the
+   labels then go to the owners and back to the ghosts, until no owned
+   label changes anywhere
 ------------------------------------------------------------------------- */
 
 void FreeClusters::relabel(const std::vector<ViscousOperator::Link> &links, int groupbit,
                            int newton, const Exchange &exchange)
 {
   const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
   const int *mask = atom->mask;
   const tagint *tag = atom->tag;
   double *label = label_;
@@ -60,23 +65,7 @@ void FreeClusters::relabel(const std::vector<ViscousOperator::Link> &links, int 
   std::vector<double> old(nlocal);
   while (true) {
     for (int i = 0; i < nlocal; i++) old[i] = label[i];
-    bool changed = true;
-    while (changed) {
-      changed = false;
-      for (const auto &l : links) {
-        // (a link without viscosity couples nothing: a gap that does not close in the step)
-        if (l.c.cn == 0.0 && l.c.ct == 0.0) continue;
-        const double m = std::min(label[l.i], label[l.j]);
-        if (label[l.i] != m) {
-          label[l.i] = m;
-          changed = true;
-        }
-        if (label[l.j] != m) {
-          label[l.j] = m;
-          changed = true;
-        }
-      }
-    }
+    local_components(links, nall);
     if (newton) exchange(true);
     exchange(false);
     int local = 0, any;
@@ -86,6 +75,33 @@ void FreeClusters::relabel(const std::vector<ViscousOperator::Link> &links, int 
     if (!any) break;
   }
   index_clusters();
+}
+
+/* every atom (owned or ghost) of a component of the links takes the smallest label in it */
+
+void FreeClusters::local_components(const std::vector<ViscousOperator::Link> &links, int nall)
+{
+  double *label = label_;
+  root_.resize(nall);
+  for (int k = 0; k < nall; k++) root_[k] = k;
+  const auto find = [this](int k) {
+    while (root_[k] != k) {
+      root_[k] = root_[root_[k]];    // (path halving)
+      k = root_[k];
+    }
+    return k;
+  };
+  for (const auto &l : links) {
+    // (a link without viscosity couples nothing: a gap that does not close in the step)
+    if (l.c.cn == 0.0 && l.c.ct == 0.0) continue;
+    const int a = find(l.i), b = find(l.j);
+    if (a == b) continue;
+    // the root keeps the smaller label of the two
+    const double m = std::min(label[a], label[b]);
+    label[a] = label[b] = m;
+    root_[std::max(a, b)] = std::min(a, b);
+  }
+  for (int k = 0; k < nall; k++) label[k] = label[find(k)];
 }
 
 /* ----------------------------------------------------------------------

@@ -59,6 +59,12 @@ class FreeClusters : protected Pointers {
   Resultant largest_resultant(double *const *f) const;
 
   int count() const { return nclus; }
+  // the work arrays (the label array is the fix's to count: nmax entries)
+  double memory_usage() const
+  {
+    return (double) (cluster_of.capacity() + root_.capacity()) * sizeof(int) +
+        (double) (xunwrap.capacity() + sizes.capacity() + labels.capacity()) * sizeof(double);
+  }
   int nlabelled() const { return (int) cluster_of.size(); }
 
  private:
@@ -70,6 +76,9 @@ class FreeClusters : protected Pointers {
   std::vector<double> sizes;      // atoms per cluster
   std::vector<double> labels;     // the label of each cluster
 
+  std::vector<int> root_;         // union-find of the local components (owned + ghost atoms)
+
+  void local_components(const std::vector<ViscousOperator::Link> &links, int nall);
   void index_clusters();
   void rigid_motion(const std::vector<double> &tot, std::vector<double> &motion) const;
 };

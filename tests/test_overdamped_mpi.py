@@ -186,3 +186,55 @@ def test_paper_layer_events_two_ranks_equal_one(tmp_path, gaps):
     fix = fix_line(1e-8, 0.1, f"young 0.5 gaps {gaps} resume yes stoptime 5000")
     _, d, disp = paper_layer_both(tmp_path, fix, 5000.0, "off", "e" + gaps)
     assert d <= 1e-6 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
+
+
+def percolation_lattice(side: int = 40, keep: float = 0.45, seed: int = 3):
+    """A triangular lattice of touching discs (overlap 2e-3 R, no contact between next
+    neighbours) with each site kept at probability ``keep``, near the site-percolation threshold
+    1/2: clusters of every size, long branched ones crossing the subdomain boundary among them."""
+    rng = np.random.default_rng(seed)
+    d = 2 * R * (1 - 1e-3)
+    i, j = np.meshgrid(np.arange(side), np.arange(side), indexing="ij")
+    xy = np.column_stack([(i + 0.5 * (j % 2)).ravel() * d, j.ravel() * d * np.sqrt(3) / 2])
+    xy = xy[rng.random(len(xy)) < keep]
+    xy -= xy.mean(axis=0)
+    xy += rng.uniform(-1e-5 * R, 1e-5 * R, size=xy.shape)
+    return np.column_stack([xy, np.zeros(len(xy))]), np.full(len(xy), R)
+
+
+def components_of_two_or_more(x, radii) -> int:
+    """The independent answer: connected components of the overlap graph (scipy)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    pairs = contacts(x, radii)
+    n = len(radii)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    return int(np.sum(np.bincount(label) >= 2))
+
+
+@pytest.mark.parametrize("newton", ["on", "off"])
+def test_clusters_of_a_percolation_lattice(tmp_path, newton):
+    """The free clusters of a site-percolation lattice near its threshold (hundreds of clusters,
+    long branched ones across the subdomain boundary): 1 and 2 ranks count as many as the
+    connected components of >= 2 discs of the overlap graph."""
+    x, radii = percolation_lattice()
+    half = float(np.abs(x).max()) + 4 * R
+    expected = components_of_two_or_more(x, radii)
+    assert expected > 30
+    script = (
+        header(2, newton=newton)
+        + "processors * 1 1\n"
+        + box((-half, -half, -R), (half, half, R))
+        + atoms(x, radii, np.full(len(radii), MASS))
+        + pair(amin=0.01, skin=0.05 * R)
+        + fix_line(1e-8, 0.0)
+        + "\nfix e2d all enforce2d\ntimestep 0.01\nthermo 0\nrun 1\n"
+        + FINAL
+    )
+    for ranks in (1, 2):
+        d = tmp_path / f"lattice{ranks}"
+        d.mkdir()
+        run_lmp(script, d, np_ranks=ranks)
+        assert final_values((d / "log.lammps").read_text())[3] == expected, ranks
