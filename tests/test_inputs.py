@@ -208,3 +208,32 @@ def test_ovito_recipe(lmp_run):
     last = frames(lmp_run / "contacts.dump")[-1][1]
     assert bonds.count == len(last)
     assert np.allclose(np.sort(bonds["N_s"]), np.sort(last[:, 3]))
+
+
+@pytest.mark.parametrize(
+    "integrator,events,radii",
+    [("overdamped", "implicit", 1.0), ("overdamped", "step", 0.25), ("explicit", "implicit", 0.25)],
+)
+def test_default_skin(tmp_path, integrator, events, radii):
+    """skin 0: one radius of atom 1 for the overdamped integrator with od_events implicit (the
+    fix's skin rule then does not limit the steps of wide layers), a quarter radius otherwise;
+    an explicit skin is kept."""
+    data = write_preset("random50", tmp_path / "r.data")
+    radius = 40e-6  # the random50 preset's discs
+    for given, expected in (("0", radii * radius), ("3e-6", 3e-6)):
+        proc = lmp_in_sinter(
+            {
+                "data": data,
+                "integrator": integrator,
+                "od_events": events,
+                "skin": given,
+                "run": "no",
+                "out": tmp_path / "o",
+            },
+            "-log",
+            "none",
+            "-nocite",
+            cwd=tmp_path,
+        )
+        skin = re.findall(r"^in.sinter: neighbor skin (\S+) m$", proc.stdout, flags=re.M)
+        assert float(skin[-1]) == pytest.approx(expected, rel=1e-12), (given, skin)

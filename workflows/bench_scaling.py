@@ -444,7 +444,8 @@ def main(argv=None) -> dict:
         type=float,
         default=0.1,
         metavar="S",
-        help="the neighbor skin in R (default 0.1; in.sinter's is 0.25)",
+        help="the neighbor skin in R (default 0.1; in.sinter's is 0.25, and 1 with od_events "
+        "implicit)",
     )
     ap.add_argument(
         "--keep-positions",

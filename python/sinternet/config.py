@@ -151,7 +151,9 @@ class RunConfig:
         / 23 / 23 / 25 steps to 1e4 s at 500 / 2000 / 8000 / 32000 discs, against 131 / 1196 /
         7887 for "step") at 0.1-0.8 % RMS error; needs ``newton off`` (in.sinter's).
     skin : float
-        Neighbor skin in m (0 = a quarter of the radius of particle 1).
+        Neighbor skin in m (0 = a quarter of the radius of particle 1; with the overdamped
+        integrator and ``od_events = "implicit"`` one radius, so that the fix's skin rule does
+        not limit the steps of large layers: 38 instead of 52 steps for 128 000 discs to 1e5 s).
     """
 
     integrator: str = "explicit"
