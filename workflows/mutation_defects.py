@@ -177,6 +177,14 @@ DEFECTS = [
         [T_GHOST[1]],
     ),
     Defect(
+        "union_find_not_min",
+        "a union-find root keeps one side's label, not the smaller of the two",
+        "lammps_plugin/free_clusters.cpp",
+        "const double m = std::min(label[a], label[b]);",
+        "const double m = label[b];",
+        ["tests/test_overdamped_mpi.py::test_clusters_of_a_percolation_lattice"],
+    ),
+    Defect(
         "polygon_orientation",
         "face walk orientation reversed (the next half-edge "
         "counter-clockwise instead of clockwise)",
