@@ -76,7 +76,7 @@ class FreeClusters : protected Pointers {
   std::vector<double> sizes;      // atoms per cluster
   std::vector<double> labels;     // the label of each cluster
 
-  std::vector<int> root_;         // union-find of the local components (owned + ghost atoms)
+  std::vector<int> root_;    // union-find of the local components (owned + ghost atoms)
 
   void local_components(const std::vector<ViscousOperator::Link> &links, int nall);
   void index_clusters();
