@@ -1,0 +1,163 @@
+"""The coarse-space study (workflows/coarse_space_study.py): the rigid sets are rigid, the safe
+coarse spaces keep the mass-orthogonality to the mechanisms and the unsafe one does not, all
+against independent answers (the nullity of C by SVD, a dense pseudo-inverse)."""
+
+from __future__ import annotations
+
+import doctest
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from sinternet.packing import random_packing
+from sinternet_studies import coarse_space as cs
+from sinternet_studies import rigid_sets as rs
+
+WORKFLOWS = Path(__file__).resolve().parents[1] / "workflows"
+R = 127e-6
+
+
+def nullity(system: cs.ViscousSystem, members: np.ndarray) -> int:
+    """The dimension of the null space of C over the necks inside ``members`` (SVD)."""
+    inside = np.flatnonzero(np.isin(system.i, members) & np.isin(system.j, members))
+    dofs = np.sort(np.concatenate([3 * members, 3 * members + 1, 3 * members + 2]))
+    local = np.searchsorted(dofs, system.neck_dofs[inside])
+    c = cs.neck_matrix(system.blocks[inside], local, len(dofs)).toarray()
+    sq = np.sqrt(system.mass[dofs])
+    k = c / np.outer(sq, sq)  # M^-1/2 C M^-1/2: translations and spins on one scale
+    sv = np.linalg.svd(k, compute_uv=False)
+    return int(np.sum(sv <= 1e-10 * sv[0]))
+
+
+def layer(centres, overlap=0.02):
+    """Equal discs of radius R at ``centres`` (in units of 2 R, so that neighbours at distance
+    1 touch), moved together so that touching pairs overlap by ``overlap`` R."""
+    x = np.asarray(centres, dtype=float) * 2.0 * R * (1.0 - overlap / 2.0)
+    return x, np.full(len(x), R)
+
+
+def labels_of(x, radii):
+    system = cs.viscous_system(x, radii)
+    return system, rs.rigid_sets(len(x), system.i, system.j, system.pins)
+
+
+H = np.sqrt(3.0) / 2.0
+CASES = {
+    # name: centres, the sets expected (lists of discs)
+    "triangle": ([(0, 0), (1, 0), (0.5, H)], [[0, 1, 2]]),
+    "four-bar ring": ([(0, 0), (1, 0), (1, 1), (0, 1)], [[0], [1], [2], [3]]),
+    "rhombus (two triangles)": ([(0, 0), (1, 0), (0.5, H), (1.5, H)], [[0, 1, 2, 3]]),
+    "hanging disc": ([(0, 0), (1, 0), (0.5, H), (0.5, H + 1)], [[0, 1, 2], [3]]),
+    # two triangles joined by two necks across a square (rule 3)
+    "two pins": ([(0, 0), (1, 0), (0.5, -H), (0, 1), (1, 1), (0.5, 1 + H)], [[0, 1, 2, 3, 4, 5]]),
+}
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_rigid_sets_of_hand_built_frameworks(name):
+    centres, expected = CASES[name]
+    system, lab = labels_of(*layer(centres))
+    got = sorted(sorted(np.flatnonzero(lab == v).tolist()) for v in np.unique(lab))
+    assert got == sorted(expected)
+    for members in got:
+        if len(members) > 1:  # independent check: only the 3 rigid motions are left
+            assert nullity(system, np.array(members)) == 3
+
+
+def test_body_triangle_and_one_pin():
+    """Three triangles joined pairwise by one neck each are one rigid set (rule 4); two joined
+    by one neck are two sets, and their union is a mechanism (nullity 4)."""
+    tri = np.array([(0, 0), (1, 0), (0.5, H)])
+    two = np.concatenate([tri, tri + (2, 0)])  # discs 1 and 3 touch: one neck
+    system, lab = labels_of(*layer(two))
+    assert len(np.unique(lab)) == 2
+    assert nullity(system, np.arange(6)) == 4
+    three = np.concatenate([two, tri + (1, 2 * H)])  # its 0 touches 2, its 1 touches 5
+    system, lab = labels_of(*layer(three))
+    assert len(np.unique(lab)) == 1
+    assert nullity(system, np.arange(9)) == 3
+
+
+@pytest.fixture(scope="module")
+def sintered():
+    """150 discs at area fraction 0.8, pulled 3 % towards the centre (necks everywhere)."""
+    p = random_packing(n=150, area_fraction=0.8, seed=2)
+    x = np.asarray(p.positions, dtype=float)[:, :2] * 0.97
+    return x, np.asarray(p.radii, dtype=float)
+
+
+def test_every_rigid_set_of_a_random_layer_is_rigid(sintered):
+    system, lab = labels_of(*sintered)
+    sizes = np.bincount(lab)
+    assert sizes.max() >= 20
+    for v in np.flatnonzero(sizes >= 3):
+        assert nullity(system, np.flatnonzero(lab == v)) == 3
+    # and the layer as a whole is not rigid: the rules left discs out for a reason
+    assert nullity(system, np.arange(len(lab))) > 3
+
+
+def direct_solution(system: cs.ViscousSystem) -> np.ndarray:
+    """The mass-orthogonal solution of C V = b: M^-1/2 pinv(M^-1/2 C M^-1/2) M^-1/2 b."""
+    live = np.flatnonzero(system.live)
+    s = 1.0 / np.sqrt(system.mass[live])
+    k = s[:, None] * system.C[live][:, live].toarray() * s[None, :]
+    v = np.zeros(len(system.mass))
+    v[live] = s * (np.linalg.pinv(k, rcond=1e-12, hermitian=True) @ (s * system.b[live]))
+    return v
+
+
+def test_safe_coarse_space_keeps_the_mechanisms(sintered):
+    x, radii = sintered
+    system, lab = labels_of(x, radii)
+    ref = direct_solution(system)
+    d = 3.0 * 2.0 * radii.mean()
+    v, _ = cs.pcg(system, cs.mass_preconditioner(system), 1e-9)
+    assert cs.mass_error(v, ref, system.mass) < 1e-6
+    for per in (0, 4):
+        z, r, g = cs.coarse_space(system, x, lab, d, per)
+        assert z.shape[1] > 0
+        # every coarse vector is mass-orthogonal to the null space of C
+        zt = (z - r @ sp.csr_matrix(g)).toarray()
+        live = np.flatnonzero(system.live)
+        s = 1.0 / np.sqrt(system.mass[live])
+        lam, vec = np.linalg.eigh(s[:, None] * system.C[live][:, live].toarray() * s[None, :])
+        null = s[:, None] * vec[:, lam <= 1e-12 * lam[-1]]
+        m = system.mass[live][:, None]
+        overlap = (null.T @ (m * zt[live])) / np.sqrt(np.sum(m * zt[live] ** 2, axis=0))
+        overlap /= np.sqrt(np.sum(m * null**2, axis=0))[:, None]
+        assert null.shape[1] > 3 and np.abs(overlap).max() < 1e-8
+        v, _ = cs.pcg(system, cs.TwoLevel(system, z, r, g), 1e-9)
+        assert cs.mass_error(v, ref, system.mass) < 1e-6
+    # plain aggregation over all discs is not safe: the solver sets how the mechanisms move
+    z, r, g = cs.coarse_space(system, x, np.zeros(len(x), dtype=int), d, 0, min_set=1)
+    v, _ = cs.pcg(system, cs.TwoLevel(system, z, r, g), 1e-9, maxiter=3000)
+    assert cs.mass_error(v, ref, system.mass) > 1e-2
+
+
+def test_rigid_sets_example_runs():
+    failures, tried = doctest.testmod(rs)
+    assert tried > 0 and failures == 0
+
+
+def test_study_fast(tmp_path):
+    spec = importlib.util.spec_from_file_location(
+        "coarse_space_study", WORKFLOWS / "coarse_space_study.py"
+    )
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    out = study.main(["--fast", "--output", str(tmp_path / "cs.json")])
+    assert json.loads((tmp_path / "cs.json").read_text()) == json.loads(json.dumps(out))
+    assert "| unsafe |" in (tmp_path / "cs.md").read_text()
+    for row in out["rows"]:
+        c = row["cases"]
+        assert 0.5 < row["in_rigid_sets"] <= 1.0
+        for name in ("mass", "rigid", "local", "ideal_40", "ideal_safe_40"):
+            assert c[name]["mass_error_1e-06"] < 1e-4, name
+        assert c["unsafe"]["mass_error_1e-06"] > 1e-2
+        # the exact slow modes cut the iterations; restricted to the rigid sets they cut less
+        assert c["ideal_40"]["iterations_1e-06"] < c["ideal_safe_40"]["iterations_1e-06"]
+        assert c["ideal_safe_40"]["iterations_1e-06"] < c["mass"]["iterations_1e-06"]

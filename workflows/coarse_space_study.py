@@ -1,0 +1,200 @@
+"""Study: can a two-level preconditioner stop the CG growth of fix sinter/overdamped and keep
+the m -> 0 limit of explicit DEM? (issue #11; see doc/findings.md, "Coarse spaces").
+
+The fix's CG (preconditioned by M^-1, so that every solution is mass-orthogonal to the
+mechanisms) needs about sqrt(N) iterations per step. For each layer of ``--sizes`` discs this
+study takes the state of the ``implicit`` case of ``bench_scaling`` at ``--time`` (run here
+unless ``--positions`` holds it as ``n{N}_t{T}_p1_implicit.npy``), builds its viscous system
+in Python (:mod:`sinternet_studies.coarse_space`) and solves it with CG to the fix's
+tolerances, preconditioned by:
+
+* ``mass``: M^-1 (the fix's default);
+* ``rigid``: M^-1 with a coarse space of the rigid motions of aggregates (grid cells of
+  ``--cell`` mean diameters) inside the rigid sets of :mod:`sinternet_studies.rigid_sets`,
+  mass-orthogonal within each set to its rigid motions (safe for any mechanism);
+* ``local``: the same with the 6 slowest local modes of every aggregate (up to 8 000 discs);
+* ``unsafe``: plain aggregation over all discs (not mass-orthogonal to the mechanisms);
+* ``ideal_K`` and ``ideal_safe_K`` (up to 2 000 discs, dense): the exact K slowest modes of
+  M^-1 C as the coarse space, whole or restricted to the rigid sets and projected: the best
+  that any coarse space of K vectors, or any safe one, can do.
+
+Per layer: the share of discs in rigid sets, and per preconditioner the CG iterations and the
+error against M^-1-CG converged to 1e-10, in the mass norm after the free clusters' rigid
+motions are set as the fix sets them. Output: JSON and a markdown table (``--output``).
+
+Usage::
+
+    python workflows/coarse_space_study.py [--sizes N ...] [--time T] [--positions DIR]
+        [--cell C] [--output PATH] [--fast]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_overdamped import write_data  # noqa: E402
+from bench_scaling import CASES, RESULTS, packing, run_case  # noqa: E402
+
+from sinternet_studies import coarse_space as cs  # noqa: E402
+from sinternet_studies.rigid_sets import rigid_sets  # noqa: E402
+
+TOLS = (1e-4, 1e-6)  # the driver's setting and the fix's default
+LOCAL_MAX_N = 8000
+IDEAL_MAX_N = 2000
+IDEAL_COUNTS = (40, 160, 640)
+
+
+def layer_state(n: int, t_end: float, positions: Path | None) -> tuple[np.ndarray, np.ndarray]:
+    """Positions at ``t_end`` and radii of the ``n``-disc layer (the ``implicit`` case)."""
+    _, radii = packing(n)
+    saved = positions / f"n{n}_t{t_end:g}_p1_implicit.npy" if positions else None
+    if saved is not None and saved.exists():
+        return np.load(saved), radii
+    x0, _ = packing(n)
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        write_data(work / "layer.data", x0, radii)
+        out = run_case(work, "implicit", CASES["implicit"], t_end, 1, skin=1.0)
+    return out["_xy"], radii
+
+
+def remove_cluster_motions(system: cs.ViscousSystem, x: np.ndarray, v: np.ndarray):
+    """v with zero momentum and angular momentum per cluster of touching discs (as the fix)."""
+    n = len(x)
+    adj = sp.csr_matrix((np.ones(len(system.i)), (system.i, system.j)), shape=(n, n))
+    _, comp = connected_components(adj, directed=False)
+    out = v.copy()
+    for c in np.unique(comp):
+        members = np.flatnonzero(comp == c)
+        if len(members) < 2:
+            continue
+        rm = cs.rigid_motions(members, x, n)
+        mr = rm.multiply(system.mass[:, None]).tocsr()
+        coef = np.linalg.solve((rm.T @ mr).toarray(), mr.T @ out)
+        out -= rm @ coef
+    return out
+
+
+def ideal_spaces(system: cs.ViscousSystem, x: np.ndarray, labels: np.ndarray, min_set: int):
+    """The exact slowest modes of M^-1 C (dense), whole and restricted-and-projected."""
+    live = np.flatnonzero(system.live)
+    s = 1.0 / np.sqrt(system.mass[live])
+    k = s[:, None] * system.C[live][:, live].toarray() * s[None, :]
+    lam, vec = np.linalg.eigh(k)
+    modes = np.flatnonzero(lam > 1e-12 * lam[-1])
+    ids, counts = np.unique(labels, return_counts=True)
+    for count in [c for c in IDEAL_COUNTS if c <= len(modes) // 2]:
+        z = np.zeros((len(system.mass), count))
+        z[live] = s[:, None] * vec[:, modes[:count]]
+        yield f"ideal_{count}", sp.csr_matrix(z), None, None
+        safe = np.zeros_like(z)
+        for set_id in ids[counts >= min_set]:
+            members = np.flatnonzero(labels == set_id)
+            dofs = np.concatenate([3 * members, 3 * members + 1, 3 * members + 2])
+            part = sp.csr_matrix(z * np.isin(np.arange(len(z)), dofs)[:, None])
+            rm, g = cs.safe_projection(part, members, x, system.mass)
+            safe += part.toarray() - rm @ g
+        yield f"ideal_safe_{count}", sp.csr_matrix(safe), None, None
+
+
+def spaces(system, x, radii, labels, n: int, cell: float, min_set: int = 6):
+    """The coarse spaces of the study, as (name, Z, R, G)."""
+    d = cell * 2.0 * float(np.mean(radii))
+    yield ("rigid", *cs.coarse_space(system, x, labels, d, 0, min_set))
+    if n <= LOCAL_MAX_N:
+        yield ("local", *cs.coarse_space(system, x, labels, d, 6, min_set))
+    yield ("unsafe", *cs.coarse_space(system, x, np.zeros(n, dtype=int), d, 0, 1))
+    if n <= IDEAL_MAX_N:
+        yield from ideal_spaces(system, x, labels, min_set)
+
+
+def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> dict:
+    x, radii = layer_state(n, t_end, positions)
+    system = cs.viscous_system(x, radii)
+    labels = rigid_sets(n, system.i, system.j, system.pins)
+    sizes = np.bincount(labels)
+    ref, ref_its = cs.pcg(system, cs.mass_preconditioner(system), 1e-10, maxiter=400000)
+    ref = remove_cluster_motions(system, x, ref)
+    row = {
+        "n": n,
+        "contacts_per_disc": 2.0 * len(system.i) / n,
+        "in_rigid_sets": float(np.sum(sizes[sizes >= 6]) / n),
+        "largest_rigid_set": float(sizes.max() / n),
+        "reference_iterations": ref_its,
+        "cases": {},
+    }
+    todo = [("mass", None, None, None)] + list(spaces(system, x, radii, labels, n, cell))
+    for name, z, r, g in todo:
+        t0 = time.perf_counter()
+        pre = cs.mass_preconditioner(system) if z is None else cs.TwoLevel(system, z, r, g)
+        case = {"coarse_vectors": 0 if z is None else int(z.shape[1])}
+        for tol in TOLS:
+            v, its = cs.pcg(system, pre, tol, maxiter=20000)
+            v = remove_cluster_motions(system, x, v)
+            case[f"iterations_{tol:g}"] = its
+            case[f"mass_error_{tol:g}"] = cs.mass_error(v, ref, system.mass)
+        case["seconds"] = time.perf_counter() - t0
+        row["cases"][name] = case
+        print(f"  {n} {name}: {case}", flush=True)
+    return row
+
+
+def table(rows: list[dict]) -> str:
+    names = list(dict.fromkeys(k for r in rows for k in r["cases"]))
+    head = "| case | " + " | ".join(f"{r['n']} discs" for r in rows) + " |"
+    lines = [head, "|---" * (len(rows) + 1) + "|"]
+    lines.append(
+        "| discs in rigid sets | "
+        + " | ".join(
+            f"{r['in_rigid_sets']:.2f} (largest {r['largest_rigid_set']:.2f})" for r in rows
+        )
+        + " |"
+    )
+    for nm in names:
+        cells = []
+        for r in rows:
+            c = r["cases"].get(nm)
+            cells.append(
+                "–"
+                if c is None
+                else f"{c['iterations_1e-06']} its, err {c['mass_error_1e-06']:.1e}"
+            )
+        lines.append(f"| {nm} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000, 8000, 32000])
+    ap.add_argument("--time", type=float, default=1e4, help="the state's time, s")
+    ap.add_argument("--positions", type=Path, help="bench_scaling --keep-positions DIR")
+    ap.add_argument("--cell", type=float, default=4.0, help="aggregate side, mean diameters")
+    ap.add_argument("--fast", action="store_true", help="150 and 400 discs at 1e3 s")
+    ap.add_argument("--output", type=Path, default=RESULTS / "coarse_space_study.json")
+    args = ap.parse_args(argv)
+    if args.fast:
+        args.sizes, args.time = [150, 400], 1e3
+    if not args.cell > 0.0:
+        ap.error(f"--cell {args.cell}: the aggregate side must be > 0")
+    rows = [study_layer(n, args.time, args.positions, args.cell) for n in args.sizes]
+    out = {"time": args.time, "cell": args.cell, "tols": list(TOLS), "rows": rows}
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(out, indent=1))
+    args.output.with_suffix(".md").write_text(table(rows))
+    print(table(rows))
+    return out
+
+
+if __name__ == "__main__":
+    main()
