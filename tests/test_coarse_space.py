@@ -155,9 +155,13 @@ def test_study_fast(tmp_path):
     for row in out["rows"]:
         c = row["cases"]
         assert 0.5 < row["in_rigid_sets"] <= 1.0
-        for name in ("mass", "rigid", "local", "ideal_40", "ideal_safe_40"):
+        # the rules are sound: the exact rigid component holds their largest set
+        assert row["exact_rigid_component"] >= row["largest_rigid_set"] - 1e-12
+        safe = ("mass", "rigid", "local", "local_fine_smoothed", "ideal_40", "ideal_safe_40")
+        for name in safe + ("ideal_exact_40",):
             assert c[name]["mass_error_1e-06"] < 1e-4, name
-        assert c["unsafe"]["mass_error_1e-06"] > 1e-2
+        for name in ("unsafe", "unsafe_fine_smoothed"):
+            assert c[name]["mass_error_1e-06"] > 1e-2, name
         # the exact slow modes cut the iterations; restricted to the rigid sets they cut less
         assert c["ideal_40"]["iterations_1e-06"] < c["ideal_safe_40"]["iterations_1e-06"]
         assert c["ideal_safe_40"]["iterations_1e-06"] < c["mass"]["iterations_1e-06"]

@@ -14,9 +14,13 @@ tolerances, preconditioned by:
   mass-orthogonal within each set to its rigid motions (safe for any mechanism);
 * ``local``: the same with the 6 slowest local modes of every aggregate (up to 8 000 discs);
 * ``unsafe``: plain aggregation over all discs (not mass-orthogonal to the mechanisms);
+* ``local_fine_smoothed`` and ``unsafe_fine_smoothed`` (up to 2 000 discs): the richest spaces
+  tried, 6 local modes on cells of half the side, smoothed by 3 steps of (I - 4/3 S C) as in
+  smoothed aggregation, safe (inside the rigid sets) and not;
 * ``ideal_K`` and ``ideal_safe_K`` (up to 2 000 discs, dense): the exact K slowest modes of
   M^-1 C as the coarse space, whole or restricted to the rigid sets and projected: the best
-  that any coarse space of K vectors, or any safe one, can do.
+  that any coarse space of K vectors, or any safe one, can do; ``ideal_exact_K``: restricted to
+  the exact rigid component of the largest rule set (from the null space of C) instead.
 
 Per layer: the share of discs in rigid sets, and per preconditioner the CG iterations and the
 error against M^-1-CG converged to 1e-10, in the mass norm after the free clusters' rigid
@@ -86,37 +90,73 @@ def remove_cluster_motions(system: cs.ViscousSystem, x: np.ndarray, v: np.ndarra
     return out
 
 
-def ideal_spaces(system: cs.ViscousSystem, x: np.ndarray, labels: np.ndarray, min_set: int):
-    """The exact slowest modes of M^-1 C (dense), whole and restricted-and-projected."""
+def exact_rigid_component(system, x, null: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Labels with the exact rigid component of the largest rule set B as one set: the discs
+    that every mechanism (columns of ``null``) moves as it moves B; the other discs alone."""
+    n = len(x)
+    big = np.flatnonzero(labels == np.argmax(np.bincount(labels)))
+    dofs = np.concatenate([3 * big, 3 * big + 1, 3 * big + 2])
+    coef = np.linalg.lstsq(cs.rigid_motions(big, x, n).toarray()[dofs], null[dofs], rcond=None)[0]
+    # B's rigid motions continued over every disc (about B's centroid, as rigid_motions)
+    ext = cs.rigid_motions(np.arange(n), x, n).toarray()
+    ext[:, 2] += np.tile([1.0, 0.0, 0.0], n) * (x[big].mean(axis=0) - x.mean(axis=0))[1]
+    ext[:, 2] -= np.tile([0.0, 1.0, 0.0], n) * (x[big].mean(axis=0) - x.mean(axis=0))[0]
+    off = np.abs(null - ext @ coef).reshape(n, 3, -1).max(axis=(1, 2))
+    touching = np.bincount(np.concatenate([system.i, system.j]), minlength=n) > 0
+    out = np.arange(n) + 1
+    out[(off <= 1e-8 * np.abs(null).max()) & touching] = 0
+    return out
+
+
+def restricted(z: np.ndarray, x, mass, labels: np.ndarray, min_set: int) -> sp.csr_matrix:
+    """``z`` restricted to the sets of ``labels`` with ``min_set`` discs or more, each part made
+    mass-orthogonal within its set to the set's rigid motions."""
+    ids, counts = np.unique(labels, return_counts=True)
+    safe = np.zeros_like(z)
+    for set_id in ids[counts >= min_set]:
+        members = np.flatnonzero(labels == set_id)
+        dofs = np.concatenate([3 * members, 3 * members + 1, 3 * members + 2])
+        part = sp.csr_matrix(z * np.isin(np.arange(len(z)), dofs)[:, None])
+        rm, g = cs.safe_projection(part, members, x, mass)
+        safe += part.toarray() - rm @ g
+    return sp.csr_matrix(safe)
+
+
+def ideal_spaces(system, x: np.ndarray, labels: np.ndarray, min_set: int, row: dict):
+    """The exact slowest modes of M^-1 C (dense): whole, restricted to the rule sets, and
+    restricted to the exact rigid component (its share goes into ``row``)."""
     live = np.flatnonzero(system.live)
     s = 1.0 / np.sqrt(system.mass[live])
-    k = s[:, None] * system.C[live][:, live].toarray() * s[None, :]
-    lam, vec = np.linalg.eigh(k)
+    lam, vec = np.linalg.eigh(s[:, None] * system.C[live][:, live].toarray() * s[None, :])
     modes = np.flatnonzero(lam > 1e-12 * lam[-1])
-    ids, counts = np.unique(labels, return_counts=True)
+    null = np.zeros((len(system.mass), len(lam) - len(modes)))
+    null[live] = s[:, None] * vec[:, lam <= 1e-12 * lam[-1]]
+    exact = exact_rigid_component(system, x, null, labels)
+    row["exact_rigid_component"] = float(np.mean(exact == 0))
     for count in [c for c in IDEAL_COUNTS if c <= len(modes) // 2]:
         z = np.zeros((len(system.mass), count))
         z[live] = s[:, None] * vec[:, modes[:count]]
         yield f"ideal_{count}", sp.csr_matrix(z), None, None
-        safe = np.zeros_like(z)
-        for set_id in ids[counts >= min_set]:
-            members = np.flatnonzero(labels == set_id)
-            dofs = np.concatenate([3 * members, 3 * members + 1, 3 * members + 2])
-            part = sp.csr_matrix(z * np.isin(np.arange(len(z)), dofs)[:, None])
-            rm, g = cs.safe_projection(part, members, x, system.mass)
-            safe += part.toarray() - rm @ g
-        yield f"ideal_safe_{count}", sp.csr_matrix(safe), None, None
+        yield f"ideal_safe_{count}", restricted(z, x, system.mass, labels, min_set), None, None
+        yield f"ideal_exact_{count}", restricted(z, x, system.mass, exact, min_set), None, None
 
 
-def spaces(system, x, radii, labels, n: int, cell: float, min_set: int = 6):
+def spaces(system, x, radii, labels, n: int, cell: float, row: dict, min_set: int = 6):
     """The coarse spaces of the study, as (name, Z, R, G)."""
     d = cell * 2.0 * float(np.mean(radii))
     yield ("rigid", *cs.coarse_space(system, x, labels, d, 0, min_set))
     if n <= LOCAL_MAX_N:
         yield ("local", *cs.coarse_space(system, x, labels, d, 6, min_set))
-    yield ("unsafe", *cs.coarse_space(system, x, np.zeros(n, dtype=int), d, 0, 1))
-    if n <= IDEAL_MAX_N:
-        yield from ideal_spaces(system, x, labels, min_set)
+    plain = np.zeros(n, dtype=int)
+    yield ("unsafe", *cs.coarse_space(system, x, plain, d, 0, 1))
+    if n <= IDEAL_MAX_N:  # the richest spaces: cells of half the side, 6 local modes, smoothed
+        for name, lab, least in (
+            ("local_fine_smoothed", labels, min_set),
+            ("unsafe_fine_smoothed", plain, 1),
+        ):
+            z, r, g = cs.coarse_space(system, x, lab, d / 2.0, 6, least)
+            yield name, cs.smoothed(system, z, r, g, 3), None, None
+        yield from ideal_spaces(system, x, labels, min_set, row)
 
 
 def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> dict:
@@ -134,7 +174,7 @@ def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> di
         "reference_iterations": ref_its,
         "cases": {},
     }
-    todo = [("mass", None, None, None)] + list(spaces(system, x, radii, labels, n, cell))
+    todo = [("mass", None, None, None)] + list(spaces(system, x, radii, labels, n, cell, row))
     for name, z, r, g in todo:
         t0 = time.perf_counter()
         pre = cs.mass_preconditioner(system) if z is None else cs.TwoLevel(system, z, r, g)

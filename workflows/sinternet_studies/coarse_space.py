@@ -192,6 +192,30 @@ def coarse_space(
     return z, sp.hstack(rblocks).tocsr(), sl.block_diag(*gblocks)
 
 
+def smoothed(system: ViscousSystem, z, r=None, g=None, steps: int = 3) -> sp.csr_matrix:
+    """(I - 4/3 S C)^steps Zt with S = M^-1 / lambda_max(M^-1 C), as one sparse matrix.
+
+    The smoothing keeps Zt^T M n = 0 for every mechanism n (n^T M S C = n^T C / lambda_max =
+    0), and makes the vectors smoother, as in smoothed aggregation."""
+    zt = z.toarray() if r is None else z.toarray() - r @ g
+    step = 4.0 / 3.0 * np.where(system.live, 1.0 / system.mass, 0.0) / largest_eigenvalue(system)
+    for _ in range(steps):
+        zt = zt - step[:, None] * (system.C @ zt)
+    return sp.csr_matrix(zt)
+
+
+def largest_eigenvalue(system: ViscousSystem, iterations: int = 40) -> float:
+    """lambda_max of M^-1 C by power iteration."""
+    minv = np.where(system.live, 1.0 / system.mass, 0.0)
+    v = np.random.default_rng(0).standard_normal(len(minv)) * system.live
+    lam = 1.0
+    for _ in range(iterations):
+        v = minv * (system.C @ v)
+        lam = float(np.linalg.norm(v))
+        v /= lam
+    return lam
+
+
 class TwoLevel:
     """The balancing preconditioner P = Q + (I - Q C) S (I - C Q), Q = Zt E^-1 Zt^T with
     Zt = Z - R G and E = Zt^T C Zt, S = M^-1 / lambda_max(M^-1 C). If Zt^T M n = 0 for every
@@ -215,13 +239,7 @@ class TwoLevel:
             u, inv = u[:, keep], 1.0 / lam[keep]
             self.solve = lambda y: u @ (inv * (u.T @ y))
         minv = np.where(system.live, 1.0 / system.mass, 0.0)
-        v = np.random.default_rng(0).standard_normal(len(minv)) * system.live
-        lam = 1.0
-        for _ in range(40):  # power iteration for lambda_max(M^-1 C)
-            v = minv * (self.C @ v)
-            lam = float(np.linalg.norm(v))
-            v /= lam
-        self.smoother = minv / lam
+        self.smoother = minv / largest_eigenvalue(system)
 
     def project_t(self, y: np.ndarray) -> np.ndarray:
         """Zt^T y."""
