@@ -50,9 +50,6 @@ constexpr int NVEC = 6;
 // the reduction of the residual that a Newton pass's linear solve aims at (inexact Newton;
 // the step's first solve goes to tol: measured, an inexact first solve is less accurate)
 constexpr double NEWTON_FORCING = 0.1;
-// a free cluster's net force is taken as rounding up to this fraction of a contact's RMS
-// sintering force (above it, and above tol's share, it is an external force: an error)
-constexpr double NET_FORCE_FLOOR = 1.0e-7;
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
@@ -344,16 +341,11 @@ void FixSinterOverdamped::solve()
     if (steps.set.young > 0.0) prepare_young(young_dt);
   }
   const double bnorm = assemble_preconditioner();
-  // forces that no velocity balances stop the run before the solve (scale: tol, but not less
-  // than NET_FORCE_FLOOR, times the RMS sintering force of a contact); below it a free
-  // cluster's net force and torque are rounding (viscous terms far larger than the sintering
-  // forces, cancelling: a tight tol on a near-mechanism) and are taken out of the right-hand
-  // side, which must be consistent for CG to reach tol
-  const double rms_force = bnorm / std::sqrt(std::max(ncontacts, 1.0));
-  checks.consistent(unknowns, dinv, groupbit, clusters, tol * rms_force,
-                    std::max(tol, NET_FORCE_FLOOR) * rms_force);
-  clusters.balance(inertia, dinv);
   unknowns.load(dinv);
+  // forces that no velocity balances stop the run before the solve (scale: tol times the
+  // RMS sintering force of a contact)
+  checks.consistent(unknowns, dinv, groupbit, clusters,
+                    tol * bnorm / std::sqrt(std::max(ncontacts, 1.0)));
   run_cg(bnorm);
   // V = V0 + dV; the force arrays become the true residual (what the pair gives with V)
   unknowns.store(dinv, groupbit);

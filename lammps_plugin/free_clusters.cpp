@@ -160,28 +160,10 @@ void FreeClusters::index_clusters()
 
 void FreeClusters::project(double inertia, double *const *live)
 {
-  remove_rigid_part(inertia, live, atom->v, atom->omega, false);
-}
-
-void FreeClusters::balance(double inertia, double *const *live)
-{
-  remove_rigid_part(inertia, live, atom->f, atom->torque, true);
-}
-
-/* ----------------------------------------------------------------------
-   velocities (forces false): the momentum P = sum m v and angular momentum
-   L = sum (m x v + I omega) give u = P/M, W = J^-1 L; v -= u + W x d,
-   omega -= W.  Forces (forces true): the net force F = sum f and torque
-   T = sum (x f + tau) give a = F/M, A = J^-1 T; f -= m (a + A x d),
-   tau -= I A: what is left has no net force or torque, and the part taken
-   is a rigid acceleration field (spins only where they are unknowns).
-------------------------------------------------------------------------- */
-
-void FreeClusters::remove_rigid_part(double inertia, double *const *live, double **lin,
-                                     double **ang, bool forces)
-{
   if (nclus == 0) return;
   const int nlocal = atom->nlocal;
+  double **v = atom->v;
+  double **omega = atom->omega;
   const double *rmass = atom->rmass;
   const double *radius = atom->radius;
   double **x = atom->x;
@@ -201,17 +183,14 @@ void FreeClusters::remove_rigid_part(double inertia, double *const *live, double
     // spins take part only where they are unknowns of the solve
     const bool spin = live[i][5] != 0.0 || live[i][3] != 0.0 || live[i][4] != 0.0;
     const double I = spin ? inertia * m * radius[i] * radius[i] : 0.0;
-    // momenta of velocities, or forces as they are (a force is m times its acceleration)
-    const double wl = forces ? 1.0 : m, wa = forces ? (spin ? 1.0 : 0.0) : I;
-    const double *q = lin[i], *o = ang[i];
     s[0] += m;
     for (int k = 0; k < 3; k++) {
       s[1 + k] += m * xu[k];
-      s[4 + k] += wl * q[k];
+      s[4 + k] += m * v[i][k];
     }
-    s[7] += wl * (xu[1] * q[2] - xu[2] * q[1]) + wa * o[0];
-    s[8] += wl * (xu[2] * q[0] - xu[0] * q[2]) + wa * o[1];
-    s[9] += wl * (xu[0] * q[1] - xu[1] * q[0]) + wa * o[2];
+    s[7] += m * (xu[1] * v[i][2] - xu[2] * v[i][1]) + I * omega[i][0];
+    s[8] += m * (xu[2] * v[i][0] - xu[0] * v[i][2]) + I * omega[i][1];
+    s[9] += m * (xu[0] * v[i][1] - xu[1] * v[i][0]) + I * omega[i][2];
     const double dd = xu[0] * xu[0] + xu[1] * xu[1] + xu[2] * xu[2];
     s[10] += m * (dd - xu[0] * xu[0]) + I;
     s[11] += m * (dd - xu[1] * xu[1]) + I;
@@ -225,7 +204,7 @@ void FreeClusters::remove_rigid_part(double inertia, double *const *live, double
   std::vector<double> motion((size_t) nclus * NM, 0.0);
   rigid_motion(tot, motion);
 
-  // remove the rigid part: lin -= s_l (u + W x (x - x_cm)), ang -= s_a W
+  // remove the rigid motion: v -= u + W x (x - x_cm), omega -= W (where spins are unknowns)
   for (int i = 0; i < nlocal; i++) {
     const int c = cluster_of[i];
     if (c < 0) continue;
@@ -233,14 +212,11 @@ void FreeClusters::remove_rigid_part(double inertia, double *const *live, double
     const double *xu = &xunwrap[3 * i];
     const double d[3] = {xu[0] - mo[0], xu[1] - mo[1], dim == 2 ? 0.0 : xu[2] - mo[2]};
     const double *W = mo + 6;
-    const double m = rmass[i];
-    const double sl = forces ? m : 1.0;
-    const double sa = forces ? inertia * m * radius[i] * radius[i] : 1.0;
-    lin[i][0] -= sl * (mo[3] + W[1] * d[2] - W[2] * d[1]);
-    lin[i][1] -= sl * (mo[4] + W[2] * d[0] - W[0] * d[2]);
-    if (dim == 3) lin[i][2] -= sl * (mo[5] + W[0] * d[1] - W[1] * d[0]);
+    v[i][0] -= mo[3] + W[1] * d[2] - W[2] * d[1];
+    v[i][1] -= mo[4] + W[2] * d[0] - W[0] * d[2];
+    if (dim == 3) v[i][2] -= mo[5] + W[0] * d[1] - W[1] * d[0];
     for (int k = 0; k < 3; k++)
-      if (live[i][3 + k] != 0.0) ang[i][k] -= sa * W[k];
+      if (live[i][3 + k] != 0.0) omega[i][k] -= W[k];
   }
 }
 

@@ -48,9 +48,6 @@ class FreeClusters : protected Pointers {
   // velocity components d (0..2 v, 3..5 omega) that are unknowns of the solve: spins take
   // part only there
   void project(double inertia, double *const *live);
-  // the same for the forces and torques: f -= m (a + A x d), tau -= I A, so that no net force
-  // or torque (about x_cm) is left on a free cluster (rounding: see the fix's solve)
-  void balance(double inertia, double *const *live);
 
   // the largest net force |sum f| over the free clusters (f: per atom, 3 components), the
   // cluster's size and label (its smallest atom ID); 0 without clusters
@@ -71,8 +68,6 @@ class FreeClusters : protected Pointers {
   int nlabelled() const { return (int) cluster_of.size(); }
 
  private:
-  void remove_rigid_part(double inertia, double *const *live, double **lin, double **ang,
-                         bool forces);
   double *label_;
   int nmax_;
   std::vector<int> cluster_of;    // owned atom -> index of its cluster of >= 2 atoms, or -1

@@ -26,7 +26,7 @@ constexpr double ILL_CONDITIONED = 1.0e8;
 /* ---------------------------------------------------------------------- */
 
 void SolveChecks::consistent(const Unknowns &unknowns, double *const *minv, int groupbit,
-                             const FreeClusters &clusters, double scale, double net_scale)
+                             const FreeClusters &clusters, double scale)
 {
   const Unknowns::Frozen frozen = unknowns.largest_frozen_force(minv, groupbit);
   struct {
@@ -45,7 +45,7 @@ void SolveChecks::consistent(const Unknowns &unknowns, double *const *minv, int 
                (tagint) tag, worst.value, update->ntimestep);
   }
   const FreeClusters::Resultant res = clusters.largest_resultant(atom->f);
-  if (res.force > net_scale)
+  if (res.force > scale)
     error->all(FLERR,
                "Fix sinter/overdamped: a net force of {:.3g} N acts on the free cluster of {} "
                "atoms containing atom {} at step {}: the sintering forces are internal, so it is "

@@ -28,10 +28,9 @@ class SolveChecks : protected Pointers {
  public:
   SolveChecks(class LAMMPS *lmp) : Pointers(lmp) {}
 
-  // scale: the force below which a force on a motion no contact resists is within the solver
-  // tolerance; net_scale: the same for the net force on a free cluster
+  // scale: the force below which an unbalanced force is within the solver tolerance
   void consistent(const Unknowns &unknowns, double *const *minv, int groupbit,
-                  const FreeClusters &clusters, double scale, double net_scale);
+                  const FreeClusters &clusters, double scale);
 
   // the error of a failed solve; neck: the minimum neck radius / R_p of the viscous terms
   void failure(const SinterCG::Result &res, double bnorm, double tol, int maxiter,
