@@ -344,8 +344,8 @@ void FixSinterOverdamped::solve()
   unknowns.load(dinv);
   // forces that no velocity balances stop the run before the solve (scale: tol times the
   // RMS sintering force of a contact)
-  checks.consistent(unknowns, dinv, groupbit, clusters,
-                    tol * bnorm / std::sqrt(std::max(ncontacts, 1.0)));
+  const double rms_force = bnorm / std::sqrt(std::max(ncontacts, 1.0));
+  checks.consistent(unknowns, dinv, groupbit, clusters, tol * rms_force, rms_force);
   run_cg(bnorm);
   // V = V0 + dV; the force arrays become the true residual (what the pair gives with V)
   unknowns.store(dinv, groupbit);

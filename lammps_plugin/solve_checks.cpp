@@ -13,6 +13,7 @@
 #include "error.h"
 #include "update.h"
 
+#include <algorithm>
 #include <cmath>
 
 using namespace LAMMPS_NS;
@@ -21,12 +22,15 @@ namespace {
 // coefficients spanning more than this factor make CG with a diagonal preconditioner need
 // more than ~1e4 iterations (about sqrt of the condition number)
 constexpr double ILL_CONDITIONED = 1.0e8;
+// a free cluster's net force below this share of the RMS sintering force may be rounding
+// (measured: 1.6e-9 on 8000 discs at tol 1e-9)
+constexpr double ROUNDING_SHARE = 1.0e-7;
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
 
 void SolveChecks::consistent(const Unknowns &unknowns, double *const *minv, int groupbit,
-                             const FreeClusters &clusters, double scale)
+                             const FreeClusters &clusters, double scale, double rms_force)
 {
   const Unknowns::Frozen frozen = unknowns.largest_frozen_force(minv, groupbit);
   struct {
@@ -45,13 +49,23 @@ void SolveChecks::consistent(const Unknowns &unknowns, double *const *minv, int 
                (tagint) tag, worst.value, update->ntimestep);
   }
   const FreeClusters::Resultant res = clusters.largest_resultant(atom->f);
-  if (res.force > scale)
+  if (res.force > scale) {
+    // a net force this small is also what rounding leaves when viscous terms far larger than
+    // the sintering forces cancel (a near-mechanism resolved at a tight tol on a wide layer)
+    const double share = res.force / std::max(rms_force, 1.0e-300);
+    const std::string rounding = share < ROUNDING_SHARE
+        ? fmt::format("; a net force of {:.2g} RMS sintering forces is also what rounding "
+                      "leaves on a large layer, and then tol {:g} is below what the solve can "
+                      "reach: raise tol",
+                      share, scale / std::max(rms_force, 1.0e-300))
+        : "";
     error->all(FLERR,
                "Fix sinter/overdamped: a net force of {:.3g} N acts on the free cluster of {} "
                "atoms containing atom {} at step {}: the sintering forces are internal, so it is "
                "external, and without inertia no velocity balances it; remove it, or anchor the "
-               "cluster (atoms outside the fix group are walls)",
-               res.force, res.size, (tagint) res.label, update->ntimestep);
+               "cluster (atoms outside the fix group are walls){}",
+               res.force, res.size, (tagint) res.label, update->ntimestep, rounding);
+  }
 }
 
 /* ---------------------------------------------------------------------- */

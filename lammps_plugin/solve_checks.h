@@ -28,9 +28,10 @@ class SolveChecks : protected Pointers {
  public:
   SolveChecks(class LAMMPS *lmp) : Pointers(lmp) {}
 
-  // scale: the force below which an unbalanced force is within the solver tolerance
+  // scale: the force below which an unbalanced force is within the solver tolerance (tol
+  // times rms_force, the RMS sintering force of a contact)
   void consistent(const Unknowns &unknowns, double *const *minv, int groupbit,
-                  const FreeClusters &clusters, double scale);
+                  const FreeClusters &clusters, double scale, double rms_force);
 
   // the error of a failed solve; neck: the minimum neck radius / R_p of the viscous terms
   void failure(const SinterCG::Result &res, double bnorm, double tol, int maxiter,

@@ -266,13 +266,28 @@ def test_load_on_a_mechanism_is_an_error():
     lmp.close()
 
 
+def test_tiny_net_force_names_the_tolerance():
+    """At tol 1e-13 a net force of 1e-9 sintering forces on the free pair (the size of the
+    rounding that large cancelling viscous terms leave on a wide layer) stops the run, and the
+    message says that such a force may be rounding and tol must be raised."""
+    x, radii = wall_and_heap()
+    tiny = 1e-9 * sintering_force(R)
+    lmp = heap_lammps(x, radii, extra=f"group lone id 11\nfix push lone addforce {tiny!r} 0 0\n")
+    lmp.command("run 0 post no")
+    with pytest.raises(Exception, match="a net force of .* acts on the free cluster") as err:
+        lmp.command("run 1 pre no post no")
+    lmp.close()
+    assert "rounding" in str(err.value) and "raise tol" in str(err.value)
+
+
 def test_net_force_on_free_cluster_is_an_error():
     """A net external force on a free cluster has no balanced solution: the run stops with a
     clear error, not a silent drift."""
     x, radii = wall_and_heap()
     lmp = heap_lammps(x, radii, extra="group lone id 11\nfix push lone addforce 1e-6 0.0 0.0\n")
     lmp.command("run 0 post no")
-    # the fix names the cause before it tries to solve
-    with pytest.raises(Exception, match="a net force of .* acts on the free cluster"):
+    # the fix names the cause before it tries to solve (a force this large is no rounding)
+    with pytest.raises(Exception, match="a net force of .* acts on the free cluster") as err:
         lmp.command("run 1 pre no post no")
     lmp.close()
+    assert "rounding" not in str(err.value)
