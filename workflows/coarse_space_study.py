@@ -17,6 +17,10 @@ tolerances, preconditioned by:
 * ``local_fine_smoothed`` and ``unsafe_fine_smoothed`` (up to 2 000 discs): the richest spaces
   tried, 6 local modes on cells of half the side, smoothed by 3 steps of (I - 4/3 S C) as in
   smoothed aggregation, safe (inside the rigid sets) and not;
+* per layer also: what M^-1-CG at tol 1e-6 misses of the converged solution (its share of
+  the mass norm, its Rayleigh quotient, the discs that carry it): a near-mechanism where it
+  is large (doc/findings.md, "near-mechanisms");
+* above 8 000 discs only M^-1 (the dense coarse solves of Python would take hours);
 * ``ideal_K`` and ``ideal_safe_K`` (up to 2 000 discs, dense): the exact K slowest modes of
   M^-1 C as the coarse space, whole or restricted to the rigid sets and projected: the best
   that any coarse space of K vectors, or any safe one, can do; ``ideal_exact_K``: restricted to
@@ -54,6 +58,7 @@ from sinternet_studies import coarse_space as cs  # noqa: E402
 from sinternet_studies.rigid_sets import rigid_sets  # noqa: E402
 
 TOLS = (1e-4, 1e-6)  # the driver's setting and the fix's default
+COARSE_MAX_N = 8000  # (larger: M^-1 only; the dense coarse solves of Python are too slow)
 LOCAL_MAX_N = 8000
 IDEAL_MAX_N = 2000
 IDEAL_COUNTS = (40, 160, 640)
@@ -143,6 +148,8 @@ def ideal_spaces(system, x: np.ndarray, labels: np.ndarray, min_set: int, row: d
 
 def spaces(system, x, radii, labels, n: int, cell: float, row: dict, min_set: int = 6):
     """The coarse spaces of the study, as (name, Z, R, G)."""
+    if n > COARSE_MAX_N:
+        return
     d = cell * 2.0 * float(np.mean(radii))
     yield ("rigid", *cs.coarse_space(system, x, labels, d, 0, min_set))
     if n <= LOCAL_MAX_N:
@@ -157,6 +164,28 @@ def spaces(system, x, radii, labels, n: int, cell: float, row: dict, min_set: in
             z, r, g = cs.coarse_space(system, x, lab, d / 2.0, 6, least)
             yield name, cs.smoothed(system, z, r, g, 3), None, None
         yield from ideal_spaces(system, x, labels, min_set, row)
+
+
+def missed_part(system: cs.ViscousSystem, x: np.ndarray, v: np.ndarray, ref: np.ndarray):
+    """What the solution ``v`` misses of ``ref``: its share of ref's mass norm, its Rayleigh
+    quotient over lambda_max(M^-1 C), the discs that carry 90 % of it (how many, their speed
+    in ``ref`` over the median speed, their distance from the centre over the layer's
+    radius)."""
+    d = ref - v
+    w = (system.mass * d * d).reshape(-1, 3).sum(axis=1)
+    order = np.argsort(w)[::-1]
+    carry = order[: int(np.searchsorted(np.cumsum(w[order]) / w.sum(), 0.9)) + 1]
+    speed = np.hypot(*ref.reshape(-1, 3)[:, :2].T)
+    r = np.hypot(*(x - x.mean(axis=0)).T)
+    return {
+        "mass_share": float(np.sqrt(w.sum() / np.sum(system.mass * ref * ref))),
+        "rayleigh_over_lambda_max": float(
+            (d @ (system.C @ d)) / (d @ (system.mass * d)) / cs.largest_eigenvalue(system)
+        ),
+        "discs_carrying_90_percent": int(len(carry)),
+        "their_speed_over_median": float(speed[carry].max() / np.median(speed)),
+        "their_radius_over_layer_radius": float(np.median(r[carry]) / r.max()),
+    }
 
 
 def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> dict:
@@ -184,6 +213,8 @@ def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> di
             v = remove_cluster_motions(system, x, v)
             case[f"iterations_{tol:g}"] = its
             case[f"mass_error_{tol:g}"] = cs.mass_error(v, ref, system.mass)
+            if name == "mass" and tol == TOLS[-1]:
+                row["missed_by_mass_cg"] = missed_part(system, x, v, ref)
         case["seconds"] = time.perf_counter() - t0
         row["cases"][name] = case
         print(f"  {n} {name}: {case}", flush=True)
