@@ -31,6 +31,24 @@ Result failure(Status status, int iter, double rn2, double value)
   res.value = value;
   return res;
 }
+
+// the smallest residual of the first and of the second half of the iteration budget
+struct HalfMinima {
+  int half;
+  double first = INFINITY, second = INFINITY;
+  void add(int iter, double rn2)
+  {
+    double &m = iter <= half ? first : second;
+    m = std::fmin(m, rn2);
+  }
+  Result at_maxiter(int iter, double rn2) const
+  {
+    Result res = failure(Status::MAXITER, iter, rn2, 0.0);
+    res.rn2_first_half = first;
+    res.rn2_second_half = second;
+    return res;
+  }
+};
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
@@ -50,6 +68,7 @@ Result SinterCG::chronopoulos_gear(const Operator &op, const Reduce &sum, Vector
 
   double gamma_old = 0.0, step_old = 0.0, rn2 = 0.0;
   bool first = true;
+  HalfMinima minima{maxiter / 2};
   // u = M^-1 r and the two sums that need only r and u: r.W r and r.u
   double s0 = 0.0, s1 = 0.0;
 #pragma omp simd reduction(+ : s0, s1)
@@ -70,7 +89,8 @@ Result SinterCG::chronopoulos_gear(const Operator &op, const Reduce &sum, Vector
     if (!is_finite(rn2)) return failure(Status::NOT_FINITE, iter, rn2, rn2);
     if (!is_finite(delta)) return failure(Status::NOT_FINITE, iter, rn2, delta);
     if (std::sqrt(rn2) <= target) return failure(Status::CONVERGED, iter, rn2, 0.0);
-    if (iter >= maxiter) return failure(Status::MAXITER, iter, rn2, 0.0);
+    minima.add(iter, rn2);
+    if (iter >= maxiter) return minima.at_maxiter(iter, rn2);
     iter++;
     const double beta = first ? 0.0 : gamma / gamma_old;
     const double eta = first ? delta : delta - beta * gamma / step_old;
@@ -114,6 +134,7 @@ Result SinterCG::classic(const Operator &op, const Reduce &sum, Vectors &v, doub
 
   // the direction p lives in u, the vector the operator reads at ghosts
   double rz = 0.0, rn2 = 0.0;
+  HalfMinima minima{maxiter / 2};
   {
     double local = 0.0;
 #pragma omp simd reduction(+ : local)
@@ -146,12 +167,13 @@ Result SinterCG::classic(const Operator &op, const Reduce &sum, Vectors &v, doub
     rn2 = global[0];
     if (!is_finite(rn2)) return failure(Status::NOT_FINITE, iter, rn2, rn2);
     if (std::sqrt(rn2) <= target) return failure(Status::CONVERGED, iter, rn2, 0.0);
+    minima.add(iter, rn2);
     const double beta = global[1] / rz;
     rz = global[1];
 #pragma omp simd
     for (int k = 0; k < n; k++) U[k] = Z[k] * R[k] + beta * U[k];
   }
-  return failure(Status::MAXITER, iter, rn2, 0.0);
+  return minima.at_maxiter(iter, rn2);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -169,6 +191,8 @@ Result SinterCG::solve(const Operator &op, const Reduce &sum, Vectors &v, double
   res.rn2 = rn2;
   bool converged = std::sqrt(rn2) <= target;
   bool use_cg_form = chronopoulos_gear_first;
+  double last_true = INFINITY;    // the true residual after the previous pass
+  int stalls = 0;
   while (!converged) {
     // (re)start from the current residual
     const bool cg_form = use_cg_form;
@@ -189,7 +213,16 @@ Result SinterCG::solve(const Operator &op, const Reduce &sum, Vectors &v, double
     sum(&local, &res.rn2, 1);
     converged = std::sqrt(res.rn2) <= target;
     if (!converged && (res.iter >= maxiter || !restartable)) {
-      res.status = Status::MAXITER;
+      // (a floor needs a budget long enough to tell it from slow progress)
+      const bool floor = res.iter >= STALL_MIN_ITER && res.rn2_first_half < INFINITY &&
+          !(res.rn2_second_half < 0.25 * res.rn2_first_half) && res.status == Status::MAXITER;
+      res.status = floor ? Status::STALLED : Status::MAXITER;
+      return res;
+    }
+    stalls = res.rn2 > 0.25 * last_true ? stalls + 1 : 0;    // (norms squared: half the norm)
+    last_true = res.rn2;
+    if (!converged && stalls >= STALL_RESTARTS) {
+      res.status = Status::STALLED;
       return res;
     }
   }

@@ -15,6 +15,7 @@
 #ifndef SINTERNET_CG_SOLVER_H
 #define SINTERNET_CG_SOLVER_H
 
+#include <cmath>
 #include <functional>
 
 namespace SinterCG {
@@ -43,6 +44,7 @@ struct Vectors {
 enum class Status {
   CONVERGED,    // the true residual meets the target
   MAXITER,      // iteration limit reached without meeting it
+  STALLED,      // restarts from the true residual no longer reduce it (a floor above target)
   BREAKDOWN,    // zero curvature p.Cp along a direction the residual has a part of
   NOT_FINITE    // NaN or infinity in the iteration
 };
@@ -52,6 +54,10 @@ struct Result {
   int iter = 0;          // iterations done (all passes)
   double rn2 = 0.0;      // squared weighted norm of the (last) residual
   double value = 0.0;    // BREAKDOWN: the offending curvature; NOT_FINITE: the value
+  // MAXITER: the smallest squared residual norm over the iterations up to maxiter / 2 and
+  // over those after (INFINITY: none); the second no better than a quarter of the first is
+  // a floor, and the solve reports STALLED
+  double rn2_first_half = INFINITY, rn2_second_half = INFINITY;
 };
 
 // One pass of Chronopoulos-Gear CG from the current residual: the iterates of
@@ -71,9 +77,14 @@ Result classic(const Operator &op, const Reduce &sum, Vectors &v, double target,
 // the true residual b - C x (left in r, 0 where the weight is 0) until it meets target.  A
 // non-positive curvature in the Chronopoulos-Gear recurrence is round-off (its curvature is
 // a difference): the solve restarts in the classic form, whose curvature is computed
-// directly as a sum of squares; only a zero one there is a BREAKDOWN.
+// directly as a sum of squares; only a zero one there is a BREAKDOWN.  When STALL_RESTARTS
+// restarts in a row leave the true residual above half of what it was, or the second half of
+// maxiter did not halve the residual of the first, it has a floor above target (forces not
+// quite in the range of C): STALLED, rn2 that floor.
 Result solve(const Operator &op, const Reduce &sum, Vectors &v, double target, int maxiter,
              bool chronopoulos_gear_first, double rn2);
+constexpr int STALL_RESTARTS = 3;
+constexpr int STALL_MIN_ITER = 200;    // (the half-budget test: at least this many iterations)
 
 }    // namespace SinterCG
 

@@ -23,8 +23,11 @@ namespace {
 // more than ~1e4 iterations (about sqrt of the condition number)
 constexpr double ILL_CONDITIONED = 1.0e8;
 // a free cluster's net force below this share of the RMS sintering force may be rounding
-// (measured: 1.6e-9 on 8000 discs at tol 1e-9)
-constexpr double ROUNDING_SHARE = 1.0e-7;
+// (measured: 1.6e-9 to 1.4e-7 on 8000 discs at tol 1e-9 and 1e-8)
+constexpr double ROUNDING_SHARE = 1.0e-6;
+// a CG residual that stalls below this share of the sintering forces may be such rounding
+// (measured: 1.8e-7 on 32 000 discs at tol 1e-8)
+constexpr double ROUNDING_FLOOR = 1.0e-4;
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
@@ -119,6 +122,22 @@ void SolveChecks::failure(const SinterCG::Result &res, double bnorm, double tol,
                "the range of the viscous matrix: an external force along a mechanism (a disc "
                "rolling on its only neck, a hinge)? Remove the force or anchor the particles",
                step, res.value);
+  } else if (res.status == SinterCG::Status::STALLED) {
+    const double rel = bnorm > 0.0 ? std::sqrt(res.rn2) / bnorm : std::sqrt(res.rn2);
+    if (rel < ROUNDING_FLOOR)
+      error->all(FLERR,
+                 "Fix sinter/overdamped: CG stalled at step {}: the true residual stays at {:.3g} "
+                 "of the sintering forces, above tol {:g}, after {} iterations: the forces are "
+                 "consistent only to that level (on a large layer: the rounding of viscous terms "
+                 "far larger than the sintering forces, cancelling; else a small external force "
+                 "along a mechanism); raise tol above {:.2g}",
+                 step, rel, tol, res.iter, 2.0 * rel);
+    error->all(FLERR,
+               "Fix sinter/overdamped: CG stalled at step {}: the residual is still {:.3g} of "
+               "the sintering forces after {} iterations, so part of the forces is not in the "
+               "range of the viscous matrix: an external force along a mechanism (a disc "
+               "rolling on its only neck, a hinge)? Remove the force or anchor the particles",
+               step, rel, res.iter);
   } else if (res.status == SinterCG::Status::MAXITER) {
     const double rel = bnorm > 0.0 ? std::sqrt(res.rn2) / bnorm : std::sqrt(res.rn2);
     std::string cause = conditioning(op, neck, false);

@@ -261,9 +261,11 @@ def test_load_on_a_mechanism_is_an_error():
     x, radii = wall_and_heap()
     lmp = heap_lammps(x, radii, extra="group hang id 10\nfix push hang addforce 0.0 -1e-7 0.0\n")
     lmp.command("run 0 post no")
-    with pytest.raises(Exception, match="breakdown|did not converge"):
+    with pytest.raises(Exception, match="breakdown|stalled") as err:
         lmp.command("run 1 pre no post no")
     lmp.close()
+    # the cause named: forces outside the range of C, not the iteration limit
+    assert "mechanism" in str(err.value) and "raise maxiter" not in str(err.value)
 
 
 def test_tiny_net_force_names_the_tolerance():
