@@ -26,7 +26,7 @@ constexpr double ILL_CONDITIONED = 1.0e8;
 // (measured: 1.6e-9 to 1.4e-7 on 8000 discs at tol 1e-9 and 1e-8)
 constexpr double ROUNDING_SHARE = 1.0e-6;
 // a CG residual that stalls below this share of the sintering forces may be such rounding
-// (measured: 1.8e-7 on 32 000 discs at tol 1e-8)
+// (the net forces measured on 8000 discs were below 1.4e-7 of the sintering forces)
 constexpr double ROUNDING_FLOOR = 1.0e-4;
 }    // namespace
 

@@ -10,7 +10,7 @@ re-target).  For every defect the script, in a temporary copy of the repository 
    project's ``.venv``; every defect starts from a snapshot of one baseline build, so only the
    translation units the defect touches are recompiled),
 3. runs the tests (the defect's targeted tests, or the whole suite) with the copy's Python
-   package first on ``PYTHONPATH`` and the copy's plugin (``lmp`` and ``new_lammps`` load the
+   package and studies first on ``PYTHONPATH`` and the copy's plugin (``lmp`` and ``new_lammps`` load the
    plugin from ``sinternet.plugin_dir()``, which then points into the copy),
 4. restores the file.
 
@@ -94,7 +94,9 @@ class Workspace:
         self.snapshot = root / "build_base"
         self.libdir = root / "python" / "sinternet" / "lib"
         self.env = dict(os.environ)
-        self.env["PYTHONPATH"] = str(root / "python") + os.pathsep + self.env.get("PYTHONPATH", "")
+        # the copy's package and studies (workflows/sinternet_studies) before the installed ones
+        first = [str(root / "python"), str(root / "workflows"), self.env.get("PYTHONPATH", "")]
+        self.env["PYTHONPATH"] = os.pathsep.join(first)
         self.env.setdefault("OMP_NUM_THREADS", "1")
 
     def configure(self) -> None:

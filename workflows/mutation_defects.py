@@ -185,6 +185,22 @@ DEFECTS = [
         ["tests/test_overdamped_mpi.py::test_clusters_of_a_percolation_lattice"],
     ),
     Defect(
+        "stall_as_maxiter",
+        "a stalled CG residual reported as the iteration limit",
+        "lammps_plugin/cg_solver.cpp",
+        "res.status = floor ? Status::STALLED : Status::MAXITER;",
+        "res.status = Status::MAXITER;",
+        ["tests/test_overdamped_groups.py::test_load_on_a_mechanism_is_an_error"],
+    ),
+    Defect(
+        "rigid_one_pin",
+        "two rigid sets joined by one pin taken as one rigid set",
+        "workflows/sinternet_studies/rigid_sets.py",
+        "pairs = [tuple(k) for k in keys[counts >= 2]]  # rule 3",
+        "pairs = [tuple(k) for k in keys[counts >= 1]]  # rule 3",
+        ["tests/test_coarse_space.py"],
+    ),
+    Defect(
         "polygon_orientation",
         "face walk orientation reversed (the next half-edge "
         "counter-clockwise instead of clockwise)",
