@@ -60,11 +60,28 @@ def viscous_system(
     amin: float = 0.01,
     density: float = COPPER_DENSITY,
 ) -> ViscousSystem:
-    """C and b of Eq. (1a,b) at positions ``x`` (n, 2), with the fix's neck floor ``amin``.
+    """C and b of Eq. (1a,b) at positions ``x``, with the fix's neck floor ``amin``.
 
     Per neck C gets c_n g_n g_n^T + c_t g_t g_t^T with g_n = (n, 0, -n, 0), g_t = (t, -l_i, -t,
     -l_j), t = z x n, and b gets -F_s g_n. Masses are LAMMPS's for atom_style sphere,
     rho 4/3 pi R^3.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n, 2)
+        Disc centres, m.
+    radii : ndarray, shape (n,)
+        Disc radii, m.
+    material : Material
+        The law's data (default: Table 1 copper).
+    amin : float
+        The floor of the neck radius of the viscous terms, in R_p (the fix's default 0.01).
+    density : float
+        kg/m^3, for the masses.
+
+    Returns
+    -------
+    ViscousSystem
     """
     pairs = cKDTree(x).query_pairs(2.0 * radii.max(), output_type="ndarray")
     d = x[pairs[:, 0]] - x[pairs[:, 1]]
@@ -265,7 +282,22 @@ class TwoLevel:
 def pcg(system: ViscousSystem, precondition, tol: float, maxiter: int = 100000):
     """CG from 0 on C V = b, stopped as the fix stops it (||r||_w <= tol * force_scale).
 
-    Returns the solution and the iterations (``maxiter`` + 1 if it did not converge)."""
+    Parameters
+    ----------
+    system : ViscousSystem
+    precondition : callable
+        r -> P r (:func:`mass_preconditioner`, or a :class:`TwoLevel`).
+    tol : float
+        Relative to the contacts' sintering forces, as the fix's ``tol``.
+    maxiter : int
+
+    Returns
+    -------
+    v : ndarray
+        The solution (3 entries per disc).
+    iterations : int
+        ``maxiter`` + 1 if it did not converge.
+    """
     C, b, w = system.C, system.b, system.weights
     x = np.zeros_like(b)
     r = b.copy()
