@@ -15,6 +15,7 @@ import scipy.sparse as sp
 
 from sinternet.packing import random_packing
 from sinternet_studies import coarse_space as cs
+from sinternet_studies import floppy_modes as ff
 from sinternet_studies import rigid_sets as rs
 
 WORKFLOWS = Path(__file__).resolve().parents[1] / "workflows"
@@ -138,6 +139,36 @@ def test_safe_coarse_space_keeps_the_mechanisms(sintered):
     assert cs.mass_error(v, ref, system.mass) > 1e-2
 
 
+def test_floppy_components_give_the_whole_null_space(sintered):
+    """The local mechanisms of the floppy components (the largest rigid set fixed) and the
+    rigid motions of its cluster span the null space of C: the same dimension as the dense
+    spectrum's zero modes, and C maps every column to zero."""
+    x, radii = sintered
+    system, lab = labels_of(x, radii)
+    modes = ff.floppy_modes(system, x, lab)
+    live = np.flatnonzero(system.live)
+    s = 1.0 / np.sqrt(system.mass[live])
+    lam = np.linalg.eigvalsh(s[:, None] * system.C[live][:, live].toarray() * s[None, :])
+    nullity = int(np.sum(lam <= 1e-12 * lam[-1]))
+    nb = modes.null
+    assert nullity > 3 and nb.shape[1] == nullity
+    assert np.linalg.matrix_rank(nb * np.sqrt(system.mass)[:, None], tol=1e-8) == nullity
+    cn = system.C @ nb
+    scale = np.abs(system.C).max() * np.abs(nb).max()
+    assert np.abs(cn).max() <= 1e-9 * scale
+
+
+def test_soft_space_keeps_the_mechanisms(sintered):
+    x, radii = sintered
+    system, lab = labels_of(x, radii)
+    modes = ff.floppy_modes(system, x, lab)
+    z = ff.soft_space(modes, system.mass, 1e-2)
+    assert z.shape[1] > 0
+    v, _ = cs.pcg(system, cs.TwoLevel(system, z), 1e-9)
+    assert ff.null_content(modes, system.mass, v) < 1e-8
+    assert cs.mass_error(v, direct_solution(system), system.mass) < 1e-6
+
+
 def test_rigid_sets_example_runs():
     failures, tried = doctest.testmod(rs)
     assert tried > 0 and failures == 0
@@ -158,6 +189,8 @@ def test_study_fast(tmp_path):
         # the rules are sound: the exact rigid component holds their largest set
         assert row["exact_rigid_component"] >= row["largest_rigid_set"] - 1e-12
         safe = ("mass", "rigid", "local", "local_fine_smoothed", "ideal_40", "ideal_safe_40")
+        safe += ("soft_0.01",)
+        assert row["floppy"]["local_mechanisms"] >= 0
         for name in safe + ("ideal_exact_40",):
             assert c[name]["mass_error_1e-06"] < 1e-4, name
         for name in ("unsafe", "unsafe_fine_smoothed"):

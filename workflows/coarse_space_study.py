@@ -20,6 +20,8 @@ tolerances, preconditioned by:
 * per layer also: what M^-1-CG at tol 1e-6 misses of the converged solution (its share of
   the mass norm, its Rayleigh quotient, the discs that carry it): a near-mechanism where it
   is large (doc/findings.md, "near-mechanisms");
+* ``soft_B``: the local modes of the floppy components (:mod:`sinternet_studies.floppy_modes`)
+  with eigenvalues below B lambda_max, made mass-orthogonal to the null space (safe);
 * above 8 000 discs only M^-1 (the dense coarse solves of Python would take hours);
 * ``ideal_K`` and ``ideal_safe_K`` (up to 2 000 discs, dense): the exact K slowest modes of
   M^-1 C as the coarse space, whole or restricted to the rigid sets and projected: the best
@@ -28,7 +30,8 @@ tolerances, preconditioned by:
 
 Per layer: the share of discs in rigid sets, and per preconditioner the CG iterations and the
 error against M^-1-CG converged to 1e-10, in the mass norm after the free clusters' rigid
-motions are set as the fix sets them. Output: JSON and a markdown table (``--output``).
+motions are set as the fix sets them (up to 8 000 discs: after the whole null-space part,
+found by :mod:`sinternet_studies.floppy_modes`, is taken off both). Output: JSON and a markdown table (``--output``).
 
 Usage::
 
@@ -55,9 +58,11 @@ from bench_overdamped import write_data  # noqa: E402
 from bench_scaling import CASES, RESULTS, packing, run_case  # noqa: E402
 
 from sinternet_studies import coarse_space as cs  # noqa: E402
+from sinternet_studies import floppy_modes as ff  # noqa: E402
 from sinternet_studies.rigid_sets import rigid_sets  # noqa: E402
 
 TOLS = (1e-4, 1e-6)  # the driver's setting and the fix's default
+SOFT_BELOW = (1e-9, 1e-4, 1e-2)  # the local modes deflated (eigenvalue over lambda_max)
 COARSE_MAX_N = 8000  # (larger: M^-1 only; the dense coarse solves of Python are too slow)
 LOCAL_MAX_N = 8000
 IDEAL_MAX_N = 2000
@@ -93,6 +98,15 @@ def remove_cluster_motions(system: cs.ViscousSystem, x: np.ndarray, v: np.ndarra
         coef = np.linalg.solve((rm.T @ mr).toarray(), mr.T @ out)
         out -= rm @ coef
     return out
+
+
+def physical(system, x, modes, v: np.ndarray) -> np.ndarray:
+    """v without its null-space part: along the whole null basis where ``modes`` holds it,
+    else the free clusters' rigid motions only (as the fix takes them off)."""
+    if modes is None:
+        return remove_cluster_motions(system, x, v)
+    nb, m = modes.null, system.mass
+    return v - nb @ np.linalg.solve(nb.T @ (m[:, None] * nb), nb.T @ (m * v))
 
 
 def exact_rigid_component(system, x, null: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -146,10 +160,12 @@ def ideal_spaces(system, x: np.ndarray, labels: np.ndarray, min_set: int, row: d
         yield f"ideal_exact_{count}", restricted(z, x, system.mass, exact, min_set), None, None
 
 
-def spaces(system, x, radii, labels, n: int, cell: float, row: dict, min_set: int = 6):
+def spaces(system, x, radii, labels, n: int, cell: float, row: dict, modes, min_set: int = 6):
     """The coarse spaces of the study, as (name, Z, R, G)."""
     if n > COARSE_MAX_N:
         return
+    for below in SOFT_BELOW:  # the local soft modes of the floppy components
+        yield f"soft_{below:g}", ff.soft_space(modes, system.mass, below), None, None
     d = cell * 2.0 * float(np.mean(radii))
     yield ("rigid", *cs.coarse_space(system, x, labels, d, 0, min_set))
     if n <= LOCAL_MAX_N:
@@ -194,7 +210,8 @@ def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> di
     labels = rigid_sets(n, system.i, system.j, system.pins)
     sizes = np.bincount(labels)
     ref, ref_its = cs.pcg(system, cs.mass_preconditioner(system), 1e-10, maxiter=400000)
-    ref = remove_cluster_motions(system, x, ref)
+    modes = ff.floppy_modes(system, x, labels) if n <= COARSE_MAX_N else None
+    ref = physical(system, x, modes, ref)
     row = {
         "n": n,
         "contacts_per_disc": 2.0 * len(system.i) / n,
@@ -203,14 +220,24 @@ def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> di
         "reference_iterations": ref_its,
         "cases": {},
     }
-    todo = [("mass", None, None, None)] + list(spaces(system, x, radii, labels, n, cell, row))
+    if modes is not None:
+        near = sum(int(np.sum((v >= ff.NULL_SHARE) & (v < 1e-9))) for v in modes.values)
+        row["floppy"] = {
+            "components": modes.components,
+            "largest_component": modes.largest,
+            "local_mechanisms": int(modes.null.shape[1] - 3),
+            "near_mechanisms_below_1e-9": near,
+        }
+    todo = [("mass", None, None, None)] + list(
+        spaces(system, x, radii, labels, n, cell, row, modes)
+    )
     for name, z, r, g in todo:
         t0 = time.perf_counter()
         pre = cs.mass_preconditioner(system) if z is None else cs.TwoLevel(system, z, r, g)
         case = {"coarse_vectors": 0 if z is None else int(z.shape[1])}
         for tol in TOLS:
             v, its = cs.pcg(system, pre, tol, maxiter=20000)
-            v = remove_cluster_motions(system, x, v)
+            v = physical(system, x, modes, v)
             case[f"iterations_{tol:g}"] = its
             case[f"mass_error_{tol:g}"] = cs.mass_error(v, ref, system.mass)
             if name == "mass" and tol == TOLS[-1]:
