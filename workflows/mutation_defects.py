@@ -201,6 +201,14 @@ DEFECTS = [
         ["tests/test_coarse_space.py"],
     ),
     Defect(
+        "soft_space_unprojected",
+        "the soft modes used as a coarse space without their projection off the null space",
+        "workflows/sinternet_studies/floppy_modes.py",
+        "z = z - nb @ np.linalg.solve(gram, nb.T @ (mass[:, None] * z))",
+        "z = z + 0.0 * gram.sum()",
+        ["tests/test_coarse_space.py::test_soft_space_keeps_the_mechanisms"],
+    ),
+    Defect(
         "polygon_orientation",
         "face walk orientation reversed (the next half-edge "
         "counter-clockwise instead of clockwise)",
