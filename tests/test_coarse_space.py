@@ -162,11 +162,14 @@ def test_soft_space_keeps_the_mechanisms(sintered):
     x, radii = sintered
     system, lab = labels_of(x, radii)
     modes = ff.floppy_modes(system, x, lab)
-    z = ff.soft_space(modes, system.mass, 1e-2)
-    assert z.shape[1] > 0
-    v, _ = cs.pcg(system, cs.TwoLevel(system, z), 1e-9)
-    assert ff.null_content(modes, system.mass, v) < 1e-8
-    assert cs.mass_error(v, direct_solution(system), system.mass) < 1e-6
+    ringed = ff.floppy_modes(system, x, lab, rings=1)
+    assert ringed.null.shape == modes.null.shape  # the same mechanisms, grown or not
+    for m in (modes, ringed):
+        z = ff.soft_space(m, system.mass, 1e-2)
+        assert z.shape[1] > 0
+        v, _ = cs.pcg(system, cs.TwoLevel(system, z), 1e-9)
+        assert ff.null_content(modes, system.mass, v) < 1e-8
+        assert cs.mass_error(v, direct_solution(system), system.mass) < 1e-6
 
 
 def test_rigid_sets_example_runs():
@@ -189,7 +192,7 @@ def test_study_fast(tmp_path):
         # the rules are sound: the exact rigid component holds their largest set
         assert row["exact_rigid_component"] >= row["largest_rigid_set"] - 1e-12
         safe = ("mass", "rigid", "local", "local_fine_smoothed", "ideal_40", "ideal_safe_40")
-        safe += ("soft_0.01",)
+        safe += ("soft_0.01", "soft_ring_0.01")
         assert row["floppy"]["local_mechanisms"] >= 0
         for name in safe + ("ideal_exact_40",):
             assert c[name]["mass_error_1e-06"] < 1e-4, name

@@ -22,6 +22,7 @@ tolerances, preconditioned by:
   is large (doc/findings.md, "near-mechanisms");
 * ``soft_B``: the local modes of the floppy components (:mod:`sinternet_studies.floppy_modes`)
   with eigenvalues below B lambda_max, made mass-orthogonal to the null space (safe);
+  ``soft_ring_0.01``: those below 1e-2 of the components grown by one ring of the core's discs;
 * above 8 000 discs only M^-1 (the dense coarse solves of Python would take hours);
 * ``ideal_K`` and ``ideal_safe_K`` (up to 2 000 discs, dense): the exact K slowest modes of
   M^-1 C as the coarse space, whole or restricted to the rigid sets and projected: the best
@@ -166,6 +167,10 @@ def spaces(system, x, radii, labels, n: int, cell: float, row: dict, modes, min_
         return
     for below in SOFT_BELOW:  # the local soft modes of the floppy components
         yield f"soft_{below:g}", ff.soft_space(modes, system.mass, below), None, None
+    # ... of the components grown by a ring of the core's discs (null basis unchanged)
+    ringed = ff.floppy_modes(system, x, labels, rings=1)
+    ringed.null = modes.null
+    yield "soft_ring_0.01", ff.soft_space(ringed, system.mass, 1e-2), None, None
     d = cell * 2.0 * float(np.mean(radii))
     yield ("rigid", *cs.coarse_space(system, x, labels, d, 0, min_set))
     if n <= LOCAL_MAX_N:

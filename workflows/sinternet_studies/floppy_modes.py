@@ -40,7 +40,9 @@ class FloppyModes:
     null: np.ndarray  # (3n, k): the local mechanisms and the rigid motions of B's cluster
 
 
-def floppy_modes(system: cs.ViscousSystem, x: np.ndarray, labels: np.ndarray) -> FloppyModes:
+def floppy_modes(
+    system: cs.ViscousSystem, x: np.ndarray, labels: np.ndarray, rings: int = 0
+) -> FloppyModes:
     """Solve the local eigenproblem of every floppy component (B = the largest label set).
 
     Parameters
@@ -49,6 +51,11 @@ def floppy_modes(system: cs.ViscousSystem, x: np.ndarray, labels: np.ndarray) ->
     x : ndarray, shape (n, 2)
     labels : ndarray of int
         Rigid sets, as :func:`sinternet_studies.rigid_sets.rigid_sets` gives them.
+    rings : int
+        The soft modes (``values``, ``vectors``) come from each component grown by this many
+        rings of touching discs of B, the rest held fixed; a near-mechanism also moves B's
+        discs next to it. The null basis always comes from the components themselves (B's
+        discs take no part in a mechanism once B's rigid motion is off).
 
     Returns
     -------
@@ -61,20 +68,24 @@ def floppy_modes(system: cs.ViscousSystem, x: np.ndarray, labels: np.ndarray) ->
     adj = sp.csr_matrix((np.ones(inside.sum()), (system.i[inside], system.j[inside])), (n, n))
     comp = connected_components(adj, directed=False)[1]
     lmax = cs.largest_eigenvalue(system)
+    touching = sp.csr_matrix((np.ones(len(system.i)), (system.i, system.j)), (n, n))
+    touching = touching + touching.T
     values, vectors, null = [], [], []
     for c in np.unique(comp[free]):
-        members = np.flatnonzero((comp == c) & free)
-        dofs = np.sort(np.concatenate([3 * members, 3 * members + 1, 3 * members + 2]))
-        dofs = dofs[system.live[dofs]]
+        members = (comp == c) & free
+        dofs, lam, vec = _local_eigen(system, members)
         if len(dofs) == 0:
             continue
-        lam, vec = sl.eigh(system.C[dofs][:, dofs].toarray(), np.diag(system.mass[dofs]))
-        values.append(lam / lmax)
-        vectors.append((dofs, vec))
         for k in np.flatnonzero(lam / lmax < NULL_SHARE):
             col = np.zeros(3 * n)
             col[dofs] = vec[:, k]
             null.append(col)
+        for _ in range(rings):
+            members = members | (touching @ members.astype(float) > 0)
+        if rings:
+            dofs, lam, vec = _local_eigen(system, members)
+        values.append(lam / lmax)
+        vectors.append((dofs, vec))
     # the rigid motions of the cluster of touching discs that holds B
     touch = sp.csr_matrix((np.ones(len(system.i)), (system.i, system.j)), (n, n))
     cluster = connected_components(touch, directed=False)[1]
@@ -83,6 +94,18 @@ def floppy_modes(system: cs.ViscousSystem, x: np.ndarray, labels: np.ndarray) ->
     basis = np.column_stack(null + [rigid[:, k] for k in range(3)])
     sizes = np.bincount(comp[free])
     return FloppyModes(len(values), int(sizes.max()), values, vectors, basis)
+
+
+def _local_eigen(system: cs.ViscousSystem, members: np.ndarray):
+    """C_F v = lambda M_F v over the live entries of the discs ``members`` (a mask), every
+    other disc held fixed."""
+    disc = np.flatnonzero(members)
+    dofs = np.sort(np.concatenate([3 * disc, 3 * disc + 1, 3 * disc + 2]))
+    dofs = dofs[system.live[dofs]]
+    if len(dofs) == 0:
+        return dofs, np.zeros(0), np.zeros((0, 0))
+    lam, vec = sl.eigh(system.C[dofs][:, dofs].toarray(), np.diag(system.mass[dofs]))
+    return dofs, lam, vec
 
 
 def soft_space(modes: FloppyModes, mass: np.ndarray, below: float) -> sp.csr_matrix:
