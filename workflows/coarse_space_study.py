@@ -29,7 +29,8 @@ tolerances, preconditioned by:
   that any coarse space of K vectors, or any safe one, can do; ``ideal_exact_K``: restricted to
   the exact rigid component of the largest rule set (from the null space of C) instead.
 
-Per layer: the share of discs in rigid sets, and per preconditioner the CG iterations and the
+Per layer: the share of discs in rigid sets, and per preconditioner the CG iterations (to
+tol 1e-4 and 1e-6, and 1e-8 for M^-1 and the soft spaces) and the
 error against M^-1-CG converged to 1e-10, in the mass norm after the free clusters' rigid
 motions are set as the fix sets them (up to 8 000 discs: after the whole null-space part,
 found by :mod:`sinternet_studies.floppy_modes`, is taken off both). Output: JSON and a markdown table (``--output``).
@@ -240,12 +241,13 @@ def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> di
         t0 = time.perf_counter()
         pre = cs.mass_preconditioner(system) if z is None else cs.TwoLevel(system, z, r, g)
         case = {"coarse_vectors": 0 if z is None else int(z.shape[1])}
-        for tol in TOLS:
+        tols = TOLS + (1e-8,) if name == "mass" or name.startswith("soft") else TOLS
+        for tol in tols:
             v, its = cs.pcg(system, pre, tol, maxiter=20000)
             v = physical(system, x, modes, v)
             case[f"iterations_{tol:g}"] = its
             case[f"mass_error_{tol:g}"] = cs.mass_error(v, ref, system.mass)
-            if name == "mass" and tol == TOLS[-1]:
+            if name == "mass" and tol == 1e-6:
                 row["missed_by_mass_cg"] = missed_part(system, x, v, ref)
         case["seconds"] = time.perf_counter() - t0
         row["cases"][name] = case
