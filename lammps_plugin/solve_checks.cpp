@@ -55,12 +55,13 @@ void SolveChecks::consistent(const Unknowns &unknowns, double *const *minv, int 
   if (res.force > scale) {
     // a net force this small is also what rounding leaves when viscous terms far larger than
     // the sintering forces cancel (a near-mechanism resolved at a tight tol on a wide layer)
-    const double share = res.force / std::max(rms_force, 1.0e-300);
+    const double unit = std::max(rms_force, 1.0e-300);
+    const double share = res.force / unit;
     const std::string rounding = share < ROUNDING_SHARE
         ? fmt::format("; a net force of {:.2g} RMS sintering forces is also what rounding "
                       "leaves on a large layer, and then tol {:g} is below what the solve can "
                       "reach: raise tol",
-                      share, scale / std::max(rms_force, 1.0e-300))
+                      share, scale / unit)
         : "";
     error->all(FLERR,
                "Fix sinter/overdamped: a net force of {:.3g} N acts on the free cluster of {} "

@@ -52,7 +52,6 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -88,8 +87,7 @@ def layer_state(n: int, t_end: float, positions: Path | None) -> tuple[np.ndarra
 def remove_cluster_motions(system: cs.ViscousSystem, x: np.ndarray, v: np.ndarray):
     """v with zero momentum and angular momentum per cluster of touching discs (as the fix)."""
     n = len(x)
-    adj = sp.csr_matrix((np.ones(len(system.i)), (system.i, system.j)), shape=(n, n))
-    _, comp = connected_components(adj, directed=False)
+    comp = cs.clusters(system, n)
     out = v.copy()
     for c in np.unique(comp):
         members = np.flatnonzero(comp == c)
@@ -118,10 +116,8 @@ def exact_rigid_component(system, x, null: np.ndarray, labels: np.ndarray) -> np
     big = np.flatnonzero(labels == np.argmax(np.bincount(labels)))
     dofs = np.concatenate([3 * big, 3 * big + 1, 3 * big + 2])
     coef = np.linalg.lstsq(cs.rigid_motions(big, x, n).toarray()[dofs], null[dofs], rcond=None)[0]
-    # B's rigid motions continued over every disc (about B's centroid, as rigid_motions)
-    ext = cs.rigid_motions(np.arange(n), x, n).toarray()
-    ext[:, 2] += np.tile([1.0, 0.0, 0.0], n) * (x[big].mean(axis=0) - x.mean(axis=0))[1]
-    ext[:, 2] -= np.tile([0.0, 1.0, 0.0], n) * (x[big].mean(axis=0) - x.mean(axis=0))[0]
+    # B's rigid motions continued over every disc (about B's centroid, as fitted)
+    ext = cs.rigid_motions(np.arange(n), x, n, centre=x[big].mean(axis=0)).toarray()
     off = np.abs(null - ext @ coef).reshape(n, 3, -1).max(axis=(1, 2))
     touching = np.bincount(np.concatenate([system.i, system.j]), minlength=n) > 0
     out = np.arange(n) + 1
@@ -170,7 +166,6 @@ def spaces(system, x, radii, labels, n: int, cell: float, row: dict, modes, min_
         yield f"soft_{below:g}", ff.soft_space(modes, system.mass, below), None, None
     # ... of the components grown by a ring of the core's discs (null basis unchanged)
     ringed = ff.floppy_modes(system, x, labels, rings=1)
-    ringed.null = modes.null
     yield "soft_ring_0.01", ff.soft_space(ringed, system.mass, 1e-2), None, None
     d = cell * 2.0 * float(np.mean(radii))
     yield ("rigid", *cs.coarse_space(system, x, labels, d, 0, min_set))

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sl
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from sinternet.physics import COPPER, COPPER_DENSITY, Material, delta_b
@@ -51,6 +52,7 @@ class ViscousSystem:
     pins: np.ndarray
     blocks: np.ndarray
     neck_dofs: np.ndarray
+    lambda_max: float | None = None  # of M^-1 C, once largest_eigenvalue has run
 
 
 def viscous_system(
@@ -119,10 +121,11 @@ def neck_matrix(blocks: np.ndarray, dofs: np.ndarray, nd: int) -> sp.csr_matrix:
     return sp.csr_matrix((blocks.ravel(), (rows.ravel(), rows.swapaxes(1, 2).ravel())), (nd, nd))
 
 
-def rigid_motions(members: np.ndarray, x: np.ndarray, n: int) -> sp.csr_matrix:
+def rigid_motions(members: np.ndarray, x: np.ndarray, n: int, centre=None) -> sp.csr_matrix:
     """The three rigid motions of the discs ``members`` (translations x, y and the rotation
-    about their centroid, spins included) as columns of a (3n, 3) matrix."""
-    dx = x[members] - x[members].mean(axis=0)
+    about ``centre``, default their centroid, spins included) as columns of a (3n, 3)
+    matrix."""
+    dx = x[members] - (x[members].mean(axis=0) if centre is None else centre)
     k = len(members)
     rows = np.concatenate([3 * members, 3 * members + 1, 3 * members, 3 * members + 1])
     rows = np.concatenate([rows, 3 * members + 2])
@@ -222,7 +225,9 @@ def smoothed(system: ViscousSystem, z, r=None, g=None, steps: int = 3) -> sp.csr
 
 
 def largest_eigenvalue(system: ViscousSystem, iterations: int = 40) -> float:
-    """lambda_max of M^-1 C by power iteration."""
+    """lambda_max of M^-1 C by power iteration (kept in ``system.lambda_max``)."""
+    if system.lambda_max is not None:
+        return system.lambda_max
     minv = np.where(system.live, 1.0 / system.mass, 0.0)
     v = np.random.default_rng(0).standard_normal(len(minv)) * system.live
     lam = 1.0
@@ -230,7 +235,14 @@ def largest_eigenvalue(system: ViscousSystem, iterations: int = 40) -> float:
         v = minv * (system.C @ v)
         lam = float(np.linalg.norm(v))
         v /= lam
+    system.lambda_max = lam
     return lam
+
+
+def clusters(system: ViscousSystem, n: int) -> np.ndarray:
+    """The label of every disc's cluster of touching discs."""
+    touching = sp.csr_matrix((np.ones(len(system.i)), (system.i, system.j)), (n, n))
+    return connected_components(touching, directed=False)[1]
 
 
 class TwoLevel:

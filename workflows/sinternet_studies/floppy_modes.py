@@ -87,8 +87,7 @@ def floppy_modes(
         values.append(lam / lmax)
         vectors.append((dofs, vec))
     # the rigid motions of the cluster of touching discs that holds B
-    touch = sp.csr_matrix((np.ones(len(system.i)), (system.i, system.j)), (n, n))
-    cluster = connected_components(touch, directed=False)[1]
+    cluster = cs.clusters(system, n)
     members = np.flatnonzero(cluster == cluster[np.flatnonzero(core)[0]])
     rigid = cs.rigid_motions(members, x, n).toarray()
     basis = np.column_stack(null + [rigid[:, k] for k in range(3)])
