@@ -14,24 +14,26 @@ import pytest
 import scipy.sparse as sp
 
 from sinternet.packing import random_packing
+from sinternet.soft_modes import floppy as ff
+from sinternet.soft_modes import rigid_sets as rs
+from sinternet.soft_modes import solvers as so
+from sinternet.soft_modes import viscous_system as sv
 from sinternet_studies import coarse_space as cs
-from sinternet_studies import floppy_modes as ff
-from sinternet_studies import rigid_sets as rs
 
 WORKFLOWS = Path(__file__).resolve().parents[1] / "workflows"
 R = 127e-6
 
 
-def nullity(system: cs.ViscousSystem, members: np.ndarray) -> int:
+def nullity(system: sv.ViscousSystem, members: np.ndarray) -> int:
     """The dimension of the null space of C over the necks inside ``members`` (SVD)."""
     inside = np.flatnonzero(np.isin(system.i, members) & np.isin(system.j, members))
     dofs = np.sort(np.concatenate([3 * members, 3 * members + 1, 3 * members + 2]))
     local = np.searchsorted(dofs, system.neck_dofs[inside])
-    c = cs.neck_matrix(system.blocks[inside], local, len(dofs)).toarray()
+    c = sv.neck_matrix(system.blocks[inside], local, len(dofs)).toarray()
     sq = np.sqrt(system.mass[dofs])
     k = c / np.outer(sq, sq)  # M^-1/2 C M^-1/2: translations and spins on one scale
-    sv = np.linalg.svd(k, compute_uv=False)
-    return int(np.sum(sv <= 1e-10 * sv[0]))
+    sing = np.linalg.svd(k, compute_uv=False)
+    return int(np.sum(sing <= 1e-10 * sing[0]))
 
 
 def layer(centres, overlap=0.02):
@@ -42,7 +44,7 @@ def layer(centres, overlap=0.02):
 
 
 def labels_of(x, radii):
-    system = cs.viscous_system(x, radii)
+    system = sv.viscous_system(x, radii)
     return system, rs.rigid_sets(len(x), system.i, system.j, system.pins)
 
 
@@ -101,7 +103,7 @@ def test_every_rigid_set_of_a_random_layer_is_rigid(sintered):
     assert nullity(system, np.arange(len(lab))) > 3
 
 
-def direct_solution(system: cs.ViscousSystem) -> np.ndarray:
+def direct_solution(system: sv.ViscousSystem) -> np.ndarray:
     """The mass-orthogonal solution of C V = b: M^-1/2 pinv(M^-1/2 C M^-1/2) M^-1/2 b."""
     live = np.flatnonzero(system.live)
     s = 1.0 / np.sqrt(system.mass[live])
@@ -116,8 +118,8 @@ def test_safe_coarse_space_keeps_the_mechanisms(sintered):
     system, lab = labels_of(x, radii)
     ref = direct_solution(system)
     d = 3.0 * 2.0 * radii.mean()
-    v, _ = cs.pcg(system, cs.mass_preconditioner(system), 1e-9)
-    assert cs.mass_error(v, ref, system.mass) < 1e-6
+    v, _ = so.pcg(system, so.mass_preconditioner(system), 1e-9)
+    assert so.mass_error(v, ref, system.mass) < 1e-6
     for per in (0, 4):
         z, r, g = cs.coarse_space(system, x, lab, d, per)
         assert z.shape[1] > 0
@@ -131,12 +133,12 @@ def test_safe_coarse_space_keeps_the_mechanisms(sintered):
         overlap = (null.T @ (m * zt[live])) / np.sqrt(np.sum(m * zt[live] ** 2, axis=0))
         overlap /= np.sqrt(np.sum(m * null**2, axis=0))[:, None]
         assert null.shape[1] > 3 and np.abs(overlap).max() < 1e-8
-        v, _ = cs.pcg(system, cs.TwoLevel(system, z, r, g), 1e-9)
-        assert cs.mass_error(v, ref, system.mass) < 1e-6
+        v, _ = so.pcg(system, so.TwoLevel(system, z, r, g), 1e-9)
+        assert so.mass_error(v, ref, system.mass) < 1e-6
     # plain aggregation over all discs is not safe: the solver sets how the mechanisms move
     z, r, g = cs.coarse_space(system, x, np.zeros(len(x), dtype=int), d, 0, min_set=1)
-    v, _ = cs.pcg(system, cs.TwoLevel(system, z, r, g), 1e-9, maxiter=3000)
-    assert cs.mass_error(v, ref, system.mass) > 1e-2
+    v, _ = so.pcg(system, so.TwoLevel(system, z, r, g), 1e-9, maxiter=3000)
+    assert so.mass_error(v, ref, system.mass) > 1e-2
 
 
 def test_floppy_components_give_the_whole_null_space(sintered):
@@ -150,7 +152,7 @@ def test_floppy_components_give_the_whole_null_space(sintered):
     s = 1.0 / np.sqrt(system.mass[live])
     lam = np.linalg.eigvalsh(s[:, None] * system.C[live][:, live].toarray() * s[None, :])
     nullity = int(np.sum(lam <= 1e-12 * lam[-1]))
-    nb = modes.null
+    nb = modes.null.toarray()
     assert nullity > 3 and nb.shape[1] == nullity
     assert np.linalg.matrix_rank(nb * np.sqrt(system.mass)[:, None], tol=1e-8) == nullity
     cn = system.C @ nb
@@ -165,11 +167,11 @@ def test_soft_space_keeps_the_mechanisms(sintered):
     ringed = ff.floppy_modes(system, x, lab, rings=1)
     assert ringed.null.shape == modes.null.shape  # the same mechanisms, grown or not
     for m in (modes, ringed):
-        z = ff.soft_space(m, system.mass, 1e-2)
+        z, r, g = ff.soft_space(m, system.mass, 1e-2)
         assert z.shape[1] > 0
-        v, _ = cs.pcg(system, cs.TwoLevel(system, z), 1e-9)
+        v, _ = so.pcg(system, so.TwoLevel(system, z, r, g), 1e-9)
         assert ff.null_content(modes, system.mass, v) < 1e-8
-        assert cs.mass_error(v, direct_solution(system), system.mass) < 1e-6
+        assert so.mass_error(v, direct_solution(system), system.mass) < 1e-6
 
 
 def test_rigid_sets_example_runs():

@@ -119,6 +119,13 @@ def test_od_adaptive_limit_is_the_fix_rule():
         )
 
 
+def test_od_check_values():
+    cfg = config_from_dict({"run": {"integrator": "overdamped"}}, check_files=False)
+    assert cfg.run.od_check == "warn"
+    with pytest.raises(UserError, match="run.od_check must be one of warn, off"):
+        config_from_dict({"run": {"od_check": "yes"}}, check_files=False)
+
+
 def test_od_events_values():
     import pytest
 

@@ -124,8 +124,29 @@ def test_two_ranks_at_the_defaults_within_their_accuracy(serial, reference, data
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet", np_=2)
     e1, e2 = _error(serial, reference), _error(tmp_path / "run", reference)
     assert e1 < 5e-4 and e2 < 5e-4, (e1, e2)
+    # the end-of-run check runs on rank 0 and its figures reach the summary
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert s["solve_check"]["resolved"] is True and s["solve_check"]["discs"] == 50
     d = np.abs(last_positions(serial) - last_positions(tmp_path / "run")).max() / R50
     assert d < e1, f"1 vs 2 ranks differ by {d:.2e} R, more than the defaults' error {e1:.2e} R"
+
+
+def test_end_of_run_checks_the_solve(serial, data, tmp_path):
+    """The summary has the final state's solve check (sinternet.soft_modes.check) at the run's
+    od_tol; sinternet check-solve finds the same from the run directory's last frame; and
+    od_check = "off" skips it."""
+    s = json.loads((serial / "summary.json").read_text())
+    check = s["solve_check"]
+    assert check["resolved"] is True and check["tol"] == 1e-4 and check["discs"] == 50
+    assert check["missed"] < 1e-2 and check["iterations"] > 0
+    p = sinternet("check-solve", serial, "--json", tmp_path / "c.json")
+    assert "atoms.dump, step" in p.stdout and "resolved at tol 0.0001" in p.stdout
+    again = json.loads((tmp_path / "c.json").read_text())
+    assert again["iterations"] == pytest.approx(check["iterations"], abs=2)
+    assert again["missed"] == pytest.approx(check["missed"], rel=0.05)
+    cfg = od_config(tmp_path / "off.toml", data, od_check="off", tend=200.0)
+    sinternet("run", cfg, "--output", tmp_path / "off", "--quiet")
+    assert "solve_check" not in json.loads((tmp_path / "off" / "summary.json").read_text())
 
 
 def test_lmp_equals_sinternet_run(serial, data, tmp_path):

@@ -58,9 +58,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_overdamped import write_data  # noqa: E402
 from bench_scaling import CASES, RESULTS, packing, run_case  # noqa: E402
 
+from sinternet.soft_modes import floppy as ff  # noqa: E402
+from sinternet.soft_modes import solvers as so  # noqa: E402
+from sinternet.soft_modes import viscous_system as sv  # noqa: E402
+from sinternet.soft_modes.rigid_sets import rigid_sets  # noqa: E402
 from sinternet_studies import coarse_space as cs  # noqa: E402
-from sinternet_studies import floppy_modes as ff  # noqa: E402
-from sinternet_studies.rigid_sets import rigid_sets  # noqa: E402
 
 TOLS = (1e-4, 1e-6)  # the driver's setting and the fix's default
 SOFT_BELOW = (1e-9, 1e-4, 1e-2)  # the local modes deflated (eigenvalue over lambda_max)
@@ -84,16 +86,16 @@ def layer_state(n: int, t_end: float, positions: Path | None) -> tuple[np.ndarra
     return out["_xy"], radii
 
 
-def remove_cluster_motions(system: cs.ViscousSystem, x: np.ndarray, v: np.ndarray):
+def remove_cluster_motions(system: sv.ViscousSystem, x: np.ndarray, v: np.ndarray):
     """v with zero momentum and angular momentum per cluster of touching discs (as the fix)."""
     n = len(x)
-    comp = cs.clusters(system, n)
+    comp = sv.clusters(system, n)
     out = v.copy()
     for c in np.unique(comp):
         members = np.flatnonzero(comp == c)
         if len(members) < 2:
             continue
-        rm = cs.rigid_motions(members, x, n)
+        rm = sv.rigid_motions(members, x, n)
         mr = rm.multiply(system.mass[:, None]).tocsr()
         coef = np.linalg.solve((rm.T @ mr).toarray(), mr.T @ out)
         out -= rm @ coef
@@ -105,8 +107,7 @@ def physical(system, x, modes, v: np.ndarray) -> np.ndarray:
     else the free clusters' rigid motions only (as the fix takes them off)."""
     if modes is None:
         return remove_cluster_motions(system, x, v)
-    nb, m = modes.null, system.mass
-    return v - nb @ np.linalg.solve(nb.T @ (m[:, None] * nb), nb.T @ (m * v))
+    return v - ff.null_part(modes, system.mass, v)
 
 
 def exact_rigid_component(system, x, null: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -115,9 +116,9 @@ def exact_rigid_component(system, x, null: np.ndarray, labels: np.ndarray) -> np
     n = len(x)
     big = np.flatnonzero(labels == np.argmax(np.bincount(labels)))
     dofs = np.concatenate([3 * big, 3 * big + 1, 3 * big + 2])
-    coef = np.linalg.lstsq(cs.rigid_motions(big, x, n).toarray()[dofs], null[dofs], rcond=None)[0]
+    coef = np.linalg.lstsq(sv.rigid_motions(big, x, n).toarray()[dofs], null[dofs], rcond=None)[0]
     # B's rigid motions continued over every disc (about B's centroid, as fitted)
-    ext = cs.rigid_motions(np.arange(n), x, n, centre=x[big].mean(axis=0)).toarray()
+    ext = sv.rigid_motions(np.arange(n), x, n, centre=x[big].mean(axis=0)).toarray()
     off = np.abs(null - ext @ coef).reshape(n, 3, -1).max(axis=(1, 2))
     touching = np.bincount(np.concatenate([system.i, system.j]), minlength=n) > 0
     out = np.arange(n) + 1
@@ -163,10 +164,10 @@ def spaces(system, x, radii, labels, n: int, cell: float, row: dict, modes, min_
     if n > COARSE_MAX_N:
         return
     for below in SOFT_BELOW:  # the local soft modes of the floppy components
-        yield f"soft_{below:g}", ff.soft_space(modes, system.mass, below), None, None
+        yield (f"soft_{below:g}", *ff.soft_space(modes, system.mass, below))
     # ... of the components grown by a ring of the core's discs (null basis unchanged)
     ringed = ff.floppy_modes(system, x, labels, rings=1)
-    yield "soft_ring_0.01", ff.soft_space(ringed, system.mass, 1e-2), None, None
+    yield ("soft_ring_0.01", *ff.soft_space(ringed, system.mass, 1e-2))
     d = cell * 2.0 * float(np.mean(radii))
     yield ("rigid", *cs.coarse_space(system, x, labels, d, 0, min_set))
     if n <= LOCAL_MAX_N:
@@ -183,7 +184,7 @@ def spaces(system, x, radii, labels, n: int, cell: float, row: dict, modes, min_
         yield from ideal_spaces(system, x, labels, min_set, row)
 
 
-def missed_part(system: cs.ViscousSystem, x: np.ndarray, v: np.ndarray, ref: np.ndarray):
+def missed_part(system: sv.ViscousSystem, x: np.ndarray, v: np.ndarray, ref: np.ndarray):
     """What the solution ``v`` misses of ``ref``: its share of ref's mass norm, its Rayleigh
     quotient over lambda_max(M^-1 C), the discs that carry 90 % of it (how many, their speed
     in ``ref`` over the median speed, their distance from the centre over the layer's
@@ -197,7 +198,7 @@ def missed_part(system: cs.ViscousSystem, x: np.ndarray, v: np.ndarray, ref: np.
     return {
         "mass_share": float(np.sqrt(w.sum() / np.sum(system.mass * ref * ref))),
         "rayleigh_over_lambda_max": float(
-            (d @ (system.C @ d)) / (d @ (system.mass * d)) / cs.largest_eigenvalue(system)
+            (d @ (system.C @ d)) / (d @ (system.mass * d)) / sv.largest_eigenvalue(system)
         ),
         "discs_carrying_90_percent": int(len(carry)),
         "their_speed_over_median": float(speed[carry].max() / np.median(speed)),
@@ -207,10 +208,10 @@ def missed_part(system: cs.ViscousSystem, x: np.ndarray, v: np.ndarray, ref: np.
 
 def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> dict:
     x, radii = layer_state(n, t_end, positions)
-    system = cs.viscous_system(x, radii)
+    system = sv.viscous_system(x, radii)
     labels = rigid_sets(n, system.i, system.j, system.pins)
     sizes = np.bincount(labels)
-    ref, ref_its = cs.pcg(system, cs.mass_preconditioner(system), 1e-10, maxiter=400000)
+    ref, ref_its = so.pcg(system, so.mass_preconditioner(system), 1e-10, maxiter=400000)
     modes = ff.floppy_modes(system, x, labels) if n <= COARSE_MAX_N else None
     ref = physical(system, x, modes, ref)
     row = {
@@ -234,14 +235,14 @@ def study_layer(n: int, t_end: float, positions: Path | None, cell: float) -> di
     )
     for name, z, r, g in todo:
         t0 = time.perf_counter()
-        pre = cs.mass_preconditioner(system) if z is None else cs.TwoLevel(system, z, r, g)
+        pre = so.mass_preconditioner(system) if z is None else so.TwoLevel(system, z, r, g)
         case = {"coarse_vectors": 0 if z is None else int(z.shape[1])}
         tols = TOLS + (1e-8,) if name == "mass" or name.startswith("soft") else TOLS
         for tol in tols:
-            v, its = cs.pcg(system, pre, tol, maxiter=20000)
+            v, its = so.pcg(system, pre, tol, maxiter=20000)
             v = physical(system, x, modes, v)
             case[f"iterations_{tol:g}"] = its
-            case[f"mass_error_{tol:g}"] = cs.mass_error(v, ref, system.mass)
+            case[f"mass_error_{tol:g}"] = so.mass_error(v, ref, system.mass)
             if name == "mass" and tol == 1e-6:
                 row["missed_by_mass_cg"] = missed_part(system, x, v, ref)
         case["seconds"] = time.perf_counter() - t0

@@ -195,17 +195,17 @@ DEFECTS = [
     Defect(
         "rigid_one_pin",
         "two rigid sets joined by one pin taken as one rigid set",
-        "workflows/sinternet_studies/rigid_sets.py",
+        "python/sinternet/soft_modes/rigid_sets.py",
         "pairs = [tuple(k) for k in keys[counts >= 2]]  # rule 3",
         "pairs = [tuple(k) for k in keys[counts >= 1]]  # rule 3",
-        ["tests/test_coarse_space.py"],
+        ["tests/test_coarse_space.py", "tests/test_check_solve.py"],
     ),
     Defect(
         "soft_space_unprojected",
         "the soft modes used as a coarse space without their projection off the null space",
-        "workflows/sinternet_studies/floppy_modes.py",
-        "z = z - nb @ np.linalg.solve(gram, nb.T @ (mass[:, None] * z))",
-        "z = z + 0.0 * gram.sum()",
+        "python/sinternet/soft_modes/floppy.py",
+        "g = _solve_gram(modes, mass, (nb.T @ z.multiply(mass[:, None])).toarray())",
+        "g = 0.0 * _solve_gram(modes, mass, (nb.T @ z.multiply(mass[:, None])).toarray())",
         ["tests/test_coarse_space.py::test_soft_space_keeps_the_mechanisms"],
     ),
     Defect(

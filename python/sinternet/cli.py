@@ -10,6 +10,8 @@ Subcommands::
     sinternet analyze RUN_DIR --output FILE.h5 [--high-factor F] [--every N] [--quiet]
     sinternet pipeline --output DIR [--np 2] [--tend T] [--seed S] [--fresh] [--quiet]
     sinternet refine RUN_DIR [--top K] [--frames N] [--np N] [--kinds ...] [--quiet]
+    sinternet check-solve RUN_DIR|FILE.data [--frame K] [--tol T] [--amin A] [--json FILE]
+                   [--maxiter N] [--strict]
     sinternet report ...           (the studies, sinternet_studies, when installed)
 
 Every :class:`~sinternet.errors.UserError` is printed as one line ``sinternet: error: ...``
@@ -41,6 +43,7 @@ from .commands import (
     pipeline_packing,
 )
 from .errors import UserError
+from .soft_modes.command import cmd_check_solve
 
 #: The names of the module: the parser and the entry point, and the commands (in
 #: :mod:`sinternet.commands`), re-exported here where they were first defined.
@@ -116,7 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"sinternet {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    for add in (_add_pack, _add_run, _add_analyze, _add_pipeline, _add_refine):
+    for add in (_add_pack, _add_run, _add_analyze, _add_pipeline, _add_refine, _add_check_solve):
         add(sub)
     rp = sub.add_parser("report", help="studies and figures (sinternet_studies)", add_help=False)
     rp.add_argument("args", nargs=argparse.REMAINDER)
@@ -329,6 +332,30 @@ def _add_refine(sub) -> None:
     rf.add_argument("--quiet", "-q", action="store_true", help="only the final lines")
 
 
+def _add_check_solve(sub) -> None:
+    """The arguments of ``sinternet check-solve``."""
+    cs = sub.add_parser(
+        "check-solve",
+        formatter_class=_Formatter,
+        help="which discs the overdamped fix's CG leaves unresolved at a state",
+        description="Solve the static problem of fix sinter/overdamped at one state twice, "
+        "in Python: as the fix does (M^-1 CG to its tol) and resolved (CG deflated by the soft "
+        "modes of the floppy rim, tol 1e-8), and compare the velocities disc by disc. A run "
+        "directory gives its last frame of atoms.dump and its own material, od_tol and amin; "
+        "a data file gives the fix's defaults (tol 1e-6, amin 0.01). See "
+        "doc/check_solve.md.",
+    )
+    cs.add_argument("target", help="run directory of sinternet run, or a LAMMPS data file")
+    cs.add_argument("--frame", type=int, default=-1, help="frame of atoms.dump (-1: the last)")
+    cs.add_argument("--tol", type=_positive_float, default=None, help="the fix's tol to check")
+    cs.add_argument("--amin", type=float, default=None, help="the pair style's neck floor amin")
+    cs.add_argument("--maxiter", type=_positive_int, default=200000, help="CG iteration limit")
+    cs.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    cs.add_argument(
+        "--strict", action="store_true", help="exit with status 3 when the state is not resolved"
+    )
+
+
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
@@ -363,6 +390,7 @@ COMMANDS = {
     "pipeline": cmd_pipeline,
     "refine": cmd_refine,
     "report": cmd_report,
+    "check-solve": cmd_check_solve,
 }
 
 

@@ -34,6 +34,8 @@ STABILITY_MODES = ("refuse", "warn", "off")
 #: on ``adaptive`` that the fix enforces with it (order 2): adaptive < 1 / (1 + growth).
 OD_GROWTH = 1.2
 OD_ADAPTIVE_LIMIT = 1.0 / (1.0 + OD_GROWTH)
+#: the values of run.od_check
+OD_CHECKS = ("warn", "off")
 #: the values of run.od_events (the fix keywords each adds are in in.sinter's od_events)
 OD_EVENTS = ("step", "implicit")
 #: the [packing] keys that override a preset (make_preset's keyword arguments)
@@ -150,6 +152,11 @@ class RunConfig:
         resume yes``): on random layers the steps no longer grow with the number of discs (23
         / 23 / 23 / 25 steps to 1e4 s at 500 / 2000 / 8000 / 32000 discs, against 131 / 1196 /
         7887 for "step") at 0.1-0.8 % RMS error; needs ``newton off`` (in.sinter's).
+    od_check : {"warn", "off"}
+        Overdamped integrator: at the end of a complete run, check the final state's solve as
+        ``sinternet check-solve`` does (a direct solve in Python, 2 s at 8 000 discs) and warn
+        when CG at ``od_tol`` leaves near-mechanisms of the rim unresolved; the figures go to
+        ``summary.json`` (``solve_check``). "off" skips it.
     skin : float
         Neighbor skin in m (0 = a quarter of the radius of particle 1; with the overdamped
         integrator and ``od_events = "implicit"`` one radius, so that the fix's skin rule does
@@ -172,6 +179,7 @@ class RunConfig:
     od_adaptive: float = 0.1
     od_hfloor: float = 3.0e-4
     od_events: str = "step"
+    od_check: str = "warn"
 
     @property
     def adaptive(self) -> bool:
@@ -383,6 +391,11 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
     _positive("run.od_tol", r.od_tol)
     _non_negative("run.od_adaptive", r.od_adaptive)
     _positive("run.od_hfloor", r.od_hfloor)
+    if r.od_check not in OD_CHECKS:
+        raise UserError(
+            f"config: run.od_check must be one of {', '.join(OD_CHECKS)} (whether the end of "
+            f"an overdamped run checks its solve), not {r.od_check!r}"
+        )
     if r.od_events not in OD_EVENTS:
         raise UserError(
             f"config: run.od_events must be one of {', '.join(OD_EVENTS)} (how contact events "

@@ -22,7 +22,7 @@ from .config import Config
 from .errors import UserError
 from .geometry import contact_pairs
 from .rundir import CONFIG_NAME, PROGRESS_NAME, SUMMARY_NAME, restart_files, write_json_atomic
-from .simulation import DATA_NAME, Simulation, lammps_message
+from .simulation import DATA_NAME, Simulation, lammps_message, root_call
 from .stability import Stiffness, state_stiffness
 
 #: Inertia indicator above which the summary warns.
@@ -173,8 +173,52 @@ def _loop(
     ctx = _RunContext(cfg, out, info, sim, comm, stab_start, pred)
     outcome = _Outcome(status, error, last, inertia_series, warnings, wall, wall_before, start_step)
     summary = _summary(ctx, outcome)
+    if status == "complete" and r.integrator == "overdamped" and r.od_check == "warn":
+        check = summary["solve_check"] = _solve_check(sim, cfg, comm)
+        if check["resolved"] is False:
+            summary["warnings"].append(_unresolved_message(check, r.od_tol, out))
+        elif check["resolved"] is None:
+            summary["warnings"].append(
+                f"the final state's solve could not be checked: {check['error']}"
+            )
     _finish(summary, out, status, error, warnings, say, comm)
     return summary
+
+
+def _solve_check(sim: Simulation, cfg: Config, comm) -> dict[str, Any]:
+    """The final state's solve checked as ``sinternet check-solve`` checks it (on rank 0):
+    :meth:`~sinternet.soft_modes.check.SolveCheck.as_dict`, or ``resolved`` None and the
+    ``error`` that stopped the check."""
+    state = sim.state()  # collective
+
+    def check() -> dict[str, Any]:
+        from .soft_modes.check import check_state
+
+        try:
+            c = check_state(
+                state["x"][:, :2],
+                state["radius"],
+                cfg.run.od_tol,
+                cfg.material.material(),
+                cfg.run.resolved_amin(),
+            )
+        except UserError as exc:  # (no necks, a limit of the check): the run itself is fine
+            return {"resolved": None, "error": str(exc)}
+        out = c.as_dict()
+        out["worst"] = [(int(state["ids"][k]), e, sh) for k, e, sh in c.worst]
+        return out
+
+    return root_call(comm, check)
+
+
+def _unresolved_message(check: dict[str, Any], tol: float, out: Path) -> str:
+    return (
+        f"at the final state CG at od_tol {tol:g} leaves near-mechanisms unresolved: it misses "
+        f"{check['missed']:.3g} of the velocities' mass norm, {check['flagged']} discs are off "
+        f"by more than the RMS speed (worst: atom {check['worst'][0][0]}); those discs' "
+        f"paths are not converged: run.od_tol = 1e-8 resolves them (measured up to 8 000 discs); see "
+        f"sinternet check-solve {out}"
+    )
 
 
 def _stopped(exc: Exception) -> str:

@@ -55,13 +55,13 @@ def _triangle_sets(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     return connected_components(t, directed=False)[1]
 
 
-def _collinear(p: np.ndarray, q: np.ndarray, w: np.ndarray) -> bool:
+def _collinear(p: np.ndarray, q: np.ndarray, w: np.ndarray, share: float) -> bool:
     spread = max(np.sum((q - p) ** 2), np.sum((w - p) ** 2), np.sum((w - q) ** 2))
     cross = abs((q[0] - p[0]) * (w[1] - p[1]) - (q[1] - p[1]) * (w[0] - p[0]))
-    return cross <= COLLINEAR * spread
+    return cross <= share * spread
 
 
-def _merges(lab: np.ndarray, i: np.ndarray, j: np.ndarray, pins: np.ndarray) -> list:
+def _merges(lab: np.ndarray, i: np.ndarray, j: np.ndarray, pins: np.ndarray, share: float) -> list:
     """Rules 3 and 4 on the sets ``lab``: the pairs of labels to merge."""
     a, b = lab[i], lab[j]
     cross = np.flatnonzero(a != b)
@@ -79,12 +79,14 @@ def _merges(lab: np.ndarray, i: np.ndarray, j: np.ndarray, pins: np.ndarray) -> 
         for w in neighbours[p] & neighbours[q]:
             pin_pw = single[(min(p, w), max(p, w))]
             pin_qw = single[(min(q, w), max(q, w))]
-            if not _collinear(pins[pin_pq], pins[pin_pw], pins[pin_qw]):
+            if not _collinear(pins[pin_pq], pins[pin_pw], pins[pin_qw], share):
                 pairs += [(p, q), (p, w)]
     return pairs
 
 
-def rigid_sets(n: int, i: np.ndarray, j: np.ndarray, pins: np.ndarray) -> np.ndarray:
+def rigid_sets(
+    n: int, i: np.ndarray, j: np.ndarray, pins: np.ndarray, collinear: float = COLLINEAR
+) -> np.ndarray:
     """Label the discs by the rigid set that holds them (rules 1-4 of the module).
 
     Parameters
@@ -95,6 +97,12 @@ def rigid_sets(n: int, i: np.ndarray, j: np.ndarray, pins: np.ndarray) -> np.nda
         The two discs of every neck.
     pins : ndarray, shape (len(i), 2)
         Where each neck's pin is: the centre of its neck plane.
+    collinear : float
+        Rule 4 takes three pins as collinear when twice the area of their triangle is at most
+        this share of the square of their spread. A body triangle whose pins are nearly
+        collinear is rigid, but soft (its stiffness falls as the square of that share): a
+        larger value keeps such triangles out of the rigid sets (see
+        :data:`sinternet.soft_modes.check.STIFF_TRIANGLES`).
 
     Returns
     -------
@@ -104,7 +112,7 @@ def rigid_sets(n: int, i: np.ndarray, j: np.ndarray, pins: np.ndarray) -> np.nda
     i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
     lab = _triangle_sets(n, i, j)
     while True:
-        pairs = _merges(lab, i, j, np.asarray(pins, dtype=float))
+        pairs = _merges(lab, i, j, np.asarray(pins, dtype=float), collinear)
         if not pairs:
             return lab
         p, q = np.array(pairs).T

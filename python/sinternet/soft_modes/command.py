@@ -1,0 +1,99 @@
+"""``sinternet check-solve``: a state from a run directory or a data file, checked and reported."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sinternet.errors import UserError
+from sinternet.physics import COPPER, Material
+
+#: the fix's defaults, for a data file (a run directory has its own settings)
+FIX_TOL = 1e-6
+FIX_AMIN = 0.01
+
+
+@dataclass
+class State:
+    """Positions and radii of one frame, with the settings of the run that made it."""
+
+    x: np.ndarray
+    radii: np.ndarray
+    ids: np.ndarray
+    where: str  # what was read, for the report
+    material: Material = COPPER
+    tol: float = FIX_TOL
+    amin: float = FIX_AMIN
+
+
+def load_state(target: str | Path, frame: int = -1) -> State:
+    """The state to check: frame ``frame`` of ``TARGET/atoms.dump`` with the run's material,
+    ``run.od_tol`` and neck floor, or a LAMMPS data file with the fix's defaults.
+
+    Raises
+    ------
+    UserError
+        Missing files, a frame out of range, or a run of the explicit integrator.
+    """
+    target = Path(target)
+    if target.is_dir():
+        return _run_state(target, frame)
+    if not target.is_file():
+        raise UserError(f"check-solve: no run directory or data file {target}")
+    from sinternet.packing.files import read_data
+
+    p = read_data(target)
+    ids = np.arange(1, len(p.radii) + 1)
+    return State(p.positions, p.radii, ids, f"{target} (fix defaults)")
+
+
+def _run_state(run_dir: Path, frame: int) -> State:
+    from sinternet.config import load_config
+    from sinternet.dumps.text import read_text_frames
+    from sinternet.rundir import CONFIG_NAME
+
+    cfg_path, dump = run_dir / CONFIG_NAME, run_dir / "atoms.dump"
+    for path in (cfg_path, dump):
+        if not path.is_file():
+            raise UserError(f"check-solve: {run_dir} has no {path.name}: not a run directory")
+    cfg = load_config(cfg_path, check_files=False)
+    if cfg.run.integrator != "overdamped":
+        raise UserError(
+            f"check-solve: {run_dir} ran the {cfg.run.integrator} integrator; the check is of "
+            "fix sinter/overdamped's solve"
+        )
+    steps: list[int] = []
+    read_text_frames(dump, keep=lambda s, t: steps.append(s) or False)
+    if not steps or not -len(steps) <= frame < len(steps):
+        raise UserError(f"check-solve: {dump} has {len(steps)} frames; --frame {frame} is not one")
+    step = sorted(set(steps))[frame]
+    f = read_text_frames(dump, keep=lambda s, t: s == step)[-1]
+    x = np.stack([f.col("x"), f.col("y")], axis=1)
+    where = f"{dump}, step {step}"
+    material = cfg.material.material()
+    ids = f.col("id").astype(np.int64)
+    return State(x, f.col("radius"), ids, where, material, cfg.run.od_tol, cfg.run.resolved_amin())
+
+
+def cmd_check_solve(args) -> int:
+    """Run the check on ``args.target`` and print it (and write ``args.json``)."""
+    from sinternet.soft_modes.check import check_state, report_lines
+
+    state = load_state(args.target, args.frame)
+    tol = args.tol if args.tol is not None else state.tol
+    amin = args.amin if args.amin is not None else state.amin
+    if not 0.0 <= amin < 1.0:
+        raise UserError(f"check-solve: --amin must be in [0, 1), not {amin!r}")
+    check = check_state(state.x, state.radii, tol, state.material, amin, args.maxiter)
+    print(f"check-solve: {state.where}, tol {tol:g}, amin {amin:g}")
+    for line in report_lines(check, state.ids):
+        print(line)
+    if args.json:
+        out = check.as_dict()
+        out["worst"] = [(int(state.ids[k]), e, s) for k, e, s in check.worst]
+        out.update(source=state.where, amin=amin)
+        Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
+    return 3 if args.strict and not check.resolved else 0

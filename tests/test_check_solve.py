@@ -1,0 +1,131 @@
+"""sinternet check-solve (sinternet.soft_modes): the direct m -> 0 solve, and what it finds.
+
+The hand-built case is a near-mechanism: a patch of the triangular lattice whose top row spans
+a hole of three sites, so that two discs (B, C) hang between two core discs (P, Q) on three
+pins. On a line the three pins make a mechanism of the chain; B and C lifted by delta R make
+it a near-mechanism of stiffness ~ delta^2 (3e-13 of the largest at delta = 3e-5, as soft as
+the rim of the 8 000-disc layer). The independent answer is the dense pseudo-inverse of
+M^-1/2 C M^-1/2.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from runtools import no_traceback, sinternet
+
+from sinternet.packing import Packing, write_data
+from sinternet.soft_modes.check import STIFF_TRIANGLES, check_state, resolve
+from sinternet.soft_modes.rigid_sets import rigid_sets
+from sinternet.soft_modes.solvers import mass_error, mass_preconditioner, pcg
+from sinternet.soft_modes.viscous_system import viscous_system
+
+R = 1e-6
+H = 0.02  # overlap of the lattice, in R
+WIDTH, ROWS = 8, 4  # the top row (ROWS) spans the hole at sites 1..3 of row ROWS - 1
+
+
+def bridged_layer(delta: float):
+    """The lattice patch with the chain B, C (returned as their indices) lifted by delta R."""
+    d = (2.0 - H) * R
+    x, chain = [], []
+    for j in range(ROWS + 1):
+        for i in range(WIDTH):
+            if j == ROWS - 1 and i in (1, 2, 3):
+                continue
+            if j == ROWS and i in (2, 3):
+                chain.append(len(x))
+            x.append([(i + 0.5 * (j % 2)) * d, j * d * np.sqrt(3.0) / 2.0])
+    x = np.array(x)
+    x[chain, 1] += delta * R
+    return x, np.full(len(x), R), chain
+
+
+def dense_solution(system):
+    """The m -> 0 solution by the dense pseudo-inverse (eigenvalues below 1e-14 dropped)."""
+    live = system.live
+    s = 1.0 / np.sqrt(system.mass[live])
+    a = s[:, None] * system.C[live][:, live].toarray() * s[None, :]
+    lam, u = np.linalg.eigh(a)
+    keep = lam > 1e-14 * lam[-1]
+    v = np.zeros(len(system.b))
+    v[live] = s * (u[:, keep] @ ((u[:, keep].T @ (s * system.b[live])) / lam[keep]))
+    return v, lam[keep][0] / lam[-1]
+
+
+@pytest.mark.parametrize("delta, within", [(0.0, 1e-9), (1e-3, 1e-7), (3e-5, 1e-3)])
+def test_direct_solve_equals_the_dense_pseudo_inverse(delta, within):
+    x, radii, _ = bridged_layer(delta)
+    system = viscous_system(x, radii)
+    v, softest = dense_solution(system)
+    if delta == 3e-5:
+        assert softest < 1e-12  # the case is as soft as intended
+    res = resolve(system, x)
+    assert mass_error(res.v, v, system.mass) < within
+    assert res.refinement < within
+
+
+def test_nearly_collinear_pins_stay_out_of_the_rigid_sets():
+    """Rule 4 with its default threshold makes the chain part of the core (rigid, but soft);
+    the check's STIFF_TRIANGLES keeps it floppy, and its near-mechanism in view."""
+    x, radii, chain = bridged_layer(1e-3)
+    system = viscous_system(x, radii)
+    loose = rigid_sets(len(x), system.i, system.j, system.pins)
+    stiff = rigid_sets(len(x), system.i, system.j, system.pins, STIFF_TRIANGLES)
+    core = np.argmax(np.bincount(loose))
+    assert np.all(loose[chain] == core)
+    assert np.all(stiff[chain] != np.argmax(np.bincount(stiff)))
+
+
+def test_check_finds_what_cg_misses_on_the_chain():
+    x, radii, chain = bridged_layer(3e-5)
+    system = viscous_system(x, radii)
+    v, _ = dense_solution(system)
+    cg, _ = pcg(system, mass_preconditioner(system), 1e-6)
+    missed = mass_error(cg, v, system.mass)
+    assert missed > 0.05  # M^-1 CG at the fix's default misses the chain's motion
+    c = check_state(x, radii, tol=1e-6)
+    assert not c.resolved and c.near_mechanisms >= 1
+    assert c.missed == pytest.approx(missed, rel=1e-3)
+    assert sorted(k for k, _, _ in c.worst[:2]) == sorted(chain)
+    # the straight chain is an exact mechanism: nothing to miss
+    x0, r0, _ = bridged_layer(0.0)
+    assert check_state(x0, r0, tol=1e-6).resolved
+
+
+@pytest.fixture(scope="module")
+def chain_data(tmp_path_factory):
+    x, radii, _ = bridged_layer(3e-5)
+    path = tmp_path_factory.mktemp("check") / "chain.data"
+    write_data(Packing(x - x.mean(axis=0), radii, 40 * R, None, "regular", H), path)
+    return path
+
+
+def test_command_reports_and_writes_json(chain_data, tmp_path):
+    out = tmp_path / "check.json"
+    p = sinternet("check-solve", chain_data, "--json", out)
+    assert "NOT resolved at tol 1e-06" in p.stdout and "tol 1e-8" in p.stdout
+    data = json.loads(out.read_text())
+    assert data["resolved"] is False and data["tol"] == 1e-6 and data["amin"] == 0.01
+    chain = bridged_layer(3e-5)[2]  # the JSON names the discs by atom id (1-based)
+    assert {w[0] for w in data["worst"][:2]} == {k + 1 for k in chain}
+    strict = sinternet("check-solve", chain_data, "--strict", check=False)
+    assert strict.returncode == 3
+    loose = sinternet("check-solve", chain_data, "--tol", "1e-2", check=False)
+    assert loose.returncode == 0 and "NOT resolved" in loose.stdout
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["/no/such/state"], "no run directory or data file"),
+        (["{data}", "--amin", "1.5"], "--amin must be in [0, 1)"),
+        (["{data}", "--maxiter", "3"], "raise --maxiter"),
+    ],
+)
+def test_command_errors_are_one_line(chain_data, args, message):
+    p = sinternet("check-solve", *[a.format(data=chain_data) for a in args], check=False)
+    assert p.returncode == 2 and no_traceback(p.stderr)
+    assert message in p.stderr and len(p.stderr.strip().splitlines()) == 1
