@@ -27,8 +27,9 @@ H = 0.02  # overlap of the lattice, in R
 WIDTH, ROWS = 8, 4  # the top row (ROWS) spans the hole at sites 1..3 of row ROWS - 1
 
 
-def bridged_layer(delta: float):
-    """The lattice patch with the chain B, C (returned as their indices) lifted by delta R."""
+def bridged_layer(delta: float, hanging: bool = False):
+    """The lattice patch with the chain B, C (returned as their indices) lifted by delta R;
+    ``hanging``: and a disc on one neck above the top row's last disc (it rolls on it)."""
     d = (2.0 - H) * R
     x, chain = [], []
     for j in range(ROWS + 1):
@@ -38,6 +39,8 @@ def bridged_layer(delta: float):
             if j == ROWS and i in (2, 3):
                 chain.append(len(x))
             x.append([(i + 0.5 * (j % 2)) * d, j * d * np.sqrt(3.0) / 2.0])
+    if hanging:
+        x.append([x[-1][0], x[-1][1] + d])
     x = np.array(x)
     x[chain, 1] += delta * R
     return x, np.full(len(x), R), chain
@@ -65,6 +68,35 @@ def test_direct_solve_equals_the_dense_pseudo_inverse(delta, within):
     res = resolve(system, x)
     assert mass_error(res.v, v, system.mass) < within
     assert res.refinement < within
+
+
+def test_large_components_take_the_sparse_path(monkeypatch):
+    """Above DENSE_MAX live entries a component's modes come from subspace iteration: the same
+    mechanisms (the straight chain's and the hanging disc's rolling) and the same solution."""
+    import sinternet.soft_modes.floppy as ff
+
+    x, radii, _ = bridged_layer(0.0, hanging=True)
+    system = viscous_system(x, radii)
+    dense = resolve(system, x)
+    monkeypatch.setattr(ff, "DENSE_MAX", 2)
+    sparse = resolve(system, x)
+    assert dense.modes.null.shape == sparse.modes.null.shape == (3 * len(x), 2 + 3)
+    a, b, m = dense.modes.null.toarray(), sparse.modes.null.toarray(), system.mass
+    inside = b @ np.linalg.solve(b.T @ (m[:, None] * b), b.T @ (m[:, None] * a))
+    assert np.sqrt(np.sum(m[:, None] * (a - inside) ** 2) / np.sum(m[:, None] * a**2)) < 1e-10
+    assert mass_error(sparse.v, dense.v, m) < 1e-10
+    assert mass_error(dense.v, dense_solution(system)[0], m) < 1e-9
+
+
+def test_a_component_beyond_the_limit_is_a_clear_error(monkeypatch):
+    import sinternet.soft_modes.floppy as ff
+    from sinternet.errors import UserError
+
+    x, radii, _ = bridged_layer(0.0, hanging=True)
+    monkeypatch.setattr(ff, "DENSE_MAX", 2)
+    monkeypatch.setattr(ff, "MAX_COMPONENT", 1)
+    with pytest.raises(UserError, match="floppy component of 2 discs.*up to 1"):
+        check_state(x, radii)
 
 
 def test_nearly_collinear_pins_stay_out_of_the_rigid_sets():

@@ -175,7 +175,12 @@ def _loop(
     summary = _summary(ctx, outcome)
     if status == "complete" and r.integrator == "overdamped" and r.od_check == "warn":
         check = summary["solve_check"] = _solve_check(sim, cfg, comm)
-        if check["resolved"] is False:
+        if check["resolved"]:
+            say(
+                f"final state's solve resolved at od_tol {r.od_tol:g}: it misses "
+                f"{check['missed']:.2g} of a direct solve (sinternet check-solve {out})"
+            )
+        elif check["resolved"] is False:
             summary["warnings"].append(_unresolved_message(check, r.od_tol, out))
         elif check["resolved"] is None:
             summary["warnings"].append(

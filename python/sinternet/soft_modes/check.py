@@ -229,9 +229,9 @@ def report_lines(check: SolveCheck, ids: np.ndarray | None = None) -> list[str]:
             f"worst disc {tag(c.worst[0][0])}: 0.01 R off after {c.drift_time:.3g} s if the "
             "state held"
         )
+    if not c.resolved:
         lines.append("  disc      error (m/s)   error / RMS speed")
         lines += [f"  {tag(k):<8d}  {e:.3e}     {s:.3g}" for k, e, s in c.worst if e > 0]
-    if not c.resolved:
         lines.append(
             "these discs move along near-mechanisms that CG at this tol does not resolve: "
             "run fix sinter/overdamped with tol 1e-8 (run.od_tol) where they matter"

@@ -9,12 +9,12 @@ mechanisms (discs rolling on single necks, floppy groups). The m -> 0 limit of e
 picks the solution that is mass-orthogonal to all of them. :func:`direct_solve` gets it in
 two moves:
 
-1. a particular solution: one disc of the rigid core B is held at rest (that fixes the rigid
-   motions of B's cluster), and every local mechanism n_k (each lives on its floppy component,
-   :mod:`sinternet.soft_modes.floppy`) is penalised by sigma (n_k^T M v)^2. The matrix
-   C + sigma M N (N^T M N)^-1 N^T M is sparse (the Gram matrix is block-diagonal by
-   component), and positive definite on the other entries, so SuperLU factorises it. Its
-   solution has N^T M v = 0 and meets C v = b: b has no part along a mechanism;
+1. a particular solution with some entries held at rest: the three of one disc of the rigid
+   core B (that fixes the rigid motions of B's cluster), and in every floppy component
+   (:mod:`sinternet.soft_modes.floppy`) as many as it has mechanisms, picked so that none of
+   its mechanisms vanishes on all of them (pivoted QR). C over the other entries is then
+   positive definite and as sparse as C, so SuperLU factorises it; the equations of the held
+   entries hold too, since b has no part along a mechanism;
 2. the mass-orthogonal projection off the whole null basis (local mechanisms and B's cluster's
    rigid motions), as the m -> 0 limit makes it.
 
@@ -27,16 +27,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
+import scipy.linalg as sl
 import scipy.sparse.linalg as spl
 
 from sinternet.errors import UserError
 from sinternet.soft_modes.floppy import FloppyModes, null_part
-from sinternet.soft_modes.viscous_system import ViscousSystem, largest_eigenvalue
+from sinternet.soft_modes.viscous_system import ViscousSystem
 
-#: the penalty of the local mechanisms, in lambda_max(M^-1 C) (any value of the order of the
-#: stiff modes keeps the factorised matrix well conditioned along them)
-PENALTY = 1e-3
 #: the direct solution must meet C v = b to this share of ||b|| (else a mechanism was missed)
 RESIDUAL_LIMIT = 1e-6
 
@@ -70,13 +67,24 @@ def direct_solve(system: ViscousSystem, modes: FloppyModes, core: np.ndarray) ->
     UserError
         The factorised matrix is singular or the solution does not meet C v = b: the null
         basis misses a mechanism.
+
+    Notes
+    -----
+    The cost is that of one sparse LU of C: about N^1.5 for a planar layer (nested
+    dissection), 1 s at 8 000 discs, with the floppy components' eigenproblems.
     """
     live = np.flatnonzero(system.live)
-    pinned = _pinned_entries(system, core)
-    keep = np.setdiff1d(live, pinned)
-    a = (system.C + _penalty(system, modes)).tocsc()[keep][:, keep]
+    keep = np.setdiff1d(live, _pinned_entries(system, modes, core))
+    a = system.C.tocsc()[keep][:, keep]
     try:
-        lu = spl.splu(a.tocsc())
+        # positive definite: a symmetric ordering and no pivoting (1e6 / 7e6 entries of L + U
+        # at 8 000 / 32 000 discs, against 3e6 / GBs with the default COLAMD)
+        lu = spl.splu(
+            a.tocsc(),
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options={"SymmetricMode": True},
+        )
     except RuntimeError as exc:  # "Factor is exactly singular"
         raise UserError(
             f"check-solve: the direct solve failed ({exc}): a mechanism was missed"
@@ -105,27 +113,17 @@ def direct_solve(system: ViscousSystem, modes: FloppyModes, core: np.ndarray) ->
     return DirectSolution(v, refinement, residual)
 
 
-def _pinned_entries(system: ViscousSystem, core: np.ndarray) -> np.ndarray:
-    """The live entries of the core disc with the most necks (held at rest)."""
-    if not core.any():
-        return np.zeros(0, dtype=np.int64)
-    necks = np.bincount(np.concatenate([system.i, system.j]), minlength=len(core))
-    disc = int(np.argmax(np.where(core, necks, -1)))
-    entries = np.arange(3 * disc, 3 * disc + 3)
-    return entries[system.live[entries]]
-
-
-def _penalty(system: ViscousSystem, modes: FloppyModes) -> sp.csr_matrix:
-    """sigma M N (N^T M N)^-1 N^T M over the local mechanisms N (block-diagonal Gram)."""
-    nb = modes.null[:, : modes.null.shape[1] - 3].tocsc()  # the last three: rigid motions
-    nd = len(system.b)
-    if nb.shape[1] == 0:
-        return sp.csr_matrix((nd, nd))
-    mn = sp.csc_matrix(nb.multiply(system.mass[:, None]))
-    gram = (nb.T @ mn).tocsc()
-    # the Gram matrix is block-diagonal: its inverse stays as sparse as its blocks
-    ginv = (
-        sp.csc_matrix(spl.inv(gram)) if gram.shape[0] > 1 else sp.csc_matrix(1.0 / gram.toarray())
-    )
-    sigma = PENALTY * largest_eigenvalue(system)
-    return sp.csr_matrix(sigma * (mn @ ginv @ mn.T))
+def _pinned_entries(system: ViscousSystem, modes: FloppyModes, core: np.ndarray) -> np.ndarray:
+    """The entries held at rest: the three of the core disc with the most necks (B's rigid
+    motions), and per floppy component as many as it has mechanisms, picked by pivoted QR of
+    its mechanisms so that none of them vanishes on all of them."""
+    pinned = []
+    if core.any():
+        necks = np.bincount(np.concatenate([system.i, system.j]), minlength=len(core))
+        disc = int(np.argmax(np.where(core, necks, -1)))
+        entries = np.arange(3 * disc, 3 * disc + 3)
+        pinned.append(entries[system.live[entries]])
+    for dofs, vec in modes.null_parts:
+        pivots = sl.qr(vec.T, mode="r", pivoting=True)[1]
+        pinned.append(dofs[pivots[: vec.shape[1]]])
+    return np.concatenate(pinned) if pinned else np.zeros(0, dtype=np.int64)

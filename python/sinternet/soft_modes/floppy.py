@@ -23,8 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sl
 import scipy.sparse as sp
+import scipy.sparse.linalg as spl
 from scipy.sparse.csgraph import connected_components
 
+from sinternet.errors import UserError
 from sinternet.soft_modes.viscous_system import (
     ViscousSystem,
     clusters,
@@ -35,6 +37,15 @@ from sinternet.soft_modes.viscous_system import (
 #: local eigenvalues below this fraction of lambda_max(M^-1 C) are mechanisms (zero up to the
 #: rounding of the dense eigensolver)
 NULL_SHARE = 1e-14
+#: components with more live entries than this get their smallest modes only, by subspace
+#: iteration (:func:`_smallest_modes`; dense eigh is cubic in the size)
+DENSE_MAX = 1500
+#: and no component beyond this many discs (the subspace block grows with its mechanisms)
+MAX_COMPONENT = 10000
+#: its shift (over lambda_max), block margin over the Maxwell count, and iterations
+SHIFT = 1e-10
+MARGIN = 48
+SUBSPACE_ITERATIONS = 6
 
 
 @dataclass
@@ -46,6 +57,7 @@ class FloppyModes:
     values: list  # per component: eigenvalues over lambda_max(M^-1 C)
     vectors: list  # per component: (dofs, eigenvectors as columns)
     null: sp.csc_matrix  # (3n, k): the local mechanisms and the rigid motions of B's cluster
+    null_parts: list  # per component with mechanisms: (dofs, its mechanisms as columns)
 
 
 def floppy_modes(
@@ -78,19 +90,20 @@ def floppy_modes(
     lmax = largest_eigenvalue(system)
     touching = sp.csr_matrix((np.ones(len(system.i)), (system.i, system.j)), (n, n))
     touching = touching + touching.T
-    values, vectors, null = [], [], []
+    values, vectors, null, parts = [], [], [], []
     for c in np.unique(comp[free]):
         members = (comp == c) & free
-        dofs, lam, vec = _local_eigen(system, members)
+        dofs, lam, vec = _local_eigen(system, members, lmax)
         if len(dofs) == 0:
             continue
         zero = np.flatnonzero(lam / lmax < NULL_SHARE)
         if len(zero):
             null.append(_columns(dofs, vec[:, zero], 3 * n))
+            parts.append((dofs, vec[:, zero]))
         for _ in range(rings):
             members = members | (touching @ members.astype(float) > 0)
         if rings:
-            dofs, lam, vec = _local_eigen(system, members)
+            dofs, lam, vec = _local_eigen(system, members, lmax)
         values.append(lam / lmax)
         vectors.append((dofs, vec))
     # the rigid motions of the cluster of touching discs that holds B
@@ -98,19 +111,56 @@ def floppy_modes(
     members = np.flatnonzero(cluster == cluster[np.flatnonzero(core)[0]])
     basis = sp.hstack(null + [rigid_motions(members, x, n)]).tocsc()
     largest = int(np.bincount(comp[free]).max()) if free.any() else 0
-    return FloppyModes(len(values), largest, values, vectors, basis)
+    return FloppyModes(len(values), largest, values, vectors, basis, parts)
 
 
-def _local_eigen(system: ViscousSystem, members: np.ndarray):
+def _local_eigen(system: ViscousSystem, members: np.ndarray, lmax: float):
     """C_F v = lambda M_F v over the live entries of the discs ``members`` (a mask), every
-    other disc held fixed."""
+    other disc held fixed: every eigenpair (dense) up to DENSE_MAX entries, the smallest ones
+    (:func:`_smallest_modes`) above."""
     disc = np.flatnonzero(members)
     dofs = np.sort(np.concatenate([3 * disc, 3 * disc + 1, 3 * disc + 2]))
     dofs = dofs[system.live[dofs]]
     if len(dofs) == 0:
         return dofs, np.zeros(0), np.zeros((0, 0))
-    lam, vec = sl.eigh(system.C[dofs][:, dofs].toarray(), np.diag(system.mass[dofs]))
+    c, m = system.C[dofs][:, dofs], system.mass[dofs]
+    if len(dofs) <= DENSE_MAX:
+        lam, vec = sl.eigh(c.toarray(), np.diag(m))
+        return dofs, lam, vec
+    if len(disc) > MAX_COMPONENT:
+        raise UserError(
+            f"check-solve: a floppy component of {len(disc)} discs (the rules certify too small "
+            f"a rigid core here); the check handles up to {MAX_COMPONENT}"
+        )
+    necks = np.count_nonzero(members[system.i] | members[system.j])
+    lam, vec = _smallest_modes(c.tocsc(), m, lmax, max(3 * len(disc) - 2 * necks, 0))
     return dofs, lam, vec
+
+
+def _smallest_modes(c: sp.csc_matrix, m: np.ndarray, lmax: float, maxwell: int):
+    """The null space of a large component and its softest modes by subspace iteration with
+    (C + s M)^-1 M, s = SHIFT lambda_max (SuperLU): a null mode converges by s / lambda_k+1 per
+    iteration. The block starts at the Maxwell count (a lower bound of the nullity: 3 per disc
+    less 2 per neck) plus a margin, and doubles while every Ritz value is null."""
+    lu = spl.splu(
+        (c + SHIFT * lmax * sp.diags(m)).tocsc(),
+        permc_spec="MMD_AT_PLUS_A",
+        diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
+    rng = np.random.default_rng(0)
+    k = min(maxwell + MARGIN, len(m) - 1)
+    while True:
+        x = rng.standard_normal((len(m), k))
+        for _ in range(SUBSPACE_ITERATIONS):
+            # mass-orthonormal block (the columns align as they converge), then Rayleigh-Ritz
+            q = np.linalg.qr(np.sqrt(m)[:, None] * lu.solve(m[:, None] * x))[0]
+            y = q / np.sqrt(m)[:, None]
+            lam, w = np.linalg.eigh(y.T @ (c @ y))
+            x = y @ w
+        if lam[-1] >= NULL_SHARE * lmax or k == len(m) - 1:
+            return lam, x
+        k = min(2 * k, len(m) - 1)
 
 
 def _columns(dofs: np.ndarray, vec: np.ndarray, nd: int) -> sp.csc_matrix:
