@@ -121,11 +121,11 @@ void FixSinterOverdamped::init()
     error->all(FLERR,
                "Fix sinter/overdamped: young needs 'newton off' (the corrections of a young "
                "contact are applied by both of its owners)");
-  if ((steps.set.gaps_pass || steps.set.gaps_implicit) && steps.set.young == 0.0)
+  if ((steps.set.gaps_pass() || steps.set.gaps_implicit()) && steps.set.young == 0.0)
     error->all(FLERR,
                "Fix sinter/overdamped: 'gaps {}' lets a gap pass into a young contact: set "
                "young too (e.g. young 9e-4)",
-               steps.set.gaps_implicit ? "implicit" : "pass");
+               steps.set.gaps_implicit() ? "implicit" : "pass");
   steps.pair = pair;
 
   unknowns.init(domain->dimension);
@@ -134,7 +134,7 @@ void FixSinterOverdamped::init()
   // new necks: the viscous terms of the pair use a >= amin R_p (the pair's amin if larger),
   // so that a contact with a -> 0 still resists (its sintering force is exact)
   pair->set_neck_floor(neck);
-  if (steps.set.gaps_implicit && !(pair->neck_min() > 0.0))
+  if (steps.set.gaps_implicit() && !(pair->neck_min() > 0.0))
     error->all(FLERR,
                "Fix sinter/overdamped: 'gaps implicit' needs a minimum neck (a gap closing "
                "within a step resists with the law at a = amin R_p): set amin > 0 (e.g. the "
@@ -151,7 +151,7 @@ void FixSinterOverdamped::init()
 void FixSinterOverdamped::setup(int /*vflag*/)
 {
   insetup = true;
-  steps.first = adaptive && steps.set.gaps_implicit && dtprev == 0.0;
+  steps.first = adaptive && steps.set.gaps_implicit() && dtprev == 0.0;
   young_dt = steps.set.young > 0.0 ? young_step_guess() : update->dt;
   solve();
   if (steps.set.young > 0.0)

@@ -96,10 +96,10 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
                       "the next step may return to the step before it)",
                       {"no", "yes"}) == 1;
   } else if (key == "gaps") {
-    const int gaps = choice("land, floor, pass or implicit", {"floor", "land", "pass", "implicit"});
-    s.gaps_land = gaps >= 1;
-    s.gaps_pass = gaps == 2;    // (implicit: a gap that closes unforeseen lands)
-    s.gaps_implicit = gaps == 3;
+    const StepControl::Settings::Gaps modes[] = {
+        StepControl::Settings::Gaps::FLOOR, StepControl::Settings::Gaps::LAND,
+        StepControl::Settings::Gaps::PASS, StepControl::Settings::Gaps::IMPLICIT};
+    s.gaps = modes[choice("land, floor, pass or implicit", {"floor", "land", "pass", "implicit"})];
   } else {
     error->all(FLERR,
                "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "

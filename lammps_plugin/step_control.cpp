@@ -93,7 +93,7 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
     // hfloor R_p) per step
     // (a gap closing within the step, gaps implicit: to at most the young overlap)
     const double dt = g.closes ? (g.gap + set.young * g.Rp) / closing
-        : set.gaps_pass        ? (g.gap + pass_overlap(g, closing)) / closing
+        : set.gaps_pass()      ? (g.gap + pass_overlap(g, closing)) / closing
         : lim.gaps_land        ? (g.gap + lim.land * g.Rp) / closing
                                : A * std::max(g.gap, hfloor * g.Rp) / closing;
     if (dt < best) {
@@ -174,7 +174,7 @@ void StepControl::land(double &dt, double now, double target) const
 double StepControl::choose(const ViscousOperator &op, double *const *vel, double old,
                            bool limit_growth)
 {
-  return limit(critical(op, vel, Limits{set.max_change, landing_overlap(), 0.25, set.gaps_land}),
+  return limit(critical(op, vel, Limits{set.max_change, landing_overlap(), 0.25, set.gaps_land()}),
                &op, vel, old, limit_growth);
 }
 

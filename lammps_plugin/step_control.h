@@ -36,14 +36,21 @@ class StepControl : protected Pointers {
     double growth = 1.2;        // max factor between consecutive steps
     double dtmin = 0.0;
     double dtmax = std::numeric_limits<double>::infinity();
-    double stoptime = -1.0;        // land on this time (< 0: none)
-    double landevery = 0.0;        // ... and on its multiples (0: none)
-    bool gaps_land = true;         // a closing gap may close within one step
-    int order = 2;                 // of the integrator (1 Euler, 2 AB2), for the stability limits
-    bool gaps_pass = false;        // ... and pass into a young contact (needs young)
-    bool gaps_implicit = false;    // ... or close within the step, implicit (needs young)
-    double young = 0.0;            // growing overlaps below young R_p are implicit: no limit
-    bool resume = false;           // after a step cut short by an event, return to the step before
+    double stoptime = -1.0;    // land on this time (< 0: none)
+    double landevery = 0.0;    // ... and on its multiples (0: none)
+    // 'gaps': how a closing gap limits the step.  FLOOR: it shrinks geometrically; LAND: it
+    // may close within one step, landing on a small overlap; PASS: ... and pass into a young
+    // contact (needs young); IMPLICIT: it closes within the step, from its closing time on
+    // (needs young; a gap that closes unforeseen lands)
+    enum class Gaps { FLOOR, LAND, PASS, IMPLICIT };
+    Gaps gaps = Gaps::LAND;
+    int order = 2;          // of the integrator (1 Euler, 2 AB2), for the stability limits
+    double young = 0.0;     // growing overlaps below young R_p are implicit: no limit
+    bool resume = false;    // after a step cut short by an event, return to the step before
+
+    bool gaps_land() const { return gaps != Gaps::FLOOR; }
+    bool gaps_pass() const { return gaps == Gaps::PASS; }
+    bool gaps_implicit() const { return gaps == Gaps::IMPLICIT; }
   };
 
   StepControl(class LAMMPS *lmp) : Pointers(lmp), set(), rule(GROWTH_OR_BOUND), rule_h(0.0) {}

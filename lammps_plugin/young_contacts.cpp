@@ -157,7 +157,7 @@ void FixSinterOverdamped::step_and_young(double guess)
     return;
   }
   double dt = guess, uncut = 0.0;
-  const bool implicit = last_young > 0 || steps.set.gaps_implicit;
+  const bool implicit = last_young > 0 || steps.set.gaps_implicit();
   for (int round = 0; round < 3; round++) {
     implicit_young(dt, round > 0);
     if (!adaptive || !implicit) break;
@@ -202,7 +202,7 @@ void FixSinterOverdamped::step_and_young(double guess)
 
 void FixSinterOverdamped::implicit_young(double dt, bool again)
 {
-  if (last_young == 0 && !steps.set.gaps_implicit) return;
+  if (last_young == 0 && !steps.set.gaps_implicit()) return;
   if (again) deactivate_gaps();
   for (Young &y : youngs) {
     if (again) young_add_normal(y, -y.applied);
@@ -212,7 +212,7 @@ void FixSinterOverdamped::implicit_young(double dt, bool again)
   }
   newton_passes(dt);
   // (a closing gap moves its neighbours: others may close then too)
-  if (steps.set.gaps_implicit)
+  if (steps.set.gaps_implicit())
     for (int round = 0; round < MAX_GAP_ROUNDS && activate_gaps(dt); round++) newton_passes(dt);
 }
 
