@@ -155,6 +155,7 @@ def test_command_reports_and_writes_json(chain_data, tmp_path):
         (["/no/such/state"], "no run directory or data file"),
         (["{data}", "--amin", "1.5"], "--amin must be in [0, 1)"),
         (["{data}", "--maxiter", "3"], "raise --maxiter"),
+        (["{data}", "--every", "2"], "--every needs a run directory"),
     ],
 )
 def test_command_errors_are_one_line(chain_data, args, message):

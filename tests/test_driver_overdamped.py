@@ -144,6 +144,13 @@ def test_end_of_run_checks_the_solve(serial, data, tmp_path):
     again = json.loads((tmp_path / "c.json").read_text())
     assert again["iterations"] == pytest.approx(check["iterations"], abs=2)
     assert again["missed"] == pytest.approx(check["missed"], rel=0.05)
+    # every 5th frame and the last: frames 0, 5, 10 of the 11
+    p = sinternet("check-solve", serial, "--every", "5", "--json", tmp_path / "f.json")
+    frames_checked = json.loads((tmp_path / "f.json").read_text())["frames"]
+    assert [f["source"].rsplit(" ", 1)[1] for f in frames_checked] == [
+        str(s) for s in sorted({step for step, _, _ in frames(serial / "atoms.dump")})[::5]
+    ]
+    assert p.stdout.count("check-solve: ") == 3 and all(f["resolved"] for f in frames_checked)
     cfg = od_config(tmp_path / "off.toml", data, od_check="off", tend=200.0)
     sinternet("run", cfg, "--output", tmp_path / "off", "--quiet")
     assert "solve_check" not in json.loads((tmp_path / "off" / "summary.json").read_text())

@@ -10,8 +10,8 @@ Subcommands::
     sinternet analyze RUN_DIR --output FILE.h5 [--high-factor F] [--every N] [--quiet]
     sinternet pipeline --output DIR [--np 2] [--tend T] [--seed S] [--fresh] [--quiet]
     sinternet refine RUN_DIR [--top K] [--frames N] [--np N] [--kinds ...] [--quiet]
-    sinternet check-solve RUN_DIR|FILE.data [--frame K] [--tol T] [--amin A] [--json FILE]
-                   [--maxiter N] [--strict]
+    sinternet check-solve RUN_DIR|FILE.data [--frame K | --every N] [--tol T] [--amin A]
+                   [--json FILE] [--maxiter N] [--strict]
     sinternet report ...           (the studies, sinternet_studies, when installed)
 
 Every :class:`~sinternet.errors.UserError` is printed as one line ``sinternet: error: ...``
@@ -347,6 +347,12 @@ def _add_check_solve(sub) -> None:
     )
     cs.add_argument("target", help="run directory of sinternet run, or a LAMMPS data file")
     cs.add_argument("--frame", type=int, default=-1, help="frame of atoms.dump (-1: the last)")
+    cs.add_argument(
+        "--every",
+        type=_positive_int,
+        default=None,
+        help="check every N-th frame of atoms.dump and the last (one line each)",
+    )
     cs.add_argument("--tol", type=_positive_float, default=None, help="the fix's tol to check")
     cs.add_argument("--amin", type=float, default=None, help="the pair style's neck floor amin")
     cs.add_argument("--maxiter", type=_positive_int, default=200000, help="CG iteration limit")

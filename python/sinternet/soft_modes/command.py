@@ -29,9 +29,10 @@ class State:
     amin: float = FIX_AMIN
 
 
-def load_state(target: str | Path, frame: int = -1) -> State:
-    """The state to check: frame ``frame`` of ``TARGET/atoms.dump`` with the run's material,
-    ``run.od_tol`` and neck floor, or a LAMMPS data file with the fix's defaults.
+def load_states(target: str | Path, frame: int = -1, every: int | None = None) -> list[State]:
+    """The states to check: frame ``frame`` of ``TARGET/atoms.dump`` (or, with ``every``,
+    every ``every``-th frame and the last) with the run's material, ``run.od_tol`` and neck
+    floor, or a LAMMPS data file with the fix's defaults.
 
     Raises
     ------
@@ -40,17 +41,19 @@ def load_state(target: str | Path, frame: int = -1) -> State:
     """
     target = Path(target)
     if target.is_dir():
-        return _run_state(target, frame)
+        return _run_states(target, frame, every)
     if not target.is_file():
         raise UserError(f"check-solve: no run directory or data file {target}")
+    if every is not None:
+        raise UserError("check-solve: --every needs a run directory, not a data file")
     from sinternet.packing.files import read_data
 
     p = read_data(target)
     ids = np.arange(1, len(p.radii) + 1)
-    return State(p.positions, p.radii, ids, f"{target} (fix defaults)")
+    return [State(p.positions, p.radii, ids, f"{target} (fix defaults)")]
 
 
-def _run_state(run_dir: Path, frame: int) -> State:
+def _run_states(run_dir: Path, frame: int, every: int | None) -> list[State]:
     from sinternet.config import load_config
     from sinternet.dumps.text import read_text_frames
     from sinternet.rundir import CONFIG_NAME
@@ -65,35 +68,59 @@ def _run_state(run_dir: Path, frame: int) -> State:
             f"check-solve: {run_dir} ran the {cfg.run.integrator} integrator; the check is of "
             "fix sinter/overdamped's solve"
         )
-    steps: list[int] = []
-    read_text_frames(dump, keep=lambda s, t: steps.append(s) or False)
-    if not steps or not -len(steps) <= frame < len(steps):
+    seen: list[int] = []
+    read_text_frames(dump, keep=lambda s, t: seen.append(s) or False)
+    steps = sorted(set(seen))
+    if every is not None:
+        chosen = sorted(set(steps[::every] + steps[-1:]))
+    elif steps and -len(steps) <= frame < len(steps):
+        chosen = [steps[frame]]
+    else:
         raise UserError(f"check-solve: {dump} has {len(steps)} frames; --frame {frame} is not one")
-    step = sorted(set(steps))[frame]
-    f = read_text_frames(dump, keep=lambda s, t: s == step)[-1]
-    x = np.stack([f.col("x"), f.col("y")], axis=1)
-    where = f"{dump}, step {step}"
-    material = cfg.material.material()
-    ids = f.col("id").astype(np.int64)
-    return State(x, f.col("radius"), ids, where, material, cfg.run.od_tol, cfg.run.resolved_amin())
+    frames = read_text_frames(dump, keep=lambda s, t: s in chosen)
+    material, tol, amin = cfg.material.material(), cfg.run.od_tol, cfg.run.resolved_amin()
+    return [
+        State(
+            np.stack([f.col("x"), f.col("y")], axis=1),
+            f.col("radius"),
+            f.col("id").astype(np.int64),
+            f"{dump}, step {f.step}",
+            material,
+            tol,
+            amin,
+        )
+        for f in frames
+    ]
 
 
 def cmd_check_solve(args) -> int:
     """Run the check on ``args.target`` and print it (and write ``args.json``)."""
     from sinternet.soft_modes.check import check_state, report_lines
 
-    state = load_state(args.target, args.frame)
-    tol = args.tol if args.tol is not None else state.tol
-    amin = args.amin if args.amin is not None else state.amin
-    if not 0.0 <= amin < 1.0:
-        raise UserError(f"check-solve: --amin must be in [0, 1), not {amin!r}")
-    check = check_state(state.x, state.radii, tol, state.material, amin, args.maxiter)
-    print(f"check-solve: {state.where}, tol {tol:g}, amin {amin:g}")
-    for line in report_lines(check, state.ids):
-        print(line)
-    if args.json:
+    states = load_states(args.target, args.frame, args.every)
+    results = []
+    for k, state in enumerate(states):
+        tol = args.tol if args.tol is not None else state.tol
+        amin = args.amin if args.amin is not None else state.amin
+        if not 0.0 <= amin < 1.0:
+            raise UserError(f"check-solve: --amin must be in [0, 1), not {amin!r}")
+        check = check_state(state.x, state.radii, tol, state.material, amin, args.maxiter)
         out = check.as_dict()
-        out["worst"] = [(int(state.ids[k]), e, s) for k, e, s in check.worst]
+        out["worst"] = [(int(state.ids[i]), e, sh) for i, e, sh in check.worst]
         out.update(source=state.where, amin=amin)
-        Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
-    return 3 if args.strict and not check.resolved else 0
+        results.append(out)
+        if k < len(states) - 1:  # --every: one line per frame, the last in full
+            print(
+                f"check-solve: {state.where}: {'resolved' if check.resolved else 'NOT resolved'}"
+                f" at tol {tol:g}, misses {check.missed:.3g}, {check.flagged} discs flagged, "
+                f"softest mode {check.softest:.2g} lambda_max",
+                flush=True,
+            )
+            continue
+        print(f"check-solve: {state.where}, tol {tol:g}, amin {amin:g}")
+        for line in report_lines(check, state.ids):
+            print(line)
+    if args.json:
+        data = {"frames": results} if args.every is not None else results[0]
+        Path(args.json).write_text(json.dumps(data, indent=1) + "\n")
+    return 3 if args.strict and not all(r["resolved"] for r in results) else 0
