@@ -209,6 +209,24 @@ DEFECTS = [
         ["tests/test_coarse_space.py::test_soft_space_keeps_the_mechanisms"],
     ),
     Defect(
+        "direct_unprojected",
+        "the direct m -> 0 solve of check-solve left with the null-space part of its "
+        "particular solution",
+        "python/sinternet/soft_modes/direct.py",
+        "v, v2 = (u - null_part(modes, system.mass, u) for u in (v1, refined(v1)))",
+        "v, v2 = (u - 0.0 * null_part(modes, system.mass, u) for u in (v1, refined(v1)))",
+        ["tests/test_check_solve.py"],
+    ),
+    Defect(
+        "soft_triangles_rigid",
+        "check-solve certifies nearly collinear body triangles as rigid (hiding their "
+        "near-mechanism in the core)",
+        "python/sinternet/soft_modes/check.py",
+        "STIFF_TRIANGLES = 1e-2",
+        "STIFF_TRIANGLES = 1e-6",
+        ["tests/test_check_solve.py"],
+    ),
+    Defect(
         "polygon_orientation",
         "face walk orientation reversed (the next half-edge "
         "counter-clockwise instead of clockwise)",

@@ -178,7 +178,7 @@ def _loop(
         if check["resolved"]:
             say(
                 f"final state's solve resolved at od_tol {r.od_tol:g}: it misses "
-                f"{check['missed']:.2g} of a direct solve (sinternet check-solve {out})"
+                f"{100 * check['missed']:.2g} % of a direct solve (sinternet check-solve {out})"
             )
         elif check["resolved"] is False:
             summary["warnings"].append(_unresolved_message(check, r.od_tol, out))
@@ -219,7 +219,7 @@ def _solve_check(sim: Simulation, cfg: Config, comm) -> dict[str, Any]:
 def _unresolved_message(check: dict[str, Any], tol: float, out: Path) -> str:
     return (
         f"at the final state CG at od_tol {tol:g} leaves near-mechanisms unresolved: it misses "
-        f"{check['missed']:.3g} of the velocities' mass norm, {check['flagged']} discs are off "
+        f"{100 * check['missed']:.3g} % of the velocities' mass norm, {check['flagged']} discs are off "
         f"by more than the RMS speed (worst: atom {check['worst'][0][0]}); those discs' "
         f"paths are not converged: run.od_tol = 1e-8 resolves them (measured up to 8 000 discs); see "
         f"sinternet check-solve {out}"

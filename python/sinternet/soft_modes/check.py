@@ -221,7 +221,7 @@ def report_lines(check: SolveCheck, ids: np.ndarray | None = None) -> list[str]:
         f"{c.near_mechanisms} near-mechanisms below {NEAR:g} lambda_max (softest {c.softest:.2g})",
         f"fix's solve (M^-1 CG, tol {c.tol:g}): {c.iterations} iterations; resolved solve "
         f"(sparse direct): refinement changes it by {c.uncertainty:.2g}",
-        f"{verdict} at tol {c.tol:g}: misses {c.missed:.3g} of the mass norm; {c.flagged} discs "
+        f"{verdict} at tol {c.tol:g}: misses {100 * c.missed:.3g} % of the mass norm; {c.flagged} discs "
         f"off by more than {DISC_LIMIT:g} x the RMS speed {c.speed_rms:.3g} m/s",
     ]
     if c.worst and c.worst[0][1] > 0:

@@ -112,7 +112,7 @@ def cmd_check_solve(args) -> int:
         if k < len(states) - 1:  # --every: one line per frame, the last in full
             print(
                 f"check-solve: {state.where}: {'resolved' if check.resolved else 'NOT resolved'}"
-                f" at tol {tol:g}, misses {check.missed:.3g}, {check.flagged} discs flagged, "
+                f" at tol {tol:g}, misses {100 * check.missed:.3g} %, {check.flagged} discs flagged, "
                 f"softest mode {check.softest:.2g} lambda_max",
                 flush=True,
             )
