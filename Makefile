@@ -2,7 +2,8 @@
 #   make run    set everything up, then run the main job (the paper's layer, both integrators;
 #               N=32000: a random layer of N discs at the paper's area fraction, in runs/nN,
 #               with the inertia-free integrator and its contact events solved inside the
-#               step (OD_EVENTS=step for the fix's step rule), or INTEGRATOR=explicit)
+#               step (OD_EVENTS=step for the fix's step rule; OD_TOL=1e-8 resolves the rim's
+#               near-mechanisms up to ~8 000 discs), or INTEGRATOR=explicit)
 #   make test   set everything up, then run the test suite
 PYTHON ?= python3
 VENV   := .venv
@@ -18,6 +19,8 @@ N      ?=
 INTEGRATOR ?= overdamped
 # make run N=...: contact events inside the step (far fewer steps on large layers)
 OD_EVENTS ?= implicit
+# make run N=... OD_TOL=1e-8: the CG tolerance of the overdamped run (default: the driver's)
+OD_TOL ?=
 RUN    ?= $(if $(N),runs/n$(N),runs/paper500)
 NP     ?= 2
 
@@ -52,7 +55,8 @@ ifeq ($(N),)
 	$(BIN)/sinternet report paper --run $(RUN) --output $(RUN)
 else
 	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP) --integrator $(INTEGRATOR) --n $(N) \
-	    $(if $(filter overdamped,$(INTEGRATOR)),--od-events $(OD_EVENTS))
+	    $(if $(filter overdamped,$(INTEGRATOR)),--od-events $(OD_EVENTS)) \
+	    $(if $(and $(OD_TOL),$(filter overdamped,$(INTEGRATOR))),--od-tol $(OD_TOL))
 endif
 
 test: $(STAMP)

@@ -159,3 +159,12 @@ def test_warnings_of_other_libraries_keep_their_format(capsys):
     show(UserWarning("y"), UserWarning, cli.__file__, 3)
     assert seen == [("x", UserWarning, "/usr/lib/python3/site-packages/foo.py")]
     assert capsys.readouterr().err == "sinternet: warning: y\n"
+
+
+def test_pipeline_od_tol_needs_the_overdamped_integrator(tmp_path):
+    proc = sinternet("pipeline", "--output", tmp_path / "p", "--od-tol", "1e-8", check=False)
+    assert proc.returncode == 2 and no_traceback(proc.stderr)
+    assert proc.stderr.strip() == (
+        "sinternet: error: sinternet pipeline: --od-tol goes with --integrator overdamped"
+    )
+    assert not (tmp_path / "p").exists()

@@ -41,6 +41,9 @@ def test_pipeline_config_names_the_size():
         1e4, 10, integrator="overdamped", n=8000, od_events="implicit"
     )
     assert "od_events" not in cli.pipeline_config(1e4, 10, n=8000)  # (explicit DEM)
+    # the CG tolerance only when asked for (--od-tol)
+    assert "od_tol" not in text
+    assert "od_tol = 1e-08" in cli.pipeline_config(1e4, 10, integrator="overdamped", od_tol=1e-8)
 
 
 def test_pipeline_n_end_to_end(tmp_path):
@@ -67,11 +70,17 @@ def test_pipeline_n_end_to_end(tmp_path):
         "1",
         "--integrator",
         "overdamped",
+        "--od-tol",
+        "1e-6",
         "--no-refine",
         "--quiet",
     ]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
+    # the run took --od-tol, and its end-of-run check checked that tol
+    summaries = list(out.rglob("summary.json"))
+    checks = [json.loads(p.read_text()).get("solve_check") for p in summaries]
+    assert [c["tol"] for c in checks if c] == [1e-6] and checks[0]["resolved"]
     meta = json.loads((out / "packing.json").read_text())
     assert meta.get("N", meta.get("n")) == 60
     diameter = PRESETS["random50"]["circle_diameter"] * math.sqrt(60 / 50)

@@ -8,7 +8,8 @@ Subcommands::
     sinternet run CONFIG.toml --output DIR [--quiet] [--force]
     sinternet run --resume DIR [--tend T] [--quiet]
     sinternet analyze RUN_DIR --output FILE.h5 [--high-factor F] [--every N] [--quiet]
-    sinternet pipeline --output DIR [--np 2] [--tend T] [--seed S] [--fresh] [--quiet]
+    sinternet pipeline --output DIR [--np 2] [--tend T] [--seed S] [--n N] [--integrator I]
+                   [--od-events E] [--od-tol T] [--fresh] [--quiet]
     sinternet refine RUN_DIR [--top K] [--frames N] [--np N] [--kinds ...] [--quiet]
     sinternet check-solve RUN_DIR|FILE.data [--frame K | --every N] [--tol T] [--amin A]
                    [--json FILE] [--maxiter N] [--strict]
@@ -279,6 +280,13 @@ def _add_pipeline(sub) -> None:
         help="overdamped: contact events limit the global step (step, the default) or are "
         "solved inside it (implicit: far fewer steps on large layers, 0.2-0.5 %% RMS there; "
         "make run N=... uses it)",
+    )
+    pl.add_argument(
+        "--od-tol",
+        type=_positive_float,
+        default=None,
+        help="overdamped: the CG tolerance (default the driver's 1e-4; 1e-8 resolves the rim's "
+        "near-mechanisms of layers up to ~8 000 discs, at ~13x the CG cost)",
     )
     pl.add_argument(
         "--fresh",

@@ -116,10 +116,12 @@ def pipeline_config(
     integrator: str = "explicit",
     n: int | None = None,
     od_events: str = "step",
+    od_tol: float | None = None,
 ) -> str:
     """The TOML config that ``sinternet pipeline`` runs (the paper's case otherwise; ``n``: a
-    layer of n discs at the preset's area fraction; ``od_events``: run.od_events of the
-    overdamped integrator, "step" by default)."""
+    layer of n discs at the preset's area fraction; ``od_events``, ``od_tol``: run.od_events
+    and run.od_tol of the overdamped integrator, "step" and the config's default unless
+    given)."""
     layer = "the paper's layer" if n is None else f"a layer of {int(n)} discs"
     size = (
         ""
@@ -140,6 +142,7 @@ def pipeline_config(
         'mass = "auto"\n'
         f"frames = {int(frames)}\n"
         + (f'od_events = "{od_events}"\n' if integrator == "overdamped" else "")
+        + (f"od_tol = {float(od_tol)!r}\n" if integrator == "overdamped" and od_tol else "")
         + (
             f"restart_every = {max(int(tend) // PIPELINE_RESTARTS, 1)}\n"
             if integrator == "explicit"
@@ -150,12 +153,21 @@ def pipeline_config(
 
 
 def cmd_pipeline(args) -> int:
+    if args.od_tol is not None and args.integrator != "overdamped":
+        raise UserError("sinternet pipeline: --od-tol goes with --integrator overdamped")
     out = Path(args.output).resolve()
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     t_start = time.perf_counter()
     text = pipeline_config(
-        args.tend, args.frames, args.preset, args.seed, args.integrator, args.n, args.od_events
+        args.tend,
+        args.frames,
+        args.preset,
+        args.seed,
+        args.integrator,
+        args.n,
+        args.od_events,
+        args.od_tol,
     )
     if (
         args.integrator == "overdamped"

@@ -221,8 +221,8 @@ def _unresolved_message(check: dict[str, Any], tol: float, out: Path) -> str:
         f"at the final state CG at od_tol {tol:g} leaves near-mechanisms unresolved: it misses "
         f"{100 * check['missed']:.3g} % of the velocities' mass norm, {check['flagged']} discs are off "
         f"by more than the RMS speed (worst: atom {check['worst'][0][0]}); those discs' "
-        f"paths are not converged: run.od_tol = 1e-8 resolves them (measured up to 8 000 discs); see "
-        f"sinternet check-solve {out}"
+        f"paths are not converged: run.od_tol = 1e-8 (sinternet pipeline --od-tol 1e-8, make run "
+        f"OD_TOL=1e-8) resolves them, measured up to 8 000 discs; see sinternet check-solve {out}"
     )
 
 
