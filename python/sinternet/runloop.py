@@ -206,6 +206,7 @@ def _solve_check(sim: Simulation, cfg: Config, comm) -> dict[str, Any]:
                 cfg.run.od_tol,
                 cfg.material.material(),
                 cfg.run.resolved_amin(),
+                masses=state["mass"],
             )
         except UserError as exc:  # (no necks, a limit of the check): the run itself is fine
             return {"resolved": None, "error": str(exc)}

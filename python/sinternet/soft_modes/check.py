@@ -105,6 +105,7 @@ def check_state(
     material: Material = COPPER,
     amin: float = 0.01,
     maxiter: int = 200000,
+    masses: np.ndarray | None = None,
 ) -> SolveCheck:
     """Compare the fix's static solve at ``tol`` with the resolved one, at positions ``x``.
 
@@ -122,6 +123,9 @@ def check_state(
         The fix's neck floor (``pair_style sinter/coble amin``).
     maxiter : int
         Iteration limit of each solve.
+    masses : ndarray, shape (n,), optional
+        The run's masses (they weigh the preconditioner and the mechanisms); default copper's
+        4/3 pi R^3 rho.
 
     Returns
     -------
@@ -135,7 +139,7 @@ def check_state(
     x, radii = np.asarray(x, dtype=float)[:, :2], np.asarray(radii, dtype=float)
     if not tol > 0:
         raise UserError(f"check-solve: tol must be positive, not {tol!r}")
-    system = viscous_system(x, radii, material, amin)
+    system = viscous_system(x, radii, material, amin, masses=masses)
     if len(system.i) == 0:
         raise UserError("check-solve: the state has no necks: nothing to solve")
     fast, its = _solve(system, mass_preconditioner(system), tol, maxiter, "the fix's")

@@ -27,6 +27,7 @@ class State:
     material: Material = COPPER
     tol: float = FIX_TOL
     amin: float = FIX_AMIN
+    masses: np.ndarray | None = None  # the run's (default: copper's, from the radii)
 
 
 def load_states(target: str | Path, frame: int = -1, every: int | None = None) -> list[State]:
@@ -79,6 +80,7 @@ def _run_states(run_dir: Path, frame: int, every: int | None) -> list[State]:
         raise UserError(f"check-solve: {dump} has {len(steps)} frames; --frame {frame} is not one")
     frames = read_text_frames(dump, keep=lambda s, t: s in chosen)
     material, tol, amin = cfg.material.material(), cfg.run.od_tol, cfg.run.resolved_amin()
+    mass = cfg.run.mass if isinstance(cfg.run.mass, float) else None  # (resolved: a number)
     return [
         State(
             np.stack([f.col("x"), f.col("y")], axis=1),
@@ -88,6 +90,7 @@ def _run_states(run_dir: Path, frame: int, every: int | None) -> list[State]:
             material,
             tol,
             amin,
+            None if mass is None else np.full(len(f.data), mass),
         )
         for f in frames
     ]
@@ -104,7 +107,9 @@ def cmd_check_solve(args) -> int:
         amin = args.amin if args.amin is not None else state.amin
         if not 0.0 <= amin < 1.0:
             raise UserError(f"check-solve: --amin must be in [0, 1), not {amin!r}")
-        check = check_state(state.x, state.radii, tol, state.material, amin, args.maxiter)
+        check = check_state(
+            state.x, state.radii, tol, state.material, amin, args.maxiter, state.masses
+        )
         out = check.as_dict()
         out["worst"] = [(int(state.ids[i]), e, sh) for i, e, sh in check.worst]
         out.update(source=state.where, amin=amin)

@@ -64,6 +64,7 @@ def viscous_system(
     material: Material = COPPER,
     amin: float = 0.01,
     density: float = COPPER_DENSITY,
+    masses: np.ndarray | None = None,
 ) -> ViscousSystem:
     """C and b of Eq. (1a,b) at positions ``x``, with the fix's neck floor ``amin``.
 
@@ -83,6 +84,9 @@ def viscous_system(
         The floor of the neck radius of the viscous terms, in R_p (the fix's default 0.01).
     density : float
         kg/m^3, for the masses.
+    masses : ndarray, shape (n,), optional
+        The discs' masses instead (a run's: ``sinternet run`` scales them, the same for
+        every disc); the moments of inertia are 0.4 m R^2 either way, as the fix's.
 
     Returns
     -------
@@ -109,7 +113,7 @@ def viscous_system(
     C = neck_matrix(blocks, dofs, nd)
     fs = 9.0 / 8.0 * np.pi * rp * material.gamma
     b = np.bincount(dofs.ravel(), (-fs[:, None] * gn).ravel(), minlength=nd)
-    m = density * 4.0 / 3.0 * np.pi * radii**3
+    m = density * 4.0 / 3.0 * np.pi * radii**3 if masses is None else np.asarray(masses, float)
     mass = np.stack([m, m, INERTIA * m * radii**2], axis=1).ravel()
     weights = np.stack([np.ones(len(x)), np.ones(len(x)), radii**-2.0], axis=1).ravel()
     live = C.diagonal() > 0.0
