@@ -149,6 +149,23 @@ def test_command_reports_and_writes_json(chain_data, tmp_path):
     assert loose.returncode == 0 and "NOT resolved" in loose.stdout
 
 
+def test_command_names_discs_by_their_atom_ids(chain_data, tmp_path):
+    """A data file with other ids, in another order (as write_data of a LAMMPS run can give):
+    the report names the chain's discs by their own ids."""
+    lines = chain_data.read_text().splitlines()
+    start = lines.index("Atoms # sphere") + 2
+    n = len(bridged_layer(3e-5)[0])
+    rows = [ln.split() for ln in lines[start : start + n]]
+    new_id = {int(r[0]): 1000 + 7 * int(r[0]) for r in rows}  # ids 1..n -> 1007, 1014, ...
+    shuffled = [" ".join([str(new_id[int(r[0])])] + r[1:]) for r in reversed(rows)]
+    path = tmp_path / "renumbered.data"
+    path.write_text("\n".join(lines[1:start] + shuffled + lines[start + n :]) + "\n")
+    out = tmp_path / "c.json"
+    sinternet("check-solve", path, "--json", out)
+    worst = {w[0] for w in json.loads(out.read_text())["worst"][:2]}
+    assert worst == {new_id[k + 1] for k in bridged_layer(3e-5)[2]}
+
+
 @pytest.mark.parametrize(
     "args, message",
     [

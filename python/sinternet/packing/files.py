@@ -81,7 +81,37 @@ def read_data(path: str | Path) -> Packing:
     UserError
         Missing file or a file that is not an ``atom_style sphere`` data file.
     """
-    path = Path(path)
+    meta, rows = _atom_rows(Path(path))
+    ids = np.array([int(r[0]) for r in rows])
+    data = np.array([[float(v) for v in r[2:7]] for r in rows])
+    order = np.argsort(ids, kind="stable")
+    data = data[order]
+    positions = data[:, 2:4]
+    radii = 0.5 * data[:, 0]
+    params = dict(meta.get("params", {}))
+    params["density"] = float(meta.get("density", data[:, 1].mean()))
+    if "circle_diameter" in meta:
+        diameter = float(meta["circle_diameter"])
+    else:
+        diameter = 2.0 * float(np.max(np.hypot(positions[:, 0], positions[:, 1]))) or 1.0
+    return Packing(
+        positions=positions,
+        radii=radii,
+        circle_diameter=diameter,
+        seed=meta.get("seed"),
+        method=meta.get("method", "unknown"),
+        h0_over_R=float(meta.get("h0_over_R", math.nan)),
+        params=params,
+    )
+
+
+def read_atom_ids(path: str | Path) -> np.ndarray:
+    """The atom ids of a data file, in the order of :func:`read_data`'s discs (increasing)."""
+    return np.sort(np.array([int(r[0]) for r in _atom_rows(Path(path))[1]], dtype=np.int64))
+
+
+def _atom_rows(path: Path) -> tuple[dict[str, Any], list[list[str]]]:
+    """The sinternet header's metadata and the rows of the Atoms section (checked)."""
     try:
         text = path.read_text().splitlines()
     except OSError as exc:
@@ -110,27 +140,7 @@ def read_data(path: str | Path) -> Packing:
         rows.append(body.split())
     if len(rows) != n_atoms or any(len(r) < 7 for r in rows):
         raise UserError(f"{path}: expected {n_atoms} atom lines 'id type diameter density x y z'")
-    ids = np.array([int(r[0]) for r in rows])
-    data = np.array([[float(v) for v in r[2:7]] for r in rows])
-    order = np.argsort(ids, kind="stable")
-    data = data[order]
-    positions = data[:, 2:4]
-    radii = 0.5 * data[:, 0]
-    params = dict(meta.get("params", {}))
-    params["density"] = float(meta.get("density", data[:, 1].mean()))
-    if "circle_diameter" in meta:
-        diameter = float(meta["circle_diameter"])
-    else:
-        diameter = 2.0 * float(np.max(np.hypot(positions[:, 0], positions[:, 1]))) or 1.0
-    return Packing(
-        positions=positions,
-        radii=radii,
-        circle_diameter=diameter,
-        seed=meta.get("seed"),
-        method=meta.get("method", "unknown"),
-        h0_over_R=float(meta.get("h0_over_R", math.nan)),
-        params=params,
-    )
+    return meta, rows
 
 
 def write_metadata(packing: Packing, path: str | Path) -> Path:

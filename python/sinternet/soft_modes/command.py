@@ -47,10 +47,10 @@ def load_states(target: str | Path, frame: int = -1, every: int | None = None) -
         raise UserError(f"check-solve: no run directory or data file {target}")
     if every is not None:
         raise UserError("check-solve: --every needs a run directory, not a data file")
-    from sinternet.packing.files import read_data
+    from sinternet.packing.files import read_atom_ids, read_data
 
     p = read_data(target)
-    ids = np.arange(1, len(p.radii) + 1)
+    ids = read_atom_ids(target)
     return [State(p.positions, p.radii, ids, f"{target} (fix defaults)")]
 
 
