@@ -11,6 +11,7 @@ M^-1/2 C M^-1/2.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -179,3 +180,38 @@ def test_command_errors_are_one_line(chain_data, args, message):
     p = sinternet("check-solve", *[a.format(data=chain_data) for a in args], check=False)
     assert p.returncode == 2 and no_traceback(p.stderr)
     assert message in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_study_of_the_benchmark_final_states(tmp_path):
+    """workflows/check_final_states.py: each kept overdamped state checked at its case's tol
+    (parsed from bench_scaling's settings), explicit states skipped, a table written."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "workflows" / "check_final_states.py"
+    spec = importlib.util.spec_from_file_location("check_final_states", path)
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    x, _ = study.packing(150, 1)
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    for case in ("implicit", "explicit", "tight"):
+        np.save(kept / f"n150_t1000_p1_{case}.npy", x)
+    out = tmp_path / "states.json"
+    result = study.main(
+        [
+            "--positions",
+            str(kept),
+            "--case-tol",
+            "tight=1e-8",
+            "--tols",
+            "1e-6",
+            "--output",
+            str(out),
+        ]
+    )
+    rows = {r["case"]: r for r in result["rows"]}
+    assert set(rows) == {"implicit", "tight"}
+    assert [c["tol"] for c in rows["implicit"]["checks"]] == [1e-4, 1e-6]
+    assert [c["tol"] for c in rows["tight"]["checks"]] == [1e-8, 1e-6]
+    assert all(c["resolved"] and c["discs"] == 150 for r in rows.values() for c in r["checks"])
+    assert "| 150 | 1000 | 1 | implicit |" in out.with_suffix(".md").read_text()

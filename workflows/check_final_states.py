@@ -1,0 +1,137 @@
+"""Study: is the fix's solve resolved at the final states of the scaling benchmark?
+
+For every overdamped case whose final positions ``workflows/bench_scaling.py --keep-positions
+DIR`` kept (files ``n{N}_t{T}_p{P}_{case}.npy``), the state is checked as ``sinternet
+check-solve`` checks it (:func:`sinternet.soft_modes.check.check_state`): the fix's M^-1 CG at
+the case's own ``tol`` (and at every ``--tols``) against a direct solve of the m -> 0 limit,
+disc by disc. The radii are the benchmark's (its cached packings); ``amin`` 0.01 as in its
+input. Output: JSON and a markdown table next to it.
+
+Usage::
+
+    python workflows/check_final_states.py --positions DIR [DIR ...] [--tols 1e-6 1e-8]
+        [--max-n 32000] [--case-tol NAME=TOL ...] [--output PATH]
+    python workflows/check_final_states.py --fast   (the test suite: fresh 150- and 400-disc
+        packings, no runs)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_scaling import CASES, RESULTS, packing  # noqa: E402
+
+from sinternet.soft_modes.check import check_state  # noqa: E402
+
+NAME = re.compile(r"^n(\d+)_t([0-9.e+]+)_p(\d+)_(\w+)\.npy$")
+#: the cases the benchmark runs with other names for the same settings
+ALIASES = {"reference": "tol 1e-7", "ref_perturbed": "tol 1e-7", "reference_fast": "tol 1e-6"}
+
+
+def case_tol(case: str, extra: dict[str, float]) -> float | None:
+    """The fix's tol of a benchmark case (None: not an overdamped case)."""
+    if case in extra:
+        return extra[case]
+    setting = CASES.get(case, ALIASES.get(case, ""))
+    if case == "explicit" or "tol" not in setting:
+        return None
+    return float(re.search(r"tol (\S+)", setting).group(1))
+
+
+def states(dirs: list[Path], max_n: int):
+    """(n, tend, ranks, case, positions) of every kept final state, smallest first."""
+    found = []
+    for d in dirs:
+        for path in sorted(d.glob("n*_t*_p*_*.npy")):
+            m = NAME.match(path.name)
+            if m and int(m.group(1)) <= max_n:
+                n, tend, ranks, case = int(m.group(1)), float(m.group(2)), int(m.group(3)), m[4]
+                found.append((n, tend, ranks, case, path))
+    return sorted(found, key=lambda s: (s[0], s[1], s[2], s[3]))
+
+
+def check_row(n: int, tend: float, ranks: int, case: str, x, radii, tols: list[float]) -> dict:
+    """The checks of one state at each tol (the first: the case's own)."""
+    row = {"n": n, "tend_s": tend, "ranks": ranks, "case": case, "checks": []}
+    for tol in tols:
+        start = time.perf_counter()
+        c = check_state(x[:, :2], radii, tol)
+        out = c.as_dict()
+        out["seconds"] = time.perf_counter() - start
+        row["checks"].append(out)
+    return row
+
+
+def table(rows: list[dict]) -> str:
+    """The markdown table of the rows."""
+    lines = [
+        "| discs | t (s) | ranks | case | floppy components (largest) | softest / λ_max | "
+        "tol: missed, flagged | check (s) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        c0 = r["checks"][0]
+        cells = "; ".join(
+            f"{c['tol']:g}: {100 * c['missed']:.3g} %, {c['flagged']}"
+            + ("" if c["resolved"] else " (NOT resolved)")
+            for c in r["checks"]
+        )
+        lines.append(
+            f"| {r['n']} | {r['tend_s']:g} | {r['ranks']} | {r['case']} | "
+            f"{c0['components']} ({c0['largest_component']}) | {c0['softest']:.2g} | {cells} | "
+            f"{c0['seconds']:.1f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--positions", type=Path, nargs="+", default=[])
+    ap.add_argument("--tols", type=float, nargs="*", default=[], help="tols besides the case's")
+    ap.add_argument("--max-n", type=int, default=32000)
+    ap.add_argument(
+        "--case-tol", action="append", default=[], metavar="NAME=TOL", help="an --extra's tol"
+    )
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--fast", action="store_true", help="fresh 150/400-disc packings, no runs")
+    ap.add_argument("--output", type=Path, default=RESULTS / "check_final_states.json")
+    args = ap.parse_args(argv)
+    extra = {k: float(v) for k, v in (item.split("=", 1) for item in args.case_tol)}
+    rows = []
+    if args.fast:
+        for n in (150, 400):
+            x, radii = packing(n, args.seed)
+            rows.append(check_row(n, 0.0, 1, "packing", x, radii, [1e-4, *args.tols]))
+    elif not args.positions:
+        ap.error("give --positions DIR (of bench_scaling.py --keep-positions) or --fast")
+    for n, tend, ranks, case, path in states(args.positions, args.max_n):
+        tol = case_tol(case, extra)
+        if tol is None:
+            continue
+        _, radii = packing(n, args.seed)
+        rows.append(check_row(n, tend, ranks, case, np.load(path), radii, [tol, *args.tols]))
+        print(table(rows[-1:]).splitlines()[-1], flush=True)
+    result = {"positions": [str(p) for p in args.positions], "rows": rows}
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(result, indent=1) + "\n")
+    args.output.with_suffix(".md").write_text(
+        "Written by `python workflows/check_final_states.py "
+        + " ".join(sys.argv[1:] if argv is None else argv)
+        + "`: the fix's solve at each final state of the scaling benchmark against a direct "
+        "solve (doc/check_solve.md). Missed: share of the mass norm; flagged: discs off by more "
+        "than the RMS speed.\n\n" + table(rows)
+    )
+    return result
+
+
+if __name__ == "__main__":
+    main()
