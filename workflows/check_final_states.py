@@ -10,7 +10,7 @@ input. Output: JSON and a markdown table next to it.
 Usage::
 
     python workflows/check_final_states.py --positions DIR [DIR ...] [--tols 1e-6 1e-8]
-        [--max-n 32000] [--case-tol NAME=TOL ...] [--output PATH]
+        [--max-n 32000] [--tols-max-n 32000] [--case-tol NAME=TOL ...] [--output PATH]
     python workflows/check_final_states.py --fast   (the test suite: fresh 150- and 400-disc
         packings, no runs)
 """
@@ -30,7 +30,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_scaling import CASES, RESULTS, packing  # noqa: E402
 
-from sinternet.soft_modes.check import check_state  # noqa: E402
+from sinternet.errors import UserError  # noqa: E402
+from sinternet.soft_modes.check import compare, resolve  # noqa: E402
+from sinternet.soft_modes.viscous_system import viscous_system  # noqa: E402
+
+#: the CG's iteration limit at each tol (the fix's at 8 000 discs in the benchmark: 20 000)
+MAXITER = 50000
 
 NAME = re.compile(r"^n(\d+)_t([0-9.e+]+)_p(\d+)_(\w+)\.npy$")
 #: the cases the benchmark runs with other names for the same settings
@@ -60,14 +65,19 @@ def states(dirs: list[Path], max_n: int):
 
 
 def check_row(n: int, tend: float, ranks: int, case: str, x, radii, tols: list[float]) -> dict:
-    """The checks of one state at each tol (the first: the case's own)."""
+    """The checks of one state at each tol (the first: the case's own); a tol whose CG does
+    not converge in MAXITER iterations is recorded as such."""
+    start = time.perf_counter()
+    system = viscous_system(x[:, :2], radii)
+    resolved = resolve(system, x[:, :2])
     row = {"n": n, "tend_s": tend, "ranks": ranks, "case": case, "checks": []}
+    row["direct_seconds"] = time.perf_counter() - start
     for tol in tols:
-        start = time.perf_counter()
-        c = check_state(x[:, :2], radii, tol)
-        out = c.as_dict()
-        out["seconds"] = time.perf_counter() - start
-        row["checks"].append(out)
+        try:
+            row["checks"].append(compare(system, resolved, radii, tol, MAXITER).as_dict())
+        except UserError as exc:
+            row["checks"].append({"tol": tol, "error": str(exc)})
+    row["seconds"] = time.perf_counter() - start
     return row
 
 
@@ -75,20 +85,27 @@ def table(rows: list[dict]) -> str:
     """The markdown table of the rows."""
     lines = [
         "| discs | t (s) | ranks | case | floppy components (largest) | softest / λ_max | "
-        "tol: missed, flagged | check (s) |",
+        "tol: missed, flagged | direct solve, all (s) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        c0 = r["checks"][0]
+        c0 = next((c for c in r["checks"] if "error" not in c), None)
         cells = "; ".join(
-            f"{c['tol']:g}: {100 * c['missed']:.3g} %, {c['flagged']}"
+            f"{c['tol']:g}: CG did not converge in {MAXITER} iterations"
+            if "error" in c
+            else f"{c['tol']:g}: {100 * c['missed']:.3g} %, {c['flagged']}"
             + ("" if c["resolved"] else " (NOT resolved)")
             for c in r["checks"]
         )
+        if c0 is None:
+            lines.append(
+                f"| {r['n']} | {r['tend_s']:g} | {r['ranks']} | {r['case']} | | | {cells} | |"
+            )
+            continue
         lines.append(
             f"| {r['n']} | {r['tend_s']:g} | {r['ranks']} | {r['case']} | "
             f"{c0['components']} ({c0['largest_component']}) | {c0['softest']:.2g} | {cells} | "
-            f"{c0['seconds']:.1f} |"
+            f"{r['direct_seconds']:.1f}, {r['seconds']:.1f} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -98,6 +115,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--positions", type=Path, nargs="+", default=[])
     ap.add_argument("--tols", type=float, nargs="*", default=[], help="tols besides the case's")
     ap.add_argument("--max-n", type=int, default=32000)
+    ap.add_argument(
+        "--tols-max-n", type=int, default=32000, help="the --tols only up to this many discs"
+    )
     ap.add_argument(
         "--case-tol", action="append", default=[], metavar="NAME=TOL", help="an --extra's tol"
     )
@@ -118,7 +138,8 @@ def main(argv=None) -> dict:
         if tol is None:
             continue
         _, radii = packing(n, args.seed)
-        rows.append(check_row(n, tend, ranks, case, np.load(path), radii, [tol, *args.tols]))
+        tols = [tol, *args.tols] if n <= args.tols_max_n else [tol]
+        rows.append(check_row(n, tend, ranks, case, np.load(path), radii, tols))
         print(table(rows[-1:]).splitlines()[-1], flush=True)
     result = {"positions": [str(p) for p in args.positions], "rows": rows}
     args.output.parent.mkdir(parents=True, exist_ok=True)

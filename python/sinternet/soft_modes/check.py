@@ -107,7 +107,22 @@ def check_state(
     maxiter: int = 200000,
     masses: np.ndarray | None = None,
 ) -> SolveCheck:
-    """Compare the fix's static solve at ``tol`` with the resolved one, at positions ``x``.
+    """Compare the fix's static solve at ``tol`` with the resolved one, at positions ``x``
+    (:func:`check_tols` with one tol)."""
+    return check_tols(x, radii, [tol], material, amin, maxiter, masses)[0]
+
+
+def check_tols(
+    x: np.ndarray,
+    radii: np.ndarray,
+    tols: list[float],
+    material: Material = COPPER,
+    amin: float = 0.01,
+    maxiter: int = 200000,
+    masses: np.ndarray | None = None,
+) -> list[SolveCheck]:
+    """Compare the fix's static solve at each of ``tols`` with the resolved one (solved once),
+    at positions ``x``.
 
     Parameters
     ----------
@@ -115,8 +130,8 @@ def check_state(
         Disc centres, m.
     radii : ndarray, shape (n,)
         Disc radii, m.
-    tol : float
-        The fix's ``tol`` (relative to the contacts' sintering forces).
+    tols : list of float
+        The fix's ``tol`` values (relative to the contacts' sintering forces).
     material : Material
         The law's data.
     amin : float
@@ -129,7 +144,7 @@ def check_state(
 
     Returns
     -------
-    SolveCheck
+    list of SolveCheck
 
     Raises
     ------
@@ -137,13 +152,27 @@ def check_state(
         No necks, or a solve that does not converge within ``maxiter``.
     """
     x, radii = np.asarray(x, dtype=float)[:, :2], np.asarray(radii, dtype=float)
-    if not tol > 0:
-        raise UserError(f"check-solve: tol must be positive, not {tol!r}")
+    for tol in tols:
+        if not tol > 0:
+            raise UserError(f"check-solve: tol must be positive, not {tol!r}")
     system = viscous_system(x, radii, material, amin, masses=masses)
     if len(system.i) == 0:
         raise UserError("check-solve: the state has no necks: nothing to solve")
-    fast, its = _solve(system, mass_preconditioner(system), tol, maxiter, "the fix's")
     resolved = resolve(system, x)
+    return [compare(system, resolved, radii, tol, maxiter) for tol in tols]
+
+
+def compare(
+    system: ViscousSystem, resolved: Resolved, radii: np.ndarray, tol: float, maxiter: int
+) -> SolveCheck:
+    """The fix's solve of ``system`` at ``tol`` against the resolved one.
+
+    Raises
+    ------
+    UserError
+        The fix's solve does not converge within ``maxiter``.
+    """
+    fast, its = _solve(system, mass_preconditioner(system), tol, maxiter, "the fix's")
     fast = fast - null_part(resolved.modes, system.mass, fast)
     return _compare(system, resolved, radii, tol, fast, its)
 
