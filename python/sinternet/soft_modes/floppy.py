@@ -4,8 +4,9 @@ Hold the largest rigid set B of :mod:`sinternet.soft_modes.rigid_sets` fixed. Th
 fall into small connected components (the *floppy components*). Every mechanism of the layer
 is then a rigid motion of B's cluster plus mechanisms of the single components with B (and
 every other component) fixed: a mechanism vanishes on B after its rigid part is taken off, and
-the components do not touch one another. So the null space of C comes from dense eigenproblems
-C_F v = lambda M_F v, one per component, with its zero modes as the local mechanisms. Their
+the components do not touch one another. So the null space of C comes from eigenproblems
+C_F v = lambda M_F v, one per component (dense; the smallest modes by subspace iteration for
+large ones), with its zero modes as the local mechanisms. Their
 smallest nonzero modes are the near-mechanisms that CG at a practical tolerance misses
 (doc/findings.md, "near-mechanisms at the rim").
 
@@ -42,10 +43,12 @@ NULL_SHARE = 1e-14
 DENSE_MAX = 1500
 #: and no component beyond this many discs (the subspace block grows with its mechanisms)
 MAX_COMPONENT = 10000
-#: its shift (over lambda_max), block margin over the Maxwell count, and iterations
+#: its shift (over lambda_max), block margin over the Maxwell count, the residual of its null
+#: Ritz pairs (over lambda_max) and its iteration limit
 SHIFT = 1e-10
 MARGIN = 48
-SUBSPACE_ITERATIONS = 6
+RITZ_TOL = 1e-12
+MAX_SUBSPACE_ITERATIONS = 40
 
 
 @dataclass
@@ -70,7 +73,7 @@ def floppy_modes(
     system : sinternet.soft_modes.viscous_system.ViscousSystem
     x : ndarray, shape (n, 2)
     labels : ndarray of int
-        Rigid sets, as :func:`sinternet_studies.rigid_sets.rigid_sets` gives them.
+        Rigid sets, as :func:`sinternet.soft_modes.rigid_sets.rigid_sets` gives them.
     rings : int
         The soft modes (``values``, ``vectors``) come from each component grown by this many
         rings of touching discs of B, the rest held fixed; a near-mechanism also moves B's
@@ -141,7 +144,14 @@ def _smallest_modes(c: sp.csc_matrix, m: np.ndarray, lmax: float, maxwell: int):
     """The null space of a large component and its softest modes by subspace iteration with
     (C + s M)^-1 M, s = SHIFT lambda_max (SuperLU): a null mode converges by s / lambda_k+1 per
     iteration. The block starts at the Maxwell count (a lower bound of the nullity: 3 per disc
-    less 2 per neck) plus a margin, and doubles while every Ritz value is null."""
+    less 2 per neck) plus a margin, and doubles while every Ritz value is null. It iterates
+    until the Ritz vectors of the null modes are null to RITZ_TOL lambda_max.
+
+    Raises
+    ------
+    UserError
+        Not converged in MAX_SUBSPACE_ITERATIONS.
+    """
     lu = spl.splu(
         (c + SHIFT * lmax * sp.diags(m)).tocsc(),
         permc_spec="MMD_AT_PLUS_A",
@@ -149,16 +159,28 @@ def _smallest_modes(c: sp.csc_matrix, m: np.ndarray, lmax: float, maxwell: int):
         options={"SymmetricMode": True},
     )
     rng = np.random.default_rng(0)
+    sq = np.sqrt(m)
     k = min(maxwell + MARGIN, len(m) - 1)
     while True:
         x = rng.standard_normal((len(m), k))
-        for _ in range(SUBSPACE_ITERATIONS):
+        for _ in range(MAX_SUBSPACE_ITERATIONS):
             # mass-orthonormal block (the columns align as they converge), then Rayleigh-Ritz
-            q = np.linalg.qr(np.sqrt(m)[:, None] * lu.solve(m[:, None] * x))[0]
-            y = q / np.sqrt(m)[:, None]
+            y = np.linalg.qr(sq[:, None] * lu.solve(m[:, None] * x))[0] / sq[:, None]
             lam, w = np.linalg.eigh(y.T @ (c @ y))
             x = y @ w
-        if lam[-1] >= NULL_SHARE * lmax or k == len(m) - 1:
+            null = lam < NULL_SHARE * lmax
+            # ||M^-1/2 (C x - lam M x)|| of each null Ritz pair (x mass-normalised)
+            res = np.linalg.norm(
+                (c @ x[:, null] - m[:, None] * x[:, null] * lam[null]) / sq[:, None], axis=0
+            )
+            if not np.any(res > RITZ_TOL * lmax):
+                break
+        else:
+            raise UserError(
+                f"check-solve: the subspace iteration of a floppy component of {len(m)} entries "
+                f"did not converge in {MAX_SUBSPACE_ITERATIONS} iterations"
+            )
+        if not null.all() or k == len(m) - 1:
             return lam, x
         k = min(2 * k, len(m) - 1)
 
