@@ -215,3 +215,19 @@ def test_study_of_the_benchmark_final_states(tmp_path):
     assert [c["tol"] for c in rows["tight"]["checks"]] == [1e-8, 1e-6]
     assert all(c["resolved"] and c["discs"] == 150 for r in rows.values() for c in r["checks"])
     assert "| 150 | 1000 | 1 | implicit |" in out.with_suffix(".md").read_text()
+
+
+def test_end_of_run_warnings_name_the_cause(tmp_path):
+    """A loose tol (no disc flagged) and a near-mechanism (discs flagged) get different advice."""
+    from sinternet.runloop import _unresolved_message
+
+    loose = _unresolved_message(
+        {"missed": 0.015, "flagged": 0, "worst": [(7, 1.0, 0.1)]}, 1e-4, tmp_path
+    )
+    assert "1.5 % of the velocities' mass norm" in loose and "a tighter run.od_tol" in loose
+    assert "near-mechanisms" not in loose
+    near = _unresolved_message(
+        {"missed": 0.997, "flagged": 16, "worst": [(212, 1.0, 38.9)]}, 1e-4, tmp_path
+    )
+    assert "near-mechanisms unresolved" in near and "atom 212" in near and "1e-8" in near
+    assert f"sinternet check-solve {tmp_path}" in near

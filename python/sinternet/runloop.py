@@ -25,6 +25,8 @@ from .rundir import CONFIG_NAME, PROGRESS_NAME, SUMMARY_NAME, restart_files, wri
 from .simulation import DATA_NAME, Simulation, lammps_message, root_call
 from .stability import Stiffness, state_stiffness
 
+#: Layers above this many discs get a line before the end-of-run solve check (it takes a while).
+SLOW_CHECK = 8000
 #: Inertia indicator above which the summary warns.
 INERTIA_WARN = 0.1
 #: Wall seconds between progress lines (the checks run after every chunk).
@@ -174,6 +176,8 @@ def _loop(
     outcome = _Outcome(status, error, last, inertia_series, warnings, wall, wall_before, start_step)
     summary = _summary(ctx, outcome)
     if status == "complete" and r.integrator == "overdamped" and r.od_check == "warn":
+        if summary["atoms"] > SLOW_CHECK:
+            say("checking the final state's solve (a direct solve; about a minute at 32 000 discs)")
         check = summary["solve_check"] = _solve_check(sim, cfg, comm)
         if check["resolved"]:
             say(
@@ -218,12 +222,20 @@ def _solve_check(sim: Simulation, cfg: Config, comm) -> dict[str, Any]:
 
 
 def _unresolved_message(check: dict[str, Any], tol: float, out: Path) -> str:
+    """The warning of a final state that the run's CG does not resolve."""
+    see = f"see sinternet check-solve {out}"
+    if check["flagged"] == 0:  # ordinary slow modes: the tol is loose for this layer
+        return (
+            f"at the final state CG at od_tol {tol:g} misses {100 * check['missed']:.3g} % of the "
+            f"velocities' mass norm (more than 1 %; no disc off by more than the RMS speed): a "
+            f"tighter run.od_tol resolves it; {see}"
+        )
     return (
         f"at the final state CG at od_tol {tol:g} leaves near-mechanisms unresolved: it misses "
-        f"{100 * check['missed']:.3g} % of the velocities' mass norm, {check['flagged']} discs are off "
-        f"by more than the RMS speed (worst: atom {check['worst'][0][0]}); those discs' "
-        f"paths are not converged: run.od_tol = 1e-8 (sinternet pipeline --od-tol 1e-8, make run "
-        f"OD_TOL=1e-8) resolves them, measured up to 8 000 discs; see sinternet check-solve {out}"
+        f"{100 * check['missed']:.3g} % of the velocities' mass norm, {check['flagged']} discs are "
+        f"off by more than the RMS speed (worst: atom {check['worst'][0][0]}); those discs' paths "
+        "are not converged: run.od_tol = 1e-8 (sinternet pipeline --od-tol 1e-8, make run "
+        f"OD_TOL=1e-8) resolves them, measured up to 8 000 discs; {see}"
     )
 
 

@@ -10,7 +10,7 @@ them: their part of the residual is below any practical tolerance.
 
 1. as the fix solves it (:func:`~sinternet.soft_modes.solvers.pcg` with M^-1, to ``tol``);
 2. resolved: by a sparse direct solve with the null space made explicit
-   (:mod:`sinternet.soft_modes.direct`; one step of iterative refinement gives its own
+   (:mod:`sinternet.soft_modes.direct`; a second step of iterative refinement gives its own
    uncertainty). CG deflated by the local soft modes is no substitute: it stops on the
    residual, and the residual does not see an error along a mode of stiffness 1e-13.
 
@@ -65,9 +65,10 @@ class SolveCheck:
 
     ``missed``: ||v_tol - v_ref||_M / ||v_ref||_M; ``uncertainty``: the change of the
     resolved solution by a second step of iterative refinement (mass norm, relative);
-    ``flagged``: the discs whose velocity error exceeds DISC_LIMIT times ``speed_rms``; ``drift_time``: 0.01 R / (velocity error) of the
-    worst disc, the simulated time in which it would be 0.01 R off if the state held;
-    ``worst``: up to WORST discs as (index, error speed, error / speed_rms), worst first.
+    ``flagged``: the discs whose velocity error exceeds DISC_LIMIT times ``speed_rms``;
+    ``drift_time``: 0.01 R / (velocity error) of the worst disc, the simulated time in which it
+    would be 0.01 R off if the state held; ``worst``: up to WORST discs as (index, error
+    speed, error / speed_rms), worst first.
     """
 
     discs: int
@@ -182,7 +183,7 @@ class Resolved:
     """The resolved solve of :func:`resolve` (velocities mass-orthogonal to the null basis)."""
 
     v: np.ndarray
-    refinement: float  # the change of one step of iterative refinement (mass norm)
+    refinement: float  # the change of a second step of iterative refinement (mass norm)
     modes: FloppyModes
     labels: np.ndarray  # the rigid sets (STIFF_TRIANGLES)
 
