@@ -231,3 +231,27 @@ def test_end_of_run_warnings_name_the_cause(tmp_path):
     )
     assert "near-mechanisms unresolved" in near and "atom 212" in near and "1e-8" in near
     assert f"sinternet check-solve {tmp_path}" in near
+
+
+def rhombus_chain(count: int):
+    """``count`` rhombi (two touching triangles, one redundant neck each) in a chain, each
+    hanging on the one before by a single neck: count - 1 mechanisms with the first one held,
+    where the Maxwell count (3 per disc less 2 per neck) says 0."""
+    h = np.sqrt(3.0) / 2.0
+    rhombus = np.array([(0.0, 0.0), (1.0, 0.0), (0.5, h), (1.5, h)])
+    step = rhombus[3] + np.array([np.cos(np.pi / 6), -np.sin(np.pi / 6)])
+    x = np.concatenate([rhombus + k * step for k in range(count)])
+    return x * 2.0 * R * (1.0 - H / 2.0), np.full(len(x), R)
+
+
+def test_sparse_path_finds_mechanisms_beyond_the_maxwell_count(monkeypatch):
+    import sinternet.soft_modes.floppy as ff
+
+    x, radii = rhombus_chain(30)
+    system = viscous_system(x, radii)
+    assert len(system.i) == 30 * 5 + 29  # the chain touches only where it should
+    dense = resolve(system, x)
+    monkeypatch.setattr(ff, "DENSE_MAX", 30)
+    sparse = resolve(system, x)
+    assert dense.modes.null.shape[1] == sparse.modes.null.shape[1] == 29 + 3
+    assert mass_error(sparse.v, dense.v, system.mass) < 1e-9

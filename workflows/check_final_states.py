@@ -68,9 +68,13 @@ def check_row(n: int, tend: float, ranks: int, case: str, x, radii, tols: list[f
     """The checks of one state at each tol (the first: the case's own); a tol whose CG does
     not converge in MAXITER iterations is recorded as such."""
     start = time.perf_counter()
-    system = viscous_system(x[:, :2], radii)
-    resolved = resolve(system, x[:, :2])
     row = {"n": n, "tend_s": tend, "ranks": ranks, "case": case, "checks": []}
+    system = viscous_system(x[:, :2], radii)
+    try:
+        resolved = resolve(system, x[:, :2])
+    except UserError as exc:  # the check's own limits: recorded, the other states go on
+        row.update(error=str(exc), seconds=time.perf_counter() - start)
+        return row
     row["direct_seconds"] = time.perf_counter() - start
     for tol in tols:
         try:
@@ -89,6 +93,11 @@ def table(rows: list[dict]) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        if "error" in r:
+            lines.append(
+                f"| {r['n']} | {r['tend_s']:g} | {r['ranks']} | {r['case']} | | | {r['error']} | |"
+            )
+            continue
         c0 = next((c for c in r["checks"] if "error" not in c), None)
         cells = "; ".join(
             f"{c['tol']:g}: CG did not converge in {MAXITER} iterations"

@@ -144,8 +144,10 @@ def _smallest_modes(c: sp.csc_matrix, m: np.ndarray, lmax: float, maxwell: int):
     """The null space of a large component and its softest modes by subspace iteration with
     (C + s M)^-1 M, s = SHIFT lambda_max (SuperLU): a null mode converges by s / lambda_k+1 per
     iteration. The block starts at the Maxwell count (a lower bound of the nullity: 3 per disc
-    less 2 per neck) plus a margin, and doubles while every Ritz value is null. It iterates
-    until the Ritz vectors of the null modes are null to RITZ_TOL lambda_max.
+    less 2 per neck) plus a margin, and doubles until at least half the margin of its Ritz
+    values is not null (one spare was too few: a block of 102 found 101 of a component's 437
+    mechanisms). It iterates until the Ritz vectors of the null modes are null to RITZ_TOL
+    lambda_max.
 
     Raises
     ------
@@ -180,7 +182,9 @@ def _smallest_modes(c: sp.csc_matrix, m: np.ndarray, lmax: float, maxwell: int):
                 f"check-solve: the subspace iteration of a floppy component of {len(m)} entries "
                 f"did not converge in {MAX_SUBSPACE_ITERATIONS} iterations"
             )
-        if not null.all() or k == len(m) - 1:
+        # the null modes converge fast only with soft modes to spare in the block: at least
+        # half the margin of non-null Ritz values, else the block doubles
+        if np.count_nonzero(~null) >= MARGIN // 2 or k == len(m) - 1:
             return lam, x
         k = min(2 * k, len(m) - 1)
 
