@@ -347,8 +347,9 @@ def _add_check_solve(sub) -> None:
         formatter_class=_Formatter,
         help="which discs the overdamped fix's CG leaves unresolved at a state",
         description="Solve the static problem of fix sinter/overdamped at one state twice, "
-        "in Python: as the fix does (M^-1 CG to its tol) and resolved (CG deflated by the soft "
-        "modes of the floppy rim, tol 1e-8), and compare the velocities disc by disc. A run "
+        "in Python: as the fix does (M^-1 CG to its tol) and resolved (a sparse direct solve of "
+        "the m -> 0 limit, the mechanisms of the floppy rim held explicitly), and compare the "
+        "velocities disc by disc. A run "
         "directory gives its last frame of atoms.dump and its own material, od_tol and amin; "
         "a data file gives the fix's defaults (tol 1e-6, amin 0.01). See "
         "doc/check_solve.md.",

@@ -1,10 +1,12 @@
-"""CG on the viscous system as the fix runs it, and the deflated CG that resolves soft modes.
+"""CG on the viscous system as the fix runs it, and two-level CG over a coarse space.
 
 :func:`pcg` stops as fix sinter/overdamped stops (the weighted residual norm below ``tol``
 times the contacts' sintering forces); :func:`mass_preconditioner` is the fix's M^-1;
 :class:`TwoLevel` is a balancing preconditioner over a coarse space, which keeps the m -> 0
 limit when the space is mass-orthogonal to the mechanisms (:mod:`sinternet.soft_modes.floppy`
-builds such spaces from the soft modes of the floppy components).
+builds such spaces from the soft modes of the floppy components). Like any CG it stops on the
+residual, which does not see an error along a mode of stiffness 1e-13 of the largest
+(:mod:`sinternet.soft_modes.direct`).
 """
 
 from __future__ import annotations
