@@ -289,7 +289,8 @@ def survival(
     ax.set_xlabel(xlabel)
     ax.set_ylabel("fraction still alive")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    if any(len(t) for t, _ in curves.values()):  # (no curve: nothing to name)
+        ax.legend(fontsize=7)
     if title:
         ax.set_title(title, fontsize=9)
     return ax
