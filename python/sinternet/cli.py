@@ -362,8 +362,18 @@ def _add_check_solve(sub) -> None:
         default=None,
         help="check every N-th frame of atoms.dump and the last (one line each)",
     )
-    cs.add_argument("--tol", type=_positive_float, default=None, help="the fix's tol to check")
-    cs.add_argument("--amin", type=float, default=None, help="the pair style's neck floor amin")
+    cs.add_argument(
+        "--tol",
+        type=_positive_float,
+        default=None,
+        help="the fix's tol to check (None: the run's od_tol, or 1e-6 for a data file)",
+    )
+    cs.add_argument(
+        "--amin",
+        type=float,
+        default=None,
+        help="the pair style's neck floor (None: the run's, or 0.01 for a data file)",
+    )
     cs.add_argument("--maxiter", type=_positive_int, default=200000, help="CG iteration limit")
     cs.add_argument("--json", default=None, help="also write the figures to this JSON file")
     cs.add_argument(
