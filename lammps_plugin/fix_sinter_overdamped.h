@@ -91,6 +91,10 @@ class FixSinterOverdamped : public Fix {
   double **comm_array = nullptr;    // the per-atom array they move (COMM_ALL)
   double *comm_vec = nullptr;       // the CG vector they move (COMM_VEC: ndof entries per atom)
   bool insetup = false;             // solving in setup(): the first step is not growth-limited
+  bool warned_large = false;        // the large-layer warning was given (once per fix)
+  // discs from which a tol above 1e-8 gets the near-mechanism warning (2 000 resolved,
+  // 8 000 not: doc/check_solve.md)
+  static constexpr bigint LARGE_LAYER = 4000;
 
   // young contacts and closing gaps of the step (young_contact.h)
   using Young = YoungContact;
@@ -110,6 +114,7 @@ class FixSinterOverdamped : public Fix {
   double last_bnorm = 0.0;
 
   void parse_keyword(const std::string &key, const char *val);
+  void warn_large_layer();
   void grow();
   void build_links();
   void forward(double **, int mode);

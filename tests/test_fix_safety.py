@@ -283,3 +283,23 @@ def test_defaults_are_accurate_on_a_small_layer():
     assert rms <= 0.01, f"RMS error {rms:.2%} of the RMS displacement"
     assert err.max() <= 0.01 * R50
     assert steps < ref_steps / 5
+
+
+def test_large_layer_warns_of_near_mechanisms(tmp_path):
+    """From 4 000 discs (2 000 were resolved in every benchmark run, 8 000 never) a tol above
+    1e-8 gets one warning per fix that names the check of a state and tol 1e-8; tol 1e-8
+    gets none, nor does a smaller layer."""
+    from sinternet.packing import regular_packing
+
+    cases = [(4000, "", 1), (4000, " tol 1e-8", 0), (3999, "", 0)]
+    for n, keywords, warnings in cases:
+        p = regular_packing(n, radius=R50, h0_over_R=0.01, area_fraction=0.8)
+        log = tmp_path / f"log.{n}{keywords.strip().replace(' ', '_')}"
+        lmp = new_lammps(["-log", str(log), "-screen", "none", "-nocite"])
+        script = setup_script(p.positions, p.radii, f"fix od all sinter/overdamped{keywords}")
+        lmp.commands_string(script + "run 0\nrun 0\n")  # (init twice: still one warning)
+        lmp.close()
+        text = log.read_text()
+        assert text.count(f"{n} discs at tol") == warnings, (n, keywords)
+        if warnings:
+            assert "sinternet check-solve" in text and "tol 1e-8" in text
