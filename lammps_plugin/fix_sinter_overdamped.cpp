@@ -28,7 +28,6 @@
 #include "domain.h"
 #include "error.h"
 #include "force.h"
-#include "group.h"
 #include "memory.h"
 #include "modify.h"
 #include "neighbor.h"
@@ -146,27 +145,6 @@ void FixSinterOverdamped::init()
                    "a = {:g} R_p (fix keyword amin)\n",
                    neck, neck);
   warn_large_layer();
-}
-
-/* ----------------------------------------------------------------------
-   a layer of LARGE_LAYER discs or more at a tol above 1e-8: its CG may leave the
-   near-mechanisms of the rim unresolved, which no residual shows (measured: every default
-   run of 8 000 discs and more ended unresolved, those of 2 000 and less resolved); said
-   once per fix, pointing to the check of a state
-------------------------------------------------------------------------- */
-
-void FixSinterOverdamped::warn_large_layer()
-{
-  const bigint count = group->count(igroup);
-  if (warned_large || count < LARGE_LAYER || tol <= 1.0e-8) return;
-  warned_large = true;
-  if (comm->me == 0)
-    error->warning(FLERR,
-                   "Fix sinter/overdamped: {} discs at tol {:g}: on layers this large the CG "
-                   "can leave near-mechanisms of the rim unresolved (discs far off, while the "
-                   "residual meets tol); check a state with 'sinternet check-solve', or use "
-                   "tol 1e-8 (doc/check_solve.md)",
-                   count, tol);
 }
 
 /* ---------------------------------------------------------------------- */

@@ -1,7 +1,8 @@
 /* ----------------------------------------------------------------------
    sinternet: fix sinter/overdamped, its keywords (parse_keyword): every
-   error names the keyword, its range and what it means.  The keywords are
-   documented in doc/fix_sinter_overdamped.md.
+   error names the keyword, its range and what it means; and the warning of
+   a setting that the size of the layer makes doubtful (warn_large_layer).
+   The keywords are documented in doc/fix_sinter_overdamped.md.
 
    This file is part of sinternet, distributed under the GNU General Public
    License version 2 or later (see LICENSE).
@@ -9,7 +10,9 @@
 
 #include "fix_sinter_overdamped.h"
 
+#include "comm.h"
 #include "error.h"
+#include "group.h"
 #include "utils.h"
 
 #include <limits>
@@ -107,4 +110,25 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
                "precond, inertia, amin)",
                key);
   }
+}
+
+/* ----------------------------------------------------------------------
+   a layer of LARGE_LAYER discs or more at a tol above 1e-8: its CG may leave the
+   near-mechanisms of the rim unresolved, which no residual shows (measured: every default
+   run of 8 000 discs and more ended unresolved, those of 2 000 and less resolved); said
+   once per fix, pointing to the check of a state
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::warn_large_layer()
+{
+  const bigint count = group->count(igroup);
+  if (warned_large || count < LARGE_LAYER || tol <= 1.0e-8) return;
+  warned_large = true;
+  if (comm->me == 0)
+    error->warning(FLERR,
+                   "Fix sinter/overdamped: {} discs at tol {:g}: on layers this large the CG "
+                   "can leave near-mechanisms of the rim unresolved (discs far off, while the "
+                   "residual meets tol); check a state with 'sinternet check-solve', or use "
+                   "tol 1e-8 (doc/check_solve.md)",
+                   count, tol);
 }
