@@ -150,6 +150,22 @@ def test_command_reports_and_writes_json(chain_data, tmp_path):
     assert loose.returncode == 0 and "NOT resolved" in loose.stdout
 
 
+def test_command_scan_names_the_loosest_tol(chain_data, tmp_path):
+    """--scan: the state at tol 1e-4 ... 1e-8 (one line each, in the JSON too), and the
+    loosest tol that resolves it, or that none does."""
+    out = tmp_path / "scan.json"
+    p = sinternet("check-solve", chain_data, "--scan", "--json", out)
+    scan = json.loads(out.read_text())["scan"]
+    assert [s["tol"] for s in scan] == [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
+    assert p.stdout.count("  scan: tol ") == 5
+    assert [s["iterations"] for s in scan] == sorted(s["iterations"] for s in scan)
+    loosest = next((s["tol"] for s in scan if s["resolved"]), None)
+    if loosest is None:
+        assert "no tol down to 1e-08 resolves this state" in p.stdout
+    else:
+        assert f"the loosest tol that resolves this state: {loosest:g}" in p.stdout
+
+
 def test_command_names_discs_by_their_atom_ids(chain_data, tmp_path):
     """A data file with other ids, in another order (as write_data of a LAMMPS run can give):
     the report names the chain's discs by their own ids."""

@@ -12,7 +12,7 @@ Subcommands::
                    [--od-events E] [--od-tol T] [--fresh] [--quiet]
     sinternet refine RUN_DIR [--top K] [--frames N] [--np N] [--kinds ...] [--quiet]
     sinternet check-solve RUN_DIR|FILE.data [--frame K | --every N] [--tol T] [--amin A]
-                   [--json FILE] [--maxiter N] [--strict]
+                   [--json FILE] [--maxiter N] [--scan] [--strict]
     sinternet report ...           (the studies, sinternet_studies, when installed)
 
 Every :class:`~sinternet.errors.UserError` is printed as one line ``sinternet: error: ...``
@@ -376,6 +376,12 @@ def _add_check_solve(sub) -> None:
     )
     cs.add_argument("--maxiter", type=_positive_int, default=200000, help="CG iteration limit")
     cs.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    cs.add_argument(
+        "--scan",
+        action="store_true",
+        help="also check the (last) state at tol 1e-4 ... 1e-8 and name the loosest that "
+        "resolves it",
+    )
     cs.add_argument(
         "--strict", action="store_true", help="exit with status 3 when the state is not resolved"
     )

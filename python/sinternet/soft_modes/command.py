@@ -11,6 +11,8 @@ import numpy as np
 from sinternet.errors import UserError
 from sinternet.physics import COPPER, Material
 
+#: the tols of --scan
+SCAN_TOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 #: the fix's defaults, for a data file (a run directory has its own settings)
 FIX_TOL = 1e-6
 FIX_AMIN = 0.01
@@ -96,9 +98,25 @@ def _run_states(run_dir: Path, frame: int, every: int | None) -> list[State]:
     ]
 
 
+def _scan_line(c) -> dict:
+    verdict = "resolved" if c.resolved else "NOT resolved"
+    text = (
+        f"tol {c.tol:g}: {c.iterations} iterations, misses {100 * c.missed:.3g} %, "
+        f"{c.flagged} discs flagged: {verdict}"
+    )
+    return {
+        "tol": c.tol,
+        "iterations": c.iterations,
+        "missed": c.missed,
+        "flagged": c.flagged,
+        "resolved": c.resolved,
+        "text": text,
+    }
+
+
 def cmd_check_solve(args) -> int:
     """Run the check on ``args.target`` and print it (and write ``args.json``)."""
-    from sinternet.soft_modes.check import check_state, report_lines
+    from sinternet.soft_modes.check import check_tols, report_lines
 
     states = load_states(args.target, args.frame, args.every)
     results = []
@@ -107,9 +125,12 @@ def cmd_check_solve(args) -> int:
         amin = args.amin if args.amin is not None else state.amin
         if not 0.0 <= amin < 1.0:
             raise UserError(f"check-solve: --amin must be in [0, 1), not {amin!r}")
-        check = check_state(
-            state.x, state.radii, tol, state.material, amin, args.maxiter, state.masses
+        last = k == len(states) - 1
+        tols = [tol] + (list(SCAN_TOLS) if args.scan and last else [])
+        checks = check_tols(
+            state.x, state.radii, tols, state.material, amin, args.maxiter, state.masses
         )
+        check = checks[0]
         out = check.as_dict()
         out["worst"] = [(int(state.ids[i]), e, sh) for i, e, sh in check.worst]
         out.update(source=state.where, amin=amin)
@@ -125,6 +146,17 @@ def cmd_check_solve(args) -> int:
         print(f"check-solve: {state.where}, tol {tol:g}, amin {amin:g}")
         for line in report_lines(check, state.ids):
             print(line)
+        if args.scan:
+            out["scan"] = [_scan_line(c) for c in checks[1:]]
+            for c in checks[1:]:
+                print(f"  scan: {_scan_line(c)['text']}")
+            loosest = next((c.tol for c in checks[1:] if c.resolved), None)
+            print(
+                f"the loosest tol that resolves this state: {loosest:g}"
+                if loosest is not None
+                else f"no tol down to {SCAN_TOLS[-1]:g} resolves this state (a run that reached "
+                "it is stuck in a near-mechanism: run at tol 1e-8 from the start)"
+            )
     if args.json:
         data = {"frames": results} if args.every is not None else results[0]
         Path(args.json).write_text(json.dumps(data, indent=1) + "\n")
