@@ -92,9 +92,10 @@ class FixSinterOverdamped : public Fix {
   double *comm_vec = nullptr;       // the CG vector they move (COMM_VEC: ndof entries per atom)
   bool insetup = false;             // solving in setup(): the first step is not growth-limited
   bool warned_large = false;        // the large-layer warning was given (once per fix)
-  // discs from which a tol above 1e-8 gets the near-mechanism warning (2 000 resolved,
-  // 8 000 not: doc/check_solve.md)
-  static constexpr bigint LARGE_LAYER = 4000;
+  // discs from which a tol above 1e-8 gets the near-mechanism warning (at 500 discs every
+  // layer checked was resolved at tol 1e-4, at 2 000 two of four were not, at 8 000 none
+  // was: doc/check_solve.md)
+  static constexpr bigint LARGE_LAYER = 2000;
 
   // young contacts and closing gaps of the step (young_contact.h)
   using Young = YoungContact;

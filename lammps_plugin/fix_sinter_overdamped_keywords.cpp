@@ -114,9 +114,10 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
 
 /* ----------------------------------------------------------------------
    a layer of LARGE_LAYER discs or more at a tol above 1e-8: its CG may leave the
-   near-mechanisms of the rim unresolved, which no residual shows (measured: every default
-   run of 8 000 discs and more ended unresolved, those of 2 000 and less resolved); said
-   once per fix, pointing to the check of a state
+   near-mechanisms of the rim unresolved, which no residual shows (measured on the
+   benchmark's layers: every default run of 8 000 discs and more ended unresolved; at 2 000
+   discs tol 1e-4 resolved the benchmark's layer but missed 1.8-4.9 % on two of three other
+   packings, doc/check_solve.md); said once per fix, pointing to the check of a state
 ------------------------------------------------------------------------- */
 
 void FixSinterOverdamped::warn_large_layer()

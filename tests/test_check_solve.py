@@ -271,3 +271,16 @@ def test_sparse_path_finds_mechanisms_beyond_the_maxwell_count(monkeypatch):
     sparse = resolve(system, x)
     assert dense.modes.null.shape[1] == sparse.modes.null.shape[1] == 29 + 3
     assert mass_error(sparse.v, dense.v, system.mass) < 1e-9
+
+
+def test_a_mode_at_the_precision_floor_is_reported():
+    """Lifted by 1e-6 R the chain's local mode is 2e-14 lambda_max: within 10x of where double
+    precision tells it from a mechanism. The check says its figures are uncertain there, and
+    not at 3e-5 R."""
+    from sinternet.soft_modes.check import report_lines
+
+    for delta, floor in ((1e-6, True), (3e-5, False)):
+        x, radii, _ = bridged_layer(delta)
+        c = check_state(x, radii)
+        assert c.at_precision_floor is floor and c.as_dict()["at_precision_floor"] is floor
+        assert any("double precision" in line for line in report_lines(c)) is floor

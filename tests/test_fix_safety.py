@@ -286,12 +286,12 @@ def test_defaults_are_accurate_on_a_small_layer():
 
 
 def test_large_layer_warns_of_near_mechanisms(tmp_path):
-    """From 4 000 discs (2 000 were resolved in every benchmark run, 8 000 never) a tol above
-    1e-8 gets one warning per fix that names the check of a state and tol 1e-8; tol 1e-8
-    gets none, nor does a smaller layer."""
+    """From 2 000 discs (every 500-disc layer checked was resolved at tol 1e-4, two of four
+    2 000-disc layers were not) a tol above 1e-8 gets one warning per fix that names the check
+    of a state and tol 1e-8; tol 1e-8 gets none, nor does a smaller layer."""
     from sinternet.packing import regular_packing
 
-    cases = [(4000, "", 1), (4000, " tol 1e-8", 0), (3999, "", 0)]
+    cases = [(2000, "", 1), (2000, " tol 1e-8", 0), (1999, "", 0)]
     for n, keywords, warnings in cases:
         p = regular_packing(n, radius=R50, h0_over_R=0.01, area_fraction=0.8)
         log = tmp_path / f"log.{n}{keywords.strip().replace(' ', '_')}"

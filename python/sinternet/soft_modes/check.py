@@ -50,6 +50,10 @@ from sinternet.soft_modes.viscous_system import ViscousSystem, viscous_system
 STIFF_TRIANGLES = 1e-2
 #: local modes below this share of lambda_max and above the null level are near-mechanisms
 NEAR = 1e-9
+#: a local mode below this share of lambda_max is within 10x of the level (NULL_SHARE) where
+#: double precision cannot tell a near-mechanism from a mechanism: the share of the answer it
+#: carries is uncertain (the local value is, moreover, an upper bound of the global one)
+PRECISION_FLOOR = 1e-13
 #: the state is resolved when the mass-norm error is at most this share ...
 MISS_LIMIT = 0.01
 #: ... and no disc's velocity error exceeds this multiple of the RMS disc speed (near-mechanisms
@@ -88,6 +92,11 @@ class SolveCheck:
     worst: list = field(default_factory=list)
 
     @property
+    def at_precision_floor(self) -> bool:
+        """Whether the softest local mode is within 10x of what double precision resolves."""
+        return self.softest < PRECISION_FLOOR
+
+    @property
     def resolved(self) -> bool:
         """Whether the fix's solve at ``tol`` is within MISS_LIMIT and DISC_LIMIT."""
         return self.missed <= MISS_LIMIT and self.flagged == 0
@@ -96,6 +105,7 @@ class SolveCheck:
         """Plain values, for JSON."""
         out = asdict(self)
         out["resolved"] = self.resolved
+        out["at_precision_floor"] = self.at_precision_floor
         return out
 
 
@@ -262,6 +272,12 @@ def report_lines(check: SolveCheck, ids: np.ndarray | None = None) -> list[str]:
         lines.append(
             f"worst disc {tag(c.worst[0][0])}: 0.01 R off after {c.drift_time:.3g} s if the "
             "state held"
+        )
+    if c.at_precision_floor:
+        lines.append(
+            f"the softest local mode, {c.softest:.2g} lambda_max, is within 10x of what double "
+            "precision tells from a mechanism: how much of the motion it carries, and so the "
+            "figures above, are uncertain"
         )
     if not c.resolved:
         lines.append("  disc      error (m/s)   error / RMS speed")
