@@ -11,6 +11,7 @@ M^-1/2 C M^-1/2.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -139,9 +140,9 @@ def chain_data(tmp_path_factory):
 def test_command_reports_and_writes_json(chain_data, tmp_path):
     out = tmp_path / "check.json"
     p = sinternet("check-solve", chain_data, "--json", out)
-    assert "NOT resolved at tol 1e-06" in p.stdout and "tol 1e-8" in p.stdout
+    assert "NOT resolved at tol 0.0001" in p.stdout and "tol 1e-8" in p.stdout
     data = json.loads(out.read_text())
-    assert data["resolved"] is False and data["tol"] == 1e-6 and data["amin"] == 0.01
+    assert data["resolved"] is False and data["tol"] == 1e-4 and data["amin"] == 0.01
     chain = bridged_layer(3e-5)[2]  # the JSON names the discs by atom id (1-based)
     assert {w[0] for w in data["worst"][:2]} == {k + 1 for k in chain}
     strict = sinternet("check-solve", chain_data, "--strict", check=False)
@@ -181,6 +182,17 @@ def test_command_names_discs_by_their_atom_ids(chain_data, tmp_path):
     sinternet("check-solve", path, "--json", out)
     worst = {w[0] for w in json.loads(out.read_text())["worst"][:2]}
     assert worst == {new_id[k + 1] for k in bridged_layer(3e-5)[2]}
+
+
+def test_data_files_get_the_fix_defaults():
+    """check-solve's settings for a data file are the fix's own defaults (read from its
+    header, so that they cannot drift apart)."""
+    from sinternet.soft_modes.command import FIX_AMIN, FIX_TOL
+
+    header = Path(__file__).resolve().parents[1] / "lammps_plugin" / "fix_sinter_overdamped.h"
+    text = header.read_text()
+    assert float(re.search(r"double tol = ([0-9.e+-]+);", text).group(1)) == FIX_TOL
+    assert float(re.search(r"double neck = ([0-9.e+-]+);", text).group(1)) == FIX_AMIN
 
 
 @pytest.mark.parametrize(

@@ -351,7 +351,7 @@ def _add_check_solve(sub) -> None:
         "the m -> 0 limit, the mechanisms of the floppy rim held explicitly), and compare the "
         "velocities disc by disc. A run "
         "directory gives its last frame of atoms.dump and its own material, od_tol and amin; "
-        "a data file gives the fix's defaults (tol 1e-6, amin 0.01). See "
+        "a data file gives the fix's defaults (tol 1e-4, amin 0.01). See "
         "doc/check_solve.md.",
     )
     cs.add_argument("target", help="run directory of sinternet run, or a LAMMPS data file")
@@ -366,7 +366,7 @@ def _add_check_solve(sub) -> None:
         "--tol",
         type=_positive_float,
         default=None,
-        help="the fix's tol to check (None: the run's od_tol, or 1e-6 for a data file)",
+        help="the fix's tol to check (None: the run's od_tol, or the fix's 1e-4 for a data file)",
     )
     cs.add_argument(
         "--amin",

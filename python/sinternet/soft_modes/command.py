@@ -13,8 +13,9 @@ from sinternet.physics import COPPER, Material
 
 #: the tols of --scan
 SCAN_TOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
-#: the fix's defaults, for a data file (a run directory has its own settings)
-FIX_TOL = 1e-6
+#: the fix's defaults, for a data file (a run directory has its own settings; a test reads
+#: them from the fix's header)
+FIX_TOL = 1e-4
 FIX_AMIN = 0.01
 
 
