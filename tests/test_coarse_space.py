@@ -167,10 +167,10 @@ def test_soft_space_keeps_the_mechanisms(sintered):
     ringed = ff.floppy_modes(system, x, lab, rings=1)
     assert ringed.null.shape == modes.null.shape  # the same mechanisms, grown or not
     for m in (modes, ringed):
-        z, r, g = ff.soft_space(m, system.mass, 1e-2)
+        z, r, g = ff.soft_space(m, 1e-2)
         assert z.shape[1] > 0
         v, _ = so.pcg(system, so.TwoLevel(system, z, r, g), 1e-9)
-        assert ff.null_content(modes, system.mass, v) < 1e-8
+        assert ff.null_content(modes, v) < 1e-8
         assert so.mass_error(v, direct_solution(system), system.mass) < 1e-6
 
 

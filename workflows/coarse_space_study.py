@@ -107,7 +107,7 @@ def physical(system, x, modes, v: np.ndarray) -> np.ndarray:
     else the free clusters' rigid motions only (as the fix takes them off)."""
     if modes is None:
         return remove_cluster_motions(system, x, v)
-    return v - ff.null_part(modes, system.mass, v)
+    return v - ff.null_part(modes, v)
 
 
 def exact_rigid_component(system, x, null: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -164,10 +164,10 @@ def spaces(system, x, radii, labels, n: int, cell: float, row: dict, modes, min_
     if n > COARSE_MAX_N:
         return
     for below in SOFT_BELOW:  # the local soft modes of the floppy components
-        yield (f"soft_{below:g}", *ff.soft_space(modes, system.mass, below))
+        yield (f"soft_{below:g}", *ff.soft_space(modes, below))
     # ... of the components grown by a ring of the core's discs (null basis unchanged)
     ringed = ff.floppy_modes(system, x, labels, rings=1)
-    yield ("soft_ring_0.01", *ff.soft_space(ringed, system.mass, 1e-2))
+    yield ("soft_ring_0.01", *ff.soft_space(ringed, 1e-2))
     d = cell * 2.0 * float(np.mean(radii))
     yield ("rigid", *cs.coarse_space(system, x, labels, d, 0, min_set))
     if n <= LOCAL_MAX_N:

@@ -204,8 +204,8 @@ DEFECTS = [
         "soft_space_unprojected",
         "the soft modes used as a coarse space without their projection off the null space",
         "python/sinternet/soft_modes/floppy.py",
-        "g = _solve_gram(modes, mass, (nb.T @ z.multiply(mass[:, None])).toarray())",
-        "g = 0.0 * _solve_gram(modes, mass, (nb.T @ z.multiply(mass[:, None])).toarray())",
+        "return z, nb, _solve_gram(modes, (nb.T @ mz).toarray())",
+        "return z, nb, 0.0 * _solve_gram(modes, (nb.T @ mz).toarray())",
         ["tests/test_coarse_space.py::test_soft_space_keeps_the_mechanisms"],
     ),
     Defect(
@@ -213,8 +213,8 @@ DEFECTS = [
         "the direct m -> 0 solve of check-solve left with the null-space part of its "
         "particular solution",
         "python/sinternet/soft_modes/direct.py",
-        "v, v2 = (u - null_part(modes, system.mass, u) for u in (v1, refined(v1)))",
-        "v, v2 = (u - 0.0 * null_part(modes, system.mass, u) for u in (v1, refined(v1)))",
+        "v, v2 = (u - null_part(modes, u) for u in (v1, refined(v1)))",
+        "v, v2 = (u - 0.0 * null_part(modes, u) for u in (v1, refined(v1)))",
         ["tests/test_check_solve.py"],
     ),
     Defect(

@@ -177,7 +177,7 @@ def _loop(
     summary = _summary(ctx, outcome)
     if status == "complete" and r.integrator == "overdamped" and r.od_check == "warn":
         if summary["atoms"] > SLOW_CHECK:
-            say("checking the final state's solve (a direct solve; about a minute at 32 000 discs)")
+            say("checking the final state's solve (a direct solve; 25 s at 32 000 discs)")
         check = summary["solve_check"] = _solve_check(sim, cfg, comm)
         if check["resolved"]:
             say(

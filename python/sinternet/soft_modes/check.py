@@ -184,7 +184,7 @@ def compare(
         The fix's solve does not converge within ``maxiter``.
     """
     fast, its = _solve(system, mass_preconditioner(system), tol, maxiter, "the fix's")
-    fast = fast - null_part(resolved.modes, system.mass, fast)
+    fast = fast - null_part(resolved.modes, fast)
     return _compare(system, resolved, radii, tol, fast, its)
 
 

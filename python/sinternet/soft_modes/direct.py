@@ -98,7 +98,7 @@ def direct_solve(system: ViscousSystem, modes: FloppyModes, core: np.ndarray) ->
     # the answer has one step of iterative refinement; the second step's change is its error
     v1 = refined(np.zeros(len(system.b)))
     v1 = refined(v1)
-    v, v2 = (u - null_part(modes, system.mass, u) for u in (v1, refined(v1)))
+    v, v2 = (u - null_part(modes, u) for u in (v1, refined(v1)))
     dv = v2 - v
     m = system.mass
     bnorm = float(np.linalg.norm(system.b))

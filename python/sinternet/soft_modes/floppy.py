@@ -19,7 +19,7 @@ low-rank pair Z - R G, so that the memory grows as N.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sl
@@ -61,6 +61,8 @@ class FloppyModes:
     vectors: list  # per component: (dofs, eigenvectors as columns)
     null: sp.csc_matrix  # (3n, k): the local mechanisms and the rigid motions of B's cluster
     null_parts: list  # per component with mechanisms: (dofs, its mechanisms as columns)
+    mass: np.ndarray  # the system's mass diagonal, which the mass-orthogonality is of
+    gram: object = field(default=None, repr=False)  # SuperLU of N^T M N, once needed
 
 
 def floppy_modes(
@@ -114,7 +116,7 @@ def floppy_modes(
     members = np.flatnonzero(cluster == cluster[np.flatnonzero(core)[0]])
     basis = sp.hstack(null + [rigid_motions(members, x, n)]).tocsc()
     largest = int(np.bincount(comp[free]).max()) if free.any() else 0
-    return FloppyModes(len(values), largest, values, vectors, basis, parts)
+    return FloppyModes(len(values), largest, values, vectors, basis, parts, system.mass)
 
 
 def _local_eigen(system: ViscousSystem, members: np.ndarray, lmax: float):
@@ -196,7 +198,7 @@ def _columns(dofs: np.ndarray, vec: np.ndarray, nd: int) -> sp.csc_matrix:
     return sp.csc_matrix((vec.ravel(), (rows, cols)), shape=(nd, vec.shape[1]))
 
 
-def soft_space(modes: FloppyModes, mass: np.ndarray, below: float):
+def soft_space(modes: FloppyModes, below: float):
     """The local modes with eigenvalues from NULL_SHARE up to ``below`` (over lambda_max),
     made mass-orthogonal to the null basis: a coarse space that keeps the m -> 0 limit.
 
@@ -208,33 +210,38 @@ def soft_space(modes: FloppyModes, mass: np.ndarray, below: float):
         The null basis and its coefficients: the space is Z - R G (``TwoLevel(system, z, r,
         g)``).
     """
+    nd = len(modes.mass)
     cols = []
     for lam, (dofs, vec) in zip(modes.values, modes.vectors):
         soft = np.flatnonzero((lam >= NULL_SHARE) & (lam < below))
         if len(soft):
-            cols.append(_columns(dofs, vec[:, soft], len(mass)))
+            cols.append(_columns(dofs, vec[:, soft], nd))
     if not cols:
-        return sp.csc_matrix((len(mass), 0)), None, None
+        return sp.csc_matrix((nd, 0)), None, None
     z = sp.hstack(cols).tocsc()
     nb = modes.null
-    g = _solve_gram(modes, mass, (nb.T @ z.multiply(mass[:, None])).toarray())
-    return z, nb, g
+    mz = sp.csc_matrix(z.multiply(modes.mass[:, None]))
+    return z, nb, _solve_gram(modes, (nb.T @ mz).toarray())
 
 
-def _solve_gram(modes: FloppyModes, mass: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """(N^T M N)^-1 rhs for the null basis N (a small dense matrix: one row per mechanism)."""
-    nb = modes.null
-    gram = (nb.T @ nb.multiply(mass[:, None])).toarray()
-    return np.linalg.solve(gram, rhs)
+def _solve_gram(modes: FloppyModes, rhs: np.ndarray) -> np.ndarray:
+    """(N^T M N)^-1 rhs for the null basis N. The Gram matrix is block-diagonal by component
+    but for the three rigid motions: sparse, factorised once per FloppyModes (SuperLU)."""
+    if modes.gram is None:
+        nb = modes.null
+        mn = sp.csc_matrix(nb.multiply(modes.mass[:, None]))  # (a COO product is 50x slower)
+        modes.gram = spl.splu(sp.csc_matrix(nb.T @ mn))
+    return modes.gram.solve(np.asarray(rhs, dtype=float))
 
 
-def null_part(modes: FloppyModes, mass: np.ndarray, v: np.ndarray) -> np.ndarray:
+def null_part(modes: FloppyModes, v: np.ndarray) -> np.ndarray:
     """The mass-orthogonal projection of ``v`` on the null basis."""
     nb = modes.null
-    return nb @ _solve_gram(modes, mass, nb.T @ (mass * v))
+    return nb @ _solve_gram(modes, nb.T @ (modes.mass * v))
 
 
-def null_content(modes: FloppyModes, mass: np.ndarray, v: np.ndarray) -> float:
+def null_content(modes: FloppyModes, v: np.ndarray) -> float:
     """The share of ``v``'s mass norm along the null basis."""
-    part = null_part(modes, mass, v)
-    return float(np.sqrt(np.sum(mass * part**2) / np.sum(mass * v**2)))
+    part = null_part(modes, v)
+    m = modes.mass
+    return float(np.sqrt(np.sum(m * part**2) / np.sum(m * v**2)))

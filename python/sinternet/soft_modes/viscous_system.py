@@ -27,9 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
-from sinternet.physics import COPPER, COPPER_DENSITY, Material, delta_b
+from sinternet.geometry import contact_pairs
+from sinternet.physics import COPPER, COPPER_DENSITY, Material, delta_b, sintering_force
 
 INERTIA = 0.4  # the fix's default: I = 0.4 m R^2
 
@@ -92,15 +92,13 @@ def viscous_system(
     -------
     ViscousSystem
     """
-    pairs = cKDTree(x).query_pairs(2.0 * radii.max(), output_type="ndarray")
-    d = x[pairs[:, 0]] - x[pairs[:, 1]]
+    contacts = contact_pairs(x, radii)  # the pairs with h > 0
+    i, j, rp = contacts.i, contacts.j, contacts.r_p
+    d = x[i] - x[j]
     r = np.hypot(d[:, 0], d[:, 1])
-    touch = r < radii[pairs[:, 0]] + radii[pairs[:, 1]]
-    i, j, d, r = pairs[touch, 0], pairs[touch, 1], d[touch], r[touch]
     n = d / r[:, None]
     zero = np.zeros(len(i))
-    rp = 2.0 * radii[i] * radii[j] / (radii[i] + radii[j])
-    a2 = np.maximum(2.0 * (radii[i] + radii[j] - r) * rp, (amin * rp) ** 2)
+    a2 = np.maximum(2.0 * contacts.h * rp, (amin * rp) ** 2)
     db = delta_b(material)
     cn = np.pi * a2**2 / (8.0 * db)
     ct = material.eta * np.pi * a2 * rp**2 / (8.0 * db)
@@ -111,7 +109,7 @@ def viscous_system(
     dofs = np.stack([3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2], axis=1)
     nd = 3 * len(x)
     C = neck_matrix(blocks, dofs, nd)
-    fs = 9.0 / 8.0 * np.pi * rp * material.gamma
+    fs = sintering_force(rp, material)
     b = np.bincount(dofs.ravel(), (-fs[:, None] * gn).ravel(), minlength=nd)
     m = density * 4.0 / 3.0 * np.pi * radii**3 if masses is None else np.asarray(masses, float)
     mass = np.stack([m, m, INERTIA * m * radii**2], axis=1).ravel()
