@@ -178,7 +178,8 @@ def _loop(
     if status == "complete" and r.integrator == "overdamped" and r.od_check == "warn":
         if summary["atoms"] > SLOW_CHECK:
             say("checking the final state's solve (a direct solve; 25 s at 32 000 discs)")
-        check = summary["solve_check"] = _solve_check(sim, cfg, comm)
+        state = last.get("state") or sim.state()  # (the final chunk's, gathered already)
+        check = summary["solve_check"] = _solve_check(state, cfg, comm)
         if check["resolved"]:
             say(
                 f"final state's solve resolved at od_tol {r.od_tol:g}: it misses "
@@ -194,11 +195,10 @@ def _loop(
     return summary
 
 
-def _solve_check(sim: Simulation, cfg: Config, comm) -> dict[str, Any]:
-    """The final state's solve checked as ``sinternet check-solve`` checks it (on rank 0):
+def _solve_check(state: dict, cfg: Config, comm) -> dict[str, Any]:
+    """The final ``state``'s solve checked as ``sinternet check-solve`` checks it (on rank 0):
     :meth:`~sinternet.soft_modes.check.SolveCheck.as_dict`, or ``resolved`` None and the
     ``error`` that stopped the check."""
-    state = sim.state()  # collective
 
     def check() -> dict[str, Any]:
         from .soft_modes.check import check_state
