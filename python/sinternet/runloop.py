@@ -176,23 +176,29 @@ def _loop(
     outcome = _Outcome(status, error, last, inertia_series, warnings, wall, wall_before, start_step)
     summary = _summary(ctx, outcome)
     if status == "complete" and r.integrator == "overdamped" and r.od_check == "warn":
-        if summary["atoms"] > SLOW_CHECK:
-            say("checking the final state's solve (a direct solve; 25 s at 32 000 discs)")
-        state = last.get("state") or sim.state()  # (the final chunk's, gathered already)
-        check = summary["solve_check"] = _solve_check(state, cfg, comm)
-        if check["resolved"]:
-            say(
-                f"final state's solve resolved at od_tol {r.od_tol:g}: it misses "
-                f"{100 * check['missed']:.2g} % of a direct solve (sinternet check-solve {out})"
-            )
-        elif check["resolved"] is False:
-            summary["warnings"].append(_unresolved_message(check, r.od_tol, out))
-        elif check["resolved"] is None:
-            summary["warnings"].append(
-                f"the final state's solve could not be checked: {check['error']}"
-            )
+        _end_of_run_check(summary, last.get("state") or sim.state(), cfg, comm, out, say)
     _finish(summary, out, status, error, warnings, say, comm)
     return summary
+
+
+def _end_of_run_check(summary: dict, state: dict, cfg: Config, comm, out: Path, say) -> None:
+    """The final ``state``'s solve checked (``summary["solve_check"]``): a line when it is
+    resolved, a warning of the summary when not, or when the check could not run."""
+    r = cfg.run
+    if summary["atoms"] > SLOW_CHECK:
+        say("checking the final state's solve (a direct solve; 25 s at 32 000 discs)")
+    check = summary["solve_check"] = _solve_check(state, cfg, comm)
+    if check["resolved"]:
+        say(
+            f"final state's solve resolved at od_tol {r.od_tol:g}: it misses "
+            f"{100 * check['missed']:.2g} % of a direct solve (sinternet check-solve {out})"
+        )
+    elif check["resolved"] is False:
+        summary["warnings"].append(_unresolved_message(check, r.od_tol, out))
+    else:
+        summary["warnings"].append(
+            f"the final state's solve could not be checked: {check['error']}"
+        )
 
 
 def _solve_check(state: dict, cfg: Config, comm) -> dict[str, Any]:
