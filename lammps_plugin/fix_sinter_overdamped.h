@@ -35,6 +35,7 @@ class FixSinterOverdamped : public Fix {
 
   int setmask() override;
   void init() override;
+  int modify_param(int, char **) override;
   void setup(int) override;
   void initial_integrate(int) override;
   void final_integrate() override;
@@ -60,7 +61,7 @@ class FixSinterOverdamped : public Fix {
   static constexpr int NPREV = 4;    // per atom: v of the previous step, and whether it exists
 
   // settings and their defaults (the step control's are in steps.set)
-  double tol = 1.0e-4;     // relative residual (force norm) at which CG stops
+  double tol = 1.0e-5;     // relative residual (force norm) at which CG stops
   int maxiter = 20000;     // CG iterations allowed per step (2000 stopped 8000-disc layers)
   int adaptive = 1;        // 1 if the fix chooses the time step
   double neck = 0.01;      // amin: minimum neck radius / R_p of the viscous terms
@@ -92,10 +93,11 @@ class FixSinterOverdamped : public Fix {
   double *comm_vec = nullptr;       // the CG vector they move (COMM_VEC: ndof entries per atom)
   bool insetup = false;             // solving in setup(): the first step is not growth-limited
   bool warned_large = false;        // the large-layer warning was given (once per fix)
-  // discs from which a tol above 1e-8 gets the near-mechanism warning (at 500 discs every
-  // layer checked was resolved at tol 1e-4, at 2 000 two of four were not, at 8 000 none
-  // was: doc/check_solve.md)
-  static constexpr bigint LARGE_LAYER = 2000;
+  // discs from which a tol above 1e-8 gets the near-mechanism warning.  Measured against
+  // tol 1e-8 on random layers to 1e4 s (doc/findings.md, "the default tol"): at tol 1e-5
+  // every 500-disc layer checked (8) was within 1 % RMS, from 600 discs 2 of 18 were not
+  // (near-mechanisms), and every 8 000-disc layer at any tol above 1e-8
+  static constexpr bigint LARGE_LAYER = 600;
 
   // young contacts and closing gaps of the step (young_contact.h)
   using Young = YoungContact;

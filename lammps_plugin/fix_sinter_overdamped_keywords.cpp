@@ -1,7 +1,8 @@
 /* ----------------------------------------------------------------------
-   sinternet: fix sinter/overdamped, its keywords (parse_keyword): every
-   error names the keyword, its range and what it means; and the warning of
-   a setting that the size of the layer makes doubtful (warn_large_layer).
+   sinternet: fix sinter/overdamped, its keywords (parse_keyword, and
+   fix_modify's tol and maxiter in modify_param): every error names the
+   keyword, its range and what it means; and the warning of a setting that the
+   size of the layer makes doubtful (warn_large_layer).
    The keywords are documented in doc/fix_sinter_overdamped.md.
 
    This file is part of sinternet, distributed under the GNU General Public
@@ -15,6 +16,7 @@
 #include "group.h"
 #include "utils.h"
 
+#include <cstring>
 #include <limits>
 #include <string>
 
@@ -113,11 +115,23 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
 }
 
 /* ----------------------------------------------------------------------
-   a layer of LARGE_LAYER discs or more at a tol above 1e-8: its CG may leave the
-   near-mechanisms of the rim unresolved, which no residual shows (measured on the
-   benchmark's layers: every default run of 8 000 discs and more ended unresolved; at 2 000
-   discs tol 1e-4 resolved the benchmark's layer but missed 1.8-4.9 % on two of three other
-   packings, doc/check_solve.md); said once per fix, pointing to the check of a state
+   fix_modify ID tol T | maxiter N (between runs: the steps, their history and
+   the young contacts carry on; the other keywords shape the step and are set
+   once, with the fix)
+------------------------------------------------------------------------- */
+
+int FixSinterOverdamped::modify_param(int narg, char **arg)
+{
+  if (strcmp(arg[0], "tol") != 0 && strcmp(arg[0], "maxiter") != 0) return 0;
+  if (narg < 2) error->all(FLERR, "Fix sinter/overdamped: fix_modify {} needs a value", arg[0]);
+  parse_keyword(arg[0], arg[1]);
+  return 2;
+}
+
+/* ----------------------------------------------------------------------
+   a layer of LARGE_LAYER discs or more at a tol above 1e-8: its CG may leave
+   near-mechanisms unresolved, which no residual shows (see the header);
+   said once per fix, pointing to the check of a state
 ------------------------------------------------------------------------- */
 
 void FixSinterOverdamped::warn_large_layer()
@@ -128,8 +142,8 @@ void FixSinterOverdamped::warn_large_layer()
   if (comm->me == 0)
     error->warning(FLERR,
                    "Fix sinter/overdamped: {} discs at tol {:g}: on layers this large the CG "
-                   "can leave near-mechanisms of the rim unresolved (discs far off, while the "
-                   "residual meets tol); check a state with 'sinternet check-solve', or use "
-                   "tol 1e-8 (doc/check_solve.md)",
+                   "can leave near-mechanisms unresolved (discs far off, while the residual "
+                   "meets tol); check a state with 'sinternet check-solve', or use tol 1e-8 "
+                   "(doc/check_solve.md)",
                    count, tol);
 }

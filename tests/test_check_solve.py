@@ -140,9 +140,9 @@ def chain_data(tmp_path_factory):
 def test_command_reports_and_writes_json(chain_data, tmp_path):
     out = tmp_path / "check.json"
     p = sinternet("check-solve", chain_data, "--json", out)
-    assert "NOT resolved at tol 0.0001" in p.stdout and "tol 1e-8" in p.stdout
+    assert "NOT resolved at tol 1e-05" in p.stdout and "tol 1e-8" in p.stdout
     data = json.loads(out.read_text())
-    assert data["resolved"] is False and data["tol"] == 1e-4 and data["amin"] == 0.01
+    assert data["resolved"] is False and data["tol"] == 1e-5 and data["amin"] == 0.01
     chain = bridged_layer(3e-5)[2]  # the JSON names the discs by atom id (1-based)
     assert {w[0] for w in data["worst"][:2]} == {k + 1 for k in chain}
     strict = sinternet("check-solve", chain_data, "--strict", check=False)

@@ -73,7 +73,7 @@ def test_forces_balance_in_every_frame(serial):
     """The residual forces meet the solver's criterion: |r| <= od_tol sqrt(sum_contacts F_s^2)
     (r over forces and torques / R; the forces alone must satisfy it too)."""
     fs = sintering_force(R50)
-    tol = 1e-4  # od_tol, the driver's default
+    tol = 1e-5  # od_tol, the driver's default
     contacts = {step: len(rows) for step, rows, _ in frames(serial / "contacts.dump")}
     for step, rows, cols in frames(serial / "atoms.dump"):
         f = np.hypot(rows[:, cols.index("fx")], rows[:, cols.index("fy")])
@@ -115,11 +115,12 @@ def test_two_ranks_equal_one_at_a_tight_tolerance(data, tmp_path):
 
 
 def test_two_ranks_at_the_defaults_within_their_accuracy(serial, reference, data, tmp_path):
-    """At the driver's defaults (od_tol 1e-4, od_adaptive 0.1) the CG stops on another iterate
-    within the tolerance on 2 ranks, so the adaptive step sequence branches (measured 152 vs
-    145 steps) and the two runs differ by 5.2e-5 R at 5000 s.  Both are as accurate as the
-    defaults are: their error against the converged run is 3.2e-4 and 3.3e-4 R, and the two
-    runs are closer to each other than either is to the converged answer."""
+    """At the driver's defaults (od_tol 1e-5, od_adaptive 0.1) the CG stops on another iterate
+    within the tolerance on 2 ranks, so the two runs differ (measured: 1.8e-6 R at 5000 s,
+    both 145 steps; at od_tol 1e-4 the step sequences branched, 152 vs 145 steps, 5.2e-5 R).
+    Both are as accurate as the defaults are: their error against the converged run is
+    1.9e-4 R each, and the two runs are closer to each other than either is to the converged
+    answer."""
     cfg = od_config(tmp_path / "od.toml", data)
     sinternet("run", cfg, "--output", tmp_path / "run", "--quiet", np_=2)
     e1, e2 = _error(serial, reference), _error(tmp_path / "run", reference)
@@ -137,10 +138,10 @@ def test_end_of_run_checks_the_solve(serial, data, tmp_path):
     od_check = "off" skips it."""
     s = json.loads((serial / "summary.json").read_text())
     check = s["solve_check"]
-    assert check["resolved"] is True and check["tol"] == 1e-4 and check["discs"] == 50
+    assert check["resolved"] is True and check["tol"] == 1e-5 and check["discs"] == 50
     assert check["missed"] < 1e-2 and check["iterations"] > 0
     p = sinternet("check-solve", serial, "--json", tmp_path / "c.json")
-    assert "atoms.dump, step" in p.stdout and "resolved at tol 0.0001" in p.stdout
+    assert "atoms.dump, step" in p.stdout and "resolved at tol 1e-05" in p.stdout
     again = json.loads((tmp_path / "c.json").read_text())
     assert again["iterations"] == pytest.approx(check["iterations"], abs=2)
     assert again["missed"] == pytest.approx(check["missed"], rel=0.05)

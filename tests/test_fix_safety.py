@@ -286,20 +286,48 @@ def test_defaults_are_accurate_on_a_small_layer():
 
 
 def test_large_layer_warns_of_near_mechanisms(tmp_path):
-    """From 2 000 discs (every 500-disc layer checked was resolved at tol 1e-4, two of four
-    2 000-disc layers were not) a tol above 1e-8 gets one warning per fix that names the check
-    of a state and tol 1e-8; tol 1e-8 gets none, nor does a smaller layer."""
-    from sinternet.packing import regular_packing
-
-    cases = [(2000, "", 1), (2000, " tol 1e-8", 0), (1999, "", 0)]
+    """From 600 discs (at tol 1e-5 every 500-disc layer checked was within 1 % of tol 1e-8,
+    two of eighteen of 600-4 000 discs were not) a tol above 1e-8 gets one warning per fix
+    that names the check of a state and tol 1e-8; tol 1e-8 gets none, nor does a smaller
+    layer."""
+    cases = [(600, "", 1), (600, " tol 1e-8", 0), (599, "", 0)]
     for n, keywords, warnings in cases:
-        p = regular_packing(n, radius=R50, h0_over_R=0.01, area_fraction=0.8)
-        log = tmp_path / f"log.{n}{keywords.strip().replace(' ', '_')}"
-        lmp = new_lammps(["-log", str(log), "-screen", "none", "-nocite"])
-        script = setup_script(p.positions, p.radii, f"fix od all sinter/overdamped{keywords}")
-        lmp.commands_string(script + "run 0\nrun 0\n")  # (init twice: still one warning)
-        lmp.close()
-        text = log.read_text()
+        text = _layer_log(tmp_path, n, keywords, "run 0\nrun 0\n")  # (init twice: one warning)
         assert text.count(f"{n} discs at tol") == warnings, (n, keywords)
         if warnings:
             assert "sinternet check-solve" in text and "tol 1e-8" in text
+
+
+def test_fix_modify_sets_the_tol_between_runs(tmp_path):
+    """The fix's default tol is 1e-5 (its solve's relative residual f_ID[2] meets it, and not
+    a tol far tighter); fix_modify ID tol T applies from the next run, and fix_modify ID
+    maxiter N too (an iteration limit of 1 stops the solve, naming maxiter); a bad value names
+    the keyword."""
+    show = "print \"RESIDUAL $(f_od[2]:%.6e)\"\n"
+    text = _layer_log(tmp_path, 200, "", "run 0\n" + show + "fix_modify od tol 1e-9\nrun 0\n" + show)
+    first, second = (float(v) for v in re.findall(r"^RESIDUAL (\S+)$", text, flags=re.M))
+    assert 1e-8 < first <= 1e-5, first
+    assert second <= 1e-9, second
+    bad = [
+        ("fix_modify od tol 2\n", "tol must be in (0, 1)"),
+        ("fix_modify od tol\n", "fix_modify tol needs a value"),
+        ("fix_modify od maxiter 1\nrun 1\n", "maxiter"),
+    ]
+    for commands, message in bad:
+        with pytest.raises(Exception) as err:
+            _layer_log(tmp_path, 200, " tol 1e-12", commands)
+        assert message in str(err.value), (commands, str(err.value))
+
+
+def _layer_log(tmp_path, n: int, keywords: str, commands: str) -> str:
+    """The log of a regular layer of n discs under the fix with ``keywords`` after
+    ``commands``."""
+    from sinternet.packing import regular_packing
+
+    p = regular_packing(n, radius=R50, h0_over_R=0.01, area_fraction=0.8)
+    log = tmp_path / f"log.{n}{keywords.strip().replace(' ', '_')}"
+    lmp = new_lammps(["-log", str(log), "-screen", "none", "-nocite"])
+    script = setup_script(p.positions, p.radii, f"fix od all sinter/overdamped{keywords}")
+    lmp.commands_string(script + commands)
+    lmp.close()
+    return log.read_text()

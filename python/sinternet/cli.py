@@ -366,7 +366,7 @@ def _add_check_solve(sub) -> None:
         "--tol",
         type=_positive_float,
         default=None,
-        help="the fix's tol to check (None: the run's od_tol, or the fix's 1e-4 for a data file)",
+        help="the fix's tol to check (None: the run's od_tol, or the fix's 1e-5 for a data file)",
     )
     cs.add_argument(
         "--amin",

@@ -134,7 +134,9 @@ class RunConfig:
         exact law with the explicit integrator, 0.01 with the overdamped one (a new contact's
         vanishing neck would offer no resistance at all).
     od_tol : float
-        Overdamped integrator: relative residual of the CG force balance.
+        Overdamped integrator: relative residual of the CG force balance (the fix's default,
+        1e-5: on 26 random layers of 500-4 000 discs to 1e4 s, tol 1e-4 left 11 beyond 1 %
+        RMS or 0.01 R of a converged run, tol 1e-5 2, for 1.4-2.7x the CG iterations).
     od_adaptive : float
         Overdamped integrator: largest relative change of an overlap per step (the step adapts,
         starting from ``dt``, and the run ends exactly at ``tend``; dump frames are spread evenly
@@ -175,7 +177,7 @@ class RunConfig:
     progress_every: int = 0
     amin: float = 0.0
     skin: float = 0.0
-    od_tol: float = 1.0e-4
+    od_tol: float = 1.0e-5
     od_adaptive: float = 0.1
     od_hfloor: float = 3.0e-4
     od_events: str = "step"

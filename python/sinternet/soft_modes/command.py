@@ -15,7 +15,7 @@ from sinternet.physics import COPPER, Material
 SCAN_TOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 #: the fix's defaults, for a data file (a run directory has its own settings; a test reads
 #: them from the fix's header)
-FIX_TOL = 1e-4
+FIX_TOL = 1e-5
 FIX_AMIN = 0.01
 
 
