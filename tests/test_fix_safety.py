@@ -303,8 +303,10 @@ def test_fix_modify_sets_the_tol_between_runs(tmp_path):
     a tol far tighter); fix_modify ID tol T applies from the next run, and fix_modify ID
     maxiter N too (an iteration limit of 1 stops the solve, naming maxiter); a bad value names
     the keyword."""
-    show = "print \"RESIDUAL $(f_od[2]:%.6e)\"\n"
-    text = _layer_log(tmp_path, 200, "", "run 0\n" + show + "fix_modify od tol 1e-9\nrun 0\n" + show)
+    show = 'print "RESIDUAL $(f_od[2]:%.6e)"\n'
+    text = _layer_log(
+        tmp_path, 200, "", "run 0\n" + show + "fix_modify od tol 1e-9\nrun 0\n" + show
+    )
     first, second = (float(v) for v in re.findall(r"^RESIDUAL (\S+)$", text, flags=re.M))
     assert 1e-8 < first <= 1e-5, first
     assert second <= 1e-9, second
