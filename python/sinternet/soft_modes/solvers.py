@@ -4,7 +4,8 @@
 times the contacts' sintering forces); :func:`mass_preconditioner` is the fix's M^-1;
 :class:`TwoLevel` is a balancing preconditioner over a coarse space, which keeps the m -> 0
 limit when the space is mass-orthogonal to the mechanisms (:mod:`sinternet.soft_modes.floppy`
-builds such spaces from the soft modes of the floppy components). Like any CG it stops on the
+builds such spaces from the soft modes of the floppy components); :class:`ShiftedFactor` is
+the exact inverse of C + beta M, which keeps it for any beta. Like any CG it stops on the
 residual, which does not see an error along a mode of stiffness 1e-13 of the largest
 (:mod:`sinternet.soft_modes.direct`).
 """
@@ -13,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sl
+import scipy.sparse as sp
+import scipy.sparse.linalg as spl
 
 from sinternet.soft_modes.viscous_system import ViscousSystem, largest_eigenvalue
 
@@ -61,6 +64,35 @@ class TwoLevel:
         s = self.smoother * (res - self.C @ self.project(c))
         c2 = self.solve(self.project_t(self.C @ s))
         return self.project(c) + s - self.project(c2)
+
+
+class ShiftedFactor:
+    """P = (C + beta M)^-1 by a sparse LU (SuperLU, symmetric ordering, no pivoting), beta =
+    ``shift`` lambda_max(M^-1 C).
+
+    It keeps the m -> 0 limit in exact arithmetic: (C + beta M) n = beta M n for every
+    mechanism n, so P M n = n / beta, and CG from 0 stays mass-orthogonal to the mechanisms.
+    In floating point the rounding of the residual along a mechanism is amplified by 1 /
+    beta, so the solution's null part grows as 1 / ``shift`` (measured: 1e-8 of the mass norm
+    at 1e-9, 3e-4 at 1e-14 on 8 000 discs). PC has eigenvalues lambda / (lambda + beta): the
+    modes stiffer than beta are solved in a few iterations whatever N; a mode softer than
+    beta is scaled down by lambda / beta and, like M^-1-CG, missed by a residual test.
+    """
+
+    def __init__(self, system: ViscousSystem, shift: float):
+        self.idx = np.flatnonzero(system.live)
+        lam = largest_eigenvalue(system)
+        c = system.C.tocsc()[self.idx][:, self.idx]
+        a = (c + sp.diags(shift * lam * system.mass[self.idx])).tocsc()
+        self.lu = spl.splu(
+            a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+        )
+        self.nnz = int(self.lu.L.nnz + self.lu.U.nnz)
+
+    def __call__(self, res: np.ndarray) -> np.ndarray:
+        out = np.zeros_like(res)
+        out[self.idx] = self.lu.solve(res[self.idx])
+        return out
 
 
 def pcg(system: ViscousSystem, precondition, tol: float, maxiter: int = 100000):
