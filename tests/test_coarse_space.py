@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.sparse as sp
+import scipy.sparse.linalg as spl
 
 from sinternet.packing import random_packing
 from sinternet.soft_modes import floppy as ff
@@ -203,3 +204,49 @@ def test_study_fast(tmp_path):
         # the exact slow modes cut the iterations; restricted to the rigid sets they cut less
         assert c["ideal_40"]["iterations_1e-06"] < c["ideal_safe_40"]["iterations_1e-06"]
         assert c["ideal_safe_40"]["iterations_1e-06"] < c["mass"]["iterations_1e-06"]
+
+
+def test_shifted_factor_keeps_the_mechanisms(sintered):
+    """CG preconditioned by the exact inverse of C + beta M (beta = 1e-9 lambda_max) reaches
+    the mass-orthogonal solution (the dense pseudo-inverse) in a few iterations on a layer
+    with mechanisms, where M^-1-CG needs hundreds; a factor of C + beta I, which does not map
+    M n onto n, leaves a part along the mechanisms that the m -> 0 limit forbids."""
+    x, radii = sintered
+    system = sv.viscous_system(x, radii)
+    ref = direct_solution(system)
+    factor = so.ShiftedFactor(system, 1e-9)
+    v, its = so.pcg(system, factor, 1e-8, 100)
+    assert its <= 5, its
+    assert so.mass_error(v, ref, system.mass) < 1e-6
+    _, its_mass = so.pcg(system, so.mass_preconditioner(system), 1e-8, 100000)
+    assert its_mass > 20 * its
+    # the same with the identity in place of M: not mass-orthogonal to the mechanisms
+    live = np.flatnonzero(system.live)
+    c = system.C.tocsc()[live][:, live]
+    beta = 1e-9 * sv.largest_eigenvalue(system) * system.mass[live].mean()
+    lu = spl.splu((c + beta * sp.identity(len(live))).tocsc())
+
+    def identity_shift(r):
+        out = np.zeros_like(r)
+        out[live] = lu.solve(r[live])
+        return out
+
+    w, _ = so.pcg(system, identity_shift, 1e-8, 100)
+    assert so.mass_error(w, ref, system.mass) > 100 * so.mass_error(v, ref, system.mass)
+
+
+def test_shifted_factor_study_fast(tmp_path):
+    spec = importlib.util.spec_from_file_location(
+        "shifted_factor_study", WORKFLOWS / "shifted_factor_study.py"
+    )
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    out = study.main(["--fast", "--output", str(tmp_path / "sf.json")])
+    assert json.loads((tmp_path / "sf.json").read_text()) == json.loads(json.dumps(out))
+    assert "LU(C + 1e-09 λ_max M)" in (tmp_path / "sf.md").read_text()
+    for row in out["rows"]:
+        mass_its = row["mass_cg"][1]["iterations"]
+        for entry in row["shifted"]:
+            for solve in entry["solves"]:
+                assert solve["iterations"] <= 5 < mass_its
+                assert solve["missed"] < 1e-4 and solve["null_part"] < 1e-4
