@@ -18,7 +18,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import sys
 import time
@@ -33,6 +32,7 @@ from bench_scaling import CASES, RESULTS, packing  # noqa: E402
 from sinternet.errors import UserError  # noqa: E402
 from sinternet.soft_modes.check import compare, resolve  # noqa: E402
 from sinternet.soft_modes.viscous_system import viscous_system  # noqa: E402
+from sinternet_studies.results import write_study  # noqa: E402
 
 #: the CG's iteration limit at each tol (the fix's at 8 000 discs in the benchmark: 20 000)
 MAXITER = 50000
@@ -151,15 +151,12 @@ def main(argv=None) -> dict:
         rows.append(check_row(n, tend, ranks, case, np.load(path), radii, tols))
         print(table(rows[-1:]).splitlines()[-1], flush=True)
     result = {"positions": [str(p) for p in args.positions], "rows": rows}
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(result, indent=1) + "\n")
-    args.output.with_suffix(".md").write_text(
-        "Written by `python workflows/check_final_states.py "
-        + " ".join(sys.argv[1:] if argv is None else argv)
-        + "`: the fix's solve at each final state of the scaling benchmark against a direct "
-        "solve (doc/check_solve.md). Missed: share of the mass norm; flagged: discs off by more "
-        "than the RMS speed.\n\n" + table(rows)
+    note = (
+        "the fix's solve at each final state of the scaling benchmark against a direct solve "
+        "(doc/check_solve.md). Missed: share of the mass norm; flagged: discs off by more than "
+        "the RMS speed."
     )
+    write_study(args.output, result, "check_final_states.py", argv, note, table(rows))
     return result
 
 

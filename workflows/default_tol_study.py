@@ -29,6 +29,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_scaling  # noqa: E402
 
+from sinternet_studies.results import write_study  # noqa: E402
+
 RESULTS = Path(__file__).resolve().parent / "results"
 #: the setting of every case but its tol (bench_scaling's implicit case, maxiter raised)
 SETTING = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes maxiter 50000"
@@ -147,18 +149,15 @@ def main(argv=None) -> dict:
     rows = [layer_row(b) for b in benches]
     result = {"setting": SETTING, "goal": {"rms": RMS_GOAL, "max_over_R": MAX_GOAL},
               "rows": rows, "summary": summary(rows)}  # fmt: skip
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(result, indent=1) + "\n")
-    args.output.with_suffix(".md").write_text(
-        "Written by `python workflows/default_tol_study.py "
-        + " ".join(sys.argv[1:] if argv is None else argv)
-        + f"`: random layers (area fraction 0.8), the setting `{SETTING}` at tol 1e-4 and 1e-5 "
-        "against tol 1e-8 with the same step rule. Goal: RMS <= 1 % of the RMS displacement and "
-        "max <= 0.01 R. Each layer is one run of `python workflows/bench_scaling.py "
-        + " ".join(bench_argv("N", "SEED", "T", Path("DIR/bench.json"))).replace(SETTING, "...")
-        + "` (... the setting).\n\n"
-        + table(rows)
+    layer = " ".join(bench_argv("N", "SEED", "T", Path("DIR/bench.json")))
+    note = (
+        f"random layers (area fraction 0.8), the setting `{SETTING}` at tol 1e-4 and 1e-5 "
+        "against tol 1e-8 with the same step rule. Goal: RMS <= 1 % of the RMS displacement "
+        "and max <= 0.01 R. Each layer is one run of `python workflows/bench_scaling.py "
+        + layer.replace(SETTING, "...")
+        + "` (... the setting)."
     )
+    write_study(args.output, result, "default_tol_study.py", argv, note, table(rows))
     return result
 
 

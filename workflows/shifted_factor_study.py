@@ -22,7 +22,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -38,6 +37,7 @@ from sinternet.soft_modes.check import resolve  # noqa: E402
 from sinternet.soft_modes.floppy import null_part  # noqa: E402
 from sinternet.soft_modes.solvers import ShiftedFactor, mass_error, mass_preconditioner, pcg  # noqa: E402
 from sinternet.soft_modes.viscous_system import viscous_system  # noqa: E402
+from sinternet_studies.results import write_study  # noqa: E402
 
 TOLS = (1e-4, 1e-6)
 MAXITER = 200000
@@ -126,16 +126,13 @@ def main(argv=None) -> dict:
             rows.append(state_row(n, tend, case, np.load(path), radii, args.shifts))
             print("\n".join(table(rows[-1:]).splitlines()[2:]), flush=True)
     result = {"positions": [str(p) for p in args.positions], "rows": rows}
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(result, indent=1) + "\n")
-    args.output.with_suffix(".md").write_text(
-        "Written by `python workflows/shifted_factor_study.py "
-        + " ".join(sys.argv[1:] if argv is None else argv)
-        + "`: CG on C V = b of each state, preconditioned by M^-1 (the fix's) or by a sparse "
-        "LU of C + beta M, against the direct m -> 0 solve. Missed: share of the mass norm "
-        "(without the null-space part); null part: the solution's part along the mechanisms "
-        "(0 in the m -> 0 limit), same norm. One core, other work running.\n\n" + table(rows)
+    note = (
+        "CG on C V = b of each state, preconditioned by M^-1 (the fix's) or by a sparse LU of "
+        "C + beta M, against the direct m -> 0 solve. Missed: share of the mass norm (without "
+        "the null-space part); null part: the solution's part along the mechanisms (0 in the "
+        "m -> 0 limit), same norm. One core, other work running."
     )
+    write_study(args.output, result, "shifted_factor_study.py", argv, note, table(rows))
     return result
 
 

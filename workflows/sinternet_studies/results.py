@@ -8,8 +8,10 @@ missing, so that a foreign or older file is reported with the command that rewri
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Mapping
+import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +21,20 @@ DEFAULT_RESULTS = Path("workflows") / "results"
 
 class BenchmarkLayoutError(ValueError):
     """A result file that lacks a field its table needs (an older or a foreign layout)."""
+
+
+def write_study(
+    output: Path, result: dict, script: str, argv: Sequence[str] | None, note: str, table: str
+) -> None:
+    """A study's ``result`` as JSON at ``output`` and its markdown ``table`` next to it
+    (``.md``), headed by the command that wrote them (``script`` with ``argv``, the command
+    line's when None) and a ``note`` on what the table holds."""
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text(json.dumps(result, indent=1) + "\n")
+    args = " ".join(sys.argv[1:] if argv is None else argv)
+    output.with_suffix(".md").write_text(
+        f"Written by `python workflows/{script} {args}`: {note}\n\n{table}"
+    )
 
 
 def results_dir(given: str | Path | None = None) -> Path | None:
