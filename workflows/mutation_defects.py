@@ -16,6 +16,8 @@ RERUNS = "python/sinternet/refine/reruns.py"
 YOUNG = "lammps_plugin/young_contacts.cpp"
 GAPS = "lammps_plugin/closing_gaps.cpp"
 EV = "tests/test_overdamped_events.py"
+KEYWORDS = "lammps_plugin/fix_sinter_overdamped_keywords.cpp"
+SOLVERS = "python/sinternet/soft_modes/solvers.py"
 
 # test groups (pytest node ids, relative to the repository); the targeted runs keep MPI tests
 # few (2 ranks on a shared, oversubscribed machine are slow); '--tests all' runs everything
@@ -308,5 +310,29 @@ DEFECTS = [
         '        v["frames"] = _landing_frames(sched.points, float(window_times[1]))\n',
         "",
         ["tests/test_refine.py::test_overdamped_window_frames_by_time"],
+    ),
+    Defect(
+        "fix_modify_ignored",
+        "fix_modify ID tol T is accepted but changes nothing",
+        KEYWORDS,
+        "  parse_keyword(arg[0], arg[1]);\n  return 2;",
+        "  return 2;",
+        ["tests/test_fix_safety.py::test_fix_modify_sets_the_tol_between_runs"],
+    ),
+    Defect(
+        "shifted_factor_by_identity",
+        "the shifted factor adds beta times the mean mass to every entry (C + beta I: unsafe)",
+        SOLVERS,
+        "shift * lam * system.mass[self.idx]",
+        "shift * lam * np.full(len(self.idx), system.mass[self.idx].mean())",
+        ["tests/test_coarse_space.py::test_shifted_factor_keeps_the_mechanisms"],
+    ),
+    Defect(
+        "default_tol_goal_without_max",
+        "the default-tol study counts a layer within the goal on its RMS alone",
+        "workflows/default_tol_study.py",
+        '            and e["max_dx_over_R"] <= MAX_GOAL,',
+        "",
+        ["tests/test_default_tol_study.py::test_counts_follow_the_goal"],
     ),
 ]
