@@ -1,7 +1,9 @@
-"""Helpers of the run tests: data files from the packing presets, subprocess runs, dump frames."""
+"""Helpers of the run tests: data files from the packing presets, subprocess runs, dump frames,
+and the workflows' scripts loaded as modules."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -14,6 +16,14 @@ from sinternet.lammps_env import executable, mpiexec_command, subprocess_env
 
 REPO = Path(__file__).resolve().parents[1]
 IN_SINTER = REPO / "inputs" / "in.sinter"
+
+
+def load_workflow(name: str):
+    """The script ``workflows/<name>.py`` as a module (its ``main`` and helpers)."""
+    spec = importlib.util.spec_from_file_location(name, REPO / "workflows" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def sinternet_exe() -> str:

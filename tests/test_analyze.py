@@ -8,6 +8,7 @@ import dumpfactory as df
 import h5py
 import numpy as np
 import pytest
+from runtools import load_workflow
 
 from sinternet.analyze import analyze_run, disc_hull_area
 from sinternet.errors import UserError
@@ -151,13 +152,8 @@ def test_progress_bar_runs(tmp_path, capsys):
 
 
 def test_benchmark_fast_mode(tmp_path):
-    import importlib.util
-    from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "workflows" / "bench_analysis.py"
-    spec = importlib.util.spec_from_file_location("bench_analysis", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_workflow("bench_analysis")
     out = tmp_path / "bench.json"
     doc = mod.main(["--fast", "--output", str(out)])
     assert out.is_file() and len(doc["results"]) == 3

@@ -3,27 +3,17 @@ numbers it reports are checked against the logs and against independent answers.
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-WORKFLOWS = Path(__file__).resolve().parents[1] / "workflows"
-
-
-def load():
-    spec = importlib.util.spec_from_file_location("bench_scaling", WORKFLOWS / "bench_scaling.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from runtools import load_workflow
 
 
 @pytest.fixture(scope="module")
 def fast(tmp_path_factory):
     out = tmp_path_factory.mktemp("scaling") / "scaling.json"
-    bench = load()
+    bench = load_workflow("bench_scaling")
     res = bench.main(
         [
             "--fast",
@@ -119,13 +109,13 @@ def test_displacement_is_the_reference_against_the_packing(fast):
 
 def test_bad_case_name_is_a_clear_error(capsys):
     with pytest.raises(SystemExit) as exc:
-        load().main(["--cases", "nonsense"])
+        load_workflow("bench_scaling").main(["--cases", "nonsense"])
     assert exc.value.code != 0
     assert "unknown case(s) nonsense" in capsys.readouterr().err
 
 
 def test_packing_cache_round_trip(tmp_path):
-    bench = load()
+    bench = load_workflow("bench_scaling")
     x1, r1 = bench.packing(60, seed=3, cache=tmp_path)
     assert len(list(tmp_path.glob("*.npz"))) == 1
     x2, r2 = bench.packing(60, seed=3, cache=tmp_path)
@@ -141,7 +131,7 @@ def test_packing_cache_round_trip(tmp_path):
 def test_a_failing_case_is_recorded_and_the_rest_kept(tmp_path):
     """A case that LAMMPS stops (here a CG allowed 1 iteration) is listed under "failed" with
     the fix's error line, in the JSON and the table; the other cases' rows are all there."""
-    bench = load()
+    bench = load_workflow("bench_scaling")
     out = tmp_path / "s.json"
     res = bench.main(
         ["--sizes", "150", "--tends", "100", "--cases", "driver,starved",
@@ -159,7 +149,7 @@ def test_perturbed_reference_is_the_noise_floor(tmp_path):
     """--perturb EPS runs the reference once more on the layer moved by EPS R: on a small layer
     the model is continuous, so a 1e-12 R move changes the end state by a tiny, non-zero
     amount (the floor below which differences between settings mean nothing)."""
-    bench = load()
+    bench = load_workflow("bench_scaling")
     res = bench.main(
         ["--sizes", "150", "--tends", "100", "--cases", "reference", "--perturb", "1e-12",
          "--output", str(tmp_path / "p.json")]
@@ -175,7 +165,7 @@ def test_perturbed_reference_is_the_noise_floor(tmp_path):
 def test_skin_reaches_the_input_and_must_be_positive(capsys):
     """--skin S: the cases' neighbor skin is S R (in.sinter's 0.25; the default 0.1), and a
     skin that is not positive is a one-line error."""
-    bench = load()
+    bench = load_workflow("bench_scaling")
     for skin in (0.1, 0.25):
         text = bench.case_script(bench.CASES["implicit"], 1e3, skin)
         assert f"neighbor {skin * bench.R!r} bin" in text

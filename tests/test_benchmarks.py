@@ -2,26 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-WORKFLOWS = Path(__file__).resolve().parents[1] / "workflows"
-
-
-def load(name: str):
-    spec = importlib.util.spec_from_file_location(name, WORKFLOWS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from runtools import load_workflow
 
 
 def test_bench_pair_fast(tmp_path):
     out = tmp_path / "pair.json"
-    assert load("bench_pair").main(["--fast", "--output", str(out)]) == 0
+    assert load_workflow("bench_pair").main(["--fast", "--output", str(out)]) == 0
     rows = json.loads(out.read_text())["results"]
     assert len(rows) == 1
     row = rows[0]
@@ -43,7 +33,7 @@ def test_bench_pair_fast(tmp_path):
 
 
 def test_bench_pair_data_is_a_contact_rich_patch(tmp_path):
-    bench = load("bench_pair")
+    bench = load_workflow("bench_pair")
     bench.write_data(tmp_path / "b.data", 300)
     lines = (tmp_path / "b.data").read_text().splitlines()
     start = lines.index("Atoms # sphere") + 2
@@ -56,7 +46,7 @@ def test_bench_pair_data_is_a_contact_rich_patch(tmp_path):
 
 def test_bench_run_fast(tmp_path):
     out = tmp_path / "run.json"
-    assert load("bench_run").main(["--fast", "--steps", "2000", "--output", str(out)]) == 0
+    assert load_workflow("bench_run").main(["--fast", "--steps", "2000", "--output", str(out)]) == 0
     data = json.loads(out.read_text())
     cases = {c["ranks"]: c for c in data["cases"]}
     assert set(cases) == {1, 2} and data["preset"] == "random50" and data["fast"] is True

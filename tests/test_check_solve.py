@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from runtools import no_traceback, sinternet
+from runtools import load_workflow, no_traceback, sinternet
 
 from sinternet.packing import Packing, write_data
 from sinternet.soft_modes.check import STIFF_TRIANGLES, check_state, resolve
@@ -213,12 +213,8 @@ def test_command_errors_are_one_line(chain_data, args, message):
 def test_study_of_the_benchmark_final_states(tmp_path):
     """workflows/check_final_states.py: each kept overdamped state checked at its case's tol
     (parsed from bench_scaling's settings), explicit states skipped, a table written."""
-    import importlib.util
 
-    path = Path(__file__).resolve().parents[1] / "workflows" / "check_final_states.py"
-    spec = importlib.util.spec_from_file_location("check_final_states", path)
-    study = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(study)
+    study = load_workflow("check_final_states")
     x, _ = study.packing(150, 1)
     kept = tmp_path / "kept"
     kept.mkdir()

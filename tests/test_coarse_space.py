@@ -5,14 +5,12 @@ against independent answers (the nullity of C by SVD, a dense pseudo-inverse).""
 from __future__ import annotations
 
 import doctest
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
-import scipy.sparse.linalg as spl
+from runtools import load_workflow
 
 from sinternet.packing import random_packing
 from sinternet.soft_modes import floppy as ff
@@ -21,7 +19,6 @@ from sinternet.soft_modes import solvers as so
 from sinternet.soft_modes import viscous_system as sv
 from sinternet_studies import coarse_space as cs
 
-WORKFLOWS = Path(__file__).resolve().parents[1] / "workflows"
 R = 127e-6
 
 
@@ -181,11 +178,7 @@ def test_rigid_sets_example_runs():
 
 
 def test_study_fast(tmp_path):
-    spec = importlib.util.spec_from_file_location(
-        "coarse_space_study", WORKFLOWS / "coarse_space_study.py"
-    )
-    study = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(study)
+    study = load_workflow("coarse_space_study")
     out = study.main(["--fast", "--output", str(tmp_path / "cs.json")])
     assert json.loads((tmp_path / "cs.json").read_text()) == json.loads(json.dumps(out))
     assert "| unsafe |" in (tmp_path / "cs.md").read_text()
@@ -221,26 +214,13 @@ def test_shifted_factor_keeps_the_mechanisms(sintered):
     _, its_mass = so.pcg(system, so.mass_preconditioner(system), 1e-8, 100000)
     assert its_mass > 20 * its
     # the same with the identity in place of M: not mass-orthogonal to the mechanisms
-    live = np.flatnonzero(system.live)
-    c = system.C.tocsc()[live][:, live]
-    beta = 1e-9 * sv.largest_eigenvalue(system) * system.mass[live].mean()
-    lu = spl.splu((c + beta * sp.identity(len(live))).tocsc())
-
-    def identity_shift(r):
-        out = np.zeros_like(r)
-        out[live] = lu.solve(r[live])
-        return out
-
-    w, _ = so.pcg(system, identity_shift, 1e-8, 100)
+    mean_mass = np.full(len(system.mass), system.mass[system.live].mean())
+    w, _ = so.pcg(system, so.ShiftedFactor(system, 1e-9, diagonal=mean_mass), 1e-8, 100)
     assert so.mass_error(w, ref, system.mass) > 100 * so.mass_error(v, ref, system.mass)
 
 
 def test_shifted_factor_study_fast(tmp_path):
-    spec = importlib.util.spec_from_file_location(
-        "shifted_factor_study", WORKFLOWS / "shifted_factor_study.py"
-    )
-    study = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(study)
+    study = load_workflow("shifted_factor_study")
     out = study.main(["--fast", "--output", str(tmp_path / "sf.json")])
     assert json.loads((tmp_path / "sf.json").read_text()) == json.loads(json.dumps(out))
     assert "LU(C + 1e-09 λ_max M)" in (tmp_path / "sf.md").read_text()

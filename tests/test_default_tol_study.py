@@ -3,28 +3,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
-
-WORKFLOWS = Path(__file__).resolve().parents[1] / "workflows"
-
-
-def load():
-    path = WORKFLOWS / "default_tol_study.py"
-    spec = importlib.util.spec_from_file_location("default_tol_study", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from runtools import load_workflow
 
 
 def test_fast_run_compares_both_tols_with_the_reference(tmp_path):
     """Both tols are measured against the tol 1e-8 run of the same layer: the tighter one is
     closer to it, and costs more CG iterations; the outputs are written."""
     out = tmp_path / "study.json"
-    res = load().main(["--fast", "--work", str(tmp_path / "runs"), "--output", str(out)])
+    res = load_workflow("default_tol_study").main(
+        ["--fast", "--work", str(tmp_path / "runs"), "--output", str(out)]
+    )
     (row,) = res["rows"]
     assert (row["n"], row["seed"], row["tend_s"]) == (150, 1, 1e3)
     loose, tight = row["0.0001"], row["1e-05"]
@@ -55,7 +46,7 @@ def _bench(n: int, seed: int, errors: dict | None) -> dict:
 def test_counts_follow_the_goal():
     """A layer is beyond the goal when its RMS exceeds 1 % or its max 0.01 R; a layer whose
     reference failed is named and left out of the counts."""
-    study = load()
+    study = load_workflow("default_tol_study")
     benches = [
         _bench(500, 1, {"implicit": (0.02, 0.001), "tol5": (0.005, 0.001)}),  # RMS
         _bench(500, 2, {"implicit": (0.005, 0.02), "tol5": (0.001, 0.009)}),  # max
@@ -70,7 +61,7 @@ def test_counts_follow_the_goal():
 
 @pytest.mark.parametrize("missing", ["implicit", "tol5"])
 def test_a_missing_case_is_an_error(missing):
-    study = load()
+    study = load_workflow("default_tol_study")
     bench = _bench(500, 1, {"implicit": (0.0, 0.0), "tol5": (0.0, 0.0)})
     bench["rows"] = [r for r in bench["rows"] if r["case"] != missing]
     with pytest.raises(ValueError, match=f"no {missing} row"):

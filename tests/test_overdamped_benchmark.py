@@ -6,20 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from odlaw import INERTIA, setup_script, state, viscous_system
+from runtools import load_workflow
 
 from sinternet.lammps_env import new_lammps
 from sinternet.physics import COPPER, Material
 
 
 def _bench_overdamped():
-    import importlib.util
-    from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "workflows" / "bench_overdamped.py"
-    spec = importlib.util.spec_from_file_location("bench_overdamped", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    return bench
+    return load_workflow("bench_overdamped")
 
 
 def min_norm_velocities(x, radii, masses, m: Material = COPPER, amin: float = 0.0):

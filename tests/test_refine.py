@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from dumpfactory import frame, triangular_patch, write_run
-from runtools import frames, sinternet, write_config, write_preset
+from runtools import frames, load_workflow, sinternet, write_config, write_preset
 
 from sinternet import cli, refine
 from sinternet.analyze import analyze_run
@@ -336,12 +336,8 @@ def test_refine_bad_arguments_are_one_line(coarse, capsys):
 
 
 def test_workflow_script_on_a_run(coarse, tmp_path, capsys):
-    import importlib.util
 
-    path = Path(__file__).resolve().parents[1] / "workflows" / "paper_fig78.py"
-    spec = importlib.util.spec_from_file_location("paper_fig78", path)
-    wf = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(wf)
+    wf = load_workflow("paper_fig78")
     run = _copy_run(coarse, tmp_path / "run", "network.h5")  # analysed by the script itself
     assert wf.main([str(run), "--top", "1", "--frames", "6", "--np", "1"]) == 0
     out = capsys.readouterr().out

@@ -323,8 +323,8 @@ DEFECTS = [
         "shifted_factor_by_identity",
         "the shifted factor adds beta times the mean mass to every entry (C + beta I: unsafe)",
         SOLVERS,
-        "shift * lam * system.mass[self.idx]",
-        "shift * lam * np.full(len(self.idx), system.mass[self.idx].mean())",
+        "d = system.mass if diagonal is None else diagonal",
+        "d = np.full(len(system.mass), system.mass[system.live].mean())",
         ["tests/test_coarse_space.py::test_shifted_factor_keeps_the_mechanisms"],
     ),
     Defect(

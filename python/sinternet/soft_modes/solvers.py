@@ -79,11 +79,14 @@ class ShiftedFactor:
     beta is scaled down by lambda / beta and, like M^-1-CG, missed by a residual test.
     """
 
-    def __init__(self, system: ViscousSystem, shift: float):
+    def __init__(self, system: ViscousSystem, shift: float, diagonal: np.ndarray | None = None):
+        """``diagonal``: what beta multiplies, per entry (default: the masses, M; anything
+        else breaks the m -> 0 limit, which the tests show)."""
         self.idx = np.flatnonzero(system.live)
         lam = largest_eigenvalue(system)
         c = system.C.tocsc()[self.idx][:, self.idx]
-        a = (c + sp.diags(shift * lam * system.mass[self.idx])).tocsc()
+        d = system.mass if diagonal is None else diagonal
+        a = (c + sp.diags(shift * lam * d[self.idx])).tocsc()
         self.lu = spl.splu(
             a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
         )
