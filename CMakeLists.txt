@@ -60,6 +60,8 @@ add_library(sinternetplugin MODULE
   lammps_plugin/fix_sinter_overdamped_keywords.cpp
   lammps_plugin/viscous_operator.cpp
   lammps_plugin/cg_solver.cpp
+  lammps_plugin/sparse_ldl.cpp
+  lammps_plugin/factor_preconditioner.cpp
   lammps_plugin/unknowns.cpp
   lammps_plugin/solve_checks.cpp
   lammps_plugin/free_clusters.cpp

@@ -132,14 +132,18 @@ Result SinterCG::classic(const Operator &op, const Reduce &sum, Vectors &v, doub
   const double *__restrict const Z = v.z;
   const double *__restrict const Wt = v.wt;
 
-  // the direction p lives in u, the vector the operator reads at ghosts
+  // the direction p lives in u, the vector the operator reads at ghosts; with a general
+  // preconditioner its P r goes to the scratch vector p first
+  double *__restrict const Q = v.p;
+  const bool general = static_cast<bool>(v.apply_pc);
   double rz = 0.0, rn2 = 0.0;
   HalfMinima minima{maxiter / 2};
   {
+    if (general) v.apply_pc(R, U);
     double local = 0.0;
 #pragma omp simd reduction(+ : local)
     for (int k = 0; k < n; k++) {
-      U[k] = Z[k] * R[k];
+      if (!general) U[k] = Z[k] * R[k];
       local += R[k] * U[k];
     }
     sum(&local, &rz, 1);
@@ -161,6 +165,11 @@ Result SinterCG::classic(const Operator &op, const Reduce &sum, Vectors &v, doub
       s0 += Wt[k] * r * r;
       s1 += Z[k] * r * r;
     }
+    if (general) {
+      v.apply_pc(R, Q);
+      s1 = 0.0;
+      for (int k = 0; k < n; k++) s1 += R[k] * Q[k];
+    }
     const double locals[2] = {s0, s1};
     double global[2];
     sum(locals, global, 2);
@@ -170,8 +179,11 @@ Result SinterCG::classic(const Operator &op, const Reduce &sum, Vectors &v, doub
     minima.add(iter, rn2);
     const double beta = global[1] / rz;
     rz = global[1];
+    if (general)
+      for (int k = 0; k < n; k++) U[k] = Q[k] + beta * U[k];
+    else
 #pragma omp simd
-    for (int k = 0; k < n; k++) U[k] = Z[k] * R[k] + beta * U[k];
+      for (int k = 0; k < n; k++) U[k] = Z[k] * R[k] + beta * U[k];
   }
   return minima.at_maxiter(iter, rn2);
 }
@@ -190,7 +202,7 @@ Result SinterCG::solve(const Operator &op, const Reduce &sum, Vectors &v, double
   Result res;
   res.rn2 = rn2;
   bool converged = std::sqrt(rn2) <= target;
-  bool use_cg_form = chronopoulos_gear_first;
+  bool use_cg_form = chronopoulos_gear_first && !v.apply_pc;
   double last_true = INFINITY;    // the true residual after the previous pass
   int stalls = 0;
   while (!converged) {

@@ -39,6 +39,9 @@ struct Vectors {
   const double *z;     // diagonal preconditioner M^-1 (0: component not solved for)
   const double *wt;    // weights of the residual norm (0: not counted)
   const double *b;     // right-hand side
+  // a preconditioner other than the diagonal z (out = P in, n entries; 0 where z is 0):
+  // then every pass is classic CG, and p is its scratch vector
+  std::function<void(const double *in, double *out)> apply_pc = nullptr;
 };
 
 enum class Status {

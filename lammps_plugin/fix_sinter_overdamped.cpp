@@ -55,7 +55,7 @@ constexpr double NEWTON_FORCING = 0.1;
 /* ---------------------------------------------------------------------- */
 
 FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), unknowns(lmp), clusters(lmp), steps(lmp), checks(lmp)
+    Fix(lmp, narg, arg), factor(lmp), unknowns(lmp), clusters(lmp), steps(lmp), checks(lmp)
 {
   for (int iarg = 3; iarg < narg; iarg += 2) {
     if (iarg + 2 > narg)
@@ -72,7 +72,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   next_reneighbor = -1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 11;
+  size_vector = 13;
   global_freq = 1;
   extscalar = 0;
   extvector = 0;
@@ -126,6 +126,7 @@ void FixSinterOverdamped::init()
                "Fix sinter/overdamped: 'gaps {}' lets a gap pass into a young contact: set "
                "young too (e.g. young 9e-4)",
                steps.set.gaps_implicit() ? "implicit" : "pass");
+  if (factor.on) factor.check_setting();
   steps.pair = pair;
 
   unknowns.init(domain->dimension);
@@ -337,16 +338,18 @@ void FixSinterOverdamped::solve()
 {
   grow();
   if (!newton_pass) {
+    factor.new_positions();
     build_links();
     label_clusters();
     if (steps.set.young > 0.0) prepare_young(young_dt);
   }
   const double bnorm = assemble_preconditioner();
-  unknowns.load(dinv);
   // forces that no velocity balances stop the run before the solve (scale: tol times the
-  // RMS sintering force of a contact)
+  // RMS sintering force of a contact); a net force of rounding size is removed from f
   const double rms_force = bnorm / std::sqrt(std::max(ncontacts, 1.0));
-  checks.consistent(unknowns, dinv, groupbit, clusters, tol * rms_force, rms_force);
+  checks.consistent(unknowns, dinv, groupbit, clusters, tol * rms_force, rms_force, inertia,
+                    factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
+  unknowns.load(dinv);
   run_cg(bnorm);
   // V = V0 + dV; the force arrays become the true residual (what the pair gives with V)
   unknowns.store(dinv, groupbit);
@@ -412,11 +415,14 @@ void FixSinterOverdamped::run_cg(double bnorm)
   const double target = newton_pass ? std::max(tol * bnorm, NEWTON_FORCING * std::sqrt(rn2))
                                     : tol * bnorm;
   const bool chronopoulos_gear = tol >= 1.0e-9;
+  const int limit = factor.on ? factor.prepare(vec, op, unknowns, groupbit, inertia, maxiter)
+                              : maxiter;
   const SinterCG::Result res =
-      SinterCG::solve(product, allsum, vec, target, maxiter, chronopoulos_gear, rn2);
+      SinterCG::solve(product, allsum, vec, target, limit, chronopoulos_gear, rn2);
   if (res.status != SinterCG::Status::CONVERGED)
-    checks.failure(res, bnorm, tol, maxiter, op, pair->neck_min());
+    checks.failure(res, bnorm, tol, limit, op, pair->neck_min(), limit < maxiter);
   last_iter = res.iter;
+  if (factor.on) factor.solved(res.iter);
   total_iter += res.iter;
   last_residual = bnorm > 0.0 ? std::sqrt(res.rn2) / bnorm : 0.0;
 }
@@ -514,6 +520,10 @@ double FixSinterOverdamped::compute_vector(int n)
       return (double) total_newton;
     case 10:
       return closing_gaps;
+    case 11:
+      return (double) factor.count();
+    case 12:
+      return checks.rounding_removed;
     default:
       return 0.0;
   }

@@ -16,6 +16,7 @@
 #ifndef SINTERNET_FIX_SINTER_OVERDAMPED_H
 #define SINTERNET_FIX_SINTER_OVERDAMPED_H
 
+#include "factor_preconditioner.h"
 #include "fix.h"
 #include "free_clusters.h"
 #include "solve_checks.h"
@@ -67,11 +68,12 @@ class FixSinterOverdamped : public Fix {
   double neck = 0.01;      // amin: minimum neck radius / R_p of the viscous terms
   double inertia = 0.4;    // moment of inertia factor (0.4 sphere, 0.5 disc), momentum projection
   int precond = Unknowns::PC_GLOBALMASS;
-  int order = 2;    // 1 = explicit Euler, 2 = Adams-Bashforth 2 (variable step)
+  FactorPreconditioner factor;    // precond factor (factor.on; factor_preconditioner.h)
+  int order = 2;                  // 1 = explicit Euler, 2 = Adams-Bashforth 2 (variable step)
 
-  // per-atom, migrating: the velocity of the previous step and whether it exists
-  double **vprev = nullptr;
-  double dtprev = 0.0;    // the step that vprev was used for (0 = none yet)
+  // per-atom, migrating: the velocity of the previous step and whether it exists; the step
+  double **vprev = nullptr;    // that vprev was used for (0 = none yet)
+  double dtprev = 0.0;
 
   class PairSinterCoble *pair = nullptr;
   int ndof = 0;         // entries per atom of the CG vectors (unknowns.ndof)
@@ -111,10 +113,9 @@ class FixSinterOverdamped : public Fix {
 
   // diagnostics
   int last_iter = 0;
-  double last_residual = 0.0;
+  double last_residual = 0.0, last_bnorm = 0.0;
   bigint total_iter = 0;
   double ncontacts = 0.0, nclusters = 0.0;
-  double last_bnorm = 0.0;
 
   void parse_keyword(const std::string &key, const char *val);
   void warn_large_layer();

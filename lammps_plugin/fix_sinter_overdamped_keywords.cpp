@@ -56,7 +56,9 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
       {"inertia", &inertia, 0.0, INF, false, "the moment of inertia factor I / (m R^2)"},
       {"amin", &neck, 0.0, 1.0, true, "the minimum neck radius / R_p of the viscous terms"},
       {"young", &s.young, 0.0, 1.0, true,
-       "the overlap, in R_p, below which growing contacts are implicit, 0 = off"}};
+       "the overlap, in R_p, below which growing contacts are implicit, 0 = off"},
+      {"shift", &factor.shift, 0.0, 1.0, false,
+       "precond factor's shift beta, relative to the largest C_kk / M_kk"}};
   for (const Number &num : numbers) {
     if (key != num.name) continue;
     if (!utils::is_double(val))
@@ -94,8 +96,12 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
   } else if (key == "order") {
     order = 1 + choice("1 (explicit Euler) or 2 (Adams-Bashforth 2)", {"1", "2"});
   } else if (key == "precond") {
-    const int pc[] = {Unknowns::PC_GLOBALMASS, Unknowns::PC_MASS, Unknowns::PC_JACOBI};
-    precond = pc[choice("globalmass, mass or jacobi", {"globalmass", "mass", "jacobi"})];
+    const int pc[] = {Unknowns::PC_GLOBALMASS, Unknowns::PC_MASS, Unknowns::PC_JACOBI,
+                      Unknowns::PC_GLOBALMASS};
+    const int which =
+        choice("globalmass, mass, jacobi or factor", {"globalmass", "mass", "jacobi", "factor"});
+    precond = pc[which];
+    factor.on = which == 3;    // (its M is globalmass's)
   } else if (key == "resume") {
     s.resume = choice("yes or no (after a step cut short by a closing gap or a landing time, "
                       "the next step may return to the step before it)",
@@ -109,7 +115,7 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
     error->all(FLERR,
                "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "
                "hfloor, gaps, young, resume, growth, dtmin, dtmax, stoptime, landevery, order, "
-               "precond, inertia, amin)",
+               "precond, shift, inertia, amin)",
                key);
   }
 }
@@ -144,6 +150,7 @@ void FixSinterOverdamped::warn_large_layer()
                    "Fix sinter/overdamped: {} discs at tol {:g}: on layers this large the CG "
                    "can leave near-mechanisms unresolved (discs far off, while the residual "
                    "meets tol); check a state with 'sinternet check-solve', or use tol 1e-8 "
-                   "(doc/check_solve.md)",
+                   "(on one rank with precond factor it costs about what tol 1e-5 does; "
+                   "doc/check_solve.md)",
                    count, tol);
 }

@@ -160,10 +160,28 @@ void FreeClusters::index_clusters()
 
 void FreeClusters::project(double inertia, double *const *live)
 {
+  remove_rigid(inertia, live, atom->v, atom->omega, false);
+}
+
+void FreeClusters::remove_resultants(double inertia, double *const *live)
+{
+  remove_rigid(inertia, live, atom->f, atom->torque, true);
+}
+
+/* ----------------------------------------------------------------------
+   velocities (forces false): lin = v, ang = omega; the cluster's rigid
+   motion (u, W) from its momentum and angular momentum, subtracted as
+   v -= u + W x d, omega -= W.  Forces (true): lin = f, ang = torque; (u, W)
+   from the net force and torque (the rigid motion whose mass-weighted
+   "momentum" they are), subtracted as f -= m (u + W x d), torque -= I W, so
+   that f carries no part along a rigid motion of the cluster
+------------------------------------------------------------------------- */
+
+void FreeClusters::remove_rigid(double inertia, double *const *live, double **lin, double **ang,
+                                bool forces)
+{
   if (nclus == 0) return;
   const int nlocal = atom->nlocal;
-  double **v = atom->v;
-  double **omega = atom->omega;
   const double *rmass = atom->rmass;
   const double *radius = atom->radius;
   double **x = atom->x;
@@ -183,14 +201,17 @@ void FreeClusters::project(double inertia, double *const *live)
     // spins take part only where they are unknowns of the solve
     const bool spin = live[i][5] != 0.0 || live[i][3] != 0.0 || live[i][4] != 0.0;
     const double I = spin ? inertia * m * radius[i] * radius[i] : 0.0;
+    const double wl = forces ? 1.0 : m;                   // the weight of lin in the sums
+    const double wa = forces ? (spin ? 1.0 : 0.0) : I;    // ... and of ang
+    const double *a = lin[i], *b = ang[i];
     s[0] += m;
     for (int k = 0; k < 3; k++) {
       s[1 + k] += m * xu[k];
-      s[4 + k] += m * v[i][k];
+      s[4 + k] += wl * a[k];
     }
-    s[7] += m * (xu[1] * v[i][2] - xu[2] * v[i][1]) + I * omega[i][0];
-    s[8] += m * (xu[2] * v[i][0] - xu[0] * v[i][2]) + I * omega[i][1];
-    s[9] += m * (xu[0] * v[i][1] - xu[1] * v[i][0]) + I * omega[i][2];
+    s[7] += wl * (xu[1] * a[2] - xu[2] * a[1]) + wa * b[0];
+    s[8] += wl * (xu[2] * a[0] - xu[0] * a[2]) + wa * b[1];
+    s[9] += wl * (xu[0] * a[1] - xu[1] * a[0]) + wa * b[2];
     const double dd = xu[0] * xu[0] + xu[1] * xu[1] + xu[2] * xu[2];
     s[10] += m * (dd - xu[0] * xu[0]) + I;
     s[11] += m * (dd - xu[1] * xu[1]) + I;
@@ -204,7 +225,8 @@ void FreeClusters::project(double inertia, double *const *live)
   std::vector<double> motion((size_t) nclus * NM, 0.0);
   rigid_motion(tot, motion);
 
-  // remove the rigid motion: v -= u + W x (x - x_cm), omega -= W (where spins are unknowns)
+  // remove the rigid motion: lin -= w (u + W x (x - x_cm)), ang -= w W (where spins are
+  // unknowns), w = 1 (velocities) or the mass and the moment of inertia (forces)
   for (int i = 0; i < nlocal; i++) {
     const int c = cluster_of[i];
     if (c < 0) continue;
@@ -212,11 +234,13 @@ void FreeClusters::project(double inertia, double *const *live)
     const double *xu = &xunwrap[3 * i];
     const double d[3] = {xu[0] - mo[0], xu[1] - mo[1], dim == 2 ? 0.0 : xu[2] - mo[2]};
     const double *W = mo + 6;
-    v[i][0] -= mo[3] + W[1] * d[2] - W[2] * d[1];
-    v[i][1] -= mo[4] + W[2] * d[0] - W[0] * d[2];
-    if (dim == 3) v[i][2] -= mo[5] + W[0] * d[1] - W[1] * d[0];
+    const double m = forces ? rmass[i] : 1.0;
+    const double I = forces ? inertia * rmass[i] * radius[i] * radius[i] : 1.0;
+    lin[i][0] -= m * (mo[3] + W[1] * d[2] - W[2] * d[1]);
+    lin[i][1] -= m * (mo[4] + W[2] * d[0] - W[0] * d[2]);
+    if (dim == 3) lin[i][2] -= m * (mo[5] + W[0] * d[1] - W[1] * d[0]);
     for (int k = 0; k < 3; k++)
-      if (live[i][3 + k] != 0.0) omega[i][k] -= W[k];
+      if (live[i][3 + k] != 0.0) ang[i][k] -= I * W[k];
   }
 }
 

@@ -57,6 +57,9 @@ class FreeClusters : protected Pointers {
     double label;
   };
   Resultant largest_resultant(double *const *f) const;
+  // f and torque lose their part along every free cluster's rigid motions (the net force
+  // and torque, mass-weighted: f -= m (a + alpha x d), torque -= I alpha)
+  void remove_resultants(double inertia, double *const *live);
 
   int count() const { return nclus; }
   // the work arrays (the label array is the fix's to count: nmax entries)
@@ -81,6 +84,7 @@ class FreeClusters : protected Pointers {
   void local_components(const std::vector<ViscousOperator::Link> &links, int nall);
   void index_clusters();
   void rigid_motion(const std::vector<double> &tot, std::vector<double> &motion) const;
+  void remove_rigid(double inertia, double *const *live, double **lin, double **ang, bool forces);
 };
 
 }    // namespace LAMMPS_NS

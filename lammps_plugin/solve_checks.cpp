@@ -23,7 +23,9 @@ namespace {
 // more than ~1e4 iterations (about sqrt of the condition number)
 constexpr double ILL_CONDITIONED = 1.0e8;
 // a free cluster's net force below this share of the RMS sintering force may be rounding
-// (measured: 1.6e-9 to 1.4e-7 on 8000 discs at tol 1e-9 and 1e-8)
+// (measured: 1.6e-9 to 1.4e-7 on 8000 discs at tol 1e-9 and 1e-8, 1.5e-7 on 32 000 discs at
+// tol 1e-8): it is removed, with a warning.  An external force this small on a free cluster
+// has no balance without inertia either
 constexpr double ROUNDING_SHARE = 1.0e-6;
 // a CG residual that stalls below this share of the sintering forces may be such rounding
 // (the net forces measured on 8000 discs were below 1.4e-7 of the sintering forces)
@@ -33,7 +35,8 @@ constexpr double ROUNDING_FLOOR = 1.0e-4;
 /* ---------------------------------------------------------------------- */
 
 void SolveChecks::consistent(const Unknowns &unknowns, double *const *minv, int groupbit,
-                             const FreeClusters &clusters, double scale, double rms_force)
+                             FreeClusters &clusters, double scale, double rms_force, double inertia,
+                             const char *note)
 {
   const Unknowns::Frozen frozen = unknowns.largest_frozen_force(minv, groupbit);
   struct {
@@ -52,24 +55,29 @@ void SolveChecks::consistent(const Unknowns &unknowns, double *const *minv, int 
                (tagint) tag, worst.value, update->ntimestep);
   }
   const FreeClusters::Resultant res = clusters.largest_resultant(atom->f);
-  if (res.force > scale) {
-    // a net force this small is also what rounding leaves when viscous terms far larger than
-    // the sintering forces cancel (a near-mechanism resolved at a tight tol on a wide layer)
-    const double unit = std::max(rms_force, 1.0e-300);
-    const double share = res.force / unit;
-    const std::string rounding = share < ROUNDING_SHARE
-        ? fmt::format("; a net force of {:.2g} RMS sintering forces is also what rounding "
-                      "leaves on a large layer, and then tol {:g} is below what the solve can "
-                      "reach: raise tol",
-                      share, scale / unit)
-        : "";
-    error->all(FLERR,
-               "Fix sinter/overdamped: a net force of {:.3g} N acts on the free cluster of {} "
-               "atoms containing atom {} at step {}: the sintering forces are internal, so it is "
-               "external, and without inertia no velocity balances it; remove it, or anchor the "
-               "cluster (atoms outside the fix group are walls){}",
-               res.force, res.size, (tagint) res.label, update->ntimestep, rounding);
+  if (!(res.force > scale)) return;
+  const double share = res.force / std::max(rms_force, 1.0e-300);
+  if (share < ROUNDING_SHARE) {
+    if (rounding_removed == 0.0 && comm->me == 0)
+      error->warning(FLERR,
+                     "Fix sinter/overdamped: removed a net force of {:.2g} RMS sintering forces "
+                     "(and the net torque) from the free cluster of {} atoms containing atom {} "
+                     "at step {}: rounding of viscous terms far larger than the sintering forces "
+                     "leaves it, and tol {:g} is below it (reported once; f_ID[13] is the largest "
+                     "removed; an external force on a free cluster needs an anchor: atoms "
+                     "outside the group)",
+                     share, res.size, (tagint) res.label, update->ntimestep,
+                     scale / std::max(rms_force, 1.0e-300));
+    rounding_removed = std::max(rounding_removed, share);
+    clusters.remove_resultants(inertia, minv);
+    return;
   }
+  error->all(FLERR,
+             "Fix sinter/overdamped: a net force of {:.3g} N acts on the free cluster of {} atoms "
+             "containing atom {} at step {}: the sintering forces are internal, so it is "
+             "external, and without inertia no velocity balances it; remove it, or anchor the "
+             "cluster (atoms outside the fix group are walls){}",
+             res.force, res.size, (tagint) res.label, update->ntimestep, note);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -109,7 +117,7 @@ std::string SolveChecks::conditioning(const ViscousOperator &op, double neck, bo
 /* ---------------------------------------------------------------------- */
 
 void SolveChecks::failure(const SinterCG::Result &res, double bnorm, double tol, int maxiter,
-                          const ViscousOperator &op, double neck)
+                          const ViscousOperator &op, double neck, bool factor_limit)
 {
   const bigint step = update->ntimestep;
   if (res.status == SinterCG::Status::NOT_FINITE) {
@@ -143,8 +151,12 @@ void SolveChecks::failure(const SinterCG::Result &res, double bnorm, double tol,
     const double rel = bnorm > 0.0 ? std::sqrt(res.rn2) / bnorm : std::sqrt(res.rn2);
     std::string cause = conditioning(op, neck, false);
     if (cause.empty())
-      cause = fmt::format("the iteration limit: raise maxiter (now {}) or tol (now {:g})", maxiter,
-                          tol);
+      cause = factor_limit
+          ? fmt::format("the iteration limit: precond factor stops a solve at {} iterations; "
+                        "raise tol (now {:g}) or use precond globalmass",
+                        maxiter, tol)
+          : fmt::format("the iteration limit: raise maxiter (now {}) or tol (now {:g})", maxiter,
+                        tol);
     error->all(FLERR,
                "Fix sinter/overdamped: CG did not converge at step {}: relative residual {:.3g} "
                "> tol {:.3g} after {} iterations; cause: {}",

@@ -29,13 +29,19 @@ class SolveChecks : protected Pointers {
   SolveChecks(class LAMMPS *lmp) : Pointers(lmp) {}
 
   // scale: the force below which an unbalanced force is within the solver tolerance (tol
-  // times rms_force, the RMS sintering force of a contact)
+  // times rms_force, the RMS sintering force of a contact).  A free cluster's net force
+  // above scale is an error, unless it is below ROUNDING_SHARE of rms_force (what rounding
+  // of large, cancelling viscous terms leaves): then the part of f and torque along the
+  // clusters' rigid motions is removed (mass-weighted), and the first removal reported
   void consistent(const Unknowns &unknowns, double *const *minv, int groupbit,
-                  const FreeClusters &clusters, double scale, double rms_force);
+                  FreeClusters &clusters, double scale, double rms_force, double inertia,
+                  const char *note = "");
+  double rounding_removed = 0.0;    // the largest net force removed, in RMS sintering forces
 
-  // the error of a failed solve; neck: the minimum neck radius / R_p of the viscous terms
+  // the error of a failed solve; neck: the minimum neck radius / R_p of the viscous terms;
+  // factor_limit: maxiter is precond factor's own cap, not the keyword's
   void failure(const SinterCG::Result &res, double bnorm, double tol, int maxiter,
-               const ViscousOperator &op, double neck);
+               const ViscousOperator &op, double neck, bool factor_limit = false);
 
  private:
   // a sentence on the conditioning of C when it explains a failure ("" otherwise)

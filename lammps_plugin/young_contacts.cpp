@@ -247,8 +247,9 @@ void FixSinterOverdamped::newton_passes(double dt)
       error->all(FLERR,
                  "Fix sinter/overdamped: the implicit passes of the young contacts did not "
                  "converge at step {} (relative residual {:.3g} > tol {:.3g} after {} passes): "
-                 "lower young or the step (adaptive, dtmax)",
-                 update->ntimestep, last_bnorm > 0.0 ? rn / last_bnorm : rn, tol, it);
+                 "lower young or the step (adaptive, dtmax){}",
+                 update->ntimestep, last_bnorm > 0.0 ? rn / last_bnorm : rn, tol, it,
+                 factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
     for (Young &y : youngs) {
       y.cj = y.slope(y.h0 + dt * y.hdot);
       op.set_normal_viscosity(y.k, y.cj);

@@ -268,18 +268,36 @@ def test_load_on_a_mechanism_is_an_error():
     assert "mechanism" in str(err.value) and "raise maxiter" not in str(err.value)
 
 
-def test_tiny_net_force_names_the_tolerance():
-    """At tol 1e-13 a net force of 1e-9 sintering forces on the free pair (the size of the
-    rounding that large cancelling viscous terms leave on a wide layer) stops the run, and the
-    message says that such a force may be rounding and tol must be raised."""
+def test_tiny_net_force_is_removed_as_rounding_with_a_warning(tmp_path):
+    """At tol 1e-10 a net force of 1e-9 sintering forces on the free pair (the size of the
+    rounding that large cancelling viscous terms leave on a wide layer) is below what a solve
+    can balance: the fix removes it with the net torque (mass-weighted) and warns once,
+    naming the rounding and the anchor that a real external force needs; f_od[13] reports
+    its size, and the velocities are those of the run without it (to 1e-8 of the free pair's
+    speed)."""
     x, radii = wall_and_heap()
     tiny = 1e-9 * sintering_force(R)
-    lmp = heap_lammps(x, radii, extra=f"group lone id 11\nfix push lone addforce {tiny!r} 0 0\n")
-    lmp.command("run 0 post no")
-    with pytest.raises(Exception, match="a net force of .* acts on the free cluster") as err:
-        lmp.command("run 1 pre no post no")
-    lmp.close()
-    assert "rounding" in str(err.value) and "raise tol" in str(err.value)
+    log = tmp_path / "log.tiny"
+
+    def final_state(extra: str):
+        lmp = heap_lammps(x, radii, extra=extra + "fix_modify od tol 1e-10\n")
+        lmp.command(f"log {log} append")
+        lmp.command("run 0 post no")
+        lmp.command("run 2 pre no post no")
+        out = lammps_state(lmp), float(lmp.numpy.extract_fix("od", 0, 1, 12))
+        lmp.close()
+        return out
+
+    pushed, removed = final_state(f"group lone id 11\nfix push lone addforce {tiny!r} 0 0\n")
+    plain, none_removed = final_state("")
+    text = log.read_text()
+    assert text.count("removed a net force of") == 1, text[-2000:]
+    assert "rounding" in text and "anchor" in text
+    assert 0.5e-9 < removed < 2e-9 and none_removed == 0.0, (removed, none_removed)
+    pair = slice(10, 12)
+    speed = np.abs(plain["v"][pair]).max()
+    assert speed > 0.0
+    assert np.abs(pushed["v"][pair] - plain["v"][pair]).max() <= 1e-8 * speed
 
 
 def test_net_force_on_free_cluster_is_an_error():

@@ -1,0 +1,288 @@
+/* ----------------------------------------------------------------------
+   sinternet: sparse block LDL^T and a nested-dissection ordering (see
+   sparse_ldl.h).
+
+   This file is part of sinternet, distributed under the GNU General Public
+   License version 2 or later (see LICENSE).
+------------------------------------------------------------------------- */
+
+#include "sparse_ldl.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+using namespace SinterLDL;
+
+namespace {
+constexpr int LEAF = 64;    // particles below which a set is ordered as it is
+
+struct Dissection {
+  const std::vector<double> &x, &y;
+  const std::vector<int> &adj_ptr, &adj;
+  std::vector<int> order, side, stamp;
+  int clock = 0;
+
+  void run(std::vector<int> set)
+  {
+    if ((int) set.size() <= LEAF) {
+      order.insert(order.end(), set.begin(), set.end());
+      return;
+    }
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (int p : set) {
+      lo[0] = std::min(lo[0], x[p]);
+      hi[0] = std::max(hi[0], x[p]);
+      lo[1] = std::min(lo[1], y[p]);
+      hi[1] = std::max(hi[1], y[p]);
+    }
+    const std::vector<double> &c = hi[0] - lo[0] >= hi[1] - lo[1] ? x : y;
+    const auto mid = set.begin() + set.size() / 2;
+    std::nth_element(set.begin(), mid, set.end(), [&c](int a, int b) { return c[a] < c[b]; });
+    const int now = ++clock;
+    for (auto it = set.begin(); it != set.end(); ++it) {
+      stamp[*it] = now;
+      side[*it] = it < mid ? 0 : 1;
+    }
+    std::vector<int> first, second(mid, set.end()), separator;
+    for (auto it = set.begin(); it != mid; ++it) {
+      bool cut = false;
+      for (int k = adj_ptr[*it]; k < adj_ptr[*it + 1] && !cut; k++)
+        cut = stamp[adj[k]] == now && side[adj[k]] == 1;
+      (cut ? separator : first).push_back(*it);
+    }
+    run(std::move(first));
+    run(std::move(second));
+    order.insert(order.end(), separator.begin(), separator.end());
+  }
+};
+}    // namespace
+
+std::vector<int> SinterLDL::nested_dissection(const std::vector<double> &x,
+                                              const std::vector<double> &y,
+                                              const std::vector<int> &adj_ptr,
+                                              const std::vector<int> &adj)
+{
+  const int n = (int) x.size();
+  Dissection nd{x, y, adj_ptr, adj, {}, std::vector<int>(n, 0), std::vector<int>(n, 0)};
+  nd.order.reserve(n);
+  std::vector<int> all(n);
+  for (int p = 0; p < n; p++) all[p] = p;
+  nd.run(std::move(all));
+  return nd.order;
+}
+
+namespace {
+// c -= a b; c = a^T b (3 x 3, row-major)
+inline void mul_sub(const double *a, const double *b, double *c)
+{
+  for (int r = 0; r < B; r++)
+    for (int q = 0; q < B; q++)
+      c[r * B + q] -= a[r * B] * b[q] + a[r * B + 1] * b[B + q] + a[r * B + 2] * b[2 * B + q];
+}
+inline void transpose_mul(const double *a, const double *b, double *c)
+{
+  for (int r = 0; r < B; r++)
+    for (int q = 0; q < B; q++)
+      c[r * B + q] = a[r] * b[q] + a[B + r] * b[B + q] + a[2 * B + r] * b[2 * B + q];
+}
+
+// the Cholesky factor l (lower, row-major) of a symmetric 3 x 3 block; false if the block is
+// not positive definite
+bool cholesky(const double *a, double *l)
+{
+  for (int e = 0; e < BB; e++) l[e] = 0.0;
+  for (int j = 0; j < B; j++) {
+    double d = a[j * B + j];
+    for (int k = 0; k < j; k++) d -= l[j * B + k] * l[j * B + k];
+    if (!(d > 0.0) || !std::isfinite(d)) return false;
+    l[j * B + j] = std::sqrt(d);
+    for (int i = j + 1; i < B; i++) {
+      double v = a[i * B + j];
+      for (int k = 0; k < j; k++) v -= l[i * B + k] * l[j * B + k];
+      l[i * B + j] = v / l[j * B + j];
+    }
+  }
+  return true;
+}
+
+// x = l^-1 x and x = l^-T x for the columns of a 3 x 3 block x (stride 'cols' 3) or a
+// vector (cols 1)
+inline void lower_solve(const double *l, double *x, int cols)
+{
+  for (int c = 0; c < cols; c++)
+    for (int i = 0; i < B; i++) {
+      double v = x[i * cols + c];
+      for (int k = 0; k < i; k++) v -= l[i * B + k] * x[k * cols + c];
+      x[i * cols + c] = v / l[i * B + i];
+    }
+}
+inline void upper_solve(const double *l, double *x, int cols)
+{
+  for (int c = 0; c < cols; c++)
+    for (int i = B - 1; i >= 0; i--) {
+      double v = x[i * cols + c];
+      for (int k = i + 1; k < B; k++) v -= l[k * B + i] * x[k * cols + c];
+      x[i * cols + c] = v / l[i * B + i];
+    }
+}
+}    // namespace
+
+/* ----------------------------------------------------------------------
+   the upper block triangle of P A P^T by block columns (blocks of a column
+   in any order; duplicates are summed by the factorisation)
+------------------------------------------------------------------------- */
+
+void Factor::permute(const std::vector<int> &col_ptr, const std::vector<int> &row,
+                     const std::vector<double> &value, std::vector<int> &cp, std::vector<int> &ri,
+                     std::vector<double> &vx) const
+{
+  cp.assign(n + 1, 0);
+  for (int j = 0; j < n; j++)
+    for (int p = col_ptr[j]; p < col_ptr[j + 1]; p++) cp[std::max(inv[row[p]], inv[j]) + 1]++;
+  for (int k = 0; k < n; k++) cp[k + 1] += cp[k];
+  std::vector<int> next(cp.begin(), cp.end() - 1);
+  ri.resize(cp[n]);
+  vx.resize((size_t) cp[n] * BB);
+  for (int j = 0; j < n; j++)
+    for (int p = col_ptr[j]; p < col_ptr[j + 1]; p++) {
+      const int a = inv[row[p]], b = inv[j];
+      const int q = next[std::max(a, b)]++;
+      ri[q] = std::min(a, b);
+      const double *src = &value[(size_t) p * BB];
+      double *dst = &vx[(size_t) q * BB];
+      for (int r = 0; r < B; r++)
+        for (int c = 0; c < B; c++) dst[r * B + c] = a <= b ? src[r * B + c] : src[c * B + r];
+    }
+}
+
+/* ----------------------------------------------------------------------
+   the elimination tree and the block column counts of L (in lp)
+------------------------------------------------------------------------- */
+
+void Factor::symbolic(const std::vector<int> &cp, const std::vector<int> &ri,
+                      std::vector<int> &parent)
+{
+  parent.assign(n, -1);
+  std::vector<int> flag(n), count(n, 0);
+  for (int k = 0; k < n; k++) {
+    flag[k] = k;
+    for (int p = cp[k]; p < cp[k + 1]; p++)
+      for (int i = ri[p]; i < k && flag[i] != k; i = parent[i]) {
+        if (parent[i] == -1) parent[i] = k;
+        count[i]++;
+        flag[i] = k;
+      }
+  }
+  lp.assign(n + 1, 0);
+  for (int k = 0; k < n; k++) lp[k + 1] = lp[k] + count[k];
+}
+
+/* ----------------------------------------------------------------------
+   block row k of L: Y_i = D_i L(k, i)^T from the triangular solve along the
+   reach of A's block column k, L(k, i) = Y_i^T D_i^-1, and
+   D_k = A(k, k) - sum_i L(k, i) Y_i
+------------------------------------------------------------------------- */
+
+bool Factor::factorize(int nn, const std::vector<int> &col_ptr, const std::vector<int> &row,
+                       const std::vector<double> &value, const std::vector<int> &order)
+{
+  n = nn;
+  bad = -1;
+  perm = order;
+  inv.assign(n, 0);
+  for (int k = 0; k < n; k++) inv[perm[k]] = k;
+  std::vector<int> cp, ri, parent;
+  std::vector<double> vx;
+  permute(col_ptr, row, value, cp, ri, vx);
+  symbolic(cp, ri, parent);
+  li.assign(lp[n], 0);
+  lx.assign((size_t) lp[n] * BB, 0.0);
+  dl.assign((size_t) n * BB, 0.0);
+  w.assign((size_t) n * B, 0.0);
+  std::vector<double> y((size_t) n * BB, 0.0);
+  std::vector<int> pattern(n), flag(n), filled(n, 0);
+  double dk[BB];
+  for (int k = 0; k < n; k++) {
+    int top = n;
+    flag[k] = k;
+    std::memset(dk, 0, sizeof(dk));
+    for (int p = cp[k]; p < cp[k + 1]; p++) {
+      int i = ri[p];
+      const double *a = &vx[(size_t) p * BB];
+      double *target = i == k ? dk : &y[(size_t) i * BB];
+      for (int e = 0; e < BB; e++) target[e] += a[e];
+      int len = 0;
+      for (; flag[i] != k; i = parent[i]) {
+        pattern[len++] = i;
+        flag[i] = k;
+      }
+      while (len > 0) pattern[--top] = pattern[--len];
+    }
+    for (; top < n; top++) {
+      const int i = pattern[top];
+      double yi[BB];
+      double *yslot = &y[(size_t) i * BB];
+      std::memcpy(yi, yslot, sizeof(yi));
+      std::memset(yslot, 0, sizeof(yi));
+      const int end = lp[i] + filled[i];
+      for (int q = lp[i]; q < end; q++) mul_sub(&lx[(size_t) q * BB], yi, &y[(size_t) li[q] * BB]);
+      // W = l_i^-1 Y_i; L(k, i) = (l_i^-T W)^T; D_k -= W^T W (a Gram matrix: the update
+      // keeps D_k symmetric positive definite to rounding, as scalar LDL^T does)
+      double wi[BB];
+      std::memcpy(wi, yi, sizeof(wi));
+      lower_solve(&dl[(size_t) i * BB], wi, B);
+      double xi[BB];
+      std::memcpy(xi, wi, sizeof(xi));
+      upper_solve(&dl[(size_t) i * BB], xi, B);
+      double *lki = &lx[(size_t) end * BB];
+      for (int r = 0; r < B; r++)
+        for (int c = 0; c < B; c++) lki[r * B + c] = xi[c * B + r];
+      double gram[BB];
+      transpose_mul(wi, wi, gram);
+      for (int e = 0; e < BB; e++) dk[e] -= gram[e];
+      li[end] = k;
+      filled[i]++;
+    }
+    // (D_k is symmetric up to rounding: its mean with its transpose is factorised)
+    for (int r = 0; r < B; r++)
+      for (int c = r + 1; c < B; c++)
+        dk[r * B + c] = dk[c * B + r] = 0.5 * (dk[r * B + c] + dk[c * B + r]);
+    if (!cholesky(dk, &dl[(size_t) k * BB])) {
+      bad = perm[k];
+      return false;
+    }
+  }
+  return true;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void Factor::solve(const double *b, double *x) const
+{
+  for (int k = 0; k < n; k++)
+    for (int e = 0; e < B; e++) w[(size_t) k * B + e] = b[(size_t) perm[k] * B + e];
+  for (int j = 0; j < n; j++) {
+    const double *wj = &w[(size_t) j * B];
+    for (int q = lp[j]; q < lp[j + 1]; q++) {
+      const double *l = &lx[(size_t) q * BB];
+      double *wr = &w[(size_t) li[q] * B];
+      for (int r = 0; r < B; r++)
+        wr[r] -= l[r * B] * wj[0] + l[r * B + 1] * wj[1] + l[r * B + 2] * wj[2];
+    }
+  }
+  for (int j = 0; j < n; j++) {
+    lower_solve(&dl[(size_t) j * BB], &w[(size_t) j * B], 1);
+    upper_solve(&dl[(size_t) j * BB], &w[(size_t) j * B], 1);
+  }
+  for (int j = n - 1; j >= 0; j--) {
+    double *wj = &w[(size_t) j * B];
+    for (int q = lp[j]; q < lp[j + 1]; q++) {
+      const double *l = &lx[(size_t) q * BB];
+      const double *wr = &w[(size_t) li[q] * B];
+      for (int c = 0; c < B; c++) wj[c] -= l[c] * wr[0] + l[B + c] * wr[1] + l[2 * B + c] * wr[2];
+    }
+  }
+  for (int k = 0; k < n; k++)
+    for (int e = 0; e < B; e++) x[(size_t) perm[k] * B + e] = w[(size_t) k * B + e];
+}

@@ -1,0 +1,134 @@
+"""fix sinter/overdamped ``precond factor``: CG preconditioned by an exact LDL^T factorisation
+of C + beta M.
+
+Checked against independent answers: the direct solve of Eq. (1) in the mass metric (the
+m -> 0 limit of explicit DEM, with every mechanism of C) on random clusters with
+near-contacts, touching pairs and gaps; the default preconditioner at a tight tol over a run
+with young contacts and closing gaps (Newton passes that reuse the factor); and the settings
+it cannot run with, which must stop with a message that names what to change.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from odlaw import packing50, setup_script, state
+from test_fix_safety import min_norm_velocities, random_cluster, solve_once
+
+from sinternet.lammps_env import new_lammps
+
+R50 = 40e-6
+
+
+@pytest.mark.parametrize(
+    "seed,newton,amin", [(0, "on", 0.01), (1, "off", 3e-3), (4, "on", 0.01), (5, "off", 3e-3)]
+)
+def test_factor_solve_is_the_m_to_0_limit_on_random_clusters(tmp_path, seed, newton, amin):
+    """Random clusters (necks from 1e-14 R, touching pairs, gaps; the pair's amin 0) have
+    mechanisms: discs rolling on their only neck, hinges, free discs.  The fix with the factor
+    (tol 1e-10) gives the direct solve's velocities, the one mass-orthogonal to every
+    mechanism, to 1e-6: the factor of C + beta M does not let beta choose how a mechanism
+    moves."""
+    x = random_cluster(seed)
+    radii = np.full(len(x), R50)
+    fix = f"fix od all sinter/overdamped tol 1e-10 adaptive 0 precond factor amin {amin!r}"
+    cols = solve_once(tmp_path, x, radii, fix, newton=newton)
+    xs = np.column_stack([cols["x"], cols["y"]])
+    ref, _ = min_norm_velocities(xs, cols["radius"], cols["mass"], amin)
+    ours = np.column_stack([cols["vx"], cols["vy"], cols["omegaz"]])
+    scale = np.array([1.0, 1.0, R50])
+    rel = np.linalg.norm((ours - ref) * scale) / np.linalg.norm(ref * scale)
+    assert rel <= 1e-6, f"seed {seed}: relative difference {rel:.2e}"
+
+
+def _run(fix: str, x, radii, tend: float):
+    """A layer run to ``tend`` (newton off, the pair's amin 0); the final state, the steps,
+    the factorisations (f_od[12]) and the cumulative CG iterations (f_od[5])."""
+    lmp = new_lammps(["-screen", "none", "-log", "none", "-nocite"])
+    lmp.commands_string(
+        setup_script(x, radii, f"{fix} stoptime {tend!r}", amin=0.0, newton="off")
+        + "timestep 1\nvariable t equal time\n"
+        f"fix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} error continue\n"
+    )
+    lmp.command("run 100000000")
+    out = (
+        state(lmp),
+        int(lmp.get_thermo("step")),
+        int(lmp.numpy.extract_fix("od", 0, 1, 11)),
+        int(lmp.numpy.extract_fix("od", 0, 1, 4)),
+    )
+    lmp.close()
+    return out
+
+
+def test_factor_run_with_young_contacts_and_closing_gaps_matches_globalmass():
+    """50 discs to 3000 s with young contacts and closing gaps solved in the step (Newton
+    passes, links added within a step): the factor at tol 1e-9 ends where the default
+    preconditioner at tol 1e-10 does, within 1e-4 of the RMS displacement, in the same steps;
+    it factorises once per step or so, not once per solve, and needs far fewer CG
+    iterations."""
+    x, radii = packing50(seed=4)
+    keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
+    tend = 3000.0
+    ref, ref_steps, _, ref_iters = _run(
+        f"fix od all sinter/overdamped tol 1e-10 {keys}", x, radii, tend
+    )
+    ours, steps, factors, iters = _run(
+        f"fix od all sinter/overdamped tol 1e-9 precond factor {keys}", x, radii, tend
+    )
+    disp = np.hypot(*(ref["x"] - x).T)
+    err = np.hypot(*(ours["x"] - ref["x"]).T)
+    assert np.sqrt(np.mean(disp**2)) > 1e-3 * R50  # the layer did move
+    rms = np.sqrt(np.mean(err**2)) / np.sqrt(np.mean(disp**2))
+    assert rms <= 1e-4, f"RMS difference {rms:.2e} of the RMS displacement"
+    assert steps == ref_steps
+    assert steps <= factors <= 2 * steps + 2, (steps, factors)
+    assert iters < ref_iters / 5, (iters, ref_iters)
+
+
+def _error_of(
+    script_fix: str, tmp_path, np_ranks: int = 1, periodic: bool = False, seed: int = 0
+) -> str:
+    from pairtools import run_lmp
+
+    x = random_cluster(seed)
+    radii = np.full(len(x), R50)
+    script = setup_script(x, radii, script_fix, amin=0.0) + "timestep 1e-12\nrun 0\n"
+    if periodic:
+        script = script.replace("boundary f f p", "boundary p f p")
+    d = tmp_path / f"err{np_ranks}{int(periodic)}{seed}"
+    d.mkdir()
+    with pytest.raises(Exception) as err:
+        run_lmp(script, d, np_ranks=np_ranks)
+    return str(err.value)
+
+
+@pytest.mark.parametrize(
+    "np_ranks,periodic,fix,message",
+    [
+        (2, False, "precond factor", "precond factor runs on one MPI rank"),
+        (1, True, "precond factor", "needs non-periodic x and y boundaries"),
+        (1, False, "precond factor shift 0", "shift"),
+        (1, False, "precond factor shift 2", "shift"),
+    ],
+)
+def test_factor_settings_it_cannot_run_with_stop_with_a_message(
+    tmp_path, np_ranks, periodic, fix, message
+):
+    """2 ranks, periodic x or y, and a shift outside (0, 1) stop the run in init, naming the
+    setting to change (precond globalmass, or the shift)."""
+    text = _error_of(f"fix od all sinter/overdamped {fix}", tmp_path, np_ranks, periodic)
+    assert message in text, text
+
+
+def test_factor_solve_below_the_rounding_floor_names_tol(tmp_path):
+    """Necks down to 1e-14 R without a floor (the fix's amin 0) span coefficients over 28
+    orders: at tol 1e-10 the factor's solve stalls at the rounding floor of the forces, and
+    the message says so and names the tol to raise (not maxiter, not a mechanism)."""
+    text = _error_of(
+        "fix od all sinter/overdamped tol 1e-10 adaptive 0 precond factor amin 0.0",
+        tmp_path,
+        seed=4,
+    )
+    assert "stalled" in text and "raise tol above" in text, text
+    assert "maxiter" not in text.split("ERROR:")[-1]
