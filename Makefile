@@ -3,7 +3,8 @@
 #               N=32000: a random layer of N discs at the paper's area fraction, in runs/nN,
 #               with the inertia-free integrator and its contact events solved inside the
 #               step (OD_EVENTS=step for the fix's step rule; OD_TOL=1e-8 resolves the rim's
-#               near-mechanisms up to ~8 000 discs), or INTEGRATOR=explicit)
+#               near-mechanisms up to ~8 000 discs, NP=1 OD_PRECOND=factor makes that cheap),
+#               or INTEGRATOR=explicit)
 #   make test   set everything up, then run the test suite
 PYTHON ?= python3
 VENV   := .venv
@@ -21,6 +22,8 @@ INTEGRATOR ?= overdamped
 OD_EVENTS ?= implicit
 # make run N=... OD_TOL=1e-8: the CG tolerance of the overdamped run (default: the driver's)
 OD_TOL ?=
+# make run N=... NP=1 OD_PRECOND=factor: the exact-factorisation preconditioner (one rank)
+OD_PRECOND ?=
 RUN    ?= $(if $(N),runs/n$(N),runs/paper500)
 NP     ?= 2
 
@@ -56,7 +59,8 @@ ifeq ($(N),)
 else
 	$(BIN)/sinternet pipeline --output $(RUN) --np $(NP) --integrator $(INTEGRATOR) --n $(N) \
 	    $(if $(filter overdamped,$(INTEGRATOR)),--od-events $(OD_EVENTS)) \
-	    $(if $(and $(OD_TOL),$(filter overdamped,$(INTEGRATOR))),--od-tol $(OD_TOL))
+	    $(if $(and $(OD_TOL),$(filter overdamped,$(INTEGRATOR))),--od-tol $(OD_TOL)) \
+	    $(if $(and $(OD_PRECOND),$(filter overdamped,$(INTEGRATOR))),--od-precond $(OD_PRECOND))
 endif
 
 test: $(STAMP)

@@ -161,6 +161,23 @@ def test_warnings_of_other_libraries_keep_their_format(capsys):
     assert capsys.readouterr().err == "sinternet: warning: y\n"
 
 
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--od-precond", "factor"], "--od-precond goes with --integrator overdamped"),
+        (
+            ["--integrator", "overdamped", "--od-precond", "factor", "--np", "2"],
+            "--od-precond factor runs on one MPI rank, not --np 2",
+        ),
+    ],
+)
+def test_pipeline_od_precond_settings_it_cannot_run(tmp_path, args, message):
+    proc = sinternet("pipeline", "--output", tmp_path / "p", *args, check=False)
+    assert proc.returncode == 2 and no_traceback(proc.stderr)
+    assert proc.stderr.count("\n") == 1 and message in proc.stderr, proc.stderr
+    assert not (tmp_path / "p").exists()
+
+
 def test_pipeline_od_tol_needs_the_overdamped_integrator(tmp_path):
     proc = sinternet("pipeline", "--output", tmp_path / "p", "--od-tol", "1e-8", check=False)
     assert proc.returncode == 2 and no_traceback(proc.stderr)

@@ -139,3 +139,18 @@ def test_od_events_values():
         config_from_dict(
             {"run": {"integrator": "overdamped", "od_events": "local"}}, check_files=False
         )
+
+
+def test_od_precond_values():
+    import pytest
+
+    from sinternet.config import OD_PRECONDS, config_from_dict
+    from sinternet.errors import UserError
+
+    assert set(OD_PRECONDS) == {"globalmass", "factor"}
+    cfg = config_from_dict({"run": {"integrator": "overdamped"}}, check_files=False)
+    assert cfg.run.od_precond == "globalmass"
+    with pytest.raises(UserError, match="run.od_precond must be one of globalmass, factor"):
+        config_from_dict(
+            {"run": {"integrator": "overdamped", "od_precond": "lu"}}, check_files=False
+        )

@@ -224,6 +224,7 @@ SHARED = {
     "od_adaptive": ("run", "od_adaptive"),
     "od_hfloor": ("run", "od_hfloor"),
     "od_events": ("run", "od_events"),
+    "od_precond": ("run", "od_precond"),
     "temperature": ("material", "temperature"),
     "eta": ("material", "eta"),
     "dDb0": ("material", "dDb0"),

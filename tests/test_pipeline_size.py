@@ -44,11 +44,18 @@ def test_pipeline_config_names_the_size():
     # the CG tolerance only when asked for (--od-tol)
     assert "od_tol" not in text
     assert "od_tol = 1e-08" in cli.pipeline_config(1e4, 10, integrator="overdamped", od_tol=1e-8)
+    # the preconditioner only when it is not the default (--od-precond)
+    assert "od_precond" not in text
+    assert 'od_precond = "factor"' in cli.pipeline_config(
+        1e4, 10, integrator="overdamped", od_precond="factor"
+    )
 
 
-def test_pipeline_n_end_to_end(tmp_path):
+@pytest.mark.parametrize("tol,precond", [(1e-6, "globalmass"), (1e-8, "factor")])
+def test_pipeline_n_end_to_end(tmp_path, tol, precond):
     """60 discs at random50's area fraction through pack, run (overdamped) and analyse: the
-    packing has 60 discs in a circle sqrt(60/50) times the preset's."""
+    packing has 60 discs in a circle sqrt(60/50) times the preset's; the run takes --od-tol
+    and --od-precond, and its end-of-run check checks that solver."""
     pytest.importorskip("sinternet.analyze")
     out = tmp_path / "pipe"
     cmd = [
@@ -71,7 +78,9 @@ def test_pipeline_n_end_to_end(tmp_path):
         "--integrator",
         "overdamped",
         "--od-tol",
-        "1e-6",
+        repr(tol),
+        "--od-precond",
+        precond,
         "--no-refine",
         "--quiet",
     ]
@@ -80,7 +89,8 @@ def test_pipeline_n_end_to_end(tmp_path):
     # the run took --od-tol, and its end-of-run check checked that tol
     summaries = list(out.rglob("summary.json"))
     checks = [json.loads(p.read_text()).get("solve_check") for p in summaries]
-    assert [c["tol"] for c in checks if c] == [1e-6] and checks[0]["resolved"]
+    assert [(c["tol"], c["precond"]) for c in checks if c] == [(tol, precond)]
+    assert checks[0]["resolved"]
     meta = json.loads((out / "packing.json").read_text())
     assert meta.get("N", meta.get("n")) == 60
     diameter = PRESETS["random50"]["circle_diameter"] * math.sqrt(60 / 50)

@@ -9,7 +9,7 @@ Subcommands::
     sinternet run --resume DIR [--tend T] [--quiet]
     sinternet analyze RUN_DIR --output FILE.h5 [--high-factor F] [--every N] [--quiet]
     sinternet pipeline --output DIR [--np 2] [--tend T] [--seed S] [--n N] [--integrator I]
-                   [--od-events E] [--od-tol T] [--fresh] [--quiet]
+                   [--od-events E] [--od-tol T] [--od-precond P] [--fresh] [--quiet]
     sinternet refine RUN_DIR [--top K] [--frames N] [--np N] [--kinds ...] [--quiet]
     sinternet check-solve RUN_DIR|FILE.data [--frame K | --every N] [--tol T] [--amin A]
                    [--json FILE] [--maxiter N] [--scan] [--strict]
@@ -285,8 +285,16 @@ def _add_pipeline(sub) -> None:
         "--od-tol",
         type=_positive_float,
         default=None,
-        help="overdamped: the CG tolerance (default the driver's 1e-4; 1e-8 resolves the rim's "
-        "near-mechanisms of layers up to ~8 000 discs, at ~13x the CG cost)",
+        help="overdamped: the CG tolerance (default the driver's 1e-5; 1e-8 resolves the rim's "
+        "near-mechanisms of layers up to ~8 000 discs, at ~13x the CG cost with globalmass, "
+        "about the cost of 1e-5 with --od-precond factor)",
+    )
+    pl.add_argument(
+        "--od-precond",
+        choices=("globalmass", "factor"),
+        default="globalmass",
+        help="overdamped: the CG preconditioner (factor: an exact factorisation, one MPI rank, "
+        "few CG iterations at any size; measured up to 8 000 discs)",
     )
     pl.add_argument(
         "--fresh",
@@ -347,11 +355,11 @@ def _add_check_solve(sub) -> None:
         formatter_class=_Formatter,
         help="which discs the overdamped fix's CG leaves unresolved at a state",
         description="Solve the static problem of fix sinter/overdamped at one state twice, "
-        "in Python: as the fix does (M^-1 CG to its tol) and resolved (a sparse direct solve of "
+        "in Python: as the fix does (M^-1 CG to its tol, or with the factor of C + beta M) and resolved (a sparse direct solve of "
         "the m -> 0 limit, the mechanisms of the floppy rim held explicitly), and compare the "
         "velocities disc by disc. A run "
         "directory gives its last frame of atoms.dump and its own material, od_tol and amin; "
-        "a data file gives the fix's defaults (tol 1e-4, amin 0.01). See "
+        "a data file gives the fix's defaults (tol 1e-5, amin 0.01, precond globalmass). See "
         "doc/check_solve.md.",
     )
     cs.add_argument("target", help="run directory of sinternet run, or a LAMMPS data file")
@@ -373,6 +381,13 @@ def _add_check_solve(sub) -> None:
         type=float,
         default=None,
         help="the pair style's neck floor (None: the run's, or 0.01 for a data file)",
+    )
+    cs.add_argument(
+        "--precond",
+        choices=("globalmass", "factor"),
+        default=None,
+        help="the fix's preconditioner to check (None: the run's od_precond, or globalmass for "
+        "a data file)",
     )
     cs.add_argument("--maxiter", type=_positive_int, default=200000, help="CG iteration limit")
     cs.add_argument("--json", default=None, help="also write the figures to this JSON file")

@@ -117,11 +117,12 @@ def pipeline_config(
     n: int | None = None,
     od_events: str = "step",
     od_tol: float | None = None,
+    od_precond: str = "globalmass",
 ) -> str:
     """The TOML config that ``sinternet pipeline`` runs (the paper's case otherwise; ``n``: a
-    layer of n discs at the preset's area fraction; ``od_events``, ``od_tol``: run.od_events
-    and run.od_tol of the overdamped integrator, "step" and the config's default unless
-    given)."""
+    layer of n discs at the preset's area fraction; ``od_events``, ``od_tol``,
+    ``od_precond``: run.od_events, run.od_tol and run.od_precond of the overdamped
+    integrator, "step", the config's default and "globalmass" unless given)."""
     layer = "the paper's layer" if n is None else f"a layer of {int(n)} discs"
     size = (
         ""
@@ -144,6 +145,11 @@ def pipeline_config(
         + (f'od_events = "{od_events}"\n' if integrator == "overdamped" else "")
         + (f"od_tol = {float(od_tol)!r}\n" if integrator == "overdamped" and od_tol else "")
         + (
+            f'od_precond = "{od_precond}"\n'
+            if integrator == "overdamped" and od_precond != "globalmass"
+            else ""
+        )
+        + (
             f"restart_every = {max(int(tend) // PIPELINE_RESTARTS, 1)}\n"
             if integrator == "explicit"
             else ""
@@ -155,6 +161,13 @@ def pipeline_config(
 def cmd_pipeline(args) -> int:
     if args.od_tol is not None and args.integrator != "overdamped":
         raise UserError("sinternet pipeline: --od-tol goes with --integrator overdamped")
+    if args.od_precond != "globalmass" and args.integrator != "overdamped":
+        raise UserError("sinternet pipeline: --od-precond goes with --integrator overdamped")
+    if args.od_precond == "factor" and args.np > 1:
+        raise UserError(
+            f"sinternet pipeline: --od-precond factor runs on one MPI rank, not --np {args.np}: "
+            "give --np 1 (make run NP=1), or leave --od-precond globalmass"
+        )
     out = Path(args.output).resolve()
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
@@ -168,6 +181,7 @@ def cmd_pipeline(args) -> int:
         args.n,
         args.od_events,
         args.od_tol,
+        args.od_precond,
     )
     if (
         args.integrator == "overdamped"

@@ -38,6 +38,8 @@ OD_ADAPTIVE_LIMIT = 1.0 / (1.0 + OD_GROWTH)
 OD_CHECKS = ("warn", "off")
 #: the values of run.od_events (the fix keywords each adds are in in.sinter's od_events)
 OD_EVENTS = ("step", "implicit")
+#: the values of run.od_precond (fix sinter/overdamped's precond; factor: one MPI rank, 2d)
+OD_PRECONDS = ("globalmass", "factor")
 #: the [packing] keys that override a preset (make_preset's keyword arguments)
 PRESET_OVERRIDES = (
     "n",
@@ -154,6 +156,14 @@ class RunConfig:
         resume yes``): on random layers the steps no longer grow with the number of discs (23
         / 23 / 23 / 25 steps to 1e4 s at 500 / 2000 / 8000 / 32000 discs, against 131 / 1196 /
         7887 for "step") at 0.1-0.8 % RMS error; needs ``newton off`` (in.sinter's).
+    od_precond : {"globalmass", "factor"}
+        Overdamped integrator: the CG preconditioner.  "globalmass" (default): the inverse
+        mass matrix, any number of ranks.  "factor": an exact factorisation of C + beta M on
+        one MPI rank (2d), whose solves need a few CG iterations at any size, so that
+        ``od_tol = 1e-8`` (which resolves the rim's near-mechanisms) costs about what 1e-5
+        costs with "globalmass" (8 000 discs to 1e4 s: 0.03 % RMS off a converged run in
+        6.5 s, against 5.8 % in 7.5 s); measured up to 8 000 discs (at 32 000 the implicit
+        passes of a closing gap do not converge yet).
     od_check : {"warn", "off"}
         Overdamped integrator: at the end of a complete run, check the final state's solve as
         ``sinternet check-solve`` does (a direct solve in Python, 2 s at 8 000 discs) and warn
@@ -181,6 +191,7 @@ class RunConfig:
     od_adaptive: float = 0.1
     od_hfloor: float = 3.0e-4
     od_events: str = "step"
+    od_precond: str = "globalmass"
     od_check: str = "warn"
 
     @property
@@ -402,6 +413,11 @@ def validate(cfg: Config, check_files: bool = True) -> Config:
         raise UserError(
             f"config: run.od_events must be one of {', '.join(OD_EVENTS)} (how contact events "
             f"set the overdamped step), not {r.od_events!r}"
+        )
+    if r.od_precond not in OD_PRECONDS:
+        raise UserError(
+            f"config: run.od_precond must be one of {', '.join(OD_PRECONDS)} (the CG "
+            f"preconditioner of the overdamped integrator), not {r.od_precond!r}"
         )
     if r.od_adaptive >= OD_ADAPTIVE_LIMIT:
         raise UserError(

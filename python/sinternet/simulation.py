@@ -158,6 +158,7 @@ def lammps_variables(cfg: Config, out: Path, mass: float, restart: Path | None) 
         "od_adaptive": repr(r.od_adaptive),
         "od_hfloor": repr(r.od_hfloor),
         "od_events": r.od_events,
+        "od_precond": r.od_precond,
         "frames": r.frames,
     }
     if restart is None:

@@ -41,7 +41,7 @@ from sinternet.physics import COPPER, Material
 from sinternet.soft_modes.direct import direct_solve
 from sinternet.soft_modes.floppy import NULL_SHARE, FloppyModes, floppy_modes, null_part
 from sinternet.soft_modes.rigid_sets import rigid_sets
-from sinternet.soft_modes.solvers import mass_error, mass_preconditioner, pcg
+from sinternet.soft_modes.solvers import ShiftedFactor, mass_error, mass_preconditioner, pcg
 from sinternet.soft_modes.viscous_system import ViscousSystem, viscous_system
 
 #: rule 4 of the rigid sets only for body triangles at least this far from collinear: nearly
@@ -61,6 +61,11 @@ MISS_LIMIT = 0.01
 DISC_LIMIT = 1.0
 #: the discs listed in the report
 WORST = 10
+#: the fix's preconditioners, and how the report names them
+PRECONDS = ("globalmass", "factor")
+PRECOND_NAMES = {"globalmass": "M^-1 CG", "factor": "CG with the factor of C + beta M"}
+#: precond factor's shift (the fix's default)
+FACTOR_SHIFT = 1.0e-9
 
 
 @dataclass
@@ -90,6 +95,7 @@ class SolveCheck:
     flagged: int
     drift_time: float
     worst: list = field(default_factory=list)
+    precond: str = "globalmass"
 
     @property
     def at_precision_floor(self) -> bool:
@@ -117,10 +123,11 @@ def check_state(
     amin: float = 0.01,
     maxiter: int = 200000,
     masses: np.ndarray | None = None,
+    precond: str = "globalmass",
 ) -> SolveCheck:
     """Compare the fix's static solve at ``tol`` with the resolved one, at positions ``x``
     (:func:`check_tols` with one tol)."""
-    return check_tols(x, radii, [tol], material, amin, maxiter, masses)[0]
+    return check_tols(x, radii, [tol], material, amin, maxiter, masses, precond)[0]
 
 
 def check_tols(
@@ -131,6 +138,7 @@ def check_tols(
     amin: float = 0.01,
     maxiter: int = 200000,
     masses: np.ndarray | None = None,
+    precond: str = "globalmass",
 ) -> list[SolveCheck]:
     """Compare the fix's static solve at each of ``tols`` with the resolved one (solved once),
     at positions ``x``.
@@ -152,6 +160,9 @@ def check_tols(
     masses : ndarray, shape (n,), optional
         The run's masses (they weigh the preconditioner and the mechanisms); default copper's
         4/3 pi R^3 rho.
+    precond : {"globalmass", "factor"}
+        The fix's preconditioner: M^-1, or the factor of C + beta M (``precond factor``,
+        beta = FACTOR_SHIFT lambda_max).
 
     Returns
     -------
@@ -169,23 +180,36 @@ def check_tols(
     system = viscous_system(x, radii, material, amin, masses=masses)
     if len(system.i) == 0:
         raise UserError("check-solve: the state has no necks: nothing to solve")
+    if precond not in PRECONDS:
+        raise UserError(
+            f"check-solve: precond must be one of {', '.join(PRECONDS)}, not {precond!r}"
+        )
     resolved = resolve(system, x)
-    return [compare(system, resolved, radii, tol, maxiter) for tol in tols]
+    return [compare(system, resolved, radii, tol, maxiter, precond) for tol in tols]
 
 
 def compare(
-    system: ViscousSystem, resolved: Resolved, radii: np.ndarray, tol: float, maxiter: int
+    system: ViscousSystem,
+    resolved: Resolved,
+    radii: np.ndarray,
+    tol: float,
+    maxiter: int,
+    precond: str = "globalmass",
 ) -> SolveCheck:
-    """The fix's solve of ``system`` at ``tol`` against the resolved one.
+    """The fix's solve of ``system`` at ``tol`` (with its ``precond``) against the resolved
+    one.
 
     Raises
     ------
     UserError
         The fix's solve does not converge within ``maxiter``.
     """
-    fast, its = _solve(system, mass_preconditioner(system), tol, maxiter, "the fix's")
+    pc = ShiftedFactor(system, FACTOR_SHIFT) if precond == "factor" else mass_preconditioner(system)
+    fast, its = _solve(system, pc, tol, maxiter, "the fix's")
     fast = fast - null_part(resolved.modes, fast)
-    return _compare(system, resolved, radii, tol, fast, its)
+    out = _compare(system, resolved, radii, tol, fast, its)
+    out.precond = precond
+    return out
 
 
 @dataclass
@@ -263,7 +287,8 @@ def report_lines(check: SolveCheck, ids: np.ndarray | None = None) -> list[str]:
         f"discs {c.discs}: {c.core_share:.1%} in the largest rigid set, {c.components} floppy "
         f"components (largest {c.largest_component} discs), {c.mechanisms} local mechanisms, "
         f"{c.near_mechanisms} near-mechanisms below {NEAR:g} lambda_max (softest {c.softest:.2g})",
-        f"fix's solve (M^-1 CG, tol {c.tol:g}): {c.iterations} iterations; resolved solve "
+        f"fix's solve ({PRECOND_NAMES[c.precond]}, tol {c.tol:g}): {c.iterations} iterations; "
+        "resolved solve "
         f"(sparse direct): refinement changes it by {c.uncertainty:.2g}",
         f"{verdict} at tol {c.tol:g}: misses {100 * c.missed:.3g} % of the mass norm; {c.flagged} discs "
         f"off by more than {DISC_LIMIT:g} x the RMS speed {c.speed_rms:.3g} m/s",

@@ -31,6 +31,7 @@ class State:
     tol: float = FIX_TOL
     amin: float = FIX_AMIN
     masses: np.ndarray | None = None  # the run's (default: copper's, from the radii)
+    precond: str = "globalmass"  # the run's run.od_precond
 
 
 def load_states(target: str | Path, frame: int = -1, every: int | None = None) -> list[State]:
@@ -83,6 +84,7 @@ def _run_states(run_dir: Path, frame: int, every: int | None) -> list[State]:
         raise UserError(f"check-solve: {dump} has {len(steps)} frames; --frame {frame} is not one")
     frames = read_text_frames(dump, keep=lambda s, t: s in chosen)
     material, tol, amin = cfg.material.material(), cfg.run.od_tol, cfg.run.resolved_amin()
+    precond = cfg.run.od_precond
     mass = cfg.run.mass if isinstance(cfg.run.mass, float) else None  # (resolved: a number)
     return [
         State(
@@ -94,6 +96,7 @@ def _run_states(run_dir: Path, frame: int, every: int | None) -> list[State]:
             tol,
             amin,
             None if mass is None else np.full(len(f.data), mass),
+            precond,
         )
         for f in frames
     ]
@@ -128,8 +131,9 @@ def cmd_check_solve(args) -> int:
             raise UserError(f"check-solve: --amin must be in [0, 1), not {amin!r}")
         last = k == len(states) - 1
         tols = [tol] + (list(SCAN_TOLS) if args.scan and last else [])
+        precond = args.precond if args.precond is not None else state.precond
         checks = check_tols(
-            state.x, state.radii, tols, state.material, amin, args.maxiter, state.masses
+            state.x, state.radii, tols, state.material, amin, args.maxiter, state.masses, precond
         )
         check = checks[0]
         out = check.as_dict()
@@ -144,7 +148,7 @@ def cmd_check_solve(args) -> int:
                 flush=True,
             )
             continue
-        print(f"check-solve: {state.where}, tol {tol:g}, amin {amin:g}")
+        print(f"check-solve: {state.where}, tol {tol:g}, amin {amin:g}, precond {precond}")
         for line in report_lines(check, state.ids):
             print(line)
         if args.scan:
