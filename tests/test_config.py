@@ -126,31 +126,21 @@ def test_od_check_values():
         config_from_dict({"run": {"od_check": "yes"}}, check_files=False)
 
 
-def test_od_events_values():
-    import pytest
-
-    from sinternet.config import OD_EVENTS, config_from_dict
+@pytest.mark.parametrize(
+    "key,values,default,bad",
+    [
+        ("od_events", {"step", "implicit"}, "step", "local"),
+        ("od_precond", {"globalmass", "factor"}, "globalmass", "lu"),
+    ],
+)
+def test_od_choice_values(key, values, default, bad):
+    from sinternet import config
     from sinternet.errors import UserError
 
-    assert set(OD_EVENTS) == {"step", "implicit"}
-    cfg = config_from_dict({"run": {"integrator": "overdamped"}}, check_files=False)
-    assert cfg.run.od_events == "step"
-    with pytest.raises(UserError, match="run.od_events must be one of step, implicit"):
-        config_from_dict(
-            {"run": {"integrator": "overdamped", "od_events": "local"}}, check_files=False
-        )
-
-
-def test_od_precond_values():
-    import pytest
-
-    from sinternet.config import OD_PRECONDS, config_from_dict
-    from sinternet.errors import UserError
-
-    assert set(OD_PRECONDS) == {"globalmass", "factor"}
-    cfg = config_from_dict({"run": {"integrator": "overdamped"}}, check_files=False)
-    assert cfg.run.od_precond == "globalmass"
-    with pytest.raises(UserError, match="run.od_precond must be one of globalmass, factor"):
-        config_from_dict(
-            {"run": {"integrator": "overdamped", "od_precond": "lu"}}, check_files=False
-        )
+    choices = {"od_events": config.OD_EVENTS, "od_precond": config.OD_PRECONDS}[key]
+    assert set(choices) == values
+    cfg = config.config_from_dict({"run": {"integrator": "overdamped"}}, check_files=False)
+    assert getattr(cfg.run, key) == default
+    listed = ", ".join(choices)
+    with pytest.raises(UserError, match=f"run.{key} must be one of {listed}"):
+        config.config_from_dict({"run": {"integrator": "overdamped", key: bad}}, check_files=False)

@@ -18,6 +18,8 @@ GAPS = "lammps_plugin/closing_gaps.cpp"
 EV = "tests/test_overdamped_events.py"
 KEYWORDS = "lammps_plugin/fix_sinter_overdamped_keywords.cpp"
 SOLVERS = "python/sinternet/soft_modes/solvers.py"
+FACTOR = "lammps_plugin/factor_preconditioner.cpp"
+T_FACTOR = "tests/test_overdamped_factor.py"
 
 # test groups (pytest node ids, relative to the repository); the targeted runs keep MPI tests
 # few (2 ranks on a shared, oversubscribed machine are slow); '--tests all' runs everything
@@ -334,5 +336,21 @@ DEFECTS = [
         '            and e["max_dx_over_R"] <= MAX_GOAL,',
         "",
         ["tests/test_default_tol_study.py::test_counts_follow_the_goal"],
+    ),
+    Defect(
+        "factor_shift_by_one_mass",
+        "precond factor adds beta times the first entry's mass to every entry (C + beta m I)",
+        FACTOR,
+        "+= beta * mass[(size_t) b * nd + k];",
+        "+= beta * mass[0];",
+        [T_FACTOR],
+    ),
+    Defect(
+        "factor_kept_over_new_positions",
+        "precond factor keeps its factor when the positions change (a stale C_f)",
+        "lammps_plugin/factor_preconditioner.h",
+        "void new_positions() { stale = true; }",
+        "void new_positions() {}",
+        [T_FACTOR],
     ),
 ]
