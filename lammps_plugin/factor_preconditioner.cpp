@@ -57,9 +57,8 @@ void FactorPreconditioner::check_setting()
 }
 
 /* ----------------------------------------------------------------------
-   assemble C + beta M over every entry of the group's atoms (the entries
-   that are not unknowns, a disc without a contact, decoupled: beta M
-   only, and never read), factorise it and point the CG at its solve
+   a new factor if this one is no longer valid, and the CG pointed at its
+   solve
 ------------------------------------------------------------------------- */
 
 int FactorPreconditioner::prepare(SinterCG::Vectors &vec, const ViscousOperator &op,
@@ -78,7 +77,9 @@ void FactorPreconditioner::solved(int iter)
 }
 
 /* ----------------------------------------------------------------------
-   the factorisation of C + beta M (see above)
+   assemble C + beta M over every entry of the group's atoms (the entries
+   that are not unknowns, a disc without a contact, decoupled: beta M
+   only, and never read) and factorise it
 ------------------------------------------------------------------------- */
 
 void FactorPreconditioner::factorize(const SinterCG::Vectors &vec, const ViscousOperator &op,

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from runtools import load_workflow, no_traceback, sinternet
 
+from sinternet.errors import UserError
 from sinternet.packing import Packing, write_data
 from sinternet.soft_modes.check import STIFF_TRIANGLES, check_state, resolve
 from sinternet.soft_modes.rigid_sets import rigid_sets
@@ -92,7 +93,6 @@ def test_large_components_take_the_sparse_path(monkeypatch):
 
 def test_a_component_beyond_the_limit_is_a_clear_error(monkeypatch):
     import sinternet.soft_modes.floppy as ff
-    from sinternet.errors import UserError
 
     x, radii, _ = bridged_layer(0.0, hanging=True)
     monkeypatch.setattr(ff, "DENSE_MAX", 2)
@@ -127,6 +127,29 @@ def test_check_finds_what_cg_misses_on_the_chain():
     # the straight chain is an exact mechanism: nothing to miss
     x0, r0, _ = bridged_layer(0.0)
     assert check_state(x0, r0, tol=1e-6).resolved
+
+
+def test_check_of_the_factor_preconditioner_is_its_own():
+    """The same bridged chain with precond factor: the check solves with the factor of
+    C + beta M (the fix's shift), its figures are that solve's (its miss against the dense
+    solution, far fewer iterations than M^-1 CG), the report names it, and an unknown
+    preconditioner is a one-line error."""
+    from sinternet.soft_modes.check import FACTOR_SHIFT, report_lines
+    from sinternet.soft_modes.solvers import ShiftedFactor
+
+    x, radii, _ = bridged_layer(3e-5)
+    system = viscous_system(x, radii)
+    v, _ = dense_solution(system)
+    fac, its = pcg(system, ShiftedFactor(system, FACTOR_SHIFT), 1e-6)
+    c = check_state(x, radii, tol=1e-6, precond="factor")
+    g = check_state(x, radii, tol=1e-6)
+    assert c.precond == "factor" and g.precond == "globalmass"
+    assert c.missed == pytest.approx(mass_error(fac, v, system.mass), rel=1e-3, abs=1e-9)
+    assert c.iterations == its and c.iterations < g.iterations / 5
+    assert "the factor of C + beta M" in report_lines(c)[1]
+    assert "M^-1 CG" in report_lines(g)[1]
+    with pytest.raises(UserError, match="precond must be one of globalmass, factor"):
+        check_state(x, radii, precond="lu")
 
 
 @pytest.fixture(scope="module")

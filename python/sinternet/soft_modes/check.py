@@ -207,9 +207,7 @@ def compare(
     pc = ShiftedFactor(system, FACTOR_SHIFT) if precond == "factor" else mass_preconditioner(system)
     fast, its = _solve(system, pc, tol, maxiter, "the fix's")
     fast = fast - null_part(resolved.modes, fast)
-    out = _compare(system, resolved, radii, tol, fast, its)
-    out.precond = precond
-    return out
+    return _compare(system, resolved, radii, tol, fast, its, precond)
 
 
 @dataclass
@@ -248,7 +246,9 @@ def _solve(system: ViscousSystem, precondition, tol: float, maxiter: int, which:
     return v, its
 
 
-def _compare(system, resolved: Resolved, radii, tol: float, v, its: int) -> SolveCheck:
+def _compare(
+    system, resolved: Resolved, radii, tol: float, v, its: int, precond: str = "globalmass"
+) -> SolveCheck:
     vr, modes = resolved.v, resolved.modes
     n = len(radii)
     err = np.hypot(*(v - vr).reshape(n, 3)[:, :2].T)
@@ -275,6 +275,7 @@ def _compare(system, resolved: Resolved, radii, tol: float, v, its: int) -> Solv
         flagged=int(np.sum(share > DISC_LIMIT)),
         drift_time=float(0.01 * radii[order[0]] / worst_err) if worst_err > 0 else float("inf"),
         worst=[(int(k), float(err[k]), float(share[k])) for k in order],
+        precond=precond,
     )
 
 
