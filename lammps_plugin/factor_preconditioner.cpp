@@ -109,6 +109,7 @@ void FactorPreconditioner::factorize(const SinterCG::Vectors &vec, const Viscous
     }
   }
   const int nb = (int) entries.size() / nd;
+  rhs.assign(entries.size(), 0.0);
   // the blocks of C above the diagonal by block columns, its diagonal blocks, the adjacency
   constexpr int BB = SinterLDL::BB;
   std::vector<std::vector<std::pair<int, std::array<double, BB>>>> cols(nb);
@@ -249,20 +250,18 @@ bool FactorPreconditioner::still_valid(const SinterCG::Vectors &vec,
 void FactorPreconditioner::point_at_solve(SinterCG::Vectors &vec)
 {
   const int n = (int) entries.size();
-  pc_in.assign(n, 0.0);
-  pc_out.assign(n, 0.0);
   const int total = vec.n;
   const double *z = vec.z;
   vec.apply_pc = [this, n, total, z](const double *in, double *out) {
     for (int k = 0; k < n; k++) {
       const int o = entries[k];
-      pc_in[k] = z[o] > 0.0 ? in[o] : 0.0;
+      rhs[k] = z[o] > 0.0 ? in[o] : 0.0;
     }
     std::fill(out, out + total, 0.0);
-    ldl.solve(pc_in.data(), pc_out.data());
+    ldl.solve(rhs.data(), rhs.data());
     for (int k = 0; k < n; k++) {
       const int o = entries[k];
-      if (z[o] > 0.0) out[o] = pc_out[k];
+      if (z[o] > 0.0) out[o] = rhs[k];
     }
   };
 }

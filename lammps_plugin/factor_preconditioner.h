@@ -60,14 +60,14 @@ class FactorPreconditioner : protected Pointers {
   // plus REFRESH_SLACK is renewed (its coefficients drifted)
   static constexpr int REFRESH_RATIO = 2, REFRESH_SLACK = 10;
   SinterLDL::Factor ldl;
-  std::vector<int> entries;             // the CG entries the factor holds (the group's atoms)
-  std::vector<int> slot;                // CG entry -> its place in the factor (-1: none)
-  std::vector<double> pc_in, pc_out;    // the solve's right-hand side and solution
-  bool stale = true;                    // the positions changed since the factorisation
-  std::vector<long long> keys;          // its links (pair and which coefficients are > 0)
-  std::vector<char> live;               // its unknowns (the CG entries with z > 0)
-  int fresh_iter = -1;                  // the iterations of its first solve (-1: none yet)
-  int last_iter = 0;                    // ... and of the last
+  std::vector<int> entries;       // the CG entries the factor holds (the group's atoms)
+  std::vector<int> slot;          // CG entry -> its place in the factor (-1: none)
+  std::vector<double> rhs;        // the solve's right-hand side, then its solution
+  bool stale = true;              // the positions changed since the factorisation
+  std::vector<long long> keys;    // its links (pair and which coefficients are > 0)
+  std::vector<char> live;         // its unknowns (the CG entries with z > 0)
+  int fresh_iter = -1;            // the iterations of its first solve (-1: none yet)
+  int last_iter = 0;              // ... and of the last
   bigint factorisations = 0;
 
   std::vector<long long> link_keys(const ViscousOperator &op) const;

@@ -43,6 +43,7 @@ from .commands import (
     pipeline_config,
     pipeline_packing,
 )
+from .config import OD_PRECONDS
 from .errors import UserError
 from .soft_modes.command import cmd_check_solve
 
@@ -287,14 +288,14 @@ def _add_pipeline(sub) -> None:
         default=None,
         help="overdamped: the CG tolerance (default the driver's 1e-5; 1e-8 resolves the rim's "
         "near-mechanisms of layers up to ~8 000 discs, at ~13x the CG cost with globalmass, "
-        "about the cost of 1e-5 with --od-precond factor)",
+        "less than 1e-5 costs with globalmass when --od-precond factor)",
     )
     pl.add_argument(
         "--od-precond",
-        choices=("globalmass", "factor"),
+        choices=OD_PRECONDS,
         default="globalmass",
         help="overdamped: the CG preconditioner (factor: an exact factorisation, one MPI rank, "
-        "few CG iterations at any size; measured up to 8 000 discs)",
+        "a few CG iterations per solve; measured up to 8 000 discs)",
     )
     pl.add_argument(
         "--fresh",
@@ -384,7 +385,7 @@ def _add_check_solve(sub) -> None:
     )
     cs.add_argument(
         "--precond",
-        choices=("globalmass", "factor"),
+        choices=OD_PRECONDS,
         default=None,
         help="the fix's preconditioner to check (None: the run's od_precond, or globalmass for "
         "a data file)",

@@ -159,11 +159,11 @@ class RunConfig:
     od_precond : {"globalmass", "factor"}
         Overdamped integrator: the CG preconditioner.  "globalmass" (default): the inverse
         mass matrix, any number of ranks.  "factor": an exact factorisation of C + beta M on
-        one MPI rank (2d), whose solves need a few CG iterations at any size, so that
-        ``od_tol = 1e-8`` (which resolves the rim's near-mechanisms) costs about what 1e-5
-        costs with "globalmass" (8 000 discs to 1e4 s: 0.03 % RMS off a converged run in
-        6.5 s, against 5.8 % in 7.5 s); measured up to 8 000 discs (at 32 000 the implicit
-        passes of a closing gap do not converge yet).
+        one MPI rank (2d), whose solves need a few CG iterations each, so that
+        ``od_tol = 1e-8`` (which resolves the rim's near-mechanisms) costs less than 1e-5
+        with "globalmass" (8 000 discs to 1e4 s: 0.04 % RMS off a converged run in
+        5.5 s, against 5.8 % in 8.1 s); measured up to 8 000 discs (at 32 000 its runs stop
+        at step 3, on a cascade of gaps closing within the step).
     od_check : {"warn", "off"}
         Overdamped integrator: at the end of a complete run, check the final state's solve as
         ``sinternet check-solve`` does (a direct solve in Python, 2 s at 8 000 discs) and warn

@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from sinternet.config import OD_PRECONDS
 from sinternet.errors import UserError
 from sinternet.physics import COPPER, Material
 from sinternet.soft_modes.direct import direct_solve
@@ -61,8 +62,7 @@ MISS_LIMIT = 0.01
 DISC_LIMIT = 1.0
 #: the discs listed in the report
 WORST = 10
-#: the fix's preconditioners, and how the report names them
-PRECONDS = ("globalmass", "factor")
+#: how the report names the fix's preconditioners (run.od_precond's values)
 PRECOND_NAMES = {"globalmass": "M^-1 CG", "factor": "CG with the factor of C + beta M"}
 #: precond factor's shift (the fix's default)
 FACTOR_SHIFT = 1.0e-9
@@ -180,9 +180,9 @@ def check_tols(
     system = viscous_system(x, radii, material, amin, masses=masses)
     if len(system.i) == 0:
         raise UserError("check-solve: the state has no necks: nothing to solve")
-    if precond not in PRECONDS:
+    if precond not in OD_PRECONDS:
         raise UserError(
-            f"check-solve: precond must be one of {', '.join(PRECONDS)}, not {precond!r}"
+            f"check-solve: precond must be one of {', '.join(OD_PRECONDS)}, not {precond!r}"
         )
     resolved = resolve(system, x)
     return [compare(system, resolved, radii, tol, maxiter, precond) for tol in tols]
