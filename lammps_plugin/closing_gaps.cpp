@@ -13,11 +13,18 @@
 #include "fix_sinter_overdamped.h"
 
 #include "atom.h"
+#include "update.h"
 #include "pair_sinter_coble.h"
 
 #include <cmath>
 
 using namespace LAMMPS_NS;
+
+namespace {
+// the passes go on from rest when its residual is this many times below the one at the solved
+// velocities (start_passes)
+constexpr double REST_RESIDUAL_RATIO = 100.0;
+}    // namespace
 
 /* ----------------------------------------------------------------------
    after the passes have converged: a gap of the neighbor list that the
@@ -36,16 +43,18 @@ bool FixSinterOverdamped::activate_gaps(double dt)
 {
   link_closing_gaps(dt);
   int mine = 0;
-  for (Young &y : youngs) {
+  std::vector<size_t> pending;    // the new gaps: their corrections are applied in start_passes
+  for (size_t q = 0; q < youngs.size(); q++) {
+    Young &y = youngs[q];
     if (y.g < 0 || y.pull > 0.0) continue;
     if (!(y.hdot > 0.0) || !(-y.h0 < dt * y.hdot)) continue;
     y.tc = -y.h0 / y.hdot;
     y.pull = y.fs * (1.0 - y.tc / dt);
-    const double corr = young_correction(y, dt, y.hdot);
-    young_add_normal(y, corr - y.applied - y.pull);
-    y.applied = corr;
+    y.set_free_overlap(dt);
+    young_add_normal(y, -y.pull);
     op.set_normal_viscosity(y.k, y.slope(y.h0 + dt * y.hdot));
     op.set_gap_closes(y.g, true);
+    pending.push_back(q);
     mine++;
   }
   int count = 0;
@@ -53,6 +62,7 @@ bool FixSinterOverdamped::activate_gaps(double dt)
   if (count == 0) return false;
   closing_gaps += count;
   relabel_now();
+  start_passes(dt, pending);
   return true;
 }
 
@@ -114,5 +124,87 @@ void FixSinterOverdamped::link_closing_gaps(double dt)
     y.c0 = 0.0;    // (the pair gave it no force)
     y.hdot = closing;
     youngs.push_back(y);
+  }
+}
+
+/* ----------------------------------------------------------------------
+   after a round of activations: where the passes go on from, the solved
+   velocities V or rest (V' = V off the group, 0 on it), whichever has the
+   far smaller residual.  A gap that a fast disc closes (a near-mechanism at
+   the rim, resolved by precond factor) gets at V the mean c_n of the overlap
+   its unresisted approach would reach, which grows as its square: at 32 000
+   discs the passes then started from 1e9 of the sintering forces and stalled
+   on the rounding of those forces.  The balance is convex, so the passes
+   converge from any start.  The new gaps' corrections at V (pending) are
+   measured on a copy of f and enter f only if the passes go on from V, so
+   that their rounding never stays in f.  At rest
+     r(V') = r(V) + C_lin (V - V') - sum_k X_k(V) G_k + sum_k X_k(V') G_k
+   (the linear model with clin on the young contacts, X_k their corrections).
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pending)
+{
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const int *mask = atom->mask;
+  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  keep_pass_start();    // (v, omega, f, torque at V without the pending corrections)
+  auto restore = [&](bool velocities) {
+    for (int i = 0; i < nlocal; i++) {
+      const double *s = &pass_start[(size_t) 12 * i];
+      for (int d = 0; d < 3; d++) {
+        if (velocities) {
+          v[i][d] = s[d];
+          omega[i][d] = s[3 + d];
+        }
+        f[i][d] = s[6 + d];
+        torque[i][d] = s[9 + d];
+      }
+    }
+  };
+  for (size_t q : pending)
+    young_add_normal(youngs[q], young_correction(youngs[q], dt, youngs[q].hdot));
+  const double now = young_residual_norm();
+  restore(false);
+  std::vector<double> kept;
+  kept.reserve(2 * youngs.size());
+  for (const Young &y : youngs) kept.insert(kept.end(), {y.hdot, y.applied});
+  std::vector<double> in((size_t) ndof * nall, 0.0), out((size_t) ndof * (nall + 1), 0.0);
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    for (int k = 0; k < ndof; k++) in[(size_t) ndof * i + k] = vsolved[i][unknowns.dofs[k]];
+  }
+  for (const Young &y : youngs) op.set_normal_viscosity(y.k, y.clin);
+  apply(in.data(), out.data());
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    for (int k = 0; k < ndof; k++) {
+      const int d = unknowns.dofs[k];
+      (d < 3 ? f[i][d] : torque[i][d - 3]) += out[(size_t) ndof * i + k];
+    }
+    for (int d = 0; d < 3; d++) v[i][d] = omega[i][d] = 0.0;
+  }
+  share_velocities();
+  for (Young &y : youngs) {
+    y.hdot = young_hdot(y);
+    const double corr = young_correction(y, dt, y.hdot);
+    young_add_normal(y, corr - y.applied);
+    y.applied = corr;
+  }
+  if (young_residual_norm() * REST_RESIDUAL_RATIO < now) {
+    rest_starts++;
+    return;
+  }
+  // (from V: its residual, as it was, with the new gaps' corrections)
+  restore(true);
+  share_velocities();
+  for (size_t q = 0; q < youngs.size(); q++) {
+    youngs[q].hdot = kept[2 * q];
+    youngs[q].applied = kept[2 * q + 1];
+  }
+  for (size_t q : pending) {
+    Young &y = youngs[q];
+    y.applied = young_correction(y, dt, y.hdot);
+    young_add_normal(y, y.applied);
   }
 }

@@ -13,8 +13,7 @@
    run with an error naming their cause (SolveChecks).  New necks: the
    pair's viscous terms use a >= amin R_p (keyword amin, default 0.01).
 
-   The keywords, the method, the singular modes and the output are
-   documented in doc/fix_sinter_overdamped.md.
+   Keywords, method, singular modes, output: doc/fix_sinter_overdamped.md.
 
    This file is part of sinternet, distributed under the GNU General Public
    License version 2 or later (see LICENSE).
@@ -72,7 +71,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   next_reneighbor = -1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 13;
+  size_vector = 14;
   global_freq = 1;
   extscalar = 0;
   extvector = 0;
@@ -488,8 +487,6 @@ void FixSinterOverdamped::choose_dt()
   if (dt != old) steps.set_dt(dt, this);
 }
 
-/* ---------------------------------------------------------------------- */
-
 double FixSinterOverdamped::compute_scalar()
 {
   return last_iter;
@@ -524,6 +521,8 @@ double FixSinterOverdamped::compute_vector(int n)
       return (double) factor.count();
     case 12:
       return checks.rounding_removed;
+    case 13:
+      return (double) rest_starts;
     default:
       return 0.0;
   }

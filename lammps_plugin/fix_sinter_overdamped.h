@@ -41,13 +41,11 @@ class FixSinterOverdamped : public Fix {
   void initial_integrate(int) override;
   void final_integrate() override;
   void reset_dt() override {}
-
   void grow_arrays(int) override;
   void copy_arrays(int, int, int) override;
   void set_arrays(int) override;
   int pack_exchange(int, double *) override;
   int unpack_exchange(int, double *) override;
-
   double compute_scalar() override;
   double compute_vector(int) override;
 
@@ -109,7 +107,7 @@ class FixSinterOverdamped : public Fix {
   int last_young = 0, last_newton = 0;
   std::vector<double> pass_start;    // v, omega, f, torque of the owned atoms before a pass
   int closing_gaps = 0;              // gaps implicit: the gaps that close within the step (global)
-  bigint total_newton = 0;
+  bigint total_newton = 0, rest_starts = 0;    // rest_starts: closing_gaps.cpp (f_ID[14])
 
   // diagnostics
   int last_iter = 0;
@@ -136,6 +134,7 @@ class FixSinterOverdamped : public Fix {
   bool activate_gaps(double dt);
   void deactivate_gaps();
   void relabel_now();
+  void start_passes(double dt, const std::vector<size_t> &pending);
   void prepare_young(double dt);
   void step_and_young(double guess);
   void implicit_young(double dt, bool again);

@@ -109,25 +109,8 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
   // check yes) the rule is exact: no particle may be more than half the skin from where it
   // was at the build by the end of the step (the fix rebuilds the lists every step, so that
   // is the whole half skin); without them, at most skin_fraction of the skin per step
-  double **xhold = neighbor->dist_check ? neighbor->get_xhold() : nullptr;
-  double **x = atom->x;
-  double skin_dt = INF;
   int imax = -1;
-  for (int i = 0; i < nlocal; i++) {
-    const double v2 = vel[i][0] * vel[i][0] + vel[i][1] * vel[i][1] + vel[i][2] * vel[i][2];
-    if (!(v2 > 0.0)) continue;
-    double room = lim.skin_fraction * neighbor->skin;
-    if (xhold) {
-      const double d[3] = {x[i][0] - xhold[i][0], x[i][1] - xhold[i][1], x[i][2] - xhold[i][2]};
-      room =
-          std::max(0.5 * neighbor->skin - std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]), 0.0);
-    }
-    const double dt_i = room / std::sqrt(v2);
-    if (dt_i < skin_dt) {
-      skin_dt = dt_i;
-      imax = i;
-    }
-  }
+  const double skin_dt = skin_room(vel, lim.skin_fraction, imax);
   if (imax >= 0) {
     const double dt = skin_dt;
     if (dt < best) {
@@ -153,6 +136,42 @@ double StepControl::critical(const ViscousOperator &op, double *const *vel, cons
   return winner.value;
 }
 
+/* the largest step by the skin rule alone on this rank (imax: its atom, -1: none), and over
+   all ranks (the adaptive step's fraction of the skin without the build's positions) */
+
+double StepControl::skin_room(double *const *vel, double fraction, int &imax) const
+{
+  double **xhold = neighbor->dist_check ? neighbor->get_xhold() : nullptr;
+  double **x = atom->x;
+  double skin_dt = INF;
+  imax = -1;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const double v2 = vel[i][0] * vel[i][0] + vel[i][1] * vel[i][1] + vel[i][2] * vel[i][2];
+    if (!(v2 > 0.0)) continue;
+    double room = fraction * neighbor->skin;
+    if (xhold) {
+      const double d[3] = {x[i][0] - xhold[i][0], x[i][1] - xhold[i][1], x[i][2] - xhold[i][2]};
+      room =
+          std::max(0.5 * neighbor->skin - std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]), 0.0);
+    }
+    const double dt_i = room / std::sqrt(v2);
+    if (dt_i < skin_dt) {
+      skin_dt = dt_i;
+      imax = i;
+    }
+  }
+  return skin_dt;
+}
+
+double StepControl::skin_step(double *const *vel) const
+{
+  int imax;
+  const double mine = skin_room(vel, ADAPTIVE_SKIN_FRACTION, imax);
+  double all;
+  MPI_Allreduce(&mine, &all, 1, MPI_DOUBLE, MPI_MIN, world);
+  return all;
+}
+
 /* ----------------------------------------------------------------------
    the step that would pass target ends on it (a few ulp past it, so that
    'time >= T' holds there and dumps by time fire), and one that would stop
@@ -174,8 +193,10 @@ void StepControl::land(double &dt, double now, double target) const
 double StepControl::choose(const ViscousOperator &op, double *const *vel, double old,
                            bool limit_growth)
 {
-  return limit(critical(op, vel, Limits{set.max_change, landing_overlap(), 0.25, set.gaps_land()}),
-               &op, vel, old, limit_growth);
+  return limit(
+      critical(op, vel,
+               Limits{set.max_change, landing_overlap(), ADAPTIVE_SKIN_FRACTION, set.gaps_land()}),
+      &op, vel, old, limit_growth);
 }
 
 double StepControl::bound(double old, bool limit_growth)

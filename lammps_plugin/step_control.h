@@ -65,6 +65,8 @@ class StepControl : protected Pointers {
   double choose(const ViscousOperator &op, double *const *vel, double old, bool limit_growth);
   // the largest step the bounds allow (growth, dtmin, dtmax, landing), no contact rule
   double bound(double old, bool limit_growth);
+  // the largest step by the skin rule alone (the adaptive step's), over all ranks
+  double skin_step(double *const *vel) const;
 
   // change the time step as fix dt/reset does (the elapsed time so far is banked in
   // update->atime first) and tell the pair, the fixes but self, and the output
@@ -106,6 +108,8 @@ class StepControl : protected Pointers {
     bool gaps_land;
   };
   double critical(const ViscousOperator &op, double *const *vel, const Limits &lim);
+  double skin_room(double *const *vel, double fraction, int &imax) const;
+  static constexpr double ADAPTIVE_SKIN_FRACTION = 0.25;
   // the growth, dtmin/dtmax and landing bounds on a step dt (op, vel: for the hard limits of a
   // step that dtmin forces up; null: none)
   double limit(double dt, const ViscousOperator *op, double *const *vel, double old,

@@ -21,14 +21,17 @@ struct YoungContact {
   double h0, c0, cmin, hm, kap, fs, clin, cj;
   // the mean rate over the step, the correction (cbar - clin) hdot applied in f
   double hdot, applied;
-  // a closing gap: its closing time within the step (-1: none) and the share of its
-  // sintering force over the step, fs (1 - tc / dt) (0: inert, it does not close)
-  double tc, pull;
+  // a closing gap: its closing time within the step (-1: none), the share of its sintering
+  // force over the step, fs (1 - tc / dt) (0: inert, it does not close), and the overlap that
+  // pull alone gives a free pair by the end of the step (Phi(hfree) = pull dt)
+  double tc, pull, hfree;
   // the mean c_n over the step's overlap [h0, h1], and the slope d(cbar hdot)/d(hdot) / dt of
-  // the Newton passes: a closing gap resists only from contact on (Phi = 0 before it), at least
-  // c_min in the passes' operator, and not at all while inert
+  // the Newton passes: a closing gap resists only from contact on (Phi = 0 before it), and not
+  // at all while inert; while it is open at the passes' velocities, their operator has the
+  // secant to hfree (young_contacts.cpp)
   double mean(double h1) const;
   double slope(double h1) const;
+  void set_free_overlap(double dt);
 };
 
 }    // namespace LAMMPS_NS

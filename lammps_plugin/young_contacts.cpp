@@ -65,6 +65,9 @@ struct YoungLaw {
 };
 // the rounds of gap activation and passes per step (a gap that closes moves its neighbours)
 constexpr int MAX_GAP_ROUNDS = 8;
+// the least slope of an open closing gap in the passes' operator, as a share of c_min (a
+// disc it is the only link of must stay an unknown; c_min itself slowed the passes' end)
+constexpr double OPEN_SLOPE_SHARE = 1.0e-3;
 }    // namespace
 
 /* a young contact: the law's mean and slope; a closing gap (g >= 0) resists only from
@@ -83,7 +86,16 @@ double YoungContact::slope(double h1) const
 {
   if (g < 0) return YoungLaw::cn(cmin, hm, kap, h1);
   if (!(pull > 0.0)) return 0.0;
-  return std::max(YoungLaw::cn(cmin, hm, kap, h1), cmin);
+  if (h1 > 0.0) return YoungLaw::cn(cmin, hm, kap, h1);
+  // open at these velocities: the secant to the free pair's end, (Phi(hfree) - 0) / (hfree -
+  // h1), with which a pass lands a free pair on it (its true slope, 0, would send a disc that
+  // only the gap stops far past it), never below a small share of c_min
+  return std::max(YoungLaw::phi(cmin, hm, kap, hfree) / (hfree - h1), OPEN_SLOPE_SHARE * cmin);
+}
+
+void YoungContact::set_free_overlap(double dt)
+{
+  hfree = YoungLaw::phi_inv(cmin, hm, kap, pull * dt);
 }
 
 /* the young contact of link k as the pair has it (a closing gap's link: inert, no force) */
@@ -101,7 +113,7 @@ FixSinterOverdamped::Young FixSinterOverdamped::young_entry(int k) const
   y.hm = 0.5 * amin * amin * l.c.Rp;
   y.cmin = y.kap * y.hm * y.hm;
   y.fs = l.c.Fs;
-  y.clin = y.cj = y.hdot = y.applied = y.pull = 0.0;
+  y.clin = y.cj = y.hdot = y.applied = y.pull = y.hfree = 0.0;
   y.tc = -1.0;
   return y;
 }
@@ -212,8 +224,14 @@ void FixSinterOverdamped::implicit_young(double dt, bool again)
   }
   newton_passes(dt);
   // (a closing gap moves its neighbours: others may close then too)
+  // (a round stops when a disc would leave the skin within dt: the gaps of the neighbor list
+  // no longer hold all it may close, and the step control takes a shorter step)
   if (steps.set.gaps_implicit())
-    for (int round = 0; round < MAX_GAP_ROUNDS && activate_gaps(dt); round++) newton_passes(dt);
+    for (int round = 0; round < MAX_GAP_ROUNDS; round++) {
+      if (adaptive && steps.skin_step(vsolved) < dt) break;
+      if (!activate_gaps(dt)) break;
+      newton_passes(dt);
+    }
 }
 
 void FixSinterOverdamped::young_add_normal(const Young &y, double amount)
