@@ -21,9 +21,9 @@
 using namespace LAMMPS_NS;
 
 namespace {
-// the passes go on from rest when its residual is this many times below the one at the solved
-// velocities (start_passes)
-constexpr double REST_RESIDUAL_RATIO = 100.0;
+// the passes go on from the step's start when its residual is this many times below the one at
+// the solved velocities (start_passes)
+constexpr double START_RESIDUAL_RATIO = 100.0;
 }    // namespace
 
 /* ----------------------------------------------------------------------
@@ -129,18 +129,33 @@ void FixSinterOverdamped::link_closing_gaps(double dt)
 
 /* ----------------------------------------------------------------------
    after a round of activations: where the passes go on from, the solved
-   velocities V or rest (V' = V off the group, 0 on it), whichever has the
-   far smaller residual.  A gap that a fast disc closes (a near-mechanism at
-   the rim, resolved by precond factor) gets at V the mean c_n of the overlap
-   its unresisted approach would reach, which grows as its square: at 32 000
-   discs the passes then started from 1e9 of the sintering forces and stalled
-   on the rounding of those forces.  The balance is convex, so the passes
-   converge from any start.  The new gaps' corrections at V (pending) are
-   measured on a copy of f and enter f only if the passes go on from V, so
-   that their rounding never stays in f.  At rest
-     r(V') = r(V) + C_lin (V - V') - sum_k X_k(V) G_k + sum_k X_k(V') G_k
+   velocities V or the step's start V0 (the velocities its first solve
+   started from), whichever has the far smaller residual.  A gap that a fast
+   disc closes (a near-mechanism at the rim, resolved by precond factor) gets
+   at V the mean c_n of the overlap its unresisted approach would reach,
+   which grows as its square: at 32 000 discs the passes then started from
+   1e9 of the sintering forces and stalled on the rounding of those forces.
+   The balance is convex, so the passes converge from any start; from V0
+   (not from rest) the parts of V along mechanisms, which no force sets, are
+   those of the first solve, as the m -> 0 limit has them (from rest: 5 %
+   RMS off at 8 000 discs, tol 1e-5).  The new gaps' corrections at V
+   (pending) are measured on a copy of f and enter f only if the passes go
+   on from V, so that their rounding never stays in it.
+     r(V0) = r(V) + C_lin (V - V0) - sum_k X_k(V) G_k + sum_k X_k(V0) G_k
    (the linear model with clin on the young contacts, X_k their corrections).
 ------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::keep_step_start()
+{
+  const int nlocal = atom->nlocal;
+  double **v = atom->v, **omega = atom->omega;
+  step_start.resize((size_t) 6 * nlocal);
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) {
+      step_start[(size_t) 6 * i + d] = v[i][d];
+      step_start[(size_t) 6 * i + 3 + d] = omega[i][d];
+    }
+}
 
 void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pending)
 {
@@ -162,17 +177,28 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
       }
     }
   };
+  auto from_v = [&]() {
+    for (size_t q : pending) {
+      Young &y = youngs[q];
+      y.applied = young_correction(y, dt, y.hdot);
+      young_add_normal(y, y.applied);
+    }
+  };
   for (size_t q : pending)
     young_add_normal(youngs[q], young_correction(youngs[q], dt, youngs[q].hdot));
   const double now = young_residual_norm();
   restore(false);
+  if (step_start.size() != (size_t) 6 * nlocal) return from_v();
   std::vector<double> kept;
   kept.reserve(2 * youngs.size());
   for (const Young &y : youngs) kept.insert(kept.end(), {y.hdot, y.applied});
   std::vector<double> in((size_t) ndof * nall, 0.0), out((size_t) ndof * (nall + 1), 0.0);
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    for (int k = 0; k < ndof; k++) in[(size_t) ndof * i + k] = vsolved[i][unknowns.dofs[k]];
+    for (int k = 0; k < ndof; k++) {
+      const int d = unknowns.dofs[k];
+      in[(size_t) ndof * i + k] = vsolved[i][d] - step_start[(size_t) 6 * i + d];
+    }
   }
   for (const Young &y : youngs) op.set_normal_viscosity(y.k, y.clin);
   apply(in.data(), out.data());
@@ -182,7 +208,10 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
       const int d = unknowns.dofs[k];
       (d < 3 ? f[i][d] : torque[i][d - 3]) += out[(size_t) ndof * i + k];
     }
-    for (int d = 0; d < 3; d++) v[i][d] = omega[i][d] = 0.0;
+    for (int d = 0; d < 3; d++) {
+      v[i][d] = step_start[(size_t) 6 * i + d];
+      omega[i][d] = step_start[(size_t) 6 * i + 3 + d];
+    }
   }
   share_velocities();
   for (Young &y : youngs) {
@@ -191,8 +220,8 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
     young_add_normal(y, corr - y.applied);
     y.applied = corr;
   }
-  if (young_residual_norm() * REST_RESIDUAL_RATIO < now) {
-    rest_starts++;
+  if (young_residual_norm() * START_RESIDUAL_RATIO < now) {
+    v0_starts++;
     return;
   }
   // (from V: its residual, as it was, with the new gaps' corrections)
@@ -202,9 +231,5 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
     youngs[q].hdot = kept[2 * q];
     youngs[q].applied = kept[2 * q + 1];
   }
-  for (size_t q : pending) {
-    Young &y = youngs[q];
-    y.applied = young_correction(y, dt, y.hdot);
-    young_add_normal(y, y.applied);
-  }
+  from_v();
 }

@@ -349,6 +349,7 @@ void FixSinterOverdamped::solve()
   checks.consistent(unknowns, dinv, groupbit, clusters, tol * rms_force, rms_force, inertia,
                     factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
   unknowns.load(dinv);
+  if (!newton_pass) keep_step_start();
   run_cg(bnorm);
   // V = V0 + dV; the force arrays become the true residual (what the pair gives with V)
   unknowns.store(dinv, groupbit);
@@ -522,7 +523,7 @@ double FixSinterOverdamped::compute_vector(int n)
     case 12:
       return checks.rounding_removed;
     case 13:
-      return (double) rest_starts;
+      return (double) v0_starts;
     default:
       return 0.0;
   }

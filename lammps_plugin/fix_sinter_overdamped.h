@@ -104,10 +104,10 @@ class FixSinterOverdamped : public Fix {
   std::vector<Young> youngs;
   double young_dt = 0.0;       // the step the young contacts are solved for
   bool newton_pass = false;    // solve() on the contacts as they are (no rebuild)
-  int last_young = 0, last_newton = 0;
+  int last_young = 0, last_newton = 0, closing_gaps = 0;    // (closing within the step)
   std::vector<double> pass_start;    // v, omega, f, torque of the owned atoms before a pass
-  int closing_gaps = 0;              // gaps implicit: the gaps that close within the step (global)
-  bigint total_newton = 0, rest_starts = 0;    // rest_starts: closing_gaps.cpp (f_ID[14])
+  std::vector<double> step_start;    // v, omega of the owned atoms before the step's first solve
+  bigint total_newton = 0, v0_starts = 0;    // v0_starts: closing_gaps.cpp (f_ID[14])
 
   // diagnostics
   int last_iter = 0;
@@ -135,6 +135,7 @@ class FixSinterOverdamped : public Fix {
   void deactivate_gaps();
   void relabel_now();
   void start_passes(double dt, const std::vector<size_t> &pending);
+  void keep_step_start();
   void prepare_young(double dt);
   void step_and_young(double guess);
   void implicit_young(double dt, bool again);
