@@ -132,3 +132,43 @@ def test_factor_solve_below_the_rounding_floor_names_tol(tmp_path):
     )
     assert "stalled" in text and "raise tol above" in text, text
     assert "maxiter" not in text.split("ERROR:")[-1]
+
+
+def _layer_run(fix: str, x, radii, tend: float):
+    """A layer run to ``tend`` (the pair's amin 0.01); the final positions and f_od[14] (the
+    rounds of closing gaps whose passes went on from the step's start)."""
+    lmp = new_lammps(["-screen", "none", "-log", "none", "-nocite"])
+    lmp.commands_string(
+        setup_script(x, radii, f"{fix} stoptime {tend!r}", newton="off")
+        + "timestep 1\nvariable t equal time\n"
+        f"fix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} error continue\n"
+    )
+    lmp.command("run 100000000")
+    out = (state(lmp)["x"], int(lmp.numpy.extract_fix("od", 0, 1, 13)))
+    lmp.close()
+    return out
+
+
+def test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate():
+    """A 50-disc layer (seed 11) on which a round of closing gaps (gaps implicit) has a far
+    larger residual at the solved velocities than at the step's start, so that its passes go on
+    from there (f_od[14]): the factor run ends where a fine-step run without young contacts or
+    implicit gaps does (adaptive 0.01, tol 1e-10), within the error of the implicit step at
+    such an event (measured 4.1 % RMS of the RMS displacement, 3.6e-3 R; the same without the
+    restart, and 0.5 % on seed 10, which has none), and where the default preconditioner
+    does."""
+    x, radii = packing50(seed=11)
+    keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
+    tend = 3000.0
+    ref, _ = _layer_run(
+        "fix od all sinter/overdamped tol 1e-10 adaptive 0.01 hfloor 1e-5", x, radii, tend
+    )
+    ours, starts = _layer_run(
+        f"fix od all sinter/overdamped tol 1e-9 precond factor {keys}", x, radii, tend
+    )
+    other, _ = _layer_run(f"fix od all sinter/overdamped tol 1e-10 {keys}", x, radii, tend)
+    assert starts >= 1
+    disp = np.sqrt(np.mean(np.sum((ref - x) ** 2, axis=1)))
+    err = np.hypot(*(ours - ref).T)
+    assert np.sqrt(np.mean(err**2)) <= 0.05 * disp and err.max() <= 5e-3 * R50
+    assert np.hypot(*(ours - other).T).max() <= 1e-5 * R50

@@ -353,4 +353,13 @@ DEFECTS = [
         "void new_positions() {}",
         [T_FACTOR],
     ),
+    Defect(
+        "v0_start_residual_sign",
+        "gaps implicit: the passes' start at the step's start V0 takes C_lin (V0 - V) for the"
+        " change of the residual (the wrong sign)",
+        GAPS,
+        "in[(size_t) ndof * i + k] = vsolved[i][d] - step_start[(size_t) 6 * i + d];",
+        "in[(size_t) ndof * i + k] = step_start[(size_t) 6 * i + d] - vsolved[i][d];",
+        [f"{T_FACTOR}::test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate"],
+    ),
 ]

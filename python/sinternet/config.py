@@ -162,8 +162,8 @@ class RunConfig:
         one MPI rank (2d), whose solves need a few CG iterations each, so that
         ``od_tol = 1e-8`` (which resolves the rim's near-mechanisms) costs less than 1e-5
         with "globalmass" (8 000 discs to 1e4 s: 0.04 % RMS off a converged run in
-        5.5 s, against 5.8 % in 8.1 s); measured up to 8 000 discs (at 32 000 its runs stop
-        at step 3, on a cascade of gaps closing within the step).
+        5.5 s, against 5.8 % in 8.1 s); measured to 8 000 discs; at 32 000 it runs at tol 1e-5
+        for 3x the default's time and stops at step 3 at tol 1e-8.
     od_check : {"warn", "off"}
         Overdamped integrator: at the end of a complete run, check the final state's solve as
         ``sinternet check-solve`` does (a direct solve in Python, 2 s at 8 000 discs) and warn
