@@ -8,6 +8,7 @@ import math
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +26,7 @@ from runtools import (
 
 from sinternet import driver, physics
 from sinternet.lammps_env import subprocess_env
+from sinternet.rundir import restart_files
 
 MASS = 6e7  # kg: stable for the 50-disc benchmark at dt = 1 s up to t ~ 1e4 s
 
@@ -94,6 +96,18 @@ def test_two_ranks_equal_one_rank(bench):
     )
 
 
+def _past_first_restart(run_dir: Path) -> bool:
+    """Whether a restart file is there and thermo.dat has a row after its step."""
+    if not run_dir.is_dir() or not (restarts := restart_files(run_dir)):
+        return False
+    try:
+        rows = (run_dir / "thermo.dat").read_text().splitlines()
+    except FileNotFoundError:
+        return False
+    steps = [float(r.split()[0]) for r in rows[:-1] if r.strip() and not r.startswith("#")]
+    return bool(steps) and steps[-1] > restarts[0][0]
+
+
 def test_resume_equals_unbroken(bench):
     data, d = bench
     cfg = write_config(
@@ -106,8 +120,10 @@ def test_resume_equals_unbroken(bench):
         progress_every=2000,
     )
     sinternet("run", cfg, "--output", d / "full", "--quiet")
-    # a real run, killed (SIGKILL) once its first restart file is there (on a loaded machine
-    # the poll may not run before the run ends: then again, in a fresh folder)
+    # a real run, killed (SIGKILL) once its first restart file is complete: the run has gone
+    # on past it (a thermo row after its step; killed while LAMMPS writes it, the file is
+    # empty and the run cannot resume, as the driver says).  On a loaded machine the poll may
+    # not run before the run ends: then again, in a fresh folder
     for attempt in range(3):
         kill = d / f"kill{attempt}"
         proc = subprocess.Popen(
@@ -115,7 +131,7 @@ def test_resume_equals_unbroken(bench):
             env=subprocess_env(),
         )
         deadline = time.time() + 120
-        while not glob.glob(str(kill / "restart.*")) and proc.poll() is None:
+        while not _past_first_restart(kill) and proc.poll() is None:
             assert time.time() < deadline
             time.sleep(0.005)
         proc.send_signal(signal.SIGKILL)

@@ -303,6 +303,7 @@ DEFECTS = [
             "tests/test_overdamped_young.py::test_young_contact_in_a_hinge",
             "tests/test_overdamped_young.py::test_gap_closing_inside_a_step_is_exact",
             f"{EV}::test_fast_closing_gap_forms_its_contact",
+            f"{T_FACTOR}::test_factor_run_with_young_contacts_and_closing_gaps_matches_globalmass",
         ],
     ),
     Defect(
