@@ -58,6 +58,7 @@ add_library(sinternetplugin MODULE
   lammps_plugin/pair_sinter_coble.cpp
   lammps_plugin/fix_sinter_overdamped.cpp
   lammps_plugin/fix_sinter_overdamped_keywords.cpp
+  lammps_plugin/fix_sinter_overdamped_solve.cpp
   lammps_plugin/viscous_operator.cpp
   lammps_plugin/cg_solver.cpp
   lammps_plugin/sparse_ldl.cpp
