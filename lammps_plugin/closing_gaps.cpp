@@ -13,7 +13,6 @@
 #include "fix_sinter_overdamped.h"
 
 #include "atom.h"
-#include "update.h"
 #include "pair_sinter_coble.h"
 
 #include <cmath>
@@ -137,7 +136,7 @@ void FixSinterOverdamped::link_closing_gaps(double dt)
    1e9 of the sintering forces and stalled on the rounding of those forces.
    The balance is convex, so the passes converge from any start; from V0
    (not from rest) the parts of V along mechanisms, which no force sets, are
-   those of the first solve, as the m -> 0 limit has them (from rest: 5 %
+   those of the first solve, as the m -> 0 limit has them (from rest: 5.7 %
    RMS off at 8 000 discs, tol 1e-5).  The new gaps' corrections at V
    (pending) are measured on a copy of f and enter f only if the passes go
    on from V, so that their rounding never stays in it.
