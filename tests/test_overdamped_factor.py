@@ -172,3 +172,21 @@ def test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate():
     err = np.hypot(*(ours - ref).T)
     assert np.sqrt(np.mean(err**2)) <= 0.05 * disp and err.max() <= 5e-3 * R50
     assert np.hypot(*(ours - other).T).max() <= 1e-5 * R50
+
+
+def test_closing_gaps_restart_runs_where_the_factor_stalled():
+    """A 50-disc layer (seed 47) whose closing gaps at the solved velocities came with a
+    residual the factor's CG could not reduce: the build before stopped at step 0 (a CG stall
+    at 1e6 of the sintering forces).  The passes now go on from the step's start there
+    (f_od[14]), and the factor at tol 1e-9 ends where the default preconditioner at tol 1e-10
+    does (measured 3.2e-7 R; the layer moves 0.08 R RMS).  Not an accuracy check: both end
+    0.5 R from a fine-step run without implicit gaps on this layer (doc/findings.md)."""
+    x, radii = packing50(seed=47)
+    keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
+    ours, starts = _layer_run(
+        f"fix od all sinter/overdamped tol 1e-9 precond factor {keys}", x, radii, 3000.0
+    )
+    other, _ = _layer_run(f"fix od all sinter/overdamped tol 1e-10 {keys}", x, radii, 3000.0)
+    assert starts >= 1
+    assert np.sqrt(np.mean(np.sum((other - x) ** 2, axis=1))) > 0.01 * R50
+    assert np.hypot(*(ours - other).T).max() <= 1e-5 * R50

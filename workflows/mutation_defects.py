@@ -361,6 +361,9 @@ DEFECTS = [
         GAPS,
         "in[(size_t) ndof * i + k] = vsolved[i][d] - step_start[(size_t) 6 * i + d];",
         "in[(size_t) ndof * i + k] = step_start[(size_t) 6 * i + d] - vsolved[i][d];",
-        [f"{T_FACTOR}::test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate"],
+        [
+            f"{T_FACTOR}::test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate",
+            f"{T_FACTOR}::test_closing_gaps_restart_runs_where_the_factor_stalled",
+        ],
     ),
 ]
