@@ -45,7 +45,7 @@ using namespace FixConst;
 
 namespace {
 constexpr double INF = std::numeric_limits<double>::infinity();
-constexpr int NVEC = 6;
+constexpr int NVEC = SINTER_NVEC;
 }    // namespace
 
 /* ---------------------------------------------------------------------- */

@@ -29,6 +29,9 @@
 
 namespace LAMMPS_NS {
 
+// entries per atom of the fix's per-atom arrays vsolved and dinv (v, omega)
+constexpr int SINTER_NVEC = 6;
+
 class FixSinterOverdamped : public Fix {
  public:
   FixSinterOverdamped(class LAMMPS *, int, char **);

@@ -23,7 +23,7 @@
 using namespace LAMMPS_NS;
 
 namespace {
-constexpr int NVEC = 6;    // (v, omega per atom: the preconditioner's columns)
+constexpr int NVEC = SINTER_NVEC;
 // the reduction of the residual that a Newton pass's linear solve aims at (inexact Newton;
 // the step's first solve goes to tol: measured, an inexact first solve is less accurate)
 constexpr double NEWTON_FORCING = 0.1;
@@ -49,7 +49,7 @@ void FixSinterOverdamped::solve()
   checks.consistent(unknowns, dinv, groupbit, clusters, tol * rms_force, rms_force, inertia,
                     factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
   unknowns.load(dinv);
-  if (!newton_pass) keep_step_start();
+  if (!newton_pass && steps.set.gaps_implicit()) keep_step_start();    // (start_passes)
   run_cg(bnorm);
   // V = V0 + dV; the force arrays become the true residual (what the pair gives with V)
   unknowns.store(dinv, groupbit);
