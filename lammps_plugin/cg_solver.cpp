@@ -122,7 +122,7 @@ Result SinterCG::chronopoulos_gear(const Operator &op, const Reduce &sum, Vector
 /* ---------------------------------------------------------------------- */
 
 Result SinterCG::classic(const Operator &op, const Reduce &sum, Vectors &v, double target,
-                         int maxiter, int iter)
+                         int maxiter, int iter, double rn2_start)
 {
   const int n = v.n;
   double *__restrict const X = v.x;
@@ -148,6 +148,7 @@ Result SinterCG::classic(const Operator &op, const Reduce &sum, Vectors &v, doub
     }
     sum(&local, &rz, 1);
   }
+  double least = rn2_start;    // the least squared residual norm of the solve
   while (iter < maxiter) {
     iter++;
     const double local = op(U, W);    // w = C p, and p.C p
@@ -176,6 +177,9 @@ Result SinterCG::classic(const Operator &op, const Reduce &sum, Vectors &v, doub
     rn2 = global[0];
     if (!is_finite(rn2)) return failure(Status::NOT_FINITE, iter, rn2, rn2);
     if (std::sqrt(rn2) <= target) return failure(Status::CONVERGED, iter, rn2, 0.0);
+    least = std::fmin(least, rn2);
+    if (general && rn2 > DIVERGENCE * DIVERGENCE * least)
+      return failure(Status::DIVERGED, iter, rn2, std::sqrt(least));
     minima.add(iter, rn2);
     const double beta = global[1] / rz;
     rz = global[1];
@@ -209,9 +213,9 @@ Result SinterCG::solve(const Operator &op, const Reduce &sum, Vectors &v, double
     // (re)start from the current residual
     const bool cg_form = use_cg_form;
     res = cg_form ? chronopoulos_gear(op, sum, v, target, maxiter, res.iter)
-                  : classic(op, sum, v, target, maxiter, res.iter);
+                  : classic(op, sum, v, target, maxiter, res.iter, res.rn2);
     use_cg_form = false;
-    if (res.status == Status::NOT_FINITE) return res;
+    if (res.status == Status::NOT_FINITE || res.status == Status::DIVERGED) return res;
     if (res.status == Status::BREAKDOWN && !cg_form) return res;
     // a restart may follow a converged pass or a Chronopoulos-Gear breakdown (round-off)
     const bool restartable = res.status != Status::MAXITER;

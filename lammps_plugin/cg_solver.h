@@ -45,11 +45,12 @@ struct Vectors {
 };
 
 enum class Status {
-  CONVERGED,    // the true residual meets the target
-  MAXITER,      // iteration limit reached without meeting it
-  STALLED,      // restarts from the true residual no longer reduce it (a floor above target)
-  BREAKDOWN,    // zero curvature p.Cp along a direction the residual has a part of
-  NOT_FINITE    // NaN or infinity in the iteration
+  CONVERGED,     // the true residual meets the target
+  MAXITER,       // iteration limit reached without meeting it
+  STALLED,       // restarts from the true residual no longer reduce it (a floor above target)
+  BREAKDOWN,     // zero curvature p.Cp along a direction the residual has a part of
+  NOT_FINITE,    // NaN or infinity in the iteration
+  DIVERGED       // a general preconditioner: the residual grew DIVERGENCE times its least
 };
 
 struct Result {
@@ -72,8 +73,16 @@ Result chronopoulos_gear(const Operator &op, const Reduce &sum, Vectors &v, doub
 
 // One pass of classic preconditioned CG from the current residual (two reductions per
 // iteration, better attainable accuracy).
+// (rn2_start: the squared residual norm it starts from, for the divergence test)
 Result classic(const Operator &op, const Reduce &sum, Vectors &v, double target, int maxiter,
-               int iter);
+               int iter, double rn2_start = INFINITY);
+
+// the residual norm a failed solve is judged by: the least it reached if it diverged, else
+// its last
+inline double failed_norm(const Result &res)
+{
+  return res.status == Status::DIVERGED ? res.value : std::sqrt(res.rn2);
+}
 
 // C x = b from x = 0 (r = b on entry, rn2 its squared weighted norm): a first pass in the
 // Chronopoulos-Gear form (if chronopoulos_gear_first), then classic restarts, each checked on
@@ -87,6 +96,10 @@ Result classic(const Operator &op, const Reduce &sum, Vectors &v, double target,
 Result solve(const Operator &op, const Reduce &sum, Vectors &v, double target, int maxiter,
              bool chronopoulos_gear_first, double rn2);
 constexpr int STALL_RESTARTS = 3;
+// (a general preconditioner, precond factor: a residual norm this many times the least of the
+// solve is rounding amplified by the preconditioner, no longer a CG iteration; the caller
+// starts the solve again with a better conditioned preconditioner)
+constexpr double DIVERGENCE = 1.0e4;
 constexpr int STALL_MIN_ITER = 200;    // (the half-budget test: at least this many iterations)
 
 }    // namespace SinterCG

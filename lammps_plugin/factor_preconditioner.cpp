@@ -76,6 +76,14 @@ void FactorPreconditioner::solved(int iter)
   if (fresh_iter < 0) fresh_iter = iter;
 }
 
+bool FactorPreconditioner::raise_shift()
+{
+  if (shift_in_use() * SHIFT_RAISE > MAX_SHIFT * (1.0 + 1.0e-12)) return false;
+  raised *= SHIFT_RAISE;
+  stale = true;
+  return true;
+}
+
 /* ----------------------------------------------------------------------
    assemble C + beta M over every entry of the group's atoms (the entries
    that are not unknowns, a disc without a contact, decoupled: beta M
@@ -149,7 +157,7 @@ void FactorPreconditioner::factorize(const SinterCG::Vectors &vec, const Viscous
   for (int b = 0; b < nb; b++)
     for (int k = 0; k < nd; k++)
       ratio = std::max(ratio, diag[(size_t) b * BB + k * 4] / mass[(size_t) b * nd + k]);
-  const double beta = shift * (ratio > 0.0 ? ratio : 1.0);
+  const double beta = shift_in_use() * (ratio > 0.0 ? ratio : 1.0);
   std::vector<int> col_ptr(nb + 1, 0), row;
   std::vector<double> value;
   for (int b = 0; b < nb; b++) {
@@ -168,7 +176,8 @@ void FactorPreconditioner::factorize(const SinterCG::Vectors &vec, const Viscous
                "Fix sinter/overdamped: precond factor: the block of atom {} in the factor of C + "
                "beta M is not positive definite at step {} (shift {:g}); raise shift, or use "
                "precond globalmass",
-               atom->tag[entries[(size_t) ldl.failed_block() * nd] / nd], update->ntimestep, shift);
+               atom->tag[entries[(size_t) ldl.failed_block() * nd] / nd], update->ntimestep,
+               shift_in_use());
 }
 
 /* ----------------------------------------------------------------------

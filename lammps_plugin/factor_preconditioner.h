@@ -54,6 +54,12 @@ class FactorPreconditioner : protected Pointers {
   // the iterations the solve took
   void solved(int iter);
   bigint count() const { return factorisations; }
+  // a solve with the factor failed (the rounding of velocities along near-mechanisms, which
+  // the factor amplifies by 1 / beta): the shift in use SHIFT_RAISE times larger for the rest
+  // of the run, and a new factor; false if that would pass MAX_SHIFT
+  bool raise_shift();
+  double shift_in_use() const { return shift * raised; }
+  static constexpr double SHIFT_RAISE = 100.0, MAX_SHIFT = 1.0e-4;
 
  private:
   // a factor whose solve took more than REFRESH_RATIO times the iterations of its first solve
@@ -69,6 +75,7 @@ class FactorPreconditioner : protected Pointers {
   int fresh_iter = -1;            // the iterations of its first solve (-1: none yet)
   int last_iter = 0;              // ... and of the last
   bigint factorisations = 0;
+  double raised = 1.0;    // the shift in use over the keyword's
 
   std::vector<long long> link_keys(const ViscousOperator &op) const;
   bool still_valid(const SinterCG::Vectors &vec, const ViscousOperator &op) const;

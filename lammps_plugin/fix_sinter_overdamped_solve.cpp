@@ -18,6 +18,7 @@
 #include "pair_sinter_coble.h"
 #include "update.h"
 
+#include <algorithm>
 #include <cmath>
 
 using namespace LAMMPS_NS;
@@ -115,10 +116,32 @@ void FixSinterOverdamped::run_cg(double bnorm)
   const double target = newton_pass ? std::max(tol * bnorm, NEWTON_FORCING * std::sqrt(rn2))
                                     : tol * bnorm;
   const bool chronopoulos_gear = tol >= 1.0e-9;
-  const int limit = factor.on ? factor.prepare(vec, op, unknowns, groupbit, inertia, maxiter)
-                              : maxiter;
-  const SinterCG::Result res =
-      SinterCG::solve(product, allsum, vec, target, limit, chronopoulos_gear, rn2);
+  int limit = maxiter;
+  SinterCG::Result res;
+  double best = INFINITY;    // the least residual norm of the failed attempts
+  while (true) {
+    if (factor.on) limit = factor.prepare(vec, op, unknowns, groupbit, inertia, maxiter);
+    res = SinterCG::solve(product, allsum, vec, target, limit, chronopoulos_gear, rn2);
+    if (res.status == SinterCG::Status::CONVERGED || !factor.on) break;
+    // (the keyword maxiter below the factor's own cap: that is the cause)
+    if (res.status == SinterCG::Status::MAXITER && limit < FactorPreconditioner::MAXITER) break;
+    // precond factor failed: the same solve again from V0 with a larger shift (the m -> 0
+    // limit holds for any shift; a larger one amplifies rounding less, costs more iterations)
+    const double failed = factor.shift_in_use();
+    best = std::min(best, SinterCG::failed_norm(res));
+    if (!factor.raise_shift()) checks.factor_failure(res, bnorm, tol, failed, best);
+    if (comm->me == 0)
+      error->warning(FLERR,
+                     "Fix sinter/overdamped: precond factor: the solve at step {} failed at shift "
+                     "{:g} (relative residual {:.3g} at best after {} iterations: rounding along "
+                     "near-mechanisms); shift {:g} from now on",
+                     update->ntimestep, failed,
+                     bnorm > 0.0 ? SinterCG::failed_norm(res) / bnorm : 0.0, res.iter,
+                     factor.shift_in_use());
+    total_iter += res.iter;
+    unknowns.load(dinv);
+    vec = unknowns.vectors();
+  }
   if (res.status != SinterCG::Status::CONVERGED)
     checks.failure(res, bnorm, tol, limit, op, pair->neck_min(), limit < maxiter);
   last_iter = res.iter;

@@ -161,5 +161,29 @@ void SolveChecks::failure(const SinterCG::Result &res, double bnorm, double tol,
                "Fix sinter/overdamped: CG did not converge at step {}: relative residual {:.3g} "
                "> tol {:.3g} after {} iterations; cause: {}",
                step, rel, tol, res.iter, cause);
+  } else if (res.status == SinterCG::Status::DIVERGED) {
+    error->all(FLERR,
+               "Fix sinter/overdamped: CG diverged at step {}: its residual grew {:g}-fold over "
+               "the least it reached ({:.3g} of the sintering forces), the rounding of its "
+               "preconditioner; use precond globalmass",
+               step, SinterCG::DIVERGENCE, bnorm > 0.0 ? res.value / bnorm : res.value);
   }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void SolveChecks::factor_failure(const SinterCG::Result &res, double bnorm, double tol,
+                                 double shift, double best)
+{
+  const double rel = bnorm > 0.0 ? best / bnorm : best;
+  const char *what = res.status == SinterCG::Status::DIVERGED ? "diverged"
+      : res.status == SinterCG::Status::BREAKDOWN             ? "broke down"
+      : res.status == SinterCG::Status::NOT_FINITE            ? "met a NaN"
+                                                              : "did not converge";
+  error->all(FLERR,
+             "Fix sinter/overdamped: CG with precond factor {} at step {} at every shift up to "
+             "{:g} (the least relative residual of the attempts {:.3g} > tol {:g}): the rounding "
+             "of velocities along the layer's near-mechanisms, which the factor amplifies by 1 "
+             "/ shift, is above tol; use precond globalmass, or raise tol above {:.2g}",
+             what, update->ntimestep, shift, rel, tol, 2.0 * rel);
 }

@@ -42,6 +42,11 @@ class SolveChecks : protected Pointers {
   // factor_limit: maxiter is precond factor's own cap, not the keyword's
   void failure(const SinterCG::Result &res, double bnorm, double tol, int maxiter,
                const ViscousOperator &op, double neck, bool factor_limit = false);
+  // the error of a solve that precond factor failed at every shift up to shift (its rounding
+  // along near-mechanisms; the shift was raised after each failure); best: the least residual
+  // norm of the attempts
+  void factor_failure(const SinterCG::Result &res, double bnorm, double tol, double shift,
+                      double best);
 
  private:
   // a sentence on the conditioning of C when it explains a failure ("" otherwise)

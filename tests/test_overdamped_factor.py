@@ -123,20 +123,23 @@ def test_factor_settings_it_cannot_run_with_stop_with_a_message(
 
 def test_factor_solve_below_the_rounding_floor_names_tol(tmp_path):
     """Necks down to 1e-14 R without a floor (the fix's amin 0) span coefficients over 28
-    orders: at tol 1e-10 the factor's solve stalls at the rounding floor of the forces, and
-    the message says so and names the tol to raise (not maxiter, not a mechanism)."""
+    orders: at tol 1e-10 the factor's solve fails at the rounding floor of the forces at every
+    shift it tries, and the message says so and names the tol to raise (not maxiter, not a
+    mechanism)."""
     text = _error_of(
         "fix od all sinter/overdamped tol 1e-10 adaptive 0 precond factor amin 0.0",
         tmp_path,
         seed=4,
     )
-    assert "stalled" in text and "raise tol above" in text, text
-    assert "maxiter" not in text.split("ERROR:")[-1]
+    last = text.split("ERROR:")[-1]
+    assert "every shift up to 1e-05" in last and "raise tol above" in last, text
+    assert "maxiter" not in last and "mechanism (" not in last
 
 
-def _layer_run(fix: str, x, radii, tend: float):
-    """A layer run to ``tend`` (the pair's amin 0.01); the final positions and f_od[14] (the
-    rounds of closing gaps whose passes went on from the step's start)."""
+def _layer_run(fix: str, x, radii, tend: float, entry: int = 13):
+    """A layer run to ``tend`` (the pair's amin 0.01); the final positions and f_od[entry + 1]
+    (by default f_od[14], the rounds of closing gaps whose passes went on from the step's
+    start)."""
     lmp = new_lammps(["-screen", "none", "-log", "none", "-nocite"])
     lmp.commands_string(
         setup_script(x, radii, f"{fix} stoptime {tend!r}", newton="off")
@@ -144,7 +147,8 @@ def _layer_run(fix: str, x, radii, tend: float):
         f"fix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} error continue\n"
     )
     lmp.command("run 100000000")
-    out = (state(lmp)["x"], int(lmp.numpy.extract_fix("od", 0, 1, 13)))
+    value = lmp.numpy.extract_fix("od", 0, 1, entry)
+    out = (state(lmp)["x"], int(value) if entry == 13 else value)
     lmp.close()
     return out
 
@@ -190,3 +194,43 @@ def test_closing_gaps_restart_runs_where_the_factor_stalled():
     assert starts >= 1
     assert np.sqrt(np.mean(np.sum((other - x) ** 2, axis=1))) > 0.01 * R50
     assert np.hypot(*(ours - other).T).max() <= 1e-5 * R50
+
+
+def test_a_failed_factor_solve_is_done_again_at_a_larger_shift():
+    """A 50-disc layer (seed 58) on which a Newton pass's CG with the factor at the default
+    shift 1e-9 diverged at tol 1e-9 (the build before stopped at step 2, "CG stalled", its
+    residual grown to 3e6 of the sintering forces): the rounding along near-mechanisms that
+    the factor amplifies by 1 / shift.  The solve is now done again at shift 1e-7 (f_od[15]),
+    and the run ends where the default preconditioner at tol 1e-10 does (measured 4e-11 R;
+    the layer moves 0.01 R and more)."""
+    x, radii = packing50(seed=58)
+    keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
+    ours, shift = _layer_run(
+        f"fix od all sinter/overdamped tol 1e-9 precond factor {keys}", x, radii, 3000.0, 14
+    )
+    other, _ = _layer_run(f"fix od all sinter/overdamped tol 1e-10 {keys}", x, radii, 3000.0)
+    assert shift == pytest.approx(1e-7)
+    assert np.sqrt(np.mean(np.sum((other - x) ** 2, axis=1))) > 0.01 * R50
+    assert np.hypot(*(ours - other).T).max() <= 1e-8 * R50
+
+
+@pytest.mark.parametrize(
+    ("setting", "expected"),
+    [
+        # below the factor's rounding at every shift up to 1e-5 (globalmass reaches it)
+        ("tol 1e-12", ("factor diverged", "every shift up to 1e-05", "precond globalmass")),
+        # the keyword's limit, not rounding: no new shift
+        ("tol 1e-9 maxiter 3", ("raise maxiter (now 3)",)),
+    ],
+)
+def test_factor_failures_name_their_cause(setting, expected, tmp_path):
+    """The factor's failures that no larger shift mends stop the run with their cause: a tol
+    below its rounding at every shift names precond globalmass (which runs there), a maxiter
+    below the factor's own cap names maxiter."""
+    x, radii = packing50(seed=58)
+    keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
+    with pytest.raises(Exception) as err:
+        _layer_run(f"fix od all sinter/overdamped {setting} precond factor {keys}", x, radii, 3e3)
+    text = str(err.value)
+    for part in expected:
+        assert part in text, text
