@@ -47,12 +47,29 @@ void SolveChecks::consistent(const Unknowns &unknowns, double *const *minv, int 
   if (worst.value > scale) {
     double tag = (double) frozen.tag;
     MPI_Bcast(&tag, 1, MPI_DOUBLE, worst.rank, world);
-    error->all(FLERR,
-               "Fix sinter/overdamped: atom {} has a force (or torque / R) of {:.3g} N at step {} "
-               "along a motion that no contact resists (it has no contact, or eta 0 leaves its "
-               "spin free): without inertia no velocity balances it; remove the external force "
-               "or take the atom out of the fix group",
-               (tagint) tag, worst.value, update->ntimestep);
+    // a disc that a closing gap joined to a free cluster for part of a step keeps its share of
+    // the rounding removed from that cluster when the gap is let go again: a free cluster of
+    // one, its force below ROUNDING_SHARE is rounding too (it is not an unknown: nothing reads
+    // it), and is not an error
+    const double own = worst.value / std::max(rms_force, 1.0e-300);
+    if (own < ROUNDING_SHARE) {
+      if (!frozen_rounding_seen && comm->me == 0)
+        error->warning(FLERR,
+                       "Fix sinter/overdamped: atom {} has no contact and a force of {:.2g} RMS "
+                       "sintering forces at step {}, below what rounding leaves (a share of the "
+                       "net force removed from a free cluster it was joined to); it is ignored "
+                       "(reported once; f_ID[13] is the largest such share)",
+                       (tagint) tag, own, update->ntimestep);
+      frozen_rounding_seen = true;
+      rounding_removed = std::max(rounding_removed, own);
+    } else
+      error->all(
+          FLERR,
+          "Fix sinter/overdamped: atom {} has a force (or torque / R) of {:.3g} N at step {} "
+          "along a motion that no contact resists (it has no contact, or eta 0 leaves its "
+          "spin free): without inertia no velocity balances it; remove the external force "
+          "or take the atom out of the fix group",
+          (tagint) tag, worst.value, update->ntimestep);
   }
   const FreeClusters::Resultant res = clusters.largest_resultant(atom->f);
   if (!(res.force > scale)) return;

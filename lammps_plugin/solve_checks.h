@@ -36,7 +36,8 @@ class SolveChecks : protected Pointers {
   void consistent(const Unknowns &unknowns, double *const *minv, int groupbit,
                   FreeClusters &clusters, double scale, double rms_force, double inertia,
                   const char *note = "");
-  double rounding_removed = 0.0;    // the largest net force removed, in RMS sintering forces
+  double rounding_removed = 0.0;        // the largest net force removed, in RMS sintering forces
+  bool frozen_rounding_seen = false;    // a contactless disc's rounding force was reported
 
   // the error of a failed solve; neck: the minimum neck radius / R_p of the viscous terms;
   // factor_limit: maxiter is precond factor's own cap, not the keyword's

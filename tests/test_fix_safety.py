@@ -333,3 +333,37 @@ def _layer_log(tmp_path, n: int, keywords: str, commands: str) -> str:
     lmp.commands_string(script + commands)
     lmp.close()
     return log.read_text()
+
+
+@pytest.mark.parametrize(("share", "runs"), [(1e-8, True), (1e-5, False)])
+def test_a_contactless_disc_with_a_rounding_force_is_no_error(share, runs, tmp_path):
+    """A disc without contacts under a force below 1e-6 of the RMS sintering force (what the
+    rounding removed from a free cluster leaves on a disc a closing gap joined to it for part
+    of a step) runs on with a warning and stays at rest; a force 1e-5 of it stops the run
+    naming the disc, as any force that no contact resists."""
+    x, radii = packing50()
+    lone = np.vstack([x, [[x[:, 0].max() + 10 * R50, 0.0]]])
+    log = tmp_path / "log.lammps"
+    lmp = new_lammps(["-screen", "none", "-log", str(log), "-nocite"])
+    error = None
+    try:
+        lmp.commands_string(
+            setup_script(lone, np.append(radii, R50), "fix od all sinter/overdamped tol 1e-9")
+            + "compute pl all pair/local force\n"
+            + f"dump pl all local 1 {tmp_path / 'pl.txt'} c_pl\nrun 0\nundump pl\n"
+        )
+        rms = float(np.sqrt(np.mean(lmp.numpy.extract_compute("pl", 2, 1) ** 2)))
+        lmp.commands_string(
+            f"group lone id 51\nfix push lone addforce {share * rms!r} 0 0\ntimestep 1\nrun 3\n"
+        )
+        lone_v = state(lmp)["v"][50]
+    except Exception as exc:
+        error = str(exc)
+    finally:
+        lmp.close()
+    if runs:
+        assert error is None, error
+        assert "atom 51 has no contact" in log.read_text()
+        assert np.all(lone_v == 0.0)
+    else:
+        assert error is not None and "atom 51 has a force" in error, error
