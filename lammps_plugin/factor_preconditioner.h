@@ -39,8 +39,9 @@ class FactorPreconditioner : protected Pointers {
   static constexpr int MAXITER = 1000;
   // what failures with the factor on large layers have come from (appended to their messages)
   static constexpr const char *LARGE_LAYER_NOTE =
-      "; with precond factor on 32 000 discs at tol 1e-8 this was seen in the implicit passes "
-      "of closing gaps (doc/findings.md): there use precond globalmass";
+      "; with precond factor on large layers such failures came from the implicit passes of "
+      "closing gaps below tol 1e-8 (32 000 discs: 1e-9 is below its floor; doc/findings.md): "
+      "raise tol to 1e-8, or use precond globalmass";
 
   // what the factor needs of the run (init): one rank, 2d, x and y not periodic
   void check_setting();
