@@ -175,8 +175,10 @@ void FixSinterOverdamped::step_and_young(double guess)
     if (!adaptive || !implicit) break;
     // (the very first step with gaps implicit: a gap that closes within it lands, there are
     // no velocities yet to tell when; with resume the next step may return to the step the
-    // contacts' rates would have taken, uncut)
-    if (steps.first && round == 0) {
+    // contacts' rates would have taken, uncut: at the velocities of the last try, those of
+    // the step taken; from the first guess's, 1 s, the second step was 4.5 times the first
+    // and a 50-disc layer ended 19.8 % RMS off)
+    if (steps.first) {
       steps.gaps_free = true;
       uncut = steps.choose(op, vsolved, old, false);
       steps.gaps_free = false;
@@ -226,7 +228,10 @@ void FixSinterOverdamped::implicit_young(double dt, bool again)
   // (a closing gap moves its neighbours: others may close then too)
   // (a round stops when a disc would leave the skin within dt: the gaps of the neighbor list
   // no longer hold all it may close, and the step control takes a shorter step)
-  if (steps.set.gaps_implicit())
+  // (not in the very first step: there are no velocities yet to tell when a gap closes, and
+  // from a first guess far too long the active gaps set the mechanisms' velocities; its
+  // closing gaps land, as with gaps land)
+  if (steps.set.gaps_implicit() && !(insetup && dtprev == 0.0))
     for (int round = 0; round < MAX_GAP_ROUNDS; round++) {
       if (adaptive && steps.skin_step(vsolved) < dt) break;
       if (!activate_gaps(dt)) break;

@@ -20,6 +20,7 @@ KEYWORDS = "lammps_plugin/fix_sinter_overdamped_keywords.cpp"
 SOLVERS = "python/sinternet/soft_modes/solvers.py"
 FACTOR = "lammps_plugin/factor_preconditioner.cpp"
 T_FACTOR = "tests/test_overdamped_factor.py"
+T_YOUNG = "tests/test_overdamped_young.py"
 
 # test groups (pytest node ids, relative to the repository); the targeted runs keep MPI tests
 # few (2 ranks on a shared, oversubscribed machine are slow); '--tests all' runs everything
@@ -363,7 +364,33 @@ DEFECTS = [
         "in[(size_t) ndof * i + k] = step_start[(size_t) 6 * i + d] - vsolved[i][d];",
         [
             f"{T_FACTOR}::test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate",
-            f"{T_FACTOR}::test_closing_gaps_restart_runs_where_the_factor_stalled",
+            f"{T_FACTOR}::test_closing_gaps_restart_from_the_step_start_on_another_layer",
         ],
+    ),
+    Defect(
+        "first_step_resume_from_first_try",
+        "gaps implicit: the very first step's uncut step (where resume returns to) is taken at"
+        " the velocities of its first try, at the user's timestep",
+        YOUNG,
+        "    if (steps.first) {",
+        "    if (steps.first && round == 0) {",
+        [f"{T_YOUNG}::test_gaps_implicit_from_a_far_too_long_first_timestep"],
+    ),
+    Defect(
+        "gaps_activated_in_first_step",
+        "gaps implicit: the very first step activates its closing gaps (no velocities yet to tell"
+        " when they close)",
+        YOUNG,
+        "if (steps.set.gaps_implicit() && !(insetup && dtprev == 0.0))",
+        "if (steps.set.gaps_implicit())",
+        [f"{T_YOUNG}::test_gaps_implicit_from_a_far_too_long_first_timestep"],
+    ),
+    Defect(
+        "factor_shift_never_raised",
+        "precond factor: a failed solve is not done again at a larger shift",
+        "lammps_plugin/factor_preconditioner.cpp",
+        "  if (shift_in_use() * SHIFT_RAISE > MAX_SHIFT * (1.0 + 1.0e-12)) return false;",
+        "  return false;",
+        [f"{T_FACTOR}::test_a_failed_factor_solve_is_done_again_at_a_larger_shift"],
     ),
 ]
