@@ -141,8 +141,8 @@ class FixSinterOverdamped : public Fix {
   void keep_step_start();
   void prepare_young(double dt);
   void step_and_young(double guess);
-  void implicit_young(double dt, bool again);
-  void newton_passes(double dt);
+  bool implicit_young(double dt, bool again);
+  bool newton_passes(double dt);
   void young_add_normal(const Young &y, double amount);
   double young_hdot(const Young &y) const;
   double young_correction(const Young &y, double dt, double hdot) const;

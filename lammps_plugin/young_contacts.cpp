@@ -68,6 +68,8 @@ constexpr int MAX_GAP_ROUNDS = 8;
 // the least slope of an open closing gap in the passes' operator, as a share of c_min (a
 // disc it is the only link of must stay an unknown; c_min itself slowed the passes' end)
 constexpr double OPEN_SLOPE_SHARE = 1.0e-3;
+// the Newton passes of one try, and the halvings of the step when they do not converge
+constexpr int MAX_PASSES = 200, MAX_PASS_HALVINGS = 3;
 }    // namespace
 
 /* a young contact: the law's mean and slope; a closing gap (g >= 0) resists only from
@@ -170,8 +172,24 @@ void FixSinterOverdamped::step_and_young(double guess)
   }
   double dt = guess, uncut = 0.0;
   const bool implicit = last_young > 0 || steps.set.gaps_implicit();
+  int halvings = 0;
   for (int round = 0; round < 3; round++) {
-    implicit_young(dt, round > 0);
+    // passes that do not converge (a plateau of the nonlinear residual) are tried again at
+    // half the step, a few times, before the run stops
+    if (!implicit_young(dt, round > 0 || halvings > 0)) {
+      if (!adaptive || halvings == MAX_PASS_HALVINGS)
+        error->all(FLERR,
+                   "Fix sinter/overdamped: the implicit passes of the young contacts did not "
+                   "converge at step {} (relative residual {:.3g} > tol {:.3g} after {} passes, "
+                   "{}): lower young or the step (adaptive, dtmax){}",
+                   update->ntimestep, last_residual, tol, MAX_PASSES,
+                   adaptive ? fmt::format("at steps down to {:.3g} s", dt) : "at the fixed step",
+                   factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
+      halvings++;
+      dt *= 0.5;
+      round--;
+      continue;
+    }
     if (!adaptive || !implicit) break;
     // (the very first step with gaps implicit: a gap that closes within it lands, there are
     // no velocities yet to tell when; with resume the next step may return to the step the
@@ -214,9 +232,9 @@ void FixSinterOverdamped::step_and_young(double guess)
    that may close start inert; those that the converged velocities close within the step
    become young contacts from their closing time on, and the passes go on (closing_gaps.cpp). */
 
-void FixSinterOverdamped::implicit_young(double dt, bool again)
+bool FixSinterOverdamped::implicit_young(double dt, bool again)
 {
-  if (last_young == 0 && !steps.set.gaps_implicit()) return;
+  if (last_young == 0 && !steps.set.gaps_implicit()) return true;
   if (again) deactivate_gaps();
   for (Young &y : youngs) {
     if (again) young_add_normal(y, -y.applied);
@@ -224,7 +242,7 @@ void FixSinterOverdamped::implicit_young(double dt, bool again)
     y.applied = young_correction(y, dt, y.hdot);
     young_add_normal(y, y.applied);
   }
-  newton_passes(dt);
+  if (!newton_passes(dt)) return false;
   // (a closing gap moves its neighbours: others may close then too)
   // (a round stops when a disc would leave the skin within dt: the gaps of the neighbor list
   // no longer hold all it may close, and the step control takes a shorter step)
@@ -235,8 +253,9 @@ void FixSinterOverdamped::implicit_young(double dt, bool again)
     for (int round = 0; round < MAX_GAP_ROUNDS; round++) {
       if (adaptive && steps.skin_step(vsolved) < dt) break;
       if (!activate_gaps(dt)) break;
-      newton_passes(dt);
+      if (!newton_passes(dt)) return false;
     }
+  return true;
 }
 
 void FixSinterOverdamped::young_add_normal(const Young &y, double amount)
@@ -259,20 +278,13 @@ double FixSinterOverdamped::young_correction(const Young &y, double dt, double h
   return (y.mean(y.h0 + dt * hdot) - y.clin) * hdot;
 }
 
-void FixSinterOverdamped::newton_passes(double dt)
+bool FixSinterOverdamped::newton_passes(double dt)
 {
-  const int maxnewton = 200;
   for (int it = 0;; it++) {
     const double rn = young_residual_norm();
     last_residual = last_bnorm > 0.0 ? rn / last_bnorm : 0.0;    // f_ID[2]: the nonlinear one
-    if (rn <= tol * last_bnorm) break;
-    if (it >= maxnewton)
-      error->all(FLERR,
-                 "Fix sinter/overdamped: the implicit passes of the young contacts did not "
-                 "converge at step {} (relative residual {:.3g} > tol {:.3g} after {} passes): "
-                 "lower young or the step (adaptive, dtmax){}",
-                 update->ntimestep, last_bnorm > 0.0 ? rn / last_bnorm : rn, tol, it,
-                 factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
+    if (rn <= tol * last_bnorm) return true;
+    if (it >= MAX_PASSES) return false;
     for (Young &y : youngs) {
       y.cj = y.slope(y.h0 + dt * y.hdot);
       op.set_normal_viscosity(y.k, y.cj);

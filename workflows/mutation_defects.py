@@ -129,7 +129,7 @@ DEFECTS = [
     Defect(
         "tol_ignored",
         "the tol keyword ignored by the solve (its default 1e-6 used)",
-        FIX,
+        "lammps_plugin/fix_sinter_overdamped_solve.cpp",
         "                                    : tol * bnorm;\n"
         "  const bool chronopoulos_gear = tol >= 1.0e-9;",
         "                                    : 1.0e-6 * bnorm;\n"
