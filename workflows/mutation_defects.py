@@ -275,8 +275,8 @@ DEFECTS = [
         "young_one_pass",
         "the young contacts' Newton passes stop after one (inexact) pass, converged or not",
         YOUNG,
-        "if (rn <= tol * last_bnorm) break;",
-        "if (rn <= tol * last_bnorm || it >= 1) break;",
+        "if (rn <= tol * last_bnorm) return true;",
+        "if (rn <= tol * last_bnorm || it >= 1) return true;",
         [
             "tests/test_overdamped_young.py::test_young_free_pair_is_exact_at_any_step",
             "tests/test_overdamped_young.py::test_young_contact_in_a_hinge",
