@@ -3,7 +3,7 @@
 #               N=32000: a random layer of N discs at the paper's area fraction, in runs/nN,
 #               with the inertia-free integrator and its contact events solved inside the
 #               step (OD_EVENTS=step for the fix's step rule; OD_TOL=1e-8 resolves the rim's
-#               near-mechanisms up to ~8 000 discs, NP=1 OD_PRECOND=factor makes that cheap),
+#               near-mechanisms up to ~8 000 discs, OD_PRECOND=factor makes that cheap),
 #               or INTEGRATOR=explicit)
 #   make test   set everything up, then run the test suite
 PYTHON ?= python3
@@ -22,7 +22,7 @@ INTEGRATOR ?= overdamped
 OD_EVENTS ?= implicit
 # make run N=... OD_TOL=1e-8: the CG tolerance of the overdamped run (default: the driver's)
 OD_TOL ?=
-# make run N=... NP=1 OD_PRECOND=factor: the exact-factorisation preconditioner (one rank)
+# make run N=... OD_PRECOND=factor: the exact-factorisation preconditioner (any NP)
 OD_PRECOND ?=
 RUN    ?= $(if $(N),runs/n$(N),runs/paper500)
 NP     ?= 2

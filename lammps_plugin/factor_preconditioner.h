@@ -9,7 +9,10 @@
    mechanism is amplified by 1 / beta (measured in Python, doc/findings.md:
    a part of 2e-9 to 2e-6 of the solution at shift 1e-9).  The modes of C
    stiffer than beta are solved in a few iterations whatever the size of the
-   layer.  One rank, 2d, no ghost atoms (no periodic x or y).
+   layer.  2d.  On several MPI ranks each rank factorises its part of the
+   layer but for its interface (the atoms that touch another rank's), whose
+   Schur complements rank 0 sums and factorises (factor_gather.h): the
+   product is the same exact inverse, to rounding, on any number of ranks.
 
    This file is part of sinternet, distributed under the GNU General Public
    License version 2 or later (see LICENSE).
@@ -19,18 +22,20 @@
 #define SINTERNET_FACTOR_PRECONDITIONER_H
 
 #include "cg_solver.h"
+#include "factor_gather.h"
 #include "pointers.h"
 #include "sparse_ldl.h"
 #include "unknowns.h"
 #include "viscous_operator.h"
 
+#include <array>
 #include <vector>
 
 namespace LAMMPS_NS {
 
 class FactorPreconditioner : protected Pointers {
  public:
-  FactorPreconditioner(class LAMMPS *lmp) : Pointers(lmp) {}
+  FactorPreconditioner(class LAMMPS *lmp) : Pointers(lmp), whole(lmp) {}
 
   bool on = false;          // precond factor was chosen
   double shift = 1.0e-9;    // beta = shift times the largest C_kk / M_kk
@@ -43,8 +48,11 @@ class FactorPreconditioner : protected Pointers {
       "closing gaps below tol 1e-8 (32 000 discs: 1e-9 is below its floor; doc/findings.md): "
       "raise tol to 1e-8, or use precond globalmass";
 
-  // what the factor needs of the run (init): one rank, 2d, x and y not periodic
+  // what the factor needs of the run (init): 2d
   void check_setting();
+  // the diagonal of C (summed over ranks, before the preconditioner replaces it): beta of
+  // the next factor is shift times its largest C_kk / M_kk over the group (collective)
+  void note_diagonal(double *const *diag, const Unknowns &unknowns, int groupbit, double inertia);
   // the positions changed (a new step): the next solve needs a new factor
   void new_positions() { stale = true; }
   // point vec's preconditioner at the factor (renewed if it is no longer valid; op: the
@@ -55,6 +63,8 @@ class FactorPreconditioner : protected Pointers {
   // the iterations the solve took
   void solved(int iter);
   bigint count() const { return factorisations; }
+  // the atoms of the last factor's interface, over all ranks (0 on one rank)
+  bigint interface() const { return interface_atoms; }
   // a solve with the factor failed (the rounding of velocities along near-mechanisms, which
   // the factor amplifies by 1 / beta): the shift in use SHIFT_RAISE times larger for the rest
   // of the run, and a new factor; false if that would pass MAX_SHIFT
@@ -66,15 +76,32 @@ class FactorPreconditioner : protected Pointers {
   // a factor whose solve took more than REFRESH_RATIO times the iterations of its first solve
   // plus REFRESH_SLACK is renewed (its coefficients drifted)
   static constexpr int REFRESH_RATIO = 2, REFRESH_SLACK = 10;
-  SinterLDL::Factor ldl;
-  std::vector<int> entries;       // the CG entries the factor holds (the group's atoms)
-  std::vector<int> slot;          // CG entry -> its place in the factor (-1: none)
-  std::vector<double> rhs;        // the solve's right-hand side, then its solution
-  bool stale = true;              // the positions changed since the factorisation
-  std::vector<long long> keys;    // its links (pair and which coefficients are > 0)
-  std::vector<char> live;         // its unknowns (the CG entries with z > 0)
-  int fresh_iter = -1;            // the iterations of its first solve (-1: none yet)
-  int last_iter = 0;              // ... and of the last
+  // this rank's part of C + beta M: its group atoms (blocks by local index: centres, the
+  // blocks between them, those that touch another rank's atoms: the interface, kept in the
+  // factor) and the blocks of its links to other ranks' atoms (by ID, for rank 0)
+  struct Part {
+    int nb = 0;
+    std::vector<int> p, q;
+    std::vector<std::array<double, SinterLDL::BB>> v;
+    std::vector<double> x, y;
+    std::vector<int> kept;    // the interface's blocks, in the order of the factor's kept
+    FactorGather::Share cross;
+  };
+  SinterLDL::Factor own;            // this rank's part, its interface kept
+  SinterLDL::Factor joint;          // rank 0: the interface's Schur complement
+  FactorGather whole;               // the interface's matrix and vectors on rank 0
+  std::vector<int> entries;         // the CG entries this rank gives the factor (its group atoms)
+  std::vector<double> rhs;          // the solve's right-hand side, then its solution (this rank)
+  std::vector<double> kept_rhs;     // ... of its interface
+  std::vector<double> joint_rhs;    // rank 0: ... of the whole interface
+  bigint interface_atoms = 0;       // the interface's atoms over all ranks (0: one rank)
+  double ratio = 0.0;               // the largest C_kk / M_kk (note_diagonal)
+  bool factored = false;            // a factor exists
+  bool stale = true;                // the positions changed since the factorisation
+  std::vector<long long> keys;      // its links (pair and which coefficients are > 0)
+  std::vector<char> live;           // its unknowns (the CG entries with z > 0)
+  int fresh_iter = -1;              // the iterations of its first solve (-1: none yet)
+  int last_iter = 0;                // ... and of the last
   bigint factorisations = 0;
   double raised = 1.0;    // the shift in use over the keyword's
 
@@ -82,7 +109,15 @@ class FactorPreconditioner : protected Pointers {
   bool still_valid(const SinterCG::Vectors &vec, const ViscousOperator &op) const;
   void factorize(const SinterCG::Vectors &vec, const ViscousOperator &op, const Unknowns &unknowns,
                  int groupbit, double inertia);
-  std::vector<int> order(const std::vector<std::vector<int>> &near, int nd) const;
+  // this rank's part (blocks by the rows that the operator sums them into), and entries
+  Part part(const ViscousOperator &op, const Unknowns &unknowns, int groupbit, double inertia,
+            double beta);
+  // the atoms of this rank's group that another rank's link touches (collective)
+  std::vector<tagint> touched_elsewhere(const std::vector<tagint> &remote) const;
+  void add_link_block(const ViscousOperator::Link &l, int ao, int co, int bp, int bq,
+                      Part &mine) const;
+  // this rank's kept interface and its blocks of the Schur complement, for rank 0
+  FactorGather::Share interface_share(const Part &mine) const;
   void point_at_solve(SinterCG::Vectors &vec);
 };
 

@@ -68,7 +68,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   next_reneighbor = -1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 15;
+  size_vector = 16;
   global_freq = 1;
   extscalar = 0;
   extvector = 0;
@@ -425,6 +425,8 @@ double FixSinterOverdamped::compute_vector(int n)
       return (double) v0_starts;
     case 14:
       return factor.on ? factor.shift_in_use() : 0.0;
+    case 15:
+      return (double) factor.interface();
     default:
       return 0.0;
   }

@@ -79,6 +79,7 @@ double FixSinterOverdamped::assemble_preconditioner()
   double bnorm2;
   MPI_Allreduce(&fs2, &bnorm2, 1, MPI_DOUBLE, MPI_SUM, world);
   last_bnorm = std::sqrt(bnorm2);
+  if (factor.on) factor.note_diagonal(dinv, unknowns, groupbit, inertia);
   unknowns.precondition(dinv, groupbit, precond, inertia);
   return last_bnorm;
 }
@@ -132,12 +133,13 @@ void FixSinterOverdamped::run_cg(double bnorm)
     if (!factor.raise_shift()) checks.factor_failure(res, bnorm, tol, failed, best);
     if (comm->me == 0)
       error->warning(FLERR,
-                     "Fix sinter/overdamped: precond factor: the solve at step {} failed at shift "
-                     "{:g} (relative residual {:.3g} at best after {} iterations: rounding along "
+                     "Fix sinter/overdamped: precond factor: the solve at step {} {} at shift "
+                     "{:g} (relative residual {:.3g} {} after {} iterations: rounding along "
                      "near-mechanisms); shift {:g} from now on",
-                     update->ntimestep, failed,
-                     bnorm > 0.0 ? SinterCG::failed_norm(res) / bnorm : 0.0, res.iter,
-                     factor.shift_in_use());
+                     update->ntimestep, SolveChecks::failed_as(res), failed,
+                     bnorm > 0.0 ? SinterCG::failed_norm(res) / bnorm : 0.0,
+                     res.status == SinterCG::Status::DIVERGED ? "at its least" : "at the end",
+                     res.iter, factor.shift_in_use());
     total_iter += res.iter;
     unknowns.load(dinv);
     vec = unknowns.vectors();

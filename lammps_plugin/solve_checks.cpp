@@ -189,14 +189,19 @@ void SolveChecks::failure(const SinterCG::Result &res, double bnorm, double tol,
 
 /* ---------------------------------------------------------------------- */
 
+const char *SolveChecks::failed_as(const SinterCG::Result &res)
+{
+  return res.status == SinterCG::Status::DIVERGED  ? "diverged"
+      : res.status == SinterCG::Status::BREAKDOWN  ? "broke down"
+      : res.status == SinterCG::Status::NOT_FINITE ? "met a NaN"
+                                                   : "did not converge";
+}
+
 void SolveChecks::factor_failure(const SinterCG::Result &res, double bnorm, double tol,
                                  double shift, double best)
 {
   const double rel = bnorm > 0.0 ? best / bnorm : best;
-  const char *what = res.status == SinterCG::Status::DIVERGED ? "diverged"
-      : res.status == SinterCG::Status::BREAKDOWN             ? "broke down"
-      : res.status == SinterCG::Status::NOT_FINITE            ? "met a NaN"
-                                                              : "did not converge";
+  const char *what = failed_as(res);
   error->all(FLERR,
              "Fix sinter/overdamped: CG with precond factor {} at step {} at every shift up to "
              "{:g} (the least relative residual of the attempts {:.3g} > tol {:g}): the rounding "

@@ -48,6 +48,8 @@ class SolveChecks : protected Pointers {
   // norm of the attempts
   void factor_failure(const SinterCG::Result &res, double bnorm, double tol, double shift,
                       double best);
+  // how a failed solve failed ("diverged", "did not converge", ...)
+  static const char *failed_as(const SinterCG::Result &res);
 
  private:
   // a sentence on the conditioning of C when it explains a failure ("" otherwise)

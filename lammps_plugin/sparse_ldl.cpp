@@ -157,7 +157,8 @@ void Factor::permute(const std::vector<int> &col_ptr, const std::vector<int> &ro
 }
 
 /* ----------------------------------------------------------------------
-   the elimination tree and the block column counts of L (in lp)
+   the elimination tree and the block column counts of L (in lp); the
+   paths stop at the kept blocks (never eliminated: no column of L)
 ------------------------------------------------------------------------- */
 
 void Factor::symbolic(const std::vector<int> &cp, const std::vector<int> &ri,
@@ -168,7 +169,7 @@ void Factor::symbolic(const std::vector<int> &cp, const std::vector<int> &ri,
   for (int k = 0; k < n; k++) {
     flag[k] = k;
     for (int p = cp[k]; p < cp[k + 1]; p++)
-      for (int i = ri[p]; i < k && flag[i] != k; i = parent[i]) {
+      for (int i = ri[p]; i < k && i < ne && flag[i] != k; i = parent[i]) {
         if (parent[i] == -1) parent[i] = k;
         count[i]++;
         flag[i] = k;
@@ -185,9 +186,11 @@ void Factor::symbolic(const std::vector<int> &cp, const std::vector<int> &ri,
 ------------------------------------------------------------------------- */
 
 bool Factor::factorize(int nn, const std::vector<int> &col_ptr, const std::vector<int> &row,
-                       const std::vector<double> &value, const std::vector<int> &order)
+                       const std::vector<double> &value, const std::vector<int> &order, int keep)
 {
   n = nn;
+  nkeep = keep;
+  ne = n - nkeep;
   bad = -1;
   perm = order;
   inv.assign(n, 0);
@@ -200,20 +203,29 @@ bool Factor::factorize(int nn, const std::vector<int> &col_ptr, const std::vecto
   lx.assign((size_t) lp[n] * BB, 0.0);
   dl.assign((size_t) n * BB, 0.0);
   w.assign((size_t) n * B, 0.0);
+  s.assign((size_t) nkeep * nkeep * BB, 0.0);
   std::vector<double> y((size_t) n * BB, 0.0);
   std::vector<int> pattern(n), flag(n), filled(n, 0);
   double dk[BB];
   for (int k = 0; k < n; k++) {
+    // (a kept row's L is solved with the eliminated rows only, whose entries come first)
+    if (k == ne) le = filled;
+    const bool kept = k >= ne;
     int top = n;
     flag[k] = k;
     std::memset(dk, 0, sizeof(dk));
     for (int p = cp[k]; p < cp[k + 1]; p++) {
       int i = ri[p];
       const double *a = &vx[(size_t) p * BB];
+      if (kept && i >= ne) {    // between kept blocks: the Schur complement's own term
+        double *sab = &s[((size_t) (i - ne) * nkeep + (k - ne)) * BB];
+        for (int e = 0; e < BB; e++) sab[e] += a[e];
+        continue;
+      }
       double *target = i == k ? dk : &y[(size_t) i * BB];
       for (int e = 0; e < BB; e++) target[e] += a[e];
       int len = 0;
-      for (; flag[i] != k; i = parent[i]) {
+      for (; i < ne && flag[i] != k; i = parent[i]) {
         pattern[len++] = i;
         flag[i] = k;
       }
@@ -226,7 +238,9 @@ bool Factor::factorize(int nn, const std::vector<int> &col_ptr, const std::vecto
       std::memcpy(yi, yslot, sizeof(yi));
       std::memset(yslot, 0, sizeof(yi));
       const int end = lp[i] + filled[i];
-      for (int q = lp[i]; q < end; q++) mul_sub(&lx[(size_t) q * BB], yi, &y[(size_t) li[q] * BB]);
+      const int solved = kept ? lp[i] + le[i] : end;
+      for (int q = lp[i]; q < solved; q++)
+        mul_sub(&lx[(size_t) q * BB], yi, &y[(size_t) li[q] * BB]);
       // W = l_i^-1 Y_i; L(k, i) = (l_i^-T W)^T; D_k -= W^T W (a Gram matrix: the update
       // keeps D_k symmetric positive definite to rounding, as scalar LDL^T does)
       double wi[BB];
@@ -244,6 +258,7 @@ bool Factor::factorize(int nn, const std::vector<int> &col_ptr, const std::vecto
       li[end] = k;
       filled[i]++;
     }
+    if (kept) continue;
     // (D_k is symmetric up to rounding: its mean with its transpose is factorised)
     for (int r = 0; r < B; r++)
       for (int c = r + 1; c < B; c++)
@@ -253,16 +268,60 @@ bool Factor::factorize(int nn, const std::vector<int> &col_ptr, const std::vecto
       return false;
     }
   }
+  if (nkeep == 0) le = filled;
+  schur_update();
   return true;
+}
+
+/* ----------------------------------------------------------------------
+   S = A_KK - sum over eliminated i of L(a, i) D_i L(b, i)^T for the kept
+   rows a <= b of each column i (V = L(a, i) l_i, with D_i = l_i l_i^T)
+------------------------------------------------------------------------- */
+
+void Factor::schur_update()
+{
+  if (nkeep == 0) return;
+  std::vector<double> v;
+  for (int i = 0; i < ne; i++) {
+    const int q0 = lp[i] + le[i], q1 = lp[i + 1];
+    if (q0 == q1) continue;
+    v.assign((size_t) (q1 - q0) * BB, 0.0);
+    const double *l = &dl[(size_t) i * BB];
+    for (int q = q0; q < q1; q++) {
+      const double *lk = &lx[(size_t) q * BB];
+      double *vq = &v[(size_t) (q - q0) * BB];
+      for (int r = 0; r < B; r++)
+        for (int c = 0; c < B; c++)
+          for (int m = c; m < B; m++) vq[r * B + c] += lk[r * B + m] * l[m * B + c];
+    }
+    for (int q = q0; q < q1; q++) {
+      const int a = li[q] - ne;
+      const double *va = &v[(size_t) (q - q0) * BB];
+      for (int t = q; t < q1; t++) {
+        const double *vb = &v[(size_t) (t - q0) * BB];
+        double *sab = &s[((size_t) a * nkeep + (li[t] - ne)) * BB];
+        for (int r = 0; r < B; r++)
+          for (int c = 0; c < B; c++)
+            sab[r * B + c] -= va[r * B] * vb[c * B] + va[r * B + 1] * vb[c * B + 1] +
+                va[r * B + 2] * vb[c * B + 2];
+      }
+    }
+  }
 }
 
 /* ---------------------------------------------------------------------- */
 
 void Factor::solve(const double *b, double *x) const
 {
+  forward(b, nullptr);
+  backward(nullptr, x);
+}
+
+void Factor::forward(const double *b, double *c) const
+{
   for (int k = 0; k < n; k++)
     for (int e = 0; e < B; e++) w[(size_t) k * B + e] = b[(size_t) perm[k] * B + e];
-  for (int j = 0; j < n; j++) {
+  for (int j = 0; j < ne; j++) {
     const double *wj = &w[(size_t) j * B];
     for (int q = lp[j]; q < lp[j + 1]; q++) {
       const double *l = &lx[(size_t) q * BB];
@@ -271,11 +330,17 @@ void Factor::solve(const double *b, double *x) const
         wr[r] -= l[r * B] * wj[0] + l[r * B + 1] * wj[1] + l[r * B + 2] * wj[2];
     }
   }
-  for (int j = 0; j < n; j++) {
+  for (int j = 0; j < ne; j++) {
     lower_solve(&dl[(size_t) j * BB], &w[(size_t) j * B], 1);
     upper_solve(&dl[(size_t) j * BB], &w[(size_t) j * B], 1);
   }
-  for (int j = n - 1; j >= 0; j--) {
+  if (c != nullptr) std::memcpy(c, &w[(size_t) ne * B], sizeof(double) * nkeep * B);
+}
+
+void Factor::backward(const double *xk, double *x) const
+{
+  if (xk != nullptr) std::memcpy(&w[(size_t) ne * B], xk, sizeof(double) * nkeep * B);
+  for (int j = ne - 1; j >= 0; j--) {
     double *wj = &w[(size_t) j * B];
     for (int q = lp[j]; q < lp[j + 1]; q++) {
       const double *l = &lx[(size_t) q * BB];

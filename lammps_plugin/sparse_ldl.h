@@ -9,7 +9,11 @@
    triangular solve with the rows before it, along the elimination tree of
    the particles); D is block diagonal, each block factorised by Cholesky
    without pivoting, so a block that is not positive definite is reported,
-   not hidden.  Nothing here knows LAMMPS.
+   not hidden.  A partial factorisation keeps the last particles of the
+   order (the interface of an MPI rank's part of the layer): it eliminates
+   the others only and returns the Schur complement of the kept ones, and
+   its solve is split in two around the kept entries' own solve.  Nothing
+   here knows LAMMPS.
 
    This file is part of sinternet, distributed under the GNU General Public
    License version 2 or later (see LICENSE).
@@ -39,25 +43,38 @@ class Factor {
   // by block columns (col_ptr, row; value: BB numbers per block, row-major), in the original
   // numbering; duplicates are summed.  perm[k] = the original block eliminated k-th.
   // Returns false if a diagonal block of D is not positive definite (failed_block() says
-  // which).
+  // which).  nkeep > 0: the last nkeep blocks of perm are kept, not eliminated; schur() then
+  // holds A_KK - A_KE A_EE^-1 A_EK over them.
   bool factorize(int n, const std::vector<int> &col_ptr, const std::vector<int> &row,
-                 const std::vector<double> &value, const std::vector<int> &perm);
-  // x = A^-1 b (B n entries, the original numbering; b and x may be the same array)
+                 const std::vector<double> &value, const std::vector<int> &perm, int nkeep = 0);
+  // x = A^-1 b (B n entries, the original numbering; b and x may be the same array); nkeep 0
   void solve(const double *b, double *x) const;
+  // the solve of a partial factorisation, in two halves: forward() takes b (the original
+  // numbering) and gives c = b_K - A_KE A_EE^-1 b_E (B nkeep entries, in the order of the
+  // kept blocks in perm); backward() takes x_K = S^-1 c and gives x = A^-1 b (every entry)
+  void forward(const double *b, double *c) const;
+  void backward(const double *xk, double *x) const;
+  // the Schur complement of the kept blocks: blocks (a, b), a <= b < nkeep, row-major, at
+  // (a nkeep + b) BB (rows of kept block a); empty if nkeep is 0
+  const std::vector<double> &schur() const { return s; }
+  int kept() const { return nkeep; }
   long nonzeros() const { return (long) li.size() * BB; }    // entries of L below D
   int failed_block() const { return bad; }
 
  private:
-  int n = 0, bad = -1;
-  std::vector<int> perm, inv;       // k-th eliminated = perm[k]; inv[perm[k]] = k
-  std::vector<int> lp, li;          // the blocks of L by block columns (below D)
-  std::vector<double> lx;           // their values (BB each, row-major)
-  std::vector<double> dl;           // the Cholesky factors of the blocks of D (BB each)
-  mutable std::vector<double> w;    // work vector of the solve
+  int n = 0, bad = -1, nkeep = 0, ne = 0;    // ne = n - nkeep: the eliminated blocks
+  std::vector<int> perm, inv;                // k-th eliminated = perm[k]; inv[perm[k]] = k
+  std::vector<int> lp, li;                   // the blocks of L by block columns (below D)
+  std::vector<double> lx;                    // their values (BB each, row-major)
+  std::vector<double> dl;                    // the Cholesky factors of the blocks of D (BB each)
+  mutable std::vector<double> w;             // work vector of the solve
+  std::vector<double> s;                     // the Schur complement of the kept blocks
+  std::vector<int> le;                       // per block column: its entries in eliminated rows
   void permute(const std::vector<int> &col_ptr, const std::vector<int> &row,
                const std::vector<double> &value, std::vector<int> &cp, std::vector<int> &ri,
                std::vector<double> &vx) const;
   void symbolic(const std::vector<int> &cp, const std::vector<int> &ri, std::vector<int> &parent);
+  void schur_update();
 };
 
 }    // namespace SinterLDL

@@ -162,14 +162,7 @@ def test_warnings_of_other_libraries_keep_their_format(capsys):
 
 
 @pytest.mark.parametrize(
-    "args,message",
-    [
-        (["--od-precond", "factor"], "--od-precond goes with --integrator overdamped"),
-        (
-            ["--integrator", "overdamped", "--od-precond", "factor", "--np", "2"],
-            "--od-precond factor runs on one MPI rank, not --np 2",
-        ),
-    ],
+    "args,message", [(["--od-precond", "factor"], "--od-precond goes with --integrator overdamped")]
 )
 def test_pipeline_od_precond_settings_it_cannot_run(tmp_path, args, message):
     proc = sinternet("pipeline", "--output", tmp_path / "p", *args, check=False)

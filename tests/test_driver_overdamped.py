@@ -234,17 +234,3 @@ def test_events_implicit_takes_fewer_steps_at_the_same_accuracy(serial, referenc
     assert (
         proc.returncode != 0 and "od_events_must_be_step_or_implicit" in proc.stdout + proc.stderr
     )
-
-
-def test_factor_preconditioner_on_several_ranks_is_a_user_error():
-    """run.od_precond = "factor" on 2 ranks stops before LAMMPS runs, naming one rank and
-    globalmass (the fix would stop in init too)."""
-    from types import SimpleNamespace
-
-    import pytest
-
-    from sinternet.driver import _require_overdamped
-    from sinternet.errors import UserError
-
-    with pytest.raises(UserError, match=r'"factor" runs on one MPI rank .*, not 2: .*globalmass'):
-        _require_overdamped(SimpleNamespace(size=2), "factor")

@@ -21,18 +21,28 @@ R50 = 40e-6
 
 
 @pytest.mark.parametrize(
-    "seed,newton,amin", [(0, "on", 0.01), (1, "off", 3e-3), (4, "on", 0.01), (5, "off", 3e-3)]
+    "seed,newton,amin,ranks",
+    [
+        (0, "on", 0.01, 1),
+        (1, "off", 3e-3, 1),
+        (4, "on", 0.01, 1),
+        (5, "off", 3e-3, 1),
+        (2, "off", 0.01, 2),
+        (3, "on", 0.01, 2),
+        (6, "on", 3e-3, 2),
+    ],
 )
-def test_factor_solve_is_the_m_to_0_limit_on_random_clusters(tmp_path, seed, newton, amin):
+def test_factor_solve_is_the_m_to_0_limit_on_random_clusters(tmp_path, seed, newton, amin, ranks):
     """Random clusters (necks from 1e-14 R, touching pairs, gaps; the pair's amin 0) have
     mechanisms: discs rolling on their only neck, hinges, free discs.  The fix with the factor
     (tol 1e-10) gives the direct solve's velocities, the one mass-orthogonal to every
     mechanism, to 1e-6: the factor of C + beta M does not let beta choose how a mechanism
-    moves."""
+    moves.  On 2 ranks the clusters straddle the subdomain boundary (each rank factorises its
+    part, rank 0 the interface's Schur complement): the same limit."""
     x = random_cluster(seed)
     radii = np.full(len(x), R50)
     fix = f"fix od all sinter/overdamped tol 1e-10 adaptive 0 precond factor amin {amin!r}"
-    cols = solve_once(tmp_path, x, radii, fix, newton=newton)
+    cols = solve_once(tmp_path, x, radii, fix, np_ranks=ranks, newton=newton)
     xs = np.column_stack([cols["x"], cols["y"]])
     ref, _ = min_norm_velocities(xs, cols["radius"], cols["mass"], amin)
     ours = np.column_stack([cols["vx"], cols["vy"], cols["omegaz"]])
@@ -86,39 +96,46 @@ def test_factor_run_with_young_contacts_and_closing_gaps_matches_globalmass():
     assert iters < ref_iters / 5, (iters, ref_iters)
 
 
-def _error_of(
-    script_fix: str, tmp_path, np_ranks: int = 1, periodic: bool = False, seed: int = 0
-) -> str:
+def _error_of(script_fix: str, tmp_path, seed: int = 0) -> str:
     from pairtools import run_lmp
 
     x = random_cluster(seed)
     radii = np.full(len(x), R50)
     script = setup_script(x, radii, script_fix, amin=0.0) + "timestep 1e-12\nrun 0\n"
-    if periodic:
-        script = script.replace("boundary f f p", "boundary p f p")
-    d = tmp_path / f"err{np_ranks}{int(periodic)}{seed}"
+    d = tmp_path / f"err{seed}"
     d.mkdir()
     with pytest.raises(Exception) as err:
-        run_lmp(script, d, np_ranks=np_ranks)
+        run_lmp(script, d)
     return str(err.value)
 
 
-@pytest.mark.parametrize(
-    "np_ranks,periodic,fix,message",
-    [
-        (2, False, "precond factor", "precond factor runs on one MPI rank"),
-        (1, True, "precond factor", "needs non-periodic x and y boundaries"),
-        (1, False, "precond factor shift 0", "shift"),
-        (1, False, "precond factor shift 2", "shift"),
-    ],
-)
-def test_factor_settings_it_cannot_run_with_stop_with_a_message(
-    tmp_path, np_ranks, periodic, fix, message
-):
-    """2 ranks, periodic x or y, and a shift outside (0, 1) stop the run in init, naming the
-    setting to change (precond globalmass, or the shift)."""
-    text = _error_of(f"fix od all sinter/overdamped {fix}", tmp_path, np_ranks, periodic)
-    assert message in text, text
+@pytest.mark.parametrize("fix", ["precond factor shift 0", "precond factor shift 2"])
+def test_factor_shift_outside_0_1_stops_with_a_message(tmp_path, fix):
+    """A shift outside (0, 1) stops the run in init, naming the shift."""
+    text = _error_of(f"fix od all sinter/overdamped {fix}", tmp_path)
+    assert "shift" in text.split("ERROR:")[-1], text
+
+
+def test_factor_in_3d_stops_with_a_message(tmp_path):
+    """The factor's blocks are those of a 2d disc (v_x, v_y, omega_z): in 3d the run stops in
+    init, naming precond globalmass."""
+    from odtools import atoms, box, header, pair
+    from pairtools import run_lmp
+
+    x = np.array([[0.0, 0.0, 0.0], [2 * R50 * (1 - 1e-3), 0.0, 0.0]])
+    radii = np.full(2, R50)
+    script = (
+        header(3)
+        + box((-4 * R50, -4 * R50, -4 * R50), (6 * R50, 4 * R50, 4 * R50))
+        + atoms(x, radii, np.full(2, 4.5e-11))
+        + pair(amin=0.01, skin=0.05 * R50)
+        + "fix od all sinter/overdamped precond factor\ntimestep 1\nrun 0\n"
+    )
+    d = tmp_path / "three"
+    d.mkdir()
+    with pytest.raises(Exception) as err:
+        run_lmp(script, d)
+    assert "precond factor is for 2d layers; use precond globalmass" in str(err.value)
 
 
 def test_factor_solve_below_the_rounding_floor_names_tol(tmp_path):
@@ -136,11 +153,11 @@ def test_factor_solve_below_the_rounding_floor_names_tol(tmp_path):
     assert "maxiter" not in last and "mechanism (" not in last
 
 
-def _layer_run(fix: str, x, radii, tend: float, entry: int = 13):
+def _layer_run(fix: str, x, radii, tend: float, entry: int = 13, log: str = "none"):
     """A layer run to ``tend`` (the pair's amin 0.01); the final positions and f_od[entry + 1]
     (by default f_od[14], the rounds of closing gaps whose passes went on from the step's
     start)."""
-    lmp = new_lammps(["-screen", "none", "-log", "none", "-nocite"])
+    lmp = new_lammps(["-screen", "none", "-log", log, "-nocite"])
     lmp.commands_string(
         setup_script(x, radii, f"{fix} stoptime {tend!r}", newton="off")
         + "timestep 1\nvariable t equal time\n"
@@ -193,18 +210,29 @@ def test_closing_gaps_restart_from_the_step_start_on_another_layer():
     assert np.hypot(*(ours - other).T).max() <= 1e-5 * R50
 
 
-def test_a_failed_factor_solve_is_done_again_at_a_larger_shift():
+def test_a_failed_factor_solve_is_done_again_at_a_larger_shift(tmp_path):
     """A 50-disc layer (seed 47) on which a Newton pass's CG with the factor at the default
     shift 1e-9 diverges at tol 1e-10 (the rounding along near-mechanisms that the factor
     amplifies by 1 / shift; before, the run stopped, "CG stalled", with the residual grown to
     1e6 of the sintering forces).  The solve is done again at shift 1e-7 (f_od[15]), and the
     run ends where the default preconditioner at tol 1e-11 does (measured 3.1e-5 R, 0.1 % of
-    the layer's 0.037 R RMS displacement)."""
+    the layer's 0.037 R RMS displacement).  The warning says how the solve failed and which
+    residual it names (a divergence's least)."""
     x, radii = packing50(seed=47)
     keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
+    log = tmp_path / "log.lammps"
     ours, shift = _layer_run(
-        f"fix od all sinter/overdamped tol 1e-10 precond factor {keys}", x, radii, 3000.0, 14
+        f"fix od all sinter/overdamped tol 1e-10 precond factor {keys}",
+        x,
+        radii,
+        3000.0,
+        14,
+        str(log),
     )
+    warned = [ln for ln in log.read_text().splitlines() if "WARNING" in ln and "shift" in ln]
+    assert len(warned) == 1, warned
+    assert "diverged at shift 1e-09" in warned[0] and "at its least" in warned[0], warned
+    assert "shift 1e-07 from now on" in warned[0], warned
     other, _ = _layer_run(f"fix od all sinter/overdamped tol 1e-11 {keys}", x, radii, 3000.0)
     assert shift == pytest.approx(1e-7)
     assert np.sqrt(np.mean(np.sum((other - x) ** 2, axis=1))) > 0.01 * R50

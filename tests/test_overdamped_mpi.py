@@ -25,6 +25,7 @@ FINAL = (
     "write_dump all custom final.dump id x y vx vy omegaz radius mass modify sort id "
     "format float %.17g\n"
     'print "FINAL $(step) $(time:%.17g) $(f_od[4]) $(f_od[6])"\n'
+    'print "SOLVER $(f_od[5]) $(f_od[12]) $(f_od[16])"\n'
 )
 INITIAL = "write_dump all custom initial.dump id x y modify sort id format float %.17g\n"
 
@@ -98,6 +99,14 @@ def run_both(tmp_path, script, name):
     return out
 
 
+def solver_counts(log: str) -> tuple[float, float, float]:
+    """The cumulative CG iterations and factorisations at the end of the run, and the atoms of
+    the factor's interface between the ranks."""
+    rows = re.findall(r"^SOLVER (\S+) (\S+) (\S+)$", log, flags=re.M)
+    assert rows, "no SOLVER line in the log"
+    return float(rows[-1][0]), float(rows[-1][1]), float(rows[-1][2])
+
+
 def final_values(log: str) -> list[float]:
     """step, time, contacts, free clusters at the end of the run (the FINAL line)."""
     rows = re.findall(r"^FINAL (\S+) (\S+) (\S+) (\S+)$", log, flags=re.M)
@@ -105,24 +114,36 @@ def final_values(log: str) -> list[float]:
     return [float(v) for v in rows[-1]]
 
 
-def test_structures_split_over_two_ranks(tmp_path):
+@pytest.mark.parametrize("precond", ["precond globalmass", "precond factor"])
+def test_structures_split_over_two_ranks(tmp_path, precond):
     """Clusters, mechanisms and isolated discs split by the subdomain boundary: 2 ranks give
     the same trajectory as 1 (to 1e-9 of the displacement), count the same 4 free clusters,
-    and every cluster keeps zero momentum and angular momentum; the isolated discs stay."""
+    and every cluster keeps zero momentum and angular momentum; the isolated discs stay.
+    With the factor (the whole layer's matrix factorised on rank 0), the mechanisms split over
+    the ranks move as on one rank, in as many CG iterations (each rank's factor with the
+    interface's Schur complement on rank 0 is the same exact inverse); they differ by more
+    (1e-7) only because the factor amplifies the rounding along a mechanism by 1 / beta, and 2
+    ranks sum in another order."""
     x, radii = structures()
     assert len(contacts(x, radii)) == 4 + 1 + 2 + 1 + 3
-    script = structures_script(x, radii, fix_line(1e-12, 0.0), 40)
+    script = structures_script(x, radii, fix_line(1e-12, 0.0, precond), 40)
     out = run_both(tmp_path, script, "s")
     (a, a0, log1), (b, _, log2) = out[1], out[2]
     assert final_values(log1)[3] == 4 and final_values(log2)[3] == 4  # free clusters
     disp = np.hypot(a["x"] - a0["x"], a["y"] - a0["y"]).max()
     assert disp > 1e-4 * R
+    close = 1e-7 if precond == "precond factor" else 1e-9
     for key in ("x", "y"):
-        assert np.abs(a[key] - b[key]).max() <= 1e-9 * disp, key
+        assert np.abs(a[key] - b[key]).max() <= close * disp, key
     vscale = np.hypot(a["vx"], a["vy"]).max()
     for key in ("vx", "vy"):
-        assert np.abs(a[key] - b[key]).max() <= 1e-8 * vscale, key
-    assert np.abs(a["omegaz"] - b["omegaz"]).max() * R <= 1e-8 * vscale
+        assert np.abs(a[key] - b[key]).max() <= 10 * close * vscale, key
+    assert np.abs(a["omegaz"] - b["omegaz"]).max() * R <= 10 * close * vscale
+    (iters1, factors1, kept1), (iters2, factors2, kept2) = solver_counts(log1), solver_counts(log2)
+    if precond == "precond factor":
+        assert factors1 == factors2 >= 40 and abs(iters2 - iters1) <= 0.05 * iters1
+        assert iters1 <= 10 * factors1  # an exact inverse: a few iterations per solve
+        assert kept1 == 0 and kept2 >= 4  # the flower and the pair straddle x = 0
     for s in (a, b):
         pos = np.column_stack([s["x"], s["y"], np.zeros_like(s["x"])])
         vel = np.column_stack([s["vx"], s["vy"], np.zeros_like(s["x"])])
@@ -139,8 +160,8 @@ def test_structures_split_over_two_ranks(tmp_path):
 
 def paper_layer_both(tmp_path, fix: str, tend: float, newton: str, name: str):
     """The paper's 500-disc layer, overdamped (``fix`` keywords) to ``tend`` on 1 and 2 ranks:
-    (final, initial) dumps and the FINAL values (step, time, contacts, clusters) of each, and
-    the largest displacement of the serial run."""
+    the serial run's final dump, the largest difference of the positions, the largest
+    displacement of the serial run, and the two logs."""
     data = write_preset("paper500", tmp_path / "paper500.data")
     script = (
         header(2, newton=newton)
@@ -162,29 +183,36 @@ def paper_layer_both(tmp_path, fix: str, tend: float, newton: str, name: str):
     assert t1[0] == t2[0] and t1[2] == t2[2] and t1[3] == t2[3]  # steps, contacts, clusters
     disp = np.hypot(a["x"] - a0["x"], a["y"] - a0["y"]).max()
     d = max(np.abs(a["x"] - b["x"]).max(), np.abs(a["y"] - b["y"]).max())
-    return a, d, disp
+    return a, d, disp, (log1, log2)
 
 
 def test_paper_layer_two_ranks_equal_one(tmp_path):
     """The paper's 500-disc layer, overdamped with adaptive steps to 500 s: 2 ranks give the
     same positions as 1 (to 1e-7 of the displacement: the CG sums round differently, at the
     solver tolerance), the same contacts, clusters and number of steps."""
-    a, d, disp = paper_layer_both(
+    a, d, disp, _ = paper_layer_both(
         tmp_path, fix_line(1e-10, 0.3, "growth 1.5 stoptime 500"), 500.0, "on", "p"
     )
     assert len(a["id"]) == 500 and disp > 1e-3 * 127e-6
     assert d <= 1e-7 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
 
 
-@pytest.mark.parametrize("gaps", ["pass", "implicit"])
-def test_paper_layer_events_two_ranks_equal_one(tmp_path, gaps):
+@pytest.mark.parametrize(
+    "gaps,precond", [("pass", ""), ("implicit", ""), ("implicit", "precond factor")]
+)
+def test_paper_layer_events_two_ranks_equal_one(tmp_path, gaps, precond):
     """The paper's layer with every growing contact implicit, gaps passing (or closing inside
     the step: gaps implicit, run.od_events = "implicit") and resume (young 0.5, newton off) to
     5000 s: 2 ranks take the same steps and end at the same positions as 1, to the solver's
     tolerance (tol 1e-8; the young contacts and closing gaps across the subdomain boundary are
-    corrected by both owners, and a closing gap joins its clusters on both)."""
-    fix = fix_line(1e-8, 0.1, f"young 0.5 gaps {gaps} resume yes stoptime 5000")
-    _, d, disp = paper_layer_both(tmp_path, fix, 5000.0, "off", "e" + gaps)
+    corrected by both owners, and a closing gap joins its clusters on both).  Also with the
+    factor, whose matrix of the whole layer rank 0 gathers and factorises."""
+    fix = fix_line(1e-8, 0.1, f"young 0.5 gaps {gaps} resume yes stoptime 5000 {precond}")
+    name = "e" + gaps + ("f" if precond else "")
+    _, d, disp, logs = paper_layer_both(tmp_path, fix, 5000.0, "off", name)
+    if precond:  # the same factorisations and CG iterations: the same exact inverse
+        (it1, f1, kept1), (it2, f2, kept2) = map(solver_counts, logs)
+        assert f1 == f2 and abs(it2 - it1) <= 0.05 * it1 and kept1 == 0 and kept2 > 10
     assert d <= 1e-6 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
 
 

@@ -17,6 +17,7 @@ must sinter identically.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from odtools import atoms, box, fix_line, geometry, header, lammps_state, pair
 
 from sinternet.lammps_env import new_lammps
@@ -57,11 +58,16 @@ def layer_lammps(x, radii, masses, fix):
     return lmp
 
 
-def test_symmetric_layer_rate_and_symmetry():
+PRECONDS = ["precond globalmass", "precond factor"]
+
+
+@pytest.mark.parametrize("precond", PRECONDS)
+def test_symmetric_layer_rate_and_symmetry(precond):
     """The setup solve: the closed-form closing rate, equal velocities along each row, no
-    spin and no x motion, zero momentum."""
+    spin and no x motion, zero momentum; also with the factor, whose matrix holds the
+    contacts through the images by atom ID."""
     x, radii, masses = layer()
-    lmp = layer_lammps(x, radii, masses, fix_line(1e-13, 0.0))
+    lmp = layer_lammps(x, radii, masses, fix_line(1e-13, 0.0, precond))
     lmp.command("run 0")
     s = lammps_state(lmp)
     assert lmp.numpy.extract_fix("od", 0, 1, 3) == 3 * NCOL  # contacts, across the images
@@ -120,14 +126,16 @@ def test_symmetric_layer_sinters_uniformly():
     assert abs(p) <= 1e-10 * MASS * np.abs(s["v"][:, 1]).max()
 
 
-def test_jittered_layer_is_shift_invariant():
+@pytest.mark.parametrize("precond", PRECONDS)
+def test_jittered_layer_is_shift_invariant(precond):
     """An irregular periodic layer and the same layer shifted by 0.37 of its period (other
-    discs straddle the boundary, other contacts go through images): the same motion."""
+    discs straddle the boundary, other contacts go through images): the same motion, with
+    either preconditioner."""
     jit = 2e-4 * R
     out = []
     for shift in (0.0, 0.37 * LX):
         x, radii, masses = layer(jitter=jit, shift=shift)
-        lmp = layer_lammps(x, radii, masses, fix_line(1e-12, 0.05))
+        lmp = layer_lammps(x, radii, masses, fix_line(1e-12, 0.05, precond))
         lmp.command("run 0 post no")
         for _ in range(10):
             lmp.command("run 2 pre no post no")
@@ -143,3 +151,29 @@ def test_jittered_layer_is_shift_invariant():
     assert np.abs(v1 - v0).max() <= 1e-8 * np.abs(v0).max()
     assert np.abs(w1 - w0).max() <= 1e-8 * np.abs(w0).max()
     assert np.abs(m @ v0).max() <= 1e-9 * MASS * np.abs(v0).max()  # zero net momentum
+
+
+def test_factor_through_the_images_matches_globalmass():
+    """The jittered layer with contacts through the periodic images (ghosts of the same rank):
+    the factor (its matrix keyed by atom ID, image contacts on their owners' rows) follows the
+    default preconditioner's motion to the solver tolerance, factorising at least once per
+    step, and its solves take one or two iterations (an exact inverse; a block lost at the
+    images would cost more)."""
+    x, radii, masses = layer(jitter=2e-4 * R, shift=0.37 * LX)
+    out = {}
+    for precond in PRECONDS:
+        lmp = layer_lammps(x, radii, masses, fix_line(1e-12, 0.05, precond))
+        lmp.command("run 0 post no")
+        for _ in range(10):
+            lmp.command("run 2 pre no post no")
+        s = lammps_state(lmp)
+        d = s["x"][:, :2] - x[:, :2]
+        d[:, 0] -= LX * np.round(d[:, 0] / LX)
+        counts = [int(lmp.numpy.extract_fix("od", 0, 1, k)) for k in (11, 4)]
+        out[precond] = (d, *counts, lmp.get_thermo("step"))
+        lmp.close()
+    (d0, f0, _, n0), (d1, f1, iters, n1) = out[PRECONDS[0]], out[PRECONDS[1]]
+    assert f0 == 0 and f1 >= n1 == n0 == 20
+    assert iters <= 3 * f1  # the exact inverse: a solve in one or two iterations
+    assert np.abs(d0).max() > 1e-4 * R
+    assert np.abs(d1 - d0).max() <= 1e-8 * np.abs(d0).max()

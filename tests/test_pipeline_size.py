@@ -51,11 +51,11 @@ def test_pipeline_config_names_the_size():
     )
 
 
-@pytest.mark.parametrize("tol,precond", [(1e-6, "globalmass"), (1e-8, "factor")])
-def test_pipeline_n_end_to_end(tmp_path, tol, precond):
+@pytest.mark.parametrize("tol,precond,ranks", [(1e-6, "globalmass", 1), (1e-8, "factor", 2)])
+def test_pipeline_n_end_to_end(tmp_path, tol, precond, ranks):
     """60 discs at random50's area fraction through pack, run (overdamped) and analyse: the
     packing has 60 discs in a circle sqrt(60/50) times the preset's; the run takes --od-tol
-    and --od-precond, and its end-of-run check checks that solver."""
+    and --od-precond (the factor on 2 ranks), and its end-of-run check checks that solver."""
     pytest.importorskip("sinternet.analyze")
     out = tmp_path / "pipe"
     cmd = [
@@ -74,7 +74,7 @@ def test_pipeline_n_end_to_end(tmp_path, tol, precond):
         "--frames",
         "2",
         "--np",
-        "1",
+        str(ranks),
         "--integrator",
         "overdamped",
         "--od-tol",

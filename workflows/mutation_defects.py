@@ -21,6 +21,7 @@ SOLVERS = "python/sinternet/soft_modes/solvers.py"
 FACTOR = "lammps_plugin/factor_preconditioner.cpp"
 T_FACTOR = "tests/test_overdamped_factor.py"
 T_YOUNG = "tests/test_overdamped_young.py"
+T_FACTOR_MPI = "tests/test_overdamped_mpi.py::test_structures_split_over_two_ranks[precond factor]"
 
 # test groups (pytest node ids, relative to the repository); the targeted runs keep MPI tests
 # few (2 ranks on a shared, oversubscribed machine are slow); '--tests all' runs everything
@@ -392,5 +393,31 @@ DEFECTS = [
         "  if (shift_in_use() * SHIFT_RAISE > MAX_SHIFT * (1.0 + 1.0e-12)) return false;",
         "  return false;",
         [f"{T_FACTOR}::test_a_failed_factor_solve_is_done_again_at_a_larger_shift"],
+    ),
+    Defect(
+        "factor_interface_not_told",
+        "precond factor on several ranks: the owner of an atom that another rank's link touches"
+        " is not told that its atom is an interface atom (with newton on it never sees the link)",
+        FACTOR,
+        "  for (tagint id : touched_elsewhere(remote)) {",
+        "  for (tagint id : std::vector<tagint>()) {",
+        [T_FACTOR_MPI],
+    ),
+    Defect(
+        "factor_schur_sign",
+        "precond factor on several ranks: the eliminated atoms' part is added to the interface's"
+        " Schur complement instead of subtracted",
+        "lammps_plugin/sparse_ldl.cpp",
+        "            sab[r * B + c] -= va[r * B] * vb[c * B]",
+        "            sab[r * B + c] += va[r * B] * vb[c * B]",
+        [T_FACTOR_MPI],
+    ),
+    Defect(
+        "factor_kept_rows_solved_with_kept",
+        "partial factorisation: a kept row of L is solved with the kept rows before it too",
+        "lammps_plugin/sparse_ldl.cpp",
+        "      const int solved = kept ? lp[i] + le[i] : end;",
+        "      const int solved = end;",
+        [T_FACTOR_MPI],
     ),
 ]

@@ -294,8 +294,8 @@ def _add_pipeline(sub) -> None:
         "--od-precond",
         choices=OD_PRECONDS,
         default="globalmass",
-        help="overdamped: the CG preconditioner (factor: an exact factorisation, one MPI rank, "
-        "a few CG iterations per solve; measured up to 8 000 discs)",
+        help="overdamped: the CG preconditioner (factor: an exact factorisation, on any number "
+        "of ranks, a few CG iterations per solve, so that --od-tol 1e-8 is affordable)",
     )
     pl.add_argument(
         "--fresh",

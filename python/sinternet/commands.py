@@ -163,11 +163,6 @@ def cmd_pipeline(args) -> int:
         raise UserError("sinternet pipeline: --od-tol goes with --integrator overdamped")
     if args.od_precond != "globalmass" and args.integrator != "overdamped":
         raise UserError("sinternet pipeline: --od-precond goes with --integrator overdamped")
-    if args.od_precond == "factor" and args.np > 1:
-        raise UserError(
-            f"sinternet pipeline: --od-precond factor runs on one MPI rank, not --np {args.np}: "
-            "give --np 1 (make run NP=1), or leave --od-precond globalmass"
-        )
     out = Path(args.output).resolve()
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))

@@ -38,7 +38,7 @@ OD_ADAPTIVE_LIMIT = 1.0 / (1.0 + OD_GROWTH)
 OD_CHECKS = ("warn", "off")
 #: the values of run.od_events (the fix keywords each adds are in in.sinter's od_events)
 OD_EVENTS = ("step", "implicit")
-#: the values of run.od_precond (fix sinter/overdamped's precond; factor: one MPI rank, 2d)
+#: the values of run.od_precond (fix sinter/overdamped's precond; factor: 2d, any ranks)
 OD_PRECONDS = ("globalmass", "factor")
 #: the [packing] keys that override a preset (make_preset's keyword arguments)
 PRESET_OVERRIDES = (
@@ -158,12 +158,12 @@ class RunConfig:
         7887 for "step") at 0.1-0.8 % RMS error; needs ``newton off`` (in.sinter's).
     od_precond : {"globalmass", "factor"}
         Overdamped integrator: the CG preconditioner.  "globalmass" (default): the inverse
-        mass matrix, any number of ranks.  "factor": an exact factorisation of C + beta M on
-        one MPI rank (2d), whose solves need a few CG iterations each, so that
-        ``od_tol = 1e-8`` (which resolves the rim's near-mechanisms) costs less than 1e-5
-        with "globalmass" (8 000 discs to 1e4 s: 0.04 % RMS off a converged run in
-        5.5 s, against 5.8 % in 8.1 s); measured to 8 000 discs; at 32 000 it runs at tol 1e-5
-        for 3x the default's time and stops at step 3 at tol 1e-8.
+        mass matrix, any number of ranks.  "factor": an exact factorisation of C + beta M
+        (2d; on several ranks each factorises its part, rank 0 the interface between them),
+        whose solves need a few CG iterations each, so that ``od_tol = 1e-8`` (which
+        resolves the rim's near-mechanisms) costs less than 1e-5 with "globalmass" up to
+        8 000 discs (doc/fix_sinter_overdamped.md has the figures); at 32 000 discs it takes
+        about 4x the steps of "globalmass" (doc/findings.md).
     od_check : {"warn", "off"}
         Overdamped integrator: at the end of a complete run, check the final state's solve as
         ``sinternet check-solve`` does (a direct solve in Python, 2 s at 8 000 discs) and warn

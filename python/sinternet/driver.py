@@ -99,7 +99,7 @@ def run(
     say = _Printer(comm.rank, quiet)
     validate(cfg)
     if cfg.run.integrator == "overdamped":
-        _require_overdamped(comm, cfg.run.od_precond)
+        _require_overdamped(comm)
     prep = root_call(comm, lambda: prepare_directory(cfg, out, force, quiet, input_text))
     for line in prep["lines"]:
         say(line)
@@ -147,16 +147,9 @@ def run(
         sim.close()
 
 
-def _require_overdamped(comm, precond: str = "globalmass") -> None:
-    """The plugin has the fix, and the preconditioner can run on ``comm``'s ranks."""
+def _require_overdamped(comm) -> None:
+    """The plugin has the fix sinter/overdamped."""
     from .lammps_env import new_lammps
-
-    if precond == "factor" and comm.size > 1:
-        raise UserError(
-            f'run.od_precond = "factor" runs on one MPI rank (it factorises the whole '
-            f"layer), not {comm.size}: run on one rank (--np 1, NP=1), or use "
-            'run.od_precond = "globalmass"'
-        )
 
     lmp = new_lammps(("-log", "none", "-screen", "none", "-nocite"), comm=comm)
     try:
@@ -299,7 +292,7 @@ def resume(
     info["resumed_from"] = list(info.get("resumed_from", [])) + [step]
     say(f"resuming {out} from restart.{step} (t = {step * cfg.run.dt:g} s)")
     if cfg.run.integrator == "overdamped":
-        _require_overdamped(comm, cfg.run.od_precond)
+        _require_overdamped(comm)
     sim = Simulation(comm, lammps_variables(cfg, out, float(cfg.run.mass), Path(prep["path"])))
     try:
         if sim.step != step:

@@ -242,8 +242,8 @@ def _unresolved_message(check: dict[str, Any], tol: float, out: Path) -> str:
         f"{100 * check['missed']:.3g} % of the velocities' mass norm, {check['flagged']} discs are "
         f"off by more than the RMS speed (worst: atom {check['worst'][0][0]}); those discs' paths "
         "are not converged: run.od_tol = 1e-8 (sinternet pipeline --od-tol 1e-8, make run "
-        "OD_TOL=1e-8) resolves them, measured up to 8 000 discs, and on one rank "
-        'run.od_precond = "factor" (--od-precond factor, NP=1 OD_PRECOND=factor) makes that '
+        "OD_TOL=1e-8) resolves them, measured up to 8 000 discs, and "
+        'run.od_precond = "factor" (--od-precond factor, OD_PRECOND=factor) makes that '
         f"about as cheap as od_tol 1e-5; {see}"
     )
 
