@@ -99,6 +99,10 @@ void FactorPreconditioner::check_setting()
     error->all(FLERR,
                "Fix sinter/overdamped: precond factor is for 2d layers; use precond globalmass "
                "in 3d");
+  if (!atom->tag_enable)
+    error->all(FLERR,
+               "Fix sinter/overdamped: precond factor needs atom IDs (its matrix is keyed by "
+               "them): drop 'atom_modify id no', or use precond globalmass");
 }
 
 /* ----------------------------------------------------------------------
@@ -171,6 +175,15 @@ void FactorPreconditioner::factorize(const SinterCG::Vectors &vec, const Viscous
   const Part mine = part(op, unknowns, groupbit, inertia, beta);
   rhs.assign((size_t) mine.nb * SinterLDL::B, 0.0);
   kept_rhs.assign(mine.kept.size() * SinterLDL::B, 0.0);
+  // (each rank's Schur complement is dense over its interface)
+  const double schur_bytes = 8.0 * SinterLDL::BB * (double) mine.kept.size() * mine.kept.size();
+  if (schur_bytes > MAX_SCHUR_BYTES)
+    error->one(FLERR,
+               "Fix sinter/overdamped: precond factor: {} atoms of rank {} touch other ranks' "
+               "atoms; the Schur complement of that interface would take {:.3g} GB: use fewer "
+               "MPI ranks (or a processors grid with fewer cuts through the layer), or precond "
+               "globalmass",
+               mine.kept.size(), comm->me, schur_bytes * 1.0e-9);
   tagint failed = 0;
   if (!factor_blocks(own, mine.nb, mine.p, mine.q, mine.v, mine.x, mine.y, mine.kept))
     failed = atom->tag[entries[(size_t) own.failed_block() * SinterLDL::B] / SinterLDL::B];

@@ -76,6 +76,8 @@ class FactorPreconditioner : protected Pointers {
   // a factor whose solve took more than REFRESH_RATIO times the iterations of its first solve
   // plus REFRESH_SLACK is renewed (its coefficients drifted)
   static constexpr int REFRESH_RATIO = 2, REFRESH_SLACK = 10;
+  // the largest dense Schur complement of one rank's interface (bytes)
+  static constexpr double MAX_SCHUR_BYTES = 2.0e9;
   // this rank's part of C + beta M: its group atoms (blocks by local index: centres, the
   // blocks between them, those that touch another rank's atoms: the interface, kept in the
   // factor) and the blocks of its links to other ranks' atoms (by ID, for rank 0)

@@ -208,7 +208,8 @@ bool Factor::factorize(int nn, const std::vector<int> &col_ptr, const std::vecto
   std::vector<int> pattern(n), flag(n), filled(n, 0);
   double dk[BB];
   for (int k = 0; k < n; k++) {
-    // (a kept row's L is solved with the eliminated rows only, whose entries come first)
+    // (a kept row's L is solved with the eliminated rows, whose entries come first in each
+    // column; the kept rows' entries would only update slots of y that are never read)
     if (k == ne) le = filled;
     const bool kept = k >= ne;
     int top = n;

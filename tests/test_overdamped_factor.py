@@ -251,3 +251,24 @@ def test_a_maxiter_below_the_factor_cap_is_named_as_the_cause():
         )
     text = str(err.value)
     assert "raise maxiter (now 3)" in text and "every shift" not in text, text
+
+
+def test_factor_without_atom_ids_stops_with_a_message(tmp_path):
+    """The factor's matrix is keyed by atom ID (contacts with ghosts land on their owners'
+    rows): without IDs the run stops in init, naming the setting."""
+    from odtools import pair
+    from pairtools import run_lmp
+
+    script = (
+        "units si\ndimension 2\natom_style sphere\ncomm_modify vel yes\nboundary f f p\n"
+        "atom_modify id no\nregion b block -4e-4 4e-4 -4e-4 4e-4 -4e-5 4e-5\ncreate_box 1 b\n"
+        "create_atoms 1 single 0 0 0 units box\ncreate_atoms 1 single 7.99e-5 0 0 units box\n"
+        "set group all diameter 8e-5\nset group all mass 4.5e-11\n"
+        + pair(amin=0.01, skin=2e-6)
+        + "fix od all sinter/overdamped precond factor\nfix e2d all enforce2d\ntimestep 1\nrun 0\n"
+    )
+    d = tmp_path / "noid"
+    d.mkdir()
+    with pytest.raises(Exception) as err:
+        run_lmp(script, d)
+    assert "precond factor needs atom IDs" in str(err.value), str(err.value)[-800:]

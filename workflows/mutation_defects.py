@@ -344,8 +344,8 @@ DEFECTS = [
         "factor_shift_by_one_mass",
         "precond factor adds beta times the first entry's mass to every entry (C + beta m I)",
         FACTOR,
-        "+= beta * mass[(size_t) b * nd + k];",
-        "+= beta * mass[0];",
+        "bm[k * 4] = beta * mi[unknowns.dofs[k] / 3];",
+        "bm[k * 4] = beta * atom->rmass[0];",
         [T_FACTOR],
     ),
     Defect(
@@ -413,11 +413,12 @@ DEFECTS = [
         [T_FACTOR_MPI],
     ),
     Defect(
-        "factor_kept_rows_solved_with_kept",
-        "partial factorisation: a kept row of L is solved with the kept rows before it too",
+        "factor_schur_own_blocks_dropped",
+        "partial factorisation: the kept blocks' own entries of A (A_KK) are left out of their"
+        " Schur complement",
         "lammps_plugin/sparse_ldl.cpp",
-        "      const int solved = kept ? lp[i] + le[i] : end;",
-        "      const int solved = end;",
+        "        for (int e = 0; e < BB; e++) sab[e] += a[e];",
+        "",
         [T_FACTOR_MPI],
     ),
 ]
