@@ -153,10 +153,12 @@ def test_factor_solve_below_the_rounding_floor_names_tol(tmp_path):
     assert "maxiter" not in last and "mechanism (" not in last
 
 
-def _layer_run(fix: str, x, radii, tend: float, entry: int = 13, log: str = "none"):
+def _layer_run(
+    fix: str, x, radii, tend: float, entry: int = 13, log: str = "none", with_steps: bool = False
+):
     """A layer run to ``tend`` (the pair's amin 0.01); the final positions and f_od[entry + 1]
     (by default f_od[14], the rounds of closing gaps whose passes went on from the step's
-    start)."""
+    start), and with ``with_steps`` the steps it took."""
     lmp = new_lammps(["-screen", "none", "-log", log, "-nocite"])
     lmp.commands_string(
         setup_script(x, radii, f"{fix} stoptime {tend!r}", newton="off")
@@ -166,6 +168,8 @@ def _layer_run(fix: str, x, radii, tend: float, entry: int = 13, log: str = "non
     lmp.command("run 100000000")
     value = lmp.numpy.extract_fix("od", 0, 1, entry)
     out = (state(lmp)["x"], int(value) if entry == 13 else value)
+    if with_steps:
+        out = (*out, int(lmp.get_thermo("step")))
     lmp.close()
     return out
 
@@ -177,18 +181,25 @@ def test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate():
     implicit gaps does (adaptive 0.01, tol 1e-10), within the error of the implicit step at
     such an event (measured 4.1 % RMS of the RMS displacement, 3.6e-3 R; the same without the
     restart, and 0.5 % on seed 10, which has none), and where the default preconditioner
-    does."""
+    does; the start spares the steps that passes from the solved velocities take."""
     x, radii = packing50(seed=11)
     keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
     tend = 3000.0
     ref, _ = _layer_run(
         "fix od all sinter/overdamped tol 1e-10 adaptive 0.01 hfloor 1e-5", x, radii, tend
     )
-    ours, starts = _layer_run(
-        f"fix od all sinter/overdamped tol 1e-9 precond factor {keys}", x, radii, tend
+    ours, starts, steps = _layer_run(
+        f"fix od all sinter/overdamped tol 1e-9 precond factor {keys}",
+        x,
+        radii,
+        tend,
+        with_steps=True,
     )
     other, _ = _layer_run(f"fix od all sinter/overdamped tol 1e-10 {keys}", x, radii, tend)
     assert starts >= 1
+    # the start from V0 spares the steps (measured 60; with the change of the residual taken
+    # with the wrong sign, 97, at a result as close to the fine-step run)
+    assert steps <= 70, steps
     disp = np.sqrt(np.mean(np.sum((ref - x) ** 2, axis=1)))
     err = np.hypot(*(ours - ref).T)
     assert np.sqrt(np.mean(err**2)) <= 0.05 * disp and err.max() <= 5e-3 * R50
