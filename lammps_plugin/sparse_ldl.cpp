@@ -322,13 +322,15 @@ void Factor::forward(const double *b, double *c) const
 {
   for (int k = 0; k < n; k++)
     for (int e = 0; e < B; e++) w[(size_t) k * B + e] = b[(size_t) perm[k] * B + e];
+  // (the entries of w read or summed into are held in locals: w's rows may alias, so the
+  // compiler would store and reload them at every block; measured, the back substitution so
+  // written took 3 times the forward one)
   for (int j = 0; j < ne; j++) {
-    const double *wj = &w[(size_t) j * B];
+    const double w0 = w[(size_t) j * B], w1 = w[(size_t) j * B + 1], w2 = w[(size_t) j * B + 2];
     for (int q = lp[j]; q < lp[j + 1]; q++) {
       const double *l = &lx[(size_t) q * BB];
       double *wr = &w[(size_t) li[q] * B];
-      for (int r = 0; r < B; r++)
-        wr[r] -= l[r * B] * wj[0] + l[r * B + 1] * wj[1] + l[r * B + 2] * wj[2];
+      for (int r = 0; r < B; r++) wr[r] -= l[r * B] * w0 + l[r * B + 1] * w1 + l[r * B + 2] * w2;
     }
   }
   for (int j = 0; j < ne; j++) {
@@ -342,12 +344,13 @@ void Factor::backward(const double *xk, double *x) const
 {
   if (xk != nullptr) std::memcpy(&w[(size_t) ne * B], xk, sizeof(double) * nkeep * B);
   for (int j = ne - 1; j >= 0; j--) {
-    double *wj = &w[(size_t) j * B];
+    double acc[B] = {0.0, 0.0, 0.0};
     for (int q = lp[j]; q < lp[j + 1]; q++) {
       const double *l = &lx[(size_t) q * BB];
       const double *wr = &w[(size_t) li[q] * B];
-      for (int c = 0; c < B; c++) wj[c] -= l[c] * wr[0] + l[B + c] * wr[1] + l[2 * B + c] * wr[2];
+      for (int c = 0; c < B; c++) acc[c] += l[c] * wr[0] + l[B + c] * wr[1] + l[2 * B + c] * wr[2];
     }
+    for (int c = 0; c < B; c++) w[(size_t) j * B + c] -= acc[c];
   }
   for (int k = 0; k < n; k++)
     for (int e = 0; e < B; e++) x[(size_t) perm[k] * B + e] = w[(size_t) k * B + e];
