@@ -126,31 +126,43 @@ def test_symmetric_layer_sinters_uniformly():
     assert abs(p) <= 1e-10 * MASS * np.abs(s["v"][:, 1]).max()
 
 
+def jittered_run(shift: float, precond: str) -> dict:
+    """The jittered layer shifted by ``shift`` along x, 10 x 2 adaptive steps: the
+    displacements (minimum image), velocities, spins, time, masses, factorisations
+    (f_od[12]), cumulative CG iterations (f_od[5]) and steps."""
+    x, radii, masses = layer(jitter=2e-4 * R, shift=shift)
+    lmp = layer_lammps(x, radii, masses, fix_line(1e-12, 0.05, precond))
+    lmp.command("run 0 post no")
+    for _ in range(10):
+        lmp.command("run 2 pre no post no")
+    s = lammps_state(lmp)
+    d = s["x"][:, :2] - x[:, :2]
+    d[:, 0] -= LX * np.round(d[:, 0] / LX)
+    out = {
+        "d": d,
+        "v": s["v"][:, :2],
+        "w": s["w"][:, 2],
+        "time": lmp.get_thermo("time"),
+        "masses": masses,
+        "factors": int(lmp.numpy.extract_fix("od", 0, 1, 11)),
+        "iters": int(lmp.numpy.extract_fix("od", 0, 1, 4)),
+        "steps": lmp.get_thermo("step"),
+    }
+    lmp.close()
+    return out
+
+
 @pytest.mark.parametrize("precond", PRECONDS)
 def test_jittered_layer_is_shift_invariant(precond):
     """An irregular periodic layer and the same layer shifted by 0.37 of its period (other
     discs straddle the boundary, other contacts go through images): the same motion, with
     either preconditioner."""
-    jit = 2e-4 * R
-    out = []
-    for shift in (0.0, 0.37 * LX):
-        x, radii, masses = layer(jitter=jit, shift=shift)
-        lmp = layer_lammps(x, radii, masses, fix_line(1e-12, 0.05, precond))
-        lmp.command("run 0 post no")
-        for _ in range(10):
-            lmp.command("run 2 pre no post no")
-        s = lammps_state(lmp)
-        d = s["x"][:, :2] - x[:, :2]
-        d[:, 0] -= LX * np.round(d[:, 0] / LX)
-        out.append((d, s["v"][:, :2], s["w"][:, 2], lmp.get_thermo("time"), masses))
-        lmp.close()
-    (d0, v0, w0, t0, m), (d1, v1, w1, t1, _) = out
-    assert abs(t1 / t0 - 1.0) <= 1e-9
-    assert np.abs(d0).max() > 1e-4 * R  # it moved
-    assert np.abs(d1 - d0).max() <= 1e-8 * np.abs(d0).max()
-    assert np.abs(v1 - v0).max() <= 1e-8 * np.abs(v0).max()
-    assert np.abs(w1 - w0).max() <= 1e-8 * np.abs(w0).max()
-    assert np.abs(m @ v0).max() <= 1e-9 * MASS * np.abs(v0).max()  # zero net momentum
+    a, b = jittered_run(0.0, precond), jittered_run(0.37 * LX, precond)
+    assert abs(b["time"] / a["time"] - 1.0) <= 1e-9
+    assert np.abs(a["d"]).max() > 1e-4 * R  # it moved
+    for key in ("d", "v", "w"):
+        assert np.abs(b[key] - a[key]).max() <= 1e-8 * np.abs(a[key]).max(), key
+    assert np.abs(a["masses"] @ a["v"]).max() <= 1e-9 * MASS * np.abs(a["v"]).max()
 
 
 def test_factor_through_the_images_matches_globalmass():
@@ -159,21 +171,8 @@ def test_factor_through_the_images_matches_globalmass():
     default preconditioner's motion to the solver tolerance, factorising at least once per
     step, and its solves take one or two iterations (an exact inverse; a block lost at the
     images would cost more)."""
-    x, radii, masses = layer(jitter=2e-4 * R, shift=0.37 * LX)
-    out = {}
-    for precond in PRECONDS:
-        lmp = layer_lammps(x, radii, masses, fix_line(1e-12, 0.05, precond))
-        lmp.command("run 0 post no")
-        for _ in range(10):
-            lmp.command("run 2 pre no post no")
-        s = lammps_state(lmp)
-        d = s["x"][:, :2] - x[:, :2]
-        d[:, 0] -= LX * np.round(d[:, 0] / LX)
-        counts = [int(lmp.numpy.extract_fix("od", 0, 1, k)) for k in (11, 4)]
-        out[precond] = (d, *counts, lmp.get_thermo("step"))
-        lmp.close()
-    (d0, f0, _, n0), (d1, f1, iters, n1) = out[PRECONDS[0]], out[PRECONDS[1]]
-    assert f0 == 0 and f1 >= n1 == n0 == 20
-    assert iters <= 3 * f1  # the exact inverse: a solve in one or two iterations
-    assert np.abs(d0).max() > 1e-4 * R
-    assert np.abs(d1 - d0).max() <= 1e-8 * np.abs(d0).max()
+    ref, ours = (jittered_run(0.37 * LX, precond) for precond in PRECONDS)
+    assert ref["factors"] == 0 and ours["factors"] >= ours["steps"] == ref["steps"] == 20
+    assert ours["iters"] <= 3 * ours["factors"]
+    assert np.abs(ref["d"]).max() > 1e-4 * R
+    assert np.abs(ours["d"] - ref["d"]).max() <= 1e-8 * np.abs(ref["d"]).max()
