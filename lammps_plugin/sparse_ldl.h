@@ -57,7 +57,6 @@ class Factor {
   // the Schur complement of the kept blocks: blocks (a, b), a <= b < nkeep, row-major, at
   // (a nkeep + b) BB (rows of kept block a); empty if nkeep is 0
   const std::vector<double> &schur() const { return s; }
-  int kept() const { return nkeep; }
   long nonzeros() const { return (long) li.size() * BB; }    // entries of L below D
   int failed_block() const { return bad; }
 
