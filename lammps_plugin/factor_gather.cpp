@@ -44,7 +44,8 @@ std::vector<T> gather_items(MPI_Comm world, int me, int nprocs, const T *mine, i
    every rank's share on rank 0, its atoms in ID order
 ------------------------------------------------------------------------- */
 
-void FactorGather::collect(const Share &mine, Share &whole)
+void FactorGather::collect(const Share &mine, Share &whole, std::vector<int> &p,
+                           std::vector<int> &q)
 {
   const int me = comm->me, nprocs = comm->nprocs;
   const int na = (int) mine.tag.size(), nblocks = (int) mine.block.size();
@@ -65,19 +66,18 @@ void FactorGather::collect(const Share &mine, Share &whole)
   std::vector<int> by_id(n);
   std::iota(by_id.begin(), by_id.end(), 0);
   std::sort(by_id.begin(), by_id.end(), [&tags](int a, int b) { return tags[a] < tags[b]; });
-  sorted.resize(n);
   whole.tag.resize(n);
   whole.x.resize(n);
   whole.y.resize(n);
   place.assign((size_t) n * B, 0);
   for (int k = 0; k < n; k++) {
     const int a = by_id[k];
-    if (k > 0 && tags[a] == sorted[k - 1])
+    if (k > 0 && tags[a] == whole.tag[k - 1])
       error->one(FLERR,
                  "Fix sinter/overdamped: precond factor: atom ID {} is owned twice; "
                  "the atoms need unique IDs (atom_modify id yes)",
                  tags[a]);
-    sorted[k] = whole.tag[k] = tags[a];
+    whole.tag[k] = tags[a];
     whole.x[k] = x[a];
     whole.y[k] = y[a];
     for (int e = 0; e < B; e++) place[(size_t) a * B + e] = k * B + e;
@@ -90,12 +90,17 @@ void FactorGather::collect(const Share &mine, Share &whole)
     offset += counts[r];
   }
   buffer.assign((size_t) n * B, 0.0);
-}
-
-int FactorGather::index_of(tagint id) const
-{
-  const auto it = std::lower_bound(sorted.begin(), sorted.end(), id);
-  return it != sorted.end() && *it == id ? (int) (it - sorted.begin()) : -1;
+  const auto index_of = [&whole](tagint id) {
+    const auto it = std::lower_bound(whole.tag.begin(), whole.tag.end(), id);
+    return it != whole.tag.end() && *it == id ? (int) (it - whole.tag.begin()) : -1;
+  };
+  const size_t nb = whole.block.size();
+  p.resize(nb);
+  q.resize(nb);
+  for (size_t k = 0; k < nb; k++) {
+    p[k] = index_of(whole.block_pq[2 * k]);
+    q[k] = index_of(whole.block_pq[2 * k + 1]);
+  }
 }
 
 /* ----------------------------------------------------------------------

@@ -41,10 +41,9 @@ class FactorGather : protected Pointers {
   };
 
   // gather every rank's share on rank 0 (collective).  There, whole gets the atoms in ID
-  // order (index k: the k-th smallest ID) and every block; index_of() then numbers them
-  void collect(const Share &mine, Share &whole);
-  // rank 0: the index of the atom with this ID in whole (-1: not in the group)
-  int index_of(tagint id) const;
+  // order (index k: the k-th smallest ID) and every block, and p, q the indices in whole of
+  // each block's two atoms (-1: an ID that no rank sent as an atom)
+  void collect(const Share &mine, Share &whole, std::vector<int> &p, std::vector<int> &q);
   // collective: rank 0's global (B entries per atom of whole, in its order) from every rank's
   // local (B entries per atom of its share, in its order), and back
   void gather(const double *local, double *global);
@@ -53,7 +52,6 @@ class FactorGather : protected Pointers {
  private:
   std::vector<int> counts, displs;    // rank 0: entries sent by each rank, and their offsets
   std::vector<int> place;             // rank 0: received entry -> entry of the whole
-  std::vector<tagint> sorted;         // rank 0: the IDs of the whole, ascending
   std::vector<double> buffer;         // rank 0: the entries as received
   int nlocal_entries = 0;
 };

@@ -134,7 +134,8 @@ bool FactorPreconditioner::raise_shift()
 }
 
 /* ----------------------------------------------------------------------
-   the largest C_kk / M_kk of the group's live entries, over all ranks
+   the largest C_kk / M_kk of this rank's group entries (the ranks' largest
+   is summed up only when a factorisation needs it)
 ------------------------------------------------------------------------- */
 
 void FactorPreconditioner::note_diagonal(double *const *diag, const Unknowns &unknowns,
@@ -150,7 +151,7 @@ void FactorPreconditioner::note_diagonal(double *const *diag, const Unknowns &un
       mine = std::max(mine, diag[i][d] / mi[d / 3]);
     }
   }
-  MPI_Allreduce(&mine, &ratio, 1, MPI_DOUBLE, MPI_MAX, world);
+  local_ratio = mine;
 }
 
 /* ----------------------------------------------------------------------
@@ -171,6 +172,8 @@ void FactorPreconditioner::factorize(const SinterCG::Vectors &vec, const Viscous
   live.assign(vec.n, 0);
   for (int o = 0; o < vec.n; o++) live[o] = vec.z[o] > 0.0 ? 1 : 0;
   // beta = shift times the largest C_kk / M_kk (within a small factor of lambda_max(M^-1 C))
+  double ratio = 0.0;
+  MPI_Allreduce(&local_ratio, &ratio, 1, MPI_DOUBLE, MPI_MAX, world);
   const double beta = shift_in_use() * (ratio > 0.0 ? ratio : 1.0);
   const Part mine = part(op, unknowns, groupbit, inertia, beta);
   rhs.assign((size_t) mine.nb * SinterLDL::B, 0.0);
@@ -191,13 +194,11 @@ void FactorPreconditioner::factorize(const SinterCG::Vectors &vec, const Viscous
   MPI_Allreduce(&nkept, &interface_atoms, 1, MPI_LMP_BIGINT, MPI_SUM, world);
   if (interface_atoms > 0) {
     FactorGather::Share all;
-    whole.collect(interface_share(mine), all);
+    std::vector<int> p, q;
+    whole.collect(interface_share(mine), all, p, q);
     if (comm->me == 0) {
       const int ni = (int) all.tag.size();
-      std::vector<int> p(all.block.size()), q(all.block.size());
       for (size_t k = 0; k < all.block.size(); k++) {
-        p[k] = whole.index_of(all.block_pq[2 * k]);
-        q[k] = whole.index_of(all.block_pq[2 * k + 1]);
         if (p[k] < 0 || q[k] < 0)
           error->one(FLERR,
                      "Fix sinter/overdamped: precond factor: a link to atom {} reached rank 0, "

@@ -51,7 +51,8 @@ class FactorPreconditioner : protected Pointers {
   // what the factor needs of the run (init): 2d
   void check_setting();
   // the diagonal of C (summed over ranks, before the preconditioner replaces it): beta of
-  // the next factor is shift times its largest C_kk / M_kk over the group (collective)
+  // the next factor is shift times its largest C_kk / M_kk over the group (local; the
+  // factorisation takes the largest over the ranks)
   void note_diagonal(double *const *diag, const Unknowns &unknowns, int groupbit, double inertia);
   // the positions changed (a new step): the next solve needs a new factor
   void new_positions() { stale = true; }
@@ -97,7 +98,7 @@ class FactorPreconditioner : protected Pointers {
   std::vector<double> kept_rhs;     // ... of its interface
   std::vector<double> joint_rhs;    // rank 0: ... of the whole interface
   bigint interface_atoms = 0;       // the interface's atoms over all ranks (0: one rank)
-  double ratio = 0.0;               // the largest C_kk / M_kk (note_diagonal)
+  double local_ratio = 0.0;         // this rank's largest C_kk / M_kk (note_diagonal)
   bool factored = false;            // a factor exists
   bool stale = true;                // the positions changed since the factorisation
   std::vector<long long> keys;      // its links (pair and which coefficients are > 0)
