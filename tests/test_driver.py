@@ -154,7 +154,7 @@ def test_resume_equals_unbroken(bench):
     xa, xb = last_positions(kill), last_positions(d / "full")
     moved = np.abs(xb - fb[0][1][:, 2:4]).max()
     # LAMMPS re-evaluates the velocity-dependent forces with full-step velocities after
-    # read_restart: ~1e-7 of the displacement (README), far below this bound
+    # read_restart: ~1e-7 of the displacement (doc/findings.md), far below this bound
     assert np.abs(xa - xb).max() < 1e-6 * moved
     assert math.isclose(
         s["shrinkage"],

@@ -84,7 +84,7 @@ def test_dense_rerun_reproduces_the_coarse_frames(coarse, tmp_path):
         cols = ca[s][1]
         xy = [cols.index("x"), cols.index("y")]
         # positions: the dump's 10 significant digits, plus the restart perturbation, which
-        # the driver's resume test bounds by 1e-6 of the displacement (README: 1.6e-7)
+        # the driver's resume test bounds by 1e-6 of the displacement (doc/findings.md: 1.6e-7)
         assert np.abs(a[:, xy] - b[:, xy]).max() <= 1e-9 * np.abs(a[:, xy]).max() + 1e-6 * moved
         c, e = _sorted_rows(*cc[s], key="pair"), _sorted_rows(*dc[s], key="pair")
         ccols = cc[s][1]

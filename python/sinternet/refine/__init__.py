@@ -73,10 +73,10 @@ Restart files and lead-in cost
     killed before its first) is refused unless ``from_start`` is given (every window is then
     re-run from ``packing.data``).
 
-Reproduction (measured; README, "Dense output around events")
+Reproduction (measured; doc/analysis.md, "Dense output around events")
     Explicit integrator: from ``packing.data`` the re-run repeats the run bit for bit.  From a
     restart file, LAMMPS evaluates the velocity-dependent forces of the restart step with
-    full-step velocities (the unbroken run used half-step velocities; README, "split by
+    full-step velocities (the unbroken run used half-step velocities; doc/analysis.md, "split by
     write_restart/read_restart"): on the 50-disc benchmark the coarse frames inside the window
     are reproduced to the dump precision in positions (%.10g) and to <= 2e-6 of ``<|N_s|>`` in
     ``N_s`` (``tests/test_refine.py`` bounds it by 1e-5).  The overdamped integrator restarts
