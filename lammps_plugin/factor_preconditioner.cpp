@@ -259,7 +259,8 @@ FactorPreconditioner::Part FactorPreconditioner::part(const ViscousOperator &op,
   }
   const bool newton = force->newton_pair != 0;
   std::vector<char> interface(mine.nb, 0);
-  std::vector<tagint> remote;
+  // (1 on a ghost of another rank's atom that a link of this rank touches; summed to its owner)
+  std::vector<double> touched((size_t) nlocal + atom->nghost, 0.0);
   for (const ViscousOperator::Link &l : op.links()) {
     const bool in_i = mask[l.i] & groupbit, in_j = mask[l.j] & groupbit;
     if (!in_i && !in_j) continue;
@@ -271,7 +272,7 @@ FactorPreconditioner::Part FactorPreconditioner::part(const ViscousOperator &op,
         const auto found = block_of.find(tag[l.j]);
         const int bj = found == block_of.end() ? -1 : found->second;
         add_link_block(l, 3, 3, bj, bj, mine);
-        if (bj < 0) remote.push_back(tag[l.j]);    // (its owner keeps it: rank 0 sums it)
+        if (bj < 0) touched[l.j] = 1.0;    // (its owner keeps it: rank 0 sums it)
       }
       continue;
     }
@@ -296,17 +297,18 @@ FactorPreconditioner::Part FactorPreconditioner::part(const ViscousOperator &op,
     }
     // another rank's atom: both are interface atoms, the link's other blocks are rank 0's
     interface[bi] = 1;
-    remote.push_back(tag[l.j]);
+    touched[l.j] = 1.0;
     if (rows_j) add_link_block(l, 3, 3, -1, -1, mine);
     if (upper_i)
       add_link_block(l, 0, 3, -1, -1, mine);
     else if (rows_j)
       add_link_block(l, 3, 0, -1, -1, mine);
   }
-  for (tagint id : touched_elsewhere(remote)) {
-    const auto found = block_of.find(id);
-    if (found != block_of.end()) interface[found->second] = 1;
-  }
+  // (the owner of an atom that another rank's link touches is told by the reverse
+  // communication of the ghosts: with newton on it may not hold that link itself)
+  sum_to_owners(touched.data());
+  for (int i = 0; i < nlocal; i++)
+    if (touched[i] > 0.0 && (mask[i] & groupbit)) interface[block_of.at(tag[i])] = 1;
   for (int b = 0; b < mine.nb; b++)
     if (interface[b]) mine.kept.push_back(b);
   return mine;
@@ -336,22 +338,6 @@ void FactorPreconditioner::add_link_block(const ViscousOperator::Link &l, int ao
   mine.cross.block_pq.push_back(atom->tag[ao ? l.j : l.i]);
   mine.cross.block_pq.push_back(atom->tag[co ? l.j : l.i]);
   mine.cross.block.push_back(v);
-}
-
-/* ----------------------------------------------------------------------
-   every rank's list of the other ranks' atoms its links touch, to all
-------------------------------------------------------------------------- */
-
-std::vector<tagint> FactorPreconditioner::touched_elsewhere(const std::vector<tagint> &remote) const
-{
-  const int nprocs = comm->nprocs, n = (int) remote.size();
-  std::vector<int> counts(nprocs), displs(nprocs, 0);
-  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
-  for (int r = 1; r < nprocs; r++) displs[r] = displs[r - 1] + counts[r - 1];
-  std::vector<tagint> all((size_t) displs[nprocs - 1] + counts[nprocs - 1]);
-  MPI_Allgatherv(remote.data(), n, MPI_LMP_TAGINT, all.data(), counts.data(), displs.data(),
-                 MPI_LMP_TAGINT, world);
-  return all;
 }
 
 /* ----------------------------------------------------------------------

@@ -29,6 +29,7 @@
 #include "viscous_operator.h"
 
 #include <array>
+#include <functional>
 #include <vector>
 
 namespace LAMMPS_NS {
@@ -39,6 +40,9 @@ class FactorPreconditioner : protected Pointers {
 
   bool on = false;          // precond factor was chosen
   double shift = 1.0e-9;    // beta = shift times the largest C_kk / M_kk
+  // the fix's reverse communication: one value per atom (owned and ghost), the ghosts' summed
+  // onto their owners (collective)
+  std::function<void(double *per_atom)> sum_to_owners;
   // CG iterations of one solve with the factor (a solve it has not finished in this many is
   // at the rounding floor of the forces, which the stall test then names)
   static constexpr int MAXITER = 1000;
@@ -115,8 +119,6 @@ class FactorPreconditioner : protected Pointers {
   // this rank's part (blocks by the rows that the operator sums them into), and entries
   Part part(const ViscousOperator &op, const Unknowns &unknowns, int groupbit, double inertia,
             double beta);
-  // the atoms of this rank's group that another rank's link touches (collective)
-  std::vector<tagint> touched_elsewhere(const std::vector<tagint> &remote) const;
   void add_link_block(const ViscousOperator::Link &l, int ao, int co, int bp, int bq,
                       Part &mine) const;
   // this rank's kept interface and its blocks of the Schur complement, for rank 0

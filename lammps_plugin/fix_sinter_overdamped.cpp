@@ -60,6 +60,12 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   }
   steps.set.order = order;
   steps.check(order);
+  // (precond factor: its interface atoms, told to their owners)
+  factor.sum_to_owners = [this](double *per_atom) {
+    commflag = COMM_ONE;
+    comm_vec = per_atom;
+    comm->reverse_comm(this, 1);
+  };
 
   time_integrate = 1;
   // the neighbor lists are rebuilt every step (after the move): the skin rule of the step
@@ -477,13 +483,14 @@ void FixSinterOverdamped::unpack_reverse_comm(int n, int *list, double *buf)
 
 /* ----------------------------------------------------------------------
    what the comm callbacks move: the labels (1 per atom), a per-atom array
-   of NVEC (contiguous, as memory->grow allocates it) or a CG vector (ndof
-   per atom)
+   of NVEC (contiguous, as memory->grow allocates it), a CG vector (ndof
+   per atom) or one value per atom (COMM_ONE, in comm_vec)
 ------------------------------------------------------------------------- */
 
 int FixSinterOverdamped::comm_stride() const
 {
-  return commflag == COMM_LABEL ? 1 : (commflag == COMM_ALL ? NVEC : ndof);
+  if (commflag == COMM_LABEL || commflag == COMM_ONE) return 1;
+  return commflag == COMM_ALL ? NVEC : ndof;
 }
 
 double *FixSinterOverdamped::comm_base()

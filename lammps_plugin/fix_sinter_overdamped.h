@@ -59,7 +59,7 @@ class FixSinterOverdamped : public Fix {
   double memory_usage() override;
 
  private:
-  enum { COMM_VEC, COMM_ALL, COMM_LABEL };
+  enum { COMM_VEC, COMM_ALL, COMM_LABEL, COMM_ONE };
   static constexpr int NPREV = 4;    // per atom: v of the previous step, and whether it exists
 
   // settings and their defaults (the step control's are in steps.set)
@@ -91,11 +91,11 @@ class FixSinterOverdamped : public Fix {
   double **dinv = nullptr;    // the diagonal of C, then the preconditioner, 0 for frozen components
   bool relabel = true;        // contacts changed since the last labelling
   double contact_checksum = -1.0;    // global checksum of the contacting ID pairs
-  int commflag = COMM_VEC;          // what the comm callbacks move (COMM_VEC, COMM_ALL, COMM_LABEL)
-  double **comm_array = nullptr;    // the per-atom array they move (COMM_ALL)
-  double *comm_vec = nullptr;       // the CG vector they move (COMM_VEC: ndof entries per atom)
-  bool insetup = false;             // solving in setup(): the first step is not growth-limited
-  bool warned_large = false;        // the large-layer warning was given (once per fix)
+  int commflag = COMM_VEC;           // what the comm callbacks move (COMM_VEC, COMM_ALL, ...)
+  double **comm_array = nullptr;     // the per-atom array they move (COMM_ALL)
+  double *comm_vec = nullptr;        // the CG vector they move (ndof per atom; COMM_ONE: 1)
+  bool insetup = false;              // solving in setup(): the first step is not growth-limited
+  bool warned_large = false;         // the large-layer warning was given (once per fix)
   // discs from which a tol above 1e-8 gets the near-mechanism warning.  Measured against
   // tol 1e-8 on random layers to 1e4 s (doc/findings.md, "the default tol"): at tol 1e-5
   // every 500-disc layer checked (8) was within 1 % RMS, from 600 discs 2 of 18 were not

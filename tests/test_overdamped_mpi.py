@@ -72,10 +72,10 @@ CLUSTERS = [np.arange(6), np.arange(6, 9), np.arange(9, 11), np.arange(11, 15)]
 ISOLATED = (15, 16)
 
 
-def structures_script(x, radii, fix, steps):
+def structures_script(x, radii, fix, steps, grid="* 1 1"):
     return (
         header(2)
-        + "processors * 1 1\n"
+        + f"processors {grid}\n"
         + box((-16 * R, -16 * R, -R), (16 * R, 16 * R, R))
         + atoms(x, radii, MASS * (radii / R) ** 2)
         + pair(amin=0.01, skin=0.05 * R)
@@ -156,6 +156,37 @@ def test_structures_split_over_two_ranks(tmp_path, precond):
         for k in ISOLATED:
             assert s["vx"][k] == 0.0 and s["vy"][k] == 0.0
             assert s["x"][k] == x[k, 0] and s["y"][k] == x[k, 1]
+
+
+def test_factor_on_four_ranks(tmp_path):
+    """precond factor on a 2 x 2 grid of ranks (newton on): the flower at the grid's centre
+    is cut by both boundaries, so some of its atoms are touched by links of two other ranks,
+    which with newton on may hold links whose atoms their owner never sees (the reverse
+    communication tells the owners).  Against one rank: the same factorisations, as many CG
+    iterations, the same trajectory to the factor's rounding (1e-7 of the displacement)."""
+    x, radii = structures()
+    x[:, 1] -= 0.5 * R  # (the flower's centre off y = 0, its petals across it)
+    script = structures_script(x, radii, fix_line(1e-12, 0.0, "precond factor"), 40, "* * 1")
+    logs, finals = {}, {}
+    for ranks in (1, 4):
+        d = tmp_path / f"g{ranks}"
+        d.mkdir()
+        run_lmp(script, d, np_ranks=ranks)
+        logs[ranks] = (d / "log.lammps").read_text()
+        finals[ranks] = read_custom_dump(d / "final.dump")
+        start = read_custom_dump(d / "initial.dump")
+    assert "4 by 1 by 1" not in logs[4] and "2 by 2 by 1" in logs[4]
+    (iters1, factors1, kept1), (iters4, factors4, kept4) = (
+        solver_counts(logs[1]),
+        solver_counts(logs[4]),
+    )
+    assert factors1 == factors4 >= 40 and abs(iters4 - iters1) <= 0.05 * iters1
+    assert kept1 == 0 and kept4 >= 6
+    a, b = finals[1], finals[4]
+    disp = np.hypot(a["x"] - start["x"], a["y"] - start["y"]).max()
+    assert disp > 1e-4 * R
+    for key in ("x", "y"):
+        assert np.abs(a[key] - b[key]).max() <= 1e-7 * disp, key
 
 
 def paper_layer_both(tmp_path, fix: str, tend: float, newton: str, name: str):

@@ -22,6 +22,7 @@ FACTOR = "lammps_plugin/factor_preconditioner.cpp"
 T_FACTOR = "tests/test_overdamped_factor.py"
 T_YOUNG = "tests/test_overdamped_young.py"
 T_FACTOR_MPI = "tests/test_overdamped_mpi.py::test_structures_split_over_two_ranks[precond factor]"
+T_FACTOR_4 = "tests/test_overdamped_mpi.py::test_factor_on_four_ranks"
 
 # test groups (pytest node ids, relative to the repository); the targeted runs keep MPI tests
 # few (2 ranks on a shared, oversubscribed machine are slow); '--tests all' runs everything
@@ -399,9 +400,9 @@ DEFECTS = [
         "precond factor on several ranks: the owner of an atom that another rank's link touches"
         " is not told that its atom is an interface atom (with newton on it never sees the link)",
         FACTOR,
-        "  for (tagint id : touched_elsewhere(remote)) {",
-        "  for (tagint id : std::vector<tagint>()) {",
-        [T_FACTOR_MPI],
+        "  sum_to_owners(touched.data());",
+        "  (void) touched;",
+        [T_FACTOR_MPI, T_FACTOR_4],
     ),
     Defect(
         "factor_schur_sign",
