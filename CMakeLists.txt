@@ -56,6 +56,7 @@ message(STATUS "sinternet: MPICH ${MPICH_INCLUDE_DIR} ${MPICH_LIBRARY}")
 add_library(sinternetplugin MODULE
   lammps_plugin/sinter_plugin.cpp
   lammps_plugin/pair_sinter_coble.cpp
+  lammps_plugin/explicit_stability.cpp
   lammps_plugin/fix_sinter_overdamped.cpp
   lammps_plugin/fix_sinter_overdamped_keywords.cpp
   lammps_plugin/fix_sinter_overdamped_solve.cpp

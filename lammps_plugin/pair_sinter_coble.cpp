@@ -36,7 +36,7 @@ constexpr int NKEYWORDS = 6;
 
 /* ---------------------------------------------------------------------- */
 
-PairSinterCoble::PairSinterCoble(LAMMPS *lmp) : Pair(lmp)
+PairSinterCoble::PairSinterCoble(LAMMPS *lmp) : Pair(lmp), stability(lmp)
 {
   single_enable = 1;
   single_extra = 5;    // N_s, |T_s|, a, h, dh/dt
@@ -45,6 +45,7 @@ PairSinterCoble::PairSinterCoble(LAMMPS *lmp) : Pair(lmp)
   finitecutflag = 1;
   reinitflag = 1;
   no_virial_fdotr_compute = 1;    // forces depend on velocities and sizes: tally per pair
+  comm_reverse = 2;               // the stability check's sums (explicit_stability.h)
   amin = 0.0;
   neck_floor = 0.0;
 
@@ -225,6 +226,7 @@ void PairSinterCoble::init_style()
                update->unit_style);
 
   neighbor->add_request(this, NeighConst::REQ_SIZE);
+  stability.init();
   // the own amin only, unless fix sinter/overdamped raises the floor again in its init()
   // (which follows this one): an unfixed integrator leaves no trace
   neck_floor = 0.0;
@@ -300,6 +302,7 @@ void PairSinterCoble::compute(int eflag, int vflag)
   const double neck = neck_min();
 
   cache_velocities();
+  const bool watch = stability.begin(nlocal + atom->nghost);
 
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
@@ -322,6 +325,7 @@ void PairSinterCoble::compute(int eflag, int vflag)
       const double r = std::sqrt(rsq);
       const SinterLaw::Coeffs &k = law[itype][type[j]];
       SinterLaw::contact(k, del, r, ri, rj, neck, c);
+      if (watch) stability.add(i, j, c.cn, c.ct, newton_pair || j < nlocal);
       SinterLaw::relative_velocity(c, v[i], v[j], omega_[i], omega_[j], hdot, udot);
       SinterLaw::forces(c, hdot, udot, fi, ti, tj, Ts);
 
@@ -343,6 +347,35 @@ void PairSinterCoble::compute(int eflag, int vflag)
         ev_tally_xyz(i, j, nlocal, newton_pair, 0.0, 0.0, fi[0], fi[1], fi[2], del[0], del[1],
                      del[2]);
     }
+  }
+  if (watch) {
+    if (newton_pair) comm->reverse_comm(this);
+    stability.check();
+  }
+}
+
+/* ----------------------------------------------------------------------
+   the stability check's per-atom sums of ghost atoms, summed to their owners
+------------------------------------------------------------------------- */
+
+int PairSinterCoble::pack_reverse_comm(int n, int first, double *buf)
+{
+  double **sz = stability.sums();
+  int m = 0;
+  for (int i = first; i < first + n; i++) {
+    buf[m++] = sz[i][0];
+    buf[m++] = sz[i][1];
+  }
+  return m;
+}
+
+void PairSinterCoble::unpack_reverse_comm(int n, int *list, double *buf)
+{
+  double **sz = stability.sums();
+  int m = 0;
+  for (int k = 0; k < n; k++) {
+    sz[list[k]][0] += buf[m++];
+    sz[list[k]][1] += buf[m++];
   }
 }
 
@@ -491,5 +524,5 @@ double PairSinterCoble::memory_usage()
 {
   const double n = atom->ntypes + 1;
   return Pair::memory_usage() + n * n * (6 * sizeof(double) + sizeof(SinterLaw::Coeffs)) +
-      (double) vcache_max * 6 * sizeof(double);
+      (double) vcache_max * 6 * sizeof(double) + stability.memory_usage();
 }

@@ -11,6 +11,7 @@
 #ifndef SINTERNET_PAIR_SINTER_COBLE_H
 #define SINTERNET_PAIR_SINTER_COBLE_H
 
+#include "explicit_stability.h"
 #include "pair.h"
 #include "sinter_law.h"
 
@@ -33,6 +34,8 @@ class PairSinterCoble : public Pair {
   void read_restart_settings(FILE *) override;
   void *extract(const char *, int &) override;
   double memory_usage() override;
+  int pack_reverse_comm(int, int, double *) override;
+  void unpack_reverse_comm(int, int *, double *) override;
 
   // used by fix sinter/overdamped: coefficients of a type pair and the
   // regularisation of the viscous coefficients, shared with the explicit path
@@ -57,6 +60,7 @@ class PairSinterCoble : public Pair {
   double **vcache;    // v and omega of owned + ghost atoms at the last cache_velocities()
   int vcache_max, vcache_n;
   bigint vcache_step;
+  ExplicitStability stability;    // the explicit stability bound during the run
 
   void allocate();
   SinterLaw::Material material(int i, int j) const;

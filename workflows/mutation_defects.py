@@ -405,6 +405,24 @@ DEFECTS = [
         [T_FACTOR_MPI, T_FACTOR_4],
     ),
     Defect(
+        "stability_ghost_sums_dropped",
+        "pair sinter/coble's explicit stability check: the contacts another rank computes"
+        " (newton on) are left out of an atom's sum",
+        "lammps_plugin/pair_sinter_coble.cpp",
+        "    if (newton_pair) comm->reverse_comm(this);",
+        "    if (false) comm->reverse_comm(this);",
+        ["tests/test_pair_stability.py::test_bound_of_an_atom_split_over_two_ranks"],
+    ),
+    Defect(
+        "stability_tangential_weight",
+        "pair sinter/coble's explicit stability check: the tangential coefficient counted once,"
+        " not 3.5 times (rotation)",
+        "lammps_plugin/explicit_stability.h",
+        "  static constexpr double TANGENTIAL_WEIGHT = 3.5;",
+        "  static constexpr double TANGENTIAL_WEIGHT = 1.0;",
+        ["tests/test_pair_stability.py"],
+    ),
+    Defect(
         "factor_schur_sign",
         "precond factor on several ranks: the eliminated atoms' part is added to the interface's"
         " Schur complement instead of subtracted",
