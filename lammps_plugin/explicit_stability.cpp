@@ -37,8 +37,10 @@ void ExplicitStability::init()
 bool ExplicitStability::begin(int nall)
 {
   const bigint step = update->ntimestep;
-  collecting =
-      on && !warned && update->dt > 0.0 && (step == update->firststep || step % CHECK_EVERY == 0);
+  // (not in 'run 0', which integrates nothing: the driver's setup runs it before it sets the
+  // masses, nor in a minimisation)
+  collecting = on && !warned && update->dt > 0.0 && update->whichflag == 1 && update->nsteps > 0 &&
+      (step == update->firststep || step % CHECK_EVERY == 0);
   if (!collecting) return false;
   if (nall > nmax) {
     nmax = atom->nmax;

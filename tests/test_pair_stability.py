@@ -77,6 +77,14 @@ def test_two_discs_warn_only_past_the_bound(tmp_path, share, expect):
     assert found[0] == pytest.approx(bound, rel=5e-3) and found[2] == 1
 
 
+def test_no_warning_in_run_0(tmp_path):
+    """'run 0' integrates nothing (the driver runs it before it sets the masses): no check."""
+    x, radii, bound = two_discs()
+    text = script(x, radii, np.full(2, MASS), 10 * bound, "fix 1 all nve/sphere")
+    run_lmp(text.replace("run 3", "run 0"), tmp_path)
+    assert warned((tmp_path / "log.lammps").read_text()) is None
+
+
 def test_no_warning_with_the_overdamped_fix(tmp_path):
     """fix sinter/overdamped has no inertia: no explicit bound, whatever the timestep."""
     x, radii, bound = two_discs()
