@@ -61,7 +61,6 @@ void StepControl::check(int order) const
 
 double StepControl::critical(const ViscousOperator &op, double *const *vel, const Limits &lim)
 {
-  const int nlocal = atom->nlocal;
   const tagint *tag = atom->tag;
   const double A = lim.A, hfloor = set.hfloor;
   double best = INF, best_h = 0.0;
