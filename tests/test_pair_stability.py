@@ -1,8 +1,8 @@
 """pair sinter/coble warns when an explicit run's timestep passes the stability bound.
 
 Velocity Verlet of the viscous law is stable for dt < 2 m_i / S_i (m_i / S_i with one contact),
-S_i = sum over the contacts of atom i of max(c_n, 3.5 c_t): the bound of the driver's guard
-(``sinternet.stability``), computed here from ``sinternet.physics``.  Past it a run need not
+S_i = sum over the contacts of atom i of max(c_n, 3.5 c_t): the bound of the driver's guard,
+computed independently of the C++ by ``sinternet.stability`` (Python, from ``sinternet.physics``).  Past it a run need not
 blow up and may go on wrong, so the pair style checks it during the run and warns once.
 """
 
@@ -15,7 +15,8 @@ import pytest
 from odtools import atoms, box, fix_line, header, pair
 from pairtools import run_lmp
 
-from sinternet import physics
+from sinternet import stability
+from sinternet.physics import COPPER
 
 R = 40e-6
 MASS = 1e-3
@@ -34,12 +35,11 @@ def chain(radii_overlaps):
     return x, np.array(rad)
 
 
-def contact_c(ri: float, rj: float, f: float, amin: float = 0.01) -> float:
-    """max(c_n, 3.5 c_t) of a contact with overlap f R_p (the amin-regularised neck)."""
-    rp = 2 * ri * rj / (ri + rj)
-    a = max(physics.neck_radius(f * rp, rp), amin * rp)
-    h = a * a / (2 * rp)
-    return max(physics.normal_viscosity(h, rp), 3.5 * physics.tangential_viscosity(h, rp))
+def driver_bound(x, radii, masses) -> tuple[float, int]:
+    """The driver guard's bound of the state (``sinternet.stability``, in Python from
+    ``sinternet.physics``) and its atom ID."""
+    st = stability.stiffness(x, radii, masses, np.arange(1, len(radii) + 1), COPPER, amin=0.01)
+    return st.dt_bound, st.particle
 
 
 def script(x, radii, masses, dt: float, integrator: str, grid: str = "* 1 1") -> str:
@@ -61,7 +61,7 @@ def warned(log: str):
 
 def two_discs():
     x, radii = chain([(R, 0.0), (1.1 * R, 2e-3)])
-    bound = MASS / contact_c(R, 1.1 * R, 2e-3)  # (one contact: m / S)
+    bound, _ = driver_bound(x, radii, np.full(2, MASS))  # (one contact: m / S)
     return x, radii, bound
 
 
@@ -104,17 +104,17 @@ def v_shape():
         rp = 2 * r[k] * r[1] / (r[k] + r[1])
         d = r[k] + r[1] - share * rp
         x[k, :2] = x[1, :2] + d * np.array([np.cos(np.radians(angle)), np.sin(np.radians(angle))])
-    return x, r, f
+    return x, r
 
 
 def test_bound_of_an_atom_split_over_two_ranks(tmp_path):
     """The light disc's bound 2 m / (c_12 + c_23) needs the contact that the other rank
     computes (the reverse communication); with its own contact only it would be about twice
     as large.  The 2-rank warning names the same atom and bound as the serial one."""
-    x, radii, f = v_shape()
+    x, radii = v_shape()
     masses = np.array([MASS, 0.3 * MASS, MASS])
-    s_mid = contact_c(radii[0], radii[1], f[0]) + contact_c(radii[1], radii[2], f[1])
-    bound = 2 * masses[1] / s_mid
+    bound, atom = driver_bound(x, radii, masses)
+    assert atom == 2
     assert x[0, 0] < 0 and x[2, 0] < 0 < x[1, 0]
     assert np.hypot(*(x[0, :2] - x[2, :2])) > radii[0] + radii[2]
     out = {}

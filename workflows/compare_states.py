@@ -28,7 +28,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
+
+from sinternet.geometry import contact_pairs
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_scaling  # noqa: E402
@@ -76,9 +77,10 @@ def overlaps(x: np.ndarray, r: np.ndarray, pairs: np.ndarray) -> np.ndarray:
 
 
 def contact_set(x: np.ndarray, r: np.ndarray) -> set[tuple[int, int]]:
-    """The pairs (i < j) in contact, h > 0."""
-    near = np.array(sorted(cKDTree(x).query_pairs(2.0 * r.max())), dtype=int).reshape(-1, 2)
-    return {(int(i), int(j)) for i, j in near[overlaps(x, r, near) > 0.0]}
+    """The pairs (i < j) in contact, h > 0 (the project's finder,
+    :func:`sinternet.geometry.contact_pairs`)."""
+    c = contact_pairs(x, r)
+    return set(zip(c.i.tolist(), c.j.tolist()))
 
 
 def _stats(dx: np.ndarray, disp_rms: float, scale: float) -> dict:
