@@ -60,6 +60,7 @@ bool FixSinterOverdamped::activate_gaps(double dt)
   MPI_Allreduce(&mine, &count, 1, MPI_INT, MPI_SUM, world);
   if (count == 0) return false;
   closing_gaps += count;
+  gap_rounds++;
   relabel_now();
   start_passes(dt, pending);
   return true;

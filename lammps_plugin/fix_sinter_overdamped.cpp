@@ -74,7 +74,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   next_reneighbor = -1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 16;
+  size_vector = 18;
   global_freq = 1;
   extscalar = 0;
   extvector = 0;
@@ -433,6 +433,10 @@ double FixSinterOverdamped::compute_vector(int n)
       return factor.on ? factor.shift_in_use() : 0.0;
     case 15:
       return (double) factor.interface();
+    case 16:
+      return (double) gap_rounds;
+    case 17:
+      return (double) step_retries;
     default:
       return 0.0;
   }

@@ -111,6 +111,9 @@ class FixSinterOverdamped : public Fix {
   std::vector<double> pass_start;    // v, omega, f, torque of the owned atoms before a pass
   std::vector<double> step_start;    // v, omega of the owned atoms before the step's first solve
   bigint total_newton = 0, v0_starts = 0;    // v0_starts: closing_gaps.cpp (f_ID[14])
+  // the rounds of passes that start over (f_ID[17], [18]): a round of closing gaps found to
+  // close (closing_gaps.cpp), a try of the step at another dt (young_contacts.cpp)
+  bigint gap_rounds = 0, step_retries = 0;
 
   // diagnostics
   int last_iter = 0;

@@ -186,6 +186,7 @@ void FixSinterOverdamped::step_and_young(double guess)
                    adaptive ? fmt::format("at steps down to {:.3g} s", dt) : "at the fixed step",
                    factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
       halvings++;
+      step_retries++;
       dt *= 0.5;
       round--;
       continue;
@@ -210,6 +211,7 @@ void FixSinterOverdamped::step_and_young(double guess)
       break;
     }
     dt = next;
+    step_retries++;
   }
   if (adaptive && !implicit) dt = steps.choose(op, vsolved, old, !insetup || dtprev > 0.0);
   // a fixed step: the parts the young contacts do not make implicit (shrinking overlaps, gaps

@@ -18,7 +18,7 @@ def fast(tmp_path_factory):
         [
             "--fast",
             "--cases",
-            "driver,positions,explicit,reference,reference_check",
+            "driver,positions,implicit,explicit,reference,reference_check",
             "--output",
             str(out),
         ]
@@ -35,9 +35,9 @@ def test_outputs_written(fast):
     assert json.loads(out.read_text())["rows"] == json.loads(json.dumps(res["rows"]))
     assert out.with_name(out.stem + "_cost.png").stat().st_size > 1000
     md = out.with_suffix(".md").read_text()
-    # one table row per case run (5 cases x 2 sizes)
+    # one table row per case run (6 cases x 2 sizes)
     assert (
-        sum(1 for ln in md.splitlines() if ln.startswith("| 150 ") or ln.startswith("| 400 ")) == 10
+        sum(1 for ln in md.splitlines() if ln.startswith("| 150 ") or ln.startswith("| 400 ")) == 12
     )
 
 
@@ -63,6 +63,24 @@ def test_steps_and_limits_match_the_log(fast):
         assert r["wall_per_disc_per_simulated_s"] == pytest.approx(
             r["loop_seconds"] / (r["n"] * 1e3)
         )
+
+
+def test_passes_and_rounds_are_those_of_the_young_contacts(fast):
+    """The passes, rounds for closing gaps and retried steps per step come from the young
+    contacts' Newton passes: none without young contacts, and with them (the implicit case:
+    every growing contact young) at least one pass per step; a pass is a CG solve that starts
+    above tol, so the CG iterations are at least the passes."""
+    _, res, _ = fast
+    for r in res["rows"]:
+        if r["case"] == "explicit":
+            assert "passes_per_step" not in r
+            continue
+        counts = (r["passes_per_step"], r["gap_rounds_per_step"], r["retries_per_step"])
+        if r["case"] == "implicit":
+            assert counts[0] >= 1.0 and min(counts) >= 0.0
+            assert r["cg_per_step"] >= counts[0]
+        else:
+            assert counts == (0.0, 0.0, 0.0)
 
 
 def test_reference_is_converged_and_orders_the_settings(fast):

@@ -49,7 +49,14 @@ def free_pair_run(fix: str, h0: float, tend: float, amin: float = 0.01):
     out = []
     while not out or out[-1][0] < tend:
         lmp.command("run 1 pre no post no")
-        out.append((lmp.get_thermo("time"), lmp.extract_variable("h"), lmp.get_thermo("step")))
+        out.append(
+            (
+                lmp.get_thermo("time"),
+                lmp.extract_variable("h"),
+                lmp.get_thermo("step"),
+                fix_vector(lmp, "od", 17),
+            )
+        )
     newton = fix_vector(lmp, "od", 9)
     lmp.close()
     return np.array(out), newton
@@ -65,11 +72,14 @@ def test_young_free_pair_is_exact_at_any_step():
         h0,
         2000.0,
     )
-    t, h, steps = out.T
+    t, h, steps, retries = out.T
     ref = free_pair_overlap(t, h0, R_BIG, 0.01)
     assert np.abs(h / ref - 1.0).max() <= 1e-6
     assert h[-1] > 0.002 * R_BIG and 10 <= steps[-1] <= 12  # (the first step at dtmax)
     assert newton >= steps[-1]  # (Newton passes on every step)
+    # (f_od[18]: the steps tried again at another dt; only the first, from timestep 1e-3 up
+    # to dtmax in its rounds; every later step's guess is dtmax)
+    assert retries[0] >= 1 and np.all(retries == retries[0])
     # the explicit treatment of the same neck: twice the steps and more (measured 24)
     ref_out, _ = free_pair_run(
         "fix od all sinter/overdamped tol 1e-12 adaptive 0.3 growth 1.5", h0, 2000.0
@@ -82,7 +92,8 @@ def test_young_free_pair_is_exact_at_any_step():
 def wall_closing_run(fix: str, gap: float, speed: float, tend: float) -> np.ndarray:
     """Disc 1 at rest, disc 2 a wall outside the fix group (fix nve, m = 1e30 kg) moving
     towards it at ``speed`` from ``gap``: rows (time, overlap, step, gaps closed within the
-    step f_od[11]) after every step."""
+    step f_od[11], cumulative rounds of passes for gaps found to close f_od[17]) after every
+    step."""
     R = R_BIG
     x = np.array([[0.0, 0.0], [2 * R + gap, 0.0]])
     fixes = (
@@ -103,6 +114,7 @@ def wall_closing_run(fix: str, gap: float, speed: float, tend: float) -> np.ndar
                 lmp.extract_variable("h"),
                 lmp.get_thermo("step"),
                 fix_vector(lmp, "od", 10),
+                fix_vector(lmp, "od", 16),
             )
         )
     lmp.close()
@@ -122,11 +134,12 @@ def test_gap_closing_inside_a_step_is_exact():
     base = "tol 1e-10 adaptive 0.3 growth 1.5 young 0.01 dtmax 200"
     errors, steps = {}, {}
     for gaps in ("implicit", "pass", "land"):
-        t, h, step, closed = wall_closing_run(f"{base} gaps {gaps}", gap, speed, 2000.0).T
+        t, h, step, closed, rounds = wall_closing_run(f"{base} gaps {gaps}", gap, speed, 2000.0).T
         before = t < tc
         # (f_od[11] at the end of a step: the gaps the next step closes, solved with it; here
-        # one, at the last step before tc)
+        # one, at the last step before tc, found in one round of passes: f_od[17])
         assert closed.sum() == (1 if gaps == "implicit" else 0)
+        assert rounds[-1] == closed.sum() and rounds[np.argmax(~before) - 1] == rounds[-1]
         assert gaps != "implicit" or closed[np.argmax(~before) - 1] == 1
         assert (
             before.sum() >= 4 and np.abs(h[before] + gap - speed * t[before]).max() < 1e-9 * R_BIG

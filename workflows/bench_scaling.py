@@ -85,6 +85,8 @@ CASES = {
     "reference_fast": "tol 1e-6 adaptive 0.06 hfloor 3e-4" + MAXITER,
 }
 LIMIT_NAMES = ("growth", "growing_overlap", "shrinking_overlap", "closing_gap", "skin")
+#: the per-step thermo columns of the overdamped cases (case_script, parse_steps)
+STEP_COLUMNS = 8
 
 
 def packing(n: int, seed: int = 1, cache: Path = CACHE) -> tuple[np.ndarray, np.ndarray]:
@@ -109,7 +111,9 @@ def packing(n: int, seed: int = 1, cache: Path = CACHE) -> tuple[np.ndarray, np.
 
 def case_script(integrator: str, tend: float, skin: float = 0.1) -> str:
     """bench_overdamped's input (neighbor skin ``skin`` R), with the overdamped runs' thermo
-    every step (dt, the step's limit f_ID[7] and the cumulative CG iterations f_ID[5])."""
+    every step: dt, the step's limit f_ID[7], and the cumulative CG iterations f_ID[5], Newton
+    passes f_ID[10], rounds of passes for closing gaps f_ID[17] and steps tried again at
+    another dt f_ID[18] (every pass and round is one more CG solve of the whole layer)."""
     text = script(integrator, tend, skin)
     if integrator.startswith("explicit"):
         return text
@@ -120,23 +124,24 @@ def case_script(integrator: str, tend: float, skin: float = 0.1) -> str:
         )
     return text.replace(
         old,
-        "thermo_style custom step time dt f_integ[7] f_integ[5]\nthermo_modify norm no\nthermo 1\n",
+        "thermo_style custom step time dt f_integ[7] f_integ[5] f_integ[10] f_integ[17] "
+        "f_integ[18]\nthermo_modify norm no\nthermo 1\n",
     )
 
 
 def parse_steps(log: str) -> np.ndarray:
-    """The per-step thermo rows (step, time, dt, limit, cumulative CG iterations) of the last
-    run of a log."""
+    """The per-step thermo rows (step, time, dt, limit, cumulative CG iterations, Newton
+    passes, rounds for closing gaps, retried steps) of the last run of a log."""
     block = log.rsplit("Step ", 1)[-1].split("Loop time", 1)[0]
     rows = []
     for ln in block.splitlines()[1:]:
         w = ln.split()
-        if len(w) == 5:
+        if len(w) == STEP_COLUMNS:
             try:
                 rows.append([float(v) for v in w])
             except ValueError:
                 continue
-    return np.array(rows).reshape(-1, 5)
+    return np.array(rows).reshape(-1, STEP_COLUMNS)
 
 
 def run_case(
@@ -152,6 +157,11 @@ def run_case(
         out["limit_counts"] = {nm: int(np.sum(lim == k)) for k, nm in enumerate(LIMIT_NAMES)}
         out["logged_steps"] = int(rows[-1, 0]) if len(rows) else 0
         out["cg_per_step"] = out["cg_iterations"] / max(out["steps"], 1)
+        # (cumulative since the fix was defined: the passes of its setup solve count too)
+        for col, key in ((5, "passes"), (6, "gap_rounds"), (7, "retries")):
+            out[f"{key}_per_step"] = (
+                float(rows[-1, col]) / max(out["steps"], 1) if len(rows) else 0.0
+            )
         out["dt_quantiles_s"] = [float(q) for q in np.quantile(rows[:, 2], [0.1, 0.5, 0.9])]
     out["_xy"] = np.loadtxt(d / "final.dump", skiprows=9)[:, 1:3]
     return out
@@ -344,12 +354,14 @@ def table(results: dict) -> str:
         "machine shared, wall times noisy. Error: against the reference of the same layer "
         "(RMS |dx| over the RMS displacement; max |dx| / R). Limits: the share of steps "
         "limited by growth / a growing overlap / a shrinking overlap / a closing gap / "
-        "the skin.",
+        "the skin. Passes / rounds / retries: per step, the young contacts' Newton passes, the "
+        "rounds of passes for gaps found to close, and the steps tried again at another dt "
+        "(each pass is one more CG solve of the whole layer).",
         "",
         "| N | t_end (s) | ranks | case | steps | CG it/step | loop (s) | wall/(N t) (s) | "
         "RMS err | p99 err / R | max err / R | discs > 0.01 R | limits "
-        "g/grow/shrink/gap/skin (%) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "g/grow/shrink/gap/skin (%) | passes / rounds / retries per step |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in sorted(results["rows"], key=lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])):
         e = r.get("error", {})
@@ -364,10 +376,16 @@ def table(results: dict) -> str:
         mx = f"{e['max_dx_over_R']:.2e}" if e else "-"
         p99 = f"{e['p99_dx_over_R']:.2e}" if "p99_dx_over_R" in e else "-"
         over = str(e["discs_over_0.01R"]) if "discs_over_0.01R" in e else "-"
+        passes = (
+            f"{r['passes_per_step']:.1f} / {r['gap_rounds_per_step']:.2f} / "
+            f"{r['retries_per_step']:.2f}"
+            if "passes_per_step" in r
+            else "-"
+        )
         lines.append(
             f"| {r['n']} | {r['tend_s']:g} | {r['ranks']} | {r['case']} | {r['steps']} | "
             f"{cg} | {r['loop_seconds']:.2f} | {r['wall_per_disc_per_simulated_s']:.2e} | "
-            f"{rms} | {p99} | {mx} | {over} | {lim_s} |"
+            f"{rms} | {p99} | {mx} | {over} | {lim_s} | {passes} |"
         )
     if results.get("failed"):
         lines += ["", "Cases that LAMMPS stopped (not in the table):", ""]
