@@ -77,9 +77,8 @@ class FixSinterOverdamped : public Fix {
   double dtprev = 0.0;
 
   class PairSinterCoble *pair = nullptr;
-  int ndof = 0;         // entries per atom of the CG vectors (unknowns.ndof)
-  Unknowns unknowns;    // the vectors of the solve
-
+  int ndof = 0;          // entries per atom of the CG vectors (unknowns.ndof)
+  Unknowns unknowns;     // the vectors of the solve
   ViscousOperator op;    // the contacts of the current step and the product C u
   FreeClusters clusters;
   StepControl steps;
@@ -110,16 +109,14 @@ class FixSinterOverdamped : public Fix {
   int last_young = 0, last_newton = 0, closing_gaps = 0;    // (closing within the step)
   std::vector<double> pass_start;    // v, omega, f, torque of the owned atoms before a pass
   std::vector<double> step_start;    // v, omega of the owned atoms before the step's first solve
-  bigint total_newton = 0, v0_starts = 0;    // v0_starts: closing_gaps.cpp (f_ID[14])
-  // the rounds of passes that start over (f_ID[17], [18]): a round of closing gaps found to
-  // close (closing_gaps.cpp), a try of the step at another dt (young_contacts.cpp)
-  bigint gap_rounds = 0, step_retries = 0;
+  // f_ID[14]: v0_starts (closing_gaps.cpp); [17], [18]: rounds of passes that start over, for
+  // gaps found to close (closing_gaps.cpp) and for a step tried at another dt (young_contacts)
+  bigint total_newton = 0, v0_starts = 0, gap_rounds = 0, step_retries = 0;
 
   // diagnostics
   int last_iter = 0;
-  double last_residual = 0.0, last_bnorm = 0.0;
+  double last_residual = 0.0, last_bnorm = 0.0, ncontacts = 0.0, nclusters = 0.0;
   bigint total_iter = 0;
-  double ncontacts = 0.0, nclusters = 0.0;
 
   void parse_keyword(const std::string &key, const char *val);
   void warn_large_layer();
