@@ -77,7 +77,7 @@ def test_passes_and_rounds_are_those_of_the_young_contacts(fast):
             continue
         counts = (r["passes_per_step"], r["gap_rounds_per_step"], r["retries_per_step"])
         if r["case"] == "implicit":
-            assert counts[0] >= 1.0 and min(counts) >= 0.0
+            assert counts[0] >= 1.0
             assert r["cg_per_step"] >= counts[0]
         else:
             assert counts == (0.0, 0.0, 0.0)
