@@ -94,7 +94,7 @@ class FixSinterOverdamped : public Fix {
   double **comm_array = nullptr;     // the per-atom array they move (COMM_ALL)
   double *comm_vec = nullptr;        // the CG vector they move (ndof per atom; COMM_ONE: 1)
   bool insetup = false;              // solving in setup(): the first step is not growth-limited
-  bool warned_large = false;         // the large-layer warning was given (once per fix)
+  bool warned_large = false;         // the large-layer warnings were considered (once)
   // discs from which a tol above 1e-8 gets the near-mechanism warning.  Measured against
   // tol 1e-8 on random layers to 1e4 s (doc/findings.md, "the default tol"): at tol 1e-5
   // every 500-disc layer checked (8) was within 1 % RMS, from 600 discs 2 of 18 were not

@@ -24,6 +24,11 @@ using namespace LAMMPS_NS;
 
 namespace {
 constexpr double INF = std::numeric_limits<double>::infinity();
+// discs from which the global step at every event (adaptive, no young contacts) gets a
+// warning: at 2 000 discs every setting formed the same 37 new contacts by 1e4 s, at 8 000 the
+// rim's network was hypersensitive (doc/findings.md, "the runs with the global step at every
+// event"); in between not measured, so the warning starts halfway
+constexpr bigint EVENT_LAYER = 4000;
 }    // namespace
 
 /* ----------------------------------------------------------------------
@@ -135,17 +140,20 @@ int FixSinterOverdamped::modify_param(int narg, char **arg)
 }
 
 /* ----------------------------------------------------------------------
-   a layer of LARGE_LAYER discs or more at a tol above 1e-8: its CG may leave
-   near-mechanisms unresolved, which no residual shows (see the header);
-   said once per fix, pointing to the check of a state
+   what the size of the layer makes doubtful, said once per fix: at a tol
+   above 1e-8 from LARGE_LAYER discs, the CG may leave near-mechanisms
+   unresolved, which no residual shows (see the header); with the global
+   step at every event from EVENT_LAYER discs, the rim's network is
+   hypersensitive to the step
 ------------------------------------------------------------------------- */
 
 void FixSinterOverdamped::warn_large_layer()
 {
-  const bigint count = group->count(igroup);
-  if (warned_large || count < LARGE_LAYER || tol <= 1.0e-8) return;
+  if (warned_large) return;
   warned_large = true;
-  if (comm->me == 0)
+  const bigint count = group->count(igroup);
+  if (comm->me != 0) return;
+  if (count >= LARGE_LAYER && tol > 1.0e-8)
     error->warning(FLERR,
                    "Fix sinter/overdamped: {} discs at tol {:g}: on layers this large the CG "
                    "can leave near-mechanisms unresolved (discs far off, while the residual "
@@ -153,4 +161,13 @@ void FixSinterOverdamped::warn_large_layer()
                    "(on one rank with precond factor it costs about what tol 1e-5 does; "
                    "doc/check_solve.md)",
                    count, tol);
+  if (count >= EVENT_LAYER && adaptive && !(steps.set.young > 0.0))
+    error->warning(FLERR,
+                   "Fix sinter/overdamped: {} discs with the global step at every event "
+                   "(adaptive without young): on a free layer of 8 000 discs its network at the "
+                   "rim was hypersensitive to the step (a 1 % change of adaptive moved the "
+                   "contacts formed by 1e3 s by up to 150) and formed 65 % more new contacts "
+                   "than explicit DEM towards m -> 0; use young 0.5 gaps implicit resume yes "
+                   "(doc/findings.md)",
+                   count);
 }

@@ -298,6 +298,27 @@ def test_large_layer_warns_of_near_mechanisms(tmp_path):
             assert "sinternet check-solve" in text and "tol 1e-8" in text
 
 
+def test_large_layer_warns_of_the_global_step_at_every_event(tmp_path):
+    """From 4 000 discs the global step at every event (adaptive without young contacts) gets
+    one warning per fix naming the implicit setting (at 2 000 discs every setting formed the
+    same new contacts, at 8 000 the rim's network was hypersensitive to the step); with young
+    contacts, a fixed step or a smaller layer, none."""
+    cases = [
+        (4000, " tol 1e-8", 1),
+        (4000, " tol 1e-8 young 0.5 gaps implicit resume yes", 0),
+        (4000, " tol 1e-8 adaptive 0", 0),
+        (3999, " tol 1e-8", 0),
+    ]
+    for n, keywords, warnings in cases:
+        # (init twice: one warning; young contacts need newton off)
+        text = _layer_log(tmp_path, n, keywords, "run 0\nrun 0\n", newton="off")
+        assert text.count("with the global step at every event") == warnings, (n, keywords)
+        if warnings:
+            assert "young 0.5 gaps implicit resume yes" in text
+        # (tol 1e-8: the near-mechanism warning stays out of it)
+        assert "discs at tol" not in text
+
+
 def test_fix_modify_sets_the_tol_between_runs(tmp_path):
     """The fix's default tol is 1e-5 (its solve's relative residual f_ID[2] meets it, and not
     a tol far tighter); fix_modify ID tol T applies from the next run, and fix_modify ID
@@ -321,7 +342,7 @@ def test_fix_modify_sets_the_tol_between_runs(tmp_path):
         assert message in str(err.value), (commands, str(err.value))
 
 
-def _layer_log(tmp_path, n: int, keywords: str, commands: str) -> str:
+def _layer_log(tmp_path, n: int, keywords: str, commands: str, newton: str = "on") -> str:
     """The log of a regular layer of n discs under the fix with ``keywords`` after
     ``commands``."""
     from sinternet.packing import regular_packing
@@ -329,7 +350,9 @@ def _layer_log(tmp_path, n: int, keywords: str, commands: str) -> str:
     p = regular_packing(n, radius=R50, h0_over_R=0.01, area_fraction=0.8)
     log = tmp_path / f"log.{n}{keywords.strip().replace(' ', '_')}"
     lmp = new_lammps(["-log", str(log), "-screen", "none", "-nocite"])
-    script = setup_script(p.positions, p.radii, f"fix od all sinter/overdamped{keywords}")
+    script = setup_script(
+        p.positions, p.radii, f"fix od all sinter/overdamped{keywords}", newton=newton
+    )
     lmp.commands_string(script + commands)
     lmp.close()
     return log.read_text()

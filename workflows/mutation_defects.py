@@ -147,6 +147,14 @@ DEFECTS = [
         [f"{OD}::test_two_particles_closed_form", "tests/test_overdamped_3d.py"],
     ),
     Defect(
+        "event_layer_warning_off",
+        "no warning for the global step at every event on a large layer",
+        "lammps_plugin/fix_sinter_overdamped_keywords.cpp",
+        "constexpr bigint EVENT_LAYER = 4000;",
+        "constexpr bigint EVENT_LAYER = 4000000;",
+        ["tests/test_fix_safety.py::test_large_layer_warns_of_the_global_step_at_every_event"],
+    ),
+    Defect(
         "mechanisms_off",
         "mass-orthogonal treatment of mechanisms off (globalmass acts as jacobi)",
         UNKNOWNS,
