@@ -30,7 +30,14 @@ using namespace LAMMPS_NS;
    so the balance is the gradient of a convex function of the velocities and
    Newton converges: each pass is the CG solve with c_n(h0 + dt hdot) (the
    derivative of cbar hdot) on those contacts, inexact: its CG stops when it has
-   reduced the residual tenfold (or at tol).  The first solve of the step
+   reduced the residual tenfold (or at tol).  While a contact's end-of-step
+   overlap still moves by more than a tenth from pass to pass, its slope is
+   the chord of Phi to the overlap its own F_s gives a free pair instead
+   (YoungContact::pass_slope): Phi ~ h^3 flattens towards a small overlap, and
+   the tangent crept there, 2/3 of the way per pass, for one rim pair of
+   8 000 discs (doc/findings.md).  Any positive slope gives a descent
+   direction of the convex function, so the line search below still makes
+   the passes converge, and the tangent at the end converges fast.  The first solve of the step
    already has them at the c_n of the end-of-step overlap that the contact's
    own F_s would give a free pair, so that the passes start close by (from
    the explicit c_n at h0 they would start at a far too fast closing).  The step dt is the largest the
@@ -68,6 +75,9 @@ constexpr int MAX_GAP_ROUNDS = 8;
 // the least slope of an open closing gap in the passes' operator, as a share of c_min (a
 // disc it is the only link of must stay an unknown; c_min itself slowed the passes' end)
 constexpr double OPEN_SLOPE_SHARE = 1.0e-3;
+// a pass takes the chord to the free pair's end (pass_slope) while the contact's end-of-step
+// overlap moved by more than this share of itself in the last pass
+constexpr double CHORD_MOVE = 0.1;
 // the Newton passes of one try, and the halvings of the step when they do not converge
 constexpr int MAX_PASSES = 200, MAX_PASS_HALVINGS = 3;
 }    // namespace
@@ -95,9 +105,20 @@ double YoungContact::slope(double h1) const
   return std::max(YoungLaw::phi(cmin, hm, kap, hfree) / (hfree - h1), OPEN_SLOPE_SHARE * cmin);
 }
 
+double YoungContact::pass_slope(double h1) const
+{
+  const bool touching = g < 0 || (pull > 0.0 && h1 > 0.0);
+  const bool moving = !(std::fabs(h1 - hlast) <= CHORD_MOVE * std::fabs(h1));
+  if (!touching || !moving || !(std::fabs(h1 - hfree) > 1.0e-3 * hm)) return slope(h1);
+  // (>= c_min: c_n >= c_min on both overlaps' range, a gap's h1 and hfree > 0)
+  return (YoungLaw::phi(cmin, hm, kap, h1) - YoungLaw::phi(cmin, hm, kap, hfree)) / (h1 - hfree);
+}
+
 void YoungContact::set_free_overlap(double dt)
 {
-  hfree = YoungLaw::phi_inv(cmin, hm, kap, pull * dt);
+  const double start = g < 0 ? YoungLaw::phi(cmin, hm, kap, h0) : 0.0;
+  hfree = YoungLaw::phi_inv(cmin, hm, kap, start + (g < 0 ? fs : pull) * dt);
+  hlast = -HUGE_VAL;
 }
 
 /* the young contact of link k as the pair has it (a closing gap's link: inert, no force) */
@@ -117,6 +138,7 @@ FixSinterOverdamped::Young FixSinterOverdamped::young_entry(int k) const
   y.fs = l.c.Fs;
   y.clin = y.cj = y.hdot = y.applied = y.pull = y.hfree = 0.0;
   y.tc = -1.0;
+  y.hlast = -HUGE_VAL;
   return y;
 }
 
@@ -141,9 +163,8 @@ void FixSinterOverdamped::prepare_young(double dt)
     Young y = young_entry(k);
     const double *n = l.c.n;
     const double hdot0 = SinterLaw::closing_rate(v[l.i], v[l.j], n);
-    const double hfree = YoungLaw::phi_inv(y.cmin, y.hm, y.kap,
-                                           YoungLaw::phi(y.cmin, y.hm, y.kap, y.h0) + y.fs * dt);
-    y.clin = YoungLaw::cn(y.cmin, y.hm, y.kap, hfree);
+    y.set_free_overlap(dt);
+    y.clin = YoungLaw::cn(y.cmin, y.hm, y.kap, y.hfree);
     y.cj = y.clin;
     // the solve's operator has clin here, so its right-hand side is f - (C* - C0) V0
     const double add = (y.clin - y.c0) * hdot0;
@@ -240,6 +261,7 @@ bool FixSinterOverdamped::implicit_young(double dt, bool again)
   if (again) deactivate_gaps();
   for (Young &y : youngs) {
     if (again) young_add_normal(y, -y.applied);
+    if (y.g < 0) y.set_free_overlap(dt);
     y.hdot = young_hdot(y);
     y.applied = young_correction(y, dt, y.hdot);
     young_add_normal(y, y.applied);
@@ -288,7 +310,9 @@ bool FixSinterOverdamped::newton_passes(double dt)
     if (rn <= tol * last_bnorm) return true;
     if (it >= MAX_PASSES) return false;
     for (Young &y : youngs) {
-      y.cj = y.slope(y.h0 + dt * y.hdot);
+      const double h1 = y.h0 + dt * y.hdot;
+      y.cj = y.pass_slope(h1);
+      y.hlast = h1;
       op.set_normal_viscosity(y.k, y.cj);
     }
     keep_pass_start();

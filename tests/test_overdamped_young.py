@@ -76,10 +76,12 @@ def test_young_free_pair_is_exact_at_any_step():
     ref = free_pair_overlap(t, h0, R_BIG, 0.01)
     assert np.abs(h / ref - 1.0).max() <= 1e-6
     assert h[-1] > 0.002 * R_BIG and 10 <= steps[-1] <= 12  # (the first step at dtmax)
-    assert newton >= steps[-1]  # (Newton passes on every step)
     # (f_od[18]: the steps tried again at another dt; only the first, from timestep 1e-3 up
     # to dtmax in its rounds; every later step's guess is dtmax)
     assert retries[0] >= 1 and np.all(retries == retries[0])
+    # one Newton pass per try: its slope, the chord of Phi to the free pair's end, lands the
+    # pair there (the tangent c_n(h1) crept to it: 50 passes for these 10 steps)
+    assert newton == steps[-1] + retries[-1]
     # the explicit treatment of the same neck: twice the steps and more (measured 24)
     ref_out, _ = free_pair_run(
         "fix od all sinter/overdamped tol 1e-12 adaptive 0.3 growth 1.5", h0, 2000.0

@@ -294,6 +294,14 @@ DEFECTS = [
         ],
     ),
     Defect(
+        "young_chord_dropped",
+        "the young contacts' Newton passes take the tangent c_n(h1), never the chord to the free end",
+        YOUNG,
+        "  if (!touching || !moving || !(std::fabs(h1 - hfree) > 1.0e-3 * hm)) return slope(h1);",
+        "  if (touching || !touching) return slope(h1);",
+        ["tests/test_overdamped_young.py::test_young_free_pair_is_exact_at_any_step"],
+    ),
+    Defect(
         "gap_pull_whole_step",
         "gaps implicit: a gap closing inside a step pulls from the step's start, not from tc",
         GAPS,
