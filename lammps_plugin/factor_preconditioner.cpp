@@ -114,7 +114,14 @@ int FactorPreconditioner::prepare(SinterCG::Vectors &vec, const ViscousOperator 
                                   const Unknowns &unknowns, int groupbit, double inertia,
                                   int maxiter)
 {
-  if (!still_valid(vec, op)) factorize(vec, op, unknowns, groupbit, inertia);
+  if (still_valid(vec, op)) {
+    added.clear();
+    added_links.clear();
+  } else if (update_for_added_links(vec, op, unknowns, groupbit)) {
+    updated++;
+  } else {
+    factorize(vec, op, unknowns, groupbit, inertia);
+  }
   point_at_solve(vec);
   return std::min(maxiter, MAXITER);
 }
@@ -168,6 +175,8 @@ void FactorPreconditioner::factorize(const SinterCG::Vectors &vec, const Viscous
   factored = true;
   fresh_iter = -1;
   factorisations++;
+  added.clear();
+  added_links.clear();
   keys = link_keys(op);
   live.assign(vec.n, 0);
   for (int o = 0; o < vec.n; o++) live[o] = vec.z[o] > 0.0 ? 1 : 0;
@@ -411,15 +420,21 @@ std::vector<long long> FactorPreconditioner::link_keys(const ViscousOperator &op
    REFRESH_SLACK) is renewed too.
 ------------------------------------------------------------------------- */
 
+bool FactorPreconditioner::same_entries(const SinterCG::Vectors &vec) const
+{
+  if ((int) live.size() != vec.n) return false;
+  for (int o = 0; o < vec.n; o++)
+    if ((vec.z[o] > 0.0) != (live[o] != 0)) return false;
+  return true;
+}
+
 bool FactorPreconditioner::still_valid(const SinterCG::Vectors &vec,
                                        const ViscousOperator &op) const
 {
   if (stale || !factored) return false;
   if (fresh_iter >= 0 && last_iter > REFRESH_RATIO * fresh_iter + REFRESH_SLACK) return false;
   // (every rank's links and unknowns unchanged)
-  int same = (int) live.size() == vec.n ? 1 : 0;
-  for (int o = 0; o < vec.n && same; o++)
-    if ((vec.z[o] > 0.0) != (live[o] != 0)) same = 0;
+  int same = same_entries(vec) ? 1 : 0;
   if (same && link_keys(op) != keys) same = 0;
   int all_same = 0;
   MPI_Allreduce(&same, &all_same, 1, MPI_INT, MPI_MIN, world);
@@ -431,29 +446,116 @@ bool FactorPreconditioner::still_valid(const SinterCG::Vectors &vec,
    rank 0, for every rank's), 0 on the others
 ------------------------------------------------------------------------- */
 
+/* ----------------------------------------------------------------------
+   one rank, the factor's entries and shift unchanged, and the links now
+   those of the factor plus gaps linked since (c_n only, both atoms owned or
+   one outside the group): the factor serves with the Woodbury update for
+   those links (factor_link_update.h), its capacitance matrix refreshed with
+   their c_n of this solve
+------------------------------------------------------------------------- */
+
+bool FactorPreconditioner::update_for_added_links(const SinterCG::Vectors &vec,
+                                                  const ViscousOperator &op,
+                                                  const Unknowns &unknowns, int groupbit)
+{
+  if (comm->nprocs > 1 || stale || !factored || (int) live.size() != vec.n) return false;
+  if (fresh_iter >= 0 && last_iter > REFRESH_RATIO * fresh_iter + REFRESH_SLACK) return false;
+  // (no entry lost; the new ones are of atoms without a link in the factor, whose blocks
+  // there are beta M alone, decoupled: atoms of the added links, checked below)
+  const int nd = unknowns.ndof;
+  std::vector<int> joined;
+  for (int o = 0; o < vec.n; o++) {
+    const bool now = vec.z[o] > 0.0;
+    if (live[o] && !now) return false;
+    if (now && !live[o] && (joined.empty() || joined.back() != o / nd)) joined.push_back(o / nd);
+  }
+  const long long stride = atom->nlocal + atom->nghost;
+  const auto &links = op.links();
+  std::vector<int> extra;
+  size_t matched = 0;
+  for (int k = 0; k < (int) links.size(); k++) {
+    const ViscousOperator::Link &l = links[k];
+    const int flags = (l.c.cn > 0.0 ? 1 : 0) + (l.c.ct > 0.0 ? 2 : 0);
+    if (flags == 0) continue;
+    const long long lo = std::min(l.i, l.j), hi = std::max(l.i, l.j);
+    if (std::binary_search(keys.begin(), keys.end(), (lo * stride + hi) * 4 + flags)) {
+      matched++;
+      continue;
+    }
+    if (flags != 1 || l.gap < 0) return false;
+    extra.push_back(k);
+    if ((int) extra.size() > FactorLinkUpdate::MAX_LINKS) return false;
+  }
+  if (matched != keys.size() || extra.empty()) return false;
+  for (int a : joined) {
+    bool found = false;
+    for (int k : extra) found = found || links[k].i == a || links[k].j == a;
+    if (!found) return false;
+  }
+  if (extra != added_links) {
+    const int *mask = atom->mask;
+    std::vector<FactorLinkUpdate::Column> columns;
+    for (int k : extra) {
+      const ViscousOperator::Link &l = links[k];
+      FactorLinkUpdate::Column c;
+      for (int side = 0; side < 2; side++) {
+        const int a = side == 0 ? l.i : l.j;
+        if (!(mask[a] & groupbit)) continue;
+        if (a >= atom->nlocal) return false;    // (a periodic image: a new factor)
+        for (int e = 0; e < nd; e++) {
+          const int d = unknowns.dofs[e];
+          if (d >= 2 || !(vec.z[a * nd + e] > 0.0)) continue;
+          c.entry[c.n] = a * nd + e;
+          c.value[c.n++] = side == 0 ? l.c.n[d] : -l.c.n[d];
+        }
+      }
+      columns.push_back(c);
+    }
+    const double *z = vec.z;
+    const int total = vec.n;
+    added.set(
+        std::move(columns),
+        [this, z, total](const double *in, double *out) { solve_entries(z, total, in, out); },
+        total);
+    added_links = extra;
+  }
+  std::vector<double> cn;
+  for (int k : extra) cn.push_back(links[k].c.cn);
+  if (added.set_coefficients(cn)) return true;
+  added.clear();
+  added_links.clear();
+  return false;
+}
+
 void FactorPreconditioner::point_at_solve(SinterCG::Vectors &vec)
 {
-  const int n = (int) entries.size();
   const int total = vec.n;
   const double *z = vec.z;
-  vec.apply_pc = [this, n, total, z](const double *in, double *out) {
-    for (int k = 0; k < n; k++) {
-      const int o = entries[k];
-      rhs[k] = z[o] > 0.0 ? in[o] : 0.0;
-    }
-    std::fill(out, out + total, 0.0);
-    if (interface_atoms == 0) {
-      own.solve(rhs.data(), rhs.data());
-    } else {
-      own.forward(rhs.data(), kept_rhs.data());
-      whole.gather(kept_rhs.data(), joint_rhs.data());
-      if (comm->me == 0) joint.solve(joint_rhs.data(), joint_rhs.data());
-      whole.scatter(joint_rhs.data(), kept_rhs.data());
-      own.backward(kept_rhs.data(), rhs.data());
-    }
-    for (int k = 0; k < n; k++) {
-      const int o = entries[k];
-      if (z[o] > 0.0) out[o] = rhs[k];
-    }
+  vec.apply_pc = [this, total, z](const double *in, double *out) {
+    solve_entries(z, total, in, out);
+    added.correct(out);
   };
+}
+
+void FactorPreconditioner::solve_entries(const double *z, int total, const double *in, double *out)
+{
+  const int n = (int) entries.size();
+  for (int k = 0; k < n; k++) {
+    const int o = entries[k];
+    rhs[k] = z[o] > 0.0 ? in[o] : 0.0;
+  }
+  std::fill(out, out + total, 0.0);
+  if (interface_atoms == 0) {
+    own.solve(rhs.data(), rhs.data());
+  } else {
+    own.forward(rhs.data(), kept_rhs.data());
+    whole.gather(kept_rhs.data(), joint_rhs.data());
+    if (comm->me == 0) joint.solve(joint_rhs.data(), joint_rhs.data());
+    whole.scatter(joint_rhs.data(), kept_rhs.data());
+    own.backward(kept_rhs.data(), rhs.data());
+  }
+  for (int k = 0; k < n; k++) {
+    const int o = entries[k];
+    if (z[o] > 0.0) out[o] = rhs[k];
+  }
 }

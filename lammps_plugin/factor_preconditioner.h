@@ -23,6 +23,7 @@
 
 #include "cg_solver.h"
 #include "factor_gather.h"
+#include "factor_link_update.h"
 #include "pointers.h"
 #include "sparse_ldl.h"
 #include "unknowns.h"
@@ -60,14 +61,17 @@ class FactorPreconditioner : protected Pointers {
   void note_diagonal(double *const *diag, const Unknowns &unknowns, int groupbit, double inertia);
   // the positions changed (a new step): the next solve needs a new factor
   void new_positions() { stale = true; }
-  // point vec's preconditioner at the factor (renewed if it is no longer valid; op: the
-  // links, unknowns: the entries, groupbit: the fix's group, inertia: I / (m R^2)); returns
-  // the solve's iteration limit
+  // point vec's preconditioner at the factor (renewed if it is no longer valid, updated on
+  // one rank for gaps linked since: factor_link_update.h; op: the links, unknowns: the
+  // entries, groupbit: the fix's group, inertia: I / (m R^2)); returns the solve's iteration
+  // limit
   int prepare(SinterCG::Vectors &vec, const ViscousOperator &op, const Unknowns &unknowns,
               int groupbit, double inertia, int maxiter);
   // the iterations the solve took
   void solved(int iter);
   bigint count() const { return factorisations; }
+  // the solves served by a Woodbury update of the factor for added links
+  bigint updated_solves() const { return updated; }
   // the atoms of the last factor's interface, over all ranks (0 on one rank)
   bigint interface() const { return interface_atoms; }
   // a solve with the factor failed (the rounding of velocities along near-mechanisms, which
@@ -110,10 +114,20 @@ class FactorPreconditioner : protected Pointers {
   int fresh_iter = -1;              // the iterations of its first solve (-1: none yet)
   int last_iter = 0;                // ... and of the last
   bigint factorisations = 0;
+  FactorLinkUpdate added;          // one rank: the gaps linked since the factorisation
+  std::vector<int> added_links;    // ... their links in the operator
+  bigint updated = 0;
   double raised = 1.0;    // the shift in use over the keyword's
 
   std::vector<long long> link_keys(const ViscousOperator &op) const;
+  bool same_entries(const SinterCG::Vectors &vec) const;
   bool still_valid(const SinterCG::Vectors &vec, const ViscousOperator &op) const;
+  // one rank: the links now are the factor's and gaps linked since (their c_n only): the
+  // Woodbury update for those; false if a new factor is needed
+  bool update_for_added_links(const SinterCG::Vectors &vec, const ViscousOperator &op,
+                              const Unknowns &unknowns, int groupbit);
+  // A^-1 in on the CG entries (0 on those that are not live)
+  void solve_entries(const double *z, int total, const double *in, double *out);
   void factorize(const SinterCG::Vectors &vec, const ViscousOperator &op, const Unknowns &unknowns,
                  int groupbit, double inertia);
   // this rank's part (blocks by the rows that the operator sums them into), and entries

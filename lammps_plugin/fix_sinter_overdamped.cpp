@@ -74,7 +74,7 @@ FixSinterOverdamped::FixSinterOverdamped(LAMMPS *lmp, int narg, char **arg) :
   next_reneighbor = -1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 18;
+  size_vector = 19;
   global_freq = 1;
   extscalar = 0;
   extvector = 0;
@@ -437,6 +437,8 @@ double FixSinterOverdamped::compute_vector(int n)
       return (double) gap_rounds;
     case 17:
       return (double) step_retries;
+    case 18:
+      return (double) factor.updated_solves();
     default:
       return 0.0;
   }

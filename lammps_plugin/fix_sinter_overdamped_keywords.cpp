@@ -62,8 +62,10 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
       {"amin", &neck, 0.0, 1.0, true, "the minimum neck radius / R_p of the viscous terms"},
       {"young", &s.young, 0.0, 1.0, true,
        "the overlap, in R_p, below which growing contacts are implicit, 0 = off"},
-      {"shift", &factor.shift, 0.0, 1.0, false,
-       "precond factor's shift beta, relative to the largest C_kk / M_kk"}};
+      {"shift", &factor.shift, 1.0e-12, 1.0, true,
+       "precond factor's shift beta, relative to the largest C_kk / M_kk (the rounding "
+       "along mechanisms grows as 1 / shift: below 1e-12 it moved discs of 50-disc layers "
+       "by 0.02-0.1 R)"}};
   for (const Number &num : numbers) {
     if (key != num.name) continue;
     if (!utils::is_double(val))

@@ -53,7 +53,8 @@ def test_factor_solve_is_the_m_to_0_limit_on_random_clusters(tmp_path, seed, new
 
 def _run(fix: str, x, radii, tend: float):
     """A layer run to ``tend`` (newton off, the pair's amin 0); the final state, the steps,
-    the factorisations (f_od[12]) and the cumulative CG iterations (f_od[5])."""
+    the factorisations (f_od[12]), the cumulative CG iterations (f_od[5]), the rounds of
+    closing gaps (f_od[17]) and the solves served by the factor's update for them (f_od[19])."""
     lmp = new_lammps(["-screen", "none", "-log", "none", "-nocite"])
     lmp.commands_string(
         setup_script(x, radii, f"{fix} stoptime {tend!r}", amin=0.0, newton="off")
@@ -66,6 +67,8 @@ def _run(fix: str, x, radii, tend: float):
         int(lmp.get_thermo("step")),
         int(lmp.numpy.extract_fix("od", 0, 1, 11)),
         int(lmp.numpy.extract_fix("od", 0, 1, 4)),
+        int(lmp.numpy.extract_fix("od", 0, 1, 16)),
+        int(lmp.numpy.extract_fix("od", 0, 1, 18)),
     )
     lmp.close()
     return out
@@ -75,15 +78,16 @@ def test_factor_run_with_young_contacts_and_closing_gaps_matches_globalmass():
     """50 discs to 3000 s with young contacts and closing gaps solved in the step (Newton
     passes, links added within a step): the factor at tol 1e-9 ends where the default
     preconditioner at tol 1e-10 does, within 1e-4 of the RMS displacement, in the same steps;
-    it factorises once per step or so, not once per solve, and needs far fewer CG
-    iterations."""
+    it factorises once per step, not once per solve nor per round of closing gaps (their
+    links are a Woodbury update of the step's factor: measured 61 factorisations in 60 steps,
+    5 rounds), and needs far fewer CG iterations."""
     x, radii = packing50(seed=4)
     keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
     tend = 3000.0
-    ref, ref_steps, _, ref_iters = _run(
+    ref, ref_steps, _, ref_iters, _, _ = _run(
         f"fix od all sinter/overdamped tol 1e-10 {keys}", x, radii, tend
     )
-    ours, steps, factors, iters = _run(
+    ours, steps, factors, iters, rounds, updated = _run(
         f"fix od all sinter/overdamped tol 1e-9 precond factor {keys}", x, radii, tend
     )
     disp = np.hypot(*(ref["x"] - x).T)
@@ -92,7 +96,8 @@ def test_factor_run_with_young_contacts_and_closing_gaps_matches_globalmass():
     rms = np.sqrt(np.mean(err**2)) / np.sqrt(np.mean(disp**2))
     assert rms <= 1e-4, f"RMS difference {rms:.2e} of the RMS displacement"
     assert steps == ref_steps
-    assert steps <= factors <= 2 * steps + 2, (steps, factors)
+    assert rounds >= 1 and updated >= rounds, (rounds, updated)
+    assert steps <= factors <= steps + 1, (steps, factors, rounds)
     assert iters < ref_iters / 5, (iters, ref_iters)
 
 
@@ -109,11 +114,14 @@ def _error_of(script_fix: str, tmp_path, seed: int = 0) -> str:
     return str(err.value)
 
 
-@pytest.mark.parametrize("fix", ["precond factor shift 0", "precond factor shift 2"])
-def test_factor_shift_outside_0_1_stops_with_a_message(tmp_path, fix):
-    """A shift outside (0, 1) stops the run in init, naming the shift."""
+@pytest.mark.parametrize(
+    "fix", ["precond factor shift 0", "precond factor shift 1e-13", "precond factor shift 2"]
+)
+def test_factor_shift_outside_its_range_stops_with_a_message(tmp_path, fix):
+    """A shift outside [1e-12, 1) stops the run, naming the shift and its range (below 1e-12
+    the rounding that the factor amplifies by 1 / shift moved discs by 0.02-0.1 R)."""
     text = _error_of(f"fix od all sinter/overdamped {fix}", tmp_path)
-    assert "shift" in text.split("ERROR:")[-1], text
+    assert "shift must be in [1e-12, 1)" in text.split("ERROR:")[-1], text
 
 
 def test_factor_in_3d_stops_with_a_message(tmp_path):
@@ -222,18 +230,20 @@ def test_closing_gaps_restart_from_the_step_start_on_another_layer():
 
 
 def test_a_failed_factor_solve_is_done_again_at_a_larger_shift(tmp_path):
-    """A 50-disc layer (seed 47) on which a Newton pass's CG with the factor at the default
-    shift 1e-9 diverges at tol 1e-10 (the rounding along near-mechanisms that the factor
-    amplifies by 1 / shift; before, the run stopped, "CG stalled", with the residual grown to
-    1e6 of the sintering forces).  The solve is done again at shift 1e-7 (f_od[15]), and the
-    run ends where the default preconditioner at tol 1e-11 does (measured 3.1e-5 R, 0.1 % of
-    the layer's 0.037 R RMS displacement).  The warning says how the solve failed and which
-    residual it names (a divergence's least)."""
+    """A 50-disc layer (seed 47) on which a CG solve with the factor at the least shift, 1e-12,
+    diverges at tol 1e-10 (the rounding along near-mechanisms that the factor amplifies by
+    1 / shift; before, the run stopped, "CG stalled", with the residual grown to 1e6 of the
+    sintering forces).  The solve is done again at shift 1e-10 (f_od[15]), and the run ends
+    where the default preconditioner at tol 1e-11 does, within what the shifts' rounding gives
+    (measured 1.6e-3 R; 4e-5 R at a shift of 1e-10 from the start).  The warning says how the
+    solve failed and which residual it names (a divergence's least).  (At the default shift
+    this layer failed a solve too, until the Woodbury update for closing gaps spared the
+    factorisation of its round.)"""
     x, radii = packing50(seed=47)
     keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
     log = tmp_path / "log.lammps"
     ours, shift = _layer_run(
-        f"fix od all sinter/overdamped tol 1e-10 precond factor {keys}",
+        f"fix od all sinter/overdamped tol 1e-10 precond factor shift 1e-12 {keys}",
         x,
         radii,
         3000.0,
@@ -242,12 +252,12 @@ def test_a_failed_factor_solve_is_done_again_at_a_larger_shift(tmp_path):
     )
     warned = [ln for ln in log.read_text().splitlines() if "WARNING" in ln and "shift" in ln]
     assert len(warned) == 1, warned
-    assert "diverged at shift 1e-09" in warned[0] and "at its least" in warned[0], warned
-    assert "shift 1e-07 from now on" in warned[0], warned
+    assert "diverged at shift 1e-12" in warned[0] and "at its least" in warned[0], warned
+    assert "shift 1e-10 from now on" in warned[0], warned
     other, _ = _layer_run(f"fix od all sinter/overdamped tol 1e-11 {keys}", x, radii, 3000.0)
-    assert shift == pytest.approx(1e-7)
+    assert shift == pytest.approx(1e-10)
     assert np.sqrt(np.mean(np.sum((other - x) ** 2, axis=1))) > 0.01 * R50
-    assert np.hypot(*(ours - other).T).max() <= 1e-4 * R50
+    assert np.hypot(*(ours - other).T).max() <= 3e-3 * R50
 
 
 def test_a_maxiter_below_the_factor_cap_is_named_as_the_cause():
@@ -283,3 +293,35 @@ def test_factor_without_atom_ids_stops_with_a_message(tmp_path):
     with pytest.raises(Exception) as err:
         run_lmp(script, d)
     assert "precond factor needs atom IDs" in str(err.value), str(err.value)[-800:]
+
+
+def test_factor_update_for_closing_gaps_keeps_solves_exact():
+    """A random layer of 4 000 discs to 10^4 s with closing gaps inside the steps: a round of
+    gaps found to close is served by the Woodbury update of the step's factor (f_od[19]), not
+    a new factorisation (f_od[12]: one per step), and the update is the exact inverse of the
+    new C + beta M, so the solves take as few CG iterations as with a fresh factor (measured
+    227 iterations for 194 solves; with the factor lacking the gaps' links, 629 for 261)."""
+    from sinternet.packing import random_packing
+
+    p = random_packing(n=4000, area_fraction=0.8, seed=1)
+    keys = "tol 1e-8 precond factor adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
+    tend = 1.0e4
+    lmp = new_lammps(["-screen", "none", "-log", "none", "-nocite"])
+    lmp.commands_string(
+        setup_script(
+            np.asarray(p.positions)[:, :2],
+            np.asarray(p.radii),
+            f"fix od all sinter/overdamped {keys} stoptime {tend!r}",
+            newton="off",
+        )
+        + "timestep 1\nvariable t equal time\n"
+        f"fix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} error continue\n"
+    )
+    lmp.command("run 100000000")
+    counts = {k: int(lmp.numpy.extract_fix("od", 0, 1, k - 1)) for k in (5, 10, 12, 17, 18, 19)}
+    steps = int(lmp.get_thermo("step"))
+    lmp.close()
+    solves = steps + counts[18] + counts[10]  # (each step's or retry's first solve, each pass)
+    assert counts[17] >= 5 and counts[19] >= counts[17], counts
+    assert counts[12] <= steps + 1, (steps, counts)
+    assert counts[5] <= 1.5 * solves, (solves, counts)

@@ -25,7 +25,7 @@ FINAL = (
     "write_dump all custom final.dump id x y vx vy omegaz radius mass modify sort id "
     "format float %.17g\n"
     'print "FINAL $(step) $(time:%.17g) $(f_od[4]) $(f_od[6])"\n'
-    'print "SOLVER $(f_od[5]) $(f_od[12]) $(f_od[16])"\n'
+    'print "SOLVER $(f_od[5]) $(f_od[12]) $(f_od[16]) $(f_od[17]) $(f_od[19])"\n'
 )
 INITIAL = "write_dump all custom initial.dump id x y modify sort id format float %.17g\n"
 
@@ -99,12 +99,13 @@ def run_both(tmp_path, script, name):
     return out
 
 
-def solver_counts(log: str) -> tuple[float, float, float]:
-    """The cumulative CG iterations and factorisations at the end of the run, and the atoms of
-    the factor's interface between the ranks."""
-    rows = re.findall(r"^SOLVER (\S+) (\S+) (\S+)$", log, flags=re.M)
+def solver_counts(log: str) -> tuple[float, ...]:
+    """The cumulative CG iterations and factorisations at the end of the run, the atoms of the
+    factor's interface between the ranks, the rounds of closing gaps and the solves that the
+    factor's update for them served (one rank)."""
+    rows = re.findall(r"^SOLVER (\S+) (\S+) (\S+) (\S+) (\S+)$", log, flags=re.M)
     assert rows, "no SOLVER line in the log"
-    return float(rows[-1][0]), float(rows[-1][1]), float(rows[-1][2])
+    return tuple(float(v) for v in rows[-1])
 
 
 def final_values(log: str) -> list[float]:
@@ -139,7 +140,10 @@ def test_structures_split_over_two_ranks(tmp_path, precond):
     for key in ("vx", "vy"):
         assert np.abs(a[key] - b[key]).max() <= 10 * close * vscale, key
     assert np.abs(a["omegaz"] - b["omegaz"]).max() * R <= 10 * close * vscale
-    (iters1, factors1, kept1), (iters2, factors2, kept2) = solver_counts(log1), solver_counts(log2)
+    (iters1, factors1, kept1, *_), (iters2, factors2, kept2, *_) = (
+        solver_counts(log1),
+        solver_counts(log2),
+    )
     if precond == "precond factor":
         assert factors1 == factors2 >= 40 and abs(iters2 - iters1) <= 0.05 * iters1
         assert iters1 <= 10 * factors1  # an exact inverse: a few iterations per solve
@@ -176,7 +180,7 @@ def test_factor_on_four_ranks(tmp_path):
         finals[ranks] = read_custom_dump(d / "final.dump")
         start = read_custom_dump(d / "initial.dump")
     assert "4 by 1 by 1" not in logs[4] and "2 by 2 by 1" in logs[4]
-    (iters1, factors1, kept1), (iters4, factors4, kept4) = (
+    (iters1, factors1, kept1, *_), (iters4, factors4, kept4, *_) = (
         solver_counts(logs[1]),
         solver_counts(logs[4]),
     )
@@ -241,9 +245,12 @@ def test_paper_layer_events_two_ranks_equal_one(tmp_path, gaps, precond):
     fix = fix_line(1e-8, 0.1, f"young 0.5 gaps {gaps} resume yes stoptime 5000 {precond}")
     name = "e" + gaps + ("f" if precond else "")
     _, d, disp, logs = paper_layer_both(tmp_path, fix, 5000.0, "off", name)
-    if precond:  # the same factorisations and CG iterations: the same exact inverse
-        (it1, f1, kept1), (it2, f2, kept2) = map(solver_counts, logs)
-        assert f1 == f2 and abs(it2 - it1) <= 0.05 * it1 and kept1 == 0 and kept2 > 10
+    if precond:  # the same CG iterations: the same exact inverse
+        (it1, f1, kept1, rounds1, upd1), (it2, f2, kept2, rounds2, upd2) = map(solver_counts, logs)
+        assert abs(it2 - it1) <= 0.05 * it1 and kept1 == 0 and kept2 > 10
+        # (one rank serves rounds of closing gaps by the factor's update, two factorise anew)
+        assert rounds1 == rounds2 >= 1 and upd1 >= 1 and upd2 == 0
+        assert f1 < f2 <= f1 + rounds1, (f1, f2, rounds1)
     assert d <= 1e-6 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
 
 

@@ -302,6 +302,25 @@ DEFECTS = [
         ["tests/test_overdamped_young.py::test_young_free_pair_is_exact_at_any_step"],
     ),
     Defect(
+        "factor_update_off",
+        "precond factor: every round of closing gaps factorises anew (no Woodbury update)",
+        FACTOR,
+        "  if (comm->nprocs > 1 || stale || !factored || (int) live.size() != vec.n) return false;",
+        "  return false;",
+        [
+            f"{T_FACTOR}::test_factor_run_with_young_contacts_and_closing_gaps_matches_globalmass",
+            f"{T_FACTOR}::test_factor_update_for_closing_gaps_keeps_solves_exact",
+        ],
+    ),
+    Defect(
+        "factor_update_uncorrected",
+        "precond factor: the Woodbury update's correction is dropped (the factor lacks the links)",
+        "lammps_plugin/factor_link_update.cpp",
+        "  if (k == 0) return;\n",
+        "  if (k >= 0) return;\n",
+        [f"{T_FACTOR}::test_factor_update_for_closing_gaps_keeps_solves_exact"],
+    ),
+    Defect(
         "gap_pull_whole_step",
         "gaps implicit: a gap closing inside a step pulls from the step's start, not from tc",
         GAPS,
