@@ -389,16 +389,22 @@ FactorGather::Share FactorPreconditioner::interface_share(const Part &mine) cons
    is positive (the mechanisms of C depend on these and on the positions only)
 ------------------------------------------------------------------------- */
 
+long long FactorPreconditioner::link_key(const ViscousOperator::Link &l) const
+{
+  const int flags = (l.c.cn > 0.0 ? 1 : 0) + (l.c.ct > 0.0 ? 2 : 0);
+  if (flags == 0) return -1;
+  const long long stride = atom->nlocal + atom->nghost;
+  const long long lo = std::min(l.i, l.j), hi = std::max(l.i, l.j);
+  return (lo * stride + hi) * 4 + flags;
+}
+
 std::vector<long long> FactorPreconditioner::link_keys(const ViscousOperator &op) const
 {
-  const long long stride = atom->nlocal + atom->nghost;
   std::vector<long long> keys;
   keys.reserve(op.links().size());
   for (const ViscousOperator::Link &l : op.links()) {
-    const int flags = (l.c.cn > 0.0 ? 1 : 0) + (l.c.ct > 0.0 ? 2 : 0);
-    if (flags == 0) continue;
-    const long long lo = std::min(l.i, l.j), hi = std::max(l.i, l.j);
-    keys.push_back((lo * stride + hi) * 4 + flags);
+    const long long key = link_key(l);
+    if (key >= 0) keys.push_back(key);
   }
   std::sort(keys.begin(), keys.end());
   return keys;
@@ -431,8 +437,7 @@ bool FactorPreconditioner::same_entries(const SinterCG::Vectors &vec) const
 bool FactorPreconditioner::still_valid(const SinterCG::Vectors &vec,
                                        const ViscousOperator &op) const
 {
-  if (stale || !factored) return false;
-  if (fresh_iter >= 0 && last_iter > REFRESH_RATIO * fresh_iter + REFRESH_SLACK) return false;
+  if (stale || !factored || drifted()) return false;
   // (every rank's links and unknowns unchanged)
   int same = same_entries(vec) ? 1 : 0;
   if (same && link_keys(op) != keys) same = 0;
@@ -440,11 +445,6 @@ bool FactorPreconditioner::still_valid(const SinterCG::Vectors &vec,
   MPI_Allreduce(&same, &all_same, 1, MPI_INT, MPI_MIN, world);
   return all_same != 0;
 }
-
-/* ----------------------------------------------------------------------
-   the CG's preconditioner: the factor's solve on the live entries (on
-   rank 0, for every rank's), 0 on the others
-------------------------------------------------------------------------- */
 
 /* ----------------------------------------------------------------------
    one rank, the factor's entries and shift unchanged, and the links now
@@ -458,8 +458,8 @@ bool FactorPreconditioner::update_for_added_links(const SinterCG::Vectors &vec,
                                                   const ViscousOperator &op,
                                                   const Unknowns &unknowns, int groupbit)
 {
-  if (comm->nprocs > 1 || stale || !factored || (int) live.size() != vec.n) return false;
-  if (fresh_iter >= 0 && last_iter > REFRESH_RATIO * fresh_iter + REFRESH_SLACK) return false;
+  if (comm->nprocs > 1 || stale || !factored || drifted() || (int) live.size() != vec.n)
+    return false;
   // (no entry lost; the new ones are of atoms without a link in the factor, whose blocks
   // there are beta M alone, decoupled: atoms of the added links, checked below)
   const int nd = unknowns.ndof;
@@ -469,20 +469,18 @@ bool FactorPreconditioner::update_for_added_links(const SinterCG::Vectors &vec,
     if (live[o] && !now) return false;
     if (now && !live[o] && (joined.empty() || joined.back() != o / nd)) joined.push_back(o / nd);
   }
-  const long long stride = atom->nlocal + atom->nghost;
   const auto &links = op.links();
   std::vector<int> extra;
   size_t matched = 0;
   for (int k = 0; k < (int) links.size(); k++) {
     const ViscousOperator::Link &l = links[k];
-    const int flags = (l.c.cn > 0.0 ? 1 : 0) + (l.c.ct > 0.0 ? 2 : 0);
-    if (flags == 0) continue;
-    const long long lo = std::min(l.i, l.j), hi = std::max(l.i, l.j);
-    if (std::binary_search(keys.begin(), keys.end(), (lo * stride + hi) * 4 + flags)) {
+    const long long key = link_key(l);
+    if (key < 0) continue;
+    if (std::binary_search(keys.begin(), keys.end(), key)) {
       matched++;
       continue;
     }
-    if (flags != 1 || l.gap < 0) return false;
+    if (l.c.ct > 0.0 || l.gap < 0) return false;
     extra.push_back(k);
     if ((int) extra.size() > FactorLinkUpdate::MAX_LINKS) return false;
   }
@@ -493,24 +491,9 @@ bool FactorPreconditioner::update_for_added_links(const SinterCG::Vectors &vec,
     if (!found) return false;
   }
   if (extra != added_links) {
-    const int *mask = atom->mask;
-    std::vector<FactorLinkUpdate::Column> columns;
-    for (int k : extra) {
-      const ViscousOperator::Link &l = links[k];
-      FactorLinkUpdate::Column c;
-      for (int side = 0; side < 2; side++) {
-        const int a = side == 0 ? l.i : l.j;
-        if (!(mask[a] & groupbit)) continue;
-        if (a >= atom->nlocal) return false;    // (a periodic image: a new factor)
-        for (int e = 0; e < nd; e++) {
-          const int d = unknowns.dofs[e];
-          if (d >= 2 || !(vec.z[a * nd + e] > 0.0)) continue;
-          c.entry[c.n] = a * nd + e;
-          c.value[c.n++] = side == 0 ? l.c.n[d] : -l.c.n[d];
-        }
-      }
-      columns.push_back(c);
-    }
+    std::vector<FactorLinkUpdate::Column> columns(extra.size());
+    for (size_t q = 0; q < extra.size(); q++)
+      if (!link_column(links[extra[q]], vec, unknowns, groupbit, columns[q])) return false;
     const double *z = vec.z;
     const int total = vec.n;
     added.set(
@@ -526,6 +509,33 @@ bool FactorPreconditioner::update_for_added_links(const SinterCG::Vectors &vec,
   added_links.clear();
   return false;
 }
+
+/* a link's column of U: n on atom i's translations, -n on atom j's (its live entries; an atom
+   outside the group has none); false for a periodic image of an owned atom (a new factor) */
+
+bool FactorPreconditioner::link_column(const ViscousOperator::Link &l, const SinterCG::Vectors &vec,
+                                       const Unknowns &unknowns, int groupbit,
+                                       FactorLinkUpdate::Column &c) const
+{
+  const int nd = unknowns.ndof;
+  for (int side = 0; side < 2; side++) {
+    const int a = side == 0 ? l.i : l.j;
+    if (!(atom->mask[a] & groupbit)) continue;
+    if (a >= atom->nlocal) return false;
+    for (int e = 0; e < nd; e++) {
+      const int d = unknowns.dofs[e];
+      if (d >= 2 || !(vec.z[a * nd + e] > 0.0)) continue;
+      c.entry[c.n] = a * nd + e;
+      c.value[c.n++] = side == 0 ? l.c.n[d] : -l.c.n[d];
+    }
+  }
+  return true;
+}
+
+/* ----------------------------------------------------------------------
+   the CG's preconditioner: the factor's solve on the live entries (on
+   rank 0, for every rank's), 0 on the others
+------------------------------------------------------------------------- */
 
 void FactorPreconditioner::point_at_solve(SinterCG::Vectors &vec)
 {

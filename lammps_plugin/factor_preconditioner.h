@@ -119,13 +119,22 @@ class FactorPreconditioner : protected Pointers {
   bigint updated = 0;
   double raised = 1.0;    // the shift in use over the keyword's
 
+  // a link's key: the pair of local indices and which of c_n, c_t is positive (-1: neither)
+  long long link_key(const ViscousOperator::Link &l) const;
   std::vector<long long> link_keys(const ViscousOperator &op) const;
+  // the last solve took far more iterations than the factor's first: its coefficients drifted
+  bool drifted() const
+  {
+    return fresh_iter >= 0 && last_iter > REFRESH_RATIO * fresh_iter + REFRESH_SLACK;
+  }
   bool same_entries(const SinterCG::Vectors &vec) const;
   bool still_valid(const SinterCG::Vectors &vec, const ViscousOperator &op) const;
   // one rank: the links now are the factor's and gaps linked since (their c_n only): the
   // Woodbury update for those; false if a new factor is needed
   bool update_for_added_links(const SinterCG::Vectors &vec, const ViscousOperator &op,
                               const Unknowns &unknowns, int groupbit);
+  bool link_column(const ViscousOperator::Link &l, const SinterCG::Vectors &vec,
+                   const Unknowns &unknowns, int groupbit, FactorLinkUpdate::Column &c) const;
   // A^-1 in on the CG entries (0 on those that are not live)
   void solve_entries(const double *z, int total, const double *in, double *out);
   void factorize(const SinterCG::Vectors &vec, const ViscousOperator &op, const Unknowns &unknowns,

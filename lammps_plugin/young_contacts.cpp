@@ -33,14 +33,15 @@ using namespace LAMMPS_NS;
    reduced the residual tenfold (or at tol).  While a contact's end-of-step
    overlap still moves by more than a tenth from pass to pass, its slope is
    the chord of Phi to the overlap its own F_s gives a free pair instead
-   (YoungContact::pass_slope): Phi ~ h^3 flattens towards a small overlap, and
-   the tangent crept there, 2/3 of the way per pass, for one rim pair of
-   8 000 discs (doc/findings.md).  Any positive slope gives a descent
-   direction of the convex function, so the line search below still makes
-   the passes converge, and the tangent at the end converges fast.  The first solve of the step
-   already has them at the c_n of the end-of-step overlap that the contact's
-   own F_s would give a free pair, so that the passes start close by (from
-   the explicit c_n at h0 they would start at a far too fast closing).  The step dt is the largest the
+   (YoungContact::pass_slope): Phi ~ h^3 flattens towards a small overlap,
+   and with the tangent a rim pair of 8 000 discs kept 0.65 of the residual
+   per pass (doc/findings.md).  Any positive slope gives a descent direction
+   of the convex function, so the line search below still makes the passes
+   converge, and the tangent at the end converges fast.  The first solve of
+   the step already has them at the c_n of the end-of-step overlap that the
+   contact's own F_s would give a free pair, so that the passes start close
+   by (from the explicit c_n at h0 they would start at a far too fast
+   closing).  The step dt is the largest the
    step control may take (growth, dtmax, landing); the passes are repeated
    (twice at most) if the velocities then limit it to a shorter one.  The
    atoms of young contacts move by Euler (x += dt V, the overlap assumed).
