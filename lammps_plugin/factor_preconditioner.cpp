@@ -132,9 +132,26 @@ void FactorPreconditioner::solved(int iter)
   if (fresh_iter < 0) fresh_iter = iter;
 }
 
+void FactorPreconditioner::new_positions()
+{
+  stale = true;
+  if (raised > 1.0) {
+    if (held++ < hold) return;
+    raised = 1.0;
+    held = 0;
+    back = true;
+  } else if (back) {
+    back = false;
+    hold = 0;
+  }
+}
+
 bool FactorPreconditioner::raise_shift()
 {
   if (shift_in_use() * SHIFT_RAISE > MAX_SHIFT * (1.0 + 1.0e-12)) return false;
+  if (back) hold = std::max<bigint>(1, 2 * hold);
+  back = false;
+  held = 0;
   raised *= SHIFT_RAISE;
   stale = true;
   return true;

@@ -59,8 +59,9 @@ class FactorPreconditioner : protected Pointers {
   // the next factor is shift times its largest C_kk / M_kk over the group (local; the
   // factorisation takes the largest over the ranks)
   void note_diagonal(double *const *diag, const Unknowns &unknowns, int groupbit, double inertia);
-  // the positions changed (a new step): the next solve needs a new factor
-  void new_positions() { stale = true; }
+  // the positions changed (a new step): the next solve needs a new factor; a raised shift
+  // that has served its hold goes back to the keyword's (raise_shift)
+  void new_positions();
   // point vec's preconditioner at the factor (renewed if it is no longer valid, updated on
   // one rank for gaps linked since: factor_link_update.h; op: the links, unknowns: the
   // entries, groupbit: the fix's group, inertia: I / (m R^2)); returns the solve's iteration
@@ -75,10 +76,16 @@ class FactorPreconditioner : protected Pointers {
   // the atoms of the last factor's interface, over all ranks (0 on one rank)
   bigint interface() const { return interface_atoms; }
   // a solve with the factor failed (the rounding of velocities along near-mechanisms, which
-  // the factor amplifies by 1 / beta): the shift in use SHIFT_RAISE times larger for the rest
-  // of the run, and a new factor; false if that would pass MAX_SHIFT
+  // the factor amplifies by 1 / beta): the shift in use SHIFT_RAISE times larger, and a new
+  // factor; false if that would pass MAX_SHIFT.  The raised shift serves the rest of the step
+  // and hold_steps() more (none at first); then the keyword's is tried again.  A failure in
+  // the first step back doubles the hold (to 1, 2, 4, ...: a layer whose floor stays above
+  // tol pays one failed solve per doubling); a step through at the keyword's shift resets
+  // it.  (Kept for the rest of the run, a raise at step 3 of 32 000 discs, tol 1e-8, made
+  // the later solves take 3-4 times the CG iterations: doc/findings.md.)
   bool raise_shift();
   double shift_in_use() const { return shift * raised; }
+  bigint hold_steps() const { return hold; }
   static constexpr double SHIFT_RAISE = 100.0, MAX_SHIFT = 1.0e-4;
 
  private:
@@ -118,6 +125,9 @@ class FactorPreconditioner : protected Pointers {
   std::vector<int> added_links;    // ... their links in the operator
   bigint updated = 0;
   double raised = 1.0;    // the shift in use over the keyword's
+  bigint hold = 0;        // the steps a raised shift serves after the step of its failure
+  bigint held = 0;        // ... served so far
+  bool back = false;      // this step went back to the keyword's shift
 
   // a link's key: the pair of local indices and which of c_n, c_t is positive (-1: neither)
   long long link_key(const ViscousOperator::Link &l) const;

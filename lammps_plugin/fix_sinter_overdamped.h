@@ -115,6 +115,7 @@ class FixSinterOverdamped : public Fix {
 
   // diagnostics
   int last_iter = 0;
+  int shift_raises = 0;    // precond factor's failed solves (the first few are reported)
   double last_residual = 0.0, last_bnorm = 0.0, ncontacts = 0.0, nclusters = 0.0;
   bigint total_iter = 0;
 

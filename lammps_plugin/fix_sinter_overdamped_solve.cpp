@@ -20,6 +20,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 using namespace LAMMPS_NS;
 
@@ -28,6 +29,8 @@ constexpr int NVEC = SINTER_NVEC;
 // the reduction of the residual that a Newton pass's linear solve aims at (inexact Newton;
 // the step's first solve goes to tol: measured, an inexact first solve is less accurate)
 constexpr double NEWTON_FORCING = 0.1;
+// the failed solves with the factor that a warning reports
+constexpr int MAX_SHIFT_WARNINGS = 5;
 }    // namespace
 
 /* ----------------------------------------------------------------------
@@ -131,15 +134,23 @@ void FixSinterOverdamped::run_cg(double bnorm)
     const double failed = factor.shift_in_use();
     best = std::min(best, SinterCG::failed_norm(res));
     if (!factor.raise_shift()) checks.factor_failure(res, bnorm, tol, failed, best);
-    if (comm->me == 0)
+    shift_raises++;
+    if (comm->me == 0 && shift_raises <= MAX_SHIFT_WARNINGS)
       error->warning(FLERR,
                      "Fix sinter/overdamped: precond factor: the solve at step {} {} at shift "
                      "{:g} (relative residual {:.3g} {} after {} iterations: rounding along "
-                     "near-mechanisms); shift {:g} from now on",
+                     "near-mechanisms); shift {:g} for the rest of the step{}, then {:g} "
+                     "again{}",
                      update->ntimestep, SolveChecks::failed_as(res), failed,
                      bnorm > 0.0 ? SinterCG::failed_norm(res) / bnorm : 0.0,
                      res.status == SinterCG::Status::DIVERGED ? "at its least" : "at the end",
-                     res.iter, factor.shift_in_use());
+                     res.iter, factor.shift_in_use(),
+                     factor.hold_steps() > 0 ? fmt::format(" and the next {}", factor.hold_steps())
+                                             : std::string(),
+                     factor.shift,
+                     shift_raises == MAX_SHIFT_WARNINGS
+                         ? " (further raises are not reported; f_ID[15] is the shift in use)"
+                         : "");
     total_iter += res.iter;
     unknowns.load(dinv);
     vec = unknowns.vectors();

@@ -162,16 +162,24 @@ def test_factor_solve_below_the_rounding_floor_names_tol(tmp_path):
 
 
 def _layer_run(
-    fix: str, x, radii, tend: float, entry: int = 13, log: str = "none", with_steps: bool = False
+    fix: str,
+    x,
+    radii,
+    tend: float,
+    entry: int = 13,
+    log: str = "none",
+    with_steps: bool = False,
+    thermo: str = "",
 ):
     """A layer run to ``tend`` (the pair's amin 0.01); the final positions and f_od[entry + 1]
     (by default f_od[14], the rounds of closing gaps whose passes went on from the step's
-    start), and with ``with_steps`` the steps it took."""
+    start), and with ``with_steps`` the steps it took; ``thermo``: its columns, every step."""
     lmp = new_lammps(["-screen", "none", "-log", log, "-nocite"])
     lmp.commands_string(
         setup_script(x, radii, f"{fix} stoptime {tend!r}", newton="off")
         + "timestep 1\nvariable t equal time\n"
         f"fix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} error continue\n"
+        + (f"thermo_style custom step {thermo}\nthermo 1\n" if thermo else "")
     )
     lmp.command("run 100000000")
     value = lmp.numpy.extract_fix("od", 0, 1, entry)
@@ -229,35 +237,81 @@ def test_closing_gaps_restart_from_the_step_start_on_another_layer():
     assert np.hypot(*(ours - other).T).max() <= 1e-5 * R50
 
 
+def _shift_series(log) -> dict[int, float]:
+    """The shift in use (f_od[15]) at each step of a log's thermo output."""
+    series, columns = {}, None
+    for line in log.read_text().splitlines():
+        words = line.split()
+        if words[:1] == ["Step"]:
+            columns = words
+        elif columns and len(words) == len(columns) and words[0].isdigit():
+            series[int(words[0])] = float(words[columns.index("f_od[15]")])
+        elif words[:1] == ["Loop"]:
+            columns = None
+    return series
+
+
 def test_a_failed_factor_solve_is_done_again_at_a_larger_shift(tmp_path):
     """A 50-disc layer (seed 47) on which a CG solve with the factor at the least shift, 1e-12,
     diverges at tol 1e-10 (the rounding along near-mechanisms that the factor amplifies by
     1 / shift; before, the run stopped, "CG stalled", with the residual grown to 1e6 of the
-    sintering forces).  The solve is done again at shift 1e-10 (f_od[15]), and the run ends
-    where the default preconditioner at tol 1e-11 does, within what the shifts' rounding gives
-    (measured 1.6e-3 R; 4e-5 R at a shift of 1e-10 from the start).  The warning says how the
-    solve failed and which residual it names (a divergence's least).  (At the default shift
-    this layer failed a solve too, until the Woodbury update for closing gaps spared the
-    factorisation of its round.)"""
+    sintering forces).  The solve is done again at shift 1e-10 (f_od[15]) for the rest of that
+    step, the next step tries 1e-12 again and goes through (the layer fails no other), and the
+    run ends where the default preconditioner at tol 1e-11 does, within what the shifts'
+    rounding gives (measured 1.6e-3 R; 4e-5 R at a shift of 1e-10 from the start).  The
+    warning says how the solve failed, which residual it names (a divergence's least) and
+    how long the larger shift stays.  (At the default shift this layer failed a solve too,
+    until the Woodbury update for closing gaps spared the factorisation of its round.)"""
     x, radii = packing50(seed=47)
     keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
     log = tmp_path / "log.lammps"
-    ours, shift = _layer_run(
+    ours, _ = _layer_run(
         f"fix od all sinter/overdamped tol 1e-10 precond factor shift 1e-12 {keys}",
         x,
         radii,
         3000.0,
         14,
         str(log),
+        thermo="f_od[15]",
     )
     warned = [ln for ln in log.read_text().splitlines() if "WARNING" in ln and "shift" in ln]
     assert len(warned) == 1, warned
     assert "diverged at shift 1e-12" in warned[0] and "at its least" in warned[0], warned
-    assert "shift 1e-10 from now on" in warned[0], warned
+    assert "shift 1e-10 for the rest of the step, then 1e-12 again" in warned[0], warned
+    raised = {step for step, shift in _shift_series(log).items() if shift != 1e-12}
+    assert len(raised) == 1 and all(
+        _shift_series(log)[step] == pytest.approx(1e-10) for step in raised
+    ), _shift_series(log)
     other, _ = _layer_run(f"fix od all sinter/overdamped tol 1e-11 {keys}", x, radii, 3000.0)
-    assert shift == pytest.approx(1e-10)
     assert np.sqrt(np.mean(np.sum((other - x) ** 2, axis=1))) > 0.01 * R50
     assert np.hypot(*(ours - other).T).max() <= 3e-3 * R50
+
+
+def test_a_shift_that_fails_again_at_once_is_kept_twice_as_long(tmp_path):
+    """The seed-47 layer at tol 1e-11: the first solve fails at shift 1e-12 (step 0: 1e-10 for
+    the rest of it).  In the first step back at 1e-12 a solve fails again, at 1e-10 and at
+    1e-8 too, so the raised shift (1e-6) is kept for that step and the next one (the hold
+    doubles, from none to one), then 1e-12 serves every later step.  A raise kept for the rest
+    of the run tripled the CG iterations of 55 steps at 32 000 discs that did not need it."""
+    x, radii = packing50(seed=47)
+    keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
+    log = tmp_path / "log.lammps"
+    _layer_run(
+        f"fix od all sinter/overdamped tol 1e-11 precond factor shift 1e-12 {keys}",
+        x,
+        radii,
+        3000.0,
+        14,
+        str(log),
+        thermo="f_od[15]",
+    )
+    series = _shift_series(log)
+    assert series[0] == pytest.approx(1e-10), series
+    assert series[1] == pytest.approx(1e-6) and series[2] == pytest.approx(1e-6), series
+    assert len(series) > 20 and all(series[k] == 1e-12 for k in series if k >= 3), series
+    warned = [ln for ln in log.read_text().splitlines() if "WARNING" in ln and "shift" in ln]
+    assert len(warned) == 4, warned
+    assert all("and the next 1, then 1e-12 again" in ln for ln in warned[1:]), warned
 
 
 def test_a_maxiter_below_the_factor_cap_is_named_as_the_cause():

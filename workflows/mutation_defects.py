@@ -321,6 +321,25 @@ DEFECTS = [
         [f"{T_FACTOR}::test_factor_update_for_closing_gaps_keeps_solves_exact"],
     ),
     Defect(
+        "factor_shift_kept",
+        "precond factor: a shift raised after a failed solve stays for the rest of the run",
+        FACTOR,
+        "    if (held++ < hold) return;",
+        "    return;",
+        [
+            f"{T_FACTOR}::test_a_failed_factor_solve_is_done_again_at_a_larger_shift",
+            f"{T_FACTOR}::test_a_shift_that_fails_again_at_once_is_kept_twice_as_long",
+        ],
+    ),
+    Defect(
+        "factor_shift_hold_not_doubled",
+        "precond factor: a raised shift that fails again at once is not kept any longer",
+        FACTOR,
+        "  if (back) hold = std::max<bigint>(1, 2 * hold);",
+        "  if (back) hold = 0;",
+        [f"{T_FACTOR}::test_a_shift_that_fails_again_at_once_is_kept_twice_as_long"],
+    ),
+    Defect(
         "gap_pull_whole_step",
         "gaps implicit: a gap closing inside a step pulls from the step's start, not from tc",
         GAPS,
