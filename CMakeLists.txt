@@ -65,6 +65,7 @@ add_library(sinternetplugin MODULE
   lammps_plugin/sparse_ldl.cpp
   lammps_plugin/factor_preconditioner.cpp
   lammps_plugin/factor_link_update.cpp
+  lammps_plugin/factor_added_links.cpp
   lammps_plugin/factor_gather.cpp
   lammps_plugin/unknowns.cpp
   lammps_plugin/solve_checks.cpp

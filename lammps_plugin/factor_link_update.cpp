@@ -29,10 +29,11 @@ double FactorLinkUpdate::dot_u(int col, const double *x) const
   return sum;
 }
 
-void FactorLinkUpdate::set(std::vector<Column> cols, const Solve &solve, int n)
+void FactorLinkUpdate::set(std::vector<Column> cols, const Solve &solve, int n, Reduce sum)
 {
   columns = std::move(cols);
   nentries = n;
+  allsum = std::move(sum);
   const int k = (int) columns.size();
   w.assign((size_t) k * n, 0.0);
   std::vector<double> u(n, 0.0);
@@ -42,10 +43,13 @@ void FactorLinkUpdate::set(std::vector<Column> cols, const Solve &solve, int n)
     solve(u.data(), &w[(size_t) b * n]);
     for (int e = 0; e < c.n; e++) u[c.entry[e]] = 0.0;
   }
-  // G = U^T W, symmetric in exact arithmetic: its mean with the transpose
-  g.assign((size_t) k * k, 0.0);
+  // G = U^T W (summed over the ranks), symmetric in exact arithmetic: its mean with the
+  // transpose
+  std::vector<double> local((size_t) k * k);
   for (int a = 0; a < k; a++)
-    for (int b = 0; b < k; b++) g[(size_t) a * k + b] = dot_u(a, &w[(size_t) b * n]);
+    for (int b = 0; b < k; b++) local[(size_t) a * k + b] = dot_u(a, &w[(size_t) b * n]);
+  g.assign((size_t) k * k, 0.0);
+  allsum(local.data(), g.data(), k * k);
   for (int a = 0; a < k; a++)
     for (int b = 0; b < a; b++) {
       const double m = 0.5 * (g[(size_t) a * k + b] + g[(size_t) b * k + a]);
@@ -79,8 +83,9 @@ void FactorLinkUpdate::correct(double *out) const
   const int k = (int) columns.size();
   if (k == 0) return;
   // t = W^T in = U^T A^-1 in = U^T out; s = S^-1 t; out -= W s
-  std::vector<double> s(k);
-  for (int a = 0; a < k; a++) s[a] = dot_u(a, out);
+  std::vector<double> t(k), s(k);
+  for (int a = 0; a < k; a++) t[a] = dot_u(a, out);
+  allsum(t.data(), s.data(), k);
   for (int a = 0; a < k; a++) {
     for (int c = 0; c < a; c++) s[a] -= chol[(size_t) a * k + c] * s[c];
     s[a] /= chol[(size_t) a * k + a];

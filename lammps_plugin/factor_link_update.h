@@ -32,14 +32,17 @@ class FactorLinkUpdate {
     int entry[4];
     double value[4];
   };
-  // A^-1 on CG vectors of n entries (the factor's solve)
+  // A^-1 on CG vectors of n entries (the factor's solve; collective)
   using Solve = std::function<void(const double *in, double *out)>;
+  // the sums over the ranks of n values
+  using Reduce = std::function<void(const double *local, double *global, int n)>;
 
   void clear();
   bool empty() const { return columns.empty(); }
   int size() const { return (int) columns.size(); }
-  // the columns of the added links and W = A^-1 U (one solve per column); n: the CG entries
-  void set(std::vector<Column> cols, const Solve &solve, int n);
+  // the columns of the added links on this rank's CG entries (the same links in the same
+  // order on every rank) and W = A^-1 U (one solve per column); n: the CG entries
+  void set(std::vector<Column> cols, const Solve &solve, int n, Reduce sum);
   // the links' c_n now (in the order of set): S = D^-1 + U^T W and its Cholesky factor;
   // false if S is not positive definite (then the caller factorises anew)
   bool set_coefficients(const std::vector<double> &cn);
@@ -49,6 +52,7 @@ class FactorLinkUpdate {
  private:
   std::vector<Column> columns;
   int nentries = 0;
+  Reduce allsum;
   std::vector<double> w;       // W, column by column (k columns of nentries)
   std::vector<double> g;       // U^T W (k x k, row-major)
   std::vector<double> chol;    // the lower Cholesky factor of S (k x k, row-major)

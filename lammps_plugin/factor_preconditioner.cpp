@@ -116,7 +116,7 @@ int FactorPreconditioner::prepare(SinterCG::Vectors &vec, const ViscousOperator 
 {
   if (still_valid(vec, op)) {
     added.clear();
-    added_links.clear();
+    added_pairs.clear();
   } else if (update_for_added_links(vec, op, unknowns, groupbit)) {
     updated++;
   } else {
@@ -132,13 +132,12 @@ void FactorPreconditioner::solved(int iter)
   if (fresh_iter < 0) fresh_iter = iter;
 }
 
-void FactorPreconditioner::new_positions()
+void ShiftHold::new_step()
 {
-  stale = true;
   if (raised > 1.0) {
-    if (held++ < hold) return;
+    if (served++ < hold) return;
     raised = 1.0;
-    held = 0;
+    served = 0;
     back = true;
   } else if (back) {
     back = false;
@@ -146,13 +145,24 @@ void FactorPreconditioner::new_positions()
   }
 }
 
+void ShiftHold::raise(double factor)
+{
+  if (back) hold = std::max<bigint>(1, 2 * hold);
+  back = false;
+  served = 0;
+  raised *= factor;
+}
+
+void FactorPreconditioner::new_positions()
+{
+  stale = true;
+  held.new_step();
+}
+
 bool FactorPreconditioner::raise_shift()
 {
   if (shift_in_use() * SHIFT_RAISE > MAX_SHIFT * (1.0 + 1.0e-12)) return false;
-  if (back) hold = std::max<bigint>(1, 2 * hold);
-  back = false;
-  held = 0;
-  raised *= SHIFT_RAISE;
+  held.raise(SHIFT_RAISE);
   stale = true;
   return true;
 }
@@ -193,7 +203,7 @@ void FactorPreconditioner::factorize(const SinterCG::Vectors &vec, const Viscous
   fresh_iter = -1;
   factorisations++;
   added.clear();
-  added_links.clear();
+  added_pairs.clear();
   keys = link_keys(op);
   live.assign(vec.n, 0);
   for (int o = 0; o < vec.n; o++) live[o] = vec.z[o] > 0.0 ? 1 : 0;
@@ -461,92 +471,6 @@ bool FactorPreconditioner::still_valid(const SinterCG::Vectors &vec,
   int all_same = 0;
   MPI_Allreduce(&same, &all_same, 1, MPI_INT, MPI_MIN, world);
   return all_same != 0;
-}
-
-/* ----------------------------------------------------------------------
-   one rank, the factor's entries and shift unchanged, and the links now
-   those of the factor plus gaps linked since (c_n only, both atoms owned or
-   one outside the group): the factor serves with the Woodbury update for
-   those links (factor_link_update.h), its capacitance matrix refreshed with
-   their c_n of this solve
-------------------------------------------------------------------------- */
-
-bool FactorPreconditioner::update_for_added_links(const SinterCG::Vectors &vec,
-                                                  const ViscousOperator &op,
-                                                  const Unknowns &unknowns, int groupbit)
-{
-  if (comm->nprocs > 1 || stale || !factored || drifted() || (int) live.size() != vec.n)
-    return false;
-  // (no entry lost; the new ones are of atoms without a link in the factor, whose blocks
-  // there are beta M alone, decoupled: atoms of the added links, checked below)
-  const int nd = unknowns.ndof;
-  std::vector<int> joined;
-  for (int o = 0; o < vec.n; o++) {
-    const bool now = vec.z[o] > 0.0;
-    if (live[o] && !now) return false;
-    if (now && !live[o] && (joined.empty() || joined.back() != o / nd)) joined.push_back(o / nd);
-  }
-  const auto &links = op.links();
-  std::vector<int> extra;
-  size_t matched = 0;
-  for (int k = 0; k < (int) links.size(); k++) {
-    const ViscousOperator::Link &l = links[k];
-    const long long key = link_key(l);
-    if (key < 0) continue;
-    if (std::binary_search(keys.begin(), keys.end(), key)) {
-      matched++;
-      continue;
-    }
-    if (l.c.ct > 0.0 || l.gap < 0) return false;
-    extra.push_back(k);
-    if ((int) extra.size() > FactorLinkUpdate::MAX_LINKS) return false;
-  }
-  if (matched != keys.size() || extra.empty()) return false;
-  for (int a : joined) {
-    bool found = false;
-    for (int k : extra) found = found || links[k].i == a || links[k].j == a;
-    if (!found) return false;
-  }
-  if (extra != added_links) {
-    std::vector<FactorLinkUpdate::Column> columns(extra.size());
-    for (size_t q = 0; q < extra.size(); q++)
-      if (!link_column(links[extra[q]], vec, unknowns, groupbit, columns[q])) return false;
-    const double *z = vec.z;
-    const int total = vec.n;
-    added.set(
-        std::move(columns),
-        [this, z, total](const double *in, double *out) { solve_entries(z, total, in, out); },
-        total);
-    added_links = extra;
-  }
-  std::vector<double> cn;
-  for (int k : extra) cn.push_back(links[k].c.cn);
-  if (added.set_coefficients(cn)) return true;
-  added.clear();
-  added_links.clear();
-  return false;
-}
-
-/* a link's column of U: n on atom i's translations, -n on atom j's (its live entries; an atom
-   outside the group has none); false for a periodic image of an owned atom (a new factor) */
-
-bool FactorPreconditioner::link_column(const ViscousOperator::Link &l, const SinterCG::Vectors &vec,
-                                       const Unknowns &unknowns, int groupbit,
-                                       FactorLinkUpdate::Column &c) const
-{
-  const int nd = unknowns.ndof;
-  for (int side = 0; side < 2; side++) {
-    const int a = side == 0 ? l.i : l.j;
-    if (!(atom->mask[a] & groupbit)) continue;
-    if (a >= atom->nlocal) return false;
-    for (int e = 0; e < nd; e++) {
-      const int d = unknowns.dofs[e];
-      if (d >= 2 || !(vec.z[a * nd + e] > 0.0)) continue;
-      c.entry[c.n] = a * nd + e;
-      c.value[c.n++] = side == 0 ? l.c.n[d] : -l.c.n[d];
-    }
-  }
-  return true;
 }
 
 /* ----------------------------------------------------------------------

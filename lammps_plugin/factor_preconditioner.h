@@ -31,9 +31,25 @@
 
 #include <array>
 #include <functional>
+#include <utility>
 #include <vector>
 
 namespace LAMMPS_NS {
+
+// the shift after failed solves: a raised shift serves the rest of the step of its failure
+// and `hold` steps more (none at first); then the keyword's is tried again.  A failure in the
+// first step back doubles the hold (to 1, 2, 4, ...: a layer whose floor stays above tol pays
+// one failed solve per doubling); a step through at the keyword's shift resets it.  (Kept for
+// the rest of the run, a raise at step 3 of 32 000 discs, tol 1e-8, made the later solves take
+// 3-4 times the CG iterations: doc/findings.md.)
+struct ShiftHold {
+  double raised = 1.0;    // the shift in use over the keyword's
+  bigint hold = 0;        // the steps a raised shift serves after the step of its failure
+  bigint served = 0;      // ... served so far
+  bool back = false;      // this step went back to the keyword's shift
+  void new_step();
+  void raise(double factor);
+};
 
 class FactorPreconditioner : protected Pointers {
  public:
@@ -76,16 +92,11 @@ class FactorPreconditioner : protected Pointers {
   // the atoms of the last factor's interface, over all ranks (0 on one rank)
   bigint interface() const { return interface_atoms; }
   // a solve with the factor failed (the rounding of velocities along near-mechanisms, which
-  // the factor amplifies by 1 / beta): the shift in use SHIFT_RAISE times larger, and a new
-  // factor; false if that would pass MAX_SHIFT.  The raised shift serves the rest of the step
-  // and hold_steps() more (none at first); then the keyword's is tried again.  A failure in
-  // the first step back doubles the hold (to 1, 2, 4, ...: a layer whose floor stays above
-  // tol pays one failed solve per doubling); a step through at the keyword's shift resets
-  // it.  (Kept for the rest of the run, a raise at step 3 of 32 000 discs, tol 1e-8, made
-  // the later solves take 3-4 times the CG iterations: doc/findings.md.)
+  // the factor amplifies by 1 / beta): the shift in use SHIFT_RAISE times larger for a while
+  // (ShiftHold), and a new factor; false if that would pass MAX_SHIFT
   bool raise_shift();
-  double shift_in_use() const { return shift * raised; }
-  bigint hold_steps() const { return hold; }
+  double shift_in_use() const { return shift * held.raised; }
+  bigint hold_steps() const { return held.hold; }
   static constexpr double SHIFT_RAISE = 100.0, MAX_SHIFT = 1.0e-4;
 
  private:
@@ -121,13 +132,10 @@ class FactorPreconditioner : protected Pointers {
   int fresh_iter = -1;              // the iterations of its first solve (-1: none yet)
   int last_iter = 0;                // ... and of the last
   bigint factorisations = 0;
-  FactorLinkUpdate added;          // one rank: the gaps linked since the factorisation
-  std::vector<int> added_links;    // ... their links in the operator
+  FactorLinkUpdate added;                                // the gaps linked since the factorisation
+  std::vector<std::pair<tagint, tagint>> added_pairs;    // ... their atoms' IDs, in its order
   bigint updated = 0;
-  double raised = 1.0;    // the shift in use over the keyword's
-  bigint hold = 0;        // the steps a raised shift serves after the step of its failure
-  bigint held = 0;        // ... served so far
-  bool back = false;      // this step went back to the keyword's shift
+  ShiftHold held;
 
   // a link's key: the pair of local indices and which of c_n, c_t is positive (-1: neither)
   long long link_key(const ViscousOperator::Link &l) const;
@@ -139,12 +147,15 @@ class FactorPreconditioner : protected Pointers {
   }
   bool same_entries(const SinterCG::Vectors &vec) const;
   bool still_valid(const SinterCG::Vectors &vec, const ViscousOperator &op) const;
-  // one rank: the links now are the factor's and gaps linked since (their c_n only): the
-  // Woodbury update for those; false if a new factor is needed
+  // the links now are the factor's and gaps linked since (their c_n only): the Woodbury
+  // update for those; false if a new factor is needed (factor_added_links.cpp; collective)
   bool update_for_added_links(const SinterCG::Vectors &vec, const ViscousOperator &op,
                               const Unknowns &unknowns, int groupbit);
-  bool link_column(const ViscousOperator::Link &l, const SinterCG::Vectors &vec,
-                   const Unknowns &unknowns, int groupbit, FactorLinkUpdate::Column &c) const;
+  bool local_added_links(const SinterCG::Vectors &vec, const ViscousOperator &op,
+                         std::vector<double> &mine) const;
+  std::vector<FactorLinkUpdate::Column> added_columns(const std::vector<double> &shared,
+                                                      const SinterCG::Vectors &vec,
+                                                      const Unknowns &unknowns, int groupbit) const;
   // A^-1 in on the CG entries (0 on those that are not live)
   void solve_entries(const double *z, int total, const double *in, double *out);
   void factorize(const SinterCG::Vectors &vec, const ViscousOperator &op, const Unknowns &unknowns,

@@ -114,8 +114,7 @@ class FixSinterOverdamped : public Fix {
   bigint total_newton = 0, v0_starts = 0, gap_rounds = 0, step_retries = 0;
 
   // diagnostics
-  int last_iter = 0;
-  int shift_raises = 0;    // precond factor's failed solves (the first few are reported)
+  int last_iter = 0, shift_raises = 0;    // (shift_raises: precond factor's failed solves)
   double last_residual = 0.0, last_bnorm = 0.0, ncontacts = 0.0, nclusters = 0.0;
   bigint total_iter = 0;
 

@@ -19,6 +19,8 @@ from odtools import INERTIA, atoms, box, cluster_momenta, contacts, fix_line, he
 from pairtools import read_custom_dump, run_lmp
 from runtools import write_preset
 
+from sinternet import packing
+
 R = 40e-6
 MASS = 4.5e-11
 FINAL = (
@@ -198,10 +200,17 @@ def paper_layer_both(tmp_path, fix: str, tend: float, newton: str, name: str):
     the serial run's final dump, the largest difference of the positions, the largest
     displacement of the serial run, and the two logs."""
     data = write_preset("paper500", tmp_path / "paper500.data")
+    return layer_both(tmp_path, data, "set group all mass 2e10\n", 0.25, fix, tend, newton, name)
+
+
+def layer_both(tmp_path, data, setup: str, skin: float, fix: str, tend: float, newton, name):
+    """A layer's data file (``setup``: commands after read_data; ``skin``: the neighbor skin in
+    radii of 127 um) overdamped to ``tend`` on 1 and 2 ranks: the same steps, contacts and free
+    clusters on both; as paper_layer_both."""
     script = (
         header(2, newton=newton)
-        + f"read_data {data}\nset group all mass 2e10\n"
-        + pair(amin=0.01, skin=0.25 * 127e-6)
+        + f"read_data {data}\n{setup}"
+        + pair(amin=0.01, skin=skin * 127e-6)
         + fix
         + "\nfix e2d all enforce2d\n"
         + "timestep 1e-3\nvariable t equal time\n"
@@ -241,16 +250,38 @@ def test_paper_layer_events_two_ranks_equal_one(tmp_path, gaps, precond):
     5000 s: 2 ranks take the same steps and end at the same positions as 1, to the solver's
     tolerance (tol 1e-8; the young contacts and closing gaps across the subdomain boundary are
     corrected by both owners, and a closing gap joins its clusters on both).  Also with the
-    factor, whose matrix of the whole layer rank 0 gathers and factorises."""
+    factor, whose matrix of the whole layer rank 0 gathers and factorises, and whose update for
+    the gaps closing within a step (shared by the ranks) serves the same solves on both."""
     fix = fix_line(1e-8, 0.1, f"young 0.5 gaps {gaps} resume yes stoptime 5000 {precond}")
     name = "e" + gaps + ("f" if precond else "")
     _, d, disp, logs = paper_layer_both(tmp_path, fix, 5000.0, "off", name)
     if precond:  # the same CG iterations: the same exact inverse
         (it1, f1, kept1, rounds1, upd1), (it2, f2, kept2, rounds2, upd2) = map(solver_counts, logs)
         assert abs(it2 - it1) <= 0.05 * it1 and kept1 == 0 and kept2 > 10
-        # (one rank serves rounds of closing gaps by the factor's update, two factorise anew)
-        assert rounds1 == rounds2 >= 1 and upd1 >= 1 and upd2 == 0
-        assert f1 < f2 <= f1 + rounds1, (f1, f2, rounds1)
+        # (the rounds of closing gaps served by the factor's update on both: the same
+        # factorisations; before the update worked on several ranks, two factorised anew)
+        assert rounds1 == rounds2 >= 1 and upd1 == upd2 >= 1, (rounds1, rounds2, upd1, upd2)
+        assert f1 == f2, (f1, f2)
+    assert d <= 1e-6 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
+
+
+def test_factor_update_serves_gaps_closing_between_the_ranks(tmp_path):
+    """A random layer of 2 000 discs to 10^4 s with the factor at tol 1e-8 and the implicit
+    setting: its rounds of gaps closing within a step include gaps between the two ranks'
+    atoms (6 of them measured, on both ranks with newton off: the ranks share each once).  The
+    factor's update serves the same solves on 2 ranks as on 1, with the same factorisations,
+    and the CG iterations agree within 1 % (the exact inverse on both: measured 194 on both;
+    with those gaps counted twice in the update, 197); the two end at the same positions to
+    the solver's tolerance (24 factorisations and 31 updated solves on both, 2e-8 R apart)."""
+    data = tmp_path / "layer2000.data"
+    packing.write_data(packing.random_packing(n=2000, area_fraction=0.8, seed=1), data)
+    keys = "young 0.5 gaps implicit resume yes stoptime 10000 precond factor"
+    fix = fix_line(1e-8, 0.1, keys)
+    _, d, disp, logs = layer_both(tmp_path, data, "", 1.0, fix, 1.0e4, "off", "w")
+    (it1, f1, kept1, rounds1, upd1), (it2, f2, kept2, rounds2, upd2) = map(solver_counts, logs)
+    assert kept1 == 0 and kept2 > 10 and rounds1 == rounds2 >= 10, (kept2, rounds1, rounds2)
+    assert upd1 == upd2 >= rounds1 and f1 == f2, (upd1, upd2, f1, f2)
+    assert abs(it2 - it1) <= 0.01 * it1, (it1, it2)
     assert d <= 1e-6 * disp, f"1 vs 2 ranks differ by {d / disp:.2e} of the displacement"
 
 

@@ -20,6 +20,8 @@ KEYWORDS = "lammps_plugin/fix_sinter_overdamped_keywords.cpp"
 SOLVERS = "python/sinternet/soft_modes/solvers.py"
 FACTOR = "lammps_plugin/factor_preconditioner.cpp"
 T_FACTOR = "tests/test_overdamped_factor.py"
+T_MPI = "tests/test_overdamped_mpi.py"
+ADDED_LINKS = "lammps_plugin/factor_added_links.cpp"
 T_YOUNG = "tests/test_overdamped_young.py"
 T_FACTOR_MPI = "tests/test_overdamped_mpi.py::test_structures_split_over_two_ranks[precond factor]"
 T_FACTOR_4 = "tests/test_overdamped_mpi.py::test_factor_on_four_ranks"
@@ -304,13 +306,22 @@ DEFECTS = [
     Defect(
         "factor_update_off",
         "precond factor: every round of closing gaps factorises anew (no Woodbury update)",
-        FACTOR,
-        "  if (comm->nprocs > 1 || stale || !factored || (int) live.size() != vec.n) return false;",
+        ADDED_LINKS,
+        "  if (stale || !factored || drifted()) return false;    // (the same on every rank)",
         "  return false;",
         [
             f"{T_FACTOR}::test_factor_run_with_young_contacts_and_closing_gaps_matches_globalmass",
             f"{T_FACTOR}::test_factor_update_for_closing_gaps_keeps_solves_exact",
+            f"{T_MPI}::test_factor_update_serves_gaps_closing_between_the_ranks",
         ],
+    ),
+    Defect(
+        "factor_update_shared_twice",
+        "precond factor: a closing gap between two ranks' atoms enters the update twice",
+        ADDED_LINKS,
+        "    if (std::find(seen.begin(), seen.end(), pair) != seen.end()) continue;",
+        "    if (std::find(seen.begin(), seen.end(), pair) != seen.end() && false) continue;",
+        [f"{T_MPI}::test_factor_update_serves_gaps_closing_between_the_ranks"],
     ),
     Defect(
         "factor_update_uncorrected",
@@ -324,7 +335,7 @@ DEFECTS = [
         "factor_shift_kept",
         "precond factor: a shift raised after a failed solve stays for the rest of the run",
         FACTOR,
-        "    if (held++ < hold) return;",
+        "    if (served++ < hold) return;",
         "    return;",
         [
             f"{T_FACTOR}::test_a_failed_factor_solve_is_done_again_at_a_larger_shift",
