@@ -195,7 +195,7 @@ void FixSinterOverdamped::initial_integrate(int /*vflag*/)
     const double *radius = atom->radius;
     int jump = 0;
     for (int i = 0; i < nlocal && !jump; i++) {
-      if (!(mask[i] & groupbit) || vprev[i][NPREV - 1] == 0.0) continue;
+      if (!(mask[i] & groupbit) || vprev[i][PREV_SET] == 0.0) continue;
       double d2 = 0.0, v2 = 0.0;
       for (int k = 0; k < 3; k++) {
         const double d = v[i][k] - vprev[i][k];
@@ -210,16 +210,18 @@ void FixSinterOverdamped::initial_integrate(int /*vflag*/)
     if (any) ab2 = false;
   }
   const double c1 = 1.0 + 0.5 * r, c0 = -0.5 * r;
+  SolveChecks::Swing swing;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    if (ab2 && vprev[i][NPREV - 1] != 0.0) {
-      for (int k = 0; k < 3; k++) x[i][k] += dt * (c1 * v[i][k] + c0 * vprev[i][k]);
-    } else {
-      for (int k = 0; k < 3; k++) x[i][k] += dt * v[i][k];
-    }
+    const bool two = ab2 && vprev[i][PREV_SET] != 0.0;
+    double d[3];
+    for (int k = 0; k < 3; k++) d[k] = dt * (two ? c1 * v[i][k] + c0 * vprev[i][k] : v[i][k]);
+    for (int k = 0; k < 3; k++) x[i][k] += d[k];
+    swing.add(&vprev[i][PREV_SWING], d, v[i], vprev[i], atom->radius[i], atom->tag[i]);
     for (int k = 0; k < 3; k++) vprev[i][k] = v[i][k];
-    vprev[i][NPREV - 1] = 1.0;
+    vprev[i][PREV_SET] = 1.0;
   }
+  checks.swinging(swing);
   dtprev = dt;
 }
 

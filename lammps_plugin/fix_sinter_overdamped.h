@@ -60,7 +60,7 @@ class FixSinterOverdamped : public Fix {
 
  private:
   enum { COMM_VEC, COMM_ALL, COMM_LABEL, COMM_ONE };
-  static constexpr int NPREV = 4;    // per atom: v of the previous step, and whether it exists
+  static constexpr int NPREV = 6, PREV_SET = 3, PREV_SWING = 4;    // (vprev, below)
 
   // settings and their defaults (the step control's are in steps.set)
   double tol = 1.0e-5;     // relative residual (force norm) at which CG stops
@@ -72,9 +72,8 @@ class FixSinterOverdamped : public Fix {
   FactorPreconditioner factor;    // precond factor (factor.on; factor_preconditioner.h)
   int order = 2;                  // 1 = explicit Euler, 2 = Adams-Bashforth 2 (variable step)
 
-  // per-atom, migrating: the velocity of the previous step and whether it exists; the step
-  double **vprev = nullptr;    // that vprev was used for (0 = none yet)
-  double dtprev = 0.0;
+  double **vprev = nullptr;    // per atom, migrating: v of the last step, set?, swing (Swing)
+  double dtprev = 0.0;         // the step that vprev was used for (0 = none yet)
 
   class PairSinterCoble *pair = nullptr;
   int ndof = 0;          // entries per atom of the CG vectors (unknowns.ndof)

@@ -209,3 +209,47 @@ void SolveChecks::factor_failure(const SinterCG::Result &res, double bnorm, doub
              "/ shift, is above tol; use precond globalmass, or raise tol above {:.2g}",
              what, update->ntimestep, shift, rel, tol, 2.0 * rel);
 }
+
+/* ----------------------------------------------------------------------
+   atoms that swing back and forth (Swing): the first step with one is reported
+------------------------------------------------------------------------- */
+
+void SolveChecks::Swing::add(double *state, const double *d, const double *v, const double *vprev,
+                             double radius, tagint tag)
+{
+  const double move = std::sqrt(d[0] * d[0] + d[1] * d[1]) / radius;
+  const bool flip = v[0] * vprev[0] + v[1] * vprev[1] < 0.0;
+  state[0] = DECAY * state[0] + (flip ? 1.0 : 0.0);
+  state[1] = DECAY * state[1] + move;
+  if (!(state[0] >= SWING_FLIPS) || !(state[1] > SWING_PATH)) return;
+  count++;
+  if (state[1] > worst) {
+    worst = state[1];
+    worst_tag = tag;
+  }
+}
+
+void SolveChecks::swinging(const Swing &mine)
+{
+  if (swing_seen) return;
+  int count = 0;
+  MPI_Allreduce(&mine.count, &count, 1, MPI_INT, MPI_SUM, world);
+  if (count == 0) return;
+  swing_seen = true;
+  struct {
+    double value;
+    int rank;
+  } me = {mine.worst, comm->me}, top;
+  MPI_Allreduce(&me, &top, 1, MPI_DOUBLE_INT, MPI_MAXLOC, world);
+  tagint tag = mine.worst_tag;
+  MPI_Bcast(&tag, 1, MPI_LMP_TAGINT, top.rank, world);
+  if (comm->me == 0)
+    error->warning(FLERR,
+                   "Fix sinter/overdamped: {} atom(s) went back and forth at step {}, their "
+                   "velocity reversing step after step (atom {}: a path of {:.3g} radii over its "
+                   "last steps): the step does not resolve their motion, as for a bridge of "
+                   "necks held at both ends whose bend grows (doc/findings.md, \"a bridge whose "
+                   "necks grow must bend\"); their positions are uncertain by about that path, "
+                   "and no setting of the step resolves it yet (reported once)",
+                   count, update->ntimestep, tag, top.value);
+}

@@ -51,6 +51,24 @@ class SolveChecks : protected Pointers {
   // how a failed solve failed ("diverged", "did not converge", ...)
   static const char *failed_as(const SinterCG::Result &res);
 
+  // atoms whose velocity keeps reversing: per atom a decaying count f of the steps whose
+  // velocity reversed that of the step before, and a decaying path p (in radii) of its
+  // steps; an atom swings when f >= SWING_FLIPS and p > SWING_PATH (a bridge of necks held
+  // at both ends, whose bend the step throws from side to side: doc/findings.md); the first
+  // step with one is reported
+  struct Swing {
+    static constexpr double DECAY = 0.85, SWING_FLIPS = 2.5, SWING_PATH = 0.02;
+    int count = 0;
+    double worst = 0.0;
+    tagint worst_tag = 0;
+    // state: f, p of the atom; d: its displacement of this step; v, vprev: its velocities
+    // of this step and of the step before
+    void add(double *state, const double *d, const double *v, const double *vprev, double radius,
+             tagint tag);
+  };
+  void swinging(const Swing &mine);
+  bool swing_seen = false;
+
  private:
   // a sentence on the conditioning of C when it explains a failure ("" otherwise)
   std::string conditioning(const ViscousOperator &op, double neck, bool always);

@@ -244,8 +244,8 @@ void FixSinterOverdamped::step_and_young(double guess)
   for (const Young &y : youngs) {
     const auto &l = op.links()[y.k];
     op.set_normal_viscosity(y.k, y.c0);
-    vprev[l.i][NPREV - 1] = 0.0;
-    if (l.jlocal) vprev[l.j][NPREV - 1] = 0.0;
+    vprev[l.i][PREV_SET] = 0.0;
+    if (l.jlocal) vprev[l.j][PREV_SET] = 0.0;
   }
   if (dt != update->dt) steps.set_dt(dt, this);
 }

@@ -176,3 +176,38 @@ def test_factor_through_the_images_matches_globalmass():
     assert ours["iters"] <= 3 * ours["factors"]
     assert np.abs(ref["d"]).max() > 1e-4 * R
     assert np.abs(ours["d"] - ref["d"]).max() <= 1e-8 * np.abs(ref["d"]).max()
+
+
+def _chain_log(tmp_path, x, radii, name: str) -> str:
+    """A periodic layer run for 60 adaptive steps (the default preconditioner, tol 1e-10,
+    gaps land); its log."""
+    log = tmp_path / f"{name}.log"
+    lmp = new_lammps(["-screen", "none", "-log", str(log), "-nocite"])
+    lmp.commands_string(
+        header(2, boundary="p f p")
+        + box((0.0, -6 * R, -R), (LX, 4 * R, R))
+        + atoms(x, radii, MASS * (radii / R) ** 2)
+        + pair(amin=0.01, skin=0.05 * R)
+        + fix_line(1e-10, 0.1)
+        + "\nfix e2d all enforce2d\ntimestep 1e-2\nthermo 0\nrun 60\n"
+    )
+    lmp.close()
+    return log.read_text()
+
+
+def test_a_bent_bridge_that_the_step_throws_from_side_to_side_is_reported(tmp_path):
+    """Row A alone (a periodic chain of touching discs, a bridge held at both ends) with one disc
+    moved by 1e-3 R across it: the balance makes that bend grow on its own side (its necks
+    grow at the free rate, and only the bend lets the row shorten in its period: y^2 = y0^2 +
+    2Kt), but the step throws the disc from side to side (measured: to -2.4e-2 R in the first
+    step, then between about +-2e-2 R).  Not resolved yet; the run says so, naming the atoms'
+    motion and the finding.  Row A on row B (each B disc on two A discs: no bridge), jittered,
+    does not warn."""
+    x = np.column_stack([np.arange(NCOL) * D, np.zeros(NCOL), np.zeros(NCOL)])
+    x[2, 1] = 1e-3 * R
+    text = _chain_log(tmp_path, x, np.full(NCOL, R), "chain")
+    warned = [ln for ln in text.splitlines() if "went back and forth" in ln]
+    assert len(warned) == 1, warned
+    assert "a bridge whose necks grow must bend" in warned[0], warned
+    xr, radii, _ = layer(jitter=2e-4 * R, shift=0.37 * LX)
+    assert "went back and forth" not in _chain_log(tmp_path, xr, radii, "rows")

@@ -351,6 +351,17 @@ DEFECTS = [
         [f"{T_FACTOR}::test_a_shift_that_fails_again_at_once_is_kept_twice_as_long"],
     ),
     Defect(
+        "swing_check_off",
+        "fix sinter/overdamped: atoms whose velocity reverses step after step go unreported",
+        "lammps_plugin/solve_checks.cpp",
+        "  if (swing_seen) return;",
+        "  return;",
+        [
+            "tests/test_overdamped_periodic.py::"
+            "test_a_bent_bridge_that_the_step_throws_from_side_to_side_is_reported"
+        ],
+    ),
+    Defect(
         "gap_pull_whole_step",
         "gaps implicit: a gap closing inside a step pulls from the step's start, not from tc",
         GAPS,
