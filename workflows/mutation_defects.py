@@ -144,8 +144,8 @@ DEFECTS = [
         "ab2_to_euler",
         "AB2 -> explicit Euler",
         FIX,
-        "if (ab2 && vprev[i][NPREV - 1] != 0.0) {",
-        "if (false && ab2 && vprev[i][NPREV - 1] != 0.0) {",
+        "    const bool two = ab2 && vprev[i][PREV_SET] != 0.0;",
+        "    const bool two = false && ab2 && vprev[i][PREV_SET] != 0.0;",
         [f"{OD}::test_two_particles_closed_form", "tests/test_overdamped_3d.py"],
     ),
     Defect(
@@ -428,9 +428,9 @@ DEFECTS = [
     Defect(
         "factor_kept_over_new_positions",
         "precond factor keeps its factor when the positions change (a stale C_f)",
-        "lammps_plugin/factor_preconditioner.h",
-        "void new_positions() { stale = true; }",
-        "void new_positions() {}",
+        FACTOR,
+        "  stale = true;\n  held.new_step();",
+        "  held.new_step();",
         [T_FACTOR],
     ),
     Defect(
