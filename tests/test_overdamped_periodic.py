@@ -211,3 +211,56 @@ def test_a_bent_bridge_that_the_step_throws_from_side_to_side_is_reported(tmp_pa
     assert "a bridge whose necks grow must bend" in warned[0], warned
     xr, radii, _ = layer(jitter=2e-4 * R, shift=0.37 * LX)
     assert "went back and forth" not in _chain_log(tmp_path, xr, radii, "rows")
+
+
+def _hinge_step(shift: float, precond: str) -> dict:
+    """Row A with one more disc E above the valley between A_5 and A_0, on A_5 (overlap
+    4e-3 R) and 1e-3 R from A_0, the layer shifted by ``shift`` along x (at 0 that gap is
+    through the periodic images); one adaptive step with young contacts and gaps implicit
+    (newton off), in which the gap closes: the displacements, f_od[19], f_od[12], f_od[5]."""
+    xa = np.column_stack([np.arange(NCOL) * D, np.zeros(NCOL), np.zeros(NCOL)])
+    r1, r2 = 2 * R - 4e-3 * R, 2 * R + 1e-3 * R
+    xe = (r1**2 - r2**2 + D**2) / (2 * D)
+    x = np.vstack([xa, [[5 * D + xe, np.sqrt(r1**2 - xe**2), 0.0]]])
+    x[:, 0] = np.mod(x[:, 0] + shift, LX)
+    radii = np.full(NCOL + 1, R)
+    keys = f"young 0.5 gaps implicit resume yes {precond}"
+    lmp = new_lammps()
+    lmp.commands_string(
+        header(2, boundary="p f p", newton="off")
+        + box((0.0, -6 * R, -R), (LX, 4 * R, R))
+        + atoms(x, radii, MASS * np.ones(NCOL + 1))
+        + pair(amin=0.01, skin=0.05 * R)
+        + fix_line(1e-8, 0.1, keys)
+        + "\nfix e2d all enforce2d\ntimestep 1e-2\nthermo 0\nrun 1\n"
+    )
+    s = lammps_state(lmp)
+    d = s["x"][:, :2] - x[:, :2]
+    d[:, 0] -= LX * np.round(d[:, 0] / LX)
+    out = {
+        "d": d,
+        "updated": lmp.numpy.extract_fix("od", 0, 1, 18),
+        "factors": lmp.numpy.extract_fix("od", 0, 1, 11),
+        "iterations": lmp.numpy.extract_fix("od", 0, 1, 4),
+    }
+    lmp.close()
+    return out
+
+
+def test_factor_update_serves_a_gap_closing_through_the_images():
+    """A gap that closes within a step through the periodic images (the disc E of _hinge_step):
+    the factor's Woodbury update maps the image to its owner and serves the round (f_od[19])
+    with as many CG iterations as for the same layer shifted, the gap inside the box (26: a
+    column lost at the image would cost more), and the step ends where the default
+    preconditioner's does and where the shifted layer's does, to 1e-6 of the displacement
+    (measured 1.9e-7 and 1.6e-7)."""
+    ours = _hinge_step(0.0, "precond factor")
+    ref = _hinge_step(0.0, "precond globalmass")
+    shifted = _hinge_step(0.37 * LX, "precond factor")
+    assert ours["updated"] >= 1 and ref["updated"] == 0 and ours["factors"] >= 1, ours
+    assert ours["updated"] == shifted["updated"], (ours, shifted)
+    assert ours["iterations"] == shifted["iterations"], (ours, shifted)
+    scale = np.abs(ref["d"]).max()
+    assert scale > 1e-5 * R
+    assert np.abs(ours["d"] - ref["d"]).max() <= 1e-6 * scale
+    assert np.abs(ours["d"] - shifted["d"]).max() <= 1e-6 * scale
