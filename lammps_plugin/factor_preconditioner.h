@@ -78,10 +78,9 @@ class FactorPreconditioner : protected Pointers {
   // the positions changed (a new step): the next solve needs a new factor; a raised shift
   // that has served its hold goes back to the keyword's (raise_shift)
   void new_positions();
-  // point vec's preconditioner at the factor (renewed if it is no longer valid, updated on
-  // one rank for gaps linked since: factor_link_update.h; op: the links, unknowns: the
-  // entries, groupbit: the fix's group, inertia: I / (m R^2)); returns the solve's iteration
-  // limit
+  // point vec's preconditioner at the factor (renewed if it is no longer valid, updated for
+  // gaps linked since: factor_link_update.h; op: the links, unknowns: the entries, groupbit:
+  // the fix's group, inertia: I / (m R^2)); returns the solve's iteration limit
   int prepare(SinterCG::Vectors &vec, const ViscousOperator &op, const Unknowns &unknowns,
               int groupbit, double inertia, int maxiter);
   // the iterations the solve took

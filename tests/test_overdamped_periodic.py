@@ -45,10 +45,11 @@ def layer(jitter: float = 0.0, shift: float = 0.0, seed: int = 4):
     return x, radii, masses
 
 
-def layer_lammps(x, radii, masses, fix):
-    lmp = new_lammps()
+def layer_lammps(x, radii, masses, fix, newton: str = "on", log: str = "none"):
+    """The periodic layer with ``fix`` (before the first run); ``log``: LAMMPS's log file."""
+    lmp = new_lammps(["-screen", "none", "-log", log, "-nocite"])
     lmp.commands_string(
-        header(2, boundary="p f p")
+        header(2, boundary="p f p", newton=newton)
         + box((0.0, -6 * R, -R), (LX, 4 * R, R))
         + atoms(x, radii, masses)
         + pair(amin=0.01, skin=0.05 * R)
@@ -182,15 +183,8 @@ def _chain_log(tmp_path, x, radii, name: str) -> str:
     """A periodic layer run for 60 adaptive steps (the default preconditioner, tol 1e-10,
     gaps land); its log."""
     log = tmp_path / f"{name}.log"
-    lmp = new_lammps(["-screen", "none", "-log", str(log), "-nocite"])
-    lmp.commands_string(
-        header(2, boundary="p f p")
-        + box((0.0, -6 * R, -R), (LX, 4 * R, R))
-        + atoms(x, radii, MASS * (radii / R) ** 2)
-        + pair(amin=0.01, skin=0.05 * R)
-        + fix_line(1e-10, 0.1)
-        + "\nfix e2d all enforce2d\ntimestep 1e-2\nthermo 0\nrun 60\n"
-    )
+    lmp = layer_lammps(x, radii, MASS * (radii / R) ** 2, fix_line(1e-10, 0.1), log=str(log))
+    lmp.command("run 60")
     lmp.close()
     return log.read_text()
 
@@ -225,15 +219,9 @@ def _hinge_step(shift: float, precond: str) -> dict:
     x[:, 0] = np.mod(x[:, 0] + shift, LX)
     radii = np.full(NCOL + 1, R)
     keys = f"young 0.5 gaps implicit resume yes {precond}"
-    lmp = new_lammps()
-    lmp.commands_string(
-        header(2, boundary="p f p", newton="off")
-        + box((0.0, -6 * R, -R), (LX, 4 * R, R))
-        + atoms(x, radii, MASS * np.ones(NCOL + 1))
-        + pair(amin=0.01, skin=0.05 * R)
-        + fix_line(1e-8, 0.1, keys)
-        + "\nfix e2d all enforce2d\ntimestep 1e-2\nthermo 0\nrun 1\n"
-    )
+    fix = fix_line(1e-8, 0.1, keys)
+    lmp = layer_lammps(x, radii, MASS * np.ones(NCOL + 1), fix, newton="off")
+    lmp.command("run 1")
     s = lammps_state(lmp)
     d = s["x"][:, :2] - x[:, :2]
     d[:, 0] -= LX * np.round(d[:, 0] / LX)
