@@ -247,9 +247,10 @@ void SolveChecks::swinging(const Swing &mine)
     error->warning(FLERR,
                    "Fix sinter/overdamped: {} atom(s) went back and forth at step {}, their "
                    "velocity reversing step after step (atom {}: a path of {:.3g} radii over its "
-                   "last steps): the step does not resolve their motion, as for a bridge of "
-                   "necks held at both ends whose bend grows (doc/findings.md, \"a bridge whose "
-                   "necks grow must bend\"); their positions are uncertain by about that path, "
-                   "and no setting of the step resolves it yet (reported once)",
+                   "last steps): the step does not resolve their motion, as for a bent bridge "
+                   "of necks held at both ends, which straightens at a speed that diverges as "
+                   "it does (doc/findings.md, \"a bent bridge straightens\"); their positions "
+                   "are uncertain by about that path, and no setting of the step resolves it "
+                   "yet (reported once)",
                    count, update->ntimestep, tag, top.value);
 }

@@ -53,8 +53,8 @@ class SolveChecks : protected Pointers {
 
   // atoms whose velocity keeps reversing: per atom a decaying count f of the steps whose
   // velocity reversed that of the step before, and a decaying path p (in radii) of its
-  // steps; an atom swings when f >= SWING_FLIPS and p > SWING_PATH (a bridge of necks held
-  // at both ends, whose bend the step throws from side to side: doc/findings.md); the first
+  // steps; an atom swings when f >= SWING_FLIPS and p > SWING_PATH (a bent bridge of necks
+  // held at both ends, which straightens and the step throws across: doc/findings.md); the first
   // step with one is reported
   struct Swing {
     static constexpr double DECAY = 0.85, SWING_FLIPS = 2.5, SWING_PATH = 0.02;

@@ -190,19 +190,28 @@ def _chain_log(tmp_path, x, radii, name: str) -> str:
 
 
 def test_a_bent_bridge_that_the_step_throws_from_side_to_side_is_reported(tmp_path):
-    """Row A alone (a periodic chain of touching discs, a bridge held at both ends) with one disc
-    moved by 1e-3 R across it: the balance makes that bend grow on its own side (its necks
-    grow at the free rate, and only the bend lets the row shorten in its period: y^2 = y0^2 +
-    2Kt), but the step throws the disc from side to side (measured: to -2.4e-2 R in the first
-    step, then between about +-2e-2 R).  Not resolved yet; the run says so, naming the atoms'
-    motion and the finding.  Row A on row B (each B disc on two A discs: no bridge), jittered,
-    does not warn."""
+    """Row A alone (a periodic chain of touching discs, a bridge held at both ends) with disc 2
+    moved by 1e-3 R across it.  Its necks are in tension (the period keeps them from
+    growing) and rolling at a neck costs nothing, so the bend straightens, at a speed that
+    diverges as it goes to zero (y dy/dt = -K: straight within ~2e-4 s).  The first balance
+    says so: disc 2 moves back towards the row, its neighbours follow, and rolling without
+    sliding keeps the row's mean and its alternating sum sum (-1)^i y_i (the zigzag that
+    rolling cannot undo).  The step throws the disc across instead (measured: to -2.4e-2 R in
+    the first step, then between about +-2e-2 R); not resolved yet, the run says so.  Row A
+    on row B (each B disc on two A discs: no bridge), jittered, does not warn."""
     x = np.column_stack([np.arange(NCOL) * D, np.zeros(NCOL), np.zeros(NCOL)])
     x[2, 1] = 1e-3 * R
+    lmp = layer_lammps(x, np.full(NCOL, R), np.full(NCOL, MASS), fix_line(1e-10, 0.1))
+    lmp.command("run 0 post no")
+    vy = lammps_state(lmp)["v"][:, 1]
+    lmp.close()
+    assert vy[2] < 0 and vy[1] > 0 and vy[3] > 0, vy
+    assert abs(vy.sum()) < 1e-6 * abs(vy[2])
+    assert abs(np.sum(vy * (-1.0) ** np.arange(NCOL))) < 1e-3 * abs(vy[2]), vy
     text = _chain_log(tmp_path, x, np.full(NCOL, R), "chain")
     warned = [ln for ln in text.splitlines() if "went back and forth" in ln]
     assert len(warned) == 1, warned
-    assert "a bridge whose necks grow must bend" in warned[0], warned
+    assert "a bent bridge straightens" in warned[0], warned
     xr, radii, _ = layer(jitter=2e-4 * R, shift=0.37 * LX)
     assert "went back and forth" not in _chain_log(tmp_path, xr, radii, "rows")
 
