@@ -194,8 +194,8 @@ def test_a_bent_bridge_that_the_step_throws_from_side_to_side_is_reported(tmp_pa
     moved by 1e-3 R across it.  Its necks are in tension (the period keeps them from
     growing) and rolling at a neck costs nothing, so the bend straightens, at a speed that
     diverges as it goes to zero (y dy/dt = -K: straight within ~2e-4 s).  The first balance
-    says so: disc 2 moves back towards the row, its neighbours follow, and rolling without
-    sliding keeps the row's mean and its alternating sum sum (-1)^i y_i (the zigzag that
+    says so: disc 2 moves back towards the row, its neighbours towards it, and rolling without
+    sliding keeps the row's mean and its alternating sum, sum_i (-1)^i y_i (the zigzag that
     rolling cannot undo).  The step throws the disc across instead (measured: to -2.4e-2 R in
     the first step, then between about +-2e-2 R); not resolved yet, the run says so.  Row A
     on row B (each B disc on two A discs: no bridge), jittered, does not warn."""
