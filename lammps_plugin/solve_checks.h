@@ -54,8 +54,8 @@ class SolveChecks : protected Pointers {
   // atoms whose velocity keeps reversing: per atom a decaying count f of the steps whose
   // velocity reversed that of the step before, and a decaying path p (in radii) of its
   // steps; an atom swings when f >= SWING_FLIPS and p > SWING_PATH (a bent bridge of necks
-  // held at both ends, which straightens and the step throws across: doc/findings.md); the first
-  // step with one is reported
+  // held at both ends, which straightens and the step throws across: doc/findings.md); the
+  // first step with one is reported
   struct Swing {
     static constexpr double DECAY = 0.85, SWING_FLIPS = 2.5, SWING_PATH = 0.02;
     int count = 0;

@@ -41,10 +41,10 @@ using namespace LAMMPS_NS;
    the step already has them at the c_n of the end-of-step overlap that the
    contact's own F_s would give a free pair, so that the passes start close
    by (from the explicit c_n at h0 they would start at a far too fast
-   closing).  The step dt is the largest the
-   step control may take (growth, dtmax, landing); the passes are repeated
-   (twice at most) if the velocities then limit it to a shorter one.  The
-   atoms of young contacts move by Euler (x += dt V, the overlap assumed).
+   closing).  The step dt is the largest the step control may take (growth,
+   dtmax, landing); the passes are repeated (twice at most) if the
+   velocities then limit it to a shorter one.  The atoms of young contacts
+   move by Euler (x += dt V, the overlap assumed).
 ------------------------------------------------------------------------- */
 
 namespace {

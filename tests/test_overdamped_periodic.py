@@ -127,6 +127,13 @@ def test_symmetric_layer_sinters_uniformly():
     assert abs(p) <= 1e-10 * MASS * np.abs(s["v"][:, 1]).max()
 
 
+def _displacement(x_now: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """In-plane displacements from x0 to x_now, the minimum image along the periodic x."""
+    d = x_now[:, :2] - x0[:, :2]
+    d[:, 0] -= LX * np.round(d[:, 0] / LX)
+    return d
+
+
 def jittered_run(shift: float, precond: str) -> dict:
     """The jittered layer shifted by ``shift`` along x, 10 x 2 adaptive steps: the
     displacements (minimum image), velocities, spins, time, masses, factorisations
@@ -137,8 +144,7 @@ def jittered_run(shift: float, precond: str) -> dict:
     for _ in range(10):
         lmp.command("run 2 pre no post no")
     s = lammps_state(lmp)
-    d = s["x"][:, :2] - x[:, :2]
-    d[:, 0] -= LX * np.round(d[:, 0] / LX)
+    d = _displacement(s["x"], x)
     out = {
         "d": d,
         "v": s["v"][:, :2],
@@ -232,8 +238,7 @@ def _hinge_step(shift: float, precond: str) -> dict:
     lmp = layer_lammps(x, radii, MASS * np.ones(NCOL + 1), fix, newton="off")
     lmp.command("run 1")
     s = lammps_state(lmp)
-    d = s["x"][:, :2] - x[:, :2]
-    d[:, 0] -= LX * np.round(d[:, 0] / LX)
+    d = _displacement(s["x"], x)
     out = {
         "d": d,
         "updated": lmp.numpy.extract_fix("od", 0, 1, 18),
