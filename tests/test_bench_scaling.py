@@ -192,3 +192,28 @@ def test_skin_reaches_the_input_and_must_be_positive(capsys):
         bench.main(["--skin", "0"])
     assert exc.value.code != 0
     assert "--skin 0.0: the neighbor skin must be > 0" in capsys.readouterr().err
+
+
+def test_repeats_give_the_median_and_the_speedup_of_each_pair(tmp_path, capsys):
+    """--repeat K runs each case K times, the rank counts interleaved: the row's loop time is
+    the median of the K runs, which agree on steps and CG iterations (one layer, one setting),
+    and the 2-rank speed-up is listed per repeat next to the ratio of the medians."""
+    bench = load_workflow("bench_scaling")
+    res = bench.main(
+        ["--sizes", "150", "--tends", "100", "--cases", "driver", "--ranks", "1", "2",
+         "--repeat", "3", "--output", str(tmp_path / "r.json")]
+    )  # fmt: skip
+    rows = {r["ranks"]: r for r in res["rows"]}
+    for r in rows.values():
+        assert len(r["loop_seconds_runs"]) == 3
+        assert r["loop_seconds"] == sorted(r["loop_seconds_runs"])[1]
+        assert "repeats_differ" not in r
+    (w,) = res["derived"]["speedup_2_ranks"]
+    assert w["speedup"] == pytest.approx(rows[1]["loop_seconds"] / rows[2]["loop_seconds"])
+    pairs = zip(rows[1]["loop_seconds_runs"], rows[2]["loop_seconds_runs"])
+    assert w["speedup_runs"] == pytest.approx([a / b for a, b in pairs])
+    assert "(medians; the repeats: " in (tmp_path / "r.md").read_text()
+    with pytest.raises(SystemExit) as exc:
+        bench.main(["--repeat", "0"])
+    assert exc.value.code != 0
+    assert "--repeat 0: give at least 1 run per case" in capsys.readouterr().err

@@ -38,9 +38,12 @@ Usage::
 
     python workflows/bench_scaling.py [--fast] [--sizes N ...] [--tends T ...] [--ranks P ...]
         [--cases driver,positions,explicit,reference] [--extra NAME=KEYWORDS] [--append]
-        [--reference-max-n N] [--reference-case NAME] [--skin S] [--output PATH]
+        [--reference-max-n N] [--reference-case NAME] [--skin S] [--repeat K] [--output PATH]
 
-``--fast`` (the test suite): 150 and 400 discs to 1e3 s on 1 rank.
+``--fast`` (the test suite): 150 and 400 discs to 1e3 s on 1 rank.  ``--repeat K`` runs every
+case K times, the rank counts interleaved (1, 2, 1, 2, ...): the loop time is the median, and
+the 2-rank speed-up is also given per repeat (a run over the one right after it), so that the
+machine's noise shows next to the ratio.
 """
 
 from __future__ import annotations
@@ -181,10 +184,12 @@ def bench_size(
     keep: Path | None = None,
     perturb: float = 0.0,
     skin: float = 0.1,
+    repeat: int = 1,
 ) -> list[dict]:
-    """Every case of one layer size at every end time and rank count.  A case that LAMMPS stops
-    (e.g. a CG that does not converge) goes to ``failed`` with its error line, and the others
-    run on: no result is lost (without ``failed`` the error is raised)."""
+    """Every case of one layer size at every end time and rank count (``repeat`` times, the
+    rank counts and cases interleaved; the reference once).  A case that LAMMPS stops (e.g. a
+    CG that does not converge) goes to ``failed`` with its error line, and the others run on:
+    no result is lost (without ``failed`` the error is raised)."""
     x, radii = packing(n, seed)
     rows = []
 
@@ -233,21 +238,37 @@ def bench_size(
                         row_of(n, tend, max(ranks_list), "reference_perturbed", rp, rms_disp)
                     )
                     say(rows[-1])
-        for ranks in ranks_list:
-            for name, integ in cases.items():
-                if name == "reference":
-                    continue
-                r = attempt(sub, f"{name}_p{ranks}", integ, tend, ranks, name)
-                if r is None:
-                    continue
-                xy = r.pop("_xy")
-                if ref_xy is not None:
-                    r["error"] = errors(xy, ref_xy, x)
-                rows.append(
-                    row_of(n, tend, ranks, name, r, rms_disp if ref_xy is not None else None)
-                )
-                say(rows[-1])
+        runs: dict[tuple[int, str], list[dict]] = {}
+        for k in range(repeat):  # interleaved: each repeat runs every rank count and case
+            for ranks in ranks_list:
+                for name, integ in cases.items():
+                    if name != "reference":
+                        run = f"{name}_p{ranks}" + (f"_r{k}" if k else "")
+                        r = attempt(sub, run, integ, tend, ranks, name)
+                        if r is not None:
+                            runs.setdefault((ranks, name), []).append(r)
+        for (ranks, name), done in runs.items():
+            r = repeated(done)
+            xy = r.pop("_xy")
+            if ref_xy is not None:
+                r["error"] = errors(xy, ref_xy, x)
+            rows.append(row_of(n, tend, ranks, name, r, rms_disp if ref_xy is not None else None))
+            say(rows[-1])
     return rows
+
+
+def repeated(runs: list[dict]) -> dict:
+    """One row from the repeats of a case: the first run's numbers, with the median loop time
+    and every run's (``loop_seconds_runs``).  The runs must agree on steps and CG iterations
+    (the same process on the same layer); else ``repeats_differ`` lists theirs."""
+    r = dict(runs[0])
+    if len(runs) > 1:
+        r["loop_seconds_runs"] = [q["loop_seconds"] for q in runs]
+        r["loop_seconds"] = float(np.median(r["loop_seconds_runs"]))
+        counts = [(q["steps"], q.get("cg_iterations")) for q in runs]
+        if len(set(counts)) > 1:
+            r["repeats_differ"] = counts
+    return r
 
 
 def row_of(n: int, tend: float, ranks: int, name: str, r: dict, rms_disp) -> dict:
@@ -296,14 +317,16 @@ def derived(rows: list[dict]) -> dict:
             )
         one = key.get((n, tend, 1, case))
         if ranks == 2 and one:
-            out["speedup_2_ranks"].append(
-                {
-                    "n": n,
-                    "tend_s": tend,
-                    "case": case,
-                    "speedup": one["loop_seconds"] / r["loop_seconds"],
-                }
-            )
+            w = {
+                "n": n,
+                "tend_s": tend,
+                "case": case,
+                "speedup": one["loop_seconds"] / r["loop_seconds"],
+            }
+            pairs = list(zip(one.get("loop_seconds_runs", []), r.get("loop_seconds_runs", [])))
+            if pairs:  # each repeat's 1-rank run over the 2-rank run right after it
+                w["speedup_runs"] = [a / b for a, b in pairs]
+            out["speedup_2_ranks"].append(w)
     return out
 
 
@@ -356,7 +379,8 @@ def table(results: dict) -> str:
         "limited by growth / a growing overlap / a shrinking overlap / a closing gap / "
         "the skin. Passes / rounds / retries: per step, the young contacts' Newton passes, the "
         "rounds of passes for gaps found to close, and the steps tried again at another dt "
-        "(each pass is one more CG solve of the whole layer).",
+        "(each pass is one more CG solve of the whole layer). With --repeat, loop is the "
+        "median of the repeats.",
         "",
         "| N | t_end (s) | ranks | case | steps | CG it/step | loop (s) | wall/(N t) (s) | "
         "RMS err | p99 err / R | max err / R | discs > 0.01 R | limits "
@@ -411,6 +435,11 @@ def table(results: dict) -> str:
         lines += ["", "2 ranks over 1 rank (loop time):", ""]
         lines += [
             f"- N = {w['n']}, {w['tend_s']:g} s, {w['case']}: {w['speedup']:.2f}x"
+            + (
+                " (medians; the repeats: " + ", ".join(f"{q:.2f}x" for q in w["speedup_runs"]) + ")"
+                if "speedup_runs" in w
+                else ""
+            )
             for w in d["speedup_2_ranks"]
         ]
     return "\n".join(lines) + "\n"
@@ -471,7 +500,17 @@ def main(argv=None) -> dict:
         metavar="DIR",
         help="save every case's final positions as DIR/n{N}_t{T}_p{P}_{case}.npy",
     )
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        metavar="K",
+        help="run every case K times, the rank counts interleaved; the rows give the median "
+        "loop time and every run's (default 1)",
+    )
     args = ap.parse_args(argv)
+    if args.repeat < 1:
+        ap.error(f"--repeat {args.repeat}: give at least 1 run per case")
     if not args.skin > 0.0:
         ap.error(f"--skin {args.skin}: the neighbor skin must be > 0 (in R)")
     if args.fast:
@@ -513,6 +552,7 @@ def main(argv=None) -> dict:
                 args.keep_positions,
                 args.perturb,
                 args.skin,
+                args.repeat,
             )
     key = lambda r: (r["n"], r["tend_s"], r["ranks"], r["case"])
     if args.append and args.output.exists():
