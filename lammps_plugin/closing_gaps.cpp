@@ -157,41 +157,21 @@ void FixSinterOverdamped::keep_step_start()
     }
 }
 
-void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pending)
+bool FixSinterOverdamped::has_step_start() const
+{
+  return step_start.size() == (size_t) 6 * atom->nlocal;
+}
+
+/* the passes' state moved from the velocities V to the step's start V0: f, torque (the
+   residual at V, each young contact's correction X_k(V) included) become the residual at V0
+   through the linear model, r(V0) = r(V) + C_lin (V - V0), and the corrections those at V0 */
+
+void FixSinterOverdamped::move_to_step_start(double dt)
 {
   const int nlocal = atom->nlocal;
   const int nall = nlocal + atom->nghost;
   const int *mask = atom->mask;
   double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  keep_pass_start();    // (v, omega, f, torque at V without the pending corrections)
-  auto restore = [&](bool velocities) {
-    for (int i = 0; i < nlocal; i++) {
-      const double *s = &pass_start[(size_t) 12 * i];
-      for (int d = 0; d < 3; d++) {
-        if (velocities) {
-          v[i][d] = s[d];
-          omega[i][d] = s[3 + d];
-        }
-        f[i][d] = s[6 + d];
-        torque[i][d] = s[9 + d];
-      }
-    }
-  };
-  auto from_v = [&]() {
-    for (size_t q : pending) {
-      Young &y = youngs[q];
-      y.applied = young_correction(y, dt, y.hdot);
-      young_add_normal(y, y.applied);
-    }
-  };
-  for (size_t q : pending)
-    young_add_normal(youngs[q], young_correction(youngs[q], dt, youngs[q].hdot));
-  const double now = young_residual_norm();
-  restore(false);
-  if (step_start.size() != (size_t) 6 * nlocal) return from_v();
-  std::vector<double> kept;
-  kept.reserve(2 * youngs.size());
-  for (const Young &y : youngs) kept.insert(kept.end(), {y.hdot, y.applied});
   std::vector<double> in((size_t) ndof * nall, 0.0), out((size_t) ndof * (nall + 1), 0.0);
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
@@ -220,6 +200,42 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
     young_add_normal(y, corr - y.applied);
     y.applied = corr;
   }
+}
+
+void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pending)
+{
+  const int nlocal = atom->nlocal;
+  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  keep_pass_start();    // (v, omega, f, torque at V without the pending corrections)
+  auto restore = [&](bool velocities) {
+    for (int i = 0; i < nlocal; i++) {
+      const double *s = &pass_start[(size_t) 12 * i];
+      for (int d = 0; d < 3; d++) {
+        if (velocities) {
+          v[i][d] = s[d];
+          omega[i][d] = s[3 + d];
+        }
+        f[i][d] = s[6 + d];
+        torque[i][d] = s[9 + d];
+      }
+    }
+  };
+  auto from_v = [&]() {
+    for (size_t q : pending) {
+      Young &y = youngs[q];
+      y.applied = young_correction(y, dt, y.hdot);
+      young_add_normal(y, y.applied);
+    }
+  };
+  for (size_t q : pending)
+    young_add_normal(youngs[q], young_correction(youngs[q], dt, youngs[q].hdot));
+  const double now = young_residual_norm();
+  restore(false);
+  if (!has_step_start()) return from_v();
+  std::vector<double> kept;
+  kept.reserve(2 * youngs.size());
+  for (const Young &y : youngs) kept.insert(kept.end(), {y.hdot, y.applied});
+  move_to_step_start(dt);
   if (young_residual_norm() * START_RESIDUAL_RATIO < now) {
     v0_starts++;
     return;

@@ -100,6 +100,12 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
                  "Fix sinter/overdamped: maxiter (CG iterations per step) must be an "
                  "integer >= 1, got '{}'",
                  val);
+  } else if (key == "passes") {
+    if (!utils::is_integer(val) || (maxpasses = utils::inumeric(FLERR, val, false, lmp)) < 1)
+      error->all(FLERR,
+                 "Fix sinter/overdamped: passes (Newton passes of the young contacts per try of "
+                 "a step) must be an integer >= 1, got '{}'",
+                 val);
   } else if (key == "order") {
     order = 1 + choice("1 (explicit Euler) or 2 (Adams-Bashforth 2)", {"1", "2"});
   } else if (key == "precond") {
@@ -121,8 +127,8 @@ void FixSinterOverdamped::parse_keyword(const std::string &key, const char *val)
   } else {
     error->all(FLERR,
                "Fix sinter/overdamped: unknown keyword '{}' (expected tol, maxiter, adaptive, "
-               "hfloor, gaps, young, resume, growth, dtmin, dtmax, stoptime, landevery, order, "
-               "precond, shift, inertia, amin)",
+               "hfloor, gaps, young, passes, resume, growth, dtmin, dtmax, stoptime, "
+               "landevery, order, precond, shift, inertia, amin)",
                key);
   }
 }

@@ -79,8 +79,8 @@ constexpr double OPEN_SLOPE_SHARE = 1.0e-3;
 // a pass takes the chord to the free pair's end (pass_slope) while the contact's end-of-step
 // overlap moved by more than this share of itself in the last pass
 constexpr double CHORD_MOVE = 0.1;
-// the Newton passes of one try, and the halvings of the step when they do not converge
-constexpr int MAX_PASSES = 200, MAX_PASS_HALVINGS = 3;
+// the halvings of the step when the Newton passes of a try (keyword passes) do not converge
+constexpr int MAX_PASS_HALVINGS = 3;
 }    // namespace
 
 /* a young contact: the law's mean and slope; a closing gap (g >= 0) resists only from
@@ -203,8 +203,8 @@ void FixSinterOverdamped::step_and_young(double guess)
         error->all(FLERR,
                    "Fix sinter/overdamped: the implicit passes of the young contacts did not "
                    "converge at step {} (relative residual {:.3g} > tol {:.3g} after {} passes, "
-                   "{}): lower young or the step (adaptive, dtmax){}",
-                   update->ntimestep, last_residual, tol, MAX_PASSES,
+                   "{}): lower young or the step (adaptive, dtmax), or allow more (passes){}",
+                   update->ntimestep, last_residual, tol, maxpasses,
                    adaptive ? fmt::format("at steps down to {:.3g} s", dt) : "at the fixed step",
                    factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
       halvings++;
@@ -259,7 +259,15 @@ void FixSinterOverdamped::step_and_young(double guess)
 bool FixSinterOverdamped::implicit_young(double dt, bool again)
 {
   if (last_young == 0 && !steps.set.gaps_implicit()) return true;
+  // another try of the step (a shorter step, or half the step after passes that did not
+  // converge) after one whose gaps closed: from the step's start V0.  From the last try's
+  // velocities the parts along mechanisms would stay those that its active gaps set (inert
+  // again, nothing resists them): a dangling disc rolled on (50 discs, seed 58, halvings: 15 %
+  // RMS off).  Without active gaps those parts are V0's anyway (CG keeps them), and the passes
+  // go on from the last try's velocities
+  const bool after_gaps = again && closing_gaps > 0;
   if (again) deactivate_gaps();
+  if (after_gaps && has_step_start()) move_to_step_start(dt);
   for (Young &y : youngs) {
     if (again) young_add_normal(y, -y.applied);
     if (y.g < 0) y.set_free_overlap(dt);
@@ -309,7 +317,7 @@ bool FixSinterOverdamped::newton_passes(double dt)
     const double rn = young_residual_norm();
     last_residual = last_bnorm > 0.0 ? rn / last_bnorm : 0.0;    // f_ID[2]: the nonlinear one
     if (rn <= tol * last_bnorm) return true;
-    if (it >= MAX_PASSES) return false;
+    if (it >= maxpasses) return false;
     for (Young &y : youngs) {
       const double h1 = y.h0 + dt * y.hdot;
       y.cj = y.pass_slope(h1);

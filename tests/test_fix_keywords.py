@@ -36,6 +36,8 @@ BAD = [
     ("tol 1", "tol"),
     ("maxiter 0", "maxiter"),
     ("maxiter 1.5", "maxiter"),
+    ("passes 0", "passes"),
+    ("passes 2.5", "passes"),
     ("adaptive 1", "adaptive"),
     ("adaptive -0.1", "adaptive"),
     ("adaptive 0.5", "adaptive"),

@@ -293,3 +293,61 @@ def test_gaps_implicit_from_a_far_too_long_first_timestep(seed, rms_bound, max_b
     err = np.hypot(*(ours - ref).T)
     assert disp > 0.01 * R50
     assert np.sqrt(np.mean(err**2)) <= rms_bound * disp and err.max() <= max_bound * R50
+
+
+def implicit_final(x, radii, fix: str, tend: float = 1000.0):
+    """A 50-disc layer from timestep 1 s to ``tend``: final positions, steps tried again."""
+    lmp = new_lammps(["-screen", "none", "-log", "none", "-nocite"])
+    lmp.commands_string(
+        setup_script(x, radii, f"{fix} stoptime {tend!r}", newton="off")
+        + f"timestep 1\nvariable t equal time\nfix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} "
+        "error continue\n"
+    )
+    try:
+        lmp.command("run 100000000")
+        return state(lmp)["x"], fix_vector(lmp, "od", 17)
+    finally:
+        lmp.close()
+
+
+def test_passes_that_do_not_converge_halve_the_step():
+    """Seed 58's layer (a dangling disc, 46, closes a gap to 47 at 0.02 s), the implicit setting
+    at tol 1e-9 allowed fewer Newton passes than its tries need (about 9: each pass cuts the
+    residual tenfold): the tries that do not converge are repeated at half the step (f_od[18]),
+    and the run is as accurate against an event-resolving run as with the default 200 passes
+    (measured: 0.46 % RMS and 4e-4 R with 9 passes, 1.9 % and 2.5e-3 R with 200).  Before, a
+    try after one whose gaps closed went on from its velocities: disc 46 kept rolling on its
+    one neck as the inert gap no longer held it, 15 % RMS and 0.021 R off.  At a fixed step
+    there is nothing to halve: the run stops, naming the keyword passes."""
+    x, radii = packing50(seed=58)
+    keys = "tol 1e-9 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
+    ref, _ = implicit_final(
+        x, radii, "fix od all sinter/overdamped tol 1e-10 adaptive 0.01 hfloor 1e-5"
+    )
+    disp = np.sqrt(np.mean(np.sum((ref - x) ** 2, axis=1)))
+    err = lambda y: (np.sqrt(np.mean(np.sum((y - ref) ** 2, axis=1))) / disp,
+                     np.hypot(*(y - ref).T).max() / R50)  # fmt: skip
+    x200, tries200 = implicit_final(x, radii, f"fix od all sinter/overdamped {keys}")
+    # the fewest passes with which the run completes (with fewer, the first step's halvings
+    # from timestep 1 s to 0.125 s do not converge either)
+    for passes in range(6, 13):
+        try:
+            xp, triesp = implicit_final(
+                x, radii, f"fix od all sinter/overdamped {keys} passes {passes}"
+            )
+            break
+        except Exception as exc:
+            assert re.search(
+                rf"did not converge at step \d+ .* after {passes} passes, at steps down to "
+                r"[0-9.e-]+ s\): .*allow more \(passes\)",
+                str(exc),
+            ), exc
+    else:
+        pytest.fail("no passes in 6-12 completes the run")
+    assert triesp > tries200
+    rms200, max200 = err(x200)
+    rmsp, maxp = err(xp)
+    assert rmsp <= rms200 and maxp <= max200
+    assert rmsp <= 0.01 and maxp <= 1e-3
+    with pytest.raises(Exception, match=r"after 1 passes, at the fixed step\): .*\(passes\)"):
+        implicit_final(x, radii, f"fix od all sinter/overdamped {keys} adaptive 0 passes 1", 10.0)

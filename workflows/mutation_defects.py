@@ -351,6 +351,15 @@ DEFECTS = [
         [f"{T_FACTOR}::test_a_shift_that_fails_again_at_once_is_kept_twice_as_long"],
     ),
     Defect(
+        "retry_from_last_try",
+        "gaps implicit: a try of the step after one whose gaps closed goes on from its "
+        "velocities, not from the step's start",
+        YOUNG,
+        "  if (after_gaps && has_step_start()) move_to_step_start(dt);",
+        "",
+        [f"{T_YOUNG}::test_passes_that_do_not_converge_halve_the_step"],
+    ),
+    Defect(
         "swing_check_off",
         "fix sinter/overdamped: atoms whose velocity reverses step after step go unreported",
         "lammps_plugin/solve_checks.cpp",
