@@ -157,18 +157,15 @@ void FixSinterOverdamped::keep_step_start()
     }
 }
 
-bool FixSinterOverdamped::has_step_start() const
-{
-  return step_start.size() == (size_t) 6 * atom->nlocal;
-}
-
 /* the passes' state moved from the velocities V to the step's start V0: f, torque (the
    residual at V, each young contact's correction X_k(V) included) become the residual at V0
-   through the linear model, r(V0) = r(V) + C_lin (V - V0), and the corrections those at V0 */
+   through the linear model, r(V0) = r(V) + C_lin (V - V0), and the corrections those at V0.
+   Returns false (nothing moved) when the step has no start kept */
 
-void FixSinterOverdamped::move_to_step_start(double dt)
+bool FixSinterOverdamped::move_to_step_start(double dt)
 {
   const int nlocal = atom->nlocal;
+  if (step_start.size() != (size_t) 6 * nlocal) return false;
   const int nall = nlocal + atom->nghost;
   const int *mask = atom->mask;
   double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
@@ -200,6 +197,7 @@ void FixSinterOverdamped::move_to_step_start(double dt)
     young_add_normal(y, corr - y.applied);
     y.applied = corr;
   }
+  return true;
 }
 
 void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pending)
@@ -231,11 +229,10 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
     young_add_normal(youngs[q], young_correction(youngs[q], dt, youngs[q].hdot));
   const double now = young_residual_norm();
   restore(false);
-  if (!has_step_start()) return from_v();
   std::vector<double> kept;
   kept.reserve(2 * youngs.size());
   for (const Young &y : youngs) kept.insert(kept.end(), {y.hdot, y.applied});
-  move_to_step_start(dt);
+  if (!move_to_step_start(dt)) return from_v();
   if (young_residual_norm() * START_RESIDUAL_RATIO < now) {
     v0_starts++;
     return;

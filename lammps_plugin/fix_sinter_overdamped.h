@@ -63,11 +63,10 @@ class FixSinterOverdamped : public Fix {
   static constexpr int NPREV = 6, PREV_SET = 3, PREV_SWING = 4;    // (vprev, below)
 
   // settings and their defaults (the step control's are in steps.set)
-  double tol = 1.0e-5;     // relative residual (force norm) at which CG stops
-  int maxiter = 20000;     // CG iterations allowed per step (2000 stopped 8000-disc layers)
-  int maxpasses = 200;     // Newton passes of the young contacts allowed per try of a step
-  int adaptive = 1;        // 1 if the fix chooses the time step
-  double neck = 0.01;      // amin: minimum neck radius / R_p of the viscous terms
+  double tol = 1.0e-5;                     // relative residual (force norm) at which CG stops
+  int maxiter = 20000, maxpasses = 200;    // CG iterations per step, Newton passes per try
+  int adaptive = 1;                        // 1 if the fix chooses the time step
+  double neck = 0.01;                      // amin: minimum neck radius / R_p of the viscous terms
   double inertia = 0.4;    // moment of inertia factor (0.4 sphere, 0.5 disc), momentum projection
   int precond = Unknowns::PC_GLOBALMASS;
   FactorPreconditioner factor;    // precond factor (factor.on; factor_preconditioner.h)
@@ -138,8 +137,7 @@ class FixSinterOverdamped : public Fix {
   void deactivate_gaps();
   void relabel_now();
   void start_passes(double dt, const std::vector<size_t> &pending);
-  bool has_step_start() const;
-  void move_to_step_start(double dt);
+  bool move_to_step_start(double dt);
   void keep_step_start();
   void prepare_young(double dt);
   void step_and_young(double guess);

@@ -445,7 +445,8 @@ def table(results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv=None) -> dict:
+def parser() -> argparse.ArgumentParser:
+    """The command line of the benchmark."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fast", action="store_true", help="150 and 400 discs to 1e3 s, 1 rank")
     ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000, 8000])
@@ -508,6 +509,11 @@ def main(argv=None) -> dict:
         help="run every case K times, the rank counts interleaved; the rows give the median "
         "loop time and every run's (default 1)",
     )
+    return ap
+
+
+def main(argv=None) -> dict:
+    ap = parser()
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat {args.repeat}: give at least 1 run per case")
