@@ -43,7 +43,12 @@ def test_outputs_and_the_goal_count(fast):
         for r in res["rows"]
     )
     assert res["within_goal"] == count
-    assert f"Within the goal: {count} of 2 layers." in md
+    dflt = sum(
+        r["error_default_tol"]["rms_over_rms_displacement"] <= 0.01
+        and r["error_default_tol"]["max_over_R"] <= 0.01
+        for r in res["rows"]
+    )
+    assert f"Within the goal: {count} of 2 layers ({dflt} at tol 1e-5)." in md
 
 
 def test_error_of_a_hand_built_case():

@@ -12,11 +12,12 @@ differ (the tests' ``packing50``).  Every run is a fresh ``lmp`` process on one 
 ``timestep 1`` (for the implicit setting 60 times its first step), to ``--tend`` (3 000 s).
 
 * ``implicit``: tol 1e-10 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes;
+* ``implicit_default_tol``: the same at the fix's default tol 1e-5 (what a run gets);
 * ``reference``: tol 1e-10 adaptive 0.01 hfloor 1e-5;
 * ``reference_check`` (``--check-seeds``): the reference at adaptive 0.003 hfloor 3e-6, which
   bounds the reference's own step error.
 
-Per seed: steps of both runs, the RMS of |x - x_ref| over the RMS displacement of the reference,
+Per seed: steps of the runs, the RMS of |x - x_ref| over the RMS displacement of the reference,
 and max |x - x_ref| / R.  Output: JSON (``--output``) and a markdown table next to it.
 
 Usage::
@@ -49,6 +50,7 @@ H0 = 1e-3 * R  # the packing's initial overlap, the scale of the jitter
 SEEDS = list(range(10, 22)) + [47, 58, 111]  # the findings' 15 layers
 SETTINGS = {
     "implicit": "tol 1e-10 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes",
+    "implicit_default_tol": "tol 1e-5 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes",
     "reference": "tol 1e-10 adaptive 0.01 hfloor 1e-5",
     "reference_check": "tol 1e-10 adaptive 0.003 hfloor 3e-6",
 }
@@ -111,12 +113,18 @@ def study_seed(seed: int, tend: float, check: bool, work: Path) -> dict:
     write_data(sub / "layer.data", x, radii)
     ref, rref = final_positions(sub, "reference", SETTINGS["reference"], tend)
     imp, rimp = final_positions(sub, "implicit", SETTINGS["implicit"], tend)
+    dflt, rdflt = final_positions(sub, "default_tol", SETTINGS["implicit_default_tol"], tend)
     row = {
         "seed": seed,
         "tend_s": tend,
-        "steps": {"implicit": rimp["steps"], "reference": rref["steps"]},
+        "steps": {
+            "implicit": rimp["steps"],
+            "implicit_default_tol": rdflt["steps"],
+            "reference": rref["steps"],
+        },
         "loop_seconds": {"implicit": rimp["loop_seconds"], "reference": rref["loop_seconds"]},
         "error": error_of(imp, ref, x),
+        "error_default_tol": error_of(dflt, ref, x),
     }
     if check:
         chk, rchk = final_positions(sub, "reference_check", SETTINGS["reference_check"], tend)
@@ -137,25 +145,31 @@ def table(results: dict) -> str:
         "max |dx| / R. Reference check: the reference against the same at adaptive 0.003.",
         "",
         "| seed | steps implicit / reference | RMS err (%) | max err / R | within 1 % and 0.01 R "
-        "| reference check: RMS (%), max / R |",
-        "|---|---|---|---|---|---|",
+        "| at tol 1e-5: RMS (%), max / R | reference check: RMS (%), max / R |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in results["rows"]:
         e = r["error"]
         c = r.get("reference_check_error")
         chk = f"{100 * c['rms_over_rms_displacement']:.2g}, {c['max_over_R']:.2g}" if c else "-"
         ok = "yes" if within_goal(r) else "no"
+        d = r["error_default_tol"]
         lines.append(
             f"| {r['seed']} | {r['steps']['implicit']} / {r['steps']['reference']} | "
-            f"{100 * e['rms_over_rms_displacement']:.2f} | {e['max_over_R']:.2e} | {ok} | {chk} |"
+            f"{100 * e['rms_over_rms_displacement']:.2f} | {e['max_over_R']:.2e} | {ok} | "
+            f"{100 * d['rms_over_rms_displacement']:.2f}, {d['max_over_R']:.2e} | {chk} |"
         )
-    lines += ["", f"Within the goal: {results['within_goal']} of {len(results['rows'])} layers."]
+    lines += [
+        "",
+        f"Within the goal: {results['within_goal']} of {len(results['rows'])} layers "
+        f"({results['within_goal_default_tol']} at tol 1e-5).",
+    ]
     return "\n".join(lines) + "\n"
 
 
-def within_goal(row: dict) -> bool:
+def within_goal(row: dict, key: str = "error") -> bool:
     """The goal of #11: RMS <= 1 % of the RMS displacement and max <= 0.01 R."""
-    e = row["error"]
+    e = row[key]
     return e["rms_over_rms_displacement"] <= GOAL_RMS and e["max_over_R"] <= GOAL_MAX
 
 
@@ -188,6 +202,7 @@ def main(argv=None) -> dict:
         "settings": SETTINGS,
         "rows": rows,
         "within_goal": sum(within_goal(r) for r in rows),
+        "within_goal_default_tol": sum(within_goal(r, "error_default_tol") for r in rows),
     }
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(results, indent=2) + "\n")
