@@ -18,37 +18,46 @@ def fast(tmp_path_factory):
     return study, study.main(["--fast", "--output", str(out)]), out
 
 
-def test_the_reference_is_converged_and_the_implicit_steps_are_few(fast):
+def test_the_reference_is_converged_and_the_cases_steps_are_few(fast):
     """The reference (adaptive 0.01) ends within 1e-4 R of the same at adaptive 0.003, far
-    closer than the implicit setting to it; the implicit setting takes a fraction of its
-    steps, and its layers' discs move (the errors are relative to a real displacement)."""
-    _, res, _ = fast
+    closer than any case to it; the implicit setting takes a fraction of its steps; and the
+    layers' discs move (the errors are relative to a real displacement)."""
+    study, res, _ = fast
     assert [r["seed"] for r in res["rows"]] == [58, 47]
+    assert res["cases"] == study.CASES
     for r in res["rows"]:
         assert r["steps"]["implicit"] * 5 <= r["steps"]["reference"]
-        assert r["error"]["rms_displacement_over_R"] > 1e-3
+        assert sorted(r["errors"]) == sorted(study.CASES)
+        for e in r["errors"].values():
+            assert e["rms_displacement_over_R"] > 1e-3
     (checked,) = [r for r in res["rows"] if "reference_check_error" in r]
     c = checked["reference_check_error"]
     assert c["max_over_R"] < 1e-4
+    assert c["max_over_R"] < 0.1 * min(e["max_over_R"] for e in checked["errors"].values())
     assert checked["steps"]["reference_check"] > 2 * checked["steps"]["reference"]
 
 
-def test_outputs_and_the_goal_count(fast):
+def test_outputs_and_the_goal_counts(fast):
     study, res, out = fast
     assert json.loads(out.read_text())["rows"] == json.loads(json.dumps(res["rows"]))
     md = out.with_suffix(".md").read_text()
     assert sum(ln.startswith("| 58 ") or ln.startswith("| 47 ") for ln in md.splitlines()) == 2
-    count = sum(
-        r["error"]["rms_over_rms_displacement"] <= 0.01 and r["error"]["max_over_R"] <= 0.01
-        for r in res["rows"]
-    )
-    assert res["within_goal"] == count
-    dflt = sum(
-        r["error_default_tol"]["rms_over_rms_displacement"] <= 0.01
-        and r["error_default_tol"]["max_over_R"] <= 0.01
-        for r in res["rows"]
-    )
-    assert f"Within the goal: {count} of 2 layers ({dflt} at tol 1e-5)." in md
+    for case in study.CASES:
+        count = sum(
+            r["errors"][case]["rms_over_rms_displacement"] <= 0.01
+            and r["errors"][case]["max_over_R"] <= 0.01
+            for r in res["rows"]
+        )
+        assert res["within_goal"][case] == count
+        assert f"{case} {count}" in md.splitlines()[-1]
+        assert f"- `{case}`: {study.SETTINGS[case]}" in md
+
+
+def test_an_unknown_case_is_a_clear_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        load_workflow("event_error_study").main(["--cases", "implicit,nonsense"])
+    assert exc.value.code != 0
+    assert "--cases 'implicit,nonsense': choose from implicit" in capsys.readouterr().err
 
 
 def test_error_of_a_hand_built_case():

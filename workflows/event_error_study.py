@@ -13,17 +13,20 @@ differ (the tests' ``packing50``).  Every run is a fresh ``lmp`` process on one 
 
 * ``implicit``: tol 1e-10 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes;
 * ``implicit_default_tol``: the same at the fix's default tol 1e-5 (what a run gets);
+* ``pass``, ``land``: the same with ``gaps pass`` (a closing gap passes into contact within the
+  step, a young contact from the next step on) and ``gaps land`` (the step is cut to land on
+  it); ``global_step``: no young contacts, gaps land (the fix's own step rule at tol 1e-10);
 * ``reference``: tol 1e-10 adaptive 0.01 hfloor 1e-5;
 * ``reference_check`` (``--check-seeds``): the reference at adaptive 0.003 hfloor 3e-6, which
   bounds the reference's own step error.
 
-Per seed: steps of the runs, the RMS of |x - x_ref| over the RMS displacement of the reference,
-and max |x - x_ref| / R.  Output: JSON (``--output``) and a markdown table next to it.
+Per seed and case (``--cases``): steps, the RMS of |x - x_ref| over the RMS displacement of the
+reference, and max |x - x_ref| / R.  Output: JSON (``--output``) and a markdown table next to it.
 
 Usage::
 
     python workflows/event_error_study.py [--seeds S ...] [--check-seeds S ...] [--tend T]
-        [--output PATH] [--fast]
+        [--cases implicit,pass,...] [--output PATH] [--fast]
 
 ``--fast`` (the test suite): seeds 58 and 47 to 500 s, seed 58 checked.
 """
@@ -48,12 +51,18 @@ R = 40e-6  # m
 CIRCLE = 640e-6  # m, the random50 preset's circle
 H0 = 1e-3 * R  # the packing's initial overlap, the scale of the jitter
 SEEDS = list(range(10, 22)) + [47, 58, 111]  # the findings' 15 layers
+_STEP = "adaptive 0.1 hfloor 3e-4"
 SETTINGS = {
-    "implicit": "tol 1e-10 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes",
-    "implicit_default_tol": "tol 1e-5 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes",
+    "implicit": f"tol 1e-10 {_STEP} young 0.5 gaps implicit resume yes",
+    "implicit_default_tol": f"tol 1e-5 {_STEP} young 0.5 gaps implicit resume yes",
+    "pass": f"tol 1e-10 {_STEP} young 0.5 gaps pass resume yes",
+    "land": f"tol 1e-10 {_STEP} young 0.5 gaps land resume yes",
+    "global_step": f"tol 1e-10 {_STEP}",
     "reference": "tol 1e-10 adaptive 0.01 hfloor 1e-5",
     "reference_check": "tol 1e-10 adaptive 0.003 hfloor 3e-6",
 }
+# the cases compared with the reference (the reference and its check are run for them)
+CASES = ["implicit", "implicit_default_tol", "pass", "land", "global_step"]
 # the goal of issue #11 for the error against a converged run
 GOAL_RMS, GOAL_MAX = 0.01, 0.01
 
@@ -105,27 +114,18 @@ def error_of(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
     }
 
 
-def study_seed(seed: int, tend: float, check: bool, work: Path) -> dict:
-    """The implicit run and the reference (and its check) on one layer."""
+def study_seed(seed: int, tend: float, cases: list[str], check: bool, work: Path) -> dict:
+    """The reference (and its check) and every case on one layer."""
     x, radii = layer(seed)
     sub = work / f"seed{seed}"
     sub.mkdir()
     write_data(sub / "layer.data", x, radii)
     ref, rref = final_positions(sub, "reference", SETTINGS["reference"], tend)
-    imp, rimp = final_positions(sub, "implicit", SETTINGS["implicit"], tend)
-    dflt, rdflt = final_positions(sub, "default_tol", SETTINGS["implicit_default_tol"], tend)
-    row = {
-        "seed": seed,
-        "tend_s": tend,
-        "steps": {
-            "implicit": rimp["steps"],
-            "implicit_default_tol": rdflt["steps"],
-            "reference": rref["steps"],
-        },
-        "loop_seconds": {"implicit": rimp["loop_seconds"], "reference": rref["loop_seconds"]},
-        "error": error_of(imp, ref, x),
-        "error_default_tol": error_of(dflt, ref, x),
-    }
+    row = {"seed": seed, "tend_s": tend, "steps": {"reference": rref["steps"]}, "errors": {}}
+    for case in cases:
+        xy, r = final_positions(sub, case, SETTINGS[case], tend)
+        row["steps"][case] = r["steps"]
+        row["errors"][case] = error_of(xy, ref, x)
     if check:
         chk, rchk = final_positions(sub, "reference_check", SETTINGS["reference_check"], tend)
         row["steps"]["reference_check"] = rchk["steps"]
@@ -134,42 +134,52 @@ def study_seed(seed: int, tend: float, check: bool, work: Path) -> dict:
 
 
 def table(results: dict) -> str:
-    """The markdown table of the results, one row per seed, and the count within the goal."""
+    """The markdown table of the results, one row per seed, and the counts within the goal."""
+    cases = results["cases"]
     lines = [
         "# event_error_study results",
         "",
-        f"Written by `python workflows/event_error_study.py {results['argv']}`. The implicit "
-        f"setting ({SETTINGS['implicit']}) against the event-resolving reference "
-        f"({SETTINGS['reference']}) on 50-disc layers, from timestep 1 s to "
-        f"{results['tend_s']:g} s. Error: RMS |dx| over the reference's RMS displacement, "
-        "max |dx| / R. Reference check: the reference against the same at adaptive 0.003.",
+        f"Written by `python workflows/event_error_study.py {results['argv']}`. Each case "
+        f"against the event-resolving reference ({SETTINGS['reference']}) on 50-disc layers, "
+        f"from timestep 1 s to {results['tend_s']:g} s. Per case: steps, RMS |dx| over the "
+        "reference's RMS displacement (%), max |dx| / R; * = not within 1 % and 0.01 R. "
+        "Reference check: the reference against the same at adaptive 0.003.",
         "",
-        "| seed | steps implicit / reference | RMS err (%) | max err / R | within 1 % and 0.01 R "
-        "| at tol 1e-5: RMS (%), max / R | reference check: RMS (%), max / R |",
-        "|---|---|---|---|---|---|---|",
+        "Cases:",
+        "",
+        *[f"- `{c}`: {SETTINGS[c]}" for c in cases],
+        "",
+        "| seed | reference steps | "
+        + " | ".join(f"{c}: steps, RMS %, max / R" for c in cases)
+        + " | reference check: RMS %, max / R |",
+        "|---|---|" + "---|" * len(cases) + "---|",
     ]
     for r in results["rows"]:
-        e = r["error"]
         c = r.get("reference_check_error")
         chk = f"{100 * c['rms_over_rms_displacement']:.2g}, {c['max_over_R']:.2g}" if c else "-"
-        ok = "yes" if within_goal(r) else "no"
-        d = r["error_default_tol"]
+        cells = []
+        for case in cases:
+            e = r["errors"][case]
+            mark = "" if within_goal(e) else " *"
+            cells.append(
+                f"{r['steps'][case]}, {100 * e['rms_over_rms_displacement']:.2f}, "
+                f"{e['max_over_R']:.2e}{mark}"
+            )
         lines.append(
-            f"| {r['seed']} | {r['steps']['implicit']} / {r['steps']['reference']} | "
-            f"{100 * e['rms_over_rms_displacement']:.2f} | {e['max_over_R']:.2e} | {ok} | "
-            f"{100 * d['rms_over_rms_displacement']:.2f}, {d['max_over_R']:.2e} | {chk} |"
+            f"| {r['seed']} | {r['steps']['reference']} | " + " | ".join(cells) + f" | {chk} |"
         )
+    n = len(results["rows"])
     lines += [
         "",
-        f"Within the goal: {results['within_goal']} of {len(results['rows'])} layers "
-        f"({results['within_goal_default_tol']} at tol 1e-5).",
+        f"Within the goal (of {n} layers): "
+        + ", ".join(f"{c} {results['within_goal'][c]}" for c in cases)
+        + ".",
     ]
     return "\n".join(lines) + "\n"
 
 
-def within_goal(row: dict, key: str = "error") -> bool:
-    """The goal of #11: RMS <= 1 % of the RMS displacement and max <= 0.01 R."""
-    e = row[key]
+def within_goal(e: dict) -> bool:
+    """The goal of #11 for one error: RMS <= 1 % of the RMS displacement, max <= 0.01 R."""
     return e["rms_over_rms_displacement"] <= GOAL_RMS and e["max_over_R"] <= GOAL_MAX
 
 
@@ -178,6 +188,11 @@ def main(argv=None) -> dict:
     ap.add_argument("--seeds", type=int, nargs="+", default=SEEDS)
     ap.add_argument("--check-seeds", type=int, nargs="*", default=[58])
     ap.add_argument("--tend", type=float, default=3000.0)
+    ap.add_argument(
+        "--cases",
+        default=",".join(CASES),
+        help=f"comma-separated, of {', '.join(CASES)} (default: all)",
+    )
     ap.add_argument("--output", type=Path, default=RESULTS / "event_error_study.json")
     ap.add_argument("--fast", action="store_true", help="seeds 58 and 47 to 500 s")
     args = ap.parse_args(argv)
@@ -185,14 +200,21 @@ def main(argv=None) -> dict:
         args.seeds, args.check_seeds, args.tend = [58, 47], [58], 500.0
     if not args.tend > 0.0:
         ap.error(f"--tend {args.tend}: the end time must be > 0 (s)")
+    cases = [c for c in args.cases.split(",") if c]
+    unknown = [c for c in cases if c not in CASES]
+    if unknown or not cases:
+        ap.error(f"--cases {args.cases!r}: choose from {', '.join(CASES)}")
     rows = []
     with tempfile.TemporaryDirectory(prefix="event_error_") as tmp:
         for seed in args.seeds:
-            rows.append(study_seed(seed, args.tend, seed in args.check_seeds, Path(tmp)))
-            e = rows[-1]["error"]
+            rows.append(study_seed(seed, args.tend, cases, seed in args.check_seeds, Path(tmp)))
+            errs = rows[-1]["errors"]
             print(
-                f"seed {seed}: {100 * e['rms_over_rms_displacement']:.2f} % RMS, "
-                f"{e['max_over_R']:.2e} R",
+                f"seed {seed}: "
+                + ", ".join(
+                    f"{c} {100 * e['rms_over_rms_displacement']:.2f} % {e['max_over_R']:.2e} R"
+                    for c, e in errs.items()
+                ),
                 flush=True,
             )
     results = {
@@ -200,9 +222,9 @@ def main(argv=None) -> dict:
         "tend_s": args.tend,
         "radius_m": R,
         "settings": SETTINGS,
+        "cases": cases,
         "rows": rows,
-        "within_goal": sum(within_goal(r) for r in rows),
-        "within_goal_default_tol": sum(within_goal(r, "error_default_tol") for r in rows),
+        "within_goal": {c: sum(within_goal(r["errors"][c]) for r in rows) for c in cases},
     }
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(results, indent=2) + "\n")
