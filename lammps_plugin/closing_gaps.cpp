@@ -148,46 +148,68 @@ void FixSinterOverdamped::link_closing_gaps(double dt)
 void FixSinterOverdamped::keep_step_start()
 {
   const int nlocal = atom->nlocal;
-  double **v = atom->v, **omega = atom->omega;
-  step_start.resize((size_t) 6 * nlocal);
-  for (int i = 0; i < nlocal; i++)
-    for (int d = 0; d < 3; d++) {
-      step_start[(size_t) 6 * i + d] = v[i][d];
-      step_start[(size_t) 6 * i + 3 + d] = omega[i][d];
-    }
-}
-
-/* the passes' state moved from the velocities V to the step's start V0: f, torque (the
-   residual at V, each young contact's correction X_k(V) included) become the residual at V0
-   through the linear model, r(V0) = r(V) + C_lin (V - V0), and the corrections those at V0.
-   Returns false (nothing moved) when the step has no start kept */
-
-bool FixSinterOverdamped::move_to_step_start(double dt)
-{
-  const int nlocal = atom->nlocal;
-  if (step_start.size() != (size_t) 6 * nlocal) return false;
-  const int nall = nlocal + atom->nghost;
-  const int *mask = atom->mask;
   double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  std::vector<double> in((size_t) ndof * nall, 0.0), out((size_t) ndof * (nall + 1), 0.0);
+  step_start.resize((size_t) 12 * nlocal);
   for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
-    for (int k = 0; k < ndof; k++) {
-      const int d = unknowns.dofs[k];
-      in[(size_t) ndof * i + k] = vsolved[i][d] - step_start[(size_t) 6 * i + d];
+    double *s = &step_start[(size_t) 12 * i];
+    for (int d = 0; d < 3; d++) {
+      s[d] = v[i][d];
+      s[3 + d] = omega[i][d];
+      s[6 + d] = f[i][d];
+      s[9 + d] = torque[i][d];
     }
   }
-  for (const Young &y : youngs) op.set_normal_viscosity(y.k, y.clin);
-  apply(in.data(), out.data());
+}
+
+/* the passes' state moved from the velocities V to the step's start V0, and the young
+   contacts' corrections X_k to those at V0.  exact (every gap inert): f, torque become the
+   residual kept at V0, before the step's first solve; else (closing gaps active) the residual
+   at V becomes the one at V0 through the linear model, r(V0) = r(V) + C_lin (V - V0), whose
+   rounding grows with |C (V - V0)| (fast discs: a net force on a 30 000-disc cluster of 1e-5
+   of F_s, 32 000 discs with precond factor).  Returns false (nothing moved) when the step has
+   no start kept */
+
+bool FixSinterOverdamped::move_to_step_start(double dt, bool exact)
+{
+  const int nlocal = atom->nlocal;
+  if (step_start.size() != (size_t) 12 * nlocal) return false;
+  const int *mask = atom->mask;
+  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  if (exact) {
+    for (Young &y : youngs) {
+      young_add_normal(y, -y.applied);
+      y.applied = 0.0;
+    }
+  } else {
+    const int nall = nlocal + atom->nghost;
+    std::vector<double> in((size_t) ndof * nall, 0.0), out((size_t) ndof * (nall + 1), 0.0);
+    for (int i = 0; i < nlocal; i++) {
+      if (!(mask[i] & groupbit)) continue;
+      for (int k = 0; k < ndof; k++) {
+        const int d = unknowns.dofs[k];
+        in[(size_t) ndof * i + k] = vsolved[i][d] - step_start[(size_t) 12 * i + d];
+      }
+    }
+    for (const Young &y : youngs) op.set_normal_viscosity(y.k, y.clin);
+    apply(in.data(), out.data());
+    for (int i = 0; i < nlocal; i++) {
+      if (!(mask[i] & groupbit)) continue;
+      for (int k = 0; k < ndof; k++) {
+        const int d = unknowns.dofs[k];
+        (d < 3 ? f[i][d] : torque[i][d - 3]) += out[(size_t) ndof * i + k];
+      }
+    }
+  }
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    for (int k = 0; k < ndof; k++) {
-      const int d = unknowns.dofs[k];
-      (d < 3 ? f[i][d] : torque[i][d - 3]) += out[(size_t) ndof * i + k];
-    }
+    const double *s = &step_start[(size_t) 12 * i];
     for (int d = 0; d < 3; d++) {
-      v[i][d] = step_start[(size_t) 6 * i + d];
-      omega[i][d] = step_start[(size_t) 6 * i + 3 + d];
+      v[i][d] = s[d];
+      omega[i][d] = s[3 + d];
+      if (exact) {
+        f[i][d] = s[6 + d];
+        torque[i][d] = s[9 + d];
+      }
     }
   }
   share_velocities();
@@ -232,7 +254,7 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
   std::vector<double> kept;
   kept.reserve(2 * youngs.size());
   for (const Young &y : youngs) kept.insert(kept.end(), {y.hdot, y.applied});
-  if (!move_to_step_start(dt)) return from_v();
+  if (!move_to_step_start(dt, false)) return from_v();
   if (young_residual_norm() * START_RESIDUAL_RATIO < now) {
     v0_starts++;
     return;

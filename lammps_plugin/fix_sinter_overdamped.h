@@ -107,7 +107,7 @@ class FixSinterOverdamped : public Fix {
   bool newton_pass = false;    // solve() on the contacts as they are (no rebuild)
   int last_young = 0, last_newton = 0, closing_gaps = 0;    // (closing within the step)
   std::vector<double> pass_start;    // v, omega, f, torque of the owned atoms before a pass
-  std::vector<double> step_start;    // v, omega of the owned atoms before the step's first solve
+  std::vector<double> step_start;    // v, omega, f, torque (owned) before the step's first solve
   // f_ID[14]: v0_starts (closing_gaps.cpp); [17], [18]: rounds of passes that start over, for
   // gaps found to close (closing_gaps.cpp) and for a step tried at another dt (young_contacts)
   bigint total_newton = 0, v0_starts = 0, gap_rounds = 0, step_retries = 0;
@@ -137,7 +137,7 @@ class FixSinterOverdamped : public Fix {
   void deactivate_gaps();
   void relabel_now();
   void start_passes(double dt, const std::vector<size_t> &pending);
-  bool move_to_step_start(double dt);
+  bool move_to_step_start(double dt, bool exact);
   void keep_step_start();
   void prepare_young(double dt);
   void step_and_young(double guess);

@@ -355,7 +355,7 @@ DEFECTS = [
         "gaps implicit: a try of the step after one whose gaps closed goes on from its "
         "velocities, not from the step's start",
         YOUNG,
-        "  if (after_gaps) move_to_step_start(dt);",
+        "  if (after_gaps) move_to_step_start(dt, true);",
         "",
         [f"{T_YOUNG}::test_passes_that_do_not_converge_halve_the_step"],
     ),
