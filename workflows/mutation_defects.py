@@ -447,8 +447,8 @@ DEFECTS = [
         "gaps implicit: the passes' start at the step's start V0 takes C_lin (V0 - V) for the"
         " change of the residual (the wrong sign)",
         GAPS,
-        "in[(size_t) ndof * i + k] = vsolved[i][d] - step_start[(size_t) 6 * i + d];",
-        "in[(size_t) ndof * i + k] = step_start[(size_t) 6 * i + d] - vsolved[i][d];",
+        "in[(size_t) ndof * i + k] = vsolved[i][d] - step_start[(size_t) 12 * i + d];",
+        "in[(size_t) ndof * i + k] = step_start[(size_t) 12 * i + d] - vsolved[i][d];",
         [
             f"{T_FACTOR}::test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate",
             f"{T_FACTOR}::test_closing_gaps_restart_from_the_step_start_on_another_layer",
