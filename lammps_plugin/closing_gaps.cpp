@@ -141,8 +141,9 @@ void FixSinterOverdamped::link_closing_gaps(double dt)
    RMS off at 8 000 discs, tol 1e-5).  The new gaps' corrections at V
    (pending) are measured on a copy of f and enter f only if the passes go
    on from V, so that their rounding never stays in it.
-     r(V0) = r(V) + C_lin (V - V0) - sum_k X_k(V) G_k + sum_k X_k(V0) G_k
-   (the linear model with clin on the young contacts, X_k their corrections).
+     r(V0) = r_0 - sum_k pull_k G_k + sum_k X_k(V0) G_k
+   (r_0 the residual kept before the step's first solve, the linear model with clin on the
+   young contacts; the active gaps' pulls; X_k the corrections; move_to_step_start).
 ------------------------------------------------------------------------- */
 
 void FixSinterOverdamped::keep_step_start()
@@ -162,43 +163,22 @@ void FixSinterOverdamped::keep_step_start()
 }
 
 /* the passes' state moved from the velocities V to the step's start V0, and the young
-   contacts' corrections X_k to those at V0.  exact (every gap inert): f, torque become the
-   residual kept at V0, before the step's first solve; else (closing gaps active) the residual
-   at V becomes the one at V0 through the linear model, r(V0) = r(V) + C_lin (V - V0), whose
-   rounding grows with |C (V - V0)| (fast discs: a net force on a 30 000-disc cluster of 1e-5
-   of F_s, 32 000 discs with precond factor).  Returns false (nothing moved) when the step has
-   no start kept */
+   contacts' corrections X_k to those at V0: f, torque become the residual kept at V0 before
+   the step's first solve (the linear model with clin), less the pulls of the gaps active now.
+   Restored, not recomputed: through the linear model, r(V) + C_lin (V - V0), the rounding grew
+   with |C (V - V0)| (fast discs: a net force on a 30 000-disc cluster of 1e-5 of F_s, 32 000
+   discs with precond factor).  Returns false (nothing moved) when the step has no start kept */
 
-bool FixSinterOverdamped::move_to_step_start(double dt, bool exact)
+bool FixSinterOverdamped::move_to_step_start(double dt)
 {
   const int nlocal = atom->nlocal;
   if (step_start.size() != (size_t) 12 * nlocal) return false;
   const int *mask = atom->mask;
   double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  if (exact) {
-    for (Young &y : youngs) {
-      young_add_normal(y, -y.applied);
-      y.applied = 0.0;
-    }
-  } else {
-    const int nall = nlocal + atom->nghost;
-    std::vector<double> in((size_t) ndof * nall, 0.0), out((size_t) ndof * (nall + 1), 0.0);
-    for (int i = 0; i < nlocal; i++) {
-      if (!(mask[i] & groupbit)) continue;
-      for (int k = 0; k < ndof; k++) {
-        const int d = unknowns.dofs[k];
-        in[(size_t) ndof * i + k] = vsolved[i][d] - step_start[(size_t) 12 * i + d];
-      }
-    }
-    for (const Young &y : youngs) op.set_normal_viscosity(y.k, y.clin);
-    apply(in.data(), out.data());
-    for (int i = 0; i < nlocal; i++) {
-      if (!(mask[i] & groupbit)) continue;
-      for (int k = 0; k < ndof; k++) {
-        const int d = unknowns.dofs[k];
-        (d < 3 ? f[i][d] : torque[i][d - 3]) += out[(size_t) ndof * i + k];
-      }
-    }
+  // (the atoms outside the group keep their forces, the corrections undone)
+  for (Young &y : youngs) {
+    young_add_normal(y, -y.applied);
+    y.applied = 0.0;
   }
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
@@ -206,18 +186,23 @@ bool FixSinterOverdamped::move_to_step_start(double dt, bool exact)
     for (int d = 0; d < 3; d++) {
       v[i][d] = s[d];
       omega[i][d] = s[3 + d];
-      if (exact) {
-        f[i][d] = s[6 + d];
-        torque[i][d] = s[9 + d];
-      }
+      f[i][d] = s[6 + d];
+      torque[i][d] = s[9 + d];
+    }
+  }
+  for (const Young &y : youngs) {
+    if (y.g < 0 || !(y.pull > 0.0)) continue;
+    const auto &l = op.links()[y.k];
+    for (int d = 0; d < 3; d++) {
+      if (mask[l.i] & groupbit) f[l.i][d] -= y.pull * l.c.n[d];
+      if (l.jlocal && (mask[l.j] & groupbit)) f[l.j][d] += y.pull * l.c.n[d];
     }
   }
   share_velocities();
   for (Young &y : youngs) {
     y.hdot = young_hdot(y);
-    const double corr = young_correction(y, dt, y.hdot);
-    young_add_normal(y, corr - y.applied);
-    y.applied = corr;
+    y.applied = young_correction(y, dt, y.hdot);
+    young_add_normal(y, y.applied);
   }
   return true;
 }
@@ -254,7 +239,7 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
   std::vector<double> kept;
   kept.reserve(2 * youngs.size());
   for (const Young &y : youngs) kept.insert(kept.end(), {y.hdot, y.applied});
-  if (!move_to_step_start(dt, false)) return from_v();
+  if (!move_to_step_start(dt)) return from_v();
   if (young_residual_norm() * START_RESIDUAL_RATIO < now) {
     v0_starts++;
     return;

@@ -137,7 +137,7 @@ class FixSinterOverdamped : public Fix {
   void deactivate_gaps();
   void relabel_now();
   void start_passes(double dt, const std::vector<size_t> &pending);
-  bool move_to_step_start(double dt, bool exact);
+  bool move_to_step_start(double dt);
   void keep_step_start();
   void prepare_young(double dt);
   void step_and_young(double guess);

@@ -267,7 +267,7 @@ bool FixSinterOverdamped::implicit_young(double dt, bool again)
   // go on from the last try's velocities
   const bool after_gaps = again && closing_gaps > 0;
   if (again) deactivate_gaps();
-  if (after_gaps) move_to_step_start(dt, true);
+  if (after_gaps) move_to_step_start(dt);
   for (Young &y : youngs) {
     if (again) young_add_normal(y, -y.applied);
     if (y.g < 0) y.set_free_overlap(dt);

@@ -355,7 +355,7 @@ DEFECTS = [
         "gaps implicit: a try of the step after one whose gaps closed goes on from its "
         "velocities, not from the step's start",
         YOUNG,
-        "  if (after_gaps) move_to_step_start(dt, true);",
+        "  if (after_gaps) move_to_step_start(dt);",
         "",
         [f"{T_YOUNG}::test_passes_that_do_not_converge_halve_the_step"],
     ),
@@ -443,12 +443,14 @@ DEFECTS = [
         [T_FACTOR],
     ),
     Defect(
-        "v0_start_residual_sign",
-        "gaps implicit: the passes' start at the step's start V0 takes C_lin (V0 - V) for the"
-        " change of the residual (the wrong sign)",
+        "v0_restore_pulls_dropped",
+        "gaps implicit: the passes' start at the step's start V0 leaves out the pulls of the"
+        " gaps active in the step",
         GAPS,
-        "in[(size_t) ndof * i + k] = vsolved[i][d] - step_start[(size_t) 12 * i + d];",
-        "in[(size_t) ndof * i + k] = step_start[(size_t) 12 * i + d] - vsolved[i][d];",
+        "    if (y.g < 0 || !(y.pull > 0.0)) continue;\n    const auto &l = op.links()[y.k];\n"
+        "    for (int d = 0; d < 3; d++) {\n      if (mask[l.i] & groupbit)",
+        "    continue;\n    const auto &l = op.links()[y.k];\n"
+        "    for (int d = 0; d < 3; d++) {\n      if (mask[l.i] & groupbit)",
         [
             f"{T_FACTOR}::test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate",
             f"{T_FACTOR}::test_closing_gaps_restart_from_the_step_start_on_another_layer",
