@@ -175,30 +175,20 @@ bool FixSinterOverdamped::move_to_step_start(double dt)
   if (step_start.size() != (size_t) 12 * nlocal) return false;
   const int *mask = atom->mask;
   double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  // (the atoms outside the group keep their forces, the corrections undone)
-  for (Young &y : youngs) {
-    young_add_normal(y, -y.applied);
-    y.applied = 0.0;
-  }
+  // (the forces of every owned atom, the velocities of the group's: the others are walls)
   for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
     const double *s = &step_start[(size_t) 12 * i];
     for (int d = 0; d < 3; d++) {
-      v[i][d] = s[d];
-      omega[i][d] = s[3 + d];
       f[i][d] = s[6 + d];
       torque[i][d] = s[9 + d];
-    }
-  }
-  for (const Young &y : youngs) {
-    if (y.g < 0 || !(y.pull > 0.0)) continue;
-    const auto &l = op.links()[y.k];
-    for (int d = 0; d < 3; d++) {
-      if (mask[l.i] & groupbit) f[l.i][d] -= y.pull * l.c.n[d];
-      if (l.jlocal && (mask[l.j] & groupbit)) f[l.j][d] += y.pull * l.c.n[d];
+      if (!(mask[i] & groupbit)) continue;
+      v[i][d] = s[d];
+      omega[i][d] = s[3 + d];
     }
   }
   share_velocities();
+  for (const Young &y : youngs)
+    if (y.g >= 0 && y.pull > 0.0) young_add_normal(y, -y.pull);
   for (Young &y : youngs) {
     y.hdot = young_hdot(y);
     y.applied = young_correction(y, dt, y.hdot);

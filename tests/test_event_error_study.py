@@ -32,8 +32,8 @@ def test_the_reference_is_converged_and_the_cases_steps_are_few(fast):
             assert e["rms_displacement_over_R"] > 1e-3
     (checked,) = [r for r in res["rows"] if "reference_check_error" in r]
     c = checked["reference_check_error"]
-    assert c["max_over_R"] < 1e-4
-    assert c["max_over_R"] < 0.1 * min(e["max_over_R"] for e in checked["errors"].values())
+    assert c["max_dx_over_R"] < 1e-4
+    assert c["max_dx_over_R"] < 0.1 * min(e["max_dx_over_R"] for e in checked["errors"].values())
     assert checked["steps"]["reference_check"] > 2 * checked["steps"]["reference"]
 
 
@@ -44,8 +44,8 @@ def test_outputs_and_the_goal_counts(fast):
     assert sum(ln.startswith("| 58 ") or ln.startswith("| 47 ") for ln in md.splitlines()) == 2
     for case in study.CASES:
         count = sum(
-            r["errors"][case]["rms_over_rms_displacement"] <= 0.01
-            and r["errors"][case]["max_over_R"] <= 0.01
+            r["errors"][case]["rms_dx_over_rms_displacement"] <= 0.01
+            and r["errors"][case]["max_dx_over_R"] <= 0.01
             for r in res["rows"]
         )
         assert res["within_goal"][case] == count
@@ -71,8 +71,8 @@ def test_error_of_a_hand_built_case():
     xy[:2, 1] += 3e-3 * R
     e = study.error_of(xy, ref, x0)
     assert e["rms_displacement_over_R"] == pytest.approx(0.1)
-    assert e["rms_over_rms_displacement"] == pytest.approx(3e-3 / np.sqrt(2) / 0.1)
-    assert e["max_over_R"] == pytest.approx(3e-3)
+    assert e["rms_dx_over_rms_displacement"] == pytest.approx(3e-3 / np.sqrt(2) / 0.1)
+    assert e["max_dx_over_R"] == pytest.approx(3e-3)
 
 
 def test_the_layer_is_the_tests_packing50():

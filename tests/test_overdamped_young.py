@@ -260,41 +260,6 @@ def test_fixed_step_with_young_contacts_is_checked():
     lmp.close()
 
 
-@pytest.mark.parametrize(("seed", "rms_bound", "max_bound"), [(58, 0.03, 5e-3), (47, 0.15, 0.02)])
-def test_gaps_implicit_from_a_far_too_long_first_timestep(seed, rms_bound, max_bound):
-    """The implicit setting started from timestep 1 s, 60 times its first step, on two 50-disc
-    layers with dangling discs on fresh necks, against a fine-step run without young contacts
-    or implicit gaps (adaptive 0.01, hfloor 1e-5) to 3 000 s.  Before, the first step's gaps
-    were activated at the try at 1 s, without velocities to tell when they close (they set the
-    velocities along the mechanisms of a dangling pair), and the second step resumed to the
-    step of the 1 s try's velocities:
-    19.8 % RMS and 0.041 R off (seed 58), 209 % and 0.52 R (seed 47, a disc rolling away
-    3.5 R).  Measured now: 1.2 % and 2.4e-3 R, 10 % and 0.0105 R, as from timestep 1e-3."""
-    x, radii = packing50(seed=seed)
-
-    def final(fix: str):
-        lmp = new_lammps(["-screen", "none", "-log", "none", "-nocite"])
-        lmp.commands_string(
-            setup_script(x, radii, f"{fix} stoptime 3000.0", newton="off")
-            + "timestep 1\nvariable t equal time\n"
-            "fix halt all halt 1 v_t >= 2999.99999999 error continue\n"
-        )
-        lmp.command("run 100000000")
-        out = state(lmp)["x"]
-        lmp.close()
-        return out
-
-    ref = final("fix od all sinter/overdamped tol 1e-10 adaptive 0.01 hfloor 1e-5")
-    ours = final(
-        "fix od all sinter/overdamped tol 1e-10 adaptive 0.1 hfloor 3e-4 young 0.5 "
-        "gaps implicit resume yes"
-    )
-    disp = np.sqrt(np.mean(np.sum((ref - x) ** 2, axis=1)))
-    err = np.hypot(*(ours - ref).T)
-    assert disp > 0.01 * R50
-    assert np.sqrt(np.mean(err**2)) <= rms_bound * disp and err.max() <= max_bound * R50
-
-
 def implicit_final(x, radii, fix: str, tend: float = 1000.0):
     """A 50-disc layer from timestep 1 s to ``tend``: final positions, steps tried again."""
     lmp = new_lammps(["-screen", "none", "-log", "none", "-nocite"])
@@ -308,6 +273,29 @@ def implicit_final(x, radii, fix: str, tend: float = 1000.0):
         return state(lmp)["x"], fix_vector(lmp, "od", 17)
     finally:
         lmp.close()
+
+
+@pytest.mark.parametrize(("seed", "rms_bound", "max_bound"), [(58, 0.03, 5e-3), (47, 0.15, 0.02)])
+def test_gaps_implicit_from_a_far_too_long_first_timestep(seed, rms_bound, max_bound):
+    """The implicit setting started from timestep 1 s, 60 times its first step, on two 50-disc
+    layers with dangling discs on fresh necks, against a fine-step run without young contacts
+    or implicit gaps (adaptive 0.01, hfloor 1e-5) to 3 000 s.  Before, the first step's gaps
+    were activated at the try at 1 s, without velocities to tell when they close (they set the
+    velocities along the mechanisms of a dangling pair), and the second step resumed to the
+    step of the 1 s try's velocities:
+    19.8 % RMS and 0.041 R off (seed 58), 209 % and 0.52 R (seed 47, a disc rolling away
+    3.5 R).  Measured now: 1.2 % and 2.4e-3 R, 10 % and 0.0105 R, as from timestep 1e-3."""
+    x, radii = packing50(seed=seed)
+    final = lambda fix: implicit_final(x, radii, fix, 3000.0)[0]
+    ref = final("fix od all sinter/overdamped tol 1e-10 adaptive 0.01 hfloor 1e-5")
+    ours = final(
+        "fix od all sinter/overdamped tol 1e-10 adaptive 0.1 hfloor 3e-4 young 0.5 "
+        "gaps implicit resume yes"
+    )
+    disp = np.sqrt(np.mean(np.sum((ref - x) ** 2, axis=1)))
+    err = np.hypot(*(ours - ref).T)
+    assert disp > 0.01 * R50
+    assert np.sqrt(np.mean(err**2)) <= rms_bound * disp and err.max() <= max_bound * R50
 
 
 def test_passes_that_do_not_converge_halve_the_step():

@@ -218,10 +218,12 @@ def contact_errors(test: dict, ref: dict) -> dict:
     }
 
 
-def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
+def errors(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray, radius: float = R) -> dict:
+    """The distances of ``xy`` from ``ref`` in ``radius`` (quantiles, max, the discs beyond
+    0.01), and their RMS over the RMS displacement of ``ref`` from ``x0``."""
     dx = np.hypot(*(xy - ref).T)
     disp = np.hypot(*(ref - x0).T)
-    e = dx / R
+    e = dx / radius
     return {
         "median_dx_over_R": float(np.median(e)),
         "p90_dx_over_R": float(np.percentile(e, 90)),

@@ -43,7 +43,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_overdamped import launch, write_data  # noqa: E402
+from bench_overdamped import errors, launch, write_data  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -104,14 +104,11 @@ def final_positions(work: Path, name: str, keywords: str, tend: float) -> tuple[
 
 
 def error_of(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
-    """RMS |xy - ref| over the reference's RMS displacement from x0, and max |xy - ref| / R."""
-    e = np.hypot(*(xy - ref).T)
-    disp = float(np.sqrt(np.mean(np.sum((ref - x0) ** 2, axis=1))))
-    return {
-        "rms_over_rms_displacement": float(np.sqrt(np.mean(e**2)) / disp),
-        "max_over_R": float(e.max() / R),
-        "rms_displacement_over_R": disp / R,
-    }
+    """bench_overdamped's errors in R (RMS |xy - ref| over the reference's RMS displacement
+    from x0, max |xy - ref| / R, ...), with that displacement in R."""
+    e = errors(xy, ref, x0, R)
+    e["rms_displacement_over_R"] = float(np.sqrt(np.mean(np.sum((ref - x0) ** 2, axis=1))) / R)
+    return e
 
 
 def study_seed(seed: int, tend: float, cases: list[str], check: bool, work: Path) -> dict:
@@ -156,14 +153,16 @@ def table(results: dict) -> str:
     ]
     for r in results["rows"]:
         c = r.get("reference_check_error")
-        chk = f"{100 * c['rms_over_rms_displacement']:.2g}, {c['max_over_R']:.2g}" if c else "-"
+        chk = (
+            f"{100 * c['rms_dx_over_rms_displacement']:.2g}, {c['max_dx_over_R']:.2g}" if c else "-"
+        )
         cells = []
         for case in cases:
             e = r["errors"][case]
             mark = "" if within_goal(e) else " *"
             cells.append(
-                f"{r['steps'][case]}, {100 * e['rms_over_rms_displacement']:.2f}, "
-                f"{e['max_over_R']:.2e}{mark}"
+                f"{r['steps'][case]}, {100 * e['rms_dx_over_rms_displacement']:.2f}, "
+                f"{e['max_dx_over_R']:.2e}{mark}"
             )
         lines.append(
             f"| {r['seed']} | {r['steps']['reference']} | " + " | ".join(cells) + f" | {chk} |"
@@ -180,7 +179,7 @@ def table(results: dict) -> str:
 
 def within_goal(e: dict) -> bool:
     """The goal of #11 for one error: RMS <= 1 % of the RMS displacement, max <= 0.01 R."""
-    return e["rms_over_rms_displacement"] <= GOAL_RMS and e["max_over_R"] <= GOAL_MAX
+    return e["rms_dx_over_rms_displacement"] <= GOAL_RMS and e["max_dx_over_R"] <= GOAL_MAX
 
 
 def main(argv=None) -> dict:
@@ -212,7 +211,7 @@ def main(argv=None) -> dict:
             print(
                 f"seed {seed}: "
                 + ", ".join(
-                    f"{c} {100 * e['rms_over_rms_displacement']:.2f} % {e['max_over_R']:.2e} R"
+                    f"{c} {100 * e['rms_dx_over_rms_displacement']:.2f} % {e['max_dx_over_R']:.2e} R"
                     for c, e in errs.items()
                 ),
                 flush=True,

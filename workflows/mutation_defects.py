@@ -447,10 +447,8 @@ DEFECTS = [
         "gaps implicit: the passes' start at the step's start V0 leaves out the pulls of the"
         " gaps active in the step",
         GAPS,
-        "    if (y.g < 0 || !(y.pull > 0.0)) continue;\n    const auto &l = op.links()[y.k];\n"
-        "    for (int d = 0; d < 3; d++) {\n      if (mask[l.i] & groupbit)",
-        "    continue;\n    const auto &l = op.links()[y.k];\n"
-        "    for (int d = 0; d < 3; d++) {\n      if (mask[l.i] & groupbit)",
+        "    if (y.g >= 0 && y.pull > 0.0) young_add_normal(y, -y.pull);",
+        "",
         [
             f"{T_FACTOR}::test_closing_gaps_whose_passes_restart_from_the_step_start_stay_accurate",
             f"{T_FACTOR}::test_closing_gaps_restart_from_the_step_start_on_another_layer",
