@@ -30,6 +30,7 @@
 #include "memory.h"
 #include "modify.h"
 #include "neighbor.h"
+#include "output.h"
 #include "pair_sinter_coble.h"
 #include "solve_checks.h"
 #include "update.h"
@@ -97,6 +98,7 @@ FixSinterOverdamped::~FixSinterOverdamped()
   memory->destroy(vprev);
   memory->destroy(vsolved);
   memory->destroy(dinv);
+  memory->destroy(vinstant);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -156,6 +158,9 @@ void FixSinterOverdamped::setup(int /*vflag*/)
 {
   insetup = true;
   steps.first = adaptive && steps.set.gaps_implicit() && dtprev == 0.0;
+  // (a run writes its dumps at setup)
+  const bool instant = steps.set.young > 0.0 && output->ndump > 0;
+  if (instant) solve_instant();
   young_dt = steps.set.young > 0.0 ? young_step_guess() : update->dt;
   solve();
   if (steps.set.young > 0.0)
@@ -164,6 +169,7 @@ void FixSinterOverdamped::setup(int /*vflag*/)
     choose_dt();
   else
     steps.check_fixed(op, vsolved, update->dt, order);
+  if (instant) pair->cache_velocities(vinstant);
   steps.first = false;
   insetup = false;
   next_reneighbor = update->ntimestep + 1;
@@ -260,6 +266,8 @@ int FixSinterOverdamped::unpack_exchange(int nlocal, double *buf)
 
 void FixSinterOverdamped::final_integrate()
 {
+  const bool instant = steps.set.young > 0.0 && update->ntimestep == output->next_dump_any;
+  if (instant) solve_instant();
   young_dt = steps.set.young > 0.0 ? young_step_guess() : update->dt;
   solve();
   if (steps.set.young > 0.0)
@@ -268,6 +276,7 @@ void FixSinterOverdamped::final_integrate()
     choose_dt();
   else
     steps.check_fixed(op, vsolved, update->dt, order);
+  if (instant) pair->cache_velocities(vinstant);
   next_reneighbor = update->ntimestep + 1;
 }
 
@@ -279,6 +288,7 @@ void FixSinterOverdamped::grow()
   nmax = atom->nmax;
   memory->grow(vsolved, nmax, NVEC, "sinter/overdamped:vsolved");
   memory->grow(dinv, nmax, NVEC, "sinter/overdamped:dinv");
+  if (steps.set.young > 0.0) memory->grow(vinstant, nmax, NVEC, "sinter/overdamped:vinstant");
   clusters.grow(nmax);
 }
 
@@ -511,7 +521,7 @@ double *FixSinterOverdamped::comm_base()
 
 double FixSinterOverdamped::memory_usage()
 {
-  return (double) nmax * (2 * NVEC + 1) * sizeof(double) +
+  return (double) nmax * ((steps.set.young > 0.0 ? 3 : 2) * NVEC + 1) * sizeof(double) +
       (double) atom->nmax * NPREV * sizeof(double) + unknowns.memory_usage() + op.memory_usage() +
       (double) youngs.capacity() * sizeof(Young) + (double) pass_start.capacity() * sizeof(double) +
       clusters.memory_usage();

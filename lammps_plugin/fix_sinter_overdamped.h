@@ -94,11 +94,10 @@ class FixSinterOverdamped : public Fix {
   double *comm_vec = nullptr;        // the CG vector they move (ndof per atom; COMM_ONE: 1)
   bool insetup = false;              // solving in setup(): the first step is not growth-limited
   bool warned_large = false;         // the large-layer warnings were considered (once)
-  // discs from which a tol above 1e-8 gets the near-mechanism warning.  Measured against
-  // tol 1e-8 on random layers to 1e4 s (doc/findings.md, "the default tol"): at tol 1e-5
-  // every 500-disc layer checked (8) was within 1 % RMS, from 600 discs 2 of 18 were not
-  // (near-mechanisms), and every 8 000-disc layer at any tol above 1e-8
+  // discs from which a tol above 1e-8 gets the near-mechanism warning (findings: default tol)
   static constexpr bigint LARGE_LAYER = 600;
+  double **vinstant = nullptr;    // the instantaneous balance for output (solve_instant)
+  bool instant_pass = false;      // solve() for it: the pair's own law, no young contacts
 
   // young contacts and closing gaps of the step (young_contact.h)
   using Young = YoungContact;
@@ -124,6 +123,7 @@ class FixSinterOverdamped : public Fix {
   void forward(double **, int mode);
   double apply(double *in, double *out);
   void solve();
+  void solve_instant();
   double assemble_preconditioner();
   void run_cg(double bnorm);
   void label_clusters();

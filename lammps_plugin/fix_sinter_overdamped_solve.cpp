@@ -21,6 +21,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 using namespace LAMMPS_NS;
 
@@ -44,7 +45,7 @@ void FixSinterOverdamped::solve()
     factor.new_positions();
     build_links();
     label_clusters();
-    if (steps.set.young > 0.0) prepare_young(young_dt);
+    if (steps.set.young > 0.0 && !instant_pass) prepare_young(young_dt);
   }
   const double bnorm = assemble_preconditioner();
   // forces that no velocity balances stop the run before the solve (scale: tol times the
@@ -53,11 +54,45 @@ void FixSinterOverdamped::solve()
   checks.consistent(unknowns, dinv, groupbit, clusters, tol * rms_force, rms_force, inertia,
                     factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
   unknowns.load(dinv);
-  if (!newton_pass && steps.set.gaps_implicit()) keep_step_start();    // (start_passes)
+  if (!newton_pass && !instant_pass && steps.set.gaps_implicit())
+    keep_step_start();    // (start_passes)
   run_cg(bnorm);
   // V = V0 + dV; the force arrays become the true residual (what the pair gives with V)
   unknowns.store(dinv, groupbit);
   clusters.project(inertia, dinv);
+  share_velocities();
+}
+
+/* ----------------------------------------------------------------------
+   on the steps with dump output (and at setup), with young contacts: the
+   velocities that balance the forces at these positions with the pair's own
+   law (every contact at its c_n now, no gap closing), kept in vinstant for
+   the pair's output (compute pair/local: N_s, T_s, dh/dt).  The step's own
+   velocities balance the young contacts' mean c_n over the step instead;
+   with the pair's c_n of the step's start they leave each young neck a force
+   (c_mean - c_now) dh/dt that nothing balances (2 000 discs, the implicit
+   setting: 94 % of the necks attractive, against 45 % at the balance).  The
+   step then starts from where it was: v, omega, f and torque restored.
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::solve_instant()
+{
+  const int nlocal = atom->nlocal;
+  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  double **const arrays[4] = {v, omega, f, torque};
+  std::vector<double> kept((size_t) 12 * nlocal);
+  for (int i = 0; i < nlocal; i++)
+    for (int a = 0; a < 4; a++)
+      for (int d = 0; d < 3; d++) kept[(size_t) 12 * i + 3 * a + d] = arrays[a][i][d];
+  instant_pass = true;
+  solve();
+  instant_pass = false;
+  const int nall = nlocal + atom->nghost;
+  for (int i = 0; i < nall; i++)
+    for (int k = 0; k < NVEC; k++) vinstant[i][k] = vsolved[i][k];
+  for (int i = 0; i < nlocal; i++)
+    for (int a = 0; a < 4; a++)
+      for (int d = 0; d < 3; d++) arrays[a][i][d] = kept[(size_t) 12 * i + 3 * a + d];
   share_velocities();
 }
 

@@ -432,16 +432,29 @@ double PairSinterCoble::single(int i, int j, int itype, int jtype, double rsq,
 void PairSinterCoble::cache_velocities()
 {
   const int nall = atom->nlocal + atom->nghost;
-  if (nall > vcache_max) {
-    vcache_max = atom->nmax;
-    memory->grow(vcache, vcache_max, 6, "pair:vcache");
-  }
+  grow_vcache(nall);
   double **v = atom->v, **w = atom->omega;
   for (int i = 0; i < nall; i++)
     for (int k = 0; k < 3; k++) {
       vcache[i][k] = v[i][k];
       vcache[i][3 + k] = w[i][k];
     }
+}
+
+void PairSinterCoble::cache_velocities(double *const *vw)
+{
+  const int nall = atom->nlocal + atom->nghost;
+  grow_vcache(nall);
+  for (int i = 0; i < nall; i++)
+    for (int k = 0; k < 6; k++) vcache[i][k] = vw[i][k];
+}
+
+void PairSinterCoble::grow_vcache(int nall)
+{
+  if (nall > vcache_max) {
+    vcache_max = atom->nmax;
+    memory->grow(vcache, vcache_max, 6, "pair:vcache");
+  }
   vcache_n = nall;
   vcache_step = update->ntimestep;
 }

@@ -48,6 +48,9 @@ class PairSinterCoble : public Pair {
   // single() evaluates the law with the velocities kept here: those of the last compute(),
   // or, after fix sinter/overdamped's solve, the solved ones (owned and ghost atoms alike)
   void cache_velocities();
+  // ... or these (v in columns 0-2, omega in 3-5, owned and ghost atoms): fix
+  // sinter/overdamped's instantaneous balance on the steps with dump output
+  void cache_velocities(double *const *vw);
 
  protected:
   double amin;          // minimum neck radius in units of R_p (viscous terms only)
@@ -59,6 +62,7 @@ class PairSinterCoble : public Pair {
   double *maxrad;     // largest radius of each type (for the neighbor cutoff)
   double **vcache;    // v and omega of owned + ghost atoms at the last cache_velocities()
   int vcache_max, vcache_n;
+  void grow_vcache(int nall);
   bigint vcache_step;
   ExplicitStability stability;    // the explicit stability bound during the run
 

@@ -146,16 +146,25 @@ def contact_forces(d):
     return {k: (n, t) for k, n, t in zip(keys, c["c_pc[1]"], c["c_pc[2]"])}
 
 
-@pytest.mark.parametrize("integrator", ["explicit", "overdamped"])
+OVERDAMPED = {
+    "overdamped": "tol 1e-12 adaptive 0",
+    # young contacts: the balance the fix solves for the dump steps (solve_instant)
+    "overdamped_young": "tol 1e-12 adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes",
+}
+
+
+@pytest.mark.parametrize("integrator", ["explicit", *OVERDAMPED])
 def test_dumped_contact_forces_same_on_two_ranks(tmp_path, integrator):
     """compute pair/local (the contacts.dump of every run) reports the same N_s and |T_s| on 1
     and 2 ranks, also for contacts between particles owned by different ranks: single() uses
-    the velocities the step's forces were computed with (explicit) or the solved ones
-    (overdamped), not a mix of updated owned and stale ghost velocities."""
-    script = setup_commands("on")
-    if integrator == "overdamped":
+    the velocities the step's forces were computed with (explicit), the solved ones
+    (overdamped) or, with young contacts, the balance solved for the dump, not a mix of
+    updated owned and stale ghost velocities."""
+    # (young contacts need newton off)
+    script = setup_commands("off" if integrator == "overdamped_young" else "on")
+    if integrator in OVERDAMPED:
         script = script.replace(
-            "fix 1 all nve/sphere", "fix 1 all sinter/overdamped tol 1e-12 adaptive 0"
+            "fix 1 all nve/sphere", f"fix 1 all sinter/overdamped {OVERDAMPED[integrator]}"
         )
     script += LOCAL.format(every=50) + "run 200\n"
     forces = {}
@@ -170,5 +179,8 @@ def test_dumped_contact_forces_same_on_two_ranks(tmp_path, integrator):
     ts1 = np.array([forces[1][k][1] for k in forces[1]])
     ts2 = np.array([forces[2][k][1] for k in forces[1]])
     scale = np.abs(ns1).mean()
-    assert np.abs(ns1 - ns2).max() <= 1e-7 * scale
-    assert np.abs(ts1 - ts2).max() <= 1e-7 * max(ts1.max(), scale)
+    # (adaptive steps: the rounding of 1 and 2 ranks moves the trajectories apart by ~2e-7 of
+    # the forces in 200 steps; a stale ghost velocity would be an error of the force's size)
+    rel = 1e-5 if integrator == "overdamped_young" else 1e-7
+    assert np.abs(ns1 - ns2).max() <= rel * scale
+    assert np.abs(ts1 - ts2).max() <= rel * max(ts1.max(), scale)

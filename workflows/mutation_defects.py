@@ -360,6 +360,15 @@ DEFECTS = [
         [f"{T_YOUNG}::test_passes_that_do_not_converge_halve_the_step"],
     ),
     Defect(
+        "output_forces_of_the_step",
+        "young contacts: the dumps report the law at the step's velocities (the young necks' "
+        "mean c_n over the step), not the balance at the frame",
+        FIX,
+        "  if (instant) pair->cache_velocities(vinstant);\n  next_reneighbor",
+        "  next_reneighbor",
+        ["tests/test_overdamped_output_forces.py"],
+    ),
+    Defect(
         "swing_check_off",
         "fix sinter/overdamped: atoms whose velocity reverses step after step go unreported",
         "lammps_plugin/solve_checks.cpp",
