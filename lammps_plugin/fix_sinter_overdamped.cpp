@@ -105,7 +105,7 @@ FixSinterOverdamped::~FixSinterOverdamped()
 
 int FixSinterOverdamped::setmask()
 {
-  return INITIAL_INTEGRATE | FINAL_INTEGRATE;
+  return INITIAL_INTEGRATE | FINAL_INTEGRATE | POST_RUN;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -278,6 +278,37 @@ void FixSinterOverdamped::final_integrate()
     steps.check_fixed(op, vsolved, update->dt, order);
   if (instant) pair->cache_velocities(vinstant);
   next_reneighbor = update->ntimestep + 1;
+}
+
+/* ----------------------------------------------------------------------
+   with young contacts the pair reports the balance at the last positions
+   after the run too (write_dump, compute pair/local from Python), unless
+   the last step solved it for its dumps already.  f holds the step's own
+   residual now: the pair's forces with the step's velocities are computed
+   again for the solve, and the step's state is put back after it.
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::post_run()
+{
+  if (!(steps.set.young > 0.0) || instant_at == update->ntimestep) return;
+  const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
+  double **f = atom->f, **torque = atom->torque;
+  std::vector<double> kept((size_t) 6 * nlocal);
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) {
+      kept[(size_t) 6 * i + d] = f[i][d];
+      kept[(size_t) 6 * i + 3 + d] = torque[i][d];
+    }
+  for (int i = 0; i < nall; i++)
+    for (int d = 0; d < 3; d++) f[i][d] = torque[i][d] = 0.0;
+  force->pair->compute(0, 0);    // (newton off, which young needs: no reverse communication)
+  solve_instant();
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) {
+      f[i][d] = kept[(size_t) 6 * i + d];
+      torque[i][d] = kept[(size_t) 6 * i + 3 + d];
+    }
+  pair->cache_velocities(vinstant);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -523,6 +554,7 @@ double FixSinterOverdamped::memory_usage()
 {
   return (double) nmax * ((steps.set.young > 0.0 ? 3 : 2) * NVEC + 1) * sizeof(double) +
       (double) atom->nmax * NPREV * sizeof(double) + unknowns.memory_usage() + op.memory_usage() +
-      (double) youngs.capacity() * sizeof(Young) + (double) pass_start.capacity() * sizeof(double) +
+      (double) youngs.capacity() * sizeof(Young) +
+      (double) (pass_start.capacity() + step_start.capacity()) * sizeof(double) +
       clusters.memory_usage();
 }

@@ -43,6 +43,7 @@ class FixSinterOverdamped : public Fix {
   void setup(int) override;
   void initial_integrate(int) override;
   void final_integrate() override;
+  void post_run() override;
   void reset_dt() override {}
   void grow_arrays(int) override;
   void copy_arrays(int, int, int) override;
@@ -98,6 +99,7 @@ class FixSinterOverdamped : public Fix {
   static constexpr bigint LARGE_LAYER = 600;
   double **vinstant = nullptr;    // the instantaneous balance for output (solve_instant)
   bool instant_pass = false;      // solve() for it: the pair's own law, no young contacts
+  bigint instant_at = -1;         // the step whose balance the pair has (solve_instant)
 
   // young contacts and closing gaps of the step (young_contact.h)
   using Young = YoungContact;
@@ -107,12 +109,10 @@ class FixSinterOverdamped : public Fix {
   int last_young = 0, last_newton = 0, closing_gaps = 0;    // (closing within the step)
   std::vector<double> pass_start;    // v, omega, f, torque of the owned atoms before a pass
   std::vector<double> step_start;    // v, omega, f, torque (owned) before the step's first solve
-  // f_ID[14]: v0_starts (closing_gaps.cpp); [17], [18]: rounds of passes that start over, for
-  // gaps found to close (closing_gaps.cpp) and for a step tried at another dt (young_contacts)
+  // f_ID[14], [17], [18]: rounds of passes from V0, for closing gaps, for another dt
   bigint total_newton = 0, v0_starts = 0, gap_rounds = 0, step_retries = 0;
 
-  // diagnostics
-  int last_iter = 0, shift_raises = 0;    // (shift_raises: precond factor's failed solves)
+  int last_iter = 0, shift_raises = 0;    // diagnostics (shift_raises: the factor's failures)
   double last_residual = 0.0, last_bnorm = 0.0, ncontacts = 0.0, nclusters = 0.0;
   bigint total_iter = 0;
 

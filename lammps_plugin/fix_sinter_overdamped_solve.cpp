@@ -87,6 +87,7 @@ void FixSinterOverdamped::solve_instant()
   instant_pass = true;
   solve();
   instant_pass = false;
+  instant_at = update->ntimestep;
   const int nall = nlocal + atom->nghost;
   for (int i = 0; i < nall; i++)
     for (int k = 0; k < NVEC; k++) vinstant[i][k] = vsolved[i][k];

@@ -79,8 +79,8 @@ def test_factor_run_with_young_contacts_and_closing_gaps_matches_globalmass():
     passes, links added within a step): the factor at tol 1e-9 ends where the default
     preconditioner at tol 1e-10 does, within 1e-4 of the RMS displacement, in the same steps;
     it factorises once per step, not once per solve nor per round of closing gaps (their
-    links are a Woodbury update of the step's factor: measured 61 factorisations in 60 steps,
-    5 rounds), and needs far fewer CG iterations."""
+    links are a Woodbury update of the step's factor: measured 62 factorisations in 60 steps,
+    5 rounds, one of them for the output after the run), and needs far fewer CG iterations."""
     x, radii = packing50(seed=4)
     keys = "adaptive 0.1 hfloor 3e-4 young 0.5 gaps implicit resume yes"
     tend = 3000.0
@@ -97,7 +97,8 @@ def test_factor_run_with_young_contacts_and_closing_gaps_matches_globalmass():
     assert rms <= 1e-4, f"RMS difference {rms:.2e} of the RMS displacement"
     assert steps == ref_steps
     assert rounds >= 1 and updated >= rounds, (rounds, updated)
-    assert steps <= factors <= steps + 1, (steps, factors, rounds)
+    # (+ 2: the setup's first solve and the output solve after the run, solve_instant)
+    assert steps <= factors <= steps + 2, (steps, factors, rounds)
     assert iters < ref_iters / 5, (iters, ref_iters)
 
 
@@ -377,5 +378,5 @@ def test_factor_update_for_closing_gaps_keeps_solves_exact():
     lmp.close()
     solves = steps + counts[18] + counts[10]  # (each step's or retry's first solve, each pass)
     assert counts[17] >= 5 and counts[19] >= counts[17], counts
-    assert counts[12] <= steps + 1, (steps, counts)
+    assert counts[12] <= steps + 2, (steps, counts)  # (+ setup, + the output after the run)
     assert counts[5] <= 1.5 * solves, (solves, counts)

@@ -3,11 +3,11 @@
 With young contacts (``young``, the implicit setting of ``run.od_events = "implicit"``) a step's
 velocities balance each young neck's mean c_n over the step, not its c_n now, so the pair's law
 at the step's start with those velocities leaves every young neck a force that nothing
-balances.  On the steps with dump output the fix solves the balance of the pair's own law at
-the positions of the frame, and ``compute pair/local`` (contacts.dump) reports its N_s and dh/dt.
-Checked against the balance solved directly in Python (:func:`odlaw.direct_velocities`, or the
-least-squares solution where a mechanism makes the direct system singular: N_s does not depend
-on the undetermined part), and the trajectory against the same run without dumps.
+balances.  On the steps with dump output, and after a run, the fix solves the balance of the
+pair's own law at the positions of the frame, and ``compute pair/local`` (contacts.dump)
+reports its N_s and dh/dt.  Checked against the least-squares balance of the law written out in
+Python (``odlaw.viscous_system``; N_s does not depend on the mechanisms' undetermined part),
+and the trajectory against the same run without dumps.
 """
 
 from __future__ import annotations
@@ -73,14 +73,18 @@ def frames_with_dump(tmp_path_factory):
     return run_frames(tmp_path_factory.mktemp("forces") / "contacts.dump")
 
 
-def test_dumped_forces_are_the_balance_at_the_frame(frames_with_dump):
-    """On every dump step compute pair/local gives the balance of the law at the frame's
-    positions, to 1e-4 of the sintering force F_s (measured: 5e-7 to 1.1e-5; the N_s are 7-12 %
-    of F_s on average), while the step's own velocities (the young necks' mean c_n over the
-    step) give N_s 8-16 % of F_s off it."""
+@pytest.fixture(scope="module")
+def frames_without_dump():
+    return run_frames(None)
+
+
+def check_balance(frames: list[dict]) -> float:
+    """Every frame's compute pair/local is the balance at its positions to 1e-4 of F_s (N_s)
+    and of the largest rate (dh/dt); returns the largest distance of the law at the step's own
+    velocities from that balance, over F_s."""
     fs = 9.0 / 8.0 * np.pi * 40e-6 * COPPER.gamma
     worst_step = 0.0
-    for fr in frames_with_dump:
+    for fr in frames:
         s = fr["state"]
         ref = balanced_contacts(s)
         keys = [tuple(sorted(p)) for p in fr["ids"]]
@@ -93,12 +97,28 @@ def test_dumped_forces_are_the_balance_at_the_frame(frames_with_dump):
         step = contact_values(g, s["v"])
         ns_step = np.array([step[k][0] for k in keys])
         worst_step = max(worst_step, np.abs(ns_step - ns_ref).max() / fs)
-    assert worst_step > 0.05
+    return worst_step
 
 
-def test_the_balance_for_output_leaves_the_steps_as_they_were(frames_with_dump):
-    """The same run without dumps (no output solves) takes bit for bit the same steps."""
-    plain = run_frames(None)
-    for a, b in zip(frames_with_dump, plain):
+def test_dumped_forces_are_the_balance_at_the_frame(frames_with_dump):
+    """On every dump step compute pair/local gives the balance of the law at the frame's
+    positions, to 1e-4 of the sintering force F_s (measured: 5e-7 to 1.1e-5; the N_s are 7-12 %
+    of F_s on average), while the step's own velocities (the young necks' mean c_n over the
+    step) give N_s 8-16 % of F_s off it."""
+    assert check_balance(frames_with_dump) > 0.05
+
+
+def test_after_a_run_the_forces_are_the_balance_too(frames_without_dump):
+    """Without dumps, compute pair/local read after each run (write_dump, Python) is the
+    balance at the last positions as well (the fix solves it after the run)."""
+    assert check_balance(frames_without_dump) > 0.05
+
+
+def test_the_balance_for_output_leaves_the_steps_as_they_were(
+    frames_with_dump, frames_without_dump
+):
+    """The output solves (on the dump steps, or after each run) leave the steps bit for bit as
+    they are."""
+    for a, b in zip(frames_with_dump, frames_without_dump):
         assert np.array_equal(a["state"]["x"], b["state"]["x"])
         assert np.array_equal(a["state"]["v"], b["state"]["v"])
