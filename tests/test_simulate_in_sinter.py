@@ -136,3 +136,37 @@ def test_lmp_runs_in_sinter_in_3d(tmp_path):
     assert "boundary f f f" in log and not any(q.startswith("fix twod") for q in log)
     rows = (tmp_path / "out" / "thermo.dat").read_text().split("\n")
     assert len([q for q in rows if q.strip() and not q.startswith("#")]) == 3  # steps 0, 50, 100
+
+
+@pytest.mark.parametrize(
+    "integrator, od_events, limit_in_R",
+    [("explicit", "step", 0.1), ("overdamped", "step", 0.25), ("overdamped", "implicit", 1.0)],
+)
+def test_the_guard_allows_the_moves_the_integrator_allows(
+    tmp_path, integrator, od_events, limit_in_R
+):
+    """in.sinter's blow-up guard: explicit DEM stops at a move of 0.1 R in one step (beyond it
+    the integration is unstable); the overdamped fix keeps every step within half its skin
+    itself, so its guard stops only at a whole skin (0.25 R, or one radius with od_events
+    implicit). A 0.1 R limit stopped a 32 000-disc layer with precond factor at step 30, where a
+    rim disc that the factor resolves moved 0.1-0.5 R within the fix's own rule."""
+    from sinternet.config import config_from_dict
+
+    p = report.benchmark_packing("random50")
+    out = tmp_path / "out"
+    out.mkdir()
+    simcore.write_particles(out / simulation.DATA_NAME, p.positions, p.radii)
+    cfg = config_from_dict(
+        {
+            "packing": {"data": str(out / simulation.DATA_NAME)},
+            "run": {"integrator": integrator, "od_events": od_events, "tend": 10.0},
+        }
+    )
+    sim = simulation.Simulation(
+        simulation.world(), simulation.lammps_variables(cfg, out, 1.0, None)
+    )
+    try:
+        limit = sim.move_limit
+    finally:
+        sim.close()
+    assert limit == pytest.approx(limit_in_R * float(p.radii[0]), rel=1e-12)

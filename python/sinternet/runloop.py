@@ -92,6 +92,7 @@ def _loop(
     error: str | None = None
     state = sim.state()
     rmin = float(state["radius"].min())
+    move_limit = sim.move_limit
     fs = physics.sintering_force(float(np.mean(state["radius"])), material)
     adaptive = r.adaptive
     t_start = sim.time
@@ -112,7 +113,7 @@ def _loop(
         try:
             sim.run_to(target)
         except Exception as exc:
-            status, error = "blown up", f"LAMMPS stopped at step ~{sim.step}: {_stopped(exc)}"
+            status, error = "blown up", f"LAMMPS stopped at step ~{sim.step}: {_stopped(exc, r)}"
             break
         step = sim.step
         state = sim.state()
@@ -122,7 +123,7 @@ def _loop(
             break
         rg = _radius_of_gyration(x)
         # the step now (adaptive runs change it: a new contact snaps in fast over short steps)
-        flies = _flies_apart(step, v, rg, sim.dt, rmin, info["rg0"])
+        flies = _flies_apart(step, v, rg, sim.dt, rmin, info["rg0"], move_limit)
         if flies:
             status, error = "blown up", flies
             break
@@ -248,16 +249,22 @@ def _unresolved_message(check: dict[str, Any], tol: float, out: Path) -> str:
     )
 
 
-def _stopped(exc: Exception) -> str:
-    """Why LAMMPS stopped a chunk (the blow-up guard of in.sinter explained)."""
+def _stopped(exc: Exception, r) -> str:
+    """Why LAMMPS stopped a chunk (the blow-up guard of in.sinter explained, per integrator)."""
     msg = lammps_message(exc)
-    if "Fix halt condition for fix-id guard" in msg:
-        msg = (
-            "the blow-up guard of in.sinter fired (a particle moved more than 0.1 R "
-            "in one step, the layer flew apart or particles were lost): explicit "
-            "integration is unstable; use a larger run.mass or a smaller dt"
+    if "Fix halt condition for fix-id guard" not in msg:
+        return msg
+    if r.integrator == "overdamped":
+        return (
+            "the blow-up guard of in.sinter fired (a particle moved more than the neighbor "
+            "skin in one step, the layer flew apart or particles were lost): the overdamped "
+            "steps lost their accuracy; lower run.od_adaptive (e.g. 0.05) or run.od_tol"
         )
-    return msg
+    return (
+        "the blow-up guard of in.sinter fired (a particle moved more than 0.1 R "
+        "in one step, the layer flew apart or particles were lost): explicit "
+        "integration is unstable; use a larger run.mass or a smaller dt"
+    )
 
 
 def _announce(r, comm, say, start_step: int) -> None:
@@ -276,15 +283,18 @@ def _announce(r, comm, say, start_step: int) -> None:
         )
 
 
-def _flies_apart(step: int, v: np.ndarray, rg: float, dt_now: float, rmin: float, rg0: float):
-    """The blow-up of the layer (a particle moving more than 0.1 R a step, the radius of
-    gyration doubled) as the error message, or None."""
+def _flies_apart(
+    step: int, v: np.ndarray, rg: float, dt_now: float, rmin: float, rg0: float, limit: float
+):
+    """The blow-up of the layer (a particle moving more than ``limit`` in a step: 0.1 R
+    explicit, the skin overdamped; the radius of gyration doubled) as the error message, or
+    None."""
     vmax = float(np.sqrt((v[:, :2] ** 2).sum(axis=1)).max())
-    if vmax * dt_now > 0.1 * rmin or rg > 2.0 * rg0:
+    if vmax * dt_now > limit or rg > 2.0 * rg0:
         return (
             f"the layer flies apart at step {step} (max |v| dt = "
-            f"{vmax * dt_now / rmin:.3g} R, Rg/Rg0 = "
-            f"{rg / rg0:.3g})"
+            f"{vmax * dt_now / rmin:.3g} R, limit {limit / rmin:.3g} R; Rg/Rg0 = "
+            f"{rg / rg0:.3g}, limit 2)"
         )
     return None
 

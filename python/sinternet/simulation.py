@@ -105,6 +105,11 @@ class Simulation:
         """The current time step (the overdamped fix changes it when adaptive)."""
         return float(self.lmp.extract_global("dt"))
 
+    @property
+    def move_limit(self) -> float:
+        """The largest move of a particle in one step that in.sinter's guard allows, m."""
+        return float(self.lmp.extract_variable("move_limit"))
+
     def run_to(self, step: int) -> None:
         pre = "yes" if self.first else "no"
         self.lmp.command(f"run {step} upto pre {pre} post no")
