@@ -64,12 +64,13 @@ void FixSinterOverdamped::solve()
 }
 
 /* ----------------------------------------------------------------------
-   on the steps with dump output (and at setup), with young contacts: the
-   velocities that balance the forces at these positions with the pair's own
-   law (every contact at its c_n now, no gap closing), kept in vinstant for
-   the pair's output (compute pair/local: N_s, T_s, dh/dt).  The step's own
-   velocities balance the young contacts' mean c_n over the step instead;
-   with the pair's c_n of the step's start they leave each young neck a force
+   with young contacts, on the steps with dump output, at setup (if the
+   input has dumps) and after a run (post_run): the velocities that balance
+   the forces at these positions with the pair's own law (every contact at
+   its c_n now, no gap closing), kept in vinstant for the pair's output
+   (compute pair/local: N_s, T_s, dh/dt).  The step's own velocities
+   balance the young contacts' mean c_n over the step instead; with the
+   pair's c_n of the step's start they leave each young neck a force
    (c_mean - c_now) dh/dt that nothing balances (2 000 discs, the implicit
    setting: 94 % of the necks attractive, against 45 % at the balance).  The
    step then starts from where it was: v, omega, f and torque restored.
