@@ -62,17 +62,24 @@ def test_an_unknown_case_is_a_clear_error(capsys):
 
 def test_error_of_a_hand_built_case():
     """Two of four discs 3e-3 R off a reference that moved every disc by 0.1 R: RMS 3e-3 /
-    sqrt(2) over 0.1, max 3e-3."""
+    sqrt(2) over 0.1, max 3e-3.  Forces: of the reference's contacts (1,2): -2, (2,3): 1,
+    (3,4): -1, the run has (1,2): -2, (2,3): -1 and (1,4): 1 (on the two shared contacts the
+    differences 0 and 2: RMS sqrt(2), over the reference's mean |N_s| there, 3/2)."""
     study = load_workflow("event_error_study")
     R = study.R
     x0 = np.zeros((4, 2))
     ref = x0 + [0.1 * R, 0.0]
     xy = ref.copy()
     xy[:2, 1] += 3e-3 * R
-    e = study.error_of(xy, ref, x0)
+    ref_contacts = {(1, 2): -2.0, (2, 3): 1.0, (3, 4): -1.0}
+    contacts = {(1, 2): -2.0, (2, 3): -1.0, (1, 4): 1.0}
+    e = study.error_of({"xy": xy, "contacts": contacts}, {"xy": ref, "contacts": ref_contacts}, x0)
     assert e["rms_displacement_over_R"] == pytest.approx(0.1)
     assert e["rms_dx_over_rms_displacement"] == pytest.approx(3e-3 / np.sqrt(2) / 0.1)
     assert e["max_dx_over_R"] == pytest.approx(3e-3)
+    assert e["ns_rms_over_mean_abs"] == pytest.approx(np.sqrt(2.0) / 1.5)
+    assert e["contacts_differ"] == pytest.approx(0.5)  # 2 shared of 4 in either
+    assert e["attractive"] == pytest.approx(2 / 3) and e["attractive_ref"] == pytest.approx(2 / 3)
 
 
 def test_the_layer_is_the_tests_packing50():

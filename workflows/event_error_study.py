@@ -43,7 +43,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_overdamped import errors, launch, write_data  # noqa: E402
+from bench_overdamped import contact_errors, errors, launch, read_contacts, write_data  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -90,24 +90,40 @@ def script(keywords: str, tend: float) -> str:
         f"neighbor {0.1 * R!r} bin\nneigh_modify delay 0 every 1 check yes\n"
         f"fix integ all sinter/overdamped {keywords} stoptime {tend!r}\n"
         "fix e2d all enforce2d\ntimestep 1\nthermo 0\n"
+        "compute ids all property/local patom1 patom2 cutoff radius\n"
+        "compute pc all pair/local p1 cutoff radius\n"
         f"variable t equal time\nfix halt all halt 1 v_t >= {tend * (1 - 1e-12)!r} "
         "error continue\nrun 1000000000\n"
         'print "FINAL $(step) $(time:%.17g) $(f_integ[5])"\n'
         "write_dump all custom final.dump id x y modify sort id format float %.17g\n"
+        # (N_s at the end: with young contacts the fix's balance at the last positions)
+        "write_dump all local final.contacts c_ids[1] c_ids[2] c_pc modify format float %.17g\n"
     )
 
 
-def final_positions(work: Path, name: str, keywords: str, tend: float) -> tuple[np.ndarray, dict]:
-    """One run in ``work/name`` on ``work/layer.data``: its final positions and its counts."""
+def final_positions(work: Path, name: str, keywords: str, tend: float) -> tuple[dict, dict]:
+    """One run in ``work/name`` on ``work/layer.data``: its final positions (``xy``) and
+    contact forces (``contacts``: {(id1, id2): N_s}), and its counts."""
     d, _, out = launch(work, name, keywords, script(keywords, tend), 1)
-    return np.loadtxt(d / "final.dump", skiprows=9)[:, 1:3], out
+    final = {
+        "xy": np.loadtxt(d / "final.dump", skiprows=9)[:, 1:3],
+        "contacts": read_contacts(d / "final.contacts"),
+    }
+    return final, out
 
 
-def error_of(xy: np.ndarray, ref: np.ndarray, x0: np.ndarray) -> dict:
+def error_of(state: dict, ref: dict, x0: np.ndarray) -> dict:
     """bench_overdamped's errors in R (RMS |xy - ref| over the reference's RMS displacement
-    from x0, max |xy - ref| / R, ...), with that displacement in R."""
-    e = errors(xy, ref, x0, R)
-    e["rms_displacement_over_R"] = float(np.sqrt(np.mean(np.sum((ref - x0) ** 2, axis=1))) / R)
+    from x0, max |xy - ref| / R, ...), with that displacement in R, and of the force network:
+    the RMS of N_s - N_s,ref on the shared contacts over the reference's mean |N_s| on them
+    (``ns_rms_over_mean_abs``), the share of contacts in one run only, and the shares of
+    attractive contacts (``attractive``, ``attractive_ref``)."""
+    xy, rxy = state["xy"], ref["xy"]
+    e = errors(xy, rxy, x0, R)
+    e["rms_displacement_over_R"] = float(np.sqrt(np.mean(np.sum((rxy - x0) ** 2, axis=1))) / R)
+    e.update(contact_errors(state["contacts"], ref["contacts"]))
+    for key, c in (("attractive", state["contacts"]), ("attractive_ref", ref["contacts"])):
+        e[key] = float(np.mean(np.array(list(c.values())) < 0.0))
     return e
 
 
@@ -120,9 +136,9 @@ def study_seed(seed: int, tend: float, cases: list[str], check: bool, work: Path
     ref, rref = final_positions(sub, "reference", SETTINGS["reference"], tend)
     row = {"seed": seed, "tend_s": tend, "steps": {"reference": rref["steps"]}, "errors": {}}
     for case in cases:
-        xy, r = final_positions(sub, case, SETTINGS[case], tend)
+        state, r = final_positions(sub, case, SETTINGS[case], tend)
         row["steps"][case] = r["steps"]
-        row["errors"][case] = error_of(xy, ref, x)
+        row["errors"][case] = error_of(state, ref, x)
     if check:
         chk, rchk = final_positions(sub, "reference_check", SETTINGS["reference_check"], tend)
         row["steps"]["reference_check"] = rchk["steps"]
@@ -139,22 +155,27 @@ def table(results: dict) -> str:
         f"Written by `python workflows/event_error_study.py {results['argv']}`. Each case "
         f"against the event-resolving reference ({SETTINGS['reference']}) on 50-disc layers, "
         f"from timestep 1 s to {results['tend_s']:g} s. Per case: steps, RMS |dx| over the "
-        "reference's RMS displacement (%), max |dx| / R; * = not within 1 % and 0.01 R. "
-        "Reference check: the reference against the same at adaptive 0.003.",
+        "reference's RMS displacement (%), max |dx| / R; * = not within 1 % and 0.01 R; N_s %: "
+        "the RMS of N_s - N_s,ref on the shared contacts over the reference's mean |N_s| on them "
+        "(the force network at the end). Reference check: the reference against the same at "
+        "adaptive 0.003.",
         "",
         "Cases:",
         "",
         *[f"- `{c}`: {SETTINGS[c]}" for c in cases],
         "",
         "| seed | reference steps | "
-        + " | ".join(f"{c}: steps, RMS %, max / R" for c in cases)
-        + " | reference check: RMS %, max / R |",
+        + " | ".join(f"{c}: steps, RMS %, max / R, N_s %" for c in cases)
+        + " | reference check: RMS %, max / R, N_s % |",
         "|---|---|" + "---|" * len(cases) + "---|",
     ]
     for r in results["rows"]:
         c = r.get("reference_check_error")
         chk = (
-            f"{100 * c['rms_dx_over_rms_displacement']:.2g}, {c['max_dx_over_R']:.2g}" if c else "-"
+            f"{100 * c['rms_dx_over_rms_displacement']:.2g}, {c['max_dx_over_R']:.2g}, "
+            f"{100 * c['ns_rms_over_mean_abs']:.2g}"
+            if c
+            else "-"
         )
         cells = []
         for case in cases:
@@ -162,13 +183,18 @@ def table(results: dict) -> str:
             mark = "" if within_goal(e) else " *"
             cells.append(
                 f"{r['steps'][case]}, {100 * e['rms_dx_over_rms_displacement']:.2f}, "
-                f"{e['max_dx_over_R']:.2e}{mark}"
+                f"{e['max_dx_over_R']:.2e}{mark}, {100 * e['ns_rms_over_mean_abs']:.2g}"
             )
         lines.append(
             f"| {r['seed']} | {r['steps']['reference']} | " + " | ".join(cells) + f" | {chk} |"
         )
     n = len(results["rows"])
+    ns = {c: [100 * r["errors"][c]["ns_rms_over_mean_abs"] for r in results["rows"]] for c in cases}
     lines += [
+        "",
+        "N_s % over the layers (median, worst): "
+        + ", ".join(f"{c} {np.median(v):.2g}, {max(v):.2g}" for c, v in ns.items())
+        + ".",
         "",
         f"Within the goal (of {n} layers): "
         + ", ".join(f"{c} {results['within_goal'][c]}" for c in cases)
