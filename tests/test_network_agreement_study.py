@@ -21,18 +21,22 @@ def fast(tmp_path_factory):
 
 
 def test_the_implicit_force_network_is_the_event_resolving_ones(fast):
-    """150 discs to 1e3 s: the implicit settings (13 steps) and the global step (18) give the
-    same force network: N_s correlated to 0.99, the mean |N_s|, the attractive share and the
+    """150 discs to 1e3 s: the implicit settings (13 steps), the global step (18) and the
+    converged run (the fix's step rule at adaptive 0.01, tol 1e-8) give the same force network:
+    N_s correlated to 0.99, the mean |N_s|, the attractive share and the
     high-force contacts within a few % (measured: 1.6 %, 0.012, all alike).  The dumps of the
     implicit setting used to report the step's mean law: 100 % attractive against 53 %, a
     mean |N_s| 20 times too large."""
     _, res, _ = fast
     (row,) = res["rows"]
     cases = row["cases"]
+    assert row["reference"] == "converged"  # (adaptive 0.01: 83 steps, 13 implicit)
     step, implicit = cases["step"], cases["implicit"]
-    assert implicit["steps"] < step["steps"]
+    assert implicit["steps"] < step["steps"] < cases["converged"]["steps"]
+    conv = cases["converged"]["final"]["mean_abs_N"]
+    assert abs(implicit["final"]["mean_abs_N"] - conv) <= 0.05 * conv  # (measured 0.7 %)
     for c in ("step", "implicit"):
-        f = cases[c]["forces"]  # against implicit_factor, the reference
+        f = cases[c]["forces"]  # against the converged run
         assert f["correlation"] >= 0.99 and f["high_jaccard"] >= 0.9, (c, f)
     a, b = step["final"], implicit["final"]
     assert abs(a["mean_abs_N"] - b["mean_abs_N"]) <= 0.05 * a["mean_abs_N"]
@@ -50,7 +54,7 @@ def test_outputs_and_the_spread_of_each_measure(fast):
     (row,) = res["rows"]
     for m in study.MEASURES:
         values = {c: row["cases"][c]["final"][m] for c in row["cases"] if c != "explicit"}
-        ref = row["cases"][res["reference"]]["final"][m]
+        ref = row["cases"][row["reference"]]["final"][m]
         assert row["measures"][m]["spread_overdamped"] == study.spread(values, ref)
     md = out.with_suffix(".md").read_text()
     assert "## 150 discs" in md and md.count("\n| implicit | ") == 1
@@ -66,6 +70,7 @@ def test_the_helpers_examples():
     [
         (["--cases", "implicit,nonsense"], "--cases 'implicit,nonsense': choose from implicit"),
         (["--cases", "implicit", "--reference", "step"], "--reference 'step' is not among"),
+        (["--cases", "step,converged", "--reference", "step"], "converged runs on the packing"),
     ],
 )
 def test_bad_cases_are_a_clear_error(capsys, args, message):

@@ -13,11 +13,14 @@ analyse to HDF5), and compares what the analysis reports at the end:
 * ``step``: ``--od-events step``, every contact event resolved by the global step (its steps
   grow with the layer: run up to ``--step-max-n`` discs);
 * ``explicit``: explicit DEM at dt = 1 s with the automatic mass (the paper's method), for
-  contrast: its force network is largely the inertia of the scaled mass.
+  contrast: its force network is largely the inertia of the scaled mass;
+* ``converged``: ``sinternet run`` on the implicit case's packing with the fix's step rule at
+  tol 1e-8, adaptive 0.01, hfloor 1e-5 (the event study's reference, converged there to 0.2 %
+  in N_s), up to ``--converged-max-n`` discs: the reference of the layers where it is run.
 
 Per layer and case: steps, the run's wall time (``summary.json``; a finished run kept in
 ``--work`` is reused unless ``--fresh``), a failed case's message, the final frame's network measures (``/series``), the
-positions against the ``--reference`` case (``bench_overdamped.errors``: RMS |dx| over the
+positions against the reference (``converged`` where it is run, else ``--reference``) (``bench_overdamped.errors``: RMS |dx| over the
 RMS displacement, quantiles and max in R) and the force network on the contacts both have (the
 correlation of N_s, the RMS of its difference over the reference's mean |N_s|, the share of
 contacts with the same sign, the overlap of the high-force sets).  Per measure, the spread of
@@ -48,6 +51,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_overdamped import errors  # noqa: E402
 
 from sinternet import store  # noqa: E402
+from sinternet.physics import COPPER  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 SINTERNET = Path(sys.executable).with_name("sinternet")
@@ -67,7 +71,11 @@ CASES = {
     ],
     "step": ["--integrator", "overdamped", "--od-events", "step"],
     "explicit": ["--integrator", "explicit"],
+    # (not a pipeline preset: sinternet run of this [run] table on the implicit case's packing)
+    "converged": {"od_events": "step", "od_tol": 1e-8, "od_adaptive": 0.01, "od_hfloor": 1e-5},
 }
+#: the cases in the order they run (converged reads the packing of implicit)
+ORDER = ["implicit", "implicit_factor", "step", "explicit", "converged"]
 #: the final frame's measures compared (``/series`` names)
 MEASURES = [
     "contacts",
@@ -89,19 +97,44 @@ MEASURES = [
 def run_case(
     n: int, case: str, tend: float, frames: int, seed: int, work: Path, fresh: bool = True
 ) -> dict:
-    """One ``sinternet pipeline`` run of the layer: its folder, steps and the run's wall time
-    (``summary.json``), or ``failed`` with the pipeline's message.  Without ``fresh`` a
-    finished run of the same config in ``work`` is reused (the pipeline checks that)."""
+    """One ``sinternet pipeline`` run of the layer (``converged``: ``sinternet run`` and
+    ``analyze`` on the packing of the ``implicit`` run): its folder, steps and the run's wall
+    time (``summary.json``), or ``failed`` with the first line of the message.  Without
+    ``fresh`` a finished run of the same config in ``work`` is reused."""
     out = work / f"n{n}_{case}"
-    cmd = [str(SINTERNET), "pipeline", "--output", str(out), "--n", str(n), "--seed", str(seed)]
-    cmd += ["--tend", repr(float(tend)), "--frames", str(frames), "--np", "1", "--no-refine"]
-    cmd += ["--quiet", *(["--fresh"] if fresh else []), *CASES[case]]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
-        return {"dir": out, "failed": lines[0] if lines else f"exit status {proc.returncode}"}
+    if case == "converged":
+        cmds = _converged_commands(out, work / f"n{n}_implicit", tend, frames, fresh)
+    else:
+        cmd = [str(SINTERNET), "pipeline", "--output", str(out), "--n", str(n)]
+        cmd += ["--seed", str(seed), "--tend", repr(float(tend)), "--frames", str(frames)]
+        cmd += ["--np", "1", "--no-refine", "--quiet", *(["--fresh"] if fresh else [])]
+        cmds = [cmd + CASES[case]]
+    for cmd in cmds:
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+            return {"dir": out, "failed": lines[0] if lines else f"exit status {proc.returncode}"}
     summary = json.loads((out / "summary.json").read_text())
     return {"dir": out, "steps": int(summary["steps"]), "wall_s": float(summary["wall_time_total"])}
+
+
+def _converged_commands(out: Path, implicit: Path, tend: float, frames: int, fresh: bool):
+    """``sinternet run`` of the converged case's config and ``sinternet analyze`` of it (none if
+    a finished run of it is kept and not ``fresh``)."""
+    if not fresh and (out / "network.h5").exists():
+        return []
+    out.mkdir(parents=True, exist_ok=True)
+    keys = "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in CASES["converged"].items())
+    cfg = out / "converged.toml"
+    cfg.write_text(
+        f'[packing]\ndata = "{implicit / "packing.data"}"\n\n[material]\n'
+        f"temperature = {COPPER.temperature!r}\neta = {COPPER.eta!r}\n\n[run]\n"
+        f'integrator = "overdamped"\ndt = 1.0\ntend = {float(tend)!r}\nframes = {int(frames)}\n'
+        + keys
+    )
+    run = [str(SINTERNET), "run", str(cfg), "--output", str(out), "--quiet", "--force"]
+    analyze = [str(SINTERNET), "analyze", str(out), "--output", str(out / "network.h5"), "-q"]
+    return [run, analyze]
 
 
 def force_agreement(ref: dict, other: dict, high_factor: float = 1.0) -> dict:
@@ -169,7 +202,7 @@ def study_size(n: int, cases: list[str], reference: str, args, work: Path) -> di
     first = store.read_frame(h5[reference], 0)
     radius = float(np.median(first["radius"]))
     ref = frames[reference]
-    row = {"n": n, "cases": {}, "measures": {}, "failed": failed}
+    row = {"n": n, "reference": reference, "cases": {}, "measures": {}, "failed": failed}
     for c in cases:
         fr = frames[c]
         assert np.array_equal(fr["ids"], ref["ids"])
@@ -201,20 +234,22 @@ def _fmt(x: float) -> str:
 
 
 def table(results: dict) -> str:
-    cases, ref = results["cases"], results["reference"]
+    cases = [c for c in ORDER if c in results["cases"]]
     lines = [
         "# network_agreement_study results",
         "",
         f"Written by `python workflows/network_agreement_study.py {' '.join(results['argv'])}`."
         f" Layers of N discs at the paper's area fraction (seed {results['seed']}), "
         f"`sinternet pipeline` to {results['tend']:g} s ({results['frames']} frames), one rank."
-        f" Against the `{ref}` run: positions (RMS |dx| over the RMS displacement, max / R)"
-        " and the force network on the contacts both have.",
+        " Against each layer's reference (`converged`, the fix's step rule at tol 1e-8, adaptive"
+        f" 0.01, hfloor 1e-5, where it is run; else `{results['reference']}`): positions (RMS"
+        " |dx| over the RMS displacement, max / R) and the force network on the contacts both"
+        " have. The spread is over the overdamped cases, over the reference's value.",
         "",
     ]
     for row in results["rows"]:
         present = [c for c in cases if c in row["cases"]]
-        lines += [f"## {row['n']} discs", ""]
+        lines += [f"## {row['n']} discs (reference: {row['reference']})", ""]
         lines.append(
             "| case | steps | run wall (s) | RMS dx % | p90 dx / R | max dx / R | "
             "N_s corr | N_s RMS diff / mean | same sign | high-force Jaccard |"
@@ -257,6 +292,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, default=10)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--step-max-n", type=int, default=2000, help="largest layer of case step")
+    p.add_argument(
+        "--converged-max-n", type=int, default=2000, help="largest layer of case converged"
+    )
     p.add_argument("--reference", default="implicit_factor")
     p.add_argument("--output", type=Path, default=RESULTS / "network_agreement_study.json")
     p.add_argument("--work", type=Path, default=None, help="keep the runs here (and reuse them)")
@@ -274,6 +312,8 @@ def main(argv=None) -> dict:
         parser().error(f"--cases {args.cases!r}: choose from {', '.join(CASES)}")
     if args.reference not in cases:
         parser().error(f"--reference {args.reference!r} is not among --cases {args.cases!r}")
+    if "converged" in cases and "implicit" not in cases:
+        parser().error("--cases: converged runs on the packing of implicit; add implicit")
     if args.fast:
         args.sizes, args.tend, args.frames = [150], 1e3, 4
     results = {
@@ -290,8 +330,16 @@ def main(argv=None) -> dict:
         args.fresh = args.fresh or args.work is None
         work.mkdir(parents=True, exist_ok=True)
         for n in args.sizes:
-            here = [c for c in cases if c != "step" or n <= args.step_max_n]
-            results["rows"].append(study_size(n, here, args.reference, args, work))
+            here = [
+                c
+                for c in ORDER
+                if c in cases
+                and (c != "step" or n <= args.step_max_n)
+                and (c != "converged" or n <= args.converged_max_n)
+            ]
+            # (the converged run is the reference where it is run)
+            ref = "converged" if "converged" in here else args.reference
+            results["rows"].append(study_size(n, here, ref, args, work))
             print(f"network_agreement_study: {n} discs done", flush=True)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(results, indent=1, default=str) + "\n")
