@@ -184,3 +184,29 @@ def test_dumped_contact_forces_same_on_two_ranks(tmp_path, integrator):
     rel = 1e-5 if integrator == "overdamped_young" else 1e-7
     assert np.abs(ns1 - ns2).max() <= rel * scale
     assert np.abs(ts1 - ts2).max() <= rel * max(ts1.max(), scale)
+
+
+def test_forces_after_a_run_same_on_two_ranks(tmp_path):
+    """With young contacts, write_dump after a run whose last step wrote no dump reports the
+    balance the fix solves after the run (the pair's forces recomputed with the last step's
+    velocities, newton off): the same N_s on 1 and 2 ranks, also across the ranks' border."""
+    script = setup_commands("off").replace(
+        "fix 1 all nve/sphere", f"fix 1 all sinter/overdamped {OVERDAMPED['overdamped_young']}"
+    )
+    script += (
+        "compute ids all property/local patom1 patom2\n"
+        "compute pc all pair/local p1 p2 p3 p4 p5\n"
+        "run 190\n"
+        "write_dump all local contacts.dump c_ids[1] c_ids[2] c_pc[1] c_pc[2] "
+        "modify format float %.17g\n"
+    )
+    forces = {}
+    for ranks in (1, 2):
+        d = tmp_path / f"after{ranks}"
+        d.mkdir()
+        run_lmp(script, d, np_ranks=ranks)
+        forces[ranks] = contact_forces(d)
+    assert forces[1].keys() == forces[2].keys() and len(forces[1]) > 100
+    ns1 = np.array([forces[1][k][0] for k in forces[1]])
+    ns2 = np.array([forces[2][k][0] for k in forces[1]])
+    assert np.abs(ns1 - ns2).max() <= 1e-5 * np.abs(ns1).mean()
