@@ -19,19 +19,20 @@ analyse to HDF5), and compares what the analysis reports at the end:
   in N_s), up to ``--converged-max-n`` discs: the reference of the layers where it is run.
 
 Per layer and case: steps, the run's wall time (``summary.json``; a finished run kept in
-``--work`` is reused unless ``--fresh``), a failed case's message, the final frame's network measures (``/series``), the
-positions against the reference (``converged`` where it is run, else ``--reference``) (``bench_overdamped.errors``: RMS |dx| over the
-RMS displacement, quantiles and max in R) and the force network on the contacts both have (the
-correlation of N_s, the RMS of its difference over the reference's mean |N_s|, the share of
-contacts with the same sign, the overlap of the high-force sets).  Per measure, the spread of
-the overdamped cases, (max - min) / |reference|, next to its change over the run.  Output:
-JSON (``--output``) and a markdown table next to it.
+``--work`` is reused unless ``--fresh``), a failed case's message, the final frame's network
+measures (``/series``), the positions against the reference (``converged`` where it is run,
+else ``--reference``; ``bench_overdamped.errors``: RMS |dx| over the RMS displacement,
+quantiles and max in R) and the force network on the contacts both have (the correlation of
+N_s, the RMS of its difference over the reference's mean |N_s|, the share of contacts with the
+same sign, the overlap of the high-force sets).  Per measure, the spread of the overdamped
+cases, (max - min) / |reference|, next to its change over the run.  Output: JSON
+(``--output``) and a markdown table next to it.
 
 Usage::
 
     python workflows/network_agreement_study.py [--sizes N ...] [--cases implicit,...]
-        [--tend T] [--frames F] [--seed S] [--step-max-n N] [--reference CASE] [--output PATH]
-        [--work DIR [--fresh]]
+        [--tend T] [--frames F] [--seed S] [--step-max-n N] [--converged-max-n N]
+        [--reference CASE] [--output PATH] [--work DIR [--fresh]]
     python workflows/network_agreement_study.py --fast   (the test suite: 150 discs, 1e3 s)
 """
 
@@ -143,7 +144,8 @@ def force_agreement(ref: dict, other: dict, high_factor: float = 1.0) -> dict:
     share with the same sign, and the Jaccard index of the high-force sets (|N_s| above
     ``high_factor`` times each run's own mean |N_s|, over all contacts of either).
 
-    >>> a = {"id1": np.array([1, 1, 2]), "id2": np.array([2, 3, 3]), "N_s": np.array([-2.0, -1.0, 1.0])}
+    >>> a = {"id1": np.array([1, 1, 2]), "id2": np.array([2, 3, 3])}
+    >>> a["N_s"] = np.array([-2.0, -1.0, 1.0])
     >>> b = {"id1": np.array([1, 2]), "id2": np.array([2, 3]), "N_s": np.array([-2.0, -1.0])}
     >>> f = force_agreement(a, b)
     >>> f["common"], f["only_ref"], f["only_other"], f["same_sign"]
