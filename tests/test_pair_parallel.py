@@ -167,23 +167,26 @@ def test_dumped_contact_forces_same_on_two_ranks(tmp_path, integrator):
             "fix 1 all nve/sphere", f"fix 1 all sinter/overdamped {OVERDAMPED[integrator]}"
         )
     script += LOCAL.format(every=50) + "run 200\n"
-    forces = {}
-    for ranks in (1, 2):
-        d = tmp_path / f"{integrator}{ranks}"
-        d.mkdir()
-        run_lmp(script, d, np_ranks=ranks)
-        forces[ranks] = contact_forces(d)
-    assert forces[1].keys() == forces[2].keys() and len(forces[1]) > 100
-    ns1 = np.array([forces[1][k][0] for k in forces[1]])
-    ns2 = np.array([forces[2][k][0] for k in forces[1]])
-    ts1 = np.array([forces[1][k][1] for k in forces[1]])
-    ts2 = np.array([forces[2][k][1] for k in forces[1]])
+    (ns1, ts1), (ns2, ts2) = forces_on_one_and_two_ranks(tmp_path, integrator, script)
     scale = np.abs(ns1).mean()
     # (adaptive steps: the rounding of 1 and 2 ranks moves the trajectories apart by ~2e-7 of
     # the forces in 200 steps; a stale ghost velocity would be an error of the force's size)
     rel = 1e-5 if integrator == "overdamped_young" else 1e-7
     assert np.abs(ns1 - ns2).max() <= rel * scale
     assert np.abs(ts1 - ts2).max() <= rel * max(ts1.max(), scale)
+
+
+def forces_on_one_and_two_ranks(tmp_path, name: str, script: str):
+    """(N_s, |T_s|) of the last frame of contacts.dump from ``script`` on 1 and on 2 ranks, in
+    the contacts' order of the 1-rank run (the same contacts on both, more than 100)."""
+    forces = {}
+    for ranks in (1, 2):
+        d = tmp_path / f"{name}{ranks}"
+        d.mkdir()
+        run_lmp(script, d, np_ranks=ranks)
+        forces[ranks] = contact_forces(d)
+    assert forces[1].keys() == forces[2].keys() and len(forces[1]) > 100
+    return [tuple(np.array([f[k][c] for k in forces[1]]) for c in (0, 1)) for f in forces.values()]
 
 
 def test_forces_after_a_run_same_on_two_ranks(tmp_path):
@@ -200,13 +203,5 @@ def test_forces_after_a_run_same_on_two_ranks(tmp_path):
         "write_dump all local contacts.dump c_ids[1] c_ids[2] c_pc[1] c_pc[2] "
         "modify format float %.17g\n"
     )
-    forces = {}
-    for ranks in (1, 2):
-        d = tmp_path / f"after{ranks}"
-        d.mkdir()
-        run_lmp(script, d, np_ranks=ranks)
-        forces[ranks] = contact_forces(d)
-    assert forces[1].keys() == forces[2].keys() and len(forces[1]) > 100
-    ns1 = np.array([forces[1][k][0] for k in forces[1]])
-    ns2 = np.array([forces[2][k][0] for k in forces[1]])
+    (ns1, _), (ns2, _) = forces_on_one_and_two_ranks(tmp_path, "after", script)
     assert np.abs(ns1 - ns2).max() <= 1e-5 * np.abs(ns1).mean()
