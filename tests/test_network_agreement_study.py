@@ -70,7 +70,7 @@ def test_the_helpers_examples():
     [
         (["--cases", "implicit,nonsense"], "--cases 'implicit,nonsense': choose from implicit"),
         (["--cases", "implicit", "--reference", "step"], "--reference 'step' is not among"),
-        (["--cases", "step,converged", "--reference", "step"], "converged runs on the packing"),
+        (["--cases", "step,converged", "--reference", "step"], "converged run on the packing"),
     ],
 )
 def test_bad_cases_are_a_clear_error(capsys, args, message):

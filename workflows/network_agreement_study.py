@@ -16,7 +16,9 @@ analyse to HDF5), and compares what the analysis reports at the end:
   contrast: its force network is largely the inertia of the scaled mass;
 * ``converged``: ``sinternet run`` on the implicit case's packing with the fix's step rule at
   tol 1e-8, adaptive 0.01, hfloor 1e-5 (the event study's reference, converged there to 0.2 %
-  in N_s), up to ``--converged-max-n`` discs: the reference of the layers where it is run.
+  in N_s), up to ``--converged-max-n`` discs: the reference of the layers where it is run;
+* ``implicit_a0.05``, ``implicit_a0.025`` (only when named in ``--cases``): the implicit
+  setting at ``od_adaptive`` 0.05 and 0.025, the same way.
 
 Per layer and case: steps, the run's wall time (``summary.json``; a finished run kept in
 ``--work`` is reused unless ``--fresh``), a failed case's message, the final frame's network
@@ -72,11 +74,15 @@ CASES = {
     ],
     "step": ["--integrator", "overdamped", "--od-events", "step"],
     "explicit": ["--integrator", "explicit"],
-    # (not a pipeline preset: sinternet run of this [run] table on the implicit case's packing)
+    # (a dict: not a pipeline run but sinternet run of this [run] table on the implicit case's
+    # packing; the finer implicit steps are not in the default --cases)
+    "implicit_a0.05": {"od_events": "implicit", "od_adaptive": 0.05},
+    "implicit_a0.025": {"od_events": "implicit", "od_adaptive": 0.025},
     "converged": {"od_events": "step", "od_tol": 1e-8, "od_adaptive": 0.01, "od_hfloor": 1e-5},
 }
-#: the cases in the order they run (converged reads the packing of implicit)
-ORDER = ["implicit", "implicit_factor", "step", "explicit", "converged"]
+#: the cases in the order they run (the [run] tables read the packing of implicit)
+ORDER = list(CASES)
+DEFAULT_CASES = ["implicit", "implicit_factor", "step", "explicit", "converged"]
 #: the final frame's measures compared (``/series`` names)
 MEASURES = [
     "contacts",
@@ -103,8 +109,8 @@ def run_case(
     time (``summary.json``), or ``failed`` with the first line of the message.  Without
     ``fresh`` a finished run of the same config in ``work`` is reused."""
     out = work / f"n{n}_{case}"
-    if case == "converged":
-        cmds = _converged_commands(out, work / f"n{n}_implicit", tend, frames, fresh)
+    if isinstance(CASES[case], dict):
+        cmds = _config_commands(case, out, work / f"n{n}_implicit", tend, frames, fresh)
     else:
         cmd = [str(SINTERNET), "pipeline", "--output", str(out), "--n", str(n)]
         cmd += ["--seed", str(seed), "--tend", repr(float(tend)), "--frames", str(frames)]
@@ -119,14 +125,16 @@ def run_case(
     return {"dir": out, "steps": int(summary["steps"]), "wall_s": float(summary["wall_time_total"])}
 
 
-def _converged_commands(out: Path, implicit: Path, tend: float, frames: int, fresh: bool):
-    """``sinternet run`` of the converged case's config and ``sinternet analyze`` of it (none if
-    a finished run of it is kept and not ``fresh``)."""
+def _config_commands(
+    case: str, out: Path, implicit: Path, tend: float, frames: int, fresh: bool
+) -> list[list[str]]:
+    """``sinternet run`` of a case given as a [run] table, on the packing of the implicit run,
+    and ``sinternet analyze`` of it (none if a finished run is kept and not ``fresh``)."""
     if not fresh and (out / "network.h5").exists():
         return []
     out.mkdir(parents=True, exist_ok=True)
-    keys = "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in CASES["converged"].items())
-    cfg = out / "converged.toml"
+    keys = "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in CASES[case].items())
+    cfg = out / f"{case}.toml"
     cfg.write_text(
         f'[packing]\ndata = "{implicit / "packing.data"}"\n\n[material]\n'
         f"temperature = {COPPER.temperature!r}\neta = {COPPER.eta!r}\n\n[run]\n"
@@ -289,13 +297,16 @@ def table(results: dict) -> str:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", type=int, nargs="+", default=[500, 2000, 8000, 32000])
-    p.add_argument("--cases", default=",".join(CASES))
+    p.add_argument("--cases", default=",".join(DEFAULT_CASES))
     p.add_argument("--tend", type=float, default=1e4)
     p.add_argument("--frames", type=int, default=10)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--step-max-n", type=int, default=2000, help="largest layer of case step")
     p.add_argument(
-        "--converged-max-n", type=int, default=2000, help="largest layer of case converged"
+        "--converged-max-n",
+        type=int,
+        default=2000,
+        help="largest layer of the cases given as [run] tables (converged, implicit_a...)",
     )
     p.add_argument("--reference", default="implicit_factor")
     p.add_argument("--output", type=Path, default=RESULTS / "network_agreement_study.json")
@@ -314,8 +325,9 @@ def main(argv=None) -> dict:
         parser().error(f"--cases {args.cases!r}: choose from {', '.join(CASES)}")
     if args.reference not in cases:
         parser().error(f"--reference {args.reference!r} is not among --cases {args.cases!r}")
-    if "converged" in cases and "implicit" not in cases:
-        parser().error("--cases: converged runs on the packing of implicit; add implicit")
+    tables = [c for c in cases if isinstance(CASES[c], dict)]
+    if tables and "implicit" not in cases:
+        parser().error(f"--cases: {', '.join(tables)} run on the packing of implicit; add implicit")
     if args.fast:
         args.sizes, args.tend, args.frames = [150], 1e3, 4
     results = {
@@ -337,7 +349,7 @@ def main(argv=None) -> dict:
                 for c in ORDER
                 if c in cases
                 and (c != "step" or n <= args.step_max_n)
-                and (c != "converged" or n <= args.converged_max_n)
+                and (not isinstance(CASES[c], dict) or n <= args.converged_max_n)
             ]
             # (the converged run is the reference where it is run)
             ref = "converged" if "converged" in here else args.reference
