@@ -127,6 +127,28 @@ void FixSinterOverdamped::link_closing_gaps(double dt)
   }
 }
 
+/* the passes' state moved from the velocities V to the step's start V0, and the young
+   contacts' corrections X_k to those at V0: f, torque become the residual kept at V0 before
+   the step's first solve (the linear model with clin), less the pulls of the gaps active now.
+   Restored, not recomputed: through the linear model, r(V) + C_lin (V - V0), the rounding grew
+   with |C (V - V0)| (fast discs: a net force on a 30 000-disc cluster of 1e-5 of F_s, 32 000
+   discs with precond factor).  Returns false (nothing moved) when the step has no start kept */
+
+bool FixSinterOverdamped::move_to_step_start(double dt)
+{
+  if (step_start.size() != (size_t) 12 * atom->nlocal) return false;
+  restore_state(step_start, true);
+  share_velocities();
+  for (const Young &y : youngs)
+    if (y.g >= 0 && y.pull > 0.0) young_add_normal(y, -y.pull);
+  for (Young &y : youngs) {
+    y.hdot = young_hdot(y);
+    y.applied = young_correction(y, dt, y.hdot);
+    young_add_normal(y, y.applied);
+  }
+  return true;
+}
+
 /* ----------------------------------------------------------------------
    after a round of activations: where the passes go on from, the solved
    velocities V or the step's start V0 (the velocities its first solve
@@ -146,75 +168,9 @@ void FixSinterOverdamped::link_closing_gaps(double dt)
    young contacts; the active gaps' pulls; X_k the corrections; move_to_step_start).
 ------------------------------------------------------------------------- */
 
-void FixSinterOverdamped::keep_step_start()
-{
-  const int nlocal = atom->nlocal;
-  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  step_start.resize((size_t) 12 * nlocal);
-  for (int i = 0; i < nlocal; i++) {
-    double *s = &step_start[(size_t) 12 * i];
-    for (int d = 0; d < 3; d++) {
-      s[d] = v[i][d];
-      s[3 + d] = omega[i][d];
-      s[6 + d] = f[i][d];
-      s[9 + d] = torque[i][d];
-    }
-  }
-}
-
-/* the passes' state moved from the velocities V to the step's start V0, and the young
-   contacts' corrections X_k to those at V0: f, torque become the residual kept at V0 before
-   the step's first solve (the linear model with clin), less the pulls of the gaps active now.
-   Restored, not recomputed: through the linear model, r(V) + C_lin (V - V0), the rounding grew
-   with |C (V - V0)| (fast discs: a net force on a 30 000-disc cluster of 1e-5 of F_s, 32 000
-   discs with precond factor).  Returns false (nothing moved) when the step has no start kept */
-
-bool FixSinterOverdamped::move_to_step_start(double dt)
-{
-  const int nlocal = atom->nlocal;
-  if (step_start.size() != (size_t) 12 * nlocal) return false;
-  const int *mask = atom->mask;
-  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  // (the forces of every owned atom, the velocities of the group's: the others are walls)
-  for (int i = 0; i < nlocal; i++) {
-    const double *s = &step_start[(size_t) 12 * i];
-    for (int d = 0; d < 3; d++) {
-      f[i][d] = s[6 + d];
-      torque[i][d] = s[9 + d];
-      if (!(mask[i] & groupbit)) continue;
-      v[i][d] = s[d];
-      omega[i][d] = s[3 + d];
-    }
-  }
-  share_velocities();
-  for (const Young &y : youngs)
-    if (y.g >= 0 && y.pull > 0.0) young_add_normal(y, -y.pull);
-  for (Young &y : youngs) {
-    y.hdot = young_hdot(y);
-    y.applied = young_correction(y, dt, y.hdot);
-    young_add_normal(y, y.applied);
-  }
-  return true;
-}
-
 void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pending)
 {
-  const int nlocal = atom->nlocal;
-  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  keep_pass_start();    // (v, omega, f, torque at V without the pending corrections)
-  auto restore = [&](bool velocities) {
-    for (int i = 0; i < nlocal; i++) {
-      const double *s = &pass_start[(size_t) 12 * i];
-      for (int d = 0; d < 3; d++) {
-        if (velocities) {
-          v[i][d] = s[d];
-          omega[i][d] = s[3 + d];
-        }
-        f[i][d] = s[6 + d];
-        torque[i][d] = s[9 + d];
-      }
-    }
-  };
+  keep_state(pass_start);    // (v, omega, f, torque at V without the pending corrections)
   auto from_v = [&]() {
     for (size_t q : pending) {
       Young &y = youngs[q];
@@ -225,7 +181,7 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
   for (size_t q : pending)
     young_add_normal(youngs[q], young_correction(youngs[q], dt, youngs[q].hdot));
   const double now = young_residual_norm();
-  restore(false);
+  restore_state(pass_start, false);
   std::vector<double> kept;
   kept.reserve(2 * youngs.size());
   for (const Young &y : youngs) kept.insert(kept.end(), {y.hdot, y.applied});
@@ -235,7 +191,7 @@ void FixSinterOverdamped::start_passes(double dt, const std::vector<size_t> &pen
     return;
   }
   // (from V: its residual, as it was, with the new gaps' corrections)
-  restore(true);
+  restore_state(pass_start, true);
   share_velocities();
   for (size_t q = 0; q < youngs.size(); q++) {
     youngs[q].hdot = kept[2 * q];

@@ -98,7 +98,7 @@ FixSinterOverdamped::~FixSinterOverdamped()
   memory->destroy(vprev);
   memory->destroy(vsolved);
   memory->destroy(dinv);
-  memory->destroy(vinstant);
+  memory->destroy(instant.v);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -159,8 +159,9 @@ void FixSinterOverdamped::setup(int /*vflag*/)
   insetup = true;
   steps.first = adaptive && steps.set.gaps_implicit() && dtprev == 0.0;
   // (a run writes its dumps at setup)
-  const bool instant = steps.set.young > 0.0 && output->ndump > 0;
-  if (instant) solve_instant();
+  const bool output_now = steps.set.young > 0.0 && output->ndump > 0;
+  if (steps.set.young > 0.0) keep_state(instant.start);
+  if (output_now) solve_instant();
   young_dt = steps.set.young > 0.0 ? young_step_guess() : update->dt;
   solve();
   if (steps.set.young > 0.0)
@@ -169,7 +170,7 @@ void FixSinterOverdamped::setup(int /*vflag*/)
     choose_dt();
   else
     steps.check_fixed(op, vsolved, update->dt, order);
-  if (instant) pair->cache_velocities(vinstant);
+  if (output_now) pair->cache_velocities(instant.v);
   steps.first = false;
   insetup = false;
   next_reneighbor = update->ntimestep + 1;
@@ -266,8 +267,9 @@ int FixSinterOverdamped::unpack_exchange(int nlocal, double *buf)
 
 void FixSinterOverdamped::final_integrate()
 {
-  const bool instant = steps.set.young > 0.0 && update->ntimestep == output->next_dump_any;
-  if (instant) solve_instant();
+  const bool output_now = steps.set.young > 0.0 && update->ntimestep == output->next_dump_any;
+  if (steps.set.young > 0.0) keep_state(instant.start);
+  if (output_now) solve_instant();
   young_dt = steps.set.young > 0.0 ? young_step_guess() : update->dt;
   solve();
   if (steps.set.young > 0.0)
@@ -276,39 +278,63 @@ void FixSinterOverdamped::final_integrate()
     choose_dt();
   else
     steps.check_fixed(op, vsolved, update->dt, order);
-  if (instant) pair->cache_velocities(vinstant);
+  if (output_now) pair->cache_velocities(instant.v);
   next_reneighbor = update->ntimestep + 1;
 }
 
 /* ----------------------------------------------------------------------
    with young contacts the pair reports the balance at the last positions
    after the run too (write_dump, compute pair/local from Python), unless
-   the last step solved it for its dumps already.  f holds the step's own
-   residual now: the pair's forces with the step's velocities are computed
-   again for the solve, and the step's state is put back after it.
+   the last step solved it for its dumps already: solved from the last
+   step's start, kept in final_integrate, as on a dump step
 ------------------------------------------------------------------------- */
 
 void FixSinterOverdamped::post_run()
 {
-  if (!(steps.set.young > 0.0) || instant_at == update->ntimestep) return;
-  const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
-  double **f = atom->f, **torque = atom->torque;
-  std::vector<double> kept((size_t) 6 * nlocal);
-  for (int i = 0; i < nlocal; i++)
+  if (!(steps.set.young > 0.0) || instant.at == update->ntimestep) return;
+  if (instant.start.size() != (size_t) 12 * atom->nlocal) return;
+  solve_instant(&instant.start);
+  pair->cache_velocities(instant.v);
+}
+
+/* ----------------------------------------------------------------------
+   v, omega, f and torque of the owned atoms, 12 per atom (keep_state), and
+   back (restore_state: the forces of every owned atom and, with velocities,
+   the velocities of the group's atoms; the others are walls)
+------------------------------------------------------------------------- */
+
+void FixSinterOverdamped::keep_state(std::vector<double> &into) const
+{
+  const int nlocal = atom->nlocal;
+  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  into.resize((size_t) 12 * nlocal);
+  for (int i = 0; i < nlocal; i++) {
+    double *s = &into[(size_t) 12 * i];
     for (int d = 0; d < 3; d++) {
-      kept[(size_t) 6 * i + d] = f[i][d];
-      kept[(size_t) 6 * i + 3 + d] = torque[i][d];
+      s[d] = v[i][d];
+      s[3 + d] = omega[i][d];
+      s[6 + d] = f[i][d];
+      s[9 + d] = torque[i][d];
     }
-  for (int i = 0; i < nall; i++)
-    for (int d = 0; d < 3; d++) f[i][d] = torque[i][d] = 0.0;
-  force->pair->compute(0, 0);    // (newton off, which young needs: no reverse communication)
-  solve_instant();
-  for (int i = 0; i < nlocal; i++)
+  }
+}
+
+void FixSinterOverdamped::restore_state(const std::vector<double> &from, bool velocities)
+{
+  const int nlocal = atom->nlocal;
+  const int *mask = atom->mask;
+  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  for (int i = 0; i < nlocal; i++) {
+    const double *s = &from[(size_t) 12 * i];
+    const bool moves = velocities && (mask[i] & groupbit);
     for (int d = 0; d < 3; d++) {
-      f[i][d] = kept[(size_t) 6 * i + d];
-      torque[i][d] = kept[(size_t) 6 * i + 3 + d];
+      f[i][d] = s[6 + d];
+      torque[i][d] = s[9 + d];
+      if (!moves) continue;
+      v[i][d] = s[d];
+      omega[i][d] = s[3 + d];
     }
-  pair->cache_velocities(vinstant);
+  }
 }
 
 /* ---------------------------------------------------------------------- */
@@ -319,7 +345,7 @@ void FixSinterOverdamped::grow()
   nmax = atom->nmax;
   memory->grow(vsolved, nmax, NVEC, "sinter/overdamped:vsolved");
   memory->grow(dinv, nmax, NVEC, "sinter/overdamped:dinv");
-  if (steps.set.young > 0.0) memory->grow(vinstant, nmax, NVEC, "sinter/overdamped:vinstant");
+  if (steps.set.young > 0.0) memory->grow(instant.v, nmax, NVEC, "sinter/overdamped:vinstant");
   clusters.grow(nmax);
 }
 
@@ -555,6 +581,7 @@ double FixSinterOverdamped::memory_usage()
   return (double) nmax * ((steps.set.young > 0.0 ? 3 : 2) * NVEC + 1) * sizeof(double) +
       (double) atom->nmax * NPREV * sizeof(double) + unknowns.memory_usage() + op.memory_usage() +
       (double) youngs.capacity() * sizeof(Young) +
-      (double) (pass_start.capacity() + step_start.capacity()) * sizeof(double) +
+      (double) (pass_start.capacity() + step_start.capacity() + instant.start.capacity()) *
+      sizeof(double) +
       clusters.memory_usage();
 }

@@ -32,6 +32,15 @@ namespace LAMMPS_NS {
 // entries per atom of the fix's per-atom arrays vsolved and dinv (v, omega)
 constexpr int SINTER_NVEC = 6;
 
+// with young contacts: the balance of the pair's own law at a frame, for the pair's output
+// (solve_instant, fix_sinter_overdamped_solve.cpp)
+struct InstantBalance {
+  double **v = nullptr;         // its velocities (v, omega of owned and ghost atoms)
+  bool solving = false;         // solve() is solving it: no young contacts, no closing gaps
+  bigint at = -1;               // the step whose balance the pair has
+  std::vector<double> start;    // the last step's start (keep_state): solved from after a run
+};
+
 class FixSinterOverdamped : public Fix {
  public:
   FixSinterOverdamped(class LAMMPS *, int, char **);
@@ -97,9 +106,7 @@ class FixSinterOverdamped : public Fix {
   bool warned_large = false;         // the large-layer warnings were considered (once)
   // discs from which a tol above 1e-8 gets the near-mechanism warning (findings: default tol)
   static constexpr bigint LARGE_LAYER = 600;
-  double **vinstant = nullptr;    // the instantaneous balance for output (solve_instant)
-  bool instant_pass = false;      // solve() for it: the pair's own law, no young contacts
-  bigint instant_at = -1;         // the step whose balance the pair has (solve_instant)
+  InstantBalance instant;
 
   // young contacts and closing gaps of the step (young_contact.h)
   using Young = YoungContact;
@@ -123,7 +130,7 @@ class FixSinterOverdamped : public Fix {
   void forward(double **, int mode);
   double apply(double *in, double *out);
   void solve();
-  void solve_instant();
+  void solve_instant(const std::vector<double> *from = nullptr);
   double assemble_preconditioner();
   void run_cg(double bnorm);
   void label_clusters();
@@ -138,7 +145,8 @@ class FixSinterOverdamped : public Fix {
   void relabel_now();
   void start_passes(double dt, const std::vector<size_t> &pending);
   bool move_to_step_start(double dt);
-  void keep_step_start();
+  void keep_state(std::vector<double> &into) const;
+  void restore_state(const std::vector<double> &from, bool velocities);
   void prepare_young(double dt);
   void step_and_young(double guess);
   bool implicit_young(double dt, bool again);
@@ -146,7 +154,6 @@ class FixSinterOverdamped : public Fix {
   void young_add_normal(const Young &y, double amount);
   double young_hdot(const Young &y) const;
   double young_correction(const Young &y, double dt, double hdot) const;
-  void keep_pass_start();
   double newton_step_length(double dt);
   double young_residual_norm();
   int comm_stride() const;

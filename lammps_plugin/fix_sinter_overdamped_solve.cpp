@@ -45,7 +45,7 @@ void FixSinterOverdamped::solve()
     factor.new_positions();
     build_links();
     label_clusters();
-    if (steps.set.young > 0.0 && !instant_pass) prepare_young(young_dt);
+    if (steps.set.young > 0.0 && !instant.solving) prepare_young(young_dt);
   }
   const double bnorm = assemble_preconditioner();
   // forces that no velocity balances stop the run before the solve (scale: tol times the
@@ -54,8 +54,8 @@ void FixSinterOverdamped::solve()
   checks.consistent(unknowns, dinv, groupbit, clusters, tol * rms_force, rms_force, inertia,
                     factor.on ? FactorPreconditioner::LARGE_LAYER_NOTE : "");
   unknowns.load(dinv);
-  if (!newton_pass && !instant_pass && steps.set.gaps_implicit())
-    keep_step_start();    // (start_passes)
+  if (!newton_pass && !instant.solving && steps.set.gaps_implicit())
+    keep_state(step_start);    // (start_passes)
   run_cg(bnorm);
   // V = V0 + dV; the force arrays become the true residual (what the pair gives with V)
   unknowns.store(dinv, groupbit);
@@ -67,7 +67,7 @@ void FixSinterOverdamped::solve()
    with young contacts, on the steps with dump output, at setup (if the
    input has dumps) and after a run (post_run): the velocities that balance
    the forces at these positions with the pair's own law (every contact at
-   its c_n now, no gap closing), kept in vinstant for the pair's output
+   its c_n now, no gap closing), kept in instant.v for the pair's output
    (compute pair/local: N_s, T_s, dh/dt).  The step's own velocities
    balance the young contacts' mean c_n over the step instead; with the
    pair's c_n of the step's start they leave each young neck a force
@@ -76,25 +76,23 @@ void FixSinterOverdamped::solve()
    step then starts from where it was: v, omega, f and torque restored.
 ------------------------------------------------------------------------- */
 
-void FixSinterOverdamped::solve_instant()
+void FixSinterOverdamped::solve_instant(const std::vector<double> *from)
 {
-  const int nlocal = atom->nlocal;
-  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  double **const arrays[4] = {v, omega, f, torque};
-  std::vector<double> kept((size_t) 12 * nlocal);
-  for (int i = 0; i < nlocal; i++)
-    for (int a = 0; a < 4; a++)
-      for (int d = 0; d < 3; d++) kept[(size_t) 12 * i + 3 * a + d] = arrays[a][i][d];
-  instant_pass = true;
+  std::vector<double> kept;
+  keep_state(kept);
+  // (from: the state to solve from, as keep_state lays it out; else the current one)
+  if (from) {
+    restore_state(*from, true);
+    share_velocities();
+  }
+  instant.solving = true;
   solve();
-  instant_pass = false;
-  instant_at = update->ntimestep;
-  const int nall = nlocal + atom->nghost;
+  instant.solving = false;
+  instant.at = update->ntimestep;
+  const int nall = atom->nlocal + atom->nghost;
   for (int i = 0; i < nall; i++)
-    for (int k = 0; k < NVEC; k++) vinstant[i][k] = vsolved[i][k];
-  for (int i = 0; i < nlocal; i++)
-    for (int a = 0; a < 4; a++)
-      for (int d = 0; d < 3; d++) arrays[a][i][d] = kept[(size_t) 12 * i + 3 * a + d];
+    for (int k = 0; k < NVEC; k++) instant.v[i][k] = vsolved[i][k];
+  restore_state(kept, true);
   share_velocities();
 }
 

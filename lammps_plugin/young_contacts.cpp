@@ -324,7 +324,7 @@ bool FixSinterOverdamped::newton_passes(double dt)
       y.hlast = h1;
       op.set_normal_viscosity(y.k, y.cj);
     }
-    keep_pass_start();
+    keep_state(pass_start);
     newton_pass = true;
     solve();
     newton_pass = false;
@@ -355,22 +355,6 @@ bool FixSinterOverdamped::newton_passes(double dt)
    the passes converge from any start.  Only sums over the young contacts and
    one global sum per trial: no product with C.
 ------------------------------------------------------------------------- */
-
-void FixSinterOverdamped::keep_pass_start()
-{
-  const int nlocal = atom->nlocal;
-  pass_start.resize((size_t) 12 * nlocal);
-  double **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  for (int i = 0; i < nlocal; i++) {
-    double *s = &pass_start[(size_t) 12 * i];
-    for (int d = 0; d < 3; d++) {
-      s[d] = v[i][d];
-      s[3 + d] = omega[i][d];
-      s[6 + d] = f[i][d];
-      s[9 + d] = torque[i][d];
-    }
-  }
-}
 
 double FixSinterOverdamped::newton_step_length(double dt)
 {

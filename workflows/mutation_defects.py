@@ -364,7 +364,7 @@ DEFECTS = [
         "young contacts: the dumps report the law at the step's velocities (the young necks' "
         "mean c_n over the step), not the balance at the frame",
         FIX,
-        "  if (instant) pair->cache_velocities(vinstant);\n  next_reneighbor",
+        "  if (output_now) pair->cache_velocities(instant.v);\n  next_reneighbor",
         "  next_reneighbor",
         ["tests/test_overdamped_output_forces.py"],
     ),

@@ -54,6 +54,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_overdamped import errors  # noqa: E402
 
 from sinternet import store  # noqa: E402
+from sinternet.config import config_from_dict, to_toml  # noqa: E402
 from sinternet.physics import COPPER  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -133,14 +134,14 @@ def _config_commands(
     if not fresh and (out / "network.h5").exists():
         return []
     out.mkdir(parents=True, exist_ok=True)
-    keys = "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in CASES[case].items())
+    run_table = {"integrator": "overdamped", "tend": float(tend), "frames": int(frames)}
+    raw = {
+        "packing": {"data": str(implicit / "packing.data")},
+        "material": {"temperature": COPPER.temperature, "eta": COPPER.eta},
+        "run": {**run_table, **CASES[case]},
+    }
     cfg = out / f"{case}.toml"
-    cfg.write_text(
-        f'[packing]\ndata = "{implicit / "packing.data"}"\n\n[material]\n'
-        f"temperature = {COPPER.temperature!r}\neta = {COPPER.eta!r}\n\n[run]\n"
-        f'integrator = "overdamped"\ndt = 1.0\ntend = {float(tend)!r}\nframes = {int(frames)}\n'
-        + keys
-    )
+    cfg.write_text(to_toml(config_from_dict(raw), header=f"network_agreement_study: {case}"))
     run = [str(SINTERNET), "run", str(cfg), "--output", str(out), "--quiet", "--force"]
     analyze = [str(SINTERNET), "analyze", str(out), "--output", str(out / "network.h5"), "-q"]
     return [run, analyze]

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__, physics
-from .config import Config
+from .config import Config, RunConfig
 from .errors import UserError
 from .geometry import contact_pairs
 from .rundir import CONFIG_NAME, PROGRESS_NAME, SUMMARY_NAME, restart_files, write_json_atomic
@@ -249,7 +249,7 @@ def _unresolved_message(check: dict[str, Any], tol: float, out: Path) -> str:
     )
 
 
-def _stopped(exc: Exception, r) -> str:
+def _stopped(exc: Exception, r: RunConfig) -> str:
     """Why LAMMPS stopped a chunk (the blow-up guard of in.sinter explained, per integrator)."""
     msg = lammps_message(exc)
     if "Fix halt condition for fix-id guard" not in msg:
